@@ -1,0 +1,126 @@
+"""Command line: ``vpush train | evaluate | collect | fit | decode`` (also ``python -m vpush_lib``).
+
+Every error from bad input ends with one line on stderr naming the problem and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _train(args: argparse.Namespace) -> int:
+    from .trpo import TrainConfig, train
+
+    env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False}
+    cfg = TrainConfig(timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
+                      checkpoint_every=args.checkpoint_every, max_hours=args.max_hours, env=env,
+                      n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs))
+    train(cfg, args.out, resume=args.resume)
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from .evaluate import evaluate_policy_folder
+
+    result = evaluate_policy_folder(args.policy, out=args.out, seeds=args.seeds, tol_ns=args.tol_ns)
+    print(json.dumps(result["max_impulse_ns"], indent=2))
+    return 0
+
+
+def _collect(args: argparse.Namespace) -> int:
+    from .rollouts import CollectConfig, collect
+
+    cfg = CollectConfig(n_trials=args.n_trials, impulse_range_ns=(args.impulse_min, args.impulse_max),
+                        seed=args.seed, n_jobs=args.n_jobs)
+    path = collect(args.policy, cfg, out_dir=args.out, scheduler=args.scheduler)
+    print(path)
+    return 0
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from .fitting import fit_dataset
+
+    result = fit_dataset(args.trials, k=args.k, seed=args.seed, out_dir=args.out)
+    print(json.dumps(result["table"], indent=2))
+    return 0
+
+
+def _decode(args: argparse.Namespace) -> int:
+    from .decode import DecodeConfig, decode
+
+    cfg = DecodeConfig(n_trials=args.n_trials, impulse_range_ns=(args.impulse_min, args.impulse_max),
+                       seed=args.seed, k=args.k, n_jobs=args.n_jobs, env_id=args.env_id)
+    decode(args.policy, args.out, cfg, scheduler=args.scheduler, trials=args.trials)
+    print(args.out)
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    """The argument parser (every option documents its unit)."""
+    ap = argparse.ArgumentParser(prog="vpush", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    t = sub.add_parser("train", help="train the TRPO push-recovery policy")
+    t.add_argument("--out", type=Path, default=Path("data/policy"), help="checkpoint folder")
+    t.add_argument("--timesteps", type=int, default=1_500_000, help="total policy steps (25 Hz)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--n-envs", type=int, default=1, help="environments (processes when > 1)")
+    t.add_argument("--n-steps", type=int, default=2048, help="policy steps per env per TRPO update")
+    t.add_argument("--sense-hz", type=float, default=100.0, help="observation sampling rate (Hz)")
+    t.add_argument("--episode-s", type=float, default=5.0, help="episode length (s)")
+    t.add_argument("--checkpoint-every", type=int, default=50_000, help="policy steps between checkpoints")
+    t.add_argument("--max-hours", type=float, default=None, help="stop (and checkpoint) after this wall time (h)")
+    t.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
+    t.set_defaults(func=_train)
+
+    e = sub.add_parser("evaluate", help="max impulse withstood, shin push, drop landing")
+    e.add_argument("policy", help="policy folder, or 'pd' for the PD-hold baseline")
+    e.add_argument("--out", type=Path, default=None, help="evaluation JSON file")
+    e.add_argument("--seeds", type=int, default=3, help="seeds per bisection probe")
+    e.add_argument("--tol-ns", type=float, default=5.0, help="bisection tolerance (N s)")
+    e.set_defaults(func=_evaluate)
+
+    for name, helptext in (("collect", "collect push trials as Parquet"), ("decode", "collect, fit and report")):
+        c = sub.add_parser(name, help=helptext)
+        c.add_argument("policy", nargs="?", default=None,
+                       help="policy folder, SB3 model .zip, 'pd', or module:callable (obs -> action)")
+        c.add_argument("--out", type=Path, required=(name == "decode"), default=Path("data/trials"),
+                       help="output folder")
+        c.add_argument("--n-trials", type=int, default=2000, help="number of pushes")
+        c.add_argument("--impulse-min", type=float, default=0.0, help="smallest impulse (N s)")
+        c.add_argument("--impulse-max", type=float, default=210.0, help="largest impulse (N s)")
+        c.add_argument("--seed", type=int, default=0)
+        c.add_argument("--n-jobs", type=int, default=-1, help="local worker processes (-1: all cores)")
+        c.add_argument("--scheduler", default=None, help="Dask scheduler address (instead of local joblib)")
+        if name == "decode":
+            c.add_argument("--k", type=int, default=5, help="folds of the cross-validation")
+            c.add_argument("--env-id", default="vpush/ValkyriePush-v0", help="gymnasium environment id")
+            c.add_argument("--trials", type=Path, default=None,
+                           help="folder of recorded trials (human loader formats) instead of a policy")
+        c.set_defaults(func=_collect if name == "collect" else _decode)
+
+    f = sub.add_parser("fit", help="fit t_f per trial and cross-validate R^2 (Table II)")
+    f.add_argument("trials", type=Path, help="trial Parquet file or folder")
+    f.add_argument("--k", type=int, default=5, help="folds")
+    f.add_argument("--seed", type=int, default=0)
+    f.add_argument("--out", type=Path, default=None, help="output folder for the fit results")
+    f.set_defaults(func=_fit)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError, ModuleNotFoundError, AttributeError, KeyError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"vpush {args.cmd}: error: {msg}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,547 @@
+"""``vpush/ValkyriePush-v0``: Valkyrie push recovery in PyBullet (Yuan et al. 2020, Sec. II-B).
+
+* Action: 11 target joint angles at 25 Hz, as offsets from the nominal stance,
+  ``q_target = q_nominal + action_scale * a`` with ``a`` in [-1, 1]^11 (so ``a = 0`` holds the
+  nominal pose), clipped to the URDF joint limits; tracked by a torque PD loop at 500 Hz,
+  ``tau = K_p (q_target - q) - K_d qdot``, clipped to the torques of Table I.
+* Observation: the 47 values of :data:`OBS_LAYOUT`, sampled at 500 Hz and filtered per channel by a
+  first-order Butterworth low-pass (10 Hz cut-off), optionally with Gaussian sensor noise.
+  "Local" means the yaw-aligned frame at the pelvis: rotated by the pelvis yaw, origin at the pelvis.
+* Reward (4): ``r = r_pose + r_CoM pos + r_CoM vel + r_GRF + r_contact + r_power`` (+ ``r_feet``,
+  see :class:`RewardConfig`).
+* ``info`` carries world-frame ground truth: ``com``, ``com_vel``, ``com_acc``, ``cop``, feet sole
+  positions and velocities, centroidal angular momentum, contact flags and forces.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pybullet as p
+from gymnasium import spaces
+from scipy.signal import butter
+
+from .limits import actuated_limits
+from .pushes import PUSH_LINKS, Push, RandomPushSchedule
+from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model, nominal_joint_vector
+
+GRAVITY = 9.81
+_QI = (0.0, 0.0, 0.0, 1.0)
+
+#: The 47 observation entries (name, size), in order.
+OBS_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("joint_pos", 11),          # rad, ACTUATED_JOINTS order
+    ("joint_vel", 11),          # rad/s
+    ("pelvis_lin_vel", 3),      # m/s, local frame
+    ("pelvis_ang_vel", 3),      # rad/s, local frame
+    ("pelvis_roll_pitch", 2),   # rad
+    ("com_vel", 3),             # m/s, local frame
+    ("com_pos", 3),             # m, local frame (relative to the pelvis)
+    ("contact_force", 2),       # normal ground force on left, right foot (N / (m g))
+    ("torso_pos", 3),           # m, local frame
+    ("left_foot_pos", 3),       # m, sole centre, local frame
+    ("right_foot_pos", 3),      # m, sole centre, local frame
+)
+OBS_DIM = sum(n for _, n in OBS_LAYOUT)
+assert OBS_DIM == 47
+
+
+def obs_slices() -> dict[str, slice]:
+    """``{name: slice}`` into the 47-vector."""
+    out, i = {}, 0
+    for name, n in OBS_LAYOUT:
+        out[name] = slice(i, i + n)
+        i += n
+    return out
+
+
+@dataclass
+class RewardConfig:
+    """Weights ``w_*`` and RBF widths ``alpha_*`` of reward (4), ``r_i = w_i exp(-alpha_i e_i^2)``.
+
+    Errors: torso roll/pitch (rad); CoM horizontal offset from the mid-sole point and CoM height
+    offset from nominal (m); CoM velocity (m/s); left-right normal force difference over body weight.
+    ``r_contact`` subtracts ``c_foot`` per foot off the ground and ``c_body`` for an upper-body
+    contact; ``r_power = -k_power sum |tau qdot|`` (W). ``r_feet`` (not in the paper) rewards still
+    feet, ``w_feet exp(-alpha_feet sum |v_foot|^2)``: without it policies learn to shuffle.
+    """
+
+    w_pose: float = 0.2
+    alpha_pose: float = 20.0
+    w_com_pos: float = 0.2
+    alpha_com_pos: float = 50.0
+    w_com_vel: float = 0.2
+    alpha_com_vel: float = 5.0
+    w_grf: float = 0.1
+    alpha_grf: float = 5.0
+    w_feet: float = 0.15
+    alpha_feet: float = 10.0
+    c_foot: float = 0.1
+    c_body: float = 1.0
+    k_power: float = 1e-5
+
+
+def _default_kp() -> np.ndarray:
+    # torso, then per leg: hip roll, hip pitch, knee, ankle pitch, ankle roll (Nm/rad)
+    leg = [3000.0, 3000.0, 3000.0, 2000.0, 1000.0]
+    return np.array([3000.0] + leg + leg)
+
+
+def _default_kd() -> np.ndarray:
+    leg = [150.0, 150.0, 150.0, 8.0, 4.0]
+    return np.array([300.0] + leg + leg)
+
+
+@dataclass
+class EnvConfig:
+    """Parameters of the environment; SI units.
+
+    Attributes:
+        sim_hz: physics and PD rate (500 Hz). policy_hz: action rate (25 Hz). sense_hz: rate at
+        which the 47 observation channels are sampled and filtered (the paper's 500 Hz; a divisor
+        such as 100 Hz makes the environment about twice as fast).
+        action_scale: rad per unit action (per joint or scalar).
+        filter_hz: Butterworth cut-off (Hz); ``None`` disables the filter.
+        obs_noise_std: std of Gaussian noise on each raw observation channel.
+        episode_s: truncation time (s). pushes: scripted pushes (a list of :class:`Push`) or a
+        :class:`RandomPushSchedule`; ``None`` means no push. drop_height_m: start this far above
+        the ground (the 0.55 m drop landing of Sec. II-C). friction: lateral friction of feet and ground.
+        fall_height_m: terminate when the pelvis is lower than this.
+        ground_truth: compute the centroidal angular momentum for ``info`` (training can skip it).
+    """
+
+    sim_hz: float = 500.0
+    policy_hz: float = 25.0
+    sense_hz: float = 500.0
+    ground_truth: bool = True
+    kp: np.ndarray = field(default_factory=_default_kp)
+    kd: np.ndarray = field(default_factory=_default_kd)
+    action_scale: float | np.ndarray = 0.5
+    filter_hz: float | None = 10.0
+    obs_noise_std: float = 0.0
+    episode_s: float = 6.0
+    pushes: list[Push] | RandomPushSchedule | None = None
+    drop_height_m: float = 0.0
+    friction: float = 1.0
+    fall_height_m: float = 0.65
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    valkyrie_dir: str | None = None
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first bad parameter and its allowed range."""
+        checks = [
+            ("sim_hz", 100.0 <= self.sim_hz <= 5000.0, "[100, 5000] Hz"),
+            ("policy_hz", 1.0 <= self.policy_hz <= self.sim_hz, f"[1, sim_hz={self.sim_hz}] Hz"),
+            ("policy_hz", abs(self.sim_hz / self.policy_hz - round(self.sim_hz / self.policy_hz)) < 1e-9,
+             "a divisor of sim_hz"),
+            ("sense_hz", self.policy_hz <= self.sense_hz <= self.sim_hz, f"[policy_hz, sim_hz] Hz"),
+            ("sense_hz", abs(self.sim_hz / self.sense_hz - round(self.sim_hz / self.sense_hz)) < 1e-9
+             and abs(self.sense_hz / self.policy_hz - round(self.sense_hz / self.policy_hz)) < 1e-9,
+             "a divisor of sim_hz and a multiple of policy_hz"),
+            ("episode_s", 0.0 < self.episode_s <= 600.0, "(0, 600] s"),
+            ("drop_height_m", 0.0 <= self.drop_height_m <= 2.0, "[0, 2] m"),
+            ("friction", 0.0 < self.friction <= 5.0, "(0, 5]"),
+            ("obs_noise_std", self.obs_noise_std >= 0.0, ">= 0"),
+            ("filter_hz", self.filter_hz is None or 0.0 < self.filter_hz < self.sense_hz / 2, "(0, sense_hz/2) Hz"),
+        ]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
+        for name in ("kp", "kd"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != (11,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+                raise ValueError(f"EnvConfig.{name} must be 11 finite gains >= 0, got {arr}")
+        if isinstance(self.pushes, list):
+            for push in self.pushes:
+                if not isinstance(push, Push):
+                    raise ValueError(f"EnvConfig.pushes must hold Push objects, got {push!r}")
+
+
+class ButterworthFilter:
+    """Stateful first-order IIR low-pass per channel, ``y_n = b0 x_n + b1 x_{n-1} - a1 y_{n-1}``."""
+
+    def __init__(self, cutoff_hz: float, fs_hz: float, n: int):
+        b, a = butter(1, cutoff_hz, fs=fs_hz)
+        self.b0, self.b1, self.a1 = float(b[0]), float(b[1]), float(a[1])
+        self.x = np.zeros(n)
+        self.y = np.zeros(n)
+
+    def reset(self, x0: np.ndarray) -> None:
+        """Start at steady state on ``x0``."""
+        self.x[:] = x0
+        self.y[:] = x0
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        y = self.b0 * x + self.b1 * self.x - self.a1 * self.y
+        self.x[:] = x
+        self.y = y
+        return y
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level writes to stdout (file descriptor 1)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(devnull)
+        os.close(saved)
+
+
+def _yaw_rot(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world -> local
+
+
+class ValkyriePushEnv(gym.Env):
+    """Valkyrie push recovery; see the module docstring for the spaces and the reward."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any):
+        self.config = replace(config or EnvConfig(), **overrides)
+        self.config.validate()
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        cfg = self.config
+        self.dt = 1.0 / cfg.sim_hz
+        self.substeps = int(round(cfg.sim_hz / cfg.policy_hz))
+        self.q_nominal = nominal_joint_vector()
+        self.kp = np.asarray(cfg.kp, dtype=float)
+        self.kd = np.asarray(cfg.kd, dtype=float)
+        self.action_scale = np.broadcast_to(np.asarray(cfg.action_scale, dtype=float), (11,)).copy()
+        _, _, _, self.tau_max = actuated_limits()
+
+        self.model = locked_model(cfg.valkyrie_dir)
+        self.client = p.connect(p.DIRECT)
+        self._build_world()
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(11,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        self.sense_every = int(round(cfg.sim_hz / cfg.sense_hz))
+        self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
+        self._pushes: list[Push] = []
+        self.t = 0.0
+
+    # ------------------------------------------------------------------ world
+    def _build_world(self) -> None:
+        c = self.client
+        p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
+        p.setTimeStep(self.dt, physicsClientId=c)
+        self.plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c),
+                                       physicsClientId=c)
+        flags = p.URDF_USE_INERTIA_FROM_FILE | p.URDF_MERGE_FIXED_LINKS
+        with _quiet_stdout():  # URDF_MERGE_FIXED_LINKS prints every merge from C
+            self.robot = p.loadURDF(str(self.model.urdf_path), [0, 0, 1.2], flags=flags, physicsClientId=c)
+        names = {}
+        for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
+            info = p.getJointInfo(self.robot, j, physicsClientId=c)
+            names[info[1].decode()] = j
+            names["link:" + info[12].decode()] = j
+        self.joint_ids = [names[j] for j in ACTUATED_JOINTS]
+        self.n_links = p.getNumJoints(self.robot, physicsClientId=c)
+        self.link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
+        self.link_index["pelvis"] = -1
+        self.link_index["torso"] = self.link_index["torsoPitchLink"]  # upper body, merged
+        self.foot_ids = [self.link_index[f] for f in FEET]
+        self.torso_id = self.link_index["torso"]
+        self._all_links = list(range(self.n_links))
+        self._sole = SOLE_OFFSET.tolist()
+        self._track_ground = False
+        self.body_contact_z = 0.01  # m: a non-foot link whose AABB reaches below this touches the ground  # integrate the ground force per substep (tests of the impulse)
+        self.lower = np.array([p.getJointInfo(self.robot, j, physicsClientId=c)[8] for j in self.joint_ids])
+        self.upper = np.array([p.getJointInfo(self.robot, j, physicsClientId=c)[9] for j in self.joint_ids])
+        p.setJointMotorControlArray(self.robot, self.joint_ids, p.VELOCITY_CONTROL,
+                                    forces=[0.0] * 11, physicsClientId=c)
+        for link in [-1] + list(range(self.n_links)):
+            p.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
+                             physicsClientId=c)
+        for link in self.foot_ids:
+            p.changeDynamics(self.robot, link, lateralFriction=self.config.friction, physicsClientId=c)
+        # Only the soles collide with the ground (the upper body alone is 49 convex meshes and
+        # halves the physics rate); ground contact of any other link is detected from its AABB.
+        self.body_links = [-1] + [i for i in range(self.n_links) if i not in self.foot_ids]
+        for link in self.body_links:
+            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 0, physicsClientId=c)
+        p.changeDynamics(self.plane, -1, lateralFriction=self.config.friction, physicsClientId=c)
+        dyn = p.getDynamicsInfo(self.robot, -1, physicsClientId=c)
+        self.base_inertial_pos, self.base_inertial_orn = dyn[3], dyn[4]
+        self._inv_inertial_pos, self._inv_inertial_orn = p.invertTransform(dyn[3], dyn[4])
+        self.masses = np.array([dyn[0]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[0]
+                                           for i in range(self.n_links)])
+        self.mass = float(self.masses.sum())
+        self._mass_fraction = self.masses / self.mass
+        self._inv_weight = 1.0 / (self.mass * GRAVITY)
+        self._raw = np.zeros(OBS_DIM)
+        self.inertia_diag = np.array([dyn[2]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[2]
+                                                 for i in range(self.n_links)])
+        # Stand the nominal pose with the soles on the ground.
+        self._set_pose(self.q_nominal, [0, 0, 1.2])
+        soles = self._sole_positions()
+        z0 = 1.2 - float(soles[:, 2].min())
+        self.base_start = [0.0, 0.0, z0]
+        self._set_pose(self.q_nominal, [0.0, 0.0, z0 + self.config.drop_height_m])
+        self._initial_state = p.saveState(physicsClientId=c)
+        self._sense()
+        self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
+
+    def _set_pose(self, q: np.ndarray, base_pos) -> None:
+        c = self.client
+        # base_pos is the pelvis *URDF* frame; PyBullet's base is the pelvis inertial frame.
+        pos, orn = p.multiplyTransforms(base_pos, [0, 0, 0, 1], self.base_inertial_pos,
+                                        self.base_inertial_orn)
+        p.resetBasePositionAndOrientation(self.robot, pos, orn, physicsClientId=c)
+        p.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        for j, qi in zip(self.joint_ids, q):
+            p.resetJointState(self.robot, j, float(qi), 0.0, physicsClientId=c)
+
+    # ------------------------------------------------------------------ state
+    def _sense(self) -> np.ndarray:
+        """Read the state (500 Hz path) and return the raw 47-vector; keeps the readings in ``self._s``."""
+        c, rob = self.client, self.robot
+        js = p.getJointStates(rob, self.joint_ids, physicsClientId=c)
+        self._qqd = qqd = np.array([s[:2] for s in js])
+        bpos, born = p.getBasePositionAndOrientation(rob, physicsClientId=c)
+        bvel, bomg = p.getBaseVelocity(rob, physicsClientId=c)
+        ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, physicsClientId=c)
+        pv = np.array([bpos + bvel] + [s[0] + s[6] for s in ls])  # (12, 6): CoM position, velocity
+        com_pv = self._mass_fraction @ pv
+        ppos, porn = p.multiplyTransforms(bpos, born, self._inv_inertial_pos, self._inv_inertial_orn)
+        roll, pitch, yaw = p.getEulerFromQuaternion(porn)
+        fl, fr = ls[self.foot_ids[0]], ls[self.foot_ids[1]]
+        sole_l = p.multiplyTransforms(fl[4], fl[5], self._sole, _QI)[0]
+        sole_r = p.multiplyTransforms(fr[4], fr[5], self._sole, _QI)[0]
+        torso = ls[self.torso_id][4]
+        fn = [0.0, 0.0]
+        contacts = p.getContactPoints(rob, self.plane, physicsClientId=c)
+        left = self.foot_ids[0]
+        for cp in contacts:
+            fn[cp[3] != left] += cp[9]
+        # positions relative to the pelvis, then velocities, all rotated into the local frame
+        vecs = np.array([com_pv[:3], torso, sole_l, sole_r, ppos, bvel, bomg, com_pv[3:]])
+        vecs[:4] -= vecs[4]
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        loc = np.empty_like(vecs)
+        loc[:, 0] = cy * vecs[:, 0] + sy * vecs[:, 1]
+        loc[:, 1] = -sy * vecs[:, 0] + cy * vecs[:, 1]
+        loc[:, 2] = vecs[:, 2]
+        self._s = dict(qqd=qqd, com_pv=com_pv, pv=pv, ls=ls, base_orn=born, ppos=ppos, bomg=bomg, bvel=bvel,
+                       rpy=(roll, pitch, yaw), sole_l=sole_l, sole_r=sole_r, torso=torso, fn=fn,
+                       contacts=contacts)
+        raw = self._raw
+        raw[:22] = qqd.T.reshape(-1)
+        raw[22:25] = loc[5]
+        raw[25:28] = loc[6]
+        raw[28] = roll
+        raw[29] = pitch
+        raw[30:33] = loc[7]
+        raw[33:36] = loc[0]
+        raw[36] = fn[0] * self._inv_weight
+        raw[37] = fn[1] * self._inv_weight
+        raw[38:41] = loc[1]
+        raw[41:44] = loc[2]
+        raw[44:47] = loc[3]
+        return raw
+
+    def _sole_positions(self) -> np.ndarray:
+        ls = p.getLinkStates(self.robot, self.foot_ids, physicsClientId=self.client)
+        return np.array([p.multiplyTransforms(s[4], s[5], self._sole, _QI)[0] for s in ls])
+
+    def _measure(self) -> dict[str, Any]:
+        """Policy-rate ground truth (world frame) on top of the last :meth:`_sense` readings."""
+        s = self._s
+        m = dict(q=s["qqd"][:, 0].copy(), qd=s["qqd"][:, 1].copy(), com=s["com_pv"][:3].copy(),
+                 com_vel=s["com_pv"][3:].copy(), link_pos=s["pv"][:, :3], link_vel=s["pv"][:, 3:], ls=s["ls"],
+                 base_orn=s["base_orn"], pelvis_pos=np.asarray(s["ppos"]), pelvis_vel=np.asarray(s["bvel"]),
+                 pelvis_omega=np.asarray(s["bomg"]), roll=s["rpy"][0], pitch=s["rpy"][1], yaw=s["rpy"][2],
+                 soles=np.array([s["sole_l"], s["sole_r"]]), torso_pos=np.asarray(s["torso"]),
+                 normal_force=np.array(s["fn"]), contacts=s["contacts"])
+        ls = m["ls"]
+        sole_vel = []
+        for fid, sole in zip(self.foot_ids, m["soles"]):
+            s = ls[fid]
+            sole_vel.append(np.asarray(s[6]) + np.cross(s[7], sole - np.asarray(s[0])))
+        t_roll, t_pitch, _ = p.getEulerFromQuaternion(ls[self.torso_id][5])
+        f_world = np.zeros(3)
+        cop_num = np.zeros(3)
+        for cp in m["contacts"]:
+            f_world += cp[9] * np.asarray(cp[7]) + cp[10] * np.asarray(cp[11]) + cp[12] * np.asarray(cp[13])
+            if cp[3] in self.foot_ids:
+                cop_num += cp[9] * np.asarray(cp[6])
+        fsum = m["normal_force"].sum()
+        body_contact = any(p.getAABB(self.robot, link, physicsClientId=self.client)[0][2] < self.body_contact_z
+                           for link in self.body_links)
+        m.update(body_contact=body_contact, sole_vel=np.array(sole_vel), torso_rp=(t_roll, t_pitch), ground_force=f_world,
+                 cop=cop_num / fsum if fsum > 1e-6 else np.full(3, np.nan))
+        return m
+
+    def _filtered(self, raw: np.ndarray) -> np.ndarray:
+        if self.config.obs_noise_std > 0:
+            raw = raw + self.np_random.normal(0.0, self.config.obs_noise_std, raw.shape)
+        return self.filter(raw) if self.filter is not None else raw.copy()
+
+    def angular_momentum(self, m: dict[str, Any]) -> np.ndarray:
+        """Centroidal angular momentum (kg m^2/s): sum m_i (r_i - c) x (v_i - v_c) + R_i I_i R_i^T w_i."""
+        r = m["link_pos"] - m["com"]
+        v = m["link_vel"] - m["com_vel"]
+        L = (self.masses[:, None] * np.cross(r, v)).sum(axis=0)
+        orns = [m["base_orn"]] + [s[1] for s in m["ls"]]
+        omegas = [m["pelvis_omega"]] + [np.asarray(s[7]) for s in m["ls"]]
+        for orn, w, inertia in zip(orns, omegas, self.inertia_diag):
+            Rl = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+            L += Rl @ (np.asarray(inertia) * (Rl.T @ w))
+        return L
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        p.restoreState(self._initial_state, physicsClientId=self.client)
+        self.t = 0.0
+        self.q_target = self.q_nominal.copy()
+        pushes = options.get("pushes", self.config.pushes)
+        if isinstance(pushes, RandomPushSchedule):
+            self._pushes = pushes.sample(self.np_random)
+        else:
+            self._pushes = list(pushes or [])
+        for push in self._pushes:
+            if not isinstance(push, Push):
+                raise ValueError(f"pushes must be Push objects, got {push!r}")
+        raw = self._sense().copy()
+        m = self._measure()
+        if self.filter is not None:
+            self.filter.reset(raw)
+        self._obs = raw
+        self._last = m
+        return raw.astype(np.float32), self._info(m, np.zeros(3), 0.0)
+
+    def step(self, action):
+        a = np.asarray(action, dtype=float).reshape(-1)
+        if a.shape != (11,):
+            raise ValueError(f"action must have 11 entries, got shape {np.shape(action)}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("action contains NaN or inf")
+        a = np.clip(a, -1.0, 1.0)
+        self.q_target = np.clip(self.q_nominal + self.action_scale * a, self.lower, self.upper)
+        c = self.client
+        energy = 0.0
+        ground_impulse = np.zeros(3)
+        for k in range(self.substeps):
+            q, qd = self._qqd[:, 0], self._qqd[:, 1]
+            tau = self.kp * (self.q_target - q) - self.kd * qd
+            np.minimum(tau, self.tau_max, out=tau)
+            np.maximum(tau, -self.tau_max, out=tau)
+            p.setJointMotorControlArray(self.robot, self.joint_ids, p.TORQUE_CONTROL, forces=tau,
+                                        physicsClientId=c)
+            energy += float(np.abs(tau * qd).sum())
+            for push in self._pushes:
+                if push.active(self.t):
+                    self._push_link(push)
+            p.stepSimulation(physicsClientId=c)
+            self.t += self.dt
+            if (k + 1) % self.sense_every == 0:
+                self._obs = self._filtered(self._sense())
+            else:
+                js = p.getJointStates(self.robot, self.joint_ids, physicsClientId=c)
+                self._qqd = np.array([s[:2] for s in js])
+            if self._track_ground:
+                ground_impulse += self._measure()["ground_force"] * self.dt
+        energy *= self.dt
+        obs = self._obs
+        m = self._measure()
+        com_acc = (m["com_vel"] - self._last["com_vel"]) / (self.substeps * self.dt)
+        self._last = m
+        power = energy / (self.substeps * self.dt)
+        reward, terms = self._reward(m, power)
+        blown = not np.all(np.isfinite(obs)) or np.abs(m["com_vel"]).max() > 50.0
+        fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
+        terminated = bool(blown or fell)
+        truncated = bool(self.t >= self.config.episode_s - 1e-9) and not terminated
+        info = self._info(m, com_acc, power)
+        info.update(reward_terms=terms, ground_impulse=ground_impulse, fell=bool(fell), blown_up=bool(blown))
+        if blown:
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+            reward = -1.0
+        return obs.astype(np.float32), float(reward), terminated, truncated, info
+
+    def _push_link(self, push: Push) -> None:
+        """Apply the push at the CoM of a child link (world frame)."""
+        idx = self.link_index[push.link]
+        if idx == -1:
+            com = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)[0]
+        else:
+            com = p.getLinkState(self.robot, idx, physicsClientId=self.client)[0]
+        p.applyExternalForce(self.robot, idx, push.force.tolist(), com, p.WORLD_FRAME,
+                             physicsClientId=self.client)
+
+    def _reward(self, m: dict[str, Any], power: float) -> tuple[float, dict[str, float]]:
+        rc = self.config.reward
+        mid = m["soles"].mean(axis=0)
+        e_pos2 = float(((m["com"][:2] - mid[:2]) ** 2).sum() + (m["com"][2] - self.nominal_com_height) ** 2)
+        fn = m["normal_force"]
+        terms = {
+            "pose": rc.w_pose * math.exp(-rc.alpha_pose * (m["torso_rp"][0] ** 2 + m["torso_rp"][1] ** 2)),
+            "com_pos": rc.w_com_pos * math.exp(-rc.alpha_com_pos * e_pos2),
+            "com_vel": rc.w_com_vel * math.exp(-rc.alpha_com_vel * float((m["com_vel"] ** 2).sum())),
+            "grf": rc.w_grf * math.exp(-rc.alpha_grf * float((fn[0] - fn[1]) / (self.mass * GRAVITY)) ** 2),
+            "feet": rc.w_feet * math.exp(-rc.alpha_feet * float((m["sole_vel"] ** 2).sum())),
+            "contact": -rc.c_foot * float((fn < 1.0).sum()) - rc.c_body * float(m["body_contact"]),
+            "power": -rc.k_power * power,
+        }
+        return float(sum(terms.values())), terms
+
+    def _info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
+        return dict(
+            t=self.t, com=m["com"].copy(), com_vel=m["com_vel"].copy(), com_acc=np.asarray(com_acc),
+            cop=m["cop"], left_foot=m["soles"][0], right_foot=m["soles"][1],
+            left_foot_vel=m["sole_vel"][0], right_foot_vel=m["sole_vel"][1],
+            angular_momentum=self.angular_momentum(m) if self.config.ground_truth else np.zeros(3), contact=(m["normal_force"] > 1.0),
+            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], power=power,
+            q=m["q"], q_target=self.q_target.copy(), push_active=any(pu.active(self.t) for pu in self._pushes),
+        )
+
+    def set_max_impulse(self, impulse_ns: float) -> None:
+        """Curriculum hook: set the upper end of the random push schedule (N s)."""
+        if not (math.isfinite(impulse_ns) and impulse_ns >= 0):
+            raise ValueError(f"impulse_ns must be >= 0, got {impulse_ns!r}")
+        if isinstance(self.config.pushes, RandomPushSchedule):
+            self.config.pushes.max_impulse_ns = float(impulse_ns)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return render_rgb(self.client, target=self._last["com"])
+
+    def close(self):
+        if getattr(self, "client", None) is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None
+
+
+def render_rgb(client: int, target, width: int = 320, height: int = 320, yaw: float = 50.0) -> np.ndarray:
+    """An RGB image (H x W x 3, uint8) from PyBullet's offline TinyRenderer."""
+    view = p.computeViewMatrixFromYawPitchRoll(list(target), 3.0, yaw, -15, 0, 2, physicsClientId=client)
+    proj = p.computeProjectionMatrixFOV(50, width / height, 0.1, 20, physicsClientId=client)
+    img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=client)
+    return np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
+
+
+def make_env(**kwargs: Any) -> ValkyriePushEnv:
+    """Entry point of ``vpush/ValkyriePush-v0``."""
+    return ValkyriePushEnv(**kwargs)
+
+
+__all__ = ["ValkyriePushEnv", "EnvConfig", "RewardConfig", "OBS_LAYOUT", "OBS_DIM", "obs_slices",
+           "make_env", "render_rgb", "PUSH_LINKS"]

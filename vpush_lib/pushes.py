@@ -1,0 +1,97 @@
+"""Impulse pushes: an impulse ``impulse_ns`` (N s) = force (N) x duration (s) on one link.
+
+Directions are the direction of the *force* in the horizontal plane, in degrees from the world
++x axis (the robot faces +x at reset): 0 pushes the robot forward, 180 backward, 90 to its left.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Named force directions (deg) used by the evaluation.
+DIRECTIONS: dict[str, float] = {"forward": 0.0, "left": 90.0, "backward": 180.0, "right": 270.0}
+
+#: Links a push may hit (names of the locked model; the upper body is merged into ``torso``).
+PUSH_LINKS: tuple[str, ...] = (
+    "pelvis", "torso",
+    "leftHipPitchLink", "rightHipPitchLink",   # thighs
+    "leftKneePitchLink", "rightKneePitchLink",  # shins
+)
+
+
+@dataclass(frozen=True)
+class Push:
+    """One impulse push.
+
+    Attributes:
+        impulse_ns: impulse magnitude J (N s), >= 0.
+        direction_deg: horizontal force direction (deg, 0 = +x, 90 = +y).
+        link: name of the link that is pushed (one of :data:`PUSH_LINKS`).
+        time_s: start of the push after reset (s), >= 0.
+        duration_s: how long the constant force F = J / duration acts (s), > 0.
+    """
+
+    impulse_ns: float
+    direction_deg: float = 0.0
+    link: str = "pelvis"
+    time_s: float = 0.5
+    duration_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.impulse_ns) and 0.0 <= self.impulse_ns <= 5000.0):
+            raise ValueError(f"impulse_ns must be a finite number in [0, 5000] N s, got {self.impulse_ns!r}")
+        if not math.isfinite(self.direction_deg):
+            raise ValueError(f"direction_deg must be finite, got {self.direction_deg!r}")
+        if self.link not in PUSH_LINKS:
+            raise ValueError(f"link must be one of {PUSH_LINKS}, got {self.link!r}")
+        if not (math.isfinite(self.time_s) and self.time_s >= 0.0):
+            raise ValueError(f"time_s must be >= 0 s, got {self.time_s!r}")
+        if not (math.isfinite(self.duration_s) and 0.0 < self.duration_s <= 1.0):
+            raise ValueError(f"duration_s must be in (0, 1] s, got {self.duration_s!r}")
+
+    @property
+    def force(self) -> np.ndarray:
+        """World-frame force vector (N) while the push acts."""
+        a = math.radians(self.direction_deg)
+        f = self.impulse_ns / self.duration_s
+        return np.array([f * math.cos(a), f * math.sin(a), 0.0])
+
+    def active(self, t: float) -> bool:
+        """Whether the push acts at time ``t`` (s), on the half-open interval [t0, t0 + duration)."""
+        return self.time_s <= t + 1e-9 < self.time_s + self.duration_s
+
+
+@dataclass
+class RandomPushSchedule:
+    """Training pushes: one push per episode with probability ``p_push``.
+
+    Attributes:
+        max_impulse_ns: upper end of the uniform impulse draw (the curriculum raises it).
+        p_push: probability that an episode has a push at all (the rest teach a quiet stance).
+        time_range_s: uniform range of the push start time.
+        link_weights: probability of each link being hit.
+    """
+
+    max_impulse_ns: float = 50.0
+    min_impulse_ns: float = 0.0
+    p_push: float = 0.85
+    time_range_s: tuple[float, float] = (0.4, 1.2)
+    duration_s: float = 0.1
+    link_weights: dict[str, float] | None = None
+
+    def sample(self, rng: np.random.Generator) -> list[Push]:
+        """Draw the pushes of one episode."""
+        if rng.random() >= self.p_push:
+            return []
+        weights = self.link_weights or {"pelvis": 0.6, "torso": 0.25, "leftKneePitchLink": 0.075,
+                                        "rightKneePitchLink": 0.075}
+        links = list(weights)
+        p = np.array([weights[k] for k in links], dtype=float)
+        link = links[int(rng.choice(len(links), p=p / p.sum()))]
+        lo = min(self.min_impulse_ns, self.max_impulse_ns)
+        return [Push(impulse_ns=float(rng.uniform(lo, self.max_impulse_ns)),
+                     direction_deg=float(rng.uniform(0.0, 360.0)), link=link,
+                     time_s=float(rng.uniform(*self.time_range_s)), duration_s=self.duration_s)]

@@ -1,0 +1,253 @@
+"""TRPO push-recovery training (paper Sec. II-A, eqs. 1-3), a thin layer over ``sb3_contrib.TRPO``.
+
+Read top to bottom: the environment the policy trains in, the network, the curriculum, the
+checkpoints, then :func:`train`.
+
+* Actor and critic: MLPs 100-50-25 with ReLU (the authors' lab), i.e. the 175 actor neurons of
+  the t-SNE of Fig. 7; a Gaussian policy head on top.
+* TRPO (eq. 3): KL trust region ``target_kl``; critic regression (eq. 2); GAE(gamma, lambda).
+* Observations and rewards normalised by ``VecNormalize``; its statistics are saved with the model.
+* Push curriculum: the largest random impulse grows by ``level_step_ns`` whenever the last
+  ``window`` pushed episodes survived at a rate >= ``promote_rate``.
+* Resumable: each checkpoint holds the model (with optimiser state), the normaliser, the
+  curriculum state, the CSV log and a provenance JSON.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from collections import deque
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .env import EnvConfig, ValkyriePushEnv
+from .provenance import atomic_path, provenance, write_json
+from .pushes import RandomPushSchedule
+
+MODEL_FILE = "model.zip"
+NORM_FILE = "vecnormalize.pkl"
+STATE_FILE = "train_state.json"
+LOG_FILE = "training_log.csv"
+PROV_FILE = "provenance.json"
+
+
+@dataclass
+class TrainConfig:
+    """Parameters of one training run (SI units; impulses in N s)."""
+
+    timesteps: int = 1_500_000
+    seed: int = 0
+    n_envs: int = 1
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    target_kl: float = 0.01
+    n_steps: int = 2048
+    batch_size: int = 256
+    critic_lr: float = 1e-3
+    net_arch: tuple[int, ...] = (100, 50, 25)
+    log_std_init: float = -1.6
+    start_impulse_ns: float = 20.0
+    level_step_ns: float = 10.0
+    max_impulse_ns: float = 250.0
+    window: int = 16
+    promote_rate: float = 0.75
+    checkpoint_every: int = 50_000
+    max_hours: float | None = None
+    env: dict[str, Any] = field(default_factory=lambda: {"sense_hz": 100.0, "episode_s": 5.0,
+                                                         "ground_truth": False})
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first bad parameter and its range."""
+        checks = [
+            ("timesteps", self.timesteps >= 1, ">= 1"),
+            ("n_envs", 1 <= self.n_envs <= 64, "[1, 64]"),
+            ("gamma", 0.0 < self.gamma <= 1.0, "(0, 1]"),
+            ("gae_lambda", 0.0 <= self.gae_lambda <= 1.0, "[0, 1]"),
+            ("target_kl", self.target_kl > 0, "> 0"),
+            ("n_steps", self.n_steps >= 2, ">= 2"),
+            ("batch_size", 1 <= self.batch_size <= self.n_steps * self.n_envs, "[1, n_steps * n_envs]"),
+            ("start_impulse_ns", 0 <= self.start_impulse_ns <= self.max_impulse_ns, "[0, max_impulse_ns]"),
+            ("promote_rate", 0 < self.promote_rate <= 1, "(0, 1]"),
+            ("checkpoint_every", self.checkpoint_every >= 1, ">= 1"),
+        ]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ValueError(f"TrainConfig.{name}={getattr(self, name)!r} out of range: allowed {allowed}")
+
+
+def env_config_for_training(cfg: TrainConfig) -> EnvConfig:
+    """The environment the policy trains in: random pushes on the curriculum's current level."""
+    return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns), **cfg.env)
+
+
+def make_vec_env(cfg: TrainConfig, level_ns: float):
+    """``n_envs`` environments, one per process when ``n_envs > 1`` (``SubprocVecEnv``)."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    def factory(rank: int):
+        def _make():
+            env_cfg = env_config_for_training(cfg)
+            env_cfg.pushes.max_impulse_ns = level_ns
+            env = Monitor(ValkyriePushEnv(env_cfg), info_keywords=("fell",))
+            env.reset(seed=cfg.seed + rank)
+            return env
+        return _make
+
+    fns = [factory(i) for i in range(cfg.n_envs)]
+    return SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
+
+
+def _callback_class():
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm.auto import tqdm
+
+    class CurriculumCheckpoint(BaseCallback):
+        """Curriculum, CSV log, tqdm bar and periodic checkpoints."""
+
+        def __init__(self, cfg: TrainConfig, out: Path, state: dict[str, Any], t_start: float):
+            super().__init__()
+            self.cfg, self.out, self.state, self.t_start = cfg, out, state, t_start
+            self.outcomes: deque[bool] = deque(maxlen=cfg.window)
+            self.returns: deque[float] = deque(maxlen=20)
+            self.lengths: deque[int] = deque(maxlen=20)
+            self.next_ckpt = state["timesteps"] + cfg.checkpoint_every
+            self.bar = None
+
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=self.cfg.timesteps, initial=self.state["timesteps"], unit="step",
+                            desc="TRPO", mininterval=5.0)
+
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                ep = info.get("episode")
+                if ep is None:
+                    continue
+                self.returns.append(float(ep["r"]))
+                self.lengths.append(int(ep["l"]))
+                self.state["episodes"] += 1
+                self.outcomes.append(not info.get("fell", False))
+                if len(self.outcomes) == self.cfg.window and np.mean(self.outcomes) >= self.cfg.promote_rate:
+                    level = min(self.state["level_ns"] + self.cfg.level_step_ns, self.cfg.max_impulse_ns)
+                    if level > self.state["level_ns"]:
+                        self.state["level_ns"] = level
+                        self.training_env.env_method("set_max_impulse", level)
+                    self.outcomes.clear()
+            self.state["timesteps"] = int(self.num_timesteps)
+            self.bar.update(self.num_timesteps - self.bar.n)
+            if self.num_timesteps >= self.next_ckpt:
+                self.next_ckpt += self.cfg.checkpoint_every
+                self.save()
+            if self.cfg.max_hours is not None and self.wall() > self.cfg.max_hours * 3600:
+                return False
+            return True
+
+        def wall(self) -> float:
+            return self.state["wall_s_before"] + time.time() - self.t_start
+
+        def log_row(self) -> None:
+            path = self.out / LOG_FILE
+            new = not path.exists()
+            with open(path, "a", newline="") as fh:
+                w = csv.writer(fh)
+                if new:
+                    w.writerow(["timesteps", "mean_return", "mean_episode_length", "level_ns", "episodes",
+                                "survival_rate", "wall_s"])
+                w.writerow([self.num_timesteps, f"{np.mean(self.returns) if self.returns else float('nan'):.4f}",
+                            f"{np.mean(self.lengths) if self.lengths else float('nan'):.1f}",
+                            self.state["level_ns"], self.state["episodes"],
+                            f"{np.mean(self.outcomes) if self.outcomes else float('nan'):.3f}",
+                            f"{self.wall():.1f}"])
+
+        def _on_rollout_end(self) -> None:
+            self.log_row()
+            if self.bar is not None:
+                self.bar.set_postfix(level=self.state["level_ns"],
+                                     ret=f"{np.mean(self.returns) if self.returns else 0:.1f}")
+
+        def save(self) -> None:
+            save_checkpoint(self.model, self.out, self.cfg, dict(self.state, wall_s=self.wall()))
+
+        def _on_training_end(self) -> None:
+            self.save()
+            if self.bar is not None:
+                self.bar.close()
+
+    return CurriculumCheckpoint
+
+
+def save_checkpoint(model, out: Path, cfg: TrainConfig, state: dict[str, Any]) -> None:
+    """Atomically write model (with optimiser), normaliser, curriculum state and provenance."""
+    tmp = out / f".{MODEL_FILE}.{os.getpid()}.zip"  # SB3 wants a .zip name
+    try:
+        model.save(tmp)
+        os.replace(tmp, out / MODEL_FILE)
+    finally:
+        tmp.unlink(missing_ok=True)
+    with atomic_path(out / NORM_FILE) as tmp:
+        model.get_vec_normalize_env().save(str(tmp))
+    write_json(out / STATE_FILE, state)
+    write_json(out / PROV_FILE, provenance(asdict(cfg), seed=cfg.seed, total_timesteps=state["timesteps"],
+                                           wall_time_s=state.get("wall_s"), curriculum_level_ns=state["level_ns"],
+                                           env_config=cfg.env))
+
+
+def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
+    """Train (or resume) TRPO in ``out``; returns the model. Checkpoints land in ``out``."""
+    import torch
+    from sb3_contrib import TRPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    cfg.validate()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    if resume and (out / MODEL_FILE).exists():
+        state = json.loads((out / STATE_FILE).read_text())
+        venv = make_vec_env(cfg, state["level_ns"])
+        venv = VecNormalize.load(str(out / NORM_FILE), venv)
+        model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu")
+        state["wall_s_before"] = state.get("wall_s", 0.0)
+    else:
+        if resume:
+            raise FileNotFoundError(f"--resume: no checkpoint {out / MODEL_FILE}")
+        (out / LOG_FILE).unlink(missing_ok=True)
+        state = {"timesteps": 0, "level_ns": cfg.start_impulse_ns, "episodes": 0, "wall_s_before": 0.0}
+        venv = VecNormalize(make_vec_env(cfg, cfg.start_impulse_ns), norm_obs=True, norm_reward=True,
+                            gamma=cfg.gamma)
+        model = TRPO(
+            "MlpPolicy", venv, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, target_kl=cfg.target_kl,
+            n_steps=cfg.n_steps, batch_size=cfg.batch_size, learning_rate=cfg.critic_lr, seed=cfg.seed,
+            policy_kwargs=dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),
+                               activation_fn=torch.nn.ReLU, log_std_init=cfg.log_std_init),
+            device="cpu", verbose=0,
+        )
+    callback = _callback_class()(cfg, out, state, time.time())
+    remaining = max(cfg.timesteps - state["timesteps"], 0)
+    if remaining > 0:
+        model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=False)
+    model.get_env().close()
+    return model
+
+
+def load_policy(folder: str | os.PathLike):
+    """``(model, obs_rms, env_config_kwargs)`` of a saved policy, for deterministic evaluation."""
+    import pickle
+
+    from sb3_contrib import TRPO
+
+    folder = Path(folder)
+    if not (folder / MODEL_FILE).is_file():
+        raise FileNotFoundError(f"no policy model at {folder / MODEL_FILE}")
+    model = TRPO.load(folder / MODEL_FILE, device="cpu")
+    with open(folder / NORM_FILE, "rb") as fh:
+        norm = pickle.load(fh)
+    prov = json.loads((folder / PROV_FILE).read_text()) if (folder / PROV_FILE).exists() else {}
+    env_kwargs = prov.get("env_config", {})
+    return model, norm, env_kwargs
