@@ -114,12 +114,16 @@ class EnvConfig:
         :class:`RandomPushSchedule`; ``None`` means no push. drop_height_m: start this far above
         the ground (the 0.55 m drop landing of Sec. II-C). friction: lateral friction of feet and ground.
         fall_height_m: terminate when the pelvis is lower than this.
+        kd_ankle_stance: ankle pitch and roll damping (N m s/rad) while that sole carries more than
+        ``stance_force_n`` (N), updated at ``sense_hz``; otherwise ``kd`` applies.
         ground_truth: compute the centroidal angular momentum for ``info`` (training can skip it).
     """
 
     sim_hz: float = 500.0
     policy_hz: float = 25.0
     sense_hz: float = 500.0
+    kd_ankle_stance: tuple[float, float] = (150.0, 60.0)
+    stance_force_n: float = 50.0
     ground_truth: bool = True
     kp: np.ndarray = field(default_factory=_default_kp)
     kd: np.ndarray = field(default_factory=_default_kd)
@@ -222,6 +226,11 @@ class ValkyriePushEnv(gym.Env):
         self.q_nominal = nominal_joint_vector()
         self.kp = np.asarray(cfg.kp, dtype=float)
         self.kd = np.asarray(cfg.kd, dtype=float)
+        # Ankle damping while a sole carries load (the swing values in ``kd`` would leave the
+        # whole-body sway undamped; stance values this high are unstable for a foot in the air).
+        self._kd_stance = self.kd.copy()
+        self._kd_stance[[4, 5, 9, 10]] = list(cfg.kd_ankle_stance) * 2
+        self._kd_now = self.kd.copy()
         self.action_scale = np.broadcast_to(np.asarray(cfg.action_scale, dtype=float), (11,)).copy()
         _, _, _, self.tau_max = actuated_limits()
 
@@ -242,8 +251,8 @@ class ValkyriePushEnv(gym.Env):
         p.setTimeStep(self.dt, physicsClientId=c)
         self.plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c),
                                        physicsClientId=c)
-        flags = p.URDF_USE_INERTIA_FROM_FILE | p.URDF_MERGE_FIXED_LINKS
-        with _quiet_stdout():  # URDF_MERGE_FIXED_LINKS prints every merge from C
+        flags = p.URDF_USE_INERTIA_FROM_FILE  # the locked file is merged already (robot.merge_fixed_links)
+        with _quiet_stdout():
             self.robot = p.loadURDF(str(self.model.urdf_path), [0, 0, 1.2], flags=flags, physicsClientId=c)
         names = {}
         for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
@@ -254,7 +263,7 @@ class ValkyriePushEnv(gym.Env):
         self.n_links = p.getNumJoints(self.robot, physicsClientId=c)
         self.link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
         self.link_index["pelvis"] = -1
-        self.link_index["torso"] = self.link_index["torsoPitchLink"]  # upper body, merged
+        self.link_index["torso"] = self.link_index["torsoPitchLink"]  # the upper body, merged
         self.foot_ids = [self.link_index[f] for f in FEET]
         self.torso_id = self.link_index["torso"]
         self._all_links = list(range(self.n_links))
@@ -298,9 +307,12 @@ class ValkyriePushEnv(gym.Env):
         self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
 
     def _set_pose(self, q: np.ndarray, base_pos) -> None:
+        """Pelvis URDF frame at ``base_pos``, pitched so that both soles are flat (sagittal chain
+        ``pelvis pitch + hip + knee + ankle = 0``); PyBullet's base is the pelvis inertial frame."""
         c = self.client
-        # base_pos is the pelvis *URDF* frame; PyBullet's base is the pelvis inertial frame.
-        pos, orn = p.multiplyTransforms(base_pos, [0, 0, 0, 1], self.base_inertial_pos,
+        pitch = -float(q[2] + q[3] + q[4])
+        base_orn = p.getQuaternionFromEuler([0.0, pitch, 0.0])
+        pos, orn = p.multiplyTransforms(base_pos, base_orn, self.base_inertial_pos,
                                         self.base_inertial_orn)
         p.resetBasePositionAndOrientation(self.robot, pos, orn, physicsClientId=c)
         p.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=c)
@@ -329,6 +341,10 @@ class ValkyriePushEnv(gym.Env):
         left = self.foot_ids[0]
         for cp in contacts:
             fn[cp[3] != left] += cp[9]
+        kd = self._kd_now
+        for side, (ia, ib) in enumerate(((4, 5), (9, 10))):
+            src = self._kd_stance if fn[side] > self.config.stance_force_n else self.kd
+            kd[ia], kd[ib] = src[ia], src[ib]
         # positions relative to the pelvis, then velocities, all rotated into the local frame
         vecs = np.array([com_pv[:3], torso, sole_l, sole_r, ppos, bvel, bomg, com_pv[3:]])
         vecs[:4] -= vecs[4]
@@ -440,7 +456,7 @@ class ValkyriePushEnv(gym.Env):
         ground_impulse = np.zeros(3)
         for k in range(self.substeps):
             q, qd = self._qqd[:, 0], self._qqd[:, 1]
-            tau = self.kp * (self.q_target - q) - self.kd * qd
+            tau = self.kp * (self.q_target - q) - self._kd_now * qd
             np.minimum(tau, self.tau_max, out=tau)
             np.maximum(tau, -self.tau_max, out=tau)
             p.setJointMotorControlArray(self.robot, self.joint_ids, p.TORQUE_CONTROL, forces=tau,

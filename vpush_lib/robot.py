@@ -7,8 +7,9 @@ other joint becomes ``fixed`` with its lock angle baked into the joint origin,
 
     T_origin' = T_origin * Rot(axis, q_lock),
 
-so that PyBullet (with ``URDF_MERGE_FIXED_LINKS``) and pinocchio load *the same file* and agree in
-mass, centre of mass and foot frames by construction.
+and every link on a fixed joint is merged into its parent body (:func:`merge_fixed_links`), so that
+PyBullet and pinocchio load *the same 12-link file* and agree in mass, centre of mass and foot
+frames by construction.
 
 Resolution order of the description (:func:`find_valkyrie_dir`): explicit path, the environment
 variable ``VPUSH_VALKYRIE_DIR``, the ``robot_descriptions`` package (``valkyrie_description``).
@@ -36,12 +37,13 @@ ACTUATED_JOINTS: tuple[str, ...] = (
     "rightHipRoll", "rightHipPitch", "rightKneePitch", "rightAnklePitch", "rightAnkleRoll",
 )
 
-#: Nominal stance (rad): soles flat (ankle = -(hip + knee)), arms down as in the staged README.
+#: Nominal stance (rad). The env pitches the pelvis by -(hip + knee + ankle) = +0.03 rad so the soles are
+#: flat and the CoM sits 1.6 cm behind mid-sole (drift < 4 mm over 10 s under PD); arms down.
 NOMINAL_POSE: dict[str, float] = {
     "torsoPitch": 0.0,
     "leftHipPitch": -0.2, "rightHipPitch": -0.2,
     "leftKneePitch": 0.4, "rightKneePitch": 0.4,
-    "leftAnklePitch": -0.2, "rightAnklePitch": -0.2,
+    "leftAnklePitch": -0.23, "rightAnklePitch": -0.23,
     "leftHipRoll": 0.0, "rightHipRoll": 0.0,
     "leftAnkleRoll": 0.0, "rightAnkleRoll": 0.0,
     # locked joints
@@ -201,7 +203,103 @@ def build_locked_urdf(
     for joint in root.findall("joint"):  # drop non-standard tags pinocchio may warn about
         for el in joint.findall("controller_gains"):
             joint.remove(el)
+    merge_fixed_links(root)
     return ET.tostring(root, encoding="unicode")
+
+
+def _inertial(link: ET.Element) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(mass, com, inertia about the com)`` of a link in its own frame."""
+    el = link.find("inertial")
+    T = _origin_matrix(el.find("origin"))
+    mass = float(el.find("mass").get("value"))
+    i = el.find("inertia")
+    g = {k: float(i.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    inertia = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]],
+                        [g["ixz"], g["iyz"], g["izz"]]])
+    R = T[:3, :3]
+    return mass, T[:3, 3], R @ inertia @ R.T
+
+
+def merge_fixed_links(root: ET.Element) -> None:
+    """Merge every link hanging on a ``fixed`` joint into its parent body, in place.
+
+    Masses add, the CoM is the mass-weighted mean and inertias move with the parallel-axis theorem,
+    ``I = sum_i R_i I_i R_i^T + m_i (|d_i|^2 E - d_i d_i^T)``; visual and collision elements keep
+    their pose. PyBullet's own ``URDF_MERGE_FIXED_LINKS`` is not used: with pybullet 3.2.7 it drops
+    the inertial offsets of merged links (the merged upper body's CoM lands 10 cm too low), while
+    pinocchio gets them right; merging here gives both engines one correct file.
+    """
+    links = {link.get("name"): link for link in root.findall("link")}
+    joints = root.findall("joint")
+    parent_of = {j.find("child").get("link"): j for j in joints}
+    # body each link belongs to, and the link's pose in that body's frame
+    body: dict[str, tuple[str, np.ndarray]] = {}
+
+    def resolve(name: str) -> tuple[str, np.ndarray]:
+        if name in body:
+            return body[name]
+        j = parent_of.get(name)
+        if j is None or j.get("type") != "fixed":
+            body[name] = (name, np.eye(4))
+        else:
+            b, T = resolve(j.find("parent").get("link"))
+            body[name] = (b, T @ _origin_matrix(j.find("origin")))
+        return body[name]
+
+    for name in links:
+        resolve(name)
+    groups: dict[str, list[str]] = {}
+    for name, (b, _) in body.items():
+        groups.setdefault(b, []).append(name)
+    for b, members in groups.items():
+        keep = links[b]
+        parts = []
+        for name in members:
+            _, T = body[name]
+            link = links[name]
+            if link.find("inertial") is not None:
+                m, c, inertia = _inertial(link)
+                R = T[:3, :3]
+                parts.append((m, T[:3, :3] @ c + T[:3, 3], R @ inertia @ R.T))
+            if name == b:
+                continue
+            for tag in ("visual", "collision"):
+                for el in link.findall(tag):
+                    origin = el.find("origin")
+                    Te = T @ _origin_matrix(origin)
+                    if origin is None:
+                        origin = ET.SubElement(el, "origin")
+                    rpy = Rotation.from_matrix(Te[:3, :3]).as_euler("xyz")
+                    origin.set("xyz", " ".join(f"{v:.9g}" for v in Te[:3, 3]))
+                    origin.set("rpy", " ".join(f"{v:.9g}" for v in rpy))
+                    keep.append(el)
+        if parts:
+            mass = sum(m for m, _, _ in parts)
+            com = sum(m * c for m, c, _ in parts) / mass
+            inertia = np.zeros((3, 3))
+            for m, c, I in parts:
+                d = c - com
+                inertia += I + m * (d @ d * np.eye(3) - np.outer(d, d))
+            for el in keep.findall("inertial"):
+                keep.remove(el)
+            el = ET.SubElement(keep, "inertial")
+            ET.SubElement(el, "origin", xyz=" ".join(f"{v:.9g}" for v in com), rpy="0 0 0")
+            ET.SubElement(el, "mass", value=f"{mass:.9g}")
+            ET.SubElement(el, "inertia", ixx=f"{inertia[0, 0]:.9g}", ixy=f"{inertia[0, 1]:.9g}",
+                          ixz=f"{inertia[0, 2]:.9g}", iyy=f"{inertia[1, 1]:.9g}", iyz=f"{inertia[1, 2]:.9g}",
+                          izz=f"{inertia[2, 2]:.9g}")
+    for j in joints:
+        if j.get("type") == "fixed":
+            root.remove(j)
+            continue
+        parent = j.find("parent").get("link")
+        b, T = body[parent]
+        if b != parent:
+            j.find("parent").set("link", b)
+            _write_origin(j, T @ _origin_matrix(j.find("origin")))
+    for name, (b, _) in body.items():
+        if b != name:
+            root.remove(links[name])
 
 
 def default_cache_dir() -> Path:

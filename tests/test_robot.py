@@ -1,0 +1,112 @@
+"""The locked Valkyrie model: resolution, 11 joints, PyBullet and pinocchio agree."""
+
+import sys
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from vpush_lib import robot
+from vpush_lib.limits import actuated_limits, joint_type, table1
+
+
+def test_find_explicit_and_env(valkyrie_dir, monkeypatch):
+    assert robot.find_valkyrie_dir(valkyrie_dir).name == "valkyrie_sim.urdf"
+    monkeypatch.setenv(robot.ENV_VAR, str(valkyrie_dir))
+    assert robot.find_valkyrie_dir().is_file()
+
+
+def test_missing_model_names_both_ways(monkeypatch, tmp_path):
+    monkeypatch.delenv(robot.ENV_VAR, raising=False)
+    monkeypatch.setitem(sys.modules, "robot_descriptions.valkyrie_description", None)
+    with pytest.raises(robot.ValkyrieNotFoundError) as err:
+        robot.find_valkyrie_dir()
+    assert robot.ENV_VAR in str(err.value) and "robot_descriptions" in str(err.value)
+    with pytest.raises(robot.ValkyrieNotFoundError, match="path argument"):
+        robot.find_valkyrie_dir(tmp_path)
+
+
+def test_upstream_layout_with_xacro_call(valkyrie_dir, tmp_path):
+    """A pristine upstream tree (val_description/model/robots, package:// URIs, xacro call) loads too."""
+    src = (valkyrie_dir / "valkyrie_sim.urdf").read_text()
+    src = src.replace('filename="meshes/', 'filename="package://val_description/model/meshes/')
+    src = src.replace("<robot name=\"valkyrie\" xmlns:xacro=\"http://ros.org/wiki/xacro\">",
+                      "<robot name=\"valkyrie\" xmlns:xacro=\"http://ros.org/wiki/xacro\">\n"
+                      "<xacro:v1_pelvis_sensors_usb parent=\"pelvis\"/>")
+    model_dir = tmp_path / "val_description" / "model"
+    (model_dir / "robots").mkdir(parents=True)
+    (model_dir / "meshes").symlink_to(valkyrie_dir / "meshes")
+    (model_dir / "robots" / "valkyrie_sim.urdf").write_text(src)
+    m = robot.locked_model(tmp_path, cache_dir=tmp_path / "cache")
+    text = m.urdf_path.read_text()
+    assert "package://" not in text and "xacro:" not in text
+    assert str((model_dir / "meshes").resolve()) in text
+
+
+@pytest.fixture(scope="module")
+def locked(valkyrie_dir, tmp_path_factory):
+    return robot.locked_model(valkyrie_dir, cache_dir=tmp_path_factory.mktemp("cache"))
+
+
+def test_exactly_eleven_moving_joints(locked):
+    c = p.connect(p.DIRECT)
+    try:
+        body = p.loadURDF(str(locked.urdf_path), flags=p.URDF_USE_INERTIA_FROM_FILE | p.URDF_MERGE_FIXED_LINKS,
+                          physicsClientId=c)
+        moving = [p.getJointInfo(body, j, physicsClientId=c)[1].decode()
+                  for j in range(p.getNumJoints(body, physicsClientId=c))
+                  if p.getJointInfo(body, j, physicsClientId=c)[2] != p.JOINT_FIXED]
+        assert sorted(moving) == sorted(robot.ACTUATED_JOINTS)
+        mass = sum(p.getDynamicsInfo(body, i, physicsClientId=c)[0] for i in range(-1, p.getNumJoints(body, physicsClientId=c)))
+        assert mass == pytest.approx(135.9, abs=0.01)
+    finally:
+        p.disconnect(c)
+
+
+def test_cache_is_reused(locked, valkyrie_dir):
+    again = robot.locked_model(valkyrie_dir, cache_dir=locked.urdf_path.parent)
+    assert again.urdf_path == locked.urdf_path
+
+
+def test_pinocchio_matches_pybullet(locked, env_factory):
+    import pinocchio as pin
+
+    model, data = robot.load_pinocchio(locked)
+    assert model.nq == 7 + 11 and model.nv == 6 + 11
+    assert sum(i.mass for i in model.inertias) == pytest.approx(135.9, abs=0.01)
+    env = env_factory()
+    _, info = env.reset(seed=0)
+    q = pin.neutral(model)
+    pelvis = info["pelvis"]
+    q[:3] = pelvis
+    for name, qi in zip(robot.ACTUATED_JOINTS, env.q_nominal):
+        q[model.idx_qs[model.getJointId(name)]] = qi
+    pin.centerOfMass(model, data, q)
+    np.testing.assert_allclose(data.com[0], info["com"], atol=2e-3)
+    pin.framesForwardKinematics(model, data, q)
+    for foot, key in (("leftFoot", "left_foot"), ("rightFoot", "right_foot")):
+        M = data.oMf[model.getFrameId(foot)]
+        sole = M.translation + M.rotation @ robot.SOLE_OFFSET
+        np.testing.assert_allclose(sole, info[key], atol=2e-3)
+
+
+def test_table1_matches_urdf(locked):
+    t = table1()
+    assert len(t) == 13 and t["KneePitch"].torque == 350
+    src = locked.source_urdf.read_text()
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(robot._read_urdf_text(locked.source_urdf))
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        limit = joint.find("limit")
+        jt = joint_type(name)
+        if jt not in t or limit is None or name.startswith("right") and jt == "HipRoll":
+            continue
+        row = t[jt]
+        assert float(limit.get("effort")) == pytest.approx(row.torque), name
+        assert float(limit.get("lower")) == pytest.approx(row.lower, abs=0.1), name
+        assert float(limit.get("upper")) == pytest.approx(row.upper, abs=0.1), name
+    assert src  # the source was read
+    lo, hi, vel, tau = actuated_limits()
+    assert lo.shape == (11,) and np.all(lo < hi) and np.all(tau > 0) and np.all(vel > 0)

@@ -1,0 +1,237 @@
+"""Fitting the MJMPC to recorded trials: ``t_f`` per trial, Fig. 9, and Table II (Sec. III-B).
+
+Per trial and axis, from the end of the push on:
+
+* ``x``: the horizontal CoM displacement along the push direction (m) - the sagittal axis for
+  front/back pushes; ``z``: the CoM height (m).
+* The MJMPC starts from the recorded state ``[x, xdot, xddot]`` at the end of the push and ends at
+  rest at ``x_f``: the recorded final position for ``x`` (where the policy brought the CoM to rest,
+  a step location for stepping trials), the pre-push height for ``z``.
+* ``t_f`` minimises the squared error between the MJMPC trajectory and the recording, over the grid
+  ``t_f = N dt`` (``dt`` = the 25 Hz sample period).
+
+Fig. 9: ``t_f`` against the peak CoM displacement, with a piecewise-linear and a quadratic model.
+Table II: k-fold cross-validation over trials; the model fitted on the training folds predicts
+``t_f`` for each held-out trial from its displacement, and R^2 (``sklearn.metrics.r2_score``)
+compares the MJMPC trajectory with the recording; mean and standard deviation per strategy and axis.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from sklearn.metrics import r2_score
+from sklearn.model_selection import KFold
+
+from . import mjmpc
+from .strategies import STRATEGIES, label_steps, label_trials
+
+AXES = ("x", "z")
+PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
+                  "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
+
+
+@dataclass
+class Segment:
+    """One trial's post-push signal on one axis: samples ``y`` (m) every ``dt`` (s), start state ``s0``
+    ``[y, ydot, yddot]`` and rest target ``y_f``."""
+
+    trial_id: int
+    axis: str
+    y: np.ndarray
+    dt: float
+    s0: np.ndarray
+    y_f: float
+
+    @property
+    def displacement(self) -> float:
+        """Peak displacement from the start (m), the abscissa of Fig. 9."""
+        return float(np.max(np.abs(self.y - self.y[0])))
+
+
+def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: float = 0.2) -> list[Segment]:
+    """Post-push segments of every surviving trial, both axes."""
+    out = []
+    for tid, g in df.groupby("trial_id", sort=True):
+        g = g.sort_values("t")
+        if not bool(g["survived"].iloc[0]) or len(g) < 10:
+            continue
+        t = g["t"].to_numpy()
+        dt = float(np.median(np.diff(t)))
+        t_end = float(g["push_time_s"].iloc[0]) + push_duration_s
+        pre = g[t <= float(g["push_time_s"].iloc[0]) + 1e-9]
+        post = g[t >= t_end - 1e-9]
+        if len(post) < 8 or len(pre) < 1:
+            continue
+        a = np.radians(float(g["direction_deg"].iloc[0]))
+        u = np.array([np.cos(a), np.sin(a)])
+        origin = pre[["com_x", "com_y"]].to_numpy()[-1]
+        x = (post[["com_x", "com_y"]].to_numpy() - origin) @ u
+        vx = post[["com_vx", "com_vy"]].to_numpy() @ u
+        ax = post[["com_ax", "com_ay"]].to_numpy() @ u
+        n_rest = max(1, int(round(rest_window_s / dt)))
+        out.append(Segment(int(tid), "x", x, dt, np.array([x[0], vx[0], ax[0]]), float(np.mean(x[-n_rest:]))))
+        z = post["com_z"].to_numpy(dtype=float)
+        out.append(Segment(int(tid), "z", z, dt, np.array([z[0], post["com_vz"].iloc[0], post["com_az"].iloc[0]]),
+                           float(pre["com_z"].to_numpy()[-1])))
+    return out
+
+
+def simulate(seg: Segment, t_f: float, bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> np.ndarray:
+    """MJMPC positions at the segment's sample times for final time ``t_f``."""
+    return mjmpc.trajectory(seg.s0, seg.y_f, t_f, seg.dt, len(seg.y), bounds)[:, 0]
+
+
+def fit_t_f(seg: Segment, t_range: tuple[float, float] = (0.12, 4.0),
+            bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> tuple[float, float]:
+    """Least-squares ``t_f`` on the grid ``N dt`` within ``t_range``; returns ``(t_f, R^2)``."""
+    n_lo = max(3, int(np.ceil(t_range[0] / seg.dt)))
+    n_hi = max(n_lo, int(np.floor(t_range[1] / seg.dt)))
+    best, best_sse = n_lo, np.inf
+    for n in range(n_lo, n_hi + 1):
+        try:
+            sse = float(np.sum((simulate(seg, n * seg.dt, bounds) - seg.y) ** 2))
+        except mjmpc.MJMPCInfeasible:
+            continue
+        if sse < best_sse:
+            best, best_sse = n, sse
+    t_f = best * seg.dt
+    return t_f, r2(seg.y, simulate(seg, t_f, bounds))
+
+
+def r2(y: np.ndarray, y_hat: np.ndarray) -> float:
+    """Coefficient of determination of ``y_hat`` for ``y`` (sklearn)."""
+    return float(r2_score(y, y_hat))
+
+
+# ---------------------------------------------------------------- Fig. 9 models
+@dataclass
+class TfModel:
+    """``t_f = f(d)`` for displacement ``d`` (m): ``kind`` 'quadratic' or 'piecewise' (hinge at ``knot``)."""
+
+    kind: str
+    coef: np.ndarray
+    knot: float = 0.0
+    t_range: tuple[float, float] = (0.12, 4.0)
+
+    def predict(self, d) -> np.ndarray:
+        d = np.asarray(d, dtype=float)
+        if self.kind == "quadratic":
+            t = np.polyval(self.coef, d)
+        else:
+            t = self.coef[0] + self.coef[1] * d + self.coef[2] * np.maximum(d - self.knot, 0.0)
+        return np.clip(t, *self.t_range)
+
+
+def fit_tf_model(d: np.ndarray, t_f: np.ndarray, kind: str = "piecewise") -> TfModel:
+    """Least-squares fit of Fig. 9's quadratic or piecewise-linear model of ``t_f`` over displacement."""
+    d = np.asarray(d, dtype=float)
+    t_f = np.asarray(t_f, dtype=float)
+    if len(d) < 3:
+        raise ValueError(f"need at least 3 trials to fit the t_f model, got {len(d)}")
+    if kind == "quadratic":
+        return TfModel("quadratic", np.polyfit(d, t_f, 2))
+    if kind != "piecewise":
+        raise ValueError(f"kind must be 'quadratic' or 'piecewise', got {kind!r}")
+    best = None
+    for knot in np.quantile(d, np.linspace(0.1, 0.9, 17)):
+        X = np.column_stack([np.ones_like(d), d, np.maximum(d - knot, 0.0)])
+        coef, *_ = np.linalg.lstsq(X, t_f, rcond=None)
+        sse = float(np.sum((X @ coef - t_f) ** 2))
+        if best is None or sse < best[0]:
+            best = (sse, coef, float(knot))
+    return TfModel("piecewise", best[1], best[2])
+
+
+# ---------------------------------------------------------------- Table II
+def per_trial_fits(df: pd.DataFrame, progress: bool = False) -> pd.DataFrame:
+    """One row per (trial, axis): fitted ``t_f``, in-sample R^2, displacement and trial strategy."""
+    from tqdm.auto import tqdm
+
+    if "strategy" not in df.columns:
+        df = df.assign(strategy=label_steps(df))
+    labels = label_trials(df)
+    rows = []
+    for seg in tqdm(segments(df), desc="fit t_f", disable=not progress):
+        t_f, score = fit_t_f(seg)
+        rows.append(dict(trial_id=seg.trial_id, axis=seg.axis, t_f=t_f, r2_fit=score,
+                         displacement=seg.displacement, strategy=labels.get(seg.trial_id, "ankle")))
+    return pd.DataFrame(rows)
+
+
+def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 5, seed: int = 0,
+                   kind: str = "piecewise") -> pd.DataFrame:
+    """k-fold CV over trials: one row per held-out (trial, axis) with predicted ``t_f`` and R^2."""
+    if k < 2:
+        raise ValueError(f"k must be >= 2 folds, got {k}")
+    fits = per_trial_fits(df) if fits is None else fits
+    segs = {(s.trial_id, s.axis): s for s in segments(df)}
+    trials = np.array(sorted(fits["trial_id"].unique()))
+    if len(trials) < k:
+        raise ValueError(f"k={k} folds need at least {k} surviving trials, got {len(trials)}")
+    rows = []
+    for fold, (tr, te) in enumerate(KFold(k, shuffle=True, random_state=seed).split(trials)):
+        train_ids, test_ids = set(trials[tr]), set(trials[te])
+        for axis in AXES:
+            f_ax = fits[fits["axis"] == axis]
+            train = f_ax[f_ax["trial_id"].isin(train_ids)]
+            model = fit_tf_model(train["displacement"].to_numpy(), train["t_f"].to_numpy(), kind)
+            for _, row in f_ax[f_ax["trial_id"].isin(test_ids)].iterrows():
+                seg = segs[(int(row["trial_id"]), axis)]
+                t_hat = float(model.predict(seg.displacement))
+                rows.append(dict(fold=fold, trial_id=int(row["trial_id"]), axis=axis, strategy=row["strategy"],
+                                 t_f_pred=t_hat, r2=r2(seg.y, simulate(seg, t_hat))))
+    return pd.DataFrame(rows)
+
+
+def table_ii(cv: pd.DataFrame) -> pd.DataFrame:
+    """Mean and std of R^2 per axis (rows) and strategy (columns), plus the total and trial counts."""
+    out = {}
+    for axis in AXES:
+        c = cv[cv["axis"] == axis]
+        row = {}
+        for s in STRATEGIES:
+            v = c.loc[c["strategy"] == s, "r2"]
+            row[(s, "mean")] = float(v.mean()) if len(v) else np.nan
+            row[(s, "std")] = float(v.std(ddof=0)) if len(v) else np.nan
+            row[(s, "n")] = int(len(v))
+        row[("total", "mean")] = float(c["r2"].mean())
+        row[("total", "std")] = float(c["r2"].std(ddof=0))
+        row[("total", "n")] = int(len(c))
+        out[axis.upper()] = row
+    return pd.DataFrame(out).T
+
+
+def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int = 0,
+                out_dir: str | os.PathLike | None = None, kind: str = "piecewise") -> dict[str, Any]:
+    """Fits, Fig. 9 models, CV and Table II for a trial file; optionally written to ``out_dir``."""
+    from .provenance import provenance, write_json
+    from .rollouts import read_trials
+
+    df = read_trials(trials) if not isinstance(trials, pd.DataFrame) else trials
+    fits = per_trial_fits(df)
+    if fits.empty:
+        raise ValueError("no surviving trial long enough to fit")
+    cv = cross_validate(df, fits, k=k, seed=seed, kind=kind)
+    table = table_ii(cv)
+    models = {axis: fit_tf_model(fits.loc[fits.axis == axis, "displacement"], fits.loc[fits.axis == axis, "t_f"], kind)
+              for axis in AXES}
+    result = {"fits": fits, "cv": cv, "table_df": table, "models": models,
+              "table": {ax: {s: table.loc[ax.upper(), (s, "mean")] for s in (*STRATEGIES, "total")} for ax in AXES}}
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        from .provenance import atomic_path
+
+        for name, frame in (("fits", fits), ("cv", cv)):
+            with atomic_path(out / f"{name}.parquet") as tmp:
+                frame.to_parquet(tmp)
+        write_json(out / "table_ii.json", provenance({"k": k, "kind": kind}, seed=seed, table=result["table"],
+                                                     models={a: {"kind": m.kind, "coef": m.coef, "knot": m.knot}
+                                                             for a, m in models.items()}))
+    return result

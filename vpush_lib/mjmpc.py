@@ -1,0 +1,319 @@
+"""Minimum-Jerk Model-Predictive Control of a point-mass CoM, eq. (5) of the paper.
+
+Per axis (sagittal ``x`` or vertical ``z``) the CoM is a triple integrator, ``d^3x/dt^3 = u``. With
+the jerk held constant over each step of length ``dt`` (zero-order hold), the state
+``s = [x, xdot, xddot]`` evolves as ``s_{k+1} = A s_k + B u_k`` with
+
+    A = [[1, dt, dt^2/2], [0, 1, dt], [0, 0, 1]],   B = [dt^3/6, dt^2/2, dt].
+
+Eq. (5), discretised over ``N = round(t_f / dt)`` steps:
+
+    min_u  1/2 sum_k u_k^2 dt
+    s.t.   s_0 = s_init,  s_N = s_f = [x_f, 0, 0],
+           [x_min, v_min, a_min] <= s_k <= [x_max, v_max, a_max],  |u_k| <= j_max.
+
+Two solvers return the same solution (tested to 1e-6):
+
+* :class:`CvxpyMJMPC`: the readable CVXPY formulation, compiled once with parameters;
+* :func:`solve` (the fast path): the condensed QP in ``u`` alone (``s = Phi s_0 + Gamma u``). The
+  minimum-norm solution of the terminal equality is tried first, a closed form; if it breaks a
+  bound, the dense active-set solver DAQP solves the QP, warm-started from the last active set.
+
+:func:`closed_loop` re-solves at every control step from the current state (MPC), with the plan's
+end time fixed (``horizon="shrinking"``, the default) or ``t_f`` ahead (``horizon="receding"``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+INF = 1e9
+
+
+class MJMPCInfeasible(ValueError):
+    """No trajectory satisfies the bounds; the message names the bound and the state."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Box bounds of eq. (5) on position (m), velocity (m/s), acceleration (m/s^2) and jerk (m/s^3)."""
+
+    x: tuple[float, float] = (-INF, INF)
+    v: tuple[float, float] = (-INF, INF)
+    a: tuple[float, float] = (-INF, INF)
+    j: tuple[float, float] = (-INF, INF)
+
+    def __post_init__(self) -> None:
+        for name in ("x", "v", "a", "j"):
+            lo, hi = getattr(self, name)
+            if not (lo <= hi) or math.isnan(lo) or math.isnan(hi):
+                raise ValueError(f"Bounds.{name}=({lo}, {hi}): lower bound must be <= upper bound")
+
+    def lower(self) -> np.ndarray:
+        return np.array([self.x[0], self.v[0], self.a[0]])
+
+    def upper(self) -> np.ndarray:
+        return np.array([self.x[1], self.v[1], self.a[1]])
+
+    @property
+    def active(self) -> bool:
+        """Whether any bound is finite."""
+        return any(abs(b) < INF for name in ("x", "v", "a", "j") for b in getattr(self, name))
+
+
+UNBOUNDED = Bounds()
+_STATE = ("position", "velocity", "acceleration")
+
+
+def dynamics(dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """ZOH triple integrator ``(A, B)`` for step ``dt`` (s)."""
+    A = np.array([[1.0, dt, dt * dt / 2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    B = np.array([dt ** 3 / 6, dt * dt / 2, dt])
+    return A, B
+
+
+@lru_cache(maxsize=256)
+def condensed(n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(Phi, Gamma)`` with the stacked states ``s_1..s_N = Phi s_0 + Gamma u`` (shapes 3N x 3, 3N x N)."""
+    A, B = dynamics(dt)
+    Phi = np.zeros((3 * n, 3))
+    Gamma = np.zeros((3 * n, n))
+    Ak = np.eye(3)
+    AkB = [B]
+    for k in range(n):
+        Ak = A @ Ak
+        Phi[3 * k:3 * k + 3] = Ak
+        if k > 0:
+            AkB.append(A @ AkB[-1])
+    for k in range(n):  # s_{k+1} = sum_{i<=k} A^{k-i} B u_i
+        for i in range(k + 1):
+            Gamma[3 * k:3 * k + 3, i] = AkB[k - i]
+    Phi.setflags(write=False)
+    Gamma.setflags(write=False)
+    return Phi, Gamma
+
+
+@lru_cache(maxsize=256)
+def _min_norm_gain(n: int, dt: float) -> np.ndarray:
+    """``K`` (N x 3) with ``u = K (s_f - Phi_N s0)``: the minimum-norm jerk meeting the terminal state."""
+    G = condensed(n, dt)[1][-3:]
+    K = G.T @ np.linalg.inv(G @ G.T) if n >= 3 else np.linalg.pinv(G)
+    K.setflags(write=False)
+    return K
+
+
+def horizon_steps(t_f: float, dt: float) -> int:
+    """``N = round(t_f / dt)``, validated (at least one step)."""
+    if not (math.isfinite(t_f) and t_f > 0):
+        raise ValueError(f"t_f must be a finite time > 0 s, got {t_f!r}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite time step > 0 s, got {dt!r}")
+    n = int(round(t_f / dt))
+    if n < 1:
+        raise ValueError(f"horizon t_f={t_f} s is shorter than one step dt={dt} s")
+    return n
+
+
+def _check_state(name: str, s: np.ndarray, bounds: Bounds) -> np.ndarray:
+    s = np.asarray(s, dtype=float).reshape(-1)
+    if s.shape != (3,):
+        raise ValueError(f"{name} must be [position, velocity, acceleration], got shape {s.shape}")
+    if not np.all(np.isfinite(s)):
+        raise ValueError(f"{name}={s.tolist()} is not finite")
+    if not bounds.active:
+        return s
+    lo, hi = bounds.lower(), bounds.upper()
+    for i in range(3):
+        if not (lo[i] - 1e-6 <= s[i] <= hi[i] + 1e-6):
+            raise MJMPCInfeasible(f"{name} {_STATE[i]}={s[i]:.6g} is outside its bound [{lo[i]:.6g}, {hi[i]:.6g}]")
+    return s
+
+
+@dataclass
+class Solution:
+    """An MJMPC plan: jerk ``u`` (N), states ``s`` (N+1 x 3) at times ``t`` (N+1), cost ``J``."""
+
+    u: np.ndarray
+    s: np.ndarray
+    t: np.ndarray
+    cost: float
+    active_set: np.ndarray | None = None
+
+
+class _Warm:
+    """Last active set per problem size, for DAQP warm starts."""
+
+    sense: dict[tuple[int, float], np.ndarray] = {}
+
+
+def solve(s0, x_f: float, t_f: float, dt: float, bounds: Bounds = UNBOUNDED, warm: bool = True,
+          s_f=None) -> Solution:
+    """Fast path of eq. (5): condensed QP in the jerk sequence.
+
+    Args:
+        s0: initial ``[x0, xdot0, xddot0]``. x_f: final position (final velocity and
+        acceleration are 0 unless ``s_f`` gives all three). t_f: final time (s). dt: step (s).
+    Raises:
+        ValueError: ``t_f <= 0``, horizon shorter than one step, non-finite state.
+        MJMPCInfeasible: a state outside its bound, or no trajectory within the bounds.
+    """
+    n = horizon_steps(t_f, dt)
+    s0 = _check_state("initial state s0", s0, bounds)
+    sf = _check_state("final state s_f", [x_f, 0.0, 0.0] if s_f is None else s_f, bounds)
+    Phi, Gamma = condensed(n, dt)
+    # terminal equality: Gamma_N u = s_f - Phi_N s0
+    # minimum-norm u, the unconstrained optimum (least squares when N < 3 cannot reach s_f exactly)
+    u = _min_norm_gain(n, dt) @ (sf - Phi[-3:] @ s0)
+    s = (Phi @ s0 + Gamma @ u).reshape(n, 3)
+    active = None
+    if bounds.active and not _within(s, u, bounds):
+        u, active = _solve_qp(n, dt, s0, sf, Phi, Gamma, bounds, warm)
+        s = (Phi @ s0 + Gamma @ u).reshape(n, 3)
+    states = np.vstack([s0, s])
+    return Solution(u=u, s=states, t=np.arange(n + 1) * dt, cost=0.5 * float(u @ u) * dt, active_set=active)
+
+
+def _within(s: np.ndarray, u: np.ndarray, b: Bounds, tol: float = 1e-9) -> bool:
+    return bool(np.all(s >= b.lower() - tol) and np.all(s <= b.upper() + tol)
+                and np.all(u >= b.j[0] - tol) and np.all(u <= b.j[1] + tol))
+
+
+def _solve_qp(n, dt, s0, sf, Phi, Gamma, b: Bounds, warm: bool):
+    import daqp
+
+    free = Phi[:-3] @ s0
+    lo = np.tile(b.lower(), n - 1) - free
+    hi = np.tile(b.upper(), n - 1) - free
+    d = sf - Phi[-3:] @ s0
+    A = np.vstack([Gamma[:-3], Gamma[-3:]])
+    bl = np.concatenate([np.full(n, b.j[0]), lo, d])
+    bu = np.concatenate([np.full(n, b.j[1]), hi, d])
+    bl = np.maximum(bl, -INF)
+    bu = np.minimum(bu, INF)
+    key = (n, dt)
+    sense = np.zeros(len(bl), dtype=np.int32)
+    sense[-3:] = 5
+    if warm and key in _Warm.sense and len(_Warm.sense[key]) == len(sense):
+        sense = _Warm.sense[key].copy()
+        sense[-3:] = 5
+    H = np.eye(n) * dt
+    x, _, flag, info = daqp.solve(H, np.zeros(n), A, bu, bl, sense)
+    if flag < 1:
+        raise MJMPCInfeasible(
+            f"no minimum-jerk trajectory reaches x_f={sf[0]:.4g} m in t_f={n * dt:.4g} s from "
+            f"state {np.round(s0, 4).tolist()} within the bounds {b} (DAQP exit flag {flag})")
+    lam = np.asarray(info["lam"])
+    new_sense = np.zeros(len(bl), dtype=np.int32)
+    new_sense[np.abs(lam) > 1e-12] = 1
+    _Warm.sense[key] = new_sense
+    return np.asarray(x), new_sense
+
+
+class CvxpyMJMPC:
+    """Eq. (5) in CVXPY, the readable reference; compiled once, ``s0`` and ``x_f`` are parameters."""
+
+    def __init__(self, t_f: float, dt: float, bounds: Bounds = UNBOUNDED):
+        import cvxpy as cp
+
+        n = horizon_steps(t_f, dt)
+        A, B = dynamics(dt)
+        self.n, self.dt, self.bounds = n, dt, bounds
+        self.s0 = cp.Parameter(3, name="s0")
+        self.sf = cp.Parameter(3, name="s_f")
+        self.u = cp.Variable(n, name="jerk")
+        self.s = cp.Variable((n + 1, 3), name="state")
+        cons = [self.s[0] == self.s0, self.s[n] == self.sf]
+        cons += [self.s[k + 1] == A @ self.s[k] + B * self.u[k] for k in range(n)]
+        lo, hi = bounds.lower(), bounds.upper()
+        for i in range(3):
+            if lo[i] > -INF:
+                cons.append(self.s[1:n, i] >= lo[i])
+            if hi[i] < INF:
+                cons.append(self.s[1:n, i] <= hi[i])
+        if bounds.j[0] > -INF:
+            cons.append(self.u >= bounds.j[0])
+        if bounds.j[1] < INF:
+            cons.append(self.u <= bounds.j[1])
+        self.problem = cp.Problem(cp.Minimize(0.5 * dt * cp.sum_squares(self.u)), cons)
+
+    def solve(self, s0, x_f: float, s_f=None) -> Solution:
+        """Solve for one initial state and target; raises :class:`MJMPCInfeasible` if infeasible."""
+        import cvxpy as cp
+
+        self.s0.value = _check_state("initial state s0", s0, self.bounds)
+        self.sf.value = _check_state("final state s_f", [x_f, 0.0, 0.0] if s_f is None else s_f, self.bounds)
+        self.problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+        if self.problem.status not in ("optimal", "optimal_inaccurate"):
+            raise MJMPCInfeasible(f"CVXPY status {self.problem.status} for s0={self.s0.value.tolist()}, "
+                                  f"x_f={x_f}, bounds {self.bounds}")
+        return Solution(u=np.asarray(self.u.value), s=np.asarray(self.s.value),
+                        t=np.arange(self.n + 1) * self.dt, cost=float(self.problem.value))
+
+
+def quintic(s0, s_f, t_f: float, t: np.ndarray) -> np.ndarray:
+    """Closed-form minimum-jerk trajectory (the quintic of Flash & Hogan 1985) through the boundary
+    states ``s0`` and ``s_f`` at ``t = 0`` and ``t = t_f``; returns position, velocity, acceleration (len(t) x 3)."""
+    x0, v0, a0 = s0
+    x1, v1, a1 = s_f
+    T = t_f
+    M = np.array([[T ** 3, T ** 4, T ** 5], [3 * T ** 2, 4 * T ** 3, 5 * T ** 4], [6 * T, 12 * T ** 2, 20 * T ** 3]])
+    rhs = np.array([x1 - (x0 + v0 * T + a0 * T ** 2 / 2), v1 - (v0 + a0 * T), a1 - a0])
+    c3, c4, c5 = np.linalg.solve(M, rhs)
+    t = np.asarray(t, dtype=float)
+    x = x0 + v0 * t + a0 / 2 * t ** 2 + c3 * t ** 3 + c4 * t ** 4 + c5 * t ** 5
+    v = v0 + a0 * t + 3 * c3 * t ** 2 + 4 * c4 * t ** 3 + 5 * c5 * t ** 4
+    a = a0 + 6 * c3 * t + 12 * c4 * t ** 2 + 20 * c5 * t ** 3
+    return np.stack([x, v, a], axis=1)
+
+
+def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: Bounds = UNBOUNDED,
+                horizon: str = "shrinking", control_dt: float | None = None) -> np.ndarray:
+    """Closed-loop MJMPC on the point mass: re-solve every ``control_dt`` from the current state and
+    apply the first jerk. Returns the states (M+1 x 3) at ``t = 0, dt, ..., duration``.
+
+    ``horizon="shrinking"``: the plan ends at ``t_f`` after the start, and the state is held at
+    ``x_f`` afterwards. ``horizon="receding"``: each plan ends ``t_f`` ahead of now.
+    """
+    if horizon not in ("shrinking", "receding"):
+        raise ValueError(f"horizon must be 'shrinking' or 'receding', got {horizon!r}")
+    control_dt = dt if control_dt is None else control_dt
+    m = int(round(duration / dt))
+    if m < 1:
+        raise ValueError(f"duration={duration} s is shorter than one step dt={dt} s")
+    n_tf = horizon_steps(t_f, dt)
+    A, B = dynamics(dt)
+    out = np.zeros((m + 1, 3))
+    s = _check_state("initial state s0", s0, bounds)
+    out[0] = s
+    every = max(1, int(round(control_dt / dt)))
+    u_plan: np.ndarray | None = None
+    j = 0
+    for k in range(m):
+        remaining = n_tf - k if horizon == "shrinking" else n_tf
+        if remaining <= 0:
+            u = 0.0
+            s = np.array([x_f, 0.0, 0.0]) if k == n_tf else s
+        else:
+            if (k % every == 0 and remaining >= 3) or u_plan is None or j >= len(u_plan):
+                u_plan = solve(s, x_f, remaining * dt, dt, bounds).u
+                j = 0
+            u = u_plan[j]
+            j += 1
+        s = A @ s + B * u
+        out[k + 1] = s
+    return out
+
+
+def trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int, bounds: Bounds = UNBOUNDED) -> np.ndarray:
+    """The MJMPC position/velocity/acceleration at ``n_samples`` times ``0, dt, ...``: the plan until
+    ``t_f``, then rest at ``x_f``. Without disturbances this equals :func:`closed_loop` with the
+    shrinking horizon (Bellman's principle), at the cost of one solve."""
+    sol = solve(s0, x_f, t_f, dt, bounds)
+    if n_samples <= len(sol.s):
+        return sol.s[:n_samples]
+    rest = np.tile([x_f, 0.0, 0.0], (n_samples - len(sol.s), 1))
+    return np.vstack([sol.s, rest])
