@@ -79,6 +79,7 @@ def test_pinocchio_matches_pybullet(locked, env_factory):
     q = pin.neutral(model)
     pelvis = info["pelvis"]
     q[:3] = pelvis
+    q[3:7] = info["pelvis_quat"]  # x, y, z, w in both libraries
     for name, qi in zip(robot.ACTUATED_JOINTS, env.q_nominal):
         q[model.idx_qs[model.getJointId(name)]] = qi
     pin.centerOfMass(model, data, q)
@@ -101,12 +102,15 @@ def test_table1_matches_urdf(locked):
         name = joint.get("name")
         limit = joint.find("limit")
         jt = joint_type(name)
-        if jt not in t or limit is None or name.startswith("right") and jt == "HipRoll":
+        if jt not in t or limit is None:
             continue
         row = t[jt]
+        lo, hi = float(limit.get("lower")), float(limit.get("upper"))
         assert float(limit.get("effort")) == pytest.approx(row.torque), name
-        assert float(limit.get("lower")) == pytest.approx(row.lower, abs=0.1), name
-        assert float(limit.get("upper")) == pytest.approx(row.upper, abs=0.1), name
+        # Table I gives one side (rounded to 0.1 rad); the other side's roll/yaw joints are mirrored
+        direct = abs(lo - row.lower) <= 0.1 and abs(hi - row.upper) <= 0.1
+        mirrored = abs(-hi - row.lower) <= 0.1 and abs(-lo - row.upper) <= 0.1
+        assert direct or mirrored, (name, lo, hi, row)
     assert src  # the source was read
     lo, hi, vel, tau = actuated_limits()
     assert lo.shape == (11,) and np.all(lo < hi) and np.all(tau > 0) and np.all(vel > 0)

@@ -34,6 +34,7 @@ from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model, nominal_joi
 
 GRAVITY = 9.81
 _QI = (0.0, 0.0, 0.0, 1.0)
+OBS_BOUND = 1000.0  # |observation| cap; reached only by a numerical blow-up
 
 #: The 47 observation entries (name, size), in order.
 OBS_LAYOUT: tuple[tuple[str, int], ...] = (
@@ -238,7 +239,7 @@ class ValkyriePushEnv(gym.Env):
         self.client = p.connect(p.DIRECT)
         self._build_world()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(11,), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)
         self.sense_every = int(round(cfg.sim_hz / cfg.sense_hz))
         self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
         self._pushes: list[Push] = []
@@ -303,8 +304,22 @@ class ValkyriePushEnv(gym.Env):
         self.base_start = [0.0, 0.0, z0]
         self._set_pose(self.q_nominal, [0.0, 0.0, z0 + self.config.drop_height_m])
         self._initial_state = p.saveState(physicsClientId=c)
-        self._sense()
+        # After restoreState, getContactPoints still lists the last step's contacts; a reset
+        # therefore reports the readings taken here, before any step (no contact force yet).
+        self._reset_raw = self._sense().copy()
+        self._reset_s = dict(self._s)
+        self._reset_kd = self._kd_now.copy()
         self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
+
+    def _clear_contacts(self) -> None:
+        """Drop Bullet's persistent contact manifolds (their warm-start impulses survive
+        ``restoreState`` and would make an episode depend on the one before it)."""
+        c = self.client
+        for link in self.foot_ids:
+            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 0, physicsClientId=c)
+        p.performCollisionDetection(physicsClientId=c)
+        for link in self.foot_ids:
+            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 1, physicsClientId=c)
 
     def _set_pose(self, q: np.ndarray, base_pos) -> None:
         """Pelvis URDF frame at ``base_pos``, pitched so that both soles are flat (sagittal chain
@@ -353,7 +368,7 @@ class ValkyriePushEnv(gym.Env):
         loc[:, 0] = cy * vecs[:, 0] + sy * vecs[:, 1]
         loc[:, 1] = -sy * vecs[:, 0] + cy * vecs[:, 1]
         loc[:, 2] = vecs[:, 2]
-        self._s = dict(qqd=qqd, com_pv=com_pv, pv=pv, ls=ls, base_orn=born, ppos=ppos, bomg=bomg, bvel=bvel,
+        self._s = dict(qqd=qqd, com_pv=com_pv, pv=pv, ls=ls, base_orn=born, ppos=ppos, porn=porn, bomg=bomg, bvel=bvel,
                        rpy=(roll, pitch, yaw), sole_l=sole_l, sole_r=sole_r, torso=torso, fn=fn,
                        contacts=contacts)
         raw = self._raw
@@ -424,6 +439,7 @@ class ValkyriePushEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = options or {}
+        self._clear_contacts()
         p.restoreState(self._initial_state, physicsClientId=self.client)
         self.t = 0.0
         self.q_target = self.q_nominal.copy()
@@ -435,7 +451,10 @@ class ValkyriePushEnv(gym.Env):
         for push in self._pushes:
             if not isinstance(push, Push):
                 raise ValueError(f"pushes must be Push objects, got {push!r}")
-        raw = self._sense().copy()
+        raw = self._reset_raw.copy()
+        self._s = dict(self._reset_s)
+        self._qqd = self._s["qqd"]
+        self._kd_now[:] = self._reset_kd
         m = self._measure()
         if self.filter is not None:
             self.filter.reset(raw)
@@ -490,7 +509,7 @@ class ValkyriePushEnv(gym.Env):
         if blown:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = -1.0
-        return obs.astype(np.float32), float(reward), terminated, truncated, info
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32), float(reward), terminated, truncated, info
 
     def _push_link(self, push: Push) -> None:
         """Apply the push at the CoM of a child link (world frame)."""
@@ -524,7 +543,8 @@ class ValkyriePushEnv(gym.Env):
             cop=m["cop"], left_foot=m["soles"][0], right_foot=m["soles"][1],
             left_foot_vel=m["sole_vel"][0], right_foot_vel=m["sole_vel"][1],
             angular_momentum=self.angular_momentum(m) if self.config.ground_truth else np.zeros(3), contact=(m["normal_force"] > 1.0),
-            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], power=power,
+            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], pelvis_quat=np.asarray(self._s["porn"]),
+            power=power,
             q=m["q"], q_target=self.q_target.copy(), push_active=any(pu.active(self.t) for pu in self._pushes),
         )
 

@@ -1,0 +1,164 @@
+"""The push-recovery environment: API, determinism, standing, pushes, bad input."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import vpush_lib
+from vpush_lib.env import OBS_DIM, OBS_LAYOUT, ButterworthFilter, EnvConfig, obs_slices
+from vpush_lib.pushes import Push, RandomPushSchedule
+
+
+def test_layout_is_47():
+    assert OBS_DIM == 47 and sum(n for _, n in OBS_LAYOUT) == 47
+    s = obs_slices()
+    assert s["joint_pos"] == slice(0, 11) and s["right_foot_pos"] == slice(44, 47)
+
+
+def test_registered_and_check_env(valkyrie_dir):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(vpush_lib.ENV_ID, sense_hz=100.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    relevant = [w for w in caught if "vpush" in str(w.filename) or "env_checker" in str(w.filename)]
+    assert not relevant, [str(w.message) for w in relevant]
+    env.close()
+
+
+def test_same_seed_same_observations(env_factory):
+    cfg = dict(pushes=RandomPushSchedule(max_impulse_ns=80.0, time_range_s=(0.2, 0.6)), obs_noise_std=0.01,
+               sense_hz=100.0, episode_s=10.0)
+    runs = []
+    for _ in range(2):
+        env = env_factory(**cfg)
+        obs, _ = env.reset(seed=123)
+        rng = np.random.default_rng(5)
+        seq = [obs]
+        for _ in range(200):
+            obs, _, term, trunc, _ = env.step(rng.uniform(-0.2, 0.2, 11))
+            seq.append(obs)
+            if term or trunc:
+                obs, _ = env.reset()
+        runs.append(np.array(seq))
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_zero_action_stands_still(env_factory):
+    env = env_factory()  # the paper's 500 Hz sensing
+    _, info = env.reset(seed=0)
+    p0 = info["pelvis"].copy()
+    for _ in range(125):  # 5 s
+        _, r, term, trunc, info = env.step(np.zeros(11))
+        assert not term
+    drift = np.linalg.norm(info["pelvis"][:2] - p0[:2])
+    assert drift < 0.01, drift
+    assert info["contact"].all() and r > 0.5
+
+
+def test_push_changes_momentum_by_the_impulse(env_factory):
+    impulse = 60.0
+    env = env_factory(pushes=[Push(impulse, 0.0, "pelvis", time_s=0.2, duration_s=0.02)], sense_hz=500.0)
+    env._track_ground = True  # integrate the ground force too
+    _, info = env.reset(seed=0)
+    p_before = None
+    ground = np.zeros(3)
+    for k in range(8):
+        _, _, _, _, info = env.step(np.zeros(11))
+        if k == 3:  # t = 0.16 s, before the push
+            p_before = env.mass * info["com_vel"][:2]
+        elif k > 3:
+            ground += info["ground_impulse"]
+        if k == 5:  # t = 0.24 s, after the push
+            dp = env.mass * info["com_vel"][:2] - p_before
+            break
+    # the push alone: the momentum change minus what the ground supplied meanwhile
+    assert np.linalg.norm(dp) == pytest.approx(impulse, rel=0.25)
+    assert np.linalg.norm(dp - ground[:2]) == pytest.approx(impulse, rel=0.10)
+    assert dp[0] > 0.8 * np.linalg.norm(dp)
+
+
+def test_large_push_falls_and_terminates(env_factory):
+    env = env_factory(pushes=[Push(400.0, 0.0, "pelvis", time_s=0.2)], sense_hz=100.0)
+    env.reset(seed=0)
+    for _ in range(100):
+        _, r, term, trunc, info = env.step(np.zeros(11))
+        if term:
+            break
+    assert term and info["fell"] and not trunc
+
+
+def test_truncation_at_episode_end(env_factory):
+    env = env_factory(episode_s=0.2, sense_hz=100.0)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(11))[3] for _ in range(5)]
+    assert flags == [False, False, False, False, True]
+
+
+def test_push_on_shin_and_drop_start(env_factory):
+    env = env_factory(drop_height_m=0.55, sense_hz=100.0)
+    _, info = env.reset(seed=0)
+    assert info["pelvis"][2] > 1.6 and not info["contact"].any()
+    shin = env_factory(pushes=[Push(108.0, 180.0, "leftKneePitchLink", 0.2)], sense_hz=100.0)
+    _, info0 = shin.reset(seed=0)
+    for _ in range(10):
+        _, _, _, _, info = shin.step(np.zeros(11))
+    assert info["left_foot"][0] < info0["left_foot"][0] - 0.01  # the shin was pulled back
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(impulse_ns=-1.0), "impulse_ns"),
+    (dict(impulse_ns=float("nan")), "impulse_ns"),
+    (dict(impulse_ns=10.0, link="nose"), "link"),
+    (dict(impulse_ns=10.0, duration_s=0.0), "duration_s"),
+])
+def test_bad_push_is_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Push(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(policy_hz=30.0), "policy_hz"), (dict(episode_s=-1.0), "episode_s"),
+    (dict(sense_hz=300.0), "sense_hz"), (dict(friction=0.0), "friction"),
+])
+def test_bad_config_is_named(valkyrie_dir, kwargs, match):
+    from vpush_lib.env import ValkyriePushEnv
+
+    with pytest.raises(ValueError, match=match):
+        ValkyriePushEnv(**kwargs)
+
+
+def test_bad_action(env_factory):
+    env = env_factory(sense_hz=100.0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="11"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.full(11, np.nan))
+
+
+def test_butterworth_is_a_10hz_lowpass():
+    f = ButterworthFilter(10.0, 500.0, 1)
+    f.reset(np.zeros(1))
+    t = np.arange(500) / 500.0
+    for hz, gain in ((1.0, 0.99), (10.0, 1 / np.sqrt(2)), (100.0, 0.1)):
+        f.reset(np.zeros(1))
+        y = np.array([f(np.array([np.sin(2 * np.pi * hz * ti)]))[0] for ti in t])
+        amp = np.abs(y[250:]).max()
+        assert amp == pytest.approx(gain, rel=0.15, abs=0.02), (hz, amp)
+
+
+def test_info_ground_truth(env_factory):
+    env = env_factory(sense_hz=100.0)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(11))
+    for key in ("com", "com_vel", "com_acc", "cop", "left_foot", "right_foot", "left_foot_vel",
+                "angular_momentum", "contact", "contact_force"):
+        assert key in info
+    # standing: CoP under the CoM, weight on the feet
+    np.testing.assert_allclose(info["cop"][:2], info["com"][:2], atol=0.02)
+    assert info["contact_force"].sum() == pytest.approx(env.mass * 9.81, rel=0.05)
+    assert EnvConfig().sense_hz == 500.0

@@ -1,0 +1,60 @@
+"""t_f fitting, Fig. 9 models and Table II on synthetic trials with known t_f."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from vpush_lib import fitting
+from vpush_lib.synthetic import synthetic_trials
+
+
+@pytest.fixture(scope="module")
+def synth():
+    return synthetic_trials(n_trials=24, seed=1)
+
+
+def test_fit_recovers_t_f_and_r2(synth):
+    df, truth = synth
+    fits = fitting.per_trial_fits(df)
+    merged = fits.merge(truth, on="trial_id")
+    x = merged[merged.axis == "x"]
+    np.testing.assert_allclose(x["t_f"], x["t_f_x"], atol=0.041)
+    z = merged[merged.axis == "z"]
+    np.testing.assert_allclose(z["t_f"], z["t_f_z"], atol=0.041)
+    assert (fits["r2_fit"] > 0.99).all()
+
+
+def test_cross_validated_table(synth):
+    df, _ = synth
+    res = fitting.fit_dataset(df, k=4, seed=0)
+    table = res["table_df"]
+    assert set(table.index) == {"X", "Z"}
+    assert res["table"]["x"]["total"] > 0.95
+    assert table.loc["X", ("total", "n")] == 24
+    # strategies present in the synthetic set: ankle (small) and step (large)
+    assert table.loc["X", ("step", "n")] > 0 and table.loc["X", ("ankle", "n")] > 0
+
+
+def test_tf_models_fit_fig9_shapes():
+    d = np.linspace(0, 0.4, 40)
+    t = np.where(d < 0.2, 0.6 + 2.0 * d, 1.0 + 0.5 * (d - 0.2))
+    pw = fitting.fit_tf_model(d, t, "piecewise")
+    np.testing.assert_allclose(pw.predict(d), t, atol=0.02)
+    quad = fitting.fit_tf_model(d, 1 + d ** 2, "quadratic")
+    np.testing.assert_allclose(quad.predict(d), 1 + d ** 2, atol=1e-9)
+    with pytest.raises(ValueError, match="kind"):
+        fitting.fit_tf_model(d, t, "cubic")
+
+
+def test_cv_rejects_bad_k(synth):
+    df, _ = synth
+    with pytest.raises(ValueError, match="k"):
+        fitting.cross_validate(df, k=1)
+
+
+def test_fit_dataset_writes_results(synth, tmp_path):
+    df, _ = synth
+    fitting.fit_dataset(df, k=3, out_dir=tmp_path)
+    for name in ("fits.parquet", "cv.parquet", "table_ii.json"):
+        assert (tmp_path / name).is_file()
+    assert len(pd.read_parquet(tmp_path / "fits.parquet")) == 48
