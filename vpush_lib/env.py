@@ -115,6 +115,8 @@ class EnvConfig:
         :class:`RandomPushSchedule`; ``None`` means no push. drop_height_m: start this far above
         the ground (the 0.55 m drop landing of Sec. II-C). friction: lateral friction of feet and ground.
         fall_height_m: terminate when the pelvis is lower than this.
+        target_ramp: the PD reference ramps from the previous target to the new one over this
+        fraction of the policy period (0: a step every 40 ms, which makes the feet bounce).
         kd_ankle_stance: ankle pitch and roll damping (N m s/rad) while that sole carries more than
         ``stance_force_n`` (N), updated at ``sense_hz``; otherwise ``kd`` applies.
         ground_truth: compute the centroidal angular momentum for ``info`` (training can skip it).
@@ -124,6 +126,7 @@ class EnvConfig:
     policy_hz: float = 25.0
     sense_hz: float = 500.0
     kd_ankle_stance: tuple[float, float] = (150.0, 60.0)
+    target_ramp: float = 1.0
     stance_force_n: float = 50.0
     ground_truth: bool = True
     kp: np.ndarray = field(default_factory=_default_kp)
@@ -241,6 +244,7 @@ class ValkyriePushEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(11,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)
         self.sense_every = int(round(cfg.sim_hz / cfg.sense_hz))
+        self.ramp_steps = int(round(cfg.target_ramp * self.substeps))
         self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
         self._pushes: list[Push] = []
         self.t = 0.0
@@ -469,13 +473,17 @@ class ValkyriePushEnv(gym.Env):
         if not np.all(np.isfinite(a)):
             raise ValueError("action contains NaN or inf")
         a = np.clip(a, -1.0, 1.0)
+        q_prev = self.q_target
         self.q_target = np.clip(self.q_nominal + self.action_scale * a, self.lower, self.upper)
         c = self.client
         energy = 0.0
         ground_impulse = np.zeros(3)
         for k in range(self.substeps):
             q, qd = self._qqd[:, 0], self._qqd[:, 1]
-            tau = self.kp * (self.q_target - q) - self._kd_now * qd
+            # the PD reference ramps linearly from the last target to the new one over the step
+            ramp = min(1.0, (k + 1) / self.ramp_steps) if self.ramp_steps else 1.0
+            ref = q_prev + ramp * (self.q_target - q_prev)
+            tau = self.kp * (ref - q) - self._kd_now * qd
             np.minimum(tau, self.tau_max, out=tau)
             np.maximum(tau, -self.tau_max, out=tau)
             p.setJointMotorControlArray(self.robot, self.joint_ids, p.TORQUE_CONTROL, forces=tau,

@@ -1,0 +1,57 @@
+"""TRPO wrapper: 175 actor neurons, checkpoints with provenance, resume continues the same run."""
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+from vpush_lib import policies
+from vpush_lib.trpo import TrainConfig, load_policy, train
+
+TINY = dict(n_steps=64, batch_size=64, checkpoint_every=64, env={"sense_hz": 100.0, "episode_s": 1.0,
+                                                                 "ground_truth": False})
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory, valkyrie_dir):
+    out = tmp_path_factory.mktemp("policy")
+    train(TrainConfig(timesteps=128, **TINY), out)
+    return out
+
+
+def test_network_has_175_actor_neurons(trained):
+    model, norm, env_kwargs = load_policy(trained)
+    pol = policies.load(trained)
+    assert pol.n_activations == 175
+    pol(np.zeros(47, dtype=np.float32))
+    assert pol.last_activations.shape == (175,)
+    assert env_kwargs["sense_hz"] == 100.0
+
+
+def test_checkpoint_files_and_provenance(trained):
+    for name in ("model.zip", "vecnormalize.pkl", "train_state.json", "training_log.csv", "provenance.json"):
+        assert (trained / name).is_file(), name
+    prov = json.loads((trained / "provenance.json").read_text())
+    assert prov["seed"] == 0 and prov["total_timesteps"] == 128 and prov["wall_time_s"] > 0
+    assert prov["machine"]["cores"] >= 1 and "torch" in prov["versions"]
+
+
+def test_resume_continues_steps_and_normaliser(trained):
+    with open(trained / "vecnormalize.pkl", "rb") as fh:
+        before = pickle.load(fh).obs_rms.count
+    train(TrainConfig(timesteps=256, **TINY), trained, resume=True)
+    state = json.loads((trained / "train_state.json").read_text())
+    with open(trained / "vecnormalize.pkl", "rb") as fh:
+        after = pickle.load(fh).obs_rms.count
+    assert state["timesteps"] == 256
+    assert after == pytest.approx(before + 128, abs=1)  # statistics carried over and updated
+    rows = (trained / "training_log.csv").read_text().strip().splitlines()
+    assert rows[0].startswith("timesteps") and int(rows[-1].split(",")[0]) == 256
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="gamma"):
+        TrainConfig(gamma=1.5).validate()
+    with pytest.raises(FileNotFoundError):
+        train(TrainConfig(timesteps=10, **TINY), "/nonexistent/x", resume=True)

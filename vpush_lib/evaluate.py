@@ -1,0 +1,120 @@
+"""Evaluation of a balance policy (paper Sec. II-C): max impulse withstood, shin push, drop, quiet stance.
+
+* Max impulse: bisection over the impulse (N s) of a pelvis push in each named direction; a probe
+  passes when the policy survives every one of ``seeds`` pushes (the push start shifts by 13 ms per
+  seed, so the pushes meet the robot in different phases).
+* The 108 N s shin push of Fig. 5 (force backwards on the left shin) and the 0.55 m drop landing:
+  survived or not, and the number of steps (touch-downs of a foot that moved more than 5 cm).
+* Quiet stance: 10 s without a push; travel of each foot and of the pelvis (m).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import policies
+from .env import ValkyriePushEnv
+from .provenance import provenance, write_json
+from .pushes import DIRECTIONS, Push
+
+
+def run_episode(policy: policies.Policy, env: ValkyriePushEnv, pushes: list[Push], duration_s: float,
+                seed: int = 0) -> dict[str, Any]:
+    """Run one episode; returns survival, steps taken, foot and pelvis travel, and the max foot speed."""
+    obs, info = env.reset(seed=seed, options={"pushes": pushes})
+    start = {k: info[k].copy() for k in ("left_foot", "right_foot", "pelvis")}
+    last = dict(start)
+    travel = {k: 0.0 for k in start}
+    contact_prev = info["contact"].copy()
+    lift_pos = [start["left_foot"].copy(), start["right_foot"].copy()]
+    steps = 0
+    fell = False
+    for _ in range(int(round(duration_s * env.config.policy_hz))):
+        obs, _, terminated, _, info = env.step(np.clip(np.nan_to_num(policy(obs)), -1, 1))
+        for k in travel:
+            travel[k] += float(np.linalg.norm(info[k][:2] - last[k][:2]))
+            last[k] = info[k].copy()
+        for i, foot in enumerate(("left_foot", "right_foot")):
+            if contact_prev[i] and not info["contact"][i]:
+                lift_pos[i] = info[foot].copy()
+            if not contact_prev[i] and info["contact"][i] and np.linalg.norm(info[foot][:2] - lift_pos[i][:2]) > 0.05:
+                steps += 1
+        contact_prev = info["contact"].copy()
+        if terminated:
+            fell = True
+            break
+    return {"survived": not fell, "steps": steps, "travel_m": travel, "t_end": float(info["t"])}
+
+
+def survives(policy, env, impulse_ns: float, direction_deg: float, seeds: int, link: str = "pelvis",
+             push_time_s: float = 0.5, after_s: float = 3.5) -> bool:
+    """Whether the policy survives the push for every seed."""
+    for s in range(seeds):
+        push = Push(impulse_ns, direction_deg, link, push_time_s + 0.013 * s)
+        if not run_episode(policy, env, [push], push.time_s + after_s, seed=s)["survived"]:
+            return False
+    return True
+
+
+def max_impulse(policy, env, direction_deg: float, seeds: int = 3, tol_ns: float = 5.0,
+                hi_ns: float = 400.0, link: str = "pelvis") -> float:
+    """Largest impulse (N s, to ``tol_ns``) survived in ``direction_deg``, by bisection on [0, hi_ns]."""
+    if tol_ns <= 0 or seeds < 1:
+        raise ValueError(f"tol_ns must be > 0 and seeds >= 1, got {tol_ns}, {seeds}")
+    lo, hi = 0.0, hi_ns
+    if survives(policy, env, hi, direction_deg, seeds, link):
+        return hi
+    while hi - lo > tol_ns:
+        mid = 0.5 * (lo + hi)
+        if survives(policy, env, mid, direction_deg, seeds, link):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: float = 5.0,
+             directions: dict[str, float] | None = None, progress: bool = True) -> dict[str, Any]:
+    """All evaluation numbers for one policy (``'pd'`` for the PD-hold baseline)."""
+    from tqdm.auto import tqdm
+
+    policy = policies.load(None if policy_spec is None else str(policy_spec))
+    kw = policies.eval_env_kwargs(policy)
+    env = ValkyriePushEnv(episode_s=30.0, **kw)
+    directions = directions or DIRECTIONS
+    out: dict[str, Any] = {"policy": policy.name, "policy_digest": policy.digest, "max_impulse_ns": {}}
+    try:
+        for name, deg in tqdm(directions.items(), desc="max impulse", disable=not progress):
+            out["max_impulse_ns"][name] = max_impulse(policy, env, deg, seeds, tol_ns)
+        out["shin_push_108ns"] = run_episode(policy, env, [Push(108.0, 180.0, "leftKneePitchLink", 0.5)], 5.0)
+        out["quiet_stance_10s"] = run_episode(policy, env, [], 10.0)
+        out["small_pushes"] = {f"{j}Ns_{int(d)}deg": run_episode(policy, env, [Push(float(j), d, "pelvis", 0.5)], 4.0)
+                               for j in (20, 40) for d in (0.0, 180.0)}
+        drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=0.55, **kw)
+        try:
+            out["drop_0p55m"] = run_episode(policy, drop_env, [], 4.0)
+        finally:
+            drop_env.close()
+    finally:
+        env.close()
+    return out
+
+
+def evaluate_policy_folder(policy: str | os.PathLike, out: str | os.PathLike | None = None, seeds: int = 3,
+                           tol_ns: float = 5.0, baseline: bool = True) -> dict[str, Any]:
+    """Evaluate a policy and (optionally) the PD baseline; writes ``evaluation.json`` with provenance."""
+    result = {"policy": evaluate(policy, seeds, tol_ns)}
+    if baseline:
+        result["pd_baseline"] = evaluate("pd", seeds, tol_ns)
+    result["max_impulse_ns"] = {k: {"policy": result["policy"]["max_impulse_ns"][k],
+                                    **({"pd_baseline": result["pd_baseline"]["max_impulse_ns"][k]} if baseline else {})}
+                                for k in result["policy"]["max_impulse_ns"]}
+    if out is None and Path(str(policy)).is_dir():
+        out = Path(policy) / "evaluation.json"
+    if out is not None:
+        write_json(out, provenance({"seeds": seeds, "tol_ns": tol_ns, "policy": str(policy)}, seed=0, **result))
+    return result
