@@ -96,8 +96,10 @@ def _default_kp() -> np.ndarray:
 
 
 def _default_kd() -> np.ndarray:
-    leg = [150.0, 150.0, 150.0, 8.0, 4.0]
-    return np.array([300.0] + leg + leg)
+    # Explicit damping at 500 Hz: higher values (e.g. 150 on hips and knees) make the stance
+    # bounce and rock under small target changes; these survive 0.05 rad target noise.
+    leg = [45.0, 45.0, 45.0, 3.0, 1.5]
+    return np.array([90.0] + leg + leg)
 
 
 @dataclass
@@ -125,7 +127,7 @@ class EnvConfig:
     sim_hz: float = 500.0
     policy_hz: float = 25.0
     sense_hz: float = 500.0
-    kd_ankle_stance: tuple[float, float] = (150.0, 60.0)
+    kd_ankle_stance: tuple[float, float] = (75.0, 30.0)
     target_ramp: float = 1.0
     stance_force_n: float = 50.0
     ground_truth: bool = True

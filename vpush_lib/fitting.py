@@ -235,3 +235,25 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
                                                      models={a: {"kind": m.kind, "coef": m.coef, "knot": m.knot}
                                                              for a, m in models.items()}))
     return result
+
+
+def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: str = "piecewise",
+               cache_dir: str | os.PathLike = "data/cache") -> dict[str, Any]:
+    """:func:`fit_dataset` on a trial file, cached by the file's hash and the parameters."""
+    import pickle
+
+    from .provenance import atomic_path, file_sha256, params_hash
+
+    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "v": 1})
+    path = Path(cache_dir) / f"fit_{key}.pkl"
+    if path.is_file():
+        with open(path, "rb") as fh:
+            return pickle.load(fh)
+    result = fit_dataset(trial_path, k=k, seed=seed, kind=kind)
+    result["models_quadratic"] = {axis: fit_tf_model(result["fits"].loc[result["fits"].axis == axis, "displacement"],
+                                                     result["fits"].loc[result["fits"].axis == axis, "t_f"],
+                                                     "quadratic") for axis in AXES}
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            pickle.dump(result, fh)
+    return result

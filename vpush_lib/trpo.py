@@ -51,7 +51,7 @@ class TrainConfig:
     batch_size: int = 256
     critic_lr: float = 1e-3
     net_arch: tuple[int, ...] = (100, 50, 25)
-    log_std_init: float = -2.3
+    log_std_init: float = -2.0
     start_impulse_ns: float = 20.0
     level_step_ns: float = 10.0
     max_impulse_ns: float = 250.0

@@ -1,0 +1,124 @@
+"""Build the book: papermill executes every notebook with its parameters, Jupyter Book renders them.
+
+    python book/build.py --settings full    # the paper's settings (make book)
+    python book/build.py --settings small   # small settings, same book (make book-small, CI)
+
+An executed chapter is reused when the notebook, its parameters and the library are unchanged
+(hash in ``book/chapters/.cache.json``), so a rebuild after a text change takes seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BOOK = ROOT / "book"
+CHAPTERS = BOOK / "chapters"
+NOTEBOOKS = ROOT / "notebooks"
+
+TRIALS_SMALL = dict(n_trials=24, out_dir="data/cache/trials_small")
+SETTINGS: dict[str, dict[str, dict]] = {
+    "full": {},  # every notebook's own defaults are the paper's settings
+    "small": {
+        "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small"),
+        "02_collect": TRIALS_SMALL,
+        "03_tsne": TRIALS_SMALL | dict(max_points=400, perplexity=15.0),
+        "04_mjmpc": TRIALS_SMALL,
+        "05_fit_tables": TRIALS_SMALL | dict(k=3),
+        "06_feasibility": TRIALS_SMALL,
+        "07_wbc": dict(evaluate=False, duration_s=2.0),
+        "08_human": dict(n_trials=20, k=3),
+        "09_discussion": {},
+    },
+}
+
+
+def _library_hash() -> str:
+    h = hashlib.sha256()
+    for f in sorted((ROOT / "vpush_lib").rglob("*")):
+        if f.is_file() and f.suffix in (".py", ".csv", ".json"):
+            h.update(f.read_bytes())
+    for f in sorted((ROOT / "data" / "policy").glob("*")):
+        if f.is_file() and f.suffix in (".zip", ".pkl", ".json"):
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = False) -> Path:
+    """Execute ``notebooks/<name>.ipynb`` into ``book/chapters/<name>.ipynb`` (unless cached)."""
+    import papermill as pm
+
+    src = NOTEBOOKS / f"{name}.ipynb"
+    out = CHAPTERS / f"{name}.ipynb"
+    key = hashlib.sha256(src.read_bytes() + json.dumps(params, sort_keys=True).encode() + lib_hash.encode()).hexdigest()
+    if not force and out.is_file() and cache.get(name) == key:
+        print(f"  {name}: unchanged, reused")
+        return out
+    t0 = time.time()
+    tmp = out.with_suffix(".tmp.ipynb")
+    pm.execute_notebook(str(src), str(tmp), parameters=params, cwd=str(ROOT), kernel_name="python3",
+                        progress_bar=False, log_output=False)
+    os.replace(tmp, out)
+    cache[name] = key
+    print(f"  {name}: executed in {time.time() - t0:.0f} s")
+    return out
+
+
+def render() -> Path:
+    """Jupyter Book 1 render of the executed chapters, warnings as errors."""
+    static = BOOK / "_static"
+    static.mkdir(exist_ok=True)
+    import plotly
+
+    shutil.copy(Path(plotly.__file__).parent / "package_data" / "plotly.min.js", static / "plotly.min.js")
+    jb = Path(sys.executable).with_name("jupyter-book")
+    cmd = [str(jb), "build", str(BOOK), "--warningiserror", "--keep-going", "--quiet"]
+    subprocess.run(cmd, check=True, cwd=ROOT)
+    index = BOOK / "_build" / "html" / "index.html"
+    check_offline(index.parent)
+    return index
+
+
+def check_offline(html_dir: Path) -> None:
+    """Fail if any page loads a script or stylesheet from the network."""
+    bad = re.compile(r"<(script|link)[^>]+(src|href)=\"(https?:)?//", re.I)
+    offenders = [str(p.relative_to(html_dir)) for p in html_dir.rglob("*.html") if bad.search(p.read_text(errors="ignore"))]
+    if offenders:
+        raise SystemExit(f"pages load remote scripts or styles: {offenders[:5]}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--settings", choices=sorted(SETTINGS), default="full")
+    ap.add_argument("--only", nargs="*", default=None, help="execute only these notebooks (names without .ipynb)")
+    ap.add_argument("--no-render", action="store_true", help="execute, do not render")
+    ap.add_argument("--force", action="store_true", help="re-execute even when cached")
+    args = ap.parse_args(argv)
+    CHAPTERS.mkdir(parents=True, exist_ok=True)
+    cache_file = CHAPTERS / ".cache.json"
+    cache = json.loads(cache_file.read_text()) if cache_file.is_file() else {}
+    lib_hash = _library_hash() + args.settings
+    names = [p.stem for p in sorted(NOTEBOOKS.glob("*.ipynb"))]
+    t0 = time.time()
+    print(f"executing {len(names)} notebooks ({args.settings} settings)")
+    for name in names:
+        if args.only is None or name in args.only:
+            execute(name, SETTINGS[args.settings].get(name, {}), cache, lib_hash, args.force)
+            cache_file.write_text(json.dumps(cache, indent=1))
+    if not args.no_render:
+        index = render()
+        print(f"book: {index} ({time.time() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,199 @@
+"""The engineered policy (Fig. 11): step optimiser -> MJMPC -> whole-body QP -> torques.
+
+Per 500 Hz tick on the same PyBullet model as the learned policy:
+
+* every ``plan_every`` ticks (50 Hz): the step optimiser checks the DCM against the support
+  polygon and, in double support, may start a step (swing foot, location, duration); the MJMPC
+  (eq. 5) plans the CoM from its measured state to rest at ``x_f`` (the support centre, or the
+  middle of the new double support) within ``t_f`` (receding horizon), for x, y and z;
+* the whole-body QP (eqs. 6-7) tracks the planned CoM state, the swing foot's minimum-jerk path
+  (apex ``step_height``), an upright torso and the nominal posture; its torques go to the robot.
+
+Contacts switch at touch-down (the swing foot's sole reports a normal force after half the step).
+An infeasible QP falls back to :meth:`WholeBodyController.safe_torques`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import pybullet as p
+
+from . import mjmpc
+from .env import ValkyriePushEnv
+from .pushes import Push
+from .step_optimizer import StepParams, plan_step
+from .wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyController
+
+
+@dataclass
+class ControllerParams:
+    """Outer-loop settings (SI units)."""
+
+    t_f: float = 0.9
+    plan_dt: float = 0.02
+    plan_every: int = 10
+    step_height: float = 0.07
+    z_bounds: tuple[float, float] = (0.85, 1.2)
+
+
+class EngineeredController:
+    """Step optimiser + MJMPC + whole-body QP, driving a :class:`ValkyriePushEnv`'s robot directly."""
+
+    def __init__(self, env: ValkyriePushEnv, params: ControllerParams | None = None,
+                 wbc_params: WBCParams | None = None, step_params: StepParams | None = None):
+        self.env = env
+        self.cp = params or ControllerParams()
+        self.wbc = WholeBodyController(env.model, wbc_params)
+        self.sp = step_params or StepParams()
+        r = np.asarray(env.base_inertial_pos)
+        self._r_inertial = r
+        self.fallbacks = 0
+        self.ticks = 0
+
+    # ---------------------------------------------------------------- state
+    def read_state(self) -> State:
+        """PyBullet -> pinocchio: pelvis URDF pose, base velocity in the base frame, joints."""
+        env, c = self.env, self.env.client
+        bpos, born = p.getBasePositionAndOrientation(env.robot, physicsClientId=c)
+        bvel, bomg = p.getBaseVelocity(env.robot, physicsClientId=c)
+        ppos, porn = p.multiplyTransforms(bpos, born, env._inv_inertial_pos, env._inv_inertial_orn)
+        R = np.array(p.getMatrixFromQuaternion(porn)).reshape(3, 3)
+        w = np.asarray(bomg)
+        v_origin = np.asarray(bvel) - np.cross(w, R @ self._r_inertial)
+        js = p.getJointStates(env.robot, env.joint_ids, physicsClientId=c)
+        q = np.zeros(self.wbc.model.nq)
+        v = np.zeros(self.wbc.model.nv)
+        q[:3], q[3:7] = ppos, porn
+        v[:3], v[3:6] = R.T @ v_origin, R.T @ w
+        q[self.wbc.q_idx] = [s[0] for s in js]
+        v[self.wbc.v_idx] = [s[1] for s in js]
+        return State(q, v)
+
+    # ---------------------------------------------------------------- episode
+    def reset(self) -> None:
+        s = self.read_state()
+        t = self.wbc.terms(s)
+        self.com0 = t["com"].copy()
+        self.feet = {f: t[f][2].translation.copy() for f in FEET}
+        self.contacts = list(FEET)
+        self.swing = None
+        self.plan = None
+        self.fallbacks = 0
+        self.ticks = 0
+        self.steps = 0
+
+    def _support_target(self) -> np.ndarray:
+        pts = np.array([self.feet[f][:2] for f in self.contacts])
+        target = pts.mean(axis=0)
+        target[0] += self.com0[0] - np.mean([self.feet[f][0] for f in FEET]) if len(self.contacts) == 2 else 0.0
+        return target
+
+    def _replan(self, t_now: float, com: np.ndarray, com_vel: np.ndarray) -> None:
+        cp = self.cp
+        if self.swing is None:
+            sp = plan_step(com[:2], com_vel[:2], self.feet["leftFoot"][:2], self.feet["rightFoot"][:2], self.sp)
+            if sp.step:
+                foot = "leftFoot" if sp.swing_foot == "left" else "rightFoot"
+                T = float(np.clip(sp.time_s, self.sp.t_min, self.sp.t_max))
+                start = self.feet[foot].copy()
+                target = np.array([sp.location[0], sp.location[1], start[2]])
+                self.swing = dict(foot=foot, t0=t_now, T=T, start=start, target=target)
+                self.contacts = [f for f in FEET if f != foot]
+                self.x_f = np.array(sp.x_f)
+        if self.swing is None:
+            self.x_f = self._support_target()
+        a_prev = self.plan["acc"] if self.plan is not None else np.zeros(3)
+        traj = []
+        targets = [self.x_f[0], self.x_f[1], self.com0[2]]
+        for i in range(3):
+            bounds = mjmpc.Bounds(x=cp.z_bounds) if i == 2 else mjmpc.UNBOUNDED
+            s0 = np.array([com[i], com_vel[i], a_prev[i]])
+            if i == 2:
+                s0[0] = np.clip(s0[0], *cp.z_bounds)
+            sol = mjmpc.solve(s0, targets[i], cp.t_f, cp.plan_dt, bounds)
+            traj.append(sol.s)
+        traj = np.stack(traj, axis=2)  # (N+1, 3 state, 3 axes)
+        self.plan = dict(t0=t_now, s=traj, acc=traj[1, 2])
+
+    def _swing_reference(self, t_now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        sw = self.swing
+        tau = float(np.clip((t_now - sw["t0"]) / sw["T"], 0.0, 1.0))
+        T = sw["T"]
+        s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+        ds = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / T
+        dds = (60 * tau - 180 * tau ** 2 + 120 * tau ** 3) / T ** 2
+        d = sw["target"] - sw["start"]
+        pos = sw["start"] + s * d
+        vel = ds * d
+        acc = dds * d
+        h = self.cp.step_height
+        pos[2] += h * 16 * tau ** 2 * (1 - tau) ** 2
+        vel[2] += h * 16 * (2 * tau - 6 * tau ** 2 + 4 * tau ** 3) / T
+        acc[2] += h * 16 * (2 - 12 * tau + 12 * tau ** 2) / T ** 2
+        return pos, vel, acc
+
+    def tick(self, t_now: float) -> np.ndarray:
+        """Torques for this 500 Hz tick."""
+        s = self.read_state()
+        pin.centerOfMass(self.wbc.model, self.wbc.data, s.q, s.v)
+        com, com_vel = self.wbc.data.com[0].copy(), self.wbc.data.vcom[0].copy()
+        if self.swing is not None:
+            sw = self.swing
+            fn = self._foot_force(sw["foot"])
+            if t_now - sw["t0"] >= 0.5 * sw["T"] and (fn > 30.0 or t_now - sw["t0"] > 1.5 * sw["T"]):
+                self.feet[sw["foot"]] = self._sole_position(s, sw["foot"])
+                self.contacts = list(FEET)
+                self.swing = None
+                self.steps += 1
+                self.plan = None
+        if self.plan is None or self.ticks % self.cp.plan_every == 0:
+            self._replan(t_now, com, com_vel)
+        k = min(int((t_now - self.plan["t0"]) / self.cp.plan_dt) + 1, len(self.plan["s"]) - 1)
+        st = self.plan["s"][k]
+        ref = Reference(com=st[0], com_vel=st[1], com_acc=st[2], contacts=tuple(self.contacts))
+        if self.swing is not None:
+            pos, vel, acc = self._swing_reference(t_now)
+            ref.swing, ref.swing_pos, ref.swing_vel, ref.swing_acc = self.swing["foot"], pos, vel, acc
+        self.ticks += 1
+        try:
+            return self.wbc.solve(s, ref)["tau"]
+        except WBCInfeasible:
+            self.fallbacks += 1
+            return self.wbc.safe_torques(s)
+
+    def _foot_force(self, foot: str) -> float:
+        env = self.env
+        fid = env.foot_ids[FEET.index(foot)]
+        return float(sum(cp[9] for cp in p.getContactPoints(env.robot, env.plane, fid, physicsClientId=env.client)))
+
+    def _sole_position(self, s: State, foot: str) -> np.ndarray:
+        return self.wbc.data.oMf[self.wbc.sole_ids[foot]].translation.copy()
+
+    def run(self, pushes: list[Push], duration_s: float, seed: int = 0) -> dict:
+        """One episode in torque control at 500 Hz; returns survival, steps, fallbacks and the CoM log."""
+        env, c = self.env, self.env.client
+        env.reset(seed=seed, options={"pushes": pushes})
+        self.reset()
+        log = []
+        fell = False
+        n = int(round(duration_s * env.config.sim_hz))
+        for k in range(n):
+            t_now = k * env.dt
+            tau = np.clip(self.tick(t_now), -env.tau_max, env.tau_max)
+            p.setJointMotorControlArray(env.robot, env.joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
+            for push in pushes:
+                if push.active(t_now):
+                    env._push_link(push)
+            p.stepSimulation(physicsClientId=c)
+            if k % env.substeps == env.substeps - 1:
+                env._sense()
+                m = env._measure()
+                log.append([t_now + env.dt, *m["com"], *m["com_vel"]])
+                if m["pelvis_pos"][2] < env.config.fall_height_m or m["body_contact"]:
+                    fell = True
+                    break
+        return {"survived": not fell, "steps": self.steps, "fallbacks": self.fallbacks,
+                "log": np.array(log), "ticks": self.ticks}

@@ -1,0 +1,104 @@
+"""Plotly figures of the study; :func:`show` embeds one in a notebook without the plotly library
+(the book serves one local ``plotly.min.js``), so pages render offline."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+from .strategies import COLORS, STRATEGIES
+
+
+def html(fig: go.Figure) -> str:
+    """The figure as an HTML fragment that relies on a page-level ``plotly.min.js``."""
+    return fig.to_html(include_plotlyjs=False, include_mathjax=False, full_html=False)
+
+
+def show(fig: go.Figure):
+    """Display ``fig`` in a notebook as offline HTML (and return the display object)."""
+    from IPython.display import HTML, display
+
+    obj = HTML(html(fig))
+    display(obj)
+    return obj
+
+
+def learning_curve(log: pd.DataFrame, title: str = "TRPO training") -> go.Figure:
+    """Mean return and curriculum level over timesteps."""
+    fig = make_subplots(specs=[[{"secondary_y": True}]])
+    fig.add_scatter(x=log["timesteps"], y=log["mean_return"], name="mean return", mode="lines")
+    fig.add_scatter(x=log["timesteps"], y=log["level_ns"], name="curriculum level (N s)", mode="lines",
+                    secondary_y=True)
+    fig.update_layout(title=title, xaxis_title="policy steps (25 Hz)", height=380)
+    fig.update_yaxes(title_text="mean episode return", secondary_y=False)
+    fig.update_yaxes(title_text="max push (N s)", secondary_y=True)
+    return fig
+
+
+def tsne_figure(embedding: np.ndarray, labels, title: str = "t-SNE of the actor's activations (Fig. 7)",
+                hover=None) -> go.Figure:
+    """2-D embedding coloured by strategy."""
+    labels = np.asarray(labels)
+    fig = go.Figure()
+    for s in STRATEGIES:
+        m = labels == s
+        if m.any():
+            fig.add_scattergl(x=embedding[m, 0], y=embedding[m, 1], mode="markers", name=f"{s} ({m.sum()})",
+                              marker=dict(size=4, color=COLORS[s], opacity=0.7),
+                              text=None if hover is None else np.asarray(hover)[m])
+    fig.update_layout(title=title, xaxis_title="t-SNE 1", yaxis_title="t-SNE 2", height=520)
+    return fig
+
+
+def fig9(fits: pd.DataFrame, models: dict, title: str = "Fig. 9: t_f over CoM displacement") -> go.Figure:
+    """Fitted ``t_f`` against displacement per axis, with the fitted model curves."""
+    fig = make_subplots(rows=1, cols=2, subplot_titles=("x (along the push)", "z (height)"))
+    for col, axis in enumerate(("x", "z"), start=1):
+        f = fits[fits["axis"] == axis]
+        for s in STRATEGIES:
+            g = f[f["strategy"] == s]
+            if len(g):
+                fig.add_scatter(x=g["displacement"], y=g["t_f"], mode="markers", name=s, legendgroup=s,
+                                showlegend=(col == 1), marker=dict(color=COLORS[s], size=5), row=1, col=col)
+        if len(f):
+            d = np.linspace(0, f["displacement"].max(), 100)
+            for kind, model in models.get(axis, {}).items():
+                fig.add_scatter(x=d, y=model.predict(d), mode="lines", name=f"{kind} fit", legendgroup=kind,
+                                showlegend=(col == 1), line=dict(dash="dash" if kind == "quadratic" else "solid",
+                                                                 color="black"), row=1, col=col)
+        fig.update_xaxes(title_text="peak displacement (m)", row=1, col=col)
+        fig.update_yaxes(title_text="t_f (s)", row=1, col=col)
+    fig.update_layout(title=title, height=420)
+    return fig
+
+
+def trajectories(curves: list[dict], title: str, rows: tuple[str, ...] = ("position", "velocity"),
+                 units: tuple[str, ...] = ("m", "m/s")) -> go.Figure:
+    """Fig. 10 / Fig. 13 style panels: one column per axis, MJMPC solid, recording dashed.
+
+    Each curve: ``dict(t, axis ('x' or 'z'), row, y, strategy, source ('mjmpc' or 'policy'))``.
+    """
+    fig = make_subplots(rows=len(rows), cols=2, shared_xaxes=True,
+                        column_titles=("x (along the push)", "z (height)"))
+    shown = set()
+    for c in curves:
+        col = 1 if c["axis"] == "x" else 2
+        r = rows.index(c["row"]) + 1
+        key = (c["strategy"], c["source"])
+        fig.add_scatter(x=c["t"], y=c["y"], mode="lines", name=f"{c['strategy']} ({c['source']})",
+                        legendgroup=c["strategy"], showlegend=key not in shown,
+                        line=dict(color=COLORS.get(c["strategy"], "gray"),
+                                  dash="solid" if c["source"] == "mjmpc" else "dash"), row=r, col=col)
+        shown.add(key)
+    for r, (name, unit) in enumerate(zip(rows, units), start=1):
+        fig.update_yaxes(title_text=f"{name} ({unit})", row=r, col=1)
+    fig.update_xaxes(title_text="time after the push (s)", row=len(rows))
+    fig.update_layout(title=title, height=260 * len(rows))
+    return fig
+
+
+def table_html(df: pd.DataFrame, caption: str = "") -> str:
+    """A small HTML table (pandas) with a caption."""
+    return (f"<p><b>{caption}</b></p>" if caption else "") + df.to_html(float_format=lambda v: f"{v:.3f}")
