@@ -197,3 +197,40 @@ class EngineeredController:
                     break
         return {"survived": not fell, "steps": self.steps, "fallbacks": self.fallbacks,
                 "log": np.array(log), "ticks": self.ticks}
+
+
+def max_impulse(ctl: EngineeredController, direction_deg: float, tol_ns: float = 5.0, hi_ns: float = 400.0,
+                link: str = "pelvis", push_time_s: float = 0.3, after_s: float = 3.0) -> float:
+    """Largest impulse (N s) the engineered controller survives, by bisection (as for the policy)."""
+    def ok(j: float) -> bool:
+        return ctl.run([Push(j, direction_deg, link, push_time_s)], push_time_s + after_s)["survived"]
+
+    lo, hi = 0.0, hi_ns
+    if ok(hi):
+        return hi
+    while hi - lo > tol_ns:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def evaluate_controller(tol_ns: float = 5.0, out: str | None = None, progress: bool = True) -> dict:
+    """Max impulse in the four directions and the 108 N s shin push, for the engineered controller."""
+    from tqdm.auto import tqdm
+
+    from .provenance import provenance, write_json
+    from .pushes import DIRECTIONS
+
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=60.0)
+    try:
+        ctl = EngineeredController(env)
+        result = {"max_impulse_ns": {}}
+        for name, deg in tqdm(DIRECTIONS.items(), desc="engineered max impulse", disable=not progress):
+            result["max_impulse_ns"][name] = max_impulse(ctl, deg, tol_ns)
+        shin = ctl.run([Push(108.0, 180.0, "leftKneePitchLink", 0.3)], 4.0)
+        result["shin_push_108ns"] = {"survived": shin["survived"], "steps": shin["steps"]}
+    finally:
+        env.close()
+    if out is not None:
+        write_json(out, provenance({"tol_ns": tol_ns}, seed=0, **result))
+    return result

@@ -48,12 +48,15 @@ class StepParams:
     w_u: float = 1.0
     w_tau: float = 0.1
     w_b: float = 100.0
+    dcm_target: str = "mid"
 
     def __post_init__(self) -> None:
         if not (0.1 <= self.com_height <= 3.0):
             raise ValueError(f"com_height={self.com_height} m out of range [0.1, 3] m")
         if not (0 < self.t_min <= self.t_nom <= self.t_max):
             raise ValueError(f"need 0 < t_min <= t_nom <= t_max, got {self.t_min}, {self.t_nom}, {self.t_max}")
+        if self.dcm_target not in ("mid", "foot"):
+            raise ValueError(f"dcm_target must be 'mid' or 'foot', got {self.dcm_target!r}")
         if self.v_max <= 0:
             raise ValueError(f"v_max={self.v_max} m/s must be > 0")
 
@@ -120,7 +123,7 @@ def plan_step(com_xy, com_vel_xy, left_foot, right_foot, params: StepParams = St
         if T >= needed - 1e-9 or needed > params.t_max:
             break
         t_min = min(needed, params.t_max)
-    x_f = (u_T + stance) / 2
+    x_f = (u_T + stance) / 2 if params.dcm_target == "mid" else u_T + 0.0 * stance
     return StepPlan(step=True, dcm=xi, location=u_T, time_s=T, swing_foot=swing, x_f=x_f)
 
 
@@ -134,10 +137,12 @@ def _solve(xi, u0, stance, side: float, t_min: float, p: StepParams):
     u_nom = u0 + 2 * (d * tau_nom)
     u_nom[1] = u0[1] + side * max(2 * p.foot_half_width + p.width_min, side * (u_nom[1] - u0[1]))
     # variables z = [u_x, u_y, tau, b_x, b_y]
-    # DCM at touch-down in the middle of the new double support: r = b + (u_T - u_0) / 2 -> 0
-    M = np.array([[0.5, 0.0, 0.0, 1.0, 0.0], [0.0, 0.5, 0.0, 0.0, 1.0]])
+    # DCM at touch-down: in the middle of the new double support, r = b + (u_T - stance) / 2 -> 0,
+    # or on the new foot (capture), r = b -> 0
+    k = 0.5 if p.dcm_target == "mid" else 0.0
+    M = np.array([[k, 0.0, 0.0, 1.0, 0.0], [0.0, k, 0.0, 0.0, 1.0]])
     H = 2 * np.diag([p.w_u, p.w_u, p.w_tau, 0.0, 0.0]) + 2 * p.w_b * M.T @ M
-    f = -2 * np.array([p.w_u * u_nom[0], p.w_u * u_nom[1], p.w_tau * tau_nom, 0.0, 0.0]) - 2 * p.w_b * M.T @ (0.5 * u0)
+    f = -2 * np.array([p.w_u * u_nom[0], p.w_u * u_nom[1], p.w_tau * tau_nom, 0.0, 0.0]) - 2 * p.w_b * M.T @ (k * stance)
     A = np.array([[1.0, 0.0, -d[0], 1.0, 0.0], [0.0, 1.0, -d[1], 0.0, 1.0]])
     y_lo = stance[1] + (p.width_min if side > 0 else -p.step_max[1])
     y_hi = stance[1] + (p.step_max[1] if side > 0 else -p.width_min)

@@ -110,6 +110,7 @@ class WholeBodyController:
         self.n_x = self.nv + 11 + 12
         self._cone = self._wrench_cone()
         self.last: dict | None = None
+        self.tolerance = 1e-6  # largest constraint violation accepted from the solver
 
     # ---------------------------------------------------------------- constraints
     def _wrench_cone(self) -> np.ndarray:
@@ -235,6 +236,12 @@ class WholeBodyController:
         if flag < 1:
             raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
         x = np.asarray(x)
+        viol = max(float(np.max(np.abs(A_eq @ x - b_eq), initial=0.0)),
+                   float(np.max(lb_in - A_in @ x, initial=0.0)) if len(lb_in) else 0.0,
+                   float(np.max(lb_x - x, initial=0.0)), float(np.max(x - ub_x, initial=0.0)))
+        if viol > self.tolerance:
+            raise WBCInfeasible(f"whole-body QP returned a point that violates its constraints by {viol:.3g} "
+                                f"(DAQP exit flag {flag}): no feasible torques for these tasks")
         nv = self.nv
         out = {"qdd": x[:nv], "tau": x[nv:nv + 11], "terms": t,
                "wrench": {foot: x[nv + 11 + 6 * i: nv + 17 + 6 * i] for i, foot in enumerate(FEET)}, "x": x}
