@@ -52,7 +52,8 @@ def _decode(args: argparse.Namespace) -> int:
     from .decode import DecodeConfig, decode
 
     cfg = DecodeConfig(n_trials=args.n_trials, impulse_range_ns=(args.impulse_min, args.impulse_max),
-                       seed=args.seed, k=args.k, n_jobs=args.n_jobs, env_id=args.env_id)
+                       seed=args.seed, k=args.k, n_jobs=args.n_jobs, env_id=args.env_id,
+                       max_impulse=not args.no_max_impulse)
     decode(args.policy, args.out, cfg, scheduler=args.scheduler, trials=args.trials)
     print(args.out)
     return 0
@@ -100,6 +101,7 @@ def parser() -> argparse.ArgumentParser:
             c.add_argument("--env-id", default="vpush/ValkyriePush-v0", help="gymnasium environment id")
             c.add_argument("--trials", type=Path, default=None,
                            help="folder of recorded trials (human loader formats) instead of a policy")
+            c.add_argument("--no-max-impulse", action="store_true", help="skip the max-impulse bisection")
         c.set_defaults(func=_collect if name == "collect" else _decode)
 
     f = sub.add_parser("fit", help="fit t_f per trial and cross-validate R^2 (Table II)")
@@ -116,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError, ModuleNotFoundError, AttributeError, KeyError) as exc:
+    except (ValueError, FileNotFoundError, ModuleNotFoundError, AttributeError, KeyError, OSError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"vpush {args.cmd}: error: {msg}", file=sys.stderr)
         return 2

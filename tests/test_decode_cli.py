@@ -1,0 +1,76 @@
+"""`vpush decode` and the CLI: same numbers as the library, callables, bad input -> exit 2, no partial output."""
+
+import json
+
+import numpy as np
+import pytest
+
+from vpush_lib import cli, fitting
+from vpush_lib.decode import DecodeConfig, decode
+from vpush_lib.rollouts import CollectConfig, collect, read_trials
+
+SMALL = dict(n_trials=16, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=2.5)
+
+
+@pytest.fixture(scope="module")
+def decoded_pd(tmp_path_factory, valkyrie_dir):
+    out = tmp_path_factory.mktemp("d") / "pd"
+    return decode("pd", out, DecodeConfig(**SMALL), progress=False)
+
+
+def test_decode_matches_library(decoded_pd, tmp_path):
+    cfg = CollectConfig(n_trials=16, impulse_range_ns=(0.0, 60.0), n_jobs=1, duration_s=2.5)
+    lib = fitting.fit_dataset(read_trials(collect("pd", cfg, out_dir=tmp_path, progress=False)), k=3, seed=0)
+    table = json.loads((decoded_pd / "table_ii.json").read_text())["table"]
+    for axis in ("x", "z"):
+        for s, v in lib["table"][axis].items():
+            got = table[axis][s]
+            if np.isnan(v):
+                assert got is None or np.isnan(got)
+            else:
+                assert got == pytest.approx(v, abs=1e-12)
+    for name in ("report.md", "report.html", "fig9.html", "fig10.html", "strategy_mix.html", "t_f_model.json",
+                 "trials.parquet", "provenance.json"):
+        assert (decoded_pd / name).is_file(), name
+    assert "Mean R^2" in (decoded_pd / "report.md").read_text()
+
+
+def test_decode_callable_policy(tmp_path, valkyrie_dir):
+    out = decode("tests.policies_for_tests:hold", tmp_path / "c", DecodeConfig(**SMALL), progress=False)
+    assert json.loads((out / "provenance.json").read_text())["policy"] == "tests.policies_for_tests:hold"
+
+
+def test_decode_recorded_trials(tmp_path):
+    from vpush_lib.human_surrogate import surrogate_trials
+
+    df, _ = surrogate_trials(12, seed=3)
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    df[["trial_id", "t", "com_x", "com_z", "impulse_ns", "push_time_s"]].to_csv(rec / "trials.csv", index=False)
+    assert cli.main(["decode", "--trials", str(rec), "--out", str(tmp_path / "h"), "--k", "3"]) == 0
+    assert (tmp_path / "h" / "report.md").is_file()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["decode", "{tmp}/not_a_model.zip"], "not a loadable"),
+    (["decode", "pd", "--env-id", "Nope-v9"], "does not exist"),
+    (["decode", "--trials", "{tmp}/badtrials"], "missing columns"),
+    (["decode", "pd", "--k", "1"], "k=1"),
+])
+def test_bad_input_exit_2_no_output(tmp_path, capsys, args, needle, valkyrie_dir):
+    (tmp_path / "not_a_model.zip").write_bytes(b"garbage")
+    (tmp_path / "badtrials").mkdir()
+    (tmp_path / "badtrials" / "x.csv").write_text("a,b\n1,2\n")
+    out = tmp_path / "out"
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in args] + ["--out", str(out), "--n-trials", "6"]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not out.exists() and not list(tmp_path.glob(".out.partial*"))
+
+
+def test_help_documents_units(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["collect", "--help"])
+    text = capsys.readouterr().out
+    assert "N s" in text and "--scheduler" in text

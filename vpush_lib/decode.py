@@ -1,0 +1,184 @@
+"""``vpush decode``: the study's method as one command for any black-box balance policy.
+
+Record the policy's behaviour under pushes (or read recorded trials), fit the MJMPC's ``t_f`` per
+trial, cross-validate R^2 per strategy and axis (Table II style), and write a report. The output
+folder appears only when everything succeeded (it is built beside the target and renamed).
+
+Output folder: ``trials.parquet``, ``fits.parquet``, ``cv.parquet``, ``t_f_model.json``,
+``table_ii.json``, ``fig9.html/.png``, ``fig10.html/.png``, ``strategy_mix.html/.png``,
+``report.md``, ``report.html``, ``provenance.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from . import ENV_ID
+from .provenance import provenance, write_json
+
+
+@dataclass
+class DecodeConfig:
+    """Settings of one decoding run (impulses in N s)."""
+
+    n_trials: int = 2000
+    impulse_range_ns: tuple[float, float] = (0.0, 210.0)
+    seed: int = 0
+    k: int = 5
+    n_jobs: int = -1
+    env_id: str = ENV_ID
+    sagittal_fraction: float = 0.7
+    pelvis_fraction: float = 0.8
+    max_impulse: bool = True
+    duration_s: float = 3.5
+
+    def validate(self) -> None:
+        if self.k < 2:
+            raise ValueError(f"k={self.k} out of range: allowed >= 2 folds")
+        if self.n_trials < self.k:
+            raise ValueError(f"n_trials={self.n_trials} out of range: allowed >= k={self.k}")
+
+
+def _check_env(env_id: str) -> None:
+    import gymnasium as gym
+
+    try:
+        spec = gym.spec(env_id)
+    except Exception as exc:  # noqa: BLE001 - gymnasium raises several kinds
+        raise ValueError(f"environment id {env_id!r} does not exist ({type(exc).__name__})") from exc
+    if "vpush_lib.env" not in str(spec.entry_point):
+        raise ValueError(f"environment {env_id!r} is not a vpush push-recovery environment")
+
+
+def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: DecodeConfig = DecodeConfig(),
+           scheduler: str | None = None, trials: str | os.PathLike | None = None, progress: bool = True) -> Path:
+    """Run the whole decoding and write ``out``; returns its path."""
+    from . import fitting, human, policies
+    from .rollouts import CollectConfig, collect, read_trials
+
+    cfg.validate()
+    out = Path(out)
+    if out.exists():
+        raise ValueError(f"output folder {out} exists already; choose a new one")
+    if trials is None:
+        _check_env(cfg.env_id)
+        policy = policies.load(None if policy_spec is None else str(policy_spec))  # fails early on a bad model
+        source = {"policy": policy.name, "policy_digest": policy.digest}
+    else:
+        source = {"trials": str(trials)}
+    tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    try:
+        if trials is not None:
+            df = human.load_recordings(trials)
+        else:
+            ccfg = CollectConfig(n_trials=cfg.n_trials, impulse_range_ns=tuple(cfg.impulse_range_ns), seed=cfg.seed,
+                                 n_jobs=cfg.n_jobs, sagittal_fraction=cfg.sagittal_fraction,
+                                 pelvis_fraction=cfg.pelvis_fraction, duration_s=cfg.duration_s)
+            path = collect(policy_spec, ccfg, out_dir=tmp / "cache", scheduler=scheduler, progress=progress)
+            df = read_trials(path)
+            os.replace(path, tmp / "trials.parquet")
+            shutil.rmtree(tmp / "cache", ignore_errors=True)
+        if trials is not None:
+            df.to_parquet(tmp / "trials.parquet")
+        res = fitting.fit_dataset(df, k=cfg.k, seed=cfg.seed, out_dir=tmp)
+        quad = {a: fitting.fit_tf_model(res["fits"].loc[res["fits"].axis == a, "displacement"],
+                                        res["fits"].loc[res["fits"].axis == a, "t_f"], "quadratic") for a in fitting.AXES}
+        write_json(tmp / "t_f_model.json", {a: {"piecewise": {"coef": m.coef, "knot": m.knot},
+                                                "quadratic": {"coef": quad[a].coef}} for a, m in res["models"].items()})
+        extra: dict[str, Any] = {}
+        if trials is None and cfg.max_impulse:
+            extra["max_impulse_ns"] = _max_impulse(policy_spec)
+        _report(tmp, df, res, quad, source, extra, cfg)
+        write_json(tmp / "provenance.json", provenance(asdict(cfg), seed=cfg.seed, **source, **extra))
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _max_impulse(policy_spec) -> dict[str, float]:
+    from . import policies
+    from .env import ValkyriePushEnv
+    from .evaluate import max_impulse
+    from .pushes import DIRECTIONS
+
+    pol = policies.load(None if policy_spec is None else str(policy_spec))
+    env = ValkyriePushEnv(episode_s=30.0, **policies.eval_env_kwargs(pol))
+    try:
+        return {d: max_impulse(pol, env, deg, seeds=1, tol_ns=10.0) for d, deg in DIRECTIONS.items()}
+    finally:
+        env.close()
+
+
+def _save(fig, base: Path) -> list[str]:
+    from .plots import html
+
+    base.with_suffix(".html").write_text(f"<html><body>{html(fig)}</body></html>")
+    files = [base.with_suffix(".html").name]
+    try:
+        fig.write_image(str(base.with_suffix(".png")))
+        files.append(base.with_suffix(".png").name)
+    except Exception as exc:  # noqa: BLE001 - PNG export needs kaleido and a Chrome; HTML always works
+        (base.parent / f"{base.name}.png.txt").write_text(f"PNG export unavailable: {exc}\n")
+    return files
+
+
+def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, extra: dict, cfg: DecodeConfig) -> None:
+    import plotly.express as px
+
+    from . import fitting, mjmpc, plots
+    from .strategies import COLORS, STRATEGIES, label_trials
+
+    models = {a: {"piecewise": res["models"][a], "quadratic": quad[a]} for a in fitting.AXES}
+    figs = {"fig9": plots.fig9(res["fits"], models)}
+    segs = {(s.trial_id, s.axis): s for s in fitting.segments(df)}
+    fits = res["fits"]
+    curves = []
+    for strategy, g in fits[fits.axis == "x"].groupby("strategy"):
+        tid = int(g.sort_values("r2_fit").iloc[len(g) // 2]["trial_id"])
+        for axis in fitting.AXES:
+            seg = segs[(tid, axis)]
+            t_f = float(fits[(fits.trial_id == tid) & (fits.axis == axis)]["t_f"].iloc[0])
+            tr = mjmpc.trajectory(seg.s0, seg.y_f, t_f, seg.dt, len(seg.y))
+            t = np.arange(len(seg.y)) * seg.dt
+            curves += [dict(t=t, axis=axis, row="position", y=tr[:, 0], strategy=strategy, source="mjmpc"),
+                       dict(t=t, axis=axis, row="position", y=seg.y, strategy=strategy, source="policy")]
+    figs["fig10"] = plots.trajectories(curves, "Fig. 10 style: MJMPC solid, policy dashed", rows=("position",),
+                                       units=("m",))
+    trial = df.groupby("trial_id").first()
+    trial["strategy"] = label_trials(df)
+    trial["bin"] = (trial["impulse_ns"] // 15) * 15
+    mix = trial.groupby(["bin", "strategy"]).size().rename("trials").reset_index()
+    figs["strategy_mix"] = px.bar(mix, x="bin", y="trials", color="strategy", color_discrete_map=COLORS,
+                                  category_orders={"strategy": list(STRATEGIES)},
+                                  labels={"bin": "impulse (N s)"}, title="Strategy mix against impulse")
+    files = {name: _save(fig, tmp / name) for name, fig in figs.items()}
+    table = res["table_df"]
+    lines = ["# Decoding report", "", f"Source: {json.dumps(source)}", "",
+             f"Trials: {trial.shape[0]}, surviving and fitted: {fits.trial_id.nunique()}, k = {cfg.k}, seed = {cfg.seed}",
+             "", "## Mean R^2 (Table II style, cross-validated)", "",
+             "| axis | " + " | ".join((*STRATEGIES, "total")) + " |", "|---" * (len(STRATEGIES) + 2) + "|"]
+    for ax in ("X", "Z"):
+        cells = [f"{table.loc[ax, (s, 'mean')]:.3f} (n={int(table.loc[ax, (s, 'n')])})"
+                 if table.loc[ax, (s, "n")] else "-" for s in (*STRATEGIES, "total")]
+        lines.append(f"| {ax} | " + " | ".join(cells) + " |")
+    if "max_impulse_ns" in extra:
+        lines += ["", "## Max impulse survived (N s, pelvis)", ""]
+        lines += [f"- {d}: {v:.0f}" for d, v in extra["max_impulse_ns"].items()]
+    lines += ["", "## Figures", ""] + [f"- {name}: " + ", ".join(f) for name, f in files.items()]
+    md = "\n".join(lines) + "\n"
+    (tmp / "report.md").write_text(md)
+    body = "".join(f"<h2>{n}</h2>{plots.html(f)}" for n, f in figs.items())
+    (tmp / "report.html").write_text("<html><head><meta charset='utf-8'><title>vpush decode</title></head><body>"
+                                     f"<pre>{md}</pre>{plots.table_html(table, 'R^2')}{body}</body></html>")
