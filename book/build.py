@@ -33,10 +33,10 @@ SETTINGS: dict[str, dict[str, dict]] = {
         "02_collect": TRIALS_SMALL,
         "03_tsne": TRIALS_SMALL | dict(max_points=400, perplexity=15.0),
         "04_mjmpc": TRIALS_SMALL,
-        "05_fit_tables": TRIALS_SMALL | dict(k=3),
+        "05_fit_tables": TRIALS_SMALL | dict(k=3, results_dir="data/cache/results_small"),
         "06_feasibility": TRIALS_SMALL,
         "07_wbc": dict(evaluate=False, duration_s=2.0),
-        "08_human": dict(n_trials=20, k=3),
+        "08_human": dict(n_trials=20, k=3, results_dir="data/cache/results_small"),
         "09_discussion": {},
     },
 }

@@ -1,0 +1,113 @@
+"""`make bench`: throughput and solve-time benchmarks, written as JSON under bench/results/.
+
+* env.json: policy steps/s of the environment and raw stepSimulation steps/s of the same model,
+  measured in the same run (the ratio is the environment's overhead).
+* mjmpc.json: median solve time of the CVXPY reference and of the fast path (horizon 50), and of
+  the step optimiser.
+* wbc.json: median and p95 time of one whole-body controller tick (pinocchio terms + QP assembly
+  + solve) on the locked model.
+* collect.json: trials/s of the collection with all local cores (written by bench/collect.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+OUT = ROOT / "bench" / "results"
+
+
+def _write(name: str, result: dict) -> None:
+    from vpush_lib.provenance import provenance, write_json
+
+    write_json(OUT / name, provenance({}, seed=0, **result))
+    print(name, json.dumps(result, indent=1))
+
+
+def timeit(fn, n: int) -> np.ndarray:
+    out = np.empty(n)
+    for i in range(n):
+        t = time.perf_counter()
+        fn()
+        out[i] = time.perf_counter() - t
+    return out
+
+
+def bench_env() -> None:
+    import pybullet as p
+
+    from vpush_lib.env import ValkyriePushEnv
+
+    res = {}
+    for hz in (500.0, 100.0):
+        env = ValkyriePushEnv(sense_hz=hz, episode_s=1e3)
+        env.reset(seed=0)
+        n = 500
+        t = time.perf_counter()
+        for _ in range(n):
+            env.step(np.zeros(11))
+        policy_steps = n / (time.perf_counter() - t)
+        env.reset(seed=0)
+        m = 5000
+        t = time.perf_counter()
+        for _ in range(m):
+            p.stepSimulation(physicsClientId=env.client)
+        raw = m / (time.perf_counter() - t)
+        res[f"sense_{int(hz)}hz"] = {"policy_steps_per_s": policy_steps, "raw_stepSimulation_per_s": raw,
+                                     "env_physics_steps_per_s": policy_steps * env.substeps,
+                                     "ratio_to_raw": policy_steps * env.substeps / raw}
+        env.close()
+    res["targets"] = {"policy_steps_per_s": 350, "ratio_to_raw": 0.75}
+    _write("env.json", res)
+
+
+def bench_mjmpc() -> None:
+    from vpush_lib import mjmpc
+    from vpush_lib.step_optimizer import plan_step
+
+    s0, dt, n = np.array([0.0, 0.5, 0.0]), 0.02, 50
+    b = mjmpc.Bounds(x=(-1, 0.12), v=(-1, 1), a=(-3, 3), j=(-40, 40))
+    ref = mjmpc.CvxpyMJMPC(n * dt, dt, b)
+    res = {
+        "horizon": n,
+        "cvxpy_reference_median_s": float(np.median(timeit(lambda: ref.solve(s0, 0.1), 30))),
+        "fast_path_unbounded_median_s": float(np.median(timeit(lambda: mjmpc.solve(s0, 0.1, n * dt, dt), 2000))),
+        "fast_path_bounds_active_median_s": float(np.median(timeit(lambda: mjmpc.solve(s0, 0.1, n * dt, dt, b), 500))),
+        "step_optimizer_median_s": float(np.median(timeit(
+            lambda: plan_step([0.02, 0.0], [1.0, 0.1], [0.04, 0.138], [0.04, -0.138]), 2000))),
+        "targets_s": {"fast_path": 50e-6, "step_optimizer": 0.3e-3},
+    }
+    _write("mjmpc.json", res)
+
+
+def bench_wbc() -> None:
+    from vpush_lib.controller import EngineeredController
+    from vpush_lib.env import ValkyriePushEnv
+    from vpush_lib.wbc import Reference
+
+    env = ValkyriePushEnv(sense_hz=100.0)
+    ctl = EngineeredController(env)
+    env.reset(seed=0)
+    ctl.reset()
+    s = ctl.read_state()
+    ref = Reference(com=ctl.wbc.com_of(s))
+    times = timeit(lambda: ctl.wbc.solve(s, ref), 500)
+    terms = timeit(lambda: ctl.wbc.terms(s), 500)
+    env.close()
+    _write("wbc.json", {"tick_median_s": float(np.median(times)), "tick_p95_s": float(np.percentile(times, 95)),
+                        "pinocchio_terms_median_s": float(np.median(terms)), "model_dof": int(ctl.wbc.nv),
+                        "target_median_s": 70e-6})
+
+
+if __name__ == "__main__":
+    OUT.mkdir(parents=True, exist_ok=True)
+    which = sys.argv[1:] or ["env", "mjmpc", "wbc"]
+    for name in which:
+        globals()[f"bench_{name}"]()
