@@ -106,8 +106,22 @@ def bench_wbc() -> None:
                         "target_median_s": 70e-6})
 
 
+def bench_collect() -> None:
+    """The paper's 2000 trials from the shipped policy with all local cores (the book reuses the file)."""
+    from vpush_lib.rollouts import CollectConfig, collect, read_provenance
+
+    cfg = CollectConfig()
+    t = time.perf_counter()
+    path = collect(ROOT / "data" / "policy", cfg, out_dir=ROOT / "data" / "trials", use_cache=False)
+    wall = time.perf_counter() - t
+    prov = read_provenance(path)
+    _write("collect.json", {"n_trials": cfg.n_trials, "wall_s": wall, "trials_per_s": cfg.n_trials / wall,
+                            "cores": os.cpu_count(), "rows": prov["n_rows"], "file": path.name,
+                            "file_mb": path.stat().st_size / 1e6, "target_wall_s": 600})
+
+
 if __name__ == "__main__":
     OUT.mkdir(parents=True, exist_ok=True)
-    which = sys.argv[1:] or ["env", "mjmpc", "wbc"]
+    which = sys.argv[1:] or ["env", "mjmpc", "wbc", "collect"]
     for name in which:
         globals()[f"bench_{name}"]()

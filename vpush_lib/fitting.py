@@ -4,7 +4,8 @@ Per trial and axis, from the end of the push on:
 
 * ``x``: the horizontal CoM displacement along the push direction (m) - the sagittal axis for
   front/back pushes; ``z``: the CoM height (m).
-* The MJMPC starts from the recorded state ``[x, xdot, xddot]`` at the end of the push and ends at
+* The MJMPC starts from the recorded state ``[x, xdot, xddot]`` one sample after the push (so the
+  acceleration, a difference over one step, no longer contains the push force) and ends at
   rest at ``x_f``: the recorded final position for ``x`` (where the policy brought the CoM to rest,
   a step location for stepping trials), the pre-push height for ``z``.
 * ``t_f`` minimises the squared error between the MJMPC trajectory and the recording, over the grid
@@ -65,7 +66,8 @@ def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: floa
         dt = float(np.median(np.diff(t)))
         t_end = float(g["push_time_s"].iloc[0]) + push_duration_s
         pre = g[t <= float(g["push_time_s"].iloc[0]) + 1e-9]
-        post = g[t >= t_end - 1e-9]
+        # the first sample whose acceleration (a difference over one step) no longer holds the push
+        post = g[t >= t_end + dt - 1e-9]
         if len(post) < 8 or len(pre) < 1:
             continue
         a = np.radians(float(g["direction_deg"].iloc[0]))

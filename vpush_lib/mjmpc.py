@@ -52,6 +52,8 @@ class Bounds:
             lo, hi = getattr(self, name)
             if not (lo <= hi) or math.isnan(lo) or math.isnan(hi):
                 raise ValueError(f"Bounds.{name}=({lo}, {hi}): lower bound must be <= upper bound")
+        active = any(abs(b) < INF for name in ("x", "v", "a", "j") for b in getattr(self, name))
+        object.__setattr__(self, "_active", active)
 
     def lower(self) -> np.ndarray:
         return np.array([self.x[0], self.v[0], self.a[0]])
@@ -62,7 +64,7 @@ class Bounds:
     @property
     def active(self) -> bool:
         """Whether any bound is finite."""
-        return any(abs(b) < INF for name in ("x", "v", "a", "j") for b in getattr(self, name))
+        return self._active
 
 
 UNBOUNDED = Bounds()
@@ -122,7 +124,7 @@ def _check_state(name: str, s: np.ndarray, bounds: Bounds) -> np.ndarray:
     s = np.asarray(s, dtype=float).reshape(-1)
     if s.shape != (3,):
         raise ValueError(f"{name} must be [position, velocity, acceleration], got shape {s.shape}")
-    if not np.all(np.isfinite(s)):
+    if not (math.isfinite(s[0]) and math.isfinite(s[1]) and math.isfinite(s[2])):
         raise ValueError(f"{name}={s.tolist()} is not finite")
     if not bounds.active:
         return s
@@ -168,13 +170,21 @@ def solve(s0, x_f: float, t_f: float, dt: float, bounds: Bounds = UNBOUNDED, war
     # terminal equality: Gamma_N u = s_f - Phi_N s0
     # minimum-norm u, the unconstrained optimum (least squares when N < 3 cannot reach s_f exactly)
     u = _min_norm_gain(n, dt) @ (sf - Phi[-3:] @ s0)
-    s = (Phi @ s0 + Gamma @ u).reshape(n, 3)
+    states = np.empty((n + 1, 3))
+    states[0] = s0
+    states[1:] = (Phi @ s0 + Gamma @ u).reshape(n, 3)
     active = None
-    if bounds.active and not _within(s, u, bounds):
+    if bounds.active and not _within(states[1:], u, bounds):
         u, active = _solve_qp(n, dt, s0, sf, Phi, Gamma, bounds, warm)
-        s = (Phi @ s0 + Gamma @ u).reshape(n, 3)
-    states = np.vstack([s0, s])
-    return Solution(u=u, s=states, t=np.arange(n + 1) * dt, cost=0.5 * float(u @ u) * dt, active_set=active)
+        states[1:] = (Phi @ s0 + Gamma @ u).reshape(n, 3)
+    return Solution(u=u, s=states, t=_times(n, dt), cost=0.5 * float(u @ u) * dt, active_set=active)
+
+
+@lru_cache(maxsize=256)
+def _times(n: int, dt: float) -> np.ndarray:
+    t = np.arange(n + 1) * dt
+    t.setflags(write=False)
+    return t
 
 
 def _within(s: np.ndarray, u: np.ndarray, b: Bounds, tol: float = 1e-9) -> bool:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -204,6 +205,7 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     out = Path(out_dir) / f"trials_{key}.parquet"
     if use_cache and out.is_file():
         return out
+    t_start = time.time()
     pushes = trial_pushes(cfg)
     chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
     args = [(spec, env_kwargs, ch, first, cfg.duration_s, cfg.activations_every) for first, ch in chunks]
@@ -230,7 +232,8 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     data = pd.concat(frames, ignore_index=True)
     data["link"] = data["link"].astype("category")
     meta = provenance(asdict(cfg), seed=cfg.seed, policy=policy.name, policy_digest=policy.digest,
-                      env_kwargs=env_kwargs, cache_key=key, n_rows=len(data))
+                      env_kwargs=env_kwargs, cache_key=key, n_rows=len(data), wall_time_s=time.time() - t_start,
+                      workers=(cfg.n_jobs if scheduler is None else "dask"))
     write_parquet(data, out, meta)
     return out
 
