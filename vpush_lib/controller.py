@@ -37,6 +37,7 @@ class ControllerParams:
     plan_every: int = 10
     step_height: float = 0.07
     z_bounds: tuple[float, float] = (0.85, 1.2)
+    adapt_steps: bool = False  # re-solve the step location during the swing (Khadiv et al. 2016)
 
 
 class EngineeredController:
@@ -93,6 +94,14 @@ class EngineeredController:
 
     def _replan(self, t_now: float, com: np.ndarray, com_vel: np.ndarray) -> None:
         cp = self.cp
+        if self.swing is not None and cp.adapt_steps and t_now - self.swing["t0"] < 0.6 * self.swing["T"]:
+            # step adaptation (Khadiv et al. 2016): re-solve the location for the swinging foot
+            stance = self.contacts[0]
+            feet = {stance: self.feet[stance][:2], self.swing["foot"]: self.swing["start"][:2]}
+            sp = plan_step(com[:2], com_vel[:2], feet["leftFoot"], feet["rightFoot"], self.sp)
+            if sp.step and ("leftFoot" if sp.swing_foot == "left" else "rightFoot") == self.swing["foot"]:
+                self.swing["target"][:2] = sp.location
+                self.x_f = np.array(sp.x_f)
         if self.swing is None:
             sp = plan_step(com[:2], com_vel[:2], self.feet["leftFoot"][:2], self.feet["rightFoot"][:2], self.sp)
             if sp.step:
@@ -170,6 +179,7 @@ class EngineeredController:
         return float(sum(cp[9] for cp in p.getContactPoints(env.robot, env.plane, fid, physicsClientId=env.client)))
 
     def _sole_position(self, s: State, foot: str) -> np.ndarray:
+        """The sole centre from the last tick's kinematics (2 ms old)."""
         return self.wbc.data.oMf[self.wbc.sole_ids[foot]].translation.copy()
 
     def run(self, pushes: list[Push], duration_s: float, seed: int = 0) -> dict:
