@@ -1,6 +1,7 @@
 """`vpush decode` and the CLI: same numbers as the library, callables, bad input -> exit 2, no partial output."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,16 +13,19 @@ from vpush_lib.rollouts import CollectConfig, collect, read_trials
 SMALL = dict(n_trials=16, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=2.5)
 
 
+POLICY = str(Path(__file__).resolve().parents[1] / "data" / "policy")
+
+
 @pytest.fixture(scope="module")
-def decoded_pd(tmp_path_factory, valkyrie_dir):
-    out = tmp_path_factory.mktemp("d") / "pd"
-    return decode("pd", out, DecodeConfig(**SMALL), progress=False)
+def decoded_policy(tmp_path_factory, valkyrie_dir):
+    out = tmp_path_factory.mktemp("d") / "policy"
+    return decode(POLICY, out, DecodeConfig(**SMALL), progress=False)
 
 
-def test_decode_matches_library(decoded_pd, tmp_path):
+def test_decode_of_shipped_policy_matches_library(decoded_policy, tmp_path):
     cfg = CollectConfig(n_trials=16, impulse_range_ns=(0.0, 60.0), n_jobs=1, duration_s=2.5)
-    lib = fitting.fit_dataset(read_trials(collect("pd", cfg, out_dir=tmp_path, progress=False)), k=3, seed=0)
-    table = json.loads((decoded_pd / "table_ii.json").read_text())["table"]
+    lib = fitting.fit_dataset(read_trials(collect(POLICY, cfg, out_dir=tmp_path, progress=False)), k=3, seed=0)
+    table = json.loads((decoded_policy / "table_ii.json").read_text())["table"]
     for axis in ("x", "z"):
         for s, v in lib["table"][axis].items():
             got = table[axis][s]
@@ -31,8 +35,14 @@ def test_decode_matches_library(decoded_pd, tmp_path):
                 assert got == pytest.approx(v, abs=1e-12)
     for name in ("report.md", "report.html", "fig9.html", "fig10.html", "strategy_mix.html", "t_f_model.json",
                  "trials.parquet", "provenance.json"):
-        assert (decoded_pd / name).is_file(), name
-    assert "Mean R^2" in (decoded_pd / "report.md").read_text()
+        assert (decoded_policy / name).is_file(), name
+    assert "Mean R^2" in (decoded_policy / "report.md").read_text()
+
+
+def test_decode_pd_baseline(tmp_path, valkyrie_dir):
+    out = decode("pd", tmp_path / "pd", DecodeConfig(**SMALL), progress=False)
+    assert json.loads((out / "provenance.json").read_text())["policy"] == "pd"
+    assert (out / "report.md").is_file()
 
 
 def test_decode_callable_policy(tmp_path, valkyrie_dir):

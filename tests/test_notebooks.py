@@ -37,6 +37,36 @@ def test_notebook_runs_with_small_settings(name, valkyrie_dir):
     assert not errors
 
 
+def test_human_notebook_runs_on_recordings_folder(tmp_path, valkyrie_dir):
+    """Given a folder of C3D and tabular trials, chapter IV runs on them with no code change."""
+    import numpy as np
+    import papermill as pm
+
+    from vpush_lib import human
+    from vpush_lib.human_surrogate import surrogate_trials
+
+    rec = tmp_path / "recordings"
+    rec.mkdir()
+    df, _ = surrogate_trials(10, seed=4)
+    df[["trial_id", "t", "com_x", "com_z", "impulse_ns", "push_time_s"]].to_csv(rec / "lab.csv", index=False)
+    n = 150
+    t = np.arange(n) / 100.0
+    sway = 0.05 * np.sin(np.pi * np.clip(t - 0.3, 0, 1))
+    base = {"HEAD": (0, 0, 1.7), "LSHO": (0, .2, 1.45), "RSHO": (0, -.2, 1.45), "LELB": (0, .25, 1.15),
+            "RELB": (0, -.25, 1.15), "LWRA": (0, .25, .9), "RWRA": (0, -.25, .9), "LHIP": (0, .1, .95),
+            "RHIP": (0, -.1, .95), "LKNE": (0, .1, .5), "RKNE": (0, -.1, .5), "LANK": (0, .1, .08),
+            "RANK": (0, -.1, .08), "LTOE": (.15, .1, .02), "RTOE": (.15, -.1, .02)}
+    mk = {m: np.column_stack([np.full(n, v[0]) + sway, np.full(n, v[1]), np.full(n, v[2])]) for m, v in base.items()}
+    ta = np.arange(n * 10) / 1000.0
+    human.write_c3d(rec / "subject1.c3d", 100.0, mk, np.where((ta >= .3) & (ta < .4), 300.0, 0.0), 1000.0)
+    out = tmp_path / "08.ipynb"
+    pm.execute_notebook(str(ROOT / "notebooks" / "08_human.ipynb"), str(out), cwd=str(ROOT), kernel_name="python3",
+                        progress_bar=False, parameters={"human_data": str(rec), "k": 3,
+                                                        "results_dir": str(tmp_path / "results")})
+    text = out.read_text()
+    assert "recordings from" in text and "11 trials" in text
+
+
 def test_invalid_parameter_fails_in_first_cell(tmp_path, valkyrie_dir):
     import papermill as pm
 

@@ -209,19 +209,14 @@ class EngineeredController:
                 "log": np.array(log), "ticks": self.ticks}
 
 
-def max_impulse(ctl: EngineeredController, direction_deg: float, tol_ns: float = 5.0, hi_ns: float = 400.0,
-                link: str = "pelvis", push_time_s: float = 0.3, after_s: float = 3.0) -> float:
-    """Largest impulse (N s) the engineered controller survives, by bisection (as for the policy)."""
-    def ok(j: float) -> bool:
-        return ctl.run([Push(j, direction_deg, link, push_time_s)], push_time_s + after_s)["survived"]
+def max_impulse(ctl: EngineeredController, direction_deg: float, tol_ns: float = 5.0, hi_ns: float = 250.0,
+                link: str = "pelvis", push_time_s: float = 0.3, after_s: float = 3.0, step_ns: float = 10.0) -> float:
+    """Largest impulse (N s) below which the engineered controller survives every push: the same
+    upward scan and bisection as :func:`vpush_lib.evaluate.max_impulse`."""
+    from .evaluate import scan_max
 
-    lo, hi = 0.0, hi_ns
-    if ok(hi):
-        return hi
-    while hi - lo > tol_ns:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
-    return lo
+    return scan_max(lambda j: ctl.run([Push(j, direction_deg, link, push_time_s)], push_time_s + after_s)["survived"],
+                    tol_ns, hi_ns, step_ns)
 
 
 def evaluate_controller(tol_ns: float = 5.0, out: str | None = None, progress: bool = True) -> dict:

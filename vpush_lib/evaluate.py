@@ -1,8 +1,9 @@
 """Evaluation of a balance policy (paper Sec. II-C): max impulse withstood, shin push, drop, quiet stance.
 
-* Max impulse: bisection over the impulse (N s) of a pelvis push in each named direction; a probe
-  passes when the policy survives every one of ``seeds`` pushes (the push start shifts by 13 ms per
-  seed, so the pushes meet the robot in different phases).
+* Max impulse: the largest impulse (N s) of a pelvis push in each named direction below which
+  every push is survived (an upward scan, then bisection of the last gap); a probe passes when the
+  policy survives every one of ``seeds`` pushes (the push start shifts by 13 ms per seed, so the
+  pushes meet the robot in different phases). The survival curve up to 250 N s is reported too.
 * The 108 N s shin push of Fig. 5 (force backwards on the left shin) and the 0.55 m drop landing:
   survived or not, and the number of steps (touch-downs of a foot that moved more than 5 cm).
 * Quiet stance: 10 s without a push; travel of each foot and of the pelvis (m).
@@ -60,20 +61,42 @@ def survives(policy, env, impulse_ns: float, direction_deg: float, seeds: int, l
     return True
 
 
+def survival_curve(policy, env, direction_deg: float, seeds: int = 3, step_ns: float = 10.0,
+                   hi_ns: float = 250.0, link: str = "pelvis") -> dict[float, bool]:
+    """Survival (every seed) at impulses ``step_ns, 2 step_ns, ..., hi_ns`` (N s)."""
+    grid = np.arange(step_ns, hi_ns + 1e-9, step_ns)
+    return {float(j): survives(policy, env, float(j), direction_deg, seeds, link) for j in grid}
+
+
 def max_impulse(policy, env, direction_deg: float, seeds: int = 3, tol_ns: float = 5.0,
-                hi_ns: float = 400.0, link: str = "pelvis") -> float:
-    """Largest impulse (N s, to ``tol_ns``) survived in ``direction_deg``, by bisection on [0, hi_ns]."""
-    if tol_ns <= 0 or seeds < 1:
-        raise ValueError(f"tol_ns must be > 0 and seeds >= 1, got {tol_ns}, {seeds}")
-    lo, hi = 0.0, hi_ns
-    if survives(policy, env, hi, direction_deg, seeds, link):
-        return hi
+                hi_ns: float = 250.0, link: str = "pelvis", step_ns: float = 10.0) -> float:
+    """Largest impulse (N s) below which every push is survived.
+
+    Survival is not monotonic in the impulse (a policy may fail between its ankle and its stepping
+    range and survive larger pushes), so the grid is scanned upwards to the first failure and the
+    last gap is then bisected to ``tol_ns``.
+    """
+    if seeds < 1:
+        raise ValueError(f"seeds must be >= 1, got {seeds}")
+    return scan_max(lambda j: survives(policy, env, j, direction_deg, seeds, link), tol_ns, hi_ns, step_ns)
+
+
+def scan_max(ok, tol_ns: float = 5.0, hi_ns: float = 250.0, step_ns: float = 10.0) -> float:
+    """Largest impulse below which ``ok(impulse)`` holds: scan ``step_ns, 2 step_ns, ...`` up to the
+    first failure, then bisect the last gap to ``tol_ns`` (N s)."""
+    if tol_ns <= 0 or step_ns <= 0:
+        raise ValueError(f"tol_ns and step_ns must be > 0, got {tol_ns}, {step_ns}")
+    lo = 0.0
+    for j in np.arange(step_ns, hi_ns + 1e-9, step_ns):
+        if not ok(float(j)):
+            hi = float(j)
+            break
+        lo = float(j)
+    else:
+        return lo
     while hi - lo > tol_ns:
         mid = 0.5 * (lo + hi)
-        if survives(policy, env, mid, direction_deg, seeds, link):
-            lo = mid
-        else:
-            hi = mid
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
     return lo
 
 
@@ -88,8 +111,10 @@ def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: floa
     directions = directions or DIRECTIONS
     out: dict[str, Any] = {"policy": policy.name, "policy_digest": policy.digest, "max_impulse_ns": {}}
     try:
+        out["survival_curve"] = {}
         for name, deg in tqdm(directions.items(), desc="max impulse", disable=not progress):
             out["max_impulse_ns"][name] = max_impulse(policy, env, deg, seeds, tol_ns)
+            out["survival_curve"][name] = survival_curve(policy, env, deg, seeds=1, step_ns=20.0)
         out["shin_push_108ns"] = run_episode(policy, env, [Push(108.0, 180.0, "leftKneePitchLink", 0.5)], 5.0)
         out["quiet_stance_10s"] = run_episode(policy, env, [], 10.0)
         out["small_pushes"] = {f"{j}Ns_{int(d)}deg": run_episode(policy, env, [Push(float(j), d, "pelvis", 0.5)], 4.0)

@@ -9,13 +9,15 @@ from .env import ValkyriePushEnv, render_rgb
 from .pushes import Push
 
 
-def episode_snapshots(policy_spec, push: dict, n_frames: int = 6, every_s: float = 0.4, size: int = 240,
-                      push_time_s: float = 0.3) -> np.ndarray:
-    """A horizontal strip (H x n*W x 3, uint8) of frames every ``every_s`` seconds after a push."""
+def episode_snapshots(policy_spec, push: dict | None, n_frames: int = 6, every_s: float = 0.4, size: int = 240,
+                      push_time_s: float = 0.3, drop_height_m: float = 0.0) -> np.ndarray:
+    """A horizontal strip (H x n*W x 3, uint8) of frames every ``every_s`` seconds after a push
+    (``push`` = keyword arguments of :class:`Push`, or ``None``), optionally from a drop start."""
     policy = policies.load(None if policy_spec is None else str(policy_spec))
-    env = ValkyriePushEnv(episode_s=60.0, **policies.eval_env_kwargs(policy))
+    env = ValkyriePushEnv(episode_s=60.0, drop_height_m=drop_height_m, **policies.eval_env_kwargs(policy))
     try:
-        obs, info = env.reset(seed=0, options={"pushes": [Push(time_s=push_time_s, **push)]})
+        pushes = [] if push is None else [Push(time_s=push_time_s, **push)]
+        obs, info = env.reset(seed=0, options={"pushes": pushes})
         frames = [render_rgb(env.client, info["com"], size, size)]
         per = max(1, int(round(every_s * env.config.policy_hz)))
         k = 0
