@@ -122,7 +122,7 @@ class EngineeredController:
             s0 = np.array([com[i], com_vel[i], a_prev[i]])
             if i == 2:
                 s0[0] = np.clip(s0[0], *cp.z_bounds)
-            sol = mjmpc.solve(s0, targets[i], cp.t_f, cp.plan_dt, bounds)
+            sol = mjmpc.solve(s0, targets[i], cp.t_f, cp.plan_dt, bounds, warm=False)  # history-free
             traj.append(sol.s)
         traj = np.stack(traj, axis=2)  # (N+1, 3 state, 3 axes)
         self.plan = dict(t0=t_now, s=traj, acc=traj[1, 2])

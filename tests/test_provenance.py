@@ -1,0 +1,32 @@
+"""Provenance records and atomic files."""
+
+import json
+
+import numpy as np
+import pytest
+
+from vpush_lib.provenance import atomic_path, params_hash, provenance, to_jsonable, write_json
+
+
+def test_provenance_fields():
+    p = provenance({"a": np.float32(1.5), "b": (1, 2)}, seed=3, extra=np.arange(2))
+    assert p["seed"] == 3 and p["params"] == {"a": 1.5, "b": [1, 2]} and p["extra"] == [0, 1]
+    assert "numpy" in p["versions"] and p["machine"]["cores"] >= 1 and p["git_revision"]
+    json.dumps(p)
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "out.json"
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("interrupted")
+    assert not target.exists() and not list(tmp_path.iterdir())
+    write_json(target, {"x": np.int64(2)})
+    assert json.loads(target.read_text()) == {"x": 2} and oct(target.stat().st_mode)[-3:] == "644"
+
+
+def test_params_hash_is_stable_and_sensitive():
+    assert params_hash({"a": 1, "b": 2}) == params_hash({"b": 2, "a": 1})
+    assert params_hash({"a": 1}) != params_hash({"a": 2})
+    assert to_jsonable({"t": (np.bool_(True),)}) == {"t": [True]}
