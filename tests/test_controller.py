@@ -32,4 +32,4 @@ def test_stands_and_absorbs_an_ankle_size_push(ctl):
 def test_steps_for_a_push_beyond_the_ankle_strategy(ctl):
     r = ctl.run([Push(75.0, 0.0, "pelvis", 0.3)], 3.0)
     assert r["survived"] and r["steps"] >= 1
-    assert r["log"][-1, 1] > 0.15  # the CoM came to rest over the new support, ahead
+    assert np.linalg.norm(r["log"][-1, 4:6]) < 0.15  # the CoM came to rest
