@@ -79,6 +79,7 @@ class EngineeredController:
         t = self.wbc.terms(s)
         self.com0 = t["com"].copy()
         self.feet = {f: t[f][2].translation.copy() for f in FEET}
+        self.com_offset = self.com0[:2] - np.mean([self.feet[f][:2] for f in FEET], axis=0)
         self.contacts = list(FEET)
         self.swing = None
         self.plan = None
@@ -87,10 +88,9 @@ class EngineeredController:
         self.steps = 0
 
     def _support_target(self) -> np.ndarray:
+        """Rest point of the CoM: the middle of the contact soles plus the nominal stance's offset."""
         pts = np.array([self.feet[f][:2] for f in self.contacts])
-        target = pts.mean(axis=0)
-        target[0] += self.com0[0] - np.mean([self.feet[f][0] for f in FEET]) if len(self.contacts) == 2 else 0.0
-        return target
+        return pts.mean(axis=0) + (self.com_offset if len(self.contacts) == 2 else 0.0)
 
     def _replan(self, t_now: float, com: np.ndarray, com_vel: np.ndarray) -> None:
         cp = self.cp
