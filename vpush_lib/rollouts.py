@@ -10,7 +10,8 @@ velocity and acceleration ``com_*``, ``com_v*``, ``com_a*`` (m, m/s, m/s^2, worl
 ``cop_x``, ``cop_y`` (m); sole centres and velocities ``{left,right}_foot_{x,y,z,vx,vy,vz}``;
 centroidal angular momentum ``L_{x,y,z}`` (kg m^2/s); contact flags and normal forces
 ``contact_{left,right}``, ``force_{left,right}`` (N); the action ``a_0..a_10`` and, for network
-policies, the actor's activations ``n_0..n_{K-1}`` (float32).
+policies, the actor's activations ``n_0..n_{K-1}`` (float16, on every ``activations_every``-th trial,
+NaN elsewhere).
 """
 
 from __future__ import annotations
@@ -64,7 +65,7 @@ class CollectConfig:
     grid: int = 44
     chunk_size: int = 25
     n_jobs: int = -1
-    activations_every: int = 4
+    activations_every: int = 8
 
     def validate(self) -> None:
         lo, hi = self.impulse_range_ns
@@ -170,7 +171,7 @@ def _frame(res: dict[str, Any], n_acts: int) -> pd.DataFrame:
     df["t"] = df["t"].astype(np.float64)
     if n_acts:
         acts = res["acts"]
-        block = np.full((len(df), n_acts), np.nan, dtype=np.float32)
+        block = np.full((len(df), n_acts), np.nan, dtype=np.float16)  # enough for t-SNE, half the bytes
         if acts is not None and len(acts) == len(df):
             block[:] = acts
         df = pd.concat([df, pd.DataFrame(block, columns=[f"n_{i}" for i in range(n_acts)])], axis=1)
@@ -243,7 +244,7 @@ def write_parquet(df: pd.DataFrame, path: Path, meta: dict[str, Any]) -> Path:
     table = pa.Table.from_pandas(df, preserve_index=False)
     table = table.replace_schema_metadata({**(table.schema.metadata or {}), b"vpush": json.dumps(meta).encode()})
     with atomic_path(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+        pq.write_table(table, tmp, compression="zstd", compression_level=9)
     return path
 
 
