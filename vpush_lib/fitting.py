@@ -33,6 +33,8 @@ from . import mjmpc
 from .strategies import STRATEGIES, label_steps, label_trials
 
 AXES = ("x", "z")
+#: Analysis window after the push (s): the recovery, as long as the paper's Fig. 10 panels.
+WINDOW_S = 2.0
 PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
                   "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
 
@@ -55,8 +57,9 @@ class Segment:
         return float(np.max(np.abs(self.y - self.y[0])))
 
 
-def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: float = 0.2) -> list[Segment]:
-    """Post-push segments of every surviving trial, both axes."""
+def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: float = 0.2,
+             window_s: float | None = WINDOW_S) -> list[Segment]:
+    """Post-push segments of every surviving trial, both axes, ``window_s`` long (None: to the end)."""
     out = []
     for tid, g in df.groupby("trial_id", sort=True):
         g = g.sort_values("t")
@@ -68,6 +71,8 @@ def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: floa
         pre = g[t <= float(g["push_time_s"].iloc[0]) + 1e-9]
         # the first sample whose acceleration (a difference over one step) no longer holds the push
         post = g[t >= t_end + dt - 1e-9]
+        if window_s is not None:
+            post = post[post["t"].to_numpy() <= t_end + dt + window_s + 1e-9]
         if len(post) < 8 or len(pre) < 1:
             continue
         a = np.radians(float(g["direction_deg"].iloc[0]))
