@@ -138,7 +138,7 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
     import plotly.express as px
 
     from . import fitting, mjmpc, plots
-    from .strategies import COLORS, STRATEGIES, label_trials
+    from .strategies import COLORS, STRATEGIES, calibrate, label_trials
 
     models = {a: {"piecewise": res["models"][a], "quadratic": quad[a]} for a in fitting.AXES}
     figs = {"fig9": plots.fig9(res["fits"], models)}
@@ -157,7 +157,7 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
     figs["fig10"] = plots.trajectories(curves, "Fig. 10 style: MJMPC solid, policy dashed", rows=("position",),
                                        units=("m",))
     trial = df.groupby("trial_id").first()
-    trial["strategy"] = label_trials(df)
+    trial["strategy"] = label_trials(df, calibrate(df))
     trial["bin"] = (trial["impulse_ns"] // 15) * 15
     mix = trial.groupby(["bin", "strategy"]).size().rename("trials").reset_index()
     figs["strategy_mix"] = px.bar(mix, x="bin", y="trials", color="strategy", color_discrete_map=COLORS,

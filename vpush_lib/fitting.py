@@ -30,7 +30,7 @@ from sklearn.metrics import r2_score
 from sklearn.model_selection import KFold
 
 from . import mjmpc
-from .strategies import STRATEGIES, label_steps, label_trials
+from .strategies import STRATEGIES, calibrate, label_steps, label_trials
 
 AXES = ("x", "z")
 #: Analysis window after the push (s): the recovery, as long as the paper's Fig. 10 panels.
@@ -160,9 +160,10 @@ def per_trial_fits(df: pd.DataFrame, progress: bool = False) -> pd.DataFrame:
     """One row per (trial, axis): fitted ``t_f``, in-sample R^2, displacement and trial strategy."""
     from tqdm.auto import tqdm
 
+    th = calibrate(df)
     if "strategy" not in df.columns:
-        df = df.assign(strategy=label_steps(df))
-    labels = label_trials(df)
+        df = df.assign(strategy=label_steps(df, th))
+    labels = label_trials(df, th)
     rows = []
     for seg in tqdm(segments(df), desc="fit t_f", disable=not progress):
         t_f, score = fit_t_f(seg)

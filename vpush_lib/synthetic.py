@@ -54,14 +54,16 @@ def synthetic_trials(n_trials: int = 40, seed: int = 0, dt: float = 0.04, durati
         x = x + rng.normal(0.0, noise_m, n)
         z = z + rng.normal(0.0, noise_m, n)
         sgn = 1.0 if direction == 0.0 else -1.0
-        strategy_speed = 0.4 if v0 > 0.8 else 0.0  # pretend large pushes step
+        strategy_speed = 0.6 if v0 > 0.8 else 0.0  # pretend large pushes step (12 cm)
+        foot_x = 0.04
         for k in range(n):
             step_v = strategy_speed if k0 <= k < k0 + 5 else 0.0
+            foot_x += step_v * dt
             row = dict(trial_id=tid, impulse_ns=135.9 * v0, direction_deg=direction, link="pelvis",
                        push_time_s=push_time_s, survived=True, fell_at_s=np.nan, status="ok", t=t[k],
                        com_x=sgn * x[k], com_y=0.0, com_z=z[k], com_vx=sgn * v[k], com_vy=0.0, com_vz=vz[k],
                        com_ax=sgn * a[k], com_ay=0.0, com_az=az[k], cop_x=sgn * x[k], cop_y=0.0,
-                       left_foot_x=0.04, left_foot_y=0.138, left_foot_z=0.0, left_foot_vx=step_v,
+                       left_foot_x=sgn * foot_x, left_foot_y=0.138, left_foot_z=0.0, left_foot_vx=step_v,
                        left_foot_vy=0.0, left_foot_vz=0.0, right_foot_x=0.04, right_foot_y=-0.138,
                        right_foot_z=0.0, right_foot_vx=0.0, right_foot_vy=0.0, right_foot_vz=0.0,
                        L_x=0.0, L_y=0.0, L_z=0.0, contact_left=1.0, contact_right=1.0,

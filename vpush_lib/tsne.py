@@ -14,7 +14,7 @@ import pandas as pd
 from sklearn.manifold import TSNE
 from sklearn.metrics import silhouette_score
 
-from .strategies import STRATEGIES, label_steps
+from .strategies import STRATEGIES, Thresholds, calibrate, label_steps
 
 
 @dataclass
@@ -35,9 +35,12 @@ def activation_columns(df: pd.DataFrame) -> list[str]:
 
 
 def embed(df: pd.DataFrame, max_points: int = 6000, perplexity: float = 30.0, seed: int = 0,
-          after_push_only: bool = False) -> Embedding:
-    """t-SNE of the activations of the rows that carry them (sub-sampled to ``max_points``)."""
+          after_push_only: bool = False, thresholds: Thresholds | None = None) -> Embedding:
+    """t-SNE of the activations of the rows that carry them (sub-sampled to ``max_points``); labels
+    with ``thresholds`` (default: :func:`calibrate` on the whole table)."""
     cols = activation_columns(df)
+    if "strategy" not in df.columns:
+        df = df.assign(strategy=label_steps(df, thresholds or calibrate(df)))
     if not cols:
         raise ValueError("the trial data hold no activation columns n_*: collect from a network policy")
     if max_points < 10:
@@ -45,8 +48,6 @@ def embed(df: pd.DataFrame, max_points: int = 6000, perplexity: float = 30.0, se
     rows = df[df[cols[0]].notna()]
     if after_push_only:
         rows = rows[rows["t"] >= rows["push_time_s"]]
-    if "strategy" not in rows.columns:
-        rows = rows.assign(strategy=label_steps(rows))
     if len(rows) > max_points:
         rows = rows.sample(max_points, random_state=seed)
     if len(rows) < 10:
