@@ -39,12 +39,12 @@ def embed(df: pd.DataFrame, max_points: int = 6000, perplexity: float = 30.0, se
     """t-SNE of the activations of the rows that carry them (sub-sampled to ``max_points``); labels
     with ``thresholds`` (default: :func:`calibrate` on the whole table)."""
     cols = activation_columns(df)
-    if "strategy" not in df.columns:
-        df = df.assign(strategy=label_steps(df, thresholds or calibrate(df)))
     if not cols:
         raise ValueError("the trial data hold no activation columns n_*: collect from a network policy")
     if max_points < 10:
         raise ValueError(f"max_points must be >= 10, got {max_points}")
+    if "strategy" not in df.columns:
+        df = df.assign(strategy=label_steps(df, thresholds or calibrate(df)))
     rows = df[df[cols[0]].notna()]
     if after_push_only:
         rows = rows[rows["t"] >= rows["push_time_s"]]
