@@ -157,14 +157,15 @@ class WholeBodyController:
         p, nv = self.p, self.nv
         t = t or self.terms(s)
         nq_, nt, nl = nv, 11, 12
-        sl_q, sl_t = slice(0, nq_), slice(nq_, nq_ + nt)
-        A_rows, b_rows = [], []
+        sl_q, sl_t = slice(0, nq_), slice(nq_, nq_ + nt)  # noqa: F841 - nl documents the layout
+        # every task acts on qdd alone: accumulate H_qq = sum w^2 J^T J, f_q = -sum w^2 J^T (a_des - drift)
+        Hq = np.zeros((nv, nv))
+        fq = np.zeros(nv)
 
-        def task(J, drift, a_des, w, cols=sl_q):
-            A = np.zeros((J.shape[0], self.n_x))
-            A[:, cols] = J
-            A_rows.append(w * A)
-            b_rows.append(w * (a_des - drift))
+        def task(J, drift, a_des, w):
+            w2 = w * w
+            Hq[:] += w2 * (J.T @ J)
+            fq[:] -= w2 * (J.T @ (a_des - drift))
 
         c_err = ref.com - t["com"]
         v_err = ref.com_vel - t["com_vel"]
@@ -184,13 +185,13 @@ class WholeBodyController:
         task(J[3:], drift[3:], a_torso, p.w_torso)
         q_j = s.q[self.q_idx]
         v_j = s.v[self.v_idx]
-        Jp = np.zeros((11, nv))
-        Jp[np.arange(11), self.v_idx] = 1.0
-        task(Jp, np.zeros(11), p.kp_posture * (self.q_nominal - q_j) - p.kd_posture * v_j, p.w_posture)
-        A = np.vstack(A_rows)
-        b = np.concatenate(b_rows)
-        H = A.T @ A + p.eps * np.eye(self.n_x)
-        f = -A.T @ b
+        w2 = p.w_posture ** 2  # posture: qdd_j = K_p (q_nom - q) - K_d qdot on the actuated joints
+        Hq[self.v_idx, self.v_idx] += w2
+        fq[self.v_idx] -= w2 * (p.kp_posture * (self.q_nominal - q_j) - p.kd_posture * v_j)
+        H = p.eps * np.eye(self.n_x)
+        H[sl_q, sl_q] += Hq
+        f = np.zeros(self.n_x)
+        f[sl_q] = fq
         # (7): M qdd - S tau - J_c^T lambda = -h
         A_eq = np.zeros((nv, self.n_x))
         A_eq[:, sl_q] = t["M"]
