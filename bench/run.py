@@ -47,7 +47,7 @@ def bench_env() -> None:
 
     res = {}
     for hz in (500.0, 100.0):
-        env = ValkyriePushEnv(sense_hz=hz, episode_s=1e3)
+        env = ValkyriePushEnv(sense_hz=hz, episode_s=600.0)
         env.reset(seed=0)
         n = 500
         t = time.perf_counter()
