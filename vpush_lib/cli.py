@@ -17,7 +17,8 @@ def _train(args: argparse.Namespace) -> int:
     env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False}
     cfg = TrainConfig(timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                       checkpoint_every=args.checkpoint_every, max_hours=args.max_hours, env=env,
-                      n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs))
+                      n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs),
+                      gamma=args.gamma, gae_lambda=args.gae_lambda, log_std_init=args.log_std_init)
     train(cfg, args.out, resume=args.resume)
     return 0
 
@@ -70,6 +71,10 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--n-envs", type=int, default=1, help="environments (processes when > 1)")
     t.add_argument("--n-steps", type=int, default=2048, help="policy steps per env per TRPO update")
+    t.add_argument("--gamma", type=float, default=0.99, help="discount per policy step (the authors' lab: 0.95)")
+    t.add_argument("--gae-lambda", type=float, default=0.95, help="GAE lambda")
+    t.add_argument("--log-std-init", type=float, default=-3.0,
+                   help="initial log std of the Gaussian policy (action units; 1 unit = 0.5 rad)")
     t.add_argument("--sense-hz", type=float, default=100.0, help="observation sampling rate (Hz)")
     t.add_argument("--episode-s", type=float, default=5.0, help="episode length (s)")
     t.add_argument("--checkpoint-every", type=int, default=50_000, help="policy steps between checkpoints")

@@ -83,7 +83,7 @@ class RewardConfig:
     w_grf: float = 0.1
     alpha_grf: float = 5.0
     w_feet: float = 0.15
-    alpha_feet: float = 10.0
+    alpha_feet: float = 50.0
     c_foot: float = 0.1
     c_body: float = 1.0
     k_power: float = 1e-5
@@ -122,6 +122,9 @@ class EnvConfig:
         kd_ankle_stance: ankle pitch and roll damping (N m s/rad) while that sole carries more than
         ``stance_force_n`` (N), updated at ``sense_hz``; otherwise ``kd`` applies.
         ground_truth: compute the centroidal angular momentum for ``info`` (training can skip it).
+        solver_iterations: Bullet's contact-solver iterations per physics step (its default, 50,
+        costs 120 us a step on this model; 20 gives the same stance and push responses, see
+        ``tests/test_env.py``, at 80 us).
     """
 
     sim_hz: float = 500.0
@@ -140,6 +143,7 @@ class EnvConfig:
     pushes: list[Push] | RandomPushSchedule | None = None
     drop_height_m: float = 0.0
     friction: float = 1.0
+    solver_iterations: int = 50
     fall_height_m: float = 0.65
     reward: RewardConfig = field(default_factory=RewardConfig)
     valkyrie_dir: str | None = None
@@ -158,6 +162,8 @@ class EnvConfig:
             ("episode_s", 0.0 < self.episode_s <= 600.0, "(0, 600] s"),
             ("drop_height_m", 0.0 <= self.drop_height_m <= 2.0, "[0, 2] m"),
             ("friction", 0.0 < self.friction <= 5.0, "(0, 5]"),
+            ("solver_iterations", isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 500,
+             "an integer in [1, 500]"),
             ("obs_noise_std", self.obs_noise_std >= 0.0, ">= 0"),
             ("filter_hz", self.filter_hz is None or 0.0 < self.filter_hz < self.sense_hz / 2, "(0, sense_hz/2) Hz"),
         ]
@@ -239,6 +245,8 @@ class ValkyriePushEnv(gym.Env):
         self._kd_now = self.kd.copy()
         self.action_scale = np.broadcast_to(np.asarray(cfg.action_scale, dtype=float), (11,)).copy()
         _, _, _, self.tau_max = actuated_limits()
+        self._tau_max_list = self.tau_max.tolist()
+        self._kp_list = self.kp.tolist()
 
         self.model = locked_model(cfg.valkyrie_dir)
         self.client = p.connect(p.DIRECT)
@@ -256,6 +264,7 @@ class ValkyriePushEnv(gym.Env):
         c = self.client
         p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
         p.setTimeStep(self.dt, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations, physicsClientId=c)
         self.plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c),
                                        physicsClientId=c)
         flags = p.URDF_USE_INERTIA_FROM_FILE  # the locked file is merged already (robot.merge_fixed_links)
@@ -342,14 +351,17 @@ class ValkyriePushEnv(gym.Env):
 
     # ------------------------------------------------------------------ state
     def _sense(self) -> np.ndarray:
-        """Read the state (500 Hz path) and return the raw 47-vector; keeps the readings in ``self._s``."""
+        """Read the state (sense_hz path) and return the raw 47-vector; keeps the readings in ``self._s``.
+
+        Written with scalar Python arithmetic: at 100-500 Hz this runs 5-20 times per policy step,
+        and numpy's per-call overhead on 3-vectors would cost more than the physics."""
         c, rob = self.client, self.robot
         js = p.getJointStates(rob, self.joint_ids, physicsClientId=c)
-        self._qqd = qqd = np.array([s[:2] for s in js])
         bpos, born = p.getBasePositionAndOrientation(rob, physicsClientId=c)
         bvel, bomg = p.getBaseVelocity(rob, physicsClientId=c)
         ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, physicsClientId=c)
         pv = np.array([bpos + bvel] + [s[0] + s[6] for s in ls])  # (12, 6): CoM position, velocity
+        self._qqd = qqd = np.array([s[:2] for s in js])
         com_pv = self._mass_fraction @ pv
         ppos, porn = p.multiplyTransforms(bpos, born, self._inv_inertial_pos, self._inv_inertial_orn)
         roll, pitch, yaw = p.getEulerFromQuaternion(porn)
@@ -362,34 +374,29 @@ class ValkyriePushEnv(gym.Env):
         left = self.foot_ids[0]
         for cp in contacts:
             fn[cp[3] != left] += cp[9]
-        kd = self._kd_now
+        kd, stance, swing = self._kd_now, self._kd_stance, self.kd
         for side, (ia, ib) in enumerate(((4, 5), (9, 10))):
-            src = self._kd_stance if fn[side] > self.config.stance_force_n else self.kd
+            src = stance if fn[side] > self.config.stance_force_n else swing
             kd[ia], kd[ib] = src[ia], src[ib]
+        self._kd_list = kd.tolist()
         # positions relative to the pelvis, then velocities, all rotated into the local frame
-        vecs = np.array([com_pv[:3], torso, sole_l, sole_r, ppos, bvel, bomg, com_pv[3:]])
-        vecs[:4] -= vecs[4]
         cy, sy = math.cos(yaw), math.sin(yaw)
-        loc = np.empty_like(vecs)
-        loc[:, 0] = cy * vecs[:, 0] + sy * vecs[:, 1]
-        loc[:, 1] = -sy * vecs[:, 0] + cy * vecs[:, 1]
-        loc[:, 2] = vecs[:, 2]
+        px, py, pz = ppos
+        com = com_pv.tolist()
+        loc = []
+        for (x, y, z), rel in (((com[3], com[4], com[5]), False), (bvel, False), (bomg, False),
+                               ((com[0], com[1], com[2]), True), (torso, True), (sole_l, True), (sole_r, True)):
+            if rel:
+                x, y, z = x - px, y - py, z - pz
+            loc += (cy * x + sy * y, -sy * x + cy * y, z)
+        w = self._inv_weight
+        # layout: q, qd, pelvis v, pelvis w, roll, pitch, com v, com p, forces, torso, feet
+        raw = np.array(qqd[:, 0].tolist() + qqd[:, 1].tolist() + loc[3:9] + [roll, pitch] + loc[0:3] + loc[9:12]
+                       + [fn[0] * w, fn[1] * w] + loc[12:21])
+        self._raw = raw
         self._s = dict(qqd=qqd, com_pv=com_pv, pv=pv, ls=ls, base_orn=born, ppos=ppos, porn=porn, bomg=bomg, bvel=bvel,
                        rpy=(roll, pitch, yaw), sole_l=sole_l, sole_r=sole_r, torso=torso, fn=fn,
                        contacts=contacts)
-        raw = self._raw
-        raw[:22] = qqd.T.reshape(-1)
-        raw[22:25] = loc[5]
-        raw[25:28] = loc[6]
-        raw[28] = roll
-        raw[29] = pitch
-        raw[30:33] = loc[7]
-        raw[33:36] = loc[0]
-        raw[36] = fn[0] * self._inv_weight
-        raw[37] = fn[1] * self._inv_weight
-        raw[38:41] = loc[1]
-        raw[41:44] = loc[2]
-        raw[44:47] = loc[3]
         return raw
 
     def _sole_positions(self) -> np.ndarray:
@@ -407,18 +414,29 @@ class ValkyriePushEnv(gym.Env):
                  normal_force=np.array(s["fn"]), contacts=s["contacts"])
         ls = m["ls"]
         sole_vel = []
-        for fid, sole in zip(self.foot_ids, m["soles"]):
-            s = ls[fid]
-            sole_vel.append(np.asarray(s[6]) + np.cross(s[7], sole - np.asarray(s[0])))
+        for fid, sole in zip(self.foot_ids, (s["sole_l"], s["sole_r"])):
+            st = ls[fid]
+            (vx, vy, vz), (wx, wy, wz) = st[6], st[7]
+            rx, ry, rz = sole[0] - st[0][0], sole[1] - st[0][1], sole[2] - st[0][2]
+            sole_vel.append((vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx))
         t_roll, t_pitch, _ = p.getEulerFromQuaternion(ls[self.torso_id][5])
-        f_world = np.zeros(3)
-        cop_num = np.zeros(3)
+        fx = fy = fz = cx = cy = cz = 0.0
+        feet = self.foot_ids
         for cp in m["contacts"]:
-            f_world += cp[9] * np.asarray(cp[7]) + cp[10] * np.asarray(cp[11]) + cp[12] * np.asarray(cp[13])
-            if cp[3] in self.foot_ids:
-                cop_num += cp[9] * np.asarray(cp[6])
-        fsum = m["normal_force"].sum()
-        body_contact = any(p.getAABB(self.robot, link, physicsClientId=self.client)[0][2] < self.body_contact_z
+            n, n1, n2 = cp[7], cp[11], cp[13]
+            f0, f1, f2 = cp[9], cp[10], cp[12]
+            fx += f0 * n[0] + f1 * n1[0] + f2 * n2[0]
+            fy += f0 * n[1] + f1 * n1[1] + f2 * n2[1]
+            fz += f0 * n[2] + f1 * n1[2] + f2 * n2[2]
+            if cp[3] in feet:
+                cx += f0 * cp[6][0]
+                cy += f0 * cp[6][1]
+                cz += f0 * cp[6][2]
+        f_world = np.array([fx, fy, fz])
+        cop_num = np.array([cx, cy, cz])
+        fsum = s["fn"][0] + s["fn"][1]
+        aabb, c = p.getAABB, self.client
+        body_contact = any(aabb(self.robot, link, physicsClientId=c)[0][2] < self.body_contact_z
                            for link in self.body_links)
         m.update(body_contact=body_contact, sole_vel=np.array(sole_vel), torso_rp=(t_roll, t_pitch), ground_force=f_world,
                  cop=cop_num / fsum if fsum > 1e-6 else np.full(3, np.nan))
@@ -461,6 +479,7 @@ class ValkyriePushEnv(gym.Env):
         self._s = dict(self._reset_s)
         self._qqd = self._s["qqd"]
         self._kd_now[:] = self._reset_kd
+        self._kd_list = self._kd_now.tolist()
         m = self._measure()
         if self.filter is not None:
             self.filter.reset(raw)
@@ -477,32 +496,43 @@ class ValkyriePushEnv(gym.Env):
         a = np.clip(a, -1.0, 1.0)
         q_prev = self.q_target
         self.q_target = np.clip(self.q_nominal + self.action_scale * a, self.lower, self.upper)
-        c = self.client
+        c, rob, ids = self.client, self.robot, self.joint_ids
         energy = 0.0
         ground_impulse = np.zeros(3)
+        se, dt = self.sense_every, self.dt
+        kp, tau_max = self._kp_list, self._tau_max_list
+        qqd = self._qqd.tolist()
+        delta = (self.q_target - q_prev).tolist()
+        prev = q_prev.tolist()
+        ramp_steps = self.ramp_steps
         for k in range(self.substeps):
-            q, qd = self._qqd[:, 0], self._qqd[:, 1]
-            # the PD reference ramps linearly from the last target to the new one over the step
-            ramp = min(1.0, (k + 1) / self.ramp_steps) if self.ramp_steps else 1.0
-            ref = q_prev + ramp * (self.q_target - q_prev)
-            tau = self.kp * (ref - q) - self._kd_now * qd
-            np.minimum(tau, self.tau_max, out=tau)
-            np.maximum(tau, -self.tau_max, out=tau)
-            p.setJointMotorControlArray(self.robot, self.joint_ids, p.TORQUE_CONTROL, forces=tau,
-                                        physicsClientId=c)
-            energy += float(np.abs(tau * qd).sum())
+            # PD at 500 Hz, tau = K_p (ref - q) - K_d qdot clipped to Table I, in scalar Python
+            # (11 joints: cheaper than numpy's per-call overhead); the reference ramps linearly
+            # from the last target to the new one over ``target_ramp`` of the policy period.
+            ramp = min(1.0, (k + 1) / ramp_steps) if ramp_steps else 1.0
+            kd = self._kd_list
+            tau = []
+            for i in range(11):
+                q, qd = qqd[i]
+                t = kp[i] * (prev[i] + ramp * delta[i] - q) - kd[i] * qd
+                tm = tau_max[i]
+                t = tm if t > tm else (-tm if t < -tm else t)
+                tau.append(t)
+                energy += abs(t * qd)
+            p.setJointMotorControlArray(rob, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
             for push in self._pushes:
                 if push.active(self.t):
                     self._push_link(push)
             p.stepSimulation(physicsClientId=c)
-            self.t += self.dt
-            if (k + 1) % self.sense_every == 0:
+            self.t += dt
+            if (k + 1) % se == 0:
                 self._obs = self._filtered(self._sense())
+                qqd = self._qqd.tolist()
             else:
-                js = p.getJointStates(self.robot, self.joint_ids, physicsClientId=c)
-                self._qqd = np.array([s[:2] for s in js])
+                qqd = [s[:2] for s in p.getJointStates(rob, ids, physicsClientId=c)]
             if self._track_ground:
-                ground_impulse += self._measure()["ground_force"] * self.dt
+                ground_impulse += self._measure()["ground_force"] * dt
+        self._qqd = np.array(qqd)
         energy *= self.dt
         obs = self._obs
         m = self._measure()

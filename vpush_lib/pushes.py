@@ -86,8 +86,8 @@ class RandomPushSchedule:
         """Draw the pushes of one episode."""
         if rng.random() >= self.p_push:
             return []
-        weights = self.link_weights or {"pelvis": 0.6, "torso": 0.25, "leftKneePitchLink": 0.075,
-                                        "rightKneePitchLink": 0.075}
+        weights = self.link_weights or {"pelvis": 0.7, "torso": 0.2, "leftKneePitchLink": 0.05,
+                                        "rightKneePitchLink": 0.05}
         links = list(weights)
         p = np.array([weights[k] for k in links], dtype=float)
         link = links[int(rng.choice(len(links), p=p / p.sum()))]

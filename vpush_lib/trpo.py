@@ -8,7 +8,10 @@ checkpoints, then :func:`train`.
 * TRPO (eq. 3): KL trust region ``target_kl``; critic regression (eq. 2); GAE(gamma, lambda).
 * Observations and rewards normalised by ``VecNormalize``; its statistics are saved with the model.
 * Push curriculum: the largest random impulse grows by ``level_step_ns`` whenever the last
-  ``window`` pushed episodes survived at a rate >= ``promote_rate``.
+  ``window`` episodes survived at a rate >= ``promote_rate`` and shrinks by the same step when
+  they survived at < ``demote_rate``. The window must be long: with 16 episodes, a policy that
+  survives half its pushes passes a 75 % rule by chance every few hundred episodes, and a first
+  run climbed to 250 N s that way while withstanding 50 N s.
 * Resumable: each checkpoint holds the model (with optimiser state), the normaliser, the
   curriculum state, the CSV log and a provenance JSON.
 """
@@ -51,12 +54,13 @@ class TrainConfig:
     batch_size: int = 256
     critic_lr: float = 1e-3
     net_arch: tuple[int, ...] = (100, 50, 25)
-    log_std_init: float = -2.0
+    log_std_init: float = -3.0  # std 0.05 -> 0.025 rad of white target noise; 0.07 rad topples it
     start_impulse_ns: float = 20.0
     level_step_ns: float = 10.0
     max_impulse_ns: float = 250.0
-    window: int = 16
-    promote_rate: float = 0.75
+    window: int = 64
+    promote_rate: float = 0.8
+    demote_rate: float = 0.4
     checkpoint_every: int = 50_000
     max_hours: float | None = None
     env: dict[str, Any] = field(default_factory=lambda: {"sense_hz": 100.0, "episode_s": 5.0,
@@ -74,6 +78,8 @@ class TrainConfig:
             ("batch_size", 1 <= self.batch_size <= self.n_steps * self.n_envs, "[1, n_steps * n_envs]"),
             ("start_impulse_ns", 0 <= self.start_impulse_ns <= self.max_impulse_ns, "[0, max_impulse_ns]"),
             ("promote_rate", 0 < self.promote_rate <= 1, "(0, 1]"),
+            ("demote_rate", 0 <= self.demote_rate < self.promote_rate, "[0, promote_rate)"),
+            ("window", self.window >= 1, ">= 1"),
             ("checkpoint_every", self.checkpoint_every >= 1, ">= 1"),
         ]
         for name, ok, allowed in checks:
@@ -133,9 +139,17 @@ def _callback_class():
                 self.lengths.append(int(ep["l"]))
                 self.state["episodes"] += 1
                 self.outcomes.append(not info.get("fell", False))
-                if len(self.outcomes) == self.cfg.window and np.mean(self.outcomes) >= self.cfg.promote_rate:
-                    level = min(self.state["level_ns"] + self.cfg.level_step_ns, self.cfg.max_impulse_ns)
-                    if level > self.state["level_ns"]:
+                if len(self.outcomes) == self.cfg.window:
+                    rate = float(np.mean(self.outcomes))
+                    step = self.cfg.level_step_ns
+                    level = self.state["level_ns"]
+                    if rate >= self.cfg.promote_rate:
+                        level = min(level + step, self.cfg.max_impulse_ns)
+                    elif rate < self.cfg.demote_rate:
+                        level = max(level - step, self.cfg.start_impulse_ns)
+                    else:
+                        continue
+                    if level != self.state["level_ns"]:
                         self.state["level_ns"] = level
                         self.training_env.env_method("set_max_impulse", level)
                     self.outcomes.clear()
