@@ -73,14 +73,14 @@ def test_double_support_is_well_posed(wbc, rng):
     s = random_state(wbc, rng)
     s.q[wbc.q_idx] = wbc.q_nominal  # the nominal stance: both legs in sagittal planes
     s.q[3:7] = [0, 0, 0, 1]
-    H, f, A_eq, *_ = wbc.build(s, Reference(com=wbc.com_of(s)))
+    H, f, A, *_ = wbc.build(s, Reference(com=wbc.com_of(s)))
     assert np.linalg.eigvalsh(H).min() > 0
     Jl, Jr = wbc.terms(s)["leftFoot"][0], wbc.terms(s)["rightFoot"][0]
     stacked = np.vstack([Jl, Jr])
     assert np.linalg.matrix_rank(stacked, tol=1e-8) < 12  # the rank deficiency of a hard formulation
     out = wbc.solve(s, Reference(com=wbc.com_of(s)))
     check_solution(wbc, s, Reference(com=wbc.com_of(s)), out)
-    assert np.linalg.matrix_rank(A_eq) == wbc.nv  # the dynamics equality alone is full rank
+    assert np.linalg.matrix_rank(A[:6]) == 6  # the floating-base rows of (7), the only equalities, are full rank
 
 
 def test_infeasible_is_reported(wbc, rng):
@@ -89,6 +89,7 @@ def test_infeasible_is_reported(wbc, rng):
     tight.__dict__.update(wbc.__dict__)
     tight.p = WBCParams(half_length=-0.01)  # an empty CoP region: no wrench can satisfy the cone
     tight._cone = tight._wrench_cone()
+    tight._setup()
     with pytest.raises(WBCInfeasible):
         tight.solve(s, Reference(com=wbc.com_of(s)))
     assert np.all(np.abs(wbc.safe_torques(s)) <= wbc.tau_max)

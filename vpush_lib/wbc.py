@@ -1,11 +1,16 @@
 """QP whole-body controller, eqs. (6)-(7) of the paper (Sec. III-C), on the locked Valkyrie.
 
-Decision variables ``X = [qdd (17), tau (11), lambda (6 per foot)]``; the contact wrench
-``lambda = [f_x, f_y, f_z, tau_x, tau_y, tau_z]`` acts at the sole centre, expressed in the
+Decision variables of eq. (6) ``X = [qdd (17), tau (11), lambda (6 per foot)]``; the contact
+wrench ``lambda = [f_x, f_y, f_z, tau_x, tau_y, tau_z]`` acts at the sole centre, expressed in the
 world-aligned frame there.
 
     min_X  sum_i w_i^2 |A_i X - b_i|^2 + eps |X|^2                                   (6)
     s.t.   M(q) qdd - S tau - J_c(q)^T lambda + h(q, qdot) = 0                       (7)
+
+The 11 actuated rows of (7) give ``tau = (M qdd + h - J_c^T lambda)_a`` exactly, so the QP is
+solved in ``x = [qdd, lambda]`` (29 variables): the 6 floating-base rows of (7) stay equalities
+and the torque limits become rows on ``x``. Same optimum, a third fewer variables, and ``tau``
+satisfies (7) to rounding by construction.
            per contact, in the sole frame: |f_x|, |f_y| <= mu f_z, f_z >= f_min,
            |tau_x| <= Y f_z, |tau_y| <= X f_z,
            tau_min <= tau_z <= tau_max with the paper's expressions (each absolute value split
@@ -107,10 +112,35 @@ class WholeBodyController:
         _, _, _, self.tau_max = actuated_limits()
         self.S = np.zeros((self.nv, 11))
         self.S[self.v_idx, np.arange(11)] = 1.0
-        self.n_x = self.nv + 11 + 12
         self._cone = self._wrench_cone()
         self.last: dict | None = None
+        self._setup()
         self.tolerance = 1e-6  # largest constraint violation accepted from the solver
+
+    def _setup(self) -> None:
+        """Preallocate the QP of :meth:`build` (its sparsity pattern does not change)."""
+        nv = self.nv
+        fb = [i for i in range(nv) if i not in set(self.v_idx.tolist())]
+        if len(fb) != 6:
+            raise ValueError(f"expected a 6-DoF floating base, found {len(fb)} unactuated velocities")
+        self._dyn_rows = np.array(fb + self.v_idx.tolist())  # floating base first, then ACTUATED_JOINTS order
+        self.n_x = nv + 12
+        self._cone_fz = np.vstack([self._cone, [0, 0, 1, 0, 0, 0]])
+        self._cone_lb = np.concatenate([np.zeros(len(self._cone)), [self.p.f_min]])
+        n_rows = nv + 2 * len(self._cone_fz)
+        self._A = np.zeros((n_rows, self.n_x))
+        self._bl = np.zeros(n_rows)
+        self._bu = np.full(n_rows, 1e9)
+        self._lo = np.zeros(self.n_x + n_rows)
+        self._hi = np.zeros(self.n_x + n_rows)
+        self._z = np.zeros(self.n_x + n_rows)
+        self._sense = np.zeros(self.n_x + n_rows, dtype=np.int32)
+        self._sense[self.n_x:self.n_x + 6] = 5  # equality rows
+        self._H_eps = self.p.eps * np.eye(self.n_x)
+        self._W = np.zeros((3 + 12 + 6 + 3, nv))
+        self._r = np.zeros(len(self._W))
+        self._zero_v = np.zeros(nv)
+        self._frames = [*self.sole_ids.items(), ("torso", self.torso_id)]
 
     # ---------------------------------------------------------------- constraints
     def _wrench_cone(self) -> np.ndarray:
@@ -132,47 +162,56 @@ class WholeBodyController:
 
     # ---------------------------------------------------------------- terms
     def terms(self, s: State) -> dict:
-        """Pinocchio terms: M, h, CoM Jacobian and drift, frame Jacobians and drifts (world-aligned)."""
+        """Pinocchio terms: M, h, CoM Jacobian and drift, frame Jacobians and drifts (world-aligned).
+
+        ``computeAllTerms`` gives M, h = C qdot + g, the joint Jacobians and the CoM; a forward
+        pass with ``qdd = 0`` gives the drifts ``Jdot qdot`` (frames and CoM)."""
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, s.q, s.v)
-        pin.updateFramePlacements(m, d)
         out = {"M": d.M.copy(), "h": d.nle.copy(), "com": d.com[0].copy(), "com_vel": d.vcom[0].copy(),
                "J_com": d.Jcom.copy()}
-        pin.computeJointJacobiansTimeVariation(m, d, s.q, s.v)
-        pin.centerOfMass(m, d, s.q, s.v, np.zeros(self.nv))
+        pin.forwardKinematics(m, d, s.q, s.v, self._zero_v)
+        pin.centerOfMass(m, d, pin.KinematicLevel.ACCELERATION, False)
+        pin.updateFramePlacements(m, d)
         out["com_drift"] = d.acom[0].copy()  # J_com_dot v
         rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        for name, fid in [*self.sole_ids.items(), ("torso", self.torso_id)]:
-            J = pin.getFrameJacobian(m, d, fid, rf)
-            a = pin.getFrameClassicalAcceleration(m, d, fid, rf)
-            out[name] = (J, np.concatenate([a.linear, a.angular]), d.oMf[fid].copy())
-        v_frame = {n: pin.getFrameVelocity(m, d, fid, rf) for n, fid in self.sole_ids.items()}
-        out["sole_vel"] = {n: np.concatenate([v.linear, v.angular]) for n, v in v_frame.items()}
-        out["torso_vel"] = pin.getFrameVelocity(m, d, self.torso_id, rf).angular.copy()
+        jac, acc, vel = pin.getFrameJacobian, pin.getFrameClassicalAcceleration, pin.getFrameVelocity
+        sole_vel = {}
+        for name, fid in self._frames:
+            a = acc(m, d, fid, rf)
+            out[name] = (jac(m, d, fid, rf), np.concatenate([a.linear, a.angular]), d.oMf[fid].copy())
+            v = vel(m, d, fid, rf)
+            if name == "torso":
+                out["torso_vel"] = v.angular.copy()
+            else:
+                sole_vel[name] = np.concatenate([v.linear, v.angular])
+        out["sole_vel"] = sole_vel
         return out
 
     # ---------------------------------------------------------------- QP
     def build(self, s: State, ref: Reference, t: dict | None = None):
-        """Assemble ``(H, f, A_eq, b_eq, A_in, lb_in, lb_x, ub_x)`` of the QP and the tasks."""
+        """Assemble the QP in ``x = [qdd, lambda]``: ``(H, f, A, lo, hi, t)`` with
+        ``lo <= [x; A x] <= hi`` (DAQP's layout: simple bounds on x, then the rows of A: the 6
+        floating-base rows of (7) as equalities, 11 torque limits, then each contact foot's wrench
+        cone and ``f_z >= f_min``). ``A``, ``lo``, ``hi`` are reused buffers."""
         p, nv = self.p, self.nv
         t = t or self.terms(s)
-        nq_, nt, nl = nv, 11, 12
-        sl_q, sl_t = slice(0, nq_), slice(nq_, nq_ + nt)  # noqa: F841 - nl documents the layout
-        # every task acts on qdd alone: accumulate H_qq = sum w^2 J^T J, f_q = -sum w^2 J^T (a_des - drift)
-        Hq = np.zeros((nv, nv))
-        fq = np.zeros(nv)
+        # tasks act on qdd alone: H_qq = W^T W, f_q = -W^T r for the weighted stack W qdd ~ r
+        W, r = self._W, self._r
+        k = 0
 
         def task(J, drift, a_des, w):
-            w2 = w * w
-            Hq[:] += w2 * (J.T @ J)
-            fq[:] -= w2 * (J.T @ (a_des - drift))
+            nonlocal k
+            n = len(drift)
+            W[k:k + n] = w * J
+            r[k:k + n] = w * (a_des - drift)
+            k += n
 
-        c_err = ref.com - t["com"]
-        v_err = ref.com_vel - t["com_vel"]
-        task(t["J_com"], t["com_drift"], ref.com_acc + p.kp_com * c_err + p.kd_com * v_err, p.w_com)
+        task(t["J_com"], t["com_drift"],
+             ref.com_acc + p.kp_com * (ref.com - t["com"]) + p.kd_com * (ref.com_vel - t["com_vel"]), p.w_com)
         for foot in ref.contacts:
             J, drift, _ = t[foot]
-            task(J, drift, np.zeros(6), p.w_contact)
+            task(J, drift, 0.0, p.w_contact)
         if ref.swing is not None:
             J, drift, M = t[ref.swing]
             vel = t["sole_vel"][ref.swing]
@@ -181,71 +220,64 @@ class WholeBodyController:
             a_ang = p.kp_swing * (-pin.log3(M.rotation)) - p.kd_swing * vel[3:]
             task(J, drift, np.concatenate([a_lin, a_ang]), p.w_swing)
         J, drift, M = t["torso"]
-        a_torso = p.kp_torso * (-pin.log3(M.rotation)) - p.kd_torso * t["torso_vel"]
-        task(J[3:], drift[3:], a_torso, p.w_torso)
-        q_j = s.q[self.q_idx]
-        v_j = s.v[self.v_idx]
-        w2 = p.w_posture ** 2  # posture: qdd_j = K_p (q_nom - q) - K_d qdot on the actuated joints
-        Hq[self.v_idx, self.v_idx] += w2
-        fq[self.v_idx] -= w2 * (p.kp_posture * (self.q_nominal - q_j) - p.kd_posture * v_j)
-        H = p.eps * np.eye(self.n_x)
-        H[sl_q, sl_q] += Hq
+        task(J[3:], drift[3:], p.kp_torso * (-pin.log3(M.rotation)) - p.kd_torso * t["torso_vel"], p.w_torso)
+        Wk = W[:k]
+        H = self._H_eps.copy()
+        H[:nv, :nv] += Wk.T @ Wk
         f = np.zeros(self.n_x)
-        f[sl_q] = fq
-        # (7): M qdd - S tau - J_c^T lambda = -h
-        A_eq = np.zeros((nv, self.n_x))
-        A_eq[:, sl_q] = t["M"]
-        A_eq[:, sl_t] = -self.S
+        f[:nv] = -(Wk.T @ r[:k])
+        # posture: qdd_j = K_p (q_nom - q) - K_d qdot on the actuated joints
+        w2, vi = p.w_posture ** 2, self.v_idx
+        H[vi, vi] += w2
+        f[vi] -= w2 * (p.kp_posture * (self.q_nominal - s.q[self.q_idx]) - p.kd_posture * s.v[vi])
+        # (7), reordered [floating base; actuated]: [M, -J_c^T] x = tau_full - h
+        A, bl, bu = self._A, self._bl, self._bu
+        A[:] = 0.0
+        rows = self._dyn_rows
+        A[:nv, :nv] = t["M"][rows]
+        h = t["h"][rows]
+        A[:nv, nv:nv + 6] = -t[FEET[0]][0].T[rows]
+        A[:nv, nv + 6:nv + 12] = -t[FEET[1]][0].T[rows]
+        bl[:6] = bu[:6] = -h[:6]
+        bl[6:nv] = -self.tau_max - h[6:]
+        bu[6:nv] = self.tau_max - h[6:]
+        # simple bounds on x first, then the rows: DAQP's layout
+        lo, hi = self._lo, self._hi
+        lo[:self.n_x], hi[:self.n_x] = -1e9, 1e9
+        lo[self.n_x:], hi[self.n_x:] = bl, bu
+        nc = len(self._cone_fz)
         for i, foot in enumerate(FEET):
-            A_eq[:, nq_ + nt + 6 * i: nq_ + nt + 6 * i + 6] = -t[foot][0].T
-        b_eq = -t["h"]
-        # contact wrench cones in each sole frame, zero wrench on a swing foot
-        A_in, lb_in = [], []
-        lb_x = np.full(self.n_x, -1e9)
-        ub_x = np.full(self.n_x, 1e9)
-        lb_x[sl_t], ub_x[sl_t] = -self.tau_max, self.tau_max
-        for i, foot in enumerate(FEET):
-            cols = slice(nq_ + nt + 6 * i, nq_ + nt + 6 * i + 6)
+            r0, c0 = nv + i * nc, nv + 6 * i
             if foot in ref.contacts:
-                R = t[foot][2].rotation
-                Rb = np.zeros((6, 6))
-                Rb[:3, :3] = R.T
-                Rb[3:, 3:] = R.T
-                rows = np.zeros((len(self._cone) + 1, self.n_x))
-                rows[:-1, cols] = self._cone @ Rb
-                rows[-1, cols] = (np.array([0, 0, 1, 0, 0, 0]) @ Rb)
-                A_in.append(rows)
-                lb_in.append(np.concatenate([np.zeros(len(self._cone)), [p.f_min]]))
+                Rt = t[foot][2].rotation.T  # world -> sole
+                A[r0:r0 + nc, c0:c0 + 3] = self._cone_fz[:, :3] @ Rt
+                A[r0:r0 + nc, c0 + 3:c0 + 6] = self._cone_fz[:, 3:] @ Rt
+                lo[self.n_x + r0:self.n_x + r0 + nc] = self._cone_lb
             else:
-                lb_x[cols] = 0.0
-                ub_x[cols] = 0.0
-        A_in = np.vstack(A_in) if A_in else np.zeros((0, self.n_x))
-        lb_in = np.concatenate(lb_in) if lb_in else np.zeros(0)
-        return H, f, A_eq, b_eq, A_in, lb_in, lb_x, ub_x, t
+                lo[self.n_x + r0:self.n_x + r0 + nc] = -1e9  # an empty row; the swing wrench is zero
+                lo[c0:c0 + 6] = hi[c0:c0 + 6] = 0.0
+        return H, f, A, lo, hi, t
 
     def solve(self, s: State, ref: Reference) -> dict:
         """One tick: returns ``{"qdd", "tau", "wrench": {foot: 6-vector}, "terms"}``."""
         import daqp
 
-        H, f, A_eq, b_eq, A_in, lb_in, lb_x, ub_x, t = self.build(s, ref)
-        A = np.vstack([A_eq, A_in])
-        bl = np.concatenate([lb_x, b_eq, lb_in])
-        bu = np.concatenate([ub_x, b_eq, np.full(len(lb_in), 1e9)])
-        sense = np.zeros(len(bl), dtype=np.int32)
-        sense[self.n_x:self.n_x + len(b_eq)] = 5
-        x, _, flag, _ = daqp.solve(H, f, A, bu, bl, sense)
+        H, f, A, lo, hi, t = self.build(s, ref)
+        x, _, flag, _ = daqp.solve(H, f, A, hi, lo, self._sense)
         if flag < 1:
             raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
-        x = np.asarray(x)
-        viol = max(float(np.max(np.abs(A_eq @ x - b_eq), initial=0.0)),
-                   float(np.max(lb_in - A_in @ x, initial=0.0)) if len(lb_in) else 0.0,
-                   float(np.max(lb_x - x, initial=0.0)), float(np.max(x - ub_x, initial=0.0)))
+        z = self._z  # [x; A x], checked against [lo, hi]
+        z[:self.n_x] = x
+        Ax = np.dot(A, z[:self.n_x], out=z[self.n_x:])
+        viol = max(float((lo - z).max()), float((z - hi).max()))
         if viol > self.tolerance:
             raise WBCInfeasible(f"whole-body QP returned a point that violates its constraints by {viol:.3g} "
                                 f"(DAQP exit flag {flag}): no feasible torques for these tasks")
+        x = z[:self.n_x].copy()
         nv = self.nv
-        out = {"qdd": x[:nv], "tau": x[nv:nv + 11], "terms": t,
-               "wrench": {foot: x[nv + 11 + 6 * i: nv + 17 + 6 * i] for i, foot in enumerate(FEET)}, "x": x}
+        tau = Ax[6:nv] + t["h"][self.v_idx]  # the actuated rows of (7)
+        out = {"qdd": x[:nv], "tau": tau, "terms": t,
+               "wrench": {foot: x[nv + 6 * i: nv + 6 * i + 6] for i, foot in enumerate(FEET)}, "x": x}
         self.last = out
         return out
 
