@@ -41,28 +41,51 @@ def timeit(fn, n: int) -> np.ndarray:
 
 
 def bench_env() -> None:
+    """Policy steps/s of the environment, and its physics-step rate against raw ``stepSimulation``.
+
+    "Raw" is measured two ways in the same run: ``stepSimulation`` timed inside the environment's
+    own steps (the same contacts and torques: the honest denominator), and a bare loop of
+    ``stepSimulation`` on the same model with no torques (the robot sags; fewer contacts)."""
     import pybullet as p
 
     from vpush_lib.env import ValkyriePushEnv
 
     res = {}
-    for hz in (500.0, 100.0):
-        env = ValkyriePushEnv(sense_hz=hz, episode_s=600.0)
+    for name, kw in (("training_100hz", dict(sense_hz=100.0, ground_truth=False)),
+                     ("paper_500hz", dict(sense_hz=500.0, ground_truth=False)),
+                     ("analysis_100hz_ground_truth", dict(sense_hz=100.0, ground_truth=True))):
+        env = ValkyriePushEnv(episode_s=600.0, **kw)
         env.reset(seed=0)
-        n = 500
-        t = time.perf_counter()
-        for _ in range(n):
-            env.step(np.zeros(11))
-        policy_steps = n / (time.perf_counter() - t)
+        real_step, spent = p.stepSimulation, [0.0]
+
+        def timed(*a, **k):
+            t0 = time.perf_counter()
+            out = real_step(*a, **k)
+            spent[0] += time.perf_counter() - t0
+            return out
+
+        n = 600
+        p.stepSimulation = timed
+        try:
+            t = time.perf_counter()
+            for _ in range(n):
+                env.step(np.zeros(11))
+            wall = time.perf_counter() - t
+        finally:
+            p.stepSimulation = real_step
+        policy_steps = n / wall
+        physics = policy_steps * env.substeps
+        in_env_raw = n * env.substeps / spent[0]
         env.reset(seed=0)
         m = 5000
         t = time.perf_counter()
         for _ in range(m):
             p.stepSimulation(physicsClientId=env.client)
-        raw = m / (time.perf_counter() - t)
-        res[f"sense_{int(hz)}hz"] = {"policy_steps_per_s": policy_steps, "raw_stepSimulation_per_s": raw,
-                                     "env_physics_steps_per_s": policy_steps * env.substeps,
-                                     "ratio_to_raw": policy_steps * env.substeps / raw}
+        bare = m / (time.perf_counter() - t)
+        res[name] = {"policy_steps_per_s": policy_steps, "env_physics_steps_per_s": physics,
+                     "raw_stepSimulation_in_env_per_s": in_env_raw, "raw_stepSimulation_bare_per_s": bare,
+                     "ratio_to_raw": physics / in_env_raw, "ratio_to_bare_raw": physics / bare,
+                     "solver_iterations": env.config.solver_iterations}
         env.close()
     res["targets"] = {"policy_steps_per_s": 350, "ratio_to_raw": 0.75}
     _write("env.json", res)

@@ -118,27 +118,39 @@ class WholeBodyController:
         self.tolerance = 1e-6  # largest constraint violation accepted from the solver
 
     def _setup(self) -> None:
-        """Preallocate the QP of :meth:`build` (its sparsity pattern does not change)."""
+        """Preallocate the QP of :meth:`build` (its sparsity pattern does not change).
+
+        Internally the joints are in pinocchio's velocity order (floating base ``0:6``, then the
+        joints ``6:nv``), so every block is a contiguous slice; ``tau`` is permuted to
+        ``ACTUATED_JOINTS`` order only on output."""
         nv = self.nv
-        fb = [i for i in range(nv) if i not in set(self.v_idx.tolist())]
-        if len(fb) != 6:
-            raise ValueError(f"expected a 6-DoF floating base, found {len(fb)} unactuated velocities")
-        self._dyn_rows = np.array(fb + self.v_idx.tolist())  # floating base first, then ACTUATED_JOINTS order
+        if sorted(self.v_idx.tolist()) != list(range(6, nv)) or sorted(self.q_idx.tolist()) != list(range(7, nv + 1)):
+            raise ValueError("expected a free-flyer base followed by the 11 actuated joints")
+        self._act = self.v_idx - 6                     # pinocchio joint slot of each ACTUATED_JOINTS entry
+        self._q_nom_pin = np.zeros(nv - 6)
+        self._q_nom_pin[self._act] = self.q_nominal
+        self._tau_max_pin = np.zeros(nv - 6)
+        self._tau_max_pin[self._act] = self.tau_max
         self.n_x = nv + 12
         self._cone_fz = np.vstack([self._cone, [0, 0, 1, 0, 0, 0]])
         self._cone_lb = np.concatenate([np.zeros(len(self._cone)), [self.p.f_min]])
-        n_rows = nv + 2 * len(self._cone_fz)
+        nc = len(self._cone_fz)
+        n_rows = nv + 2 * nc
         self._A = np.zeros((n_rows, self.n_x))
-        self._bl = np.zeros(n_rows)
-        self._bu = np.full(n_rows, 1e9)
         self._lo = np.zeros(self.n_x + n_rows)
         self._hi = np.zeros(self.n_x + n_rows)
         self._z = np.zeros(self.n_x + n_rows)
         self._sense = np.zeros(self.n_x + n_rows, dtype=np.int32)
         self._sense[self.n_x:self.n_x + 6] = 5  # equality rows
+        self._H = np.zeros((self.n_x, self.n_x))
         self._H_eps = self.p.eps * np.eye(self.n_x)
-        self._W = np.zeros((3 + 12 + 6 + 3, nv))
+        self._f = np.zeros(self.n_x)
+        # the weighted task stack W qdd ~ r: posture (fixed rows), CoM, contacts, swing, torso
+        n_post = nv - 6
+        self._W = np.zeros((n_post + 3 + 12 + 6 + 3, nv))
+        self._W[np.arange(n_post), 6 + np.arange(n_post)] = self.p.w_posture
         self._r = np.zeros(len(self._W))
+        self._Rb = np.zeros((6, 6))
         self._zero_v = np.zeros(nv)
         self._frames = [*self.sole_ids.items(), ("torso", self.torso_id)]
 
@@ -165,26 +177,23 @@ class WholeBodyController:
         """Pinocchio terms: M, h, CoM Jacobian and drift, frame Jacobians and drifts (world-aligned).
 
         ``computeAllTerms`` gives M, h = C qdot + g, the joint Jacobians and the CoM; a forward
-        pass with ``qdd = 0`` gives the drifts ``Jdot qdot`` (frames and CoM)."""
+        pass with ``qdd = 0`` gives the drifts ``Jdot qdot`` (frames and CoM). Arrays ``M``, ``h``,
+        ``com``, ``com_vel``, ``J_com``, ``com_drift`` are views into pinocchio's data, valid until
+        the next call. Per frame: ``(J (6 x nv), Jdot qdot (6), placement)``, motion as [linear; angular]."""
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, s.q, s.v)
-        out = {"M": d.M.copy(), "h": d.nle.copy(), "com": d.com[0].copy(), "com_vel": d.vcom[0].copy(),
-               "J_com": d.Jcom.copy()}
+        out = {"M": d.M, "h": d.nle, "com": d.com[0], "com_vel": d.vcom[0], "J_com": d.Jcom}
         pin.forwardKinematics(m, d, s.q, s.v, self._zero_v)
         pin.centerOfMass(m, d, pin.KinematicLevel.ACCELERATION, False)
         pin.updateFramePlacements(m, d)
-        out["com_drift"] = d.acom[0].copy()  # J_com_dot v
+        out["com_drift"] = d.acom[0]  # J_com_dot v
         rf = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         jac, acc, vel = pin.getFrameJacobian, pin.getFrameClassicalAcceleration, pin.getFrameVelocity
         sole_vel = {}
         for name, fid in self._frames:
-            a = acc(m, d, fid, rf)
-            out[name] = (jac(m, d, fid, rf), np.concatenate([a.linear, a.angular]), d.oMf[fid].copy())
-            v = vel(m, d, fid, rf)
-            if name == "torso":
-                out["torso_vel"] = v.angular.copy()
-            else:
-                sole_vel[name] = np.concatenate([v.linear, v.angular])
+            out[name] = (jac(m, d, fid, rf), acc(m, d, fid, rf).vector, d.oMf[fid])
+            sole_vel[name] = vel(m, d, fid, rf).vector
+        out["torso_vel"] = sole_vel.pop("torso")[3:]
         out["sole_vel"] = sole_vel
         return out
 
@@ -193,18 +202,23 @@ class WholeBodyController:
         """Assemble the QP in ``x = [qdd, lambda]``: ``(H, f, A, lo, hi, t)`` with
         ``lo <= [x; A x] <= hi`` (DAQP's layout: simple bounds on x, then the rows of A: the 6
         floating-base rows of (7) as equalities, 11 torque limits, then each contact foot's wrench
-        cone and ``f_z >= f_min``). ``A``, ``lo``, ``hi`` are reused buffers."""
+        cone and ``f_z >= f_min``). All are buffers reused by the next call.
+
+        Tasks act on ``qdd`` alone: with the weighted stack ``W qdd ~ r`` (rows ``w_i J_i`` and
+        ``w_i (a_i,des - Jdot_i qdot)``), ``H_qq = W^T W + eps I`` and ``f_q = -W^T r``."""
         p, nv = self.p, self.nv
         t = t or self.terms(s)
-        # tasks act on qdd alone: H_qq = W^T W, f_q = -W^T r for the weighted stack W qdd ~ r
         W, r = self._W, self._r
-        k = 0
+        # posture: qdd_j = K_p (q_nom - q) - K_d qdot on the actuated joints (rows fixed in W)
+        k = nv - 6
+        r[:k] = p.w_posture * (p.kp_posture * (self._q_nom_pin - s.q[7:]) - p.kd_posture * s.v[6:])
 
         def task(J, drift, a_des, w):
             nonlocal k
             n = len(drift)
-            W[k:k + n] = w * J
-            r[k:k + n] = w * (a_des - drift)
+            np.multiply(J, w, out=W[k:k + n])
+            np.subtract(a_des, drift, out=r[k:k + n])
+            r[k:k + n] *= w
             k += n
 
         task(t["J_com"], t["com_drift"],
@@ -222,40 +236,37 @@ class WholeBodyController:
         J, drift, M = t["torso"]
         task(J[3:], drift[3:], p.kp_torso * (-pin.log3(M.rotation)) - p.kd_torso * t["torso_vel"], p.w_torso)
         Wk = W[:k]
-        H = self._H_eps.copy()
+        H, f = self._H, self._f
+        np.copyto(H, self._H_eps)
         H[:nv, :nv] += Wk.T @ Wk
-        f = np.zeros(self.n_x)
-        f[:nv] = -(Wk.T @ r[:k])
-        # posture: qdd_j = K_p (q_nom - q) - K_d qdot on the actuated joints
-        w2, vi = p.w_posture ** 2, self.v_idx
-        H[vi, vi] += w2
-        f[vi] -= w2 * (p.kp_posture * (self.q_nominal - s.q[self.q_idx]) - p.kd_posture * s.v[vi])
-        # (7), reordered [floating base; actuated]: [M, -J_c^T] x = tau_full - h
-        A, bl, bu = self._A, self._bl, self._bu
-        A[:] = 0.0
-        rows = self._dyn_rows
-        A[:nv, :nv] = t["M"][rows]
-        h = t["h"][rows]
-        A[:nv, nv:nv + 6] = -t[FEET[0]][0].T[rows]
-        A[:nv, nv + 6:nv + 12] = -t[FEET[1]][0].T[rows]
-        bl[:6] = bu[:6] = -h[:6]
-        bl[6:nv] = -self.tau_max - h[6:]
-        bu[6:nv] = self.tau_max - h[6:]
-        # simple bounds on x first, then the rows: DAQP's layout
-        lo, hi = self._lo, self._hi
-        lo[:self.n_x], hi[:self.n_x] = -1e9, 1e9
-        lo[self.n_x:], hi[self.n_x:] = bl, bu
+        np.matmul(r[:k], Wk, out=f[:nv])
+        f[:nv] *= -1.0
+        # (7): [M, -J_c^T] x = S tau - h; floating-base rows = -h, actuated rows within Table I
+        A, lo, hi, n_x = self._A, self._lo, self._hi, self.n_x
+        h = t["h"]
+        A[:nv, :nv] = t["M"]
+        np.negative(t[FEET[0]][0].T, out=A[:nv, nv:nv + 6])
+        np.negative(t[FEET[1]][0].T, out=A[:nv, nv + 6:nv + 12])
+        lo[:n_x], hi[:n_x] = -1e9, 1e9
+        np.negative(h[:6], out=lo[n_x:n_x + 6])
+        hi[n_x:n_x + 6] = lo[n_x:n_x + 6]
+        np.subtract(-self._tau_max_pin, h[6:], out=lo[n_x + 6:n_x + nv])
+        np.subtract(self._tau_max_pin, h[6:], out=hi[n_x + 6:n_x + nv])
         nc = len(self._cone_fz)
+        Rb = self._Rb
         for i, foot in enumerate(FEET):
             r0, c0 = nv + i * nc, nv + 6 * i
             if foot in ref.contacts:
                 Rt = t[foot][2].rotation.T  # world -> sole
-                A[r0:r0 + nc, c0:c0 + 3] = self._cone_fz[:, :3] @ Rt
-                A[r0:r0 + nc, c0 + 3:c0 + 6] = self._cone_fz[:, 3:] @ Rt
-                lo[self.n_x + r0:self.n_x + r0 + nc] = self._cone_lb
+                Rb[:3, :3] = Rt
+                Rb[3:, 3:] = Rt
+                np.matmul(self._cone_fz, Rb, out=A[r0:r0 + nc, c0:c0 + 6])
+                lo[n_x + r0:n_x + r0 + nc] = self._cone_lb
             else:
-                lo[self.n_x + r0:self.n_x + r0 + nc] = -1e9  # an empty row; the swing wrench is zero
+                A[r0:r0 + nc, c0:c0 + 6] = 0.0
+                lo[n_x + r0:n_x + r0 + nc] = -1e9  # an empty row; the swing wrench is zero
                 lo[c0:c0 + 6] = hi[c0:c0 + 6] = 0.0
+        hi[n_x + nv:] = 1e9
         return H, f, A, lo, hi, t
 
     def solve(self, s: State, ref: Reference) -> dict:
@@ -266,16 +277,15 @@ class WholeBodyController:
         x, _, flag, _ = daqp.solve(H, f, A, hi, lo, self._sense)
         if flag < 1:
             raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
-        z = self._z  # [x; A x], checked against [lo, hi]
-        z[:self.n_x] = x
-        Ax = np.dot(A, z[:self.n_x], out=z[self.n_x:])
+        z, n_x, nv = self._z, self.n_x, self.nv
+        z[:n_x] = x  # [x; A x], checked against [lo, hi]
+        np.dot(A, z[:n_x], out=z[n_x:])
         viol = max(float((lo - z).max()), float((z - hi).max()))
         if viol > self.tolerance:
             raise WBCInfeasible(f"whole-body QP returned a point that violates its constraints by {viol:.3g} "
                                 f"(DAQP exit flag {flag}): no feasible torques for these tasks")
-        x = z[:self.n_x].copy()
-        nv = self.nv
-        tau = Ax[6:nv] + t["h"][self.v_idx]  # the actuated rows of (7)
+        x = z[:n_x].copy()
+        tau = (z[n_x + 6:n_x + nv] + t["h"][6:])[self._act]  # the actuated rows of (7), ACTUATED_JOINTS order
         out = {"qdd": x[:nv], "tau": tau, "terms": t,
                "wrench": {foot: x[nv + 6 * i: nv + 6 * i + 6] for i, foot in enumerate(FEET)}, "x": x}
         self.last = out
