@@ -308,6 +308,8 @@ class ValkyriePushEnv(gym.Env):
                                            for i in range(self.n_links)])
         self.mass = float(self.masses.sum())
         self._mass_fraction = self.masses / self.mass
+        self._mf_list = self._mass_fraction.tolist()
+        self._mf_links = self._mf_list[1:]
         self._inv_weight = 1.0 / (self.mass * GRAVITY)
         self._raw = np.zeros(OBS_DIM)
         self.inertia_diag = np.array([dyn[2]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[2]
@@ -322,7 +324,7 @@ class ValkyriePushEnv(gym.Env):
         # After restoreState, getContactPoints still lists the last step's contacts; a reset
         # therefore reports the readings taken here, before any step (no contact force yet).
         self._reset_raw = self._sense().copy()
-        self._reset_s = dict(self._s)
+        self._reset_st = self._st
         self._reset_kd = self._kd_now.copy()
         self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
 
@@ -351,7 +353,7 @@ class ValkyriePushEnv(gym.Env):
 
     # ------------------------------------------------------------------ state
     def _sense(self) -> np.ndarray:
-        """Read the state (sense_hz path) and return the raw 47-vector; keeps the readings in ``self._s``.
+        """Read the state (sense_hz path) and return the raw 47-vector; keeps the readings in ``self._st``.
 
         Written with scalar Python arithmetic: at 100-500 Hz this runs 5-20 times per policy step,
         and numpy's per-call overhead on 3-vectors would cost more than the physics."""
@@ -360,9 +362,19 @@ class ValkyriePushEnv(gym.Env):
         bpos, born = p.getBasePositionAndOrientation(rob, physicsClientId=c)
         bvel, bomg = p.getBaseVelocity(rob, physicsClientId=c)
         ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, physicsClientId=c)
-        pv = np.array([bpos + bvel] + [s[0] + s[6] for s in ls])  # (12, 6): CoM position, velocity
-        self._qqd = qqd = np.array([s[:2] for s in js])
-        com_pv = self._mass_fraction @ pv
+        self._qqd_list = [st[:2] for st in js]
+        # CoM position and velocity: mass-weighted sums over the base and the 11 links
+        mf = self._mf_list
+        m0 = mf[0]
+        com = [m0 * bpos[0], m0 * bpos[1], m0 * bpos[2], m0 * bvel[0], m0 * bvel[1], m0 * bvel[2]]
+        for mi, st in zip(self._mf_links, ls):
+            (x, y, z), (vx, vy, vz) = st[0], st[6]
+            com[0] += mi * x
+            com[1] += mi * y
+            com[2] += mi * z
+            com[3] += mi * vx
+            com[4] += mi * vy
+            com[5] += mi * vz
         ppos, porn = p.multiplyTransforms(bpos, born, self._inv_inertial_pos, self._inv_inertial_orn)
         roll, pitch, yaw = p.getEulerFromQuaternion(porn)
         fl, fr = ls[self.foot_ids[0]], ls[self.foot_ids[1]]
@@ -382,7 +394,6 @@ class ValkyriePushEnv(gym.Env):
         # positions relative to the pelvis, then velocities, all rotated into the local frame
         cy, sy = math.cos(yaw), math.sin(yaw)
         px, py, pz = ppos
-        com = com_pv.tolist()
         loc = []
         for (x, y, z), rel in (((com[3], com[4], com[5]), False), (bvel, False), (bomg, False),
                                ((com[0], com[1], com[2]), True), (torso, True), (sole_l, True), (sole_r, True)):
@@ -391,13 +402,21 @@ class ValkyriePushEnv(gym.Env):
             loc += (cy * x + sy * y, -sy * x + cy * y, z)
         w = self._inv_weight
         # layout: q, qd, pelvis v, pelvis w, roll, pitch, com v, com p, forces, torso, feet
-        raw = np.array(qqd[:, 0].tolist() + qqd[:, 1].tolist() + loc[3:9] + [roll, pitch] + loc[0:3] + loc[9:12]
-                       + [fn[0] * w, fn[1] * w] + loc[12:21])
+        raw = np.array([st[0] for st in js] + [st[1] for st in js] + loc[3:9] + [roll, pitch] + loc[0:3]
+                       + loc[9:12] + [fn[0] * w, fn[1] * w] + loc[12:21])
         self._raw = raw
-        self._s = dict(qqd=qqd, com_pv=com_pv, pv=pv, ls=ls, base_orn=born, ppos=ppos, porn=porn, bomg=bomg, bvel=bvel,
-                       rpy=(roll, pitch, yaw), sole_l=sole_l, sole_r=sole_r, torso=torso, fn=fn,
-                       contacts=contacts)
+        # the readings :meth:`_measure` turns into ground truth (a tuple: cheaper than a dict at 500 Hz)
+        self._st = (js, com, ls, bpos, born, bvel, bomg, ppos, porn, (roll, pitch, yaw), sole_l, sole_r, torso, fn,
+                    contacts)
         return raw
+
+    @property
+    def _s(self) -> dict[str, Any]:
+        """The last readings of :meth:`_sense` by name (world frame)."""
+        js, com, ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r, torso, fn, contacts = self._st
+        return dict(qqd=np.array([st[:2] for st in js]), com_pv=np.array(com), ls=ls, bpos=bpos, base_orn=born,
+                    ppos=ppos, porn=porn, bomg=bomg, bvel=bvel, rpy=rpy, sole_l=sole_l, sole_r=sole_r, torso=torso,
+                    fn=fn, contacts=contacts)
 
     def _sole_positions(self) -> np.ndarray:
         ls = p.getLinkStates(self.robot, self.foot_ids, physicsClientId=self.client)
@@ -407,7 +426,7 @@ class ValkyriePushEnv(gym.Env):
         """Policy-rate ground truth (world frame) on top of the last :meth:`_sense` readings."""
         s = self._s
         m = dict(q=s["qqd"][:, 0].copy(), qd=s["qqd"][:, 1].copy(), com=s["com_pv"][:3].copy(),
-                 com_vel=s["com_pv"][3:].copy(), link_pos=s["pv"][:, :3], link_vel=s["pv"][:, 3:], ls=s["ls"],
+                 com_vel=s["com_pv"][3:].copy(), ls=s["ls"], base_pos=s["bpos"],
                  base_orn=s["base_orn"], pelvis_pos=np.asarray(s["ppos"]), pelvis_vel=np.asarray(s["bvel"]),
                  pelvis_omega=np.asarray(s["bomg"]), roll=s["rpy"][0], pitch=s["rpy"][1], yaw=s["rpy"][2],
                  soles=np.array([s["sole_l"], s["sole_r"]]), torso_pos=np.asarray(s["torso"]),
@@ -449,8 +468,9 @@ class ValkyriePushEnv(gym.Env):
 
     def angular_momentum(self, m: dict[str, Any]) -> np.ndarray:
         """Centroidal angular momentum (kg m^2/s): sum m_i (r_i - c) x (v_i - v_c) + R_i I_i R_i^T w_i."""
-        r = m["link_pos"] - m["com"]
-        v = m["link_vel"] - m["com_vel"]
+        pv = np.array([tuple(m["base_pos"]) + tuple(m["pelvis_vel"])] + [st[0] + st[6] for st in m["ls"]])
+        r = pv[:, :3] - m["com"]
+        v = pv[:, 3:] - m["com_vel"]
         L = (self.masses[:, None] * np.cross(r, v)).sum(axis=0)
         orns = [m["base_orn"]] + [s[1] for s in m["ls"]]
         omegas = [m["pelvis_omega"]] + [np.asarray(s[7]) for s in m["ls"]]
@@ -476,8 +496,8 @@ class ValkyriePushEnv(gym.Env):
             if not isinstance(push, Push):
                 raise ValueError(f"pushes must be Push objects, got {push!r}")
         raw = self._reset_raw.copy()
-        self._s = dict(self._reset_s)
-        self._qqd = self._s["qqd"]
+        self._st = self._reset_st
+        self._qqd_list = [st[:2] for st in self._st[0]]
         self._kd_now[:] = self._reset_kd
         self._kd_list = self._kd_now.tolist()
         m = self._measure()
@@ -501,7 +521,7 @@ class ValkyriePushEnv(gym.Env):
         ground_impulse = np.zeros(3)
         se, dt = self.sense_every, self.dt
         kp, tau_max = self._kp_list, self._tau_max_list
-        qqd = self._qqd.tolist()
+        qqd = self._qqd_list
         delta = (self.q_target - q_prev).tolist()
         prev = q_prev.tolist()
         ramp_steps = self.ramp_steps
@@ -527,12 +547,12 @@ class ValkyriePushEnv(gym.Env):
             self.t += dt
             if (k + 1) % se == 0:
                 self._obs = self._filtered(self._sense())
-                qqd = self._qqd.tolist()
+                qqd = self._qqd_list
             else:
                 qqd = [s[:2] for s in p.getJointStates(rob, ids, physicsClientId=c)]
             if self._track_ground:
                 ground_impulse += self._measure()["ground_force"] * dt
-        self._qqd = np.array(qqd)
+        self._qqd_list = qqd
         energy *= self.dt
         obs = self._obs
         m = self._measure()
@@ -583,7 +603,7 @@ class ValkyriePushEnv(gym.Env):
             cop=m["cop"], left_foot=m["soles"][0], right_foot=m["soles"][1],
             left_foot_vel=m["sole_vel"][0], right_foot_vel=m["sole_vel"][1],
             angular_momentum=self.angular_momentum(m) if self.config.ground_truth else np.zeros(3), contact=(m["normal_force"] > 1.0),
-            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], pelvis_quat=np.asarray(self._s["porn"]),
+            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], pelvis_quat=np.asarray(self._st[8]),
             power=power,
             q=m["q"], q_target=self.q_target.copy(), push_active=any(pu.active(self.t) for pu in self._pushes),
         )
