@@ -58,3 +58,24 @@ def test_fit_dataset_writes_results(synth, tmp_path):
     for name in ("fits.parquet", "cv.parquet", "table_ii.json"):
         assert (tmp_path / name).is_file()
     assert len(pd.read_parquet(tmp_path / "fits.parquet")) == 48
+
+
+def test_trials_within_the_noise_floor_are_left_out(synth):
+    """A trial that barely moves holds no recovery: it is counted, flagged and kept out of Table II."""
+    df, _ = synth
+    still = df[df.trial_id == df.trial_id.min()].copy()
+    still["trial_id"] = 10_000
+    still["impulse_ns"] = 0.0
+    for col in ("com_x", "com_y", "com_z"):
+        still[col] = still[col].iloc[0] + 1e-4 * np.sin(still["t"].to_numpy() * 7.0)
+    for col in ("com_vx", "com_vy", "com_vz", "com_ax", "com_ay", "com_az"):
+        still[col] = 0.0
+    both = pd.concat([df, still], ignore_index=True)
+    floor = fitting.noise_floor(both)
+    assert floor["x"] >= fitting.MIN_DISPLACEMENT_M["x"] and floor["z"] >= fitting.MIN_DISPLACEMENT_M["z"]
+    res = fitting.fit_dataset(both, k=4, seed=0)
+    flagged = res["fits"][res["fits"].trial_id == 10_000]
+    assert len(flagged) == 2 and not flagged["above_floor"].any()
+    assert res["excluded_below_floor"] == {"x": 1, "z": 1}
+    assert 10_000 not in set(res["cv"]["trial_id"])
+    assert res["table_df"].loc["X", ("total", "n")] == 24

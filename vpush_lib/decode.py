@@ -91,10 +91,12 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         if trials is not None:
             df.to_parquet(tmp / "trials.parquet")
         res = fitting.fit_dataset(df, k=cfg.k, seed=cfg.seed, out_dir=tmp)
-        quad = {a: fitting.fit_tf_model(res["fits"].loc[res["fits"].axis == a, "displacement"],
-                                        res["fits"].loc[res["fits"].axis == a, "t_f"], "quadratic") for a in fitting.AXES}
-        write_json(tmp / "t_f_model.json", {a: {"piecewise": {"coef": m.coef, "knot": m.knot},
-                                                "quadratic": {"coef": quad[a].coef}} for a, m in res["models"].items()})
+        kept = fitting.used(res["fits"])
+        quad = {a: fitting.fit_tf_model_or_none(kept.loc[kept.axis == a, "displacement"],
+                                                kept.loc[kept.axis == a, "t_f"], "quadratic") for a in fitting.AXES}
+        write_json(tmp / "t_f_model.json", {a: None if m is None else {"piecewise": {"coef": m.coef, "knot": m.knot},
+                                                                       "quadratic": {"coef": quad[a].coef}}
+                                            for a, m in res["models"].items()})
         extra: dict[str, Any] = {}
         if trials is None and cfg.max_impulse:
             extra["max_impulse_ns"] = _max_impulse(policy_spec)
@@ -143,13 +145,13 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
     models = {a: {"piecewise": res["models"][a], "quadratic": quad[a]} for a in fitting.AXES}
     figs = {"fig9": plots.fig9(res["fits"], models)}
     segs = {(s.trial_id, s.axis): s for s in fitting.segments(df)}
-    fits = res["fits"]
+    fits = fitting.used(res["fits"])
     curves = []
     for strategy, g in fits[fits.axis == "x"].groupby("strategy"):
         tid = int(g.sort_values("r2_fit").iloc[len(g) // 2]["trial_id"])
         for axis in fitting.AXES:
             seg = segs[(tid, axis)]
-            t_f = float(fits[(fits.trial_id == tid) & (fits.axis == axis)]["t_f"].iloc[0])
+            t_f = float(res["fits"].query("trial_id == @tid and axis == @axis")["t_f"].iloc[0])
             tr = mjmpc.trajectory(seg.s0, seg.y_f, t_f, seg.dt, len(seg.y))
             t = np.arange(len(seg.y)) * seg.dt
             curves += [dict(t=t, axis=axis, row="position", y=tr[:, 0], strategy=strategy, source="mjmpc"),
@@ -173,6 +175,11 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
         cells = [f"{table.loc[ax, (s, 'mean')]:.3f} (n={int(table.loc[ax, (s, 'n')])})"
                  if table.loc[ax, (s, "n")] else "-" for s in (*STRATEGIES, "total")]
         lines.append(f"| {ax} | " + " | ".join(cells) + " |")
+    floor = res.get("noise_floor_m", {})
+    if floor:
+        lines += ["", "Trials whose peak CoM displacement stays below the noise floor (m) "
+                  + ", ".join(f"{a}: {v:.4f}" for a, v in floor.items()) + " are left out: "
+                  + ", ".join(f"{a}: {n}" for a, n in res.get("excluded_below_floor", {}).items()) + "."]
     if "max_impulse_ns" in extra:
         lines += ["", "## Max impulse survived (N s, pelvis)", ""]
         lines += [f"- {d}: {v:.0f}" for d, v in extra["max_impulse_ns"].items()]

@@ -11,6 +11,10 @@ Per trial and axis, from the end of the push on:
 * ``t_f`` minimises the squared error between the MJMPC trajectory and the recording, over the grid
   ``t_f = N dt`` (``dt`` = the 25 Hz sample period).
 
+Trials whose peak displacement on an axis stays within the policy's unpushed sway
+(:func:`noise_floor`) hold no recovery to decode: R^2 of a flat signal measures noise. They are
+counted but left out of Fig. 9 and Table II on that axis.
+
 Fig. 9: ``t_f`` against the peak CoM displacement, with a piecewise-linear and a quadratic model.
 Table II: k-fold cross-validation over trials; the model fitted on the training folds predicts
 ``t_f`` for each held-out trial from its displacement, and R^2 (``sklearn.metrics.r2_score``)
@@ -35,6 +39,8 @@ from .strategies import STRATEGIES, calibrate, label_steps, label_trials
 AXES = ("x", "z")
 #: Analysis window after the push (s): the recovery, as long as the paper's Fig. 10 panels.
 WINDOW_S = 2.0
+#: Smallest peak displacement (m) a trial needs on each axis to enter Table II (see :func:`noise_floor`).
+MIN_DISPLACEMENT_M = {"x": 0.01, "z": 0.002}
 PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
                   "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
 
@@ -87,6 +93,26 @@ def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: floa
         out.append(Segment(int(tid), "z", z, dt, np.array([z[0], post["com_vz"].iloc[0], post["com_az"].iloc[0]]),
                            float(pre["com_z"].to_numpy()[-1])))
     return out
+
+
+def noise_floor(df: pd.DataFrame, quiet_ns: float = 5.0, quantile: float = 0.95, margin: float = 1.5,
+                base: dict[str, float] | None = None) -> dict[str, float]:
+    """Per axis, the peak displacement (m) below which a trial is indistinguishable from standing:
+    ``margin`` times the ``quantile`` of the displacement of the surviving trials pushed with at most
+    ``quiet_ns`` (same window), never below ``base`` (default :data:`MIN_DISPLACEMENT_M`)."""
+    base = dict(MIN_DISPLACEMENT_M if base is None else base)
+    quiet_ids = df.loc[df["impulse_ns"] <= quiet_ns, "trial_id"].unique()
+    segs = segments(df[df["trial_id"].isin(quiet_ids)])
+    for axis in AXES:
+        d = [sg.displacement for sg in segs if sg.axis == axis]
+        if len(d) >= 3:
+            base[axis] = max(base[axis], margin * float(np.quantile(d, quantile)))
+    return base
+
+
+def used(fits: pd.DataFrame) -> pd.DataFrame:
+    """The per-trial fits that enter Fig. 9 and Table II (those above the noise floor)."""
+    return fits[fits["above_floor"]] if "above_floor" in fits.columns else fits
 
 
 def simulate(seg: Segment, t_f: float, bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> np.ndarray:
@@ -155,6 +181,11 @@ def fit_tf_model(d: np.ndarray, t_f: np.ndarray, kind: str = "piecewise") -> TfM
     return TfModel("piecewise", best[1], best[2])
 
 
+def fit_tf_model_or_none(d, t_f, kind: str = "piecewise") -> TfModel | None:
+    """:func:`fit_tf_model`, or ``None`` when fewer than 3 trials are above the noise floor."""
+    return fit_tf_model(d, t_f, kind) if len(d) >= 3 else None
+
+
 # ---------------------------------------------------------------- Table II
 def per_trial_fits(df: pd.DataFrame, progress: bool = False) -> pd.DataFrame:
     """One row per (trial, axis): fitted ``t_f``, in-sample R^2, displacement and trial strategy."""
@@ -164,12 +195,16 @@ def per_trial_fits(df: pd.DataFrame, progress: bool = False) -> pd.DataFrame:
     if "strategy" not in df.columns:
         df = df.assign(strategy=label_steps(df, th))
     labels = label_trials(df, th)
+    floor = noise_floor(df)
     rows = []
     for seg in tqdm(segments(df), desc="fit t_f", disable=not progress):
         t_f, score = fit_t_f(seg)
         rows.append(dict(trial_id=seg.trial_id, axis=seg.axis, t_f=t_f, r2_fit=score,
-                         displacement=seg.displacement, strategy=labels.get(seg.trial_id, "ankle")))
-    return pd.DataFrame(rows)
+                         displacement=seg.displacement, strategy=labels.get(seg.trial_id, "ankle"),
+                         above_floor=seg.displacement >= floor[seg.axis]))
+    out = pd.DataFrame(rows)
+    out.attrs["noise_floor_m"] = floor
+    return out
 
 
 def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 5, seed: int = 0,
@@ -177,17 +212,19 @@ def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 
     """k-fold CV over trials: one row per held-out (trial, axis) with predicted ``t_f`` and R^2."""
     if k < 2:
         raise ValueError(f"k must be >= 2 folds, got {k}")
-    fits = per_trial_fits(df) if fits is None else fits
+    fits = used(per_trial_fits(df) if fits is None else fits)
     segs = {(s.trial_id, s.axis): s for s in segments(df)}
     trials = np.array(sorted(fits["trial_id"].unique()))
     if len(trials) < k:
-        raise ValueError(f"k={k} folds need at least {k} surviving trials, got {len(trials)}")
+        raise ValueError(f"k={k} folds need at least {k} surviving trials above the noise floor, got {len(trials)}")
     rows = []
     for fold, (tr, te) in enumerate(KFold(k, shuffle=True, random_state=seed).split(trials)):
         train_ids, test_ids = set(trials[tr]), set(trials[te])
         for axis in AXES:
             f_ax = fits[fits["axis"] == axis]
             train = f_ax[f_ax["trial_id"].isin(train_ids)]
+            if len(train) < 3:
+                continue  # too few trials above the noise floor on this axis: its row stays empty
             model = fit_tf_model(train["displacement"].to_numpy(), train["t_f"].to_numpy(), kind)
             for _, row in f_ax[f_ax["trial_id"].isin(test_ids)].iterrows():
                 seg = segs[(int(row["trial_id"]), axis)]
@@ -227,9 +264,13 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
         raise ValueError("no surviving trial long enough to fit")
     cv = cross_validate(df, fits, k=k, seed=seed, kind=kind)
     table = table_ii(cv)
-    models = {axis: fit_tf_model(fits.loc[fits.axis == axis, "displacement"], fits.loc[fits.axis == axis, "t_f"], kind)
-              for axis in AXES}
-    result = {"fits": fits, "cv": cv, "table_df": table, "models": models,
+    kept = used(fits)
+    models = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"], kept.loc[kept.axis == axis, "t_f"],
+                                         kind) for axis in AXES}
+    floor = fits.attrs.get("noise_floor_m", {})
+    excluded = {axis: int((~fits.loc[fits.axis == axis, "above_floor"]).sum()) for axis in AXES}
+    result = {"fits": fits, "cv": cv, "table_df": table, "models": models, "noise_floor_m": floor,
+              "excluded_below_floor": excluded,
               "table": {ax: {s: table.loc[ax.upper(), (s, "mean")] for s in (*STRATEGIES, "total")} for ax in AXES}}
     if out_dir is not None:
         out = Path(out_dir)
@@ -240,7 +281,9 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
             with atomic_path(out / f"{name}.parquet") as tmp:
                 frame.to_parquet(tmp)
         write_json(out / "table_ii.json", provenance({"k": k, "kind": kind}, seed=seed, table=result["table"],
-                                                     models={a: {"kind": m.kind, "coef": m.coef, "knot": m.knot}
+                                                     noise_floor_m=floor, excluded_below_floor=excluded,
+                                                     models={a: None if m is None else
+                                                             {"kind": m.kind, "coef": m.coef, "knot": m.knot}
                                                              for a, m in models.items()}))
     return result
 
@@ -252,15 +295,16 @@ def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: s
 
     from .provenance import atomic_path, file_sha256, params_hash
 
-    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "v": 1})
+    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "v": 2})
     path = Path(cache_dir) / f"fit_{key}.pkl"
     if path.is_file():
         with open(path, "rb") as fh:
             return pickle.load(fh)
     result = fit_dataset(trial_path, k=k, seed=seed, kind=kind)
-    result["models_quadratic"] = {axis: fit_tf_model(result["fits"].loc[result["fits"].axis == axis, "displacement"],
-                                                     result["fits"].loc[result["fits"].axis == axis, "t_f"],
-                                                     "quadratic") for axis in AXES}
+    kept = used(result["fits"])
+    result["models_quadratic"] = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"],
+                                                             kept.loc[kept.axis == axis, "t_f"], "quadratic")
+                                  for axis in AXES}
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             pickle.dump(result, fh)

@@ -57,6 +57,13 @@ def fig9(fits: pd.DataFrame, models: dict, title: str = "Fig. 9: t_f over CoM di
     fig = make_subplots(rows=1, cols=2, subplot_titles=("x (along the push)", "z (height)"))
     for col, axis in enumerate(("x", "z"), start=1):
         f = fits[fits["axis"] == axis]
+        if "above_floor" in f.columns:
+            low = f[~f["above_floor"]]
+            if len(low):
+                fig.add_scatter(x=low["displacement"], y=low["t_f"], mode="markers", name="below noise floor",
+                                legendgroup="floor", showlegend=(col == 1), marker=dict(color="lightgrey", size=4),
+                                row=1, col=col)
+            f = f[f["above_floor"]]
         for s in STRATEGIES:
             g = f[f["strategy"] == s]
             if len(g):
@@ -65,6 +72,8 @@ def fig9(fits: pd.DataFrame, models: dict, title: str = "Fig. 9: t_f over CoM di
         if len(f):
             d = np.linspace(0, f["displacement"].max(), 100)
             for kind, model in models.get(axis, {}).items():
+                if model is None:
+                    continue  # too few trials above the noise floor
                 fig.add_scatter(x=d, y=model.predict(d), mode="lines", name=f"{kind} fit", legendgroup=kind,
                                 showlegend=(col == 1), line=dict(dash="dash" if kind == "quadratic" else "solid",
                                                                  color="black"), row=1, col=col)
