@@ -525,32 +525,33 @@ class ValkyriePushEnv(gym.Env):
         delta = (self.q_target - q_prev).tolist()
         prev = q_prev.tolist()
         ramp_steps = self.ramp_steps
+        pushes, track = self._pushes, self._track_ground
+        set_motors, torque_mode = p.setJointMotorControlArray, p.TORQUE_CONTROL
+        step_sim, joint_states = p.stepSimulation, p.getJointStates
         for k in range(self.substeps):
             # PD at 500 Hz, tau = K_p (ref - q) - K_d qdot clipped to Table I, in scalar Python
             # (11 joints: cheaper than numpy's per-call overhead); the reference ramps linearly
             # from the last target to the new one over ``target_ramp`` of the policy period.
             ramp = min(1.0, (k + 1) / ramp_steps) if ramp_steps else 1.0
-            kd = self._kd_list
             tau = []
-            for i in range(11):
-                q, qd = qqd[i]
-                t = kp[i] * (prev[i] + ramp * delta[i] - q) - kd[i] * qd
-                tm = tau_max[i]
+            for kp_i, kd_i, tm, p_i, d_i, (q, qd) in zip(kp, self._kd_list, tau_max, prev, delta, qqd):
+                t = kp_i * (p_i + ramp * d_i - q) - kd_i * qd
                 t = tm if t > tm else (-tm if t < -tm else t)
                 tau.append(t)
                 energy += abs(t * qd)
-            p.setJointMotorControlArray(rob, ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
-            for push in self._pushes:
-                if push.active(self.t):
-                    self._push_link(push)
-            p.stepSimulation(physicsClientId=c)
+            set_motors(rob, ids, torque_mode, forces=tau, physicsClientId=c)
+            if pushes:
+                for push in pushes:
+                    if push.active(self.t):
+                        self._push_link(push)
+            step_sim(physicsClientId=c)
             self.t += dt
             if (k + 1) % se == 0:
                 self._obs = self._filtered(self._sense())
                 qqd = self._qqd_list
             else:
-                qqd = [s[:2] for s in p.getJointStates(rob, ids, physicsClientId=c)]
-            if self._track_ground:
+                qqd = [st[:2] for st in joint_states(rob, ids, physicsClientId=c)]
+            if track:
                 ground_impulse += self._measure()["ground_force"] * dt
         self._qqd_list = qqd
         energy *= self.dt
@@ -583,16 +584,21 @@ class ValkyriePushEnv(gym.Env):
 
     def _reward(self, m: dict[str, Any], power: float) -> tuple[float, dict[str, float]]:
         rc = self.config.reward
-        mid = m["soles"].mean(axis=0)
-        e_pos2 = float(((m["com"][:2] - mid[:2]) ** 2).sum() + (m["com"][2] - self.nominal_com_height) ** 2)
-        fn = m["normal_force"]
+        (lx, ly, _), (rx, ry, _) = m["soles"].tolist()
+        cx, cy, cz = m["com"].tolist()
+        e_pos2 = (cx - 0.5 * (lx + rx)) ** 2 + (cy - 0.5 * (ly + ry)) ** 2 + (cz - self.nominal_com_height) ** 2
+        vx, vy, vz = m["com_vel"].tolist()
+        f_l, f_r = m["normal_force"].tolist()
+        t_roll, t_pitch = m["torso_rp"]
+        feet_v2 = sum(v * v for v in m["sole_vel"].ravel().tolist())
+        exp = math.exp
         terms = {
-            "pose": rc.w_pose * math.exp(-rc.alpha_pose * (m["torso_rp"][0] ** 2 + m["torso_rp"][1] ** 2)),
-            "com_pos": rc.w_com_pos * math.exp(-rc.alpha_com_pos * e_pos2),
-            "com_vel": rc.w_com_vel * math.exp(-rc.alpha_com_vel * float((m["com_vel"] ** 2).sum())),
-            "grf": rc.w_grf * math.exp(-rc.alpha_grf * float((fn[0] - fn[1]) / (self.mass * GRAVITY)) ** 2),
-            "feet": rc.w_feet * math.exp(-rc.alpha_feet * float((m["sole_vel"] ** 2).sum())),
-            "contact": -rc.c_foot * float((fn < 1.0).sum()) - rc.c_body * float(m["body_contact"]),
+            "pose": rc.w_pose * exp(-rc.alpha_pose * (t_roll ** 2 + t_pitch ** 2)),
+            "com_pos": rc.w_com_pos * exp(-rc.alpha_com_pos * e_pos2),
+            "com_vel": rc.w_com_vel * exp(-rc.alpha_com_vel * (vx * vx + vy * vy + vz * vz)),
+            "grf": rc.w_grf * exp(-rc.alpha_grf * ((f_l - f_r) / (self.mass * GRAVITY)) ** 2),
+            "feet": rc.w_feet * exp(-rc.alpha_feet * feet_v2),
+            "contact": -rc.c_foot * ((f_l < 1.0) + (f_r < 1.0)) - rc.c_body * float(m["body_contact"]),
             "power": -rc.k_power * power,
         }
         return float(sum(terms.values())), terms
