@@ -31,7 +31,7 @@ SETTINGS: dict[str, dict[str, dict]] = {
     "small": {
         "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small"),
         "02_collect": TRIALS_SMALL,
-        "03_tsne": TRIALS_SMALL | dict(max_points=400, perplexity=15.0),
+        "03_tsne": TRIALS_SMALL | dict(max_points=400, perplexity=15.0, results_dir="data/cache/results_small"),
         "04_mjmpc": TRIALS_SMALL,
         "05_fit_tables": TRIALS_SMALL | dict(k=3, results_dir="data/cache/results_small"),
         "06_feasibility": TRIALS_SMALL,

@@ -24,6 +24,7 @@ def _frame(rng, n=60):
 def test_separated_clusters(rng):
     emb = embed(_frame(rng), max_points=180, perplexity=20, seed=0)
     assert emb.xy.shape == (180, 2) and emb.silhouette > 0.5
+    assert emb.silhouette_activations > 0.5  # the clusters are separated in the activation space too
     assert set(emb.silhouette_present) == {"ankle", "step", "toe"}
     assert activation_columns(_frame(rng))[:3] == ["n_0", "n_1", "n_2"]
 

@@ -3,6 +3,8 @@
 Each 25 Hz time step is one point: the activations of all hidden neurons of the actor (175 for the
 study's 100-50-25 network). scikit-learn's exact-gradient-free Barnes-Hut t-SNE projects them to 2-D;
 the silhouette of the strategy labels in the embedding measures how well the strategies separate.
+The same score in the activation space itself (Euclidean, 175-D) tells whether a weak separation
+comes from the network or from the projection.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ class Embedding:
     rows: pd.DataFrame
     silhouette: float
     silhouette_present: dict[str, float]
+    silhouette_activations: float = float("nan")
 
 
 def activation_columns(df: pd.DataFrame) -> list[str]:
@@ -64,4 +67,6 @@ def embed(df: pd.DataFrame, max_points: int = 6000, perplexity: float = 30.0, se
 
         samples = silhouette_samples(xy, labels)
         per = {s: float(samples[labels == s].mean()) for s in present}
-    return Embedding(xy=xy, labels=labels, rows=rows.drop(columns=cols), silhouette=sil, silhouette_present=per)
+    sil_act = float(silhouette_score(X, labels)) if len(present) >= 2 else float("nan")
+    return Embedding(xy=xy, labels=labels, rows=rows.drop(columns=cols), silhouette=sil, silhouette_present=per,
+                     silhouette_activations=sil_act)
