@@ -25,7 +25,8 @@ from .pushes import DIRECTIONS, Push
 
 def run_episode(policy: policies.Policy, env: ValkyriePushEnv, pushes: list[Push], duration_s: float,
                 seed: int = 0) -> dict[str, Any]:
-    """Run one episode; returns survival, steps taken, foot and pelvis travel, and the max foot speed."""
+    """Run one episode; returns survival, steps taken, the horizontal path length (``travel_m``) and
+    the net horizontal displacement (``displacement_m``) of each foot and the pelvis, in m."""
     obs, info = env.reset(seed=seed, options={"pushes": pushes})
     start = {k: info[k].copy() for k in ("left_foot", "right_foot", "pelvis")}
     last = dict(start)
@@ -48,7 +49,9 @@ def run_episode(policy: policies.Policy, env: ValkyriePushEnv, pushes: list[Push
         if terminated:
             fell = True
             break
-    return {"survived": not fell, "steps": steps, "travel_m": travel, "t_end": float(info["t"])}
+    displacement = {k: float(np.linalg.norm(last[k][:2] - start[k][:2])) for k in start}
+    return {"survived": not fell, "steps": steps, "travel_m": travel, "displacement_m": displacement,
+            "t_end": float(info["t"])}
 
 
 def survives(policy, env, impulse_ns: float, direction_deg: float, seeds: int, link: str = "pelvis",
