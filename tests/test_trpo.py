@@ -55,3 +55,22 @@ def test_bad_config():
         TrainConfig(gamma=1.5).validate()
     with pytest.raises(FileNotFoundError):
         train(TrainConfig(timesteps=10, **TINY), "/nonexistent/x", resume=True)
+
+
+def test_resume_with_larger_batches_keeps_weights(trained):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vpush_lib.trpo import load_for_resume, load_policy, make_vec_env
+
+    before = load_policy(trained)[0].policy.state_dict()
+    cfg = TrainConfig(timesteps=512, **dict(TINY, n_steps=TINY["n_steps"] * 2))
+    state = json.loads((trained / "train_state.json").read_text())
+    venv = VecNormalize.load(str(trained / "vecnormalize.pkl"), make_vec_env(cfg, state["level_ns"]))
+    try:
+        model = load_for_resume(cfg, trained, venv, state)
+    finally:
+        venv.close()
+    assert model.n_steps == cfg.n_steps and model.rollout_buffer.buffer_size == cfg.n_steps
+    assert state["changes"][-1]["was"]["n_steps"] == TINY["n_steps"]
+    for k, v in model.policy.state_dict().items():
+        assert (v == before[k]).all(), k

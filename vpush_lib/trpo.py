@@ -212,6 +212,21 @@ def save_checkpoint(model, out: Path, cfg: TrainConfig, state: dict[str, Any]) -
                                            env_config=cfg.env))
 
 
+def load_for_resume(cfg: TrainConfig, out: Path, venv, state: dict[str, Any]):
+    """The checkpointed model on ``venv``; when ``cfg`` asks for other batch sizes (``n_steps``,
+    ``batch_size``) the rollout buffer is rebuilt, the weights and optimiser kept, and the change
+    is recorded in ``state["changes"]``."""
+    from sb3_contrib import TRPO
+
+    model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu")
+    if (model.n_steps, model.batch_size) != (cfg.n_steps, cfg.batch_size):
+        change = {"at_timesteps": state["timesteps"], "n_steps": cfg.n_steps, "batch_size": cfg.batch_size,
+                  "was": {"n_steps": model.n_steps, "batch_size": model.batch_size}}
+        model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu", n_steps=cfg.n_steps, batch_size=cfg.batch_size)
+        state.setdefault("changes", []).append(change)
+    return model
+
+
 def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
     """Train (or resume) TRPO in ``out``; returns the model. Checkpoints land in ``out``."""
     import torch
@@ -226,7 +241,7 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
         state = json.loads((out / STATE_FILE).read_text())
         venv = make_vec_env(cfg, state["level_ns"])
         venv = VecNormalize.load(str(out / NORM_FILE), venv)
-        model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu")
+        model = load_for_resume(cfg, out, venv, state)
         state["wall_s_before"] = state.get("wall_s", 0.0)
     else:
         if resume:
