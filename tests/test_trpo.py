@@ -74,3 +74,12 @@ def test_resume_with_larger_batches_keeps_weights(trained):
     assert state["changes"][-1]["was"]["n_steps"] == TINY["n_steps"]
     for k, v in model.policy.state_dict().items():
         assert (v == before[k]).all(), k
+
+
+def test_resume_drops_log_rows_written_after_the_checkpoint(tmp_path):
+    from vpush_lib.trpo import _truncate_log
+
+    log = tmp_path / "training_log.csv"
+    log.write_text("timesteps,mean_return\n100,1.0\n200,2.0\n300,3.0\n")
+    _truncate_log(log, 200)  # a run killed at 300 resumes from its checkpoint at 200
+    assert log.read_text() == "timesteps,mean_return\n100,1.0\n200,2.0\n"

@@ -212,6 +212,17 @@ def save_checkpoint(model, out: Path, cfg: TrainConfig, state: dict[str, Any]) -
                                            env_config=cfg.env))
 
 
+def _truncate_log(path: Path, timesteps: int) -> None:
+    """Drop the log rows written after the checkpoint (by a run stopped between checkpoints)."""
+    if not path.is_file():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    keep = lines[:1] + [ln for ln in lines[1:] if int(ln.split(",", 1)[0]) <= timesteps]
+    if len(keep) != len(lines):
+        with atomic_path(path) as tmp:
+            tmp.write_text("".join(keep))
+
+
 def load_for_resume(cfg: TrainConfig, out: Path, venv, state: dict[str, Any]):
     """The checkpointed model on ``venv``; when ``cfg`` asks for other batch sizes (``n_steps``,
     ``batch_size``) the rollout buffer is rebuilt, the weights and optimiser kept, and the change
@@ -242,6 +253,7 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
         venv = make_vec_env(cfg, state["level_ns"])
         venv = VecNormalize.load(str(out / NORM_FILE), venv)
         model = load_for_resume(cfg, out, venv, state)
+        _truncate_log(out / LOG_FILE, state["timesteps"])
         state["wall_s_before"] = state.get("wall_s", 0.0)
     else:
         if resume:
