@@ -32,7 +32,8 @@ from .wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyCont
 class ControllerParams:
     """Outer-loop settings (SI units)."""
 
-    t_f: float = 0.9
+    t_f: float = 0.6  # s; a scan of 0.45-0.9 (10 N s resolution): 0.55-0.7 withstand the most,
+    # 90/80/70/80 N s fwd/left/back/right, against 65/75/70/75 with 0.9 (a slower return steps laterally and falls)
     plan_dt: float = 0.02
     plan_every: int = 10
     step_height: float = 0.07
