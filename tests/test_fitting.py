@@ -79,3 +79,17 @@ def test_trials_within_the_noise_floor_are_left_out(synth):
     assert res["excluded_below_floor"] == {"x": 1, "z": 1}
     assert 10_000 not in set(res["cv"]["trial_id"])
     assert res["table_df"].loc["X", ("total", "n")] == 24
+
+
+def test_start_acceleration_is_recovered_by_least_squares(synth):
+    """On MJMPC-made trials the fitted start acceleration equals the true one; a bad mode is named."""
+    df, truth = synth
+    seg = next(s for s in fitting.segments(df) if s.axis == "x")
+    t_f = float(truth.loc[truth.trial_id == seg.trial_id, "t_f_x"].iloc[0])
+    shifted = fitting.Segment(seg.trial_id, "x", seg.y, seg.dt, seg.s0 + [0.0, 0.0, 5.0], seg.y_f)
+    assert fitting.start_state(shifted, t_f, "fit")[2] == pytest.approx(seg.s0[2], abs=0.1)
+    assert fitting.r2(seg.y, fitting.simulate(shifted, t_f, accel="fit")) > 0.999
+    assert fitting.start_state(shifted, t_f, "measured")[2] == pytest.approx(seg.s0[2] + 5.0)
+    assert fitting.r2(seg.y, fitting.simulate(shifted, t_f, accel="measured")) < 0.99
+    with pytest.raises(ValueError, match="accel"):
+        fitting.start_state(seg, t_f, "guess")

@@ -152,7 +152,7 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
         for axis in fitting.AXES:
             seg = segs[(tid, axis)]
             t_f = float(res["fits"].query("trial_id == @tid and axis == @axis")["t_f"].iloc[0])
-            tr = mjmpc.trajectory(seg.s0, seg.y_f, t_f, seg.dt, len(seg.y))
+            tr = fitting.fitted_trajectory(seg, t_f)
             t = np.arange(len(seg.y)) * seg.dt
             curves += [dict(t=t, axis=axis, row="position", y=tr[:, 0], strategy=strategy, source="mjmpc"),
                        dict(t=t, axis=axis, row="position", y=seg.y, strategy=strategy, source="policy")]

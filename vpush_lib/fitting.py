@@ -4,10 +4,15 @@ Per trial and axis, from the end of the push on:
 
 * ``x``: the horizontal CoM displacement along the push direction (m) - the sagittal axis for
   front/back pushes; ``z``: the CoM height (m).
-* The MJMPC starts from the recorded state ``[x, xdot, xddot]`` one sample after the push (so the
-  acceleration, a difference over one step, no longer contains the push force) and ends at
-  rest at ``x_f``: the recorded final position for ``x`` (where the policy brought the CoM to rest,
-  a step location for stepping trials), the pre-push height for ``z``.
+* The MJMPC starts one sample after the push from the recorded position and velocity. The start
+  acceleration cannot be read off 25 Hz samples: the one-sample difference holds the ankle's sharp
+  reaction as the push ends (e.g. -1.4 m/s^2 where the CoM then keeps moving out for 0.4 s). It
+  is estimated with ``t_f`` by least squares (``accel="fit"``, the default; the MJMPC trajectory
+  is linear in it), as an initial state is in system identification. ``accel="slope"`` takes the
+  slope of a line through the first 0.12 s of recorded velocity, ``accel="measured"`` the
+  one-sample difference; chapter III-B compares the three.
+* The MJMPC ends at rest at ``x_f``: the recorded final position for ``x`` (where the policy
+  brought the CoM to rest, a step location for stepping trials), the pre-push height for ``z``.
 * ``t_f`` minimises the squared error between the MJMPC trajectory and the recording, over the grid
   ``t_f = N dt`` (``dt`` = the 25 Hz sample period).
 
@@ -17,7 +22,8 @@ counted but left out of Fig. 9 and Table II on that axis.
 
 Fig. 9: ``t_f`` against the peak CoM displacement, with a piecewise-linear and a quadratic model.
 Table II: k-fold cross-validation over trials; the model fitted on the training folds predicts
-``t_f`` for each held-out trial from its displacement, and R^2 (``sklearn.metrics.r2_score``)
+``t_f`` for each held-out trial from its displacement (its start acceleration is estimated for
+that ``t_f``, as above), and R^2 (``sklearn.metrics.r2_score``)
 compares the MJMPC trajectory with the recording; mean and standard deviation per strategy and axis.
 """
 
@@ -56,6 +62,7 @@ class Segment:
     dt: float
     s0: np.ndarray
     y_f: float
+    a_slope: float = float("nan")
 
     @property
     def displacement(self) -> float:
@@ -63,9 +70,17 @@ class Segment:
         return float(np.max(np.abs(self.y - self.y[0])))
 
 
+def initial_acceleration(v: np.ndarray, dt: float, accel_window_s: float = 0.12) -> float:
+    """Slope (m/s^2) of the least-squares line through the first ``accel_window_s`` of the velocity
+    samples ``v`` (m/s) taken every ``dt`` (s); at least two samples."""
+    n = min(len(v), max(2, int(round(accel_window_s / dt)) + 1))
+    return float(np.polyfit(np.arange(n) * dt, np.asarray(v[:n], dtype=float), 1)[0])
+
+
 def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: float = 0.2,
-             window_s: float | None = WINDOW_S) -> list[Segment]:
-    """Post-push segments of every surviving trial, both axes, ``window_s`` long (None: to the end)."""
+             window_s: float | None = WINDOW_S, accel_window_s: float = 0.12) -> list[Segment]:
+    """Post-push segments of every surviving trial, both axes, ``window_s`` long (None: to the end);
+    ``s0`` holds the one-sample acceleration, ``a_slope`` :func:`initial_acceleration` over ``accel_window_s``."""
     out = []
     for tid, g in df.groupby("trial_id", sort=True):
         g = g.sort_values("t")
@@ -87,11 +102,13 @@ def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: floa
         x = (post[["com_x", "com_y"]].to_numpy() - origin) @ u
         vx = post[["com_vx", "com_vy"]].to_numpy() @ u
         ax = post[["com_ax", "com_ay"]].to_numpy() @ u
+        ax0 = initial_acceleration(vx, dt, accel_window_s)
         n_rest = max(1, int(round(rest_window_s / dt)))
-        out.append(Segment(int(tid), "x", x, dt, np.array([x[0], vx[0], ax[0]]), float(np.mean(x[-n_rest:]))))
+        out.append(Segment(int(tid), "x", x, dt, np.array([x[0], vx[0], ax[0]]), float(np.mean(x[-n_rest:])), ax0))
         z = post["com_z"].to_numpy(dtype=float)
-        out.append(Segment(int(tid), "z", z, dt, np.array([z[0], post["com_vz"].iloc[0], post["com_az"].iloc[0]]),
-                           float(pre["com_z"].to_numpy()[-1])))
+        vz = post["com_vz"].to_numpy(dtype=float)
+        out.append(Segment(int(tid), "z", z, dt, np.array([z[0], vz[0], post["com_az"].iloc[0]]),
+                           float(pre["com_z"].to_numpy()[-1]), initial_acceleration(vz, dt, accel_window_s)))
     return out
 
 
@@ -115,26 +132,54 @@ def used(fits: pd.DataFrame) -> pd.DataFrame:
     return fits[fits["above_floor"]] if "above_floor" in fits.columns else fits
 
 
-def simulate(seg: Segment, t_f: float, bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> np.ndarray:
+ACCEL_MODES = ("fit", "slope", "measured")
+
+
+def start_state(seg: Segment, t_f: float, accel: str = "fit") -> np.ndarray:
+    """The MJMPC's start state ``[y, ydot, yddot]`` for final time ``t_f``: recorded position and
+    velocity, and the acceleration of ``accel`` (see the module docstring). With ``"fit"`` the
+    acceleration minimises the squared error: the unbounded trajectory is ``base + a0 g``."""
+    if accel not in ACCEL_MODES:
+        raise ValueError(f"accel must be one of {ACCEL_MODES}, got {accel!r}")
+    s0 = np.array(seg.s0, dtype=float)
+    if accel == "slope":
+        s0[2] = seg.a_slope
+    elif accel == "fit":
+        s0[2] = 0.0
+        n = len(seg.y)
+        base = mjmpc.trajectory(s0, seg.y_f, t_f, seg.dt, n)[:, 0]
+        g = mjmpc.trajectory(np.array([0.0, 0.0, 1.0]), 0.0, t_f, seg.dt, n)[:, 0]
+        gg = float(g @ g)
+        s0[2] = float(g @ (seg.y - base)) / gg if gg > 0 else 0.0
+    return s0
+
+
+def fitted_trajectory(seg: Segment, t_f: float, accel: str = "fit",
+                      bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> np.ndarray:
+    """MJMPC position/velocity/acceleration (n x 3) at the segment's sample times."""
+    return mjmpc.trajectory(start_state(seg, t_f, accel), seg.y_f, t_f, seg.dt, len(seg.y), bounds)
+
+
+def simulate(seg: Segment, t_f: float, bounds: mjmpc.Bounds = mjmpc.UNBOUNDED, accel: str = "fit") -> np.ndarray:
     """MJMPC positions at the segment's sample times for final time ``t_f``."""
-    return mjmpc.trajectory(seg.s0, seg.y_f, t_f, seg.dt, len(seg.y), bounds)[:, 0]
+    return fitted_trajectory(seg, t_f, accel, bounds)[:, 0]
 
 
 def fit_t_f(seg: Segment, t_range: tuple[float, float] = (0.12, 4.0),
-            bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> tuple[float, float]:
+            bounds: mjmpc.Bounds = mjmpc.UNBOUNDED, accel: str = "fit") -> tuple[float, float]:
     """Least-squares ``t_f`` on the grid ``N dt`` within ``t_range``; returns ``(t_f, R^2)``."""
     n_lo = max(3, int(np.ceil(t_range[0] / seg.dt)))
     n_hi = max(n_lo, int(np.floor(t_range[1] / seg.dt)))
     best, best_sse = n_lo, np.inf
     for n in range(n_lo, n_hi + 1):
         try:
-            sse = float(np.sum((simulate(seg, n * seg.dt, bounds) - seg.y) ** 2))
+            sse = float(np.sum((simulate(seg, n * seg.dt, bounds, accel) - seg.y) ** 2))
         except mjmpc.MJMPCInfeasible:
             continue
         if sse < best_sse:
             best, best_sse = n, sse
     t_f = best * seg.dt
-    return t_f, r2(seg.y, simulate(seg, t_f, bounds))
+    return t_f, r2(seg.y, simulate(seg, t_f, bounds, accel))
 
 
 def r2(y: np.ndarray, y_hat: np.ndarray) -> float:
@@ -187,8 +232,9 @@ def fit_tf_model_or_none(d, t_f, kind: str = "piecewise") -> TfModel | None:
 
 
 # ---------------------------------------------------------------- Table II
-def per_trial_fits(df: pd.DataFrame, progress: bool = False) -> pd.DataFrame:
-    """One row per (trial, axis): fitted ``t_f``, in-sample R^2, displacement and trial strategy."""
+def per_trial_fits(df: pd.DataFrame, progress: bool = False, accel: str = "fit") -> pd.DataFrame:
+    """One row per (trial, axis): fitted ``t_f`` and start acceleration ``a0``, in-sample R^2,
+    displacement, trial strategy and whether it is above the noise floor."""
     from tqdm.auto import tqdm
 
     th = calibrate(df)
@@ -198,8 +244,9 @@ def per_trial_fits(df: pd.DataFrame, progress: bool = False) -> pd.DataFrame:
     floor = noise_floor(df)
     rows = []
     for seg in tqdm(segments(df), desc="fit t_f", disable=not progress):
-        t_f, score = fit_t_f(seg)
+        t_f, score = fit_t_f(seg, accel=accel)
         rows.append(dict(trial_id=seg.trial_id, axis=seg.axis, t_f=t_f, r2_fit=score,
+                         a0=float(start_state(seg, t_f, accel)[2]),
                          displacement=seg.displacement, strategy=labels.get(seg.trial_id, "ankle"),
                          above_floor=seg.displacement >= floor[seg.axis]))
     out = pd.DataFrame(rows)
@@ -208,11 +255,11 @@ def per_trial_fits(df: pd.DataFrame, progress: bool = False) -> pd.DataFrame:
 
 
 def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 5, seed: int = 0,
-                   kind: str = "piecewise") -> pd.DataFrame:
+                   kind: str = "piecewise", accel: str = "fit") -> pd.DataFrame:
     """k-fold CV over trials: one row per held-out (trial, axis) with predicted ``t_f`` and R^2."""
     if k < 2:
         raise ValueError(f"k must be >= 2 folds, got {k}")
-    fits = used(per_trial_fits(df) if fits is None else fits)
+    fits = used(per_trial_fits(df, accel=accel) if fits is None else fits)
     segs = {(s.trial_id, s.axis): s for s in segments(df)}
     trials = np.array(sorted(fits["trial_id"].unique()))
     if len(trials) < k:
@@ -230,7 +277,7 @@ def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 
                 seg = segs[(int(row["trial_id"]), axis)]
                 t_hat = float(model.predict(seg.displacement))
                 rows.append(dict(fold=fold, trial_id=int(row["trial_id"]), axis=axis, strategy=row["strategy"],
-                                 t_f_pred=t_hat, r2=r2(seg.y, simulate(seg, t_hat))))
+                                 t_f_pred=t_hat, r2=r2(seg.y, simulate(seg, t_hat, accel=accel))))
     return pd.DataFrame(rows)
 
 
@@ -253,23 +300,23 @@ def table_ii(cv: pd.DataFrame) -> pd.DataFrame:
 
 
 def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int = 0,
-                out_dir: str | os.PathLike | None = None, kind: str = "piecewise") -> dict[str, Any]:
+                out_dir: str | os.PathLike | None = None, kind: str = "piecewise", accel: str = "fit") -> dict[str, Any]:
     """Fits, Fig. 9 models, CV and Table II for a trial file; optionally written to ``out_dir``."""
     from .provenance import provenance, write_json
     from .rollouts import read_trials
 
     df = read_trials(trials) if not isinstance(trials, pd.DataFrame) else trials
-    fits = per_trial_fits(df)
+    fits = per_trial_fits(df, accel=accel)
     if fits.empty:
         raise ValueError("no surviving trial long enough to fit")
-    cv = cross_validate(df, fits, k=k, seed=seed, kind=kind)
+    cv = cross_validate(df, fits, k=k, seed=seed, kind=kind, accel=accel)
     table = table_ii(cv)
     kept = used(fits)
     models = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"], kept.loc[kept.axis == axis, "t_f"],
                                          kind) for axis in AXES}
     floor = fits.attrs.get("noise_floor_m", {})
     excluded = {axis: int((~fits.loc[fits.axis == axis, "above_floor"]).sum()) for axis in AXES}
-    result = {"fits": fits, "cv": cv, "table_df": table, "models": models, "noise_floor_m": floor,
+    result = {"fits": fits, "cv": cv, "table_df": table, "models": models, "noise_floor_m": floor, "accel": accel,
               "excluded_below_floor": excluded,
               "table": {ax: {s: table.loc[ax.upper(), (s, "mean")] for s in (*STRATEGIES, "total")} for ax in AXES}}
     if out_dir is not None:
@@ -280,7 +327,7 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
         for name, frame in (("fits", fits), ("cv", cv)):
             with atomic_path(out / f"{name}.parquet") as tmp:
                 frame.to_parquet(tmp)
-        write_json(out / "table_ii.json", provenance({"k": k, "kind": kind}, seed=seed, table=result["table"],
+        write_json(out / "table_ii.json", provenance({"k": k, "kind": kind, "accel": accel}, seed=seed, table=result["table"],
                                                      noise_floor_m=floor, excluded_below_floor=excluded,
                                                      models={a: None if m is None else
                                                              {"kind": m.kind, "coef": m.coef, "knot": m.knot}
@@ -289,13 +336,13 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
 
 
 def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: str = "piecewise",
-               cache_dir: str | os.PathLike = "data/cache") -> dict[str, Any]:
+               cache_dir: str | os.PathLike = "data/cache", accel: str = "fit") -> dict[str, Any]:
     """:func:`fit_dataset` on a trial file, cached by the file's hash and the parameters."""
     import pickle
 
     from .provenance import atomic_path, file_sha256, params_hash
 
-    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "v": 2})
+    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 3})
     path = Path(cache_dir) / f"fit_{key}.pkl"
     if path.is_file():
         with open(path, "rb") as fh:
