@@ -11,8 +11,9 @@ Per trial and axis, from the end of the push on:
   is linear in it), as an initial state is in system identification. ``accel="slope"`` takes the
   slope of a line through the first 0.12 s of recorded velocity, ``accel="measured"`` the
   one-sample difference; chapter III-B compares the three.
-* The MJMPC ends at rest at ``x_f``: the recorded final position for ``x`` (where the policy
-  brought the CoM to rest, a step location for stepping trials), the pre-push height for ``z``.
+* The MJMPC ends at rest at ``x_f``: the recorded final position (the mean of the last 0.2 s), where
+  the policy brought the CoM to rest - a step location for stepping trials, and for ``z`` a rest
+  height that can differ from the pre-push one by millimetres (``z_target="pre_push"`` uses that).
 * ``t_f`` minimises the squared error between the MJMPC trajectory and the recording, over the grid
   ``t_f = N dt`` (``dt`` = the 25 Hz sample period).
 
@@ -78,9 +79,12 @@ def initial_acceleration(v: np.ndarray, dt: float, accel_window_s: float = 0.12)
 
 
 def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: float = 0.2,
-             window_s: float | None = WINDOW_S, accel_window_s: float = 0.12) -> list[Segment]:
+             window_s: float | None = WINDOW_S, accel_window_s: float = 0.12, z_target: str = "rest") -> list[Segment]:
     """Post-push segments of every surviving trial, both axes, ``window_s`` long (None: to the end);
-    ``s0`` holds the one-sample acceleration, ``a_slope`` :func:`initial_acceleration` over ``accel_window_s``."""
+    ``s0`` holds the one-sample acceleration, ``a_slope`` :func:`initial_acceleration` over ``accel_window_s``;
+    ``z_target`` is ``"rest"`` (the recorded final height) or ``"pre_push"``."""
+    if z_target not in ("rest", "pre_push"):
+        raise ValueError(f"z_target must be 'rest' or 'pre_push', got {z_target!r}")
     out = []
     for tid, g in df.groupby("trial_id", sort=True):
         g = g.sort_values("t")
@@ -107,8 +111,9 @@ def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: floa
         out.append(Segment(int(tid), "x", x, dt, np.array([x[0], vx[0], ax[0]]), float(np.mean(x[-n_rest:])), ax0))
         z = post["com_z"].to_numpy(dtype=float)
         vz = post["com_vz"].to_numpy(dtype=float)
-        out.append(Segment(int(tid), "z", z, dt, np.array([z[0], vz[0], post["com_az"].iloc[0]]),
-                           float(pre["com_z"].to_numpy()[-1]), initial_acceleration(vz, dt, accel_window_s)))
+        z_f = float(np.mean(z[-n_rest:])) if z_target == "rest" else float(pre["com_z"].to_numpy()[-1])
+        out.append(Segment(int(tid), "z", z, dt, np.array([z[0], vz[0], post["com_az"].iloc[0]]), z_f,
+                           initial_acceleration(vz, dt, accel_window_s)))
     return out
 
 
@@ -342,7 +347,7 @@ def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: s
 
     from .provenance import atomic_path, file_sha256, params_hash
 
-    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 3})
+    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 4})
     path = Path(cache_dir) / f"fit_{key}.pkl"
     if path.is_file():
         with open(path, "rb") as fh:
