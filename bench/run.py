@@ -91,6 +91,35 @@ def bench_env() -> None:
     _write("env.json", res)
 
 
+def bench_noise() -> None:
+    """Why exploration is hard here: survival time and foot travel of the unpushed robot when its PD
+    targets get white Gaussian noise at 25 Hz (the policy's exploration), 4 seeds x 5 s per level."""
+    from vpush_lib.env import ValkyriePushEnv
+
+    env = ValkyriePushEnv(sense_hz=100.0, ground_truth=False, episode_s=5.0)
+    scale = float(np.mean(env.action_scale))
+    res = {}
+    for std_rad in (0.01, 0.025, 0.05, 0.07, 0.1):
+        runs = []
+        for seed in range(4):
+            _, info = env.reset(seed=seed)
+            rng = np.random.default_rng(seed)
+            start = np.r_[info["left_foot"][:2], info["right_foot"][:2]]
+            t_end = 5.0
+            for _ in range(125):
+                _, _, term, _, info = env.step(rng.normal(0.0, std_rad / scale, 11))
+                if term:
+                    t_end = float(info["t"])
+                    break
+            feet = np.r_[info["left_foot"][:2], info["right_foot"][:2]] - start
+            runs.append({"survived_s": t_end, "max_foot_move_m": float(max(np.linalg.norm(feet[:2]), np.linalg.norm(feet[2:])))})
+        res[f"{std_rad:g}_rad"] = {"std_rad": std_rad, "runs": runs,
+                                   "falls": sum(r["survived_s"] < 5.0 for r in runs),
+                                   "mean_survived_s": float(np.mean([r["survived_s"] for r in runs]))}
+    env.close()
+    _write("exploration_noise.json", {"levels": res, "log_std_init_default_rad": scale * float(np.exp(-3.0))})
+
+
 def bench_mjmpc() -> None:
     from vpush_lib import mjmpc
     from vpush_lib.step_optimizer import plan_step
@@ -145,6 +174,6 @@ def bench_collect() -> None:
 
 if __name__ == "__main__":
     OUT.mkdir(parents=True, exist_ok=True)
-    which = sys.argv[1:] or ["env", "mjmpc", "wbc", "collect"]
+    which = sys.argv[1:] or ["env", "mjmpc", "wbc", "noise", "collect"]
     for name in which:
         globals()[f"bench_{name}"]()
