@@ -93,3 +93,13 @@ def test_start_acceleration_is_recovered_by_least_squares(synth):
     assert fitting.r2(seg.y, fitting.simulate(shifted, t_f, accel="measured")) < 0.99
     with pytest.raises(ValueError, match="accel"):
         fitting.start_state(seg, t_f, "guess")
+
+
+def test_cached_fit_keeps_the_start_acceleration_mode(synth, tmp_path):
+    df, _ = synth
+    path = tmp_path / "trials.parquet"
+    df.to_parquet(path)
+    fit = fitting.cached_fit(path, k=3, cache_dir=tmp_path / "cache")
+    slope = fitting.cached_fit(path, k=3, cache_dir=tmp_path / "cache", accel="slope")
+    assert fit["accel"] == "fit" and slope["accel"] == "slope"
+    assert not np.allclose(fit["fits"]["a0"], slope["fits"]["a0"])

@@ -83,3 +83,10 @@ def test_resume_drops_log_rows_written_after_the_checkpoint(tmp_path):
     log.write_text("timesteps,mean_return\n100,1.0\n200,2.0\n300,3.0\n")
     _truncate_log(log, 200)  # a run killed at 300 resumes from its checkpoint at 200
     assert log.read_text() == "timesteps,mean_return\n100,1.0\n200,2.0\n"
+
+
+def test_provenance_names_the_revision_the_run_started_from(trained):
+    prov = json.loads((trained / "provenance.json").read_text())
+    state = json.loads((trained / "train_state.json").read_text())
+    assert prov["git_revision"] == state["git_revisions"][-1]["revision"]
+    assert state["git_revisions"][0]["at_timesteps"] == 0

@@ -347,12 +347,12 @@ def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: s
 
     from .provenance import atomic_path, file_sha256, params_hash
 
-    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 4})
+    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 5})
     path = Path(cache_dir) / f"fit_{key}.pkl"
     if path.is_file():
         with open(path, "rb") as fh:
             return pickle.load(fh)
-    result = fit_dataset(trial_path, k=k, seed=seed, kind=kind)
+    result = fit_dataset(trial_path, k=k, seed=seed, kind=kind, accel=accel)
     kept = used(result["fits"])
     result["models_quadratic"] = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"],
                                                              kept.loc[kept.axis == axis, "t_f"], "quadratic")

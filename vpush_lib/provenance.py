@@ -44,12 +44,14 @@ def versions() -> dict[str, str]:
     return out
 
 
-def provenance(params: dict[str, Any], seed: int | None = None, **extra: Any) -> dict[str, Any]:
-    """A provenance record: parameters, seed, git revision, versions, machine, UTC time."""
+def provenance(params: dict[str, Any], seed: int | None = None, revision: str | None = None,
+               **extra: Any) -> dict[str, Any]:
+    """A provenance record: parameters, seed, git revision (``revision``, default the tree now),
+    versions, machine, UTC time."""
     return {
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "seed": seed,
-        "git_revision": git_revision(),
+        "git_revision": revision or git_revision(),
         "versions": versions(),
         "machine": {"cores": os.cpu_count(), "platform": platform.platform()},
         "params": to_jsonable(params),

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from .env import EnvConfig, ValkyriePushEnv
-from .provenance import atomic_path, provenance, write_json
+from .provenance import atomic_path, git_revision, provenance, write_json
 from .pushes import RandomPushSchedule
 
 MODEL_FILE = "model.zip"
@@ -207,7 +207,10 @@ def save_checkpoint(model, out: Path, cfg: TrainConfig, state: dict[str, Any]) -
     with atomic_path(out / NORM_FILE) as tmp:
         model.get_vec_normalize_env().save(str(tmp))
     write_json(out / STATE_FILE, state)
-    write_json(out / PROV_FILE, provenance(asdict(cfg), seed=cfg.seed, total_timesteps=state["timesteps"],
+    # the code that ran is the tree when this (part of the) run started, not the tree at save time
+    revs = state.get("git_revisions") or [{"at_timesteps": 0, "revision": None}]
+    write_json(out / PROV_FILE, provenance(asdict(cfg), seed=cfg.seed, revision=revs[-1]["revision"],
+                                           git_revisions=revs, total_timesteps=state["timesteps"],
                                            wall_time_s=state.get("wall_s"), curriculum_level_ns=state["level_ns"],
                                            env_config=cfg.env))
 
@@ -254,12 +257,14 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
         venv = VecNormalize.load(str(out / NORM_FILE), venv)
         model = load_for_resume(cfg, out, venv, state)
         _truncate_log(out / LOG_FILE, state["timesteps"])
+        state.setdefault("git_revisions", []).append({"at_timesteps": state["timesteps"], "revision": git_revision()})
         state["wall_s_before"] = state.get("wall_s", 0.0)
     else:
         if resume:
             raise FileNotFoundError(f"--resume: no checkpoint {out / MODEL_FILE}")
         (out / LOG_FILE).unlink(missing_ok=True)
-        state = {"timesteps": 0, "level_ns": cfg.start_impulse_ns, "episodes": 0, "wall_s_before": 0.0}
+        state = {"timesteps": 0, "level_ns": cfg.start_impulse_ns, "episodes": 0, "wall_s_before": 0.0,
+                 "git_revisions": [{"at_timesteps": 0, "revision": git_revision()}]}
         venv = VecNormalize(make_vec_env(cfg, cfg.start_impulse_ns), norm_obs=True, norm_reward=True,
                             gamma=cfg.gamma)
         model = TRPO(
