@@ -1,6 +1,5 @@
 """Evaluation: the max-impulse scan, step counting, the PD baseline's numbers."""
 
-import numpy as np
 import pytest
 
 from vpush_lib import policies

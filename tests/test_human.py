@@ -1,7 +1,6 @@
 """Human recordings (C3D and tabular) into the trial schema; the surrogate; malformed files named."""
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from vpush_lib import fitting, human

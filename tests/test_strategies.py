@@ -1,6 +1,5 @@
 """Strategy labels on synthetic trials of each kind (Fig. 7 caption)."""
 
-import numpy as np
 import pandas as pd
 import pytest
 

@@ -1,6 +1,5 @@
 """t-SNE of activations: separated synthetic clusters give a high silhouette; errors are named."""
 
-import numpy as np
 import pandas as pd
 import pytest
 

@@ -139,7 +139,7 @@ def _save(fig, base: Path) -> list[str]:
 def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, extra: dict, cfg: DecodeConfig) -> None:
     import plotly.express as px
 
-    from . import fitting, mjmpc, plots
+    from . import fitting, plots
     from .strategies import COLORS, STRATEGIES, calibrate, label_trials
 
     models = {a: {"piecewise": res["models"][a], "quadratic": quad[a]} for a in fitting.AXES}
