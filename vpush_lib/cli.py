@@ -18,7 +18,10 @@ def _train(args: argparse.Namespace) -> int:
     cfg = TrainConfig(timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                       checkpoint_every=args.checkpoint_every, max_hours=args.max_hours, env=env,
                       n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs),
-                      gamma=args.gamma, gae_lambda=args.gae_lambda, log_std_init=args.log_std_init)
+                      gamma=args.gamma, gae_lambda=args.gae_lambda, log_std_init=args.log_std_init,
+                      start_impulse_ns=args.start_impulse, promote_rate=args.promote_rate,
+                      reward={} if args.feet_gate is None else {"feet_gate_mps": args.feet_gate},
+                      init_from=None if args.init_from is None else str(args.init_from))
     train(cfg, args.out, resume=args.resume)
     return 0
 
@@ -75,6 +78,13 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--gae-lambda", type=float, default=0.95, help="GAE lambda")
     t.add_argument("--log-std-init", type=float, default=-3.0,
                    help="initial log std of the Gaussian policy (action units; 1 unit = 0.5 rad)")
+    t.add_argument("--start-impulse", type=float, default=20.0, help="first curriculum level (N s)")
+    t.add_argument("--promote-rate", type=float, default=0.8,
+                   help="survival rate over the curriculum window that raises the level")
+    t.add_argument("--feet-gate", type=float, default=None,
+                   help="ask for still feet only while the CoM is slower than about this (m/s)")
+    t.add_argument("--init-from", type=Path, default=None,
+                   help="policy folder whose weights and normaliser start a new run")
     t.add_argument("--sense-hz", type=float, default=100.0, help="observation sampling rate (Hz)")
     t.add_argument("--episode-s", type=float, default=5.0, help="episode length (s)")
     t.add_argument("--checkpoint-every", type=int, default=50_000, help="policy steps between checkpoints")

@@ -72,6 +72,11 @@ class RewardConfig:
     ``r_contact`` subtracts ``c_foot`` per foot off the ground and ``c_body`` for an upper-body
     contact; ``r_power = -k_power sum |tau qdot|`` (W). ``r_feet`` (not in the paper) rewards still
     feet, ``w_feet exp(-alpha_feet sum |v_foot|^2)``: without it policies learn to shuffle.
+
+    ``feet_gate_mps`` (not in the paper; ``None`` keeps the plain term) asks for still feet only
+    while the CoM is slow: with ``s = exp(-(|v_com,xy| / feet_gate_mps)^2)`` the term becomes
+    ``w_feet (s exp(-alpha_feet sum |v_foot|^2) + 1 - s)``, so a pushed robot that steps loses
+    nothing for it while an unpushed one is still asked to stand still.
     """
 
     w_pose: float = 0.2
@@ -87,6 +92,7 @@ class RewardConfig:
     c_foot: float = 0.1
     c_body: float = 1.0
     k_power: float = 1e-5
+    feet_gate_mps: float | None = None
 
 
 def _default_kp() -> np.ndarray:
@@ -170,6 +176,9 @@ class EnvConfig:
         for name, ok, allowed in checks:
             if not ok:
                 raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
+        gate = self.reward.feet_gate_mps
+        if gate is not None and not (math.isfinite(gate) and gate > 0.0):
+            raise ValueError(f"RewardConfig.feet_gate_mps={gate!r} is out of range: allowed None or > 0 m/s")
         for name in ("kp", "kd"):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.shape != (11,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
@@ -597,11 +606,19 @@ class ValkyriePushEnv(gym.Env):
             "com_pos": rc.w_com_pos * exp(-rc.alpha_com_pos * e_pos2),
             "com_vel": rc.w_com_vel * exp(-rc.alpha_com_vel * (vx * vx + vy * vy + vz * vz)),
             "grf": rc.w_grf * exp(-rc.alpha_grf * ((f_l - f_r) / (self.mass * GRAVITY)) ** 2),
-            "feet": rc.w_feet * exp(-rc.alpha_feet * feet_v2),
+            "feet": rc.w_feet * self._feet_still(exp(-rc.alpha_feet * feet_v2), vx * vx + vy * vy),
             "contact": -rc.c_foot * ((f_l < 1.0) + (f_r < 1.0)) - rc.c_body * float(m["body_contact"]),
             "power": -rc.k_power * power,
         }
         return float(sum(terms.values())), terms
+
+    def _feet_still(self, still: float, v_xy2: float) -> float:
+        """The still-feet factor in [0, 1], gated by the CoM speed when ``feet_gate_mps`` is set."""
+        gate = self.config.reward.feet_gate_mps
+        if gate is None:
+            return still
+        s = math.exp(-v_xy2 / (gate * gate))
+        return s * still + 1.0 - s
 
     def _info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
         return dict(

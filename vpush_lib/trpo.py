@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from .env import EnvConfig, ValkyriePushEnv
+from .env import EnvConfig, RewardConfig, ValkyriePushEnv
 from .provenance import atomic_path, git_revision, provenance, write_json
 from .pushes import RandomPushSchedule
 
@@ -65,6 +65,8 @@ class TrainConfig:
     max_hours: float | None = None
     env: dict[str, Any] = field(default_factory=lambda: {"sense_hz": 100.0, "episode_s": 5.0,
                                                          "ground_truth": False})
+    reward: dict[str, Any] = field(default_factory=dict)  # RewardConfig fields that differ from its defaults
+    init_from: str | None = None  # a policy folder whose actor, critic and normaliser start this run
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad parameter and its range."""
@@ -85,11 +87,19 @@ class TrainConfig:
         for name, ok, allowed in checks:
             if not ok:
                 raise ValueError(f"TrainConfig.{name}={getattr(self, name)!r} out of range: allowed {allowed}")
+        unknown = set(self.reward) - set(RewardConfig.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"TrainConfig.reward has unknown fields {sorted(unknown)}: allowed "
+                             f"{sorted(RewardConfig.__dataclass_fields__)}")
+        if self.init_from is not None and not (Path(self.init_from) / MODEL_FILE).is_file():
+            raise ValueError(f"TrainConfig.init_from={self.init_from!r}: no {MODEL_FILE} there")
+        env_config_for_training(self).validate()
 
 
 def env_config_for_training(cfg: TrainConfig) -> EnvConfig:
     """The environment the policy trains in: random pushes on the curriculum's current level."""
-    return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns), **cfg.env)
+    return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns),
+                     reward=RewardConfig(**cfg.reward), **cfg.env)
 
 
 def make_vec_env(cfg: TrainConfig, level_ns: float):
@@ -241,6 +251,31 @@ def load_for_resume(cfg: TrainConfig, out: Path, venv, state: dict[str, Any]):
     return model
 
 
+def init_from_policy(model, venv, folder: Path, log_std_init: float) -> dict[str, Any]:
+    """Start ``model`` from the actor and critic weights and the observation statistics of the
+    policy in ``folder`` (same network sizes); the exploration std restarts at ``exp(log_std_init)``
+    and the reward statistics start afresh (the reward may differ). Returns what was taken."""
+    import pickle
+
+    import torch
+    from sb3_contrib import TRPO
+
+    from .provenance import file_sha256
+
+    source = TRPO.load(folder / MODEL_FILE, device="cpu")
+    params = source.policy.state_dict()
+    mine = model.policy.state_dict()
+    if {k: v.shape for k, v in params.items()} != {k: v.shape for k, v in mine.items()}:
+        raise ValueError(f"init_from={str(folder)!r}: its network differs from net_arch of this run")
+    model.policy.load_state_dict(params)
+    with torch.no_grad():
+        model.policy.log_std.fill_(log_std_init)
+    with open(folder / NORM_FILE, "rb") as fh:
+        venv.obs_rms = pickle.load(fh).obs_rms
+    return {"folder": str(folder), "model_sha256": file_sha256(folder / MODEL_FILE),
+            "timesteps": int(source.num_timesteps), "log_std_reset_to": log_std_init}
+
+
 def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
     """Train (or resume) TRPO in ``out``; returns the model. Checkpoints land in ``out``."""
     import torch
@@ -274,6 +309,8 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
                                activation_fn=torch.nn.ReLU, log_std_init=cfg.log_std_init),
             device="cpu", verbose=0,
         )
+        if cfg.init_from is not None:
+            state["init_from"] = init_from_policy(model, venv, Path(cfg.init_from), cfg.log_std_init)
     callback = _callback_class()(cfg, out, state, time.time())
     remaining = max(cfg.timesteps - state["timesteps"], 0)
     if remaining > 0:
