@@ -162,3 +162,22 @@ def test_info_ground_truth(env_factory):
     np.testing.assert_allclose(info["cop"][:2], info["com"][:2], atol=0.02)
     assert info["contact_force"].sum() == pytest.approx(env.mass * 9.81, rel=0.05)
     assert EnvConfig().sense_hz == 500.0
+
+
+def test_feet_gate_frees_the_feet_of_a_fast_com(env_factory):
+    from vpush_lib.env import RewardConfig
+
+    plain = env_factory(sense_hz=100.0)
+    gated = env_factory(sense_hz=100.0, reward=RewardConfig(feet_gate_mps=0.3))
+    assert plain._feet_still(0.2, 1.0) == 0.2  # no gate: the plain still-feet factor
+    assert gated._feet_still(0.2, 0.0) == pytest.approx(0.2)  # CoM at rest: feet asked to be still
+    assert gated._feet_still(0.2, 1.0) == pytest.approx(1.0, abs=1e-4)  # 1 m/s: stepping costs nothing
+    lo, mid = gated._feet_still(0.2, 0.01), gated._feet_still(0.2, 0.09)
+    assert 0.2 < lo < mid < 1.0  # monotone in the CoM speed
+
+
+def test_bad_feet_gate_is_named(valkyrie_dir):
+    from vpush_lib.env import RewardConfig, ValkyriePushEnv
+
+    with pytest.raises(ValueError, match="feet_gate_mps"):
+        ValkyriePushEnv(reward=RewardConfig(feet_gate_mps=0.0))

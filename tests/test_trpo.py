@@ -90,3 +90,46 @@ def test_provenance_names_the_revision_the_run_started_from(trained):
     state = json.loads((trained / "train_state.json").read_text())
     assert prov["git_revision"] == state["git_revisions"][-1]["revision"]
     assert state["git_revisions"][0]["at_timesteps"] == 0
+
+
+def test_init_from_takes_weights_and_normaliser_resets_std(trained, tmp_path):
+    import torch
+
+    src = load_policy(trained)
+    out = tmp_path / "warm"
+    cfg = TrainConfig(timesteps=64, init_from=str(trained), log_std_init=-2.0,
+                      reward={"feet_gate_mps": 0.3}, **TINY)
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vpush_lib.trpo import init_from_policy, make_vec_env
+
+    venv = VecNormalize(make_vec_env(cfg, 20.0))
+    try:
+        from sb3_contrib import TRPO
+
+        model = TRPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu",
+                     policy_kwargs=dict(net_arch=dict(pi=[100, 50, 25], vf=[100, 50, 25]), activation_fn=torch.nn.ReLU))
+        took = init_from_policy(model, venv, trained, -2.0)
+        for k, v in src[0].policy.state_dict().items():
+            if k != "log_std":
+                assert torch.equal(model.policy.state_dict()[k], v), k
+        assert torch.all(model.policy.log_std == -2.0)
+        assert np.array_equal(venv.obs_rms.mean, src[1].obs_rms.mean)
+        assert took["timesteps"] == int(src[0].num_timesteps) and len(took["model_sha256"]) == 64
+    finally:
+        venv.close()
+    train(cfg, out)
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["params"]["init_from"] == str(trained) and prov["params"]["reward"] == {"feet_gate_mps": 0.3}
+    assert json.loads((out / "train_state.json").read_text())["init_from"]["folder"] == str(trained)
+
+
+def test_init_from_and_reward_are_checked(trained, tmp_path):
+    with pytest.raises(ValueError, match="init_from"):
+        TrainConfig(init_from=str(tmp_path)).validate()
+    with pytest.raises(ValueError, match="reward"):
+        TrainConfig(reward={"w_nose": 1.0}).validate()
+    with pytest.raises(ValueError, match="feet_gate_mps"):
+        TrainConfig(reward={"feet_gate_mps": -1.0}).validate()
+    with pytest.raises(ValueError, match="network"):
+        train(TrainConfig(timesteps=64, init_from=str(trained), **dict(TINY, net_arch=(8,))), tmp_path / "x")

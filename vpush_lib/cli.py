@@ -20,7 +20,10 @@ def _train(args: argparse.Namespace) -> int:
                       n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs),
                       gamma=args.gamma, gae_lambda=args.gae_lambda, log_std_init=args.log_std_init,
                       start_impulse_ns=args.start_impulse, promote_rate=args.promote_rate,
-                      reward={} if args.feet_gate is None else {"feet_gate_mps": args.feet_gate},
+                      reward={**({} if args.feet_gate is None else {"feet_gate_mps": args.feet_gate}),
+                              **({} if args.w_dcm is None else {"w_dcm": args.w_dcm})},
+                      log_std_joints=None if args.log_std_joints is None else
+                      tuple(float(v) for v in args.log_std_joints.split(",")),
                       init_from=None if args.init_from is None else str(args.init_from))
     train(cfg, args.out, resume=args.resume)
     return 0
@@ -83,6 +86,10 @@ def parser() -> argparse.ArgumentParser:
                    help="survival rate over the curriculum window that raises the level")
     t.add_argument("--feet-gate", type=float, default=None,
                    help="ask for still feet only while the CoM is slower than about this (m/s)")
+    t.add_argument("--w-dcm", type=float, default=None,
+                   help="weight of the capture-point-over-the-feet reward term (0 or unset: off)")
+    t.add_argument("--log-std-joints", default=None,
+                   help="comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11")
     t.add_argument("--init-from", type=Path, default=None,
                    help="policy folder whose weights and normaliser start a new run")
     t.add_argument("--sense-hz", type=float, default=100.0, help="observation sampling rate (Hz)")

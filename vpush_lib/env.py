@@ -77,6 +77,11 @@ class RewardConfig:
     while the CoM is slow: with ``s = exp(-(|v_com,xy| / feet_gate_mps)^2)`` the term becomes
     ``w_feet (s exp(-alpha_feet sum |v_foot|^2) + 1 - s)``, so a pushed robot that steps loses
     nothing for it while an unpushed one is still asked to stand still.
+
+    ``w_dcm`` (not in the paper; 0 leaves it out) rewards a divergent component of motion (capture
+    point) ``xi = c_xy + v_xy / omega``, ``omega = sqrt(g / z_nominal)``, over the mid-sole point:
+    ``w_dcm exp(-alpha_dcm |xi - p_mid|^2)``. A push that throws ``xi`` out of the feet can only be
+    undone by moving the support under it, and the swing foot earns reward on its way there.
     """
 
     w_pose: float = 0.2
@@ -93,6 +98,8 @@ class RewardConfig:
     c_body: float = 1.0
     k_power: float = 1e-5
     feet_gate_mps: float | None = None
+    w_dcm: float = 0.0
+    alpha_dcm: float = 10.0
 
 
 def _default_kp() -> np.ndarray:
@@ -177,6 +184,8 @@ class EnvConfig:
             if not ok:
                 raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
         gate = self.reward.feet_gate_mps
+        if not (math.isfinite(self.reward.w_dcm) and self.reward.w_dcm >= 0.0):
+            raise ValueError(f"RewardConfig.w_dcm={self.reward.w_dcm!r} is out of range: allowed >= 0")
         if gate is not None and not (math.isfinite(gate) and gate > 0.0):
             raise ValueError(f"RewardConfig.feet_gate_mps={gate!r} is out of range: allowed None or > 0 m/s")
         for name in ("kp", "kd"):
@@ -336,6 +345,7 @@ class ValkyriePushEnv(gym.Env):
         self._reset_st = self._st
         self._reset_kd = self._kd_now.copy()
         self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
+        self._omega = math.sqrt(GRAVITY / self.nominal_com_height)  # LIPM eigenfrequency (1/s)
 
     def _clear_contacts(self) -> None:
         """Drop Bullet's persistent contact manifolds (their warm-start impulses survive
@@ -610,6 +620,10 @@ class ValkyriePushEnv(gym.Env):
             "contact": -rc.c_foot * ((f_l < 1.0) + (f_r < 1.0)) - rc.c_body * float(m["body_contact"]),
             "power": -rc.k_power * power,
         }
+        if rc.w_dcm:
+            w = self._omega
+            e_dcm2 = (cx + vx / w - 0.5 * (lx + rx)) ** 2 + (cy + vy / w - 0.5 * (ly + ry)) ** 2
+            terms["dcm"] = rc.w_dcm * exp(-rc.alpha_dcm * e_dcm2)
         return float(sum(terms.values())), terms
 
     def _feet_still(self, still: float, v_xy2: float) -> float:

@@ -55,6 +55,9 @@ class TrainConfig:
     critic_lr: float = 1e-3
     net_arch: tuple[int, ...] = (100, 50, 25)
     log_std_init: float = -3.0  # std 0.05 -> 0.025 rad of white target noise; 0.07 rad topples it
+    # per-joint overrides of log_std_init (torso, then hip roll, hip pitch, knee, ankle pitch, ankle
+    # roll of each leg): hip-pitch and knee noise explores steps, ankle noise only tips the feet
+    log_std_joints: tuple[float, ...] | None = None
     start_impulse_ns: float = 20.0
     level_step_ns: float = 10.0
     max_impulse_ns: float = 250.0
@@ -87,6 +90,9 @@ class TrainConfig:
         for name, ok, allowed in checks:
             if not ok:
                 raise ValueError(f"TrainConfig.{name}={getattr(self, name)!r} out of range: allowed {allowed}")
+        if self.log_std_joints is not None and len(self.log_std_joints) not in (6, 11):
+            raise ValueError(f"TrainConfig.log_std_joints has {len(self.log_std_joints)} values: allowed 6 "
+                             "(torso + one leg, mirrored) or 11")
         unknown = set(self.reward) - set(RewardConfig.__dataclass_fields__)
         if unknown:
             raise ValueError(f"TrainConfig.reward has unknown fields {sorted(unknown)}: allowed "
@@ -251,6 +257,12 @@ def load_for_resume(cfg: TrainConfig, out: Path, venv, state: dict[str, Any]):
     return model
 
 
+def joint_log_std(values) -> np.ndarray:
+    """11 log stds from 11 values, or from 6 (torso, then one leg) mirrored onto both legs."""
+    v = np.asarray(values, dtype=np.float32)
+    return v if len(v) == 11 else np.concatenate([v[:1], v[1:], v[1:]])
+
+
 def init_from_policy(model, venv, folder: Path, log_std_init: float) -> dict[str, Any]:
     """Start ``model`` from the actor and critic weights and the observation statistics of the
     policy in ``folder`` (same network sizes); the exploration std restarts at ``exp(log_std_init)``
@@ -311,6 +323,9 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
         )
         if cfg.init_from is not None:
             state["init_from"] = init_from_policy(model, venv, Path(cfg.init_from), cfg.log_std_init)
+        if cfg.log_std_joints is not None:
+            with torch.no_grad():
+                model.policy.log_std.copy_(torch.as_tensor(joint_log_std(cfg.log_std_joints)))
     callback = _callback_class()(cfg, out, state, time.time())
     remaining = max(cfg.timesteps - state["timesteps"], 0)
     if remaining > 0:
