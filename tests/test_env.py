@@ -181,3 +181,23 @@ def test_bad_feet_gate_is_named(valkyrie_dir):
 
     with pytest.raises(ValueError, match="feet_gate_mps"):
         ValkyriePushEnv(reward=RewardConfig(feet_gate_mps=0.0))
+
+
+def test_dcm_term_drops_when_a_push_throws_the_capture_point_out(env_factory):
+    from vpush_lib.env import RewardConfig
+
+    rc = RewardConfig(w_dcm=0.3)
+    env = env_factory(sense_hz=100.0, reward=rc, pushes=[Push(80.0, 0.0, "pelvis", 0.1)])
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(11))
+    at_rest = info["reward_terms"]["dcm"]
+    assert at_rest == pytest.approx(rc.w_dcm, rel=0.05)  # capture point over the feet
+    for _ in range(4):  # through the end of the push at 0.2 s
+        _, _, _, _, info = env.step(np.zeros(11))
+    xi = info["com"][0] + info["com_vel"][0] / env._omega
+    mid = 0.5 * (info["left_foot"][0] + info["right_foot"][0])
+    assert xi - mid > 0.1  # the push moved the capture point ahead of the feet
+    assert info["reward_terms"]["dcm"] < 0.8 * at_rest
+    plain = env_factory(sense_hz=100.0)
+    plain.reset(seed=0)
+    assert "dcm" not in plain.step(np.zeros(11))[4]["reward_terms"]  # w_dcm = 0 leaves it out

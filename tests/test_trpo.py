@@ -133,3 +133,14 @@ def test_init_from_and_reward_are_checked(trained, tmp_path):
         TrainConfig(reward={"feet_gate_mps": -1.0}).validate()
     with pytest.raises(ValueError, match="network"):
         train(TrainConfig(timesteps=64, init_from=str(trained), **dict(TINY, net_arch=(8,))), tmp_path / "x")
+
+
+def test_per_joint_log_std(tmp_path):
+    from vpush_lib.trpo import joint_log_std
+
+    v = joint_log_std([-3.5, -3.0, -2.5, -2.4, -3.6, -4.0])
+    assert v.shape == (11,) and v[0] == -3.5 and np.array_equal(v[1:6], v[6:])
+    with pytest.raises(ValueError, match="log_std_joints"):
+        TrainConfig(log_std_joints=(1.0, 2.0)).validate()
+    train(TrainConfig(timesteps=64, log_std_joints=tuple(v.tolist()), **TINY), tmp_path)
+    assert np.allclose(load_policy(tmp_path)[0].policy.log_std.detach().numpy(), v, atol=0.05)
