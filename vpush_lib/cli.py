@@ -24,9 +24,22 @@ def _train(args: argparse.Namespace) -> int:
                               **({} if args.w_dcm is None else {"w_dcm": args.w_dcm})},
                       log_std_joints=None if args.log_std_joints is None else
                       tuple(float(v) for v in args.log_std_joints.split(",")),
-                      init_from=None if args.init_from is None else str(args.init_from))
+                      init_from=None if args.init_from is None else str(args.init_from),
+                      pushes=_push_options(args))
     train(cfg, args.out, resume=args.resume)
     return 0
+
+
+def _push_options(args: argparse.Namespace) -> dict:
+    out = {}
+    if args.push_min_fraction is not None:
+        out["min_fraction"] = args.push_min_fraction
+    if args.push_directions is not None:
+        out["direction_centres_deg"] = tuple(float(v) for v in args.push_directions.split(","))
+        out["direction_spread_deg"] = args.push_spread
+    if args.push_links is not None:
+        out["link_weights"] = {k: 1.0 for k in args.push_links.split(",")}
+    return out
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -90,6 +103,12 @@ def parser() -> argparse.ArgumentParser:
                    help="weight of the capture-point-over-the-feet reward term (0 or unset: off)")
     t.add_argument("--log-std-joints", default=None,
                    help="comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11")
+    t.add_argument("--push-min-fraction", type=float, default=None,
+                   help="draw impulses from [fraction x level, level] (default: [0, level])")
+    t.add_argument("--push-directions", default=None,
+                   help="comma list of force directions (deg, 0 = forward, 90 = left); default: all around")
+    t.add_argument("--push-spread", type=float, default=30.0, help="spread around each --push-directions entry (deg)")
+    t.add_argument("--push-links", default=None, help="comma list of links pushed, equally likely (default: mostly pelvis)")
     t.add_argument("--init-from", type=Path, default=None,
                    help="policy folder whose weights and normaliser start a new run")
     t.add_argument("--sense-hz", type=float, default=100.0, help="observation sampling rate (Hz)")

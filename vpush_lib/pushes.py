@@ -73,6 +73,10 @@ class RandomPushSchedule:
         p_push: probability that an episode has a push at all (the rest teach a quiet stance).
         time_range_s: uniform range of the push start time.
         link_weights: probability of each link being hit.
+        min_fraction: the impulse is drawn from [max(min_impulse_ns, min_fraction * max_impulse_ns),
+            max_impulse_ns], so that a curriculum can keep every push near its level.
+        direction_centres_deg: force directions are drawn within ``direction_spread_deg`` of one of
+            these (chosen at random); empty: uniform over the circle.
     """
 
     max_impulse_ns: float = 50.0
@@ -81,6 +85,23 @@ class RandomPushSchedule:
     time_range_s: tuple[float, float] = (0.4, 1.2)
     duration_s: float = 0.1
     link_weights: dict[str, float] | None = None
+    min_fraction: float = 0.0
+    direction_centres_deg: tuple[float, ...] = ()
+    direction_spread_deg: float = 30.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_fraction <= 1.0:
+            raise ValueError(f"min_fraction must be in [0, 1], got {self.min_fraction!r}")
+        if not 0.0 <= self.direction_spread_deg <= 180.0:
+            raise ValueError(f"direction_spread_deg must be in [0, 180] deg, got {self.direction_spread_deg!r}")
+        if self.link_weights is not None and not set(self.link_weights) <= set(PUSH_LINKS):
+            raise ValueError(f"link_weights keys must be among {PUSH_LINKS}, got {sorted(self.link_weights)}")
+
+    def _direction(self, rng: np.random.Generator) -> float:
+        if not self.direction_centres_deg:
+            return float(rng.uniform(0.0, 360.0))
+        centre = self.direction_centres_deg[int(rng.integers(len(self.direction_centres_deg)))]
+        return float(centre + rng.uniform(-self.direction_spread_deg, self.direction_spread_deg)) % 360.0
 
     def sample(self, rng: np.random.Generator) -> list[Push]:
         """Draw the pushes of one episode."""
@@ -91,7 +112,7 @@ class RandomPushSchedule:
         links = list(weights)
         p = np.array([weights[k] for k in links], dtype=float)
         link = links[int(rng.choice(len(links), p=p / p.sum()))]
-        lo = min(self.min_impulse_ns, self.max_impulse_ns)
+        lo = min(max(self.min_impulse_ns, self.min_fraction * self.max_impulse_ns), self.max_impulse_ns)
         return [Push(impulse_ns=float(rng.uniform(lo, self.max_impulse_ns)),
-                     direction_deg=float(rng.uniform(0.0, 360.0)), link=link,
+                     direction_deg=self._direction(rng), link=link,
                      time_s=float(rng.uniform(*self.time_range_s)), duration_s=self.duration_s)]

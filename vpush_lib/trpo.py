@@ -69,6 +69,7 @@ class TrainConfig:
     env: dict[str, Any] = field(default_factory=lambda: {"sense_hz": 100.0, "episode_s": 5.0,
                                                          "ground_truth": False})
     reward: dict[str, Any] = field(default_factory=dict)  # RewardConfig fields that differ from its defaults
+    pushes: dict[str, Any] = field(default_factory=dict)  # RandomPushSchedule fields besides max_impulse_ns
     init_from: str | None = None  # a policy folder whose actor, critic and normaliser start this run
 
     def validate(self) -> None:
@@ -93,6 +94,10 @@ class TrainConfig:
         if self.log_std_joints is not None and len(self.log_std_joints) not in (6, 11):
             raise ValueError(f"TrainConfig.log_std_joints has {len(self.log_std_joints)} values: allowed 6 "
                              "(torso + one leg, mirrored) or 11")
+        bad = set(self.pushes) - (set(RandomPushSchedule.__dataclass_fields__) - {"max_impulse_ns"})
+        if bad:
+            raise ValueError(f"TrainConfig.pushes has unknown fields {sorted(bad)}: allowed "
+                             f"{sorted(set(RandomPushSchedule.__dataclass_fields__) - {'max_impulse_ns'})}")
         unknown = set(self.reward) - set(RewardConfig.__dataclass_fields__)
         if unknown:
             raise ValueError(f"TrainConfig.reward has unknown fields {sorted(unknown)}: allowed "
@@ -104,7 +109,7 @@ class TrainConfig:
 
 def env_config_for_training(cfg: TrainConfig) -> EnvConfig:
     """The environment the policy trains in: random pushes on the curriculum's current level."""
-    return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns),
+    return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns, **cfg.pushes),
                      reward=RewardConfig(**cfg.reward), **cfg.env)
 
 
