@@ -131,6 +131,10 @@ def test_init_from_and_reward_are_checked(trained, tmp_path):
         TrainConfig(reward={"w_nose": 1.0}).validate()
     with pytest.raises(ValueError, match="feet_gate_mps"):
         TrainConfig(reward={"feet_gate_mps": -1.0}).validate()
+    with pytest.raises(ValueError, match="pushes"):
+        TrainConfig(pushes={"max_impulse_ns": 5.0}).validate()  # the curriculum owns the level
+    with pytest.raises(ValueError, match="min_fraction"):
+        TrainConfig(pushes={"min_fraction": 2.0}).validate()
     with pytest.raises(ValueError, match="network"):
         train(TrainConfig(timesteps=64, init_from=str(trained), **dict(TINY, net_arch=(8,))), tmp_path / "x")
 

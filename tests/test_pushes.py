@@ -1,0 +1,51 @@
+"""Pushes and the random training schedule: draws stay inside the band, sectors and links asked for."""
+
+import numpy as np
+import pytest
+
+from vpush_lib.pushes import PUSH_LINKS, Push, RandomPushSchedule
+
+
+def _draws(schedule, n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    return [p for _ in range(n) for p in schedule.sample(rng)]
+
+
+def test_default_schedule_covers_the_circle_and_the_range():
+    pushes = _draws(RandomPushSchedule(max_impulse_ns=100.0, p_push=1.0))
+    j = np.array([p.impulse_ns for p in pushes])
+    d = np.array([p.direction_deg for p in pushes])
+    assert j.min() < 10.0 and j.max() > 90.0 and j.max() <= 100.0
+    assert np.histogram(d, bins=4, range=(0, 360))[0].min() > 60  # every quadrant
+    assert {p.link for p in pushes} <= set(PUSH_LINKS) and any(p.link == "pelvis" for p in pushes)
+
+
+def test_band_sectors_and_links():
+    sched = RandomPushSchedule(max_impulse_ns=100.0, p_push=1.0, min_fraction=0.6,
+                               direction_centres_deg=(0.0, 180.0), direction_spread_deg=30.0,
+                               link_weights={"pelvis": 1.0, "torso": 1.0})
+    pushes = _draws(sched)
+    j = np.array([p.impulse_ns for p in pushes])
+    assert j.min() >= 60.0 and j.max() <= 100.0
+    d = np.array([p.direction_deg for p in pushes])
+    off = np.minimum(np.abs((d + 180.0) % 360.0 - 180.0), np.abs(d - 180.0))  # from 0 or from 180
+    assert off.max() <= 30.0 + 1e-9
+    assert (np.abs(d - 180.0) <= 30.0).mean() == pytest.approx(0.5, abs=0.1)  # both sectors used
+    assert {p.link for p in pushes} == {"pelvis", "torso"}
+    sched.max_impulse_ns = 200.0  # the curriculum moves the band with its level
+    assert min(p.impulse_ns for p in _draws(sched, 100)) >= 120.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(min_fraction=1.5), "min_fraction"), (dict(direction_spread_deg=200.0), "direction_spread_deg"),
+    (dict(link_weights={"nose": 1.0}), "link_weights"),
+])
+def test_bad_schedule_is_named(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        RandomPushSchedule(**kwargs)
+
+
+def test_push_force_is_impulse_over_duration():
+    p = Push(50.0, 90.0, "torso", 0.3, 0.1)
+    assert np.allclose(p.force, [0.0, 500.0, 0.0], atol=1e-9)
+    assert p.active(0.3) and p.active(0.39) and not p.active(0.4)
