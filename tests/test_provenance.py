@@ -30,3 +30,16 @@ def test_params_hash_is_stable_and_sensitive():
     assert params_hash({"a": 1, "b": 2}) == params_hash({"b": 2, "a": 1})
     assert params_hash({"a": 1}) != params_hash({"a": 2})
     assert to_jsonable({"t": (np.bool_(True),)}) == {"t": [True]}
+
+
+def test_non_finite_numbers_are_written_as_null(tmp_path):
+    import json
+
+    import numpy as np
+
+    from vpush_lib.provenance import write_json
+
+    path = write_json(tmp_path / "r.json", {"a": float("nan"), "b": np.float32("inf"), "c": [1.5, np.nan]})
+    text = path.read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    assert json.loads(text) == {"a": None, "b": None, "c": [1.5, None]}

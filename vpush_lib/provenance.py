@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import platform
 import subprocess
@@ -60,7 +61,8 @@ def provenance(params: dict[str, Any], seed: int | None = None, revision: str | 
 
 
 def to_jsonable(obj: Any) -> Any:
-    """Convert numpy values, dataclasses, paths and tuples into JSON-friendly values."""
+    """Convert numpy values, dataclasses, paths and tuples into JSON-friendly values; NaN and
+    infinities become ``null`` (strict JSON, which other tools' parsers accept)."""
     if hasattr(obj, "__dataclass_fields__"):
         return {k: to_jsonable(getattr(obj, k)) for k in obj.__dataclass_fields__}
     if isinstance(obj, dict):
@@ -70,7 +72,9 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
     if isinstance(obj, Path):
         return str(obj)
     return obj
