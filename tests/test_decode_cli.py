@@ -84,3 +84,14 @@ def test_help_documents_units(capsys):
         cli.main(["collect", "--help"])
     text = capsys.readouterr().out
     assert "N s" in text and "--scheduler" in text
+
+
+def test_collect_engineered_controller(tmp_path, valkyrie_dir):
+    import pandas as pd
+
+    out = tmp_path / "ctrl"
+    assert cli.main(["collect", "engineered", "--out", str(out), "--n-trials", "2", "--impulse-max", "30",
+                     "--n-jobs", "1"]) == 0
+    (path,) = out.glob("controller_trials_*.parquet")
+    assert pd.read_parquet(path, columns=["trial_id"])["trial_id"].nunique() == 2
+    assert cli.main(["collect", "engineered", "--out", str(out), "--n-trials", "2", "--scheduler", "tcp://x:1"]) == 2

@@ -55,7 +55,14 @@ def _collect(args: argparse.Namespace) -> int:
 
     cfg = CollectConfig(n_trials=args.n_trials, impulse_range_ns=(args.impulse_min, args.impulse_max),
                         seed=args.seed, n_jobs=args.n_jobs)
-    path = collect(args.policy, cfg, out_dir=args.out, scheduler=args.scheduler)
+    if args.policy == "engineered":
+        from .controller_trials import collect_controller
+
+        if args.scheduler is not None:
+            raise ValueError("--scheduler: the engineered controller's trials run on local processes only")
+        path = collect_controller(cfg, out_dir=args.out)
+    else:
+        path = collect(args.policy, cfg, out_dir=args.out, scheduler=args.scheduler)
     print(path)
     return 0
 
@@ -128,7 +135,8 @@ def parser() -> argparse.ArgumentParser:
     for name, helptext in (("collect", "collect push trials as Parquet"), ("decode", "collect, fit and report")):
         c = sub.add_parser(name, help=helptext)
         c.add_argument("policy", nargs="?", default=None,
-                       help="policy folder, SB3 model .zip, 'pd', or module:callable (obs -> action)")
+                       help="policy folder, SB3 model .zip, 'pd', or module:callable (obs -> action)"
+                       + ("; 'engineered' for the MJMPC + QP controller" if name == "collect" else ""))
         c.add_argument("--out", type=Path, required=(name == "decode"), default=Path("data/trials"),
                        help="output folder")
         c.add_argument("--n-trials", type=int, default=2000, help="number of pushes")
