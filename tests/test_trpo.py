@@ -148,3 +148,10 @@ def test_per_joint_log_std(tmp_path):
         TrainConfig(log_std_joints=(1.0, 2.0)).validate()
     train(TrainConfig(timesteps=64, log_std_joints=tuple(v.tolist()), **TINY), tmp_path)
     assert np.allclose(load_policy(tmp_path)[0].policy.log_std.detach().numpy(), v, atol=0.05)
+
+
+def test_resume_refuses_another_reward(trained):
+    with pytest.raises(ValueError, match="reward: checkpoint"):
+        train(TrainConfig(timesteps=512, reward={"w_dcm": 0.3}, **TINY), trained, resume=True)
+    with pytest.raises(ValueError, match="gamma"):
+        train(TrainConfig(timesteps=512, gamma=0.9, **TINY), trained, resume=True)

@@ -247,6 +247,27 @@ def _truncate_log(path: Path, timesteps: int) -> None:
             tmp.write_text("".join(keep))
 
 
+#: Settings a resumed run must keep: they define the task and the return it optimises.
+RESUME_FIXED = ("gamma", "gae_lambda", "target_kl", "net_arch", "reward", "pushes", "env", "window",
+                "promote_rate", "demote_rate", "level_step_ns", "max_impulse_ns")
+
+
+def check_resume_config(cfg: TrainConfig, out: Path) -> None:
+    """Raise ``ValueError`` naming each :data:`RESUME_FIXED` setting that differs from the
+    checkpoint's provenance (a resumed run silently training on another reward is not the same run)."""
+    from .provenance import to_jsonable
+
+    prov_file = out / PROV_FILE
+    if not prov_file.is_file():
+        return
+    before = json.loads(prov_file.read_text()).get("params", {})
+    now = to_jsonable(asdict(cfg))
+    diff = {k: (before[k], now[k]) for k in RESUME_FIXED if k in before and before[k] != now[k]}
+    if diff:
+        listed = "; ".join(f"{k}: checkpoint {a!r}, now {b!r}" for k, (a, b) in diff.items())
+        raise ValueError(f"--resume with other settings than the checkpoint in {out}: {listed}")
+
+
 def load_for_resume(cfg: TrainConfig, out: Path, venv, state: dict[str, Any]):
     """The checkpointed model on ``venv``; when ``cfg`` asks for other batch sizes (``n_steps``,
     ``batch_size``) the rollout buffer is rebuilt, the weights and optimiser kept, and the change
@@ -304,6 +325,7 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
     if resume and (out / MODEL_FILE).exists():
+        check_resume_config(cfg, out)
         state = json.loads((out / STATE_FILE).read_text())
         venv = make_vec_env(cfg, state["level_ns"])
         venv = VecNormalize.load(str(out / NORM_FILE), venv)
