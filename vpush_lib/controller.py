@@ -15,6 +15,7 @@ An infeasible QP falls back to :meth:`WholeBodyController.safe_torques`.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -183,15 +184,13 @@ class EngineeredController:
         """The sole centre from the last tick's kinematics (2 ms old)."""
         return self.wbc.data.oMf[self.wbc.sole_ids[foot]].translation.copy()
 
-    def run(self, pushes: list[Push], duration_s: float, seed: int = 0) -> dict:
-        """One episode in torque control at 500 Hz; returns survival, steps, fallbacks and the CoM log."""
+    def episode(self, pushes: list[Push], duration_s: float, seed: int = 0) -> Iterator[tuple[float, dict, bool]]:
+        """Reset, then run the 500 Hz torque loop; every policy period yield ``(t, measurement,
+        fell)`` (the environment's ground truth), stopping after ``duration_s`` or at a fall."""
         env, c = self.env, self.env.client
         env.reset(seed=seed, options={"pushes": pushes})
         self.reset()
-        log = []
-        fell = False
-        n = int(round(duration_s * env.config.sim_hz))
-        for k in range(n):
+        for k in range(int(round(duration_s * env.config.sim_hz))):
             t_now = k * env.dt
             tau = np.clip(self.tick(t_now), -env.tau_max, env.tau_max)
             p.setJointMotorControlArray(env.robot, env.joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
@@ -202,10 +201,16 @@ class EngineeredController:
             if k % env.substeps == env.substeps - 1:
                 env._sense()
                 m = env._measure()
-                log.append([t_now + env.dt, *m["com"], *m["com_vel"]])
-                if m["pelvis_pos"][2] < env.config.fall_height_m or m["body_contact"]:
-                    fell = True
-                    break
+                fell = bool(m["pelvis_pos"][2] < env.config.fall_height_m or m["body_contact"])
+                yield t_now + env.dt, m, fell
+                if fell:
+                    return
+
+    def run(self, pushes: list[Push], duration_s: float, seed: int = 0) -> dict:
+        """One episode in torque control at 500 Hz; returns survival, steps, fallbacks and the CoM log."""
+        log, fell = [], False
+        for t, m, fell in self.episode(pushes, duration_s, seed):
+            log.append([t, *m["com"], *m["com_vel"]])
         return {"survived": not fell, "steps": self.steps, "fallbacks": self.fallbacks,
                 "log": np.array(log), "ticks": self.ticks}
 

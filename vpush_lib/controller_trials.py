@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import pybullet as p
 
 from .controller import ControllerParams, EngineeredController
 from .provenance import params_hash, provenance
@@ -29,31 +28,18 @@ def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, d
     """One trial of ``ctl`` on its environment; returns ``{"rows", "acts", "trial"}`` like
     :func:`vpush_lib.rollouts.run_trial`."""
     env = ctl.env
-    c = env.client
-    env.reset(seed=trial_id, options={"pushes": [push]})
-    ctl.reset()
     rows = []
     v_last = None
     status, fell_at = "ok", float("nan")
     nan_action = np.full(11, np.nan)
-    for k in range(int(round(duration_s * env.config.sim_hz))):
-        t_now = k * env.dt
-        tau = np.clip(ctl.tick(t_now), -env.tau_max, env.tau_max)
-        p.setJointMotorControlArray(env.robot, env.joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
-        if push.active(t_now):
-            env._push_link(push)
-        p.stepSimulation(physicsClientId=c)
-        if k % env.substeps == env.substeps - 1:
-            env._sense()
-            m = env._measure()
-            v = m["com_vel"]
-            acc = np.zeros(3) if v_last is None else (v - v_last) / (env.substeps * env.dt)
-            v_last = v.copy()
-            env.t = t_now + env.dt
-            rows.append(_row(env._info(m, acc, 0.0), nan_action))
-            if m["pelvis_pos"][2] < env.config.fall_height_m or m["body_contact"]:
-                status, fell_at = "fell", float(env.t)
-                break
+    for t, m, fell in ctl.episode([push], duration_s, seed=trial_id):
+        v = m["com_vel"]
+        acc = np.zeros(3) if v_last is None else (v - v_last) / (env.substeps * env.dt)
+        v_last = v.copy()
+        env.t = t
+        rows.append(_row(env._info(m, acc, 0.0), nan_action))
+        if fell:
+            status, fell_at = "fell", float(t)
     trial = dict(trial_id=trial_id, impulse_ns=push.impulse_ns, direction_deg=push.direction_deg, link=push.link,
                  push_time_s=push.time_s, survived=(status == "ok"), fell_at_s=fell_at, status=status)
     return {"rows": rows, "acts": None, "trial": trial}
