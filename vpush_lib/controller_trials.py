@@ -21,7 +21,7 @@ import pandas as pd
 from .controller import ControllerParams, EngineeredController
 from .provenance import params_hash, provenance
 from .pushes import Push
-from .rollouts import STEP_COLUMNS, CollectConfig, _frame, _row, trial_pushes, write_parquet
+from .rollouts import STEP_COLUMNS, CollectConfig, _frame, _row, joblib_frames, trial_pushes, write_parquet
 
 
 def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, duration_s: float) -> dict:
@@ -63,7 +63,6 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
                        progress: bool = True, use_cache: bool = True) -> Path:
     """Trials of the engineered controller into ``out_dir/controller_trials_<hash>.parquet``
     (joblib over ``cfg.n_jobs`` local processes; cached by the configuration's hash)."""
-    from joblib import Parallel, delayed
     from tqdm.auto import tqdm
 
     cfg.validate()
@@ -79,12 +78,8 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
     pushes = trial_pushes(cfg)
     chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
     bar = tqdm(total=len(pushes), desc="controller trials", unit="trial", disable=not progress)
-    frames = []
-    par = Parallel(n_jobs=cfg.n_jobs, return_as="generator", backend="loky")
-    for (first, ch), df in zip(chunks, par(delayed(run_controller_chunk)(asdict(params), ch, first, cfg.duration_s)
-                                           for first, ch in chunks)):
-        frames.append(df)
-        bar.update(len(ch))
+    frames = joblib_frames(run_controller_chunk, [(asdict(params), ch, first, cfg.duration_s) for first, ch in chunks],
+                           [len(ch) for _, ch in chunks], cfg.n_jobs, bar)
     bar.close()
     data = pd.concat(frames, ignore_index=True)
     data["link"] = data["link"].astype("category")

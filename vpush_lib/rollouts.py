@@ -223,12 +223,7 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
         if not isinstance(scheduler, Client):
             client.close()
     else:
-        from joblib import Parallel, delayed
-
-        par = Parallel(n_jobs=cfg.n_jobs, return_as="generator", backend="loky")
-        for i, df in enumerate(par(delayed(run_chunk)(*a) for a in args)):
-            frames[i] = df
-            bar.update(len(chunks[i][1]))
+        frames = joblib_frames(run_chunk, args, [len(ch) for _, ch in chunks], cfg.n_jobs, bar)
     bar.close()
     data = pd.concat(frames, ignore_index=True)
     data["link"] = data["link"].astype("category")
@@ -237,6 +232,19 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
                       workers=(cfg.n_jobs if scheduler is None else "dask"))
     write_parquet(data, out, meta)
     return out
+
+
+def joblib_frames(fn, args: list[tuple], sizes: list[int], n_jobs: int, bar) -> list[pd.DataFrame]:
+    """``fn(*a)`` for each ``a`` of ``args`` on ``n_jobs`` local processes (joblib, loky), in order;
+    ``bar`` (tqdm) advances by ``sizes[i]`` trials as chunk ``i`` lands."""
+    from joblib import Parallel, delayed
+
+    par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
+    frames = []
+    for size, df in zip(sizes, par(delayed(fn)(*a) for a in args)):
+        frames.append(df)
+        bar.update(size)
+    return frames
 
 
 def write_parquet(df: pd.DataFrame, path: Path, meta: dict[str, Any]) -> Path:
