@@ -7,6 +7,9 @@
 * wbc.json: median and p95 time of one whole-body controller tick (pinocchio terms + QP assembly
   + solve) on the locked model.
 * collect.json: trials/s of the collection with all local cores (written by bench/collect.py).
+* exploration_noise.json: the unpushed robot under white PD-target noise (PD hold).
+* policy_noise.json: the shipped policy under its own Gaussian exploration, per log-std profile.
+* controller_pd.json: the engineered controller expressed as PD targets at a policy rate.
 """
 
 from __future__ import annotations
@@ -120,6 +123,77 @@ def bench_noise() -> None:
     _write("exploration_noise.json", {"levels": res, "log_std_init_default_rad": scale * float(np.exp(-3.0))})
 
 
+#: log-std profiles (torso, then one leg: hip roll, hip pitch, knee, ankle pitch, ankle roll)
+NOISE_PROFILES = {"uniform_-3": [-3.0] * 6, "uniform_-2.5": [-2.5] * 6, "uniform_-2": [-2.0] * 6,
+                  "legs_-2.5_ankles_-3.5": [-3.5, -3.5, -2.5, -2.5, -3.5, -4.0],
+                  "legs_-2.3": [-3.5, -3.0, -2.3, -2.3, -3.5, -3.5]}
+
+
+def bench_policy_noise() -> None:
+    """The shipped policy, unpushed, acting with its Gaussian exploration at each log-std profile
+    (action units; 1 unit = 0.5 rad): falls and survival time over 4 seeds x 5 s."""
+    import torch
+
+    from vpush_lib.env import EnvConfig, ValkyriePushEnv
+    from vpush_lib.trpo import joint_log_std, load_policy
+
+    model, norm, kw = load_policy(ROOT / "data" / "policy")
+    env = ValkyriePushEnv(EnvConfig(**dict(kw, episode_s=5.0)))
+    res = {}
+    for name, prof in NOISE_PROFILES.items():
+        with torch.no_grad():
+            model.policy.log_std.copy_(torch.as_tensor(joint_log_std(prof)))
+        model.set_random_seed(0)
+        times = []
+        for seed in range(4):
+            obs, _ = env.reset(seed=seed)
+            t_end = 5.0
+            for _ in range(125):
+                a, _ = model.predict(norm.normalize_obs(obs), deterministic=False)
+                obs, _, term, _, info = env.step(a)
+                if term:
+                    t_end = float(info["t"])
+                    break
+            times.append(t_end)
+        res[name] = {"log_std": prof, "survived_s": times, "falls": sum(t < 5.0 for t in times)}
+    env.close()
+    _write("policy_noise.json", {"profiles": res, "rad_per_unit": 0.5})
+
+
+def bench_controller_pd() -> None:
+    """The engineered controller's torques turned into PD targets once per policy period
+    (``q + (tau + K_d qdot) / K_p``, the reference that gives its torque at that instant), at
+    several policy rates: does the PD-target interface carry a recovery step?"""
+    import pybullet as p
+
+    from vpush_lib.controller import ControllerParams, EngineeredController
+    from vpush_lib.env import ValkyriePushEnv
+    from vpush_lib.pushes import Push
+
+    res = []
+    for impulse, hz, ramp in ((70.0, 25.0, 1.0), (90.0, 25.0, 1.0), (90.0, 100.0, 0.0)):
+        env = ValkyriePushEnv(sense_hz=100.0, episode_s=3.0, pushes=[Push(impulse, 0.0, "pelvis", 0.3)],
+                              target_ramp=ramp, policy_hz=hz, action_scale=1.0)
+        ctl = EngineeredController(env, ControllerParams(plan_every=1))
+        _, info = env.reset(seed=0)
+        ctl.reset()
+        kp = np.asarray(env.config.kp)
+        term = trunc = False
+        while not (term or trunc):
+            js = p.getJointStates(env.robot, env.joint_ids, physicsClientId=env.client)
+            q, qd = np.array([s[0] for s in js]), np.array([s[1] for s in js])
+            tau = np.clip(ctl.tick(info["t"]), -env.tau_max, env.tau_max)
+            a = (q + (tau + np.asarray(env._kd_now) * qd) / kp - env.q_nominal) / env.action_scale
+            _, _, term, trunc, info = env.step(np.clip(a, -1.0, 1.0))
+        res.append({"impulse_ns": impulse, "policy_hz": hz, "target_ramp": ramp, "survived": not term,
+                    "t_end_s": float(info["t"]), "steps": ctl.steps})
+        env.close()
+    wbc_eval = json.loads((ROOT / "data" / "results" / "wbc_eval.json").read_text())
+    _write("controller_pd.json", {"cases": res, "action_scale_rad": 1.0,
+                                  "torque_control_500hz_max_impulse_ns": wbc_eval["max_impulse_ns"],
+                                  "torque_control_source": "data/results/wbc_eval.json"})
+
+
 def bench_mjmpc() -> None:
     from vpush_lib import mjmpc
     from vpush_lib.step_optimizer import plan_step
@@ -174,6 +248,6 @@ def bench_collect() -> None:
 
 if __name__ == "__main__":
     OUT.mkdir(parents=True, exist_ok=True)
-    which = sys.argv[1:] or ["env", "mjmpc", "wbc", "noise", "collect"]
+    which = sys.argv[1:] or ["env", "mjmpc", "wbc", "noise", "policy_noise", "controller_pd", "collect"]
     for name in which:
         globals()[f"bench_{name}"]()
