@@ -48,8 +48,8 @@ def _library_hash() -> str:
     for f in sorted((ROOT / "vpush_lib").rglob("*")):
         if f.is_file() and f.suffix in (".py", ".csv", ".json"):
             h.update(f.read_bytes())
-    for f in sorted((ROOT / "data" / "policy").glob("*")):
-        if f.is_file() and f.suffix in (".zip", ".pkl", ".json"):
+    for f in sorted((ROOT / "data" / "policy").rglob("*")):  # the shipped policy and the other runs
+        if f.is_file() and f.suffix in (".zip", ".pkl", ".json", ".csv"):
             h.update(f.read_bytes())
     return h.hexdigest()
 
