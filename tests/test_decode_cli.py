@@ -95,3 +95,16 @@ def test_collect_engineered_controller(tmp_path, valkyrie_dir):
     (path,) = out.glob("controller_trials_*.parquet")
     assert pd.read_parquet(path, columns=["trial_id"])["trial_id"].nunique() == 2
     assert cli.main(["collect", "engineered", "--out", str(out), "--n-trials", "2", "--scheduler", "tcp://x:1"]) == 2
+
+
+def test_train_reward_options_reach_the_config(tmp_path, monkeypatch):
+    from vpush_lib import trpo
+
+    seen = {}
+    monkeypatch.setattr(trpo, "train", lambda cfg, out, resume=False: seen.update(cfg=cfg, out=out))
+    assert cli.main(["train", "--out", str(tmp_path / "r"), "--w-feet", "0", "--feet-gate", "0.3",
+                     "--w-dcm", "0.3"]) == 0
+    assert seen["cfg"].reward == {"feet_gate_mps": 0.3, "w_dcm": 0.3, "w_feet": 0.0}
+    seen.clear()
+    assert cli.main(["train", "--out", str(tmp_path / "r")]) == 0
+    assert seen["cfg"].reward == {}  # unset options keep the environment's defaults

@@ -181,6 +181,8 @@ def test_bad_feet_gate_is_named(valkyrie_dir):
 
     with pytest.raises(ValueError, match="feet_gate_mps"):
         ValkyriePushEnv(reward=RewardConfig(feet_gate_mps=0.0))
+    with pytest.raises(ValueError, match=r"w_feet=-0.1 is out of range: allowed >= 0"):
+        ValkyriePushEnv(reward=RewardConfig(w_feet=-0.1))
 
 
 def test_dcm_term_drops_when_a_push_throws_the_capture_point_out(env_factory):

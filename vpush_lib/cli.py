@@ -21,7 +21,8 @@ def _train(args: argparse.Namespace) -> int:
                       gamma=args.gamma, gae_lambda=args.gae_lambda, log_std_init=args.log_std_init,
                       start_impulse_ns=args.start_impulse, promote_rate=args.promote_rate,
                       reward={**({} if args.feet_gate is None else {"feet_gate_mps": args.feet_gate}),
-                              **({} if args.w_dcm is None else {"w_dcm": args.w_dcm})},
+                              **({} if args.w_dcm is None else {"w_dcm": args.w_dcm}),
+                              **({} if args.w_feet is None else {"w_feet": args.w_feet})},
                       log_std_joints=None if args.log_std_joints is None else
                       tuple(float(v) for v in args.log_std_joints.split(",")),
                       init_from=None if args.init_from is None else str(args.init_from),
@@ -108,6 +109,8 @@ def parser() -> argparse.ArgumentParser:
                    help="ask for still feet only while the CoM is slower than about this (m/s)")
     t.add_argument("--w-dcm", type=float, default=None,
                    help="weight of the capture-point-over-the-feet reward term (0 or unset: off)")
+    t.add_argument("--w-feet", type=float, default=None,
+                   help="weight of the still-feet reward term (default 0.15; 0: off, as in the paper)")
     t.add_argument("--log-std-joints", default=None,
                    help="comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11")
     t.add_argument("--push-min-fraction", type=float, default=None,

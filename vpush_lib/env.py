@@ -184,8 +184,10 @@ class EnvConfig:
             if not ok:
                 raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
         gate = self.reward.feet_gate_mps
-        if not (math.isfinite(self.reward.w_dcm) and self.reward.w_dcm >= 0.0):
-            raise ValueError(f"RewardConfig.w_dcm={self.reward.w_dcm!r} is out of range: allowed >= 0")
+        for name in ("w_dcm", "w_feet"):
+            w = getattr(self.reward, name)
+            if not (math.isfinite(w) and w >= 0.0):
+                raise ValueError(f"RewardConfig.{name}={w!r} is out of range: allowed >= 0")
         if gate is not None and not (math.isfinite(gate) and gate > 0.0):
             raise ValueError(f"RewardConfig.feet_gate_mps={gate!r} is out of range: allowed None or > 0 m/s")
         for name in ("kp", "kd"):
