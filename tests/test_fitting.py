@@ -103,3 +103,32 @@ def test_cached_fit_keeps_the_start_acceleration_mode(synth, tmp_path):
     slope = fitting.cached_fit(path, k=3, cache_dir=tmp_path / "cache", accel="slope")
     assert fit["accel"] == "fit" and slope["accel"] == "slope"
     assert not np.allclose(fit["fits"]["a0"], slope["fits"]["a0"])
+
+
+def _receding_segment(horizon_s: float = 0.6, dt: float = 0.04, n: int = 50) -> fitting.Segment:
+    from vpush_lib import mjmpc
+
+    s0 = np.array([0.0, 0.5, -2.0])
+    y = mjmpc.receding_trajectory(s0, 0.08, horizon_s, dt, n)[:, 0]
+    return fitting.Segment(0, "x", y, dt, s0 + [0.0, 0.0, 3.0], 0.08)  # a wrong recorded start acceleration
+
+
+def test_receding_horizon_fit_recovers_the_horizon():
+    """On a receding-horizon MJMPC's own trajectory the receding fit finds its horizon and R^2 ~ 1;
+    the shrinking-horizon family cannot reproduce its exponential approach as well."""
+    seg = _receding_segment()
+    t_f, score = fitting.fit_t_f(seg, horizon="receding")
+    assert t_f == pytest.approx(0.6, abs=1e-9) and score > 0.9999
+    assert fitting.start_state(seg, t_f, "fit", "receding")[2] == pytest.approx(-2.0, abs=1e-6)
+    _, shrinking = fitting.fit_t_f(seg)
+    assert shrinking < score
+
+
+def test_bad_horizon_is_named(synth):
+    from vpush_lib import mjmpc
+
+    df, _ = synth
+    with pytest.raises(ValueError, match=r"horizon must be one of \('shrinking', 'receding'\), got 'fixed'"):
+        fitting.per_trial_fits(df, horizon="fixed")
+    with pytest.raises(ValueError, match="bounds"):
+        fitting.simulate(_receding_segment(), 0.6, bounds=mjmpc.Bounds(j=(-10.0, 10.0)), horizon="receding")

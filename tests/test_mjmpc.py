@@ -82,3 +82,13 @@ def test_infeasible_bounds_name_bound_and_state():
         mjmpc.solve(S0, 0.1, 0.3, 0.02, tight)
     with pytest.raises(ValueError, match="Bounds.x"):
         mjmpc.Bounds(x=(1.0, -1.0))
+
+
+def test_receding_closed_form_equals_the_re_solved_closed_loop():
+    s0 = [0.02, 0.4, -1.0]
+    closed_form = mjmpc.receding_trajectory(s0, 0.05, 0.6, 0.04, 60)
+    re_solved = mjmpc.closed_loop(s0, 0.05, 0.6, 0.04, 59 * 0.04, horizon="receding")
+    np.testing.assert_allclose(closed_form, re_solved, atol=1e-12)
+    np.testing.assert_allclose(closed_form[-1], [0.05, 0.0, 0.0], atol=1e-4)  # rests at x_f
+    with pytest.raises(ValueError, match="t_f"):
+        mjmpc.receding_trajectory(s0, 0.05, 0.0, 0.04, 10)

@@ -16,6 +16,10 @@ Per trial and axis, from the end of the push on:
   height that can differ from the pre-push one by millimetres (``z_target="pre_push"`` uses that).
 * ``t_f`` minimises the squared error between the MJMPC trajectory and the recording, over the grid
   ``t_f = N dt`` (``dt`` = the 25 Hz sample period).
+* ``horizon="shrinking"`` (the default, eq. (5) as stated) plans to rest at the fixed time ``t_f``;
+  ``horizon="receding"`` re-plans ``t_f`` ahead at every step, a time-invariant closed loop that
+  comes to rest exponentially (:func:`vpush_lib.mjmpc.receding_trajectory`): the scheme of the
+  engineered controller, so the fit of its own trials must recover its horizon.
 
 Trials whose peak displacement on an axis stays within the policy's unpushed sway
 (:func:`noise_floor`) hold no recovery to decode: R^2 of a flat signal measures noise. They are
@@ -138,9 +142,31 @@ def used(fits: pd.DataFrame) -> pd.DataFrame:
 
 
 ACCEL_MODES = ("fit", "slope", "measured")
+#: How the MJMPC's plan ends (see :func:`mjmpc.closed_loop`): at the fixed time ``t_f`` after the push
+#: (``"shrinking"``, eq. (5) as the paper states it), or always ``t_f`` ahead (``"receding"``, the
+#: engineered controller's scheme; then ``t_f`` is a horizon and the CoM comes to rest exponentially).
+HORIZONS = ("shrinking", "receding")
 
 
-def start_state(seg: Segment, t_f: float, accel: str = "fit") -> np.ndarray:
+def check_horizon(horizon: str) -> str:
+    """``horizon`` if it is one of :data:`HORIZONS`, else ``ValueError`` naming the allowed values."""
+    if horizon not in HORIZONS:
+        raise ValueError(f"horizon must be one of {HORIZONS}, got {horizon!r}")
+    return horizon
+
+
+def _plan(s0: np.ndarray, y_f: float, t_f: float, dt: float, n: int, horizon: str,
+          bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> np.ndarray:
+    """MJMPC states (n x 3) from ``s0`` to rest at ``y_f`` for ``horizon`` (see :data:`HORIZONS`)."""
+    if horizon == "shrinking":
+        return mjmpc.trajectory(s0, y_f, t_f, dt, n, bounds)
+    check_horizon(horizon)
+    if bounds.active:
+        raise ValueError("horizon='receding' is fitted without bounds (bounds must be mjmpc.UNBOUNDED)")
+    return mjmpc.receding_trajectory(s0, y_f, t_f, dt, n)
+
+
+def start_state(seg: Segment, t_f: float, accel: str = "fit", horizon: str = "shrinking") -> np.ndarray:
     """The MJMPC's start state ``[y, ydot, yddot]`` for final time ``t_f``: recorded position and
     velocity, and the acceleration of ``accel`` (see the module docstring). With ``"fit"`` the
     acceleration minimises the squared error: the unbounded trajectory is ``base + a0 g``."""
@@ -152,39 +178,41 @@ def start_state(seg: Segment, t_f: float, accel: str = "fit") -> np.ndarray:
     elif accel == "fit":
         s0[2] = 0.0
         n = len(seg.y)
-        base = mjmpc.trajectory(s0, seg.y_f, t_f, seg.dt, n)[:, 0]
-        g = mjmpc.trajectory(np.array([0.0, 0.0, 1.0]), 0.0, t_f, seg.dt, n)[:, 0]
+        base = _plan(s0, seg.y_f, t_f, seg.dt, n, horizon)[:, 0]
+        g = _plan(np.array([0.0, 0.0, 1.0]), 0.0, t_f, seg.dt, n, horizon)[:, 0]
         gg = float(g @ g)
         s0[2] = float(g @ (seg.y - base)) / gg if gg > 0 else 0.0
     return s0
 
 
 def fitted_trajectory(seg: Segment, t_f: float, accel: str = "fit",
-                      bounds: mjmpc.Bounds = mjmpc.UNBOUNDED) -> np.ndarray:
+                      bounds: mjmpc.Bounds = mjmpc.UNBOUNDED, horizon: str = "shrinking") -> np.ndarray:
     """MJMPC position/velocity/acceleration (n x 3) at the segment's sample times."""
-    return mjmpc.trajectory(start_state(seg, t_f, accel), seg.y_f, t_f, seg.dt, len(seg.y), bounds)
+    return _plan(start_state(seg, t_f, accel, horizon), seg.y_f, t_f, seg.dt, len(seg.y), horizon, bounds)
 
 
-def simulate(seg: Segment, t_f: float, bounds: mjmpc.Bounds = mjmpc.UNBOUNDED, accel: str = "fit") -> np.ndarray:
-    """MJMPC positions at the segment's sample times for final time ``t_f``."""
-    return fitted_trajectory(seg, t_f, accel, bounds)[:, 0]
+def simulate(seg: Segment, t_f: float, bounds: mjmpc.Bounds = mjmpc.UNBOUNDED, accel: str = "fit",
+             horizon: str = "shrinking") -> np.ndarray:
+    """MJMPC positions at the segment's sample times for final time (or horizon) ``t_f``."""
+    return fitted_trajectory(seg, t_f, accel, bounds, horizon)[:, 0]
 
 
 def fit_t_f(seg: Segment, t_range: tuple[float, float] = (0.12, 4.0),
-            bounds: mjmpc.Bounds = mjmpc.UNBOUNDED, accel: str = "fit") -> tuple[float, float]:
+            bounds: mjmpc.Bounds = mjmpc.UNBOUNDED, accel: str = "fit",
+            horizon: str = "shrinking") -> tuple[float, float]:
     """Least-squares ``t_f`` on the grid ``N dt`` within ``t_range``; returns ``(t_f, R^2)``."""
     n_lo = max(3, int(np.ceil(t_range[0] / seg.dt)))
     n_hi = max(n_lo, int(np.floor(t_range[1] / seg.dt)))
     best, best_sse = n_lo, np.inf
     for n in range(n_lo, n_hi + 1):
         try:
-            sse = float(np.sum((simulate(seg, n * seg.dt, bounds, accel) - seg.y) ** 2))
+            sse = float(np.sum((simulate(seg, n * seg.dt, bounds, accel, horizon) - seg.y) ** 2))
         except mjmpc.MJMPCInfeasible:
             continue
         if sse < best_sse:
             best, best_sse = n, sse
     t_f = best * seg.dt
-    return t_f, r2(seg.y, simulate(seg, t_f, bounds, accel))
+    return t_f, r2(seg.y, simulate(seg, t_f, bounds, accel, horizon))
 
 
 def r2(y: np.ndarray, y_hat: np.ndarray) -> float:
@@ -237,11 +265,13 @@ def fit_tf_model_or_none(d, t_f, kind: str = "piecewise") -> TfModel | None:
 
 
 # ---------------------------------------------------------------- Table II
-def per_trial_fits(df: pd.DataFrame, progress: bool = False, accel: str = "fit") -> pd.DataFrame:
+def per_trial_fits(df: pd.DataFrame, progress: bool = False, accel: str = "fit",
+                   horizon: str = "shrinking") -> pd.DataFrame:
     """One row per (trial, axis): fitted ``t_f`` and start acceleration ``a0``, in-sample R^2,
     displacement, trial strategy and whether it is above the noise floor."""
     from tqdm.auto import tqdm
 
+    check_horizon(horizon)
     th = calibrate(df)
     if "strategy" not in df.columns:
         df = df.assign(strategy=label_steps(df, th))
@@ -249,9 +279,9 @@ def per_trial_fits(df: pd.DataFrame, progress: bool = False, accel: str = "fit")
     floor = noise_floor(df)
     rows = []
     for seg in tqdm(segments(df), desc="fit t_f", disable=not progress):
-        t_f, score = fit_t_f(seg, accel=accel)
+        t_f, score = fit_t_f(seg, accel=accel, horizon=horizon)
         rows.append(dict(trial_id=seg.trial_id, axis=seg.axis, t_f=t_f, r2_fit=score,
-                         a0=float(start_state(seg, t_f, accel)[2]),
+                         a0=float(start_state(seg, t_f, accel, horizon)[2]),
                          displacement=seg.displacement, strategy=labels.get(seg.trial_id, "ankle"),
                          above_floor=seg.displacement >= floor[seg.axis]))
     out = pd.DataFrame(rows)
@@ -260,11 +290,11 @@ def per_trial_fits(df: pd.DataFrame, progress: bool = False, accel: str = "fit")
 
 
 def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 5, seed: int = 0,
-                   kind: str = "piecewise", accel: str = "fit") -> pd.DataFrame:
+                   kind: str = "piecewise", accel: str = "fit", horizon: str = "shrinking") -> pd.DataFrame:
     """k-fold CV over trials: one row per held-out (trial, axis) with predicted ``t_f`` and R^2."""
     if k < 2:
         raise ValueError(f"k must be >= 2 folds, got {k}")
-    fits = used(per_trial_fits(df, accel=accel) if fits is None else fits)
+    fits = used(per_trial_fits(df, accel=accel, horizon=horizon) if fits is None else fits)
     segs = {(s.trial_id, s.axis): s for s in segments(df)}
     trials = np.array(sorted(fits["trial_id"].unique()))
     if len(trials) < k:
@@ -282,7 +312,7 @@ def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 
                 seg = segs[(int(row["trial_id"]), axis)]
                 t_hat = float(model.predict(seg.displacement))
                 rows.append(dict(fold=fold, trial_id=int(row["trial_id"]), axis=axis, strategy=row["strategy"],
-                                 t_f_pred=t_hat, r2=r2(seg.y, simulate(seg, t_hat, accel=accel))))
+                                 t_f_pred=t_hat, r2=r2(seg.y, simulate(seg, t_hat, accel=accel, horizon=horizon))))
     return pd.DataFrame(rows)
 
 
@@ -305,16 +335,17 @@ def table_ii(cv: pd.DataFrame) -> pd.DataFrame:
 
 
 def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int = 0,
-                out_dir: str | os.PathLike | None = None, kind: str = "piecewise", accel: str = "fit") -> dict[str, Any]:
+                out_dir: str | os.PathLike | None = None, kind: str = "piecewise", accel: str = "fit",
+                horizon: str = "shrinking") -> dict[str, Any]:
     """Fits, Fig. 9 models, CV and Table II for a trial file; optionally written to ``out_dir``."""
     from .provenance import provenance, write_json
     from .rollouts import read_trials
 
     df = read_trials(trials) if not isinstance(trials, pd.DataFrame) else trials
-    fits = per_trial_fits(df, accel=accel)
+    fits = per_trial_fits(df, accel=accel, horizon=horizon)
     if fits.empty:
         raise ValueError("no surviving trial long enough to fit")
-    cv = cross_validate(df, fits, k=k, seed=seed, kind=kind, accel=accel)
+    cv = cross_validate(df, fits, k=k, seed=seed, kind=kind, accel=accel, horizon=horizon)
     table = table_ii(cv)
     kept = used(fits)
     models = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"], kept.loc[kept.axis == axis, "t_f"],
@@ -322,6 +353,7 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
     floor = fits.attrs.get("noise_floor_m", {})
     excluded = {axis: int((~fits.loc[fits.axis == axis, "above_floor"]).sum()) for axis in AXES}
     result = {"fits": fits, "cv": cv, "table_df": table, "models": models, "noise_floor_m": floor, "accel": accel,
+              "horizon": horizon,
               "excluded_below_floor": excluded,
               "table": {ax: {s: table.loc[ax.upper(), (s, "mean")] for s in (*STRATEGIES, "total")} for ax in AXES}}
     if out_dir is not None:
@@ -332,7 +364,7 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
         for name, frame in (("fits", fits), ("cv", cv)):
             with atomic_path(out / f"{name}.parquet") as tmp:
                 frame.to_parquet(tmp)
-        write_json(out / "table_ii.json", provenance({"k": k, "kind": kind, "accel": accel}, seed=seed, table=result["table"],
+        write_json(out / "table_ii.json", provenance({"k": k, "kind": kind, "accel": accel, "horizon": horizon}, seed=seed, table=result["table"],
                                                      noise_floor_m=floor, excluded_below_floor=excluded,
                                                      models={a: None if m is None else
                                                              {"kind": m.kind, "coef": m.coef, "knot": m.knot}
@@ -341,18 +373,20 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
 
 
 def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: str = "piecewise",
-               cache_dir: str | os.PathLike = "data/cache", accel: str = "fit") -> dict[str, Any]:
+               cache_dir: str | os.PathLike = "data/cache", accel: str = "fit",
+               horizon: str = "shrinking") -> dict[str, Any]:
     """:func:`fit_dataset` on a trial file, cached by the file's hash and the parameters."""
     import pickle
 
     from .provenance import atomic_path, file_sha256, params_hash
 
-    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 5})
+    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 5,
+                       **({} if horizon == "shrinking" else {"horizon": horizon})})
     path = Path(cache_dir) / f"fit_{key}.pkl"
     if path.is_file():
         with open(path, "rb") as fh:
             return pickle.load(fh)
-    result = fit_dataset(trial_path, k=k, seed=seed, kind=kind, accel=accel)
+    result = fit_dataset(trial_path, k=k, seed=seed, kind=kind, accel=accel, horizon=horizon)
     kept = used(result["fits"])
     result["models_quadratic"] = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"],
                                                              kept.loc[kept.axis == axis, "t_f"], "quadratic")

@@ -327,3 +327,41 @@ def trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int, bounds: Bo
         return sol.s[:n_samples]
     rest = np.tile([x_f, 0.0, 0.0], (n_samples - len(sol.s), 1))
     return np.vstack([sol.s, rest])
+
+
+def receding_trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int) -> np.ndarray:
+    """Unbounded MJMPC re-solved every ``dt`` with its plan ending ``t_f`` ahead of now
+    (``closed_loop(horizon="receding")`` without bounds, in closed form): states (n_samples x 3)
+    at ``0, dt, ...``.
+
+    Without bounds the first jerk of the plan is linear in the state, ``u = K_0 (s_f - Phi_N s)``
+    (:func:`_min_norm_gain`), so the closed loop is the time-invariant affine map
+    ``s' = (A - B K_0 Phi_N) s + B K_0 s_f``: in continuous time the third-order system
+    ``dddx = -(60 (x - x_f) / t_f^3 + 36 xdot / t_f^2 + 9 xddot / t_f)``, which comes to rest at
+    ``x_f`` exponentially instead of at a fixed time.
+    """
+    n = horizon_steps(t_f, dt)
+    if n_samples < 1:
+        raise ValueError(f"n_samples must be >= 1, got {n_samples}")
+    s = _check_state("initial state s0", s0, UNBOUNDED)
+    powers, rest = _receding_maps(n, dt, int(n_samples))
+    return powers @ s + rest * x_f
+
+
+@lru_cache(maxsize=512)
+def _receding_maps(n: int, dt: float, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(M^k, sum_{i<k} M^i c)`` for ``k < n_samples`` (shapes n_samples x 3 x 3 and n_samples x 3),
+    the closed loop of :func:`receding_trajectory` for ``x_f = 1``."""
+    A, B = dynamics(dt)
+    k0 = _min_norm_gain(n, dt)[0]
+    M = A - np.outer(B, k0 @ condensed(n, dt)[0][-3:])
+    c = B * float(k0[0])
+    powers = np.empty((n_samples, 3, 3))
+    rest = np.zeros((n_samples, 3))
+    powers[0] = np.eye(3)
+    for k in range(1, n_samples):
+        powers[k] = M @ powers[k - 1]
+        rest[k] = M @ rest[k - 1] + c
+    powers.setflags(write=False)
+    rest.setflags(write=False)
+    return powers, rest
