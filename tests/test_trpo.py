@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from vpush_lib import policies
+from vpush_lib.pushes import Push
 from vpush_lib.trpo import TrainConfig, load_policy, train
 
 TINY = dict(n_steps=64, batch_size=64, checkpoint_every=64, env={"sense_hz": 100.0, "episode_s": 1.0,
@@ -155,3 +156,30 @@ def test_resume_refuses_another_reward(trained):
         train(TrainConfig(timesteps=512, reward={"w_dcm": 0.3}, **TINY), trained, resume=True)
     with pytest.raises(ValueError, match="gamma"):
         train(TrainConfig(timesteps=512, gamma=0.9, **TINY), trained, resume=True)
+
+
+def test_reference_starts_leave_the_curriculum_alone(tmp_path, valkyrie_dir):
+    """Episodes started from reference states (RSI) train the policy but are not pushes of the
+    curriculum's level: with every episode such a start, a one-episode window never moves the level."""
+    from vpush_lib import reference_states as rs
+    from vpush_lib.env import ValkyriePushEnv
+
+    env = ValkyriePushEnv(sense_hz=100.0)
+    try:
+        env.reset(seed=0, options={"pushes": [Push(40.0, 0.0, "pelvis", 0.0)]})
+        states = []
+        for _ in range(3):
+            env.step(np.zeros(11))
+            states.append(rs.capture(env))
+    finally:
+        env.close()
+    ref = tmp_path / "ref.npz"
+    np.savez(ref, **{k: np.stack([s[k] for s in states]) for k in rs.KEYS})
+    tiny = dict(TINY, env={**TINY["env"], "reference_states": str(ref), "reference_prob": 1.0})
+    out = tmp_path / "run"
+    train(TrainConfig(timesteps=128, window=1, start_impulse_ns=20.0, promote_rate=0.01, demote_rate=0.0, **tiny), out)
+    state = json.loads((out / "train_state.json").read_text())
+    assert state["episodes"] >= 2 and state["level_ns"] == 20.0
+    plain = tmp_path / "plain"
+    train(TrainConfig(timesteps=128, window=1, start_impulse_ns=20.0, promote_rate=0.01, demote_rate=0.0, **TINY), plain)
+    assert json.loads((plain / "train_state.json").read_text())["level_ns"] > 20.0  # the same run without RSI moves

@@ -15,6 +15,8 @@ def _train(args: argparse.Namespace) -> int:
     from .trpo import TrainConfig, train
 
     env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False}
+    if args.reference_states is not None:
+        env.update(reference_states=str(args.reference_states), reference_prob=args.reference_prob)
     cfg = TrainConfig(timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
                       checkpoint_every=args.checkpoint_every, max_hours=args.max_hours, env=env,
                       n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs),
@@ -76,6 +78,15 @@ def _fit(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reference_states(args: argparse.Namespace) -> int:
+    from .reference_states import RecordConfig, record
+
+    cfg = RecordConfig(n_pushes=args.n_pushes, impulse_range_ns=(args.impulse_min, args.impulse_max),
+                       window_s=args.window, seed=args.seed)
+    print(record(cfg, args.out))
+    return 0
+
+
 def _decode(args: argparse.Namespace) -> int:
     from .decode import DecodeConfig, decode
 
@@ -109,6 +120,10 @@ def parser() -> argparse.ArgumentParser:
                    help="ask for still feet only while the CoM is slower than about this (m/s)")
     t.add_argument("--w-dcm", type=float, default=None,
                    help="weight of the capture-point-over-the-feet reward term (0 or unset: off)")
+    t.add_argument("--reference-states", default=None,
+                   help="a .npz of `vpush reference-states`: start some episodes mid-recovery (RSI)")
+    t.add_argument("--reference-prob", type=float, default=0.3,
+                   help="share of episodes started from --reference-states")
     t.add_argument("--w-feet", type=float, default=None,
                    help="weight of the still-feet reward term (default 0.15; 0: off, as in the paper)")
     t.add_argument("--log-std-joints", default=None,
@@ -162,6 +177,16 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--seed", type=int, default=0)
     f.add_argument("--out", type=Path, default=None, help="output folder for the fit results")
     f.set_defaults(func=_fit)
+
+    r = sub.add_parser("reference-states", help="states of the engineered controller's stepping recoveries, "
+                                                "to start training episodes from (RSI)")
+    r.add_argument("--out", type=Path, required=True, help=".npz file to write")
+    r.add_argument("--n-pushes", type=int, default=40, help="pushed episodes to run")
+    r.add_argument("--impulse-min", type=float, default=50.0, help="smallest pelvis impulse (N s)")
+    r.add_argument("--impulse-max", type=float, default=90.0, help="largest pelvis impulse (N s)")
+    r.add_argument("--window", type=float, default=0.8, help="states kept from the end of the push for this long (s)")
+    r.add_argument("--seed", type=int, default=0)
+    r.set_defaults(func=_reference_states)
     return ap
 
 
@@ -170,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError, ModuleNotFoundError, AttributeError, KeyError, OSError) as exc:
+    except (ValueError, FileNotFoundError, ModuleNotFoundError, AttributeError, KeyError, OSError, RuntimeError) as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         print(f"vpush {args.cmd}: error: {msg}", file=sys.stderr)
         return 2

@@ -138,6 +138,10 @@ class EnvConfig:
         solver_iterations: Bullet's contact-solver iterations per physics step (its default, 50,
         costs 120 us a step on this model; 20 gives the same stance and push responses, see
         ``tests/test_env.py``, at 80 us).
+        reference_states: a ``.npz`` of :mod:`vpush_lib.reference_states`; with probability
+        ``reference_prob`` a reset without explicit ``pushes`` starts from one of its states (drawn
+        uniformly, PD targets at its joint angles, no push: the state is already pushed) instead of
+        standing. ``info["reference_start"]`` tells which episodes did.
     """
 
     sim_hz: float = 500.0
@@ -160,6 +164,8 @@ class EnvConfig:
     fall_height_m: float = 0.65
     reward: RewardConfig = field(default_factory=RewardConfig)
     valkyrie_dir: str | None = None
+    reference_states: str | None = None
+    reference_prob: float = 0.0
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad parameter and its allowed range."""
@@ -179,6 +185,9 @@ class EnvConfig:
              "an integer in [1, 500]"),
             ("obs_noise_std", self.obs_noise_std >= 0.0, ">= 0"),
             ("filter_hz", self.filter_hz is None or 0.0 < self.filter_hz < self.sense_hz / 2, "(0, sense_hz/2) Hz"),
+            ("reference_prob", 0.0 <= self.reference_prob <= 1.0, "[0, 1]"),
+            ("reference_prob", self.reference_prob == 0.0 or self.reference_states is not None,
+             "0 unless reference_states names a file"),
         ]
         for name, ok, allowed in checks:
             if not ok:
@@ -278,6 +287,12 @@ class ValkyriePushEnv(gym.Env):
         self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
         self._pushes: list[Push] = []
         self.t = 0.0
+        self._references = None
+        if cfg.reference_states is not None:
+            from . import reference_states
+
+            self._references = reference_states.load(cfg.reference_states)
+        self.reference_start = False
 
     # ------------------------------------------------------------------ world
     def _build_world(self) -> None:
@@ -509,6 +524,10 @@ class ValkyriePushEnv(gym.Env):
         self.t = 0.0
         self.q_target = self.q_nominal.copy()
         pushes = options.get("pushes", self.config.pushes)
+        self.reference_start = bool(self._references is not None and "pushes" not in options
+                                    and self.np_random.random() < self.config.reference_prob)
+        if self.reference_start:
+            return self._reset_to_reference()
         if isinstance(pushes, RandomPushSchedule):
             self._pushes = pushes.sample(self.np_random)
         else:
@@ -527,6 +546,23 @@ class ValkyriePushEnv(gym.Env):
         self._obs = raw
         self._last = m
         return raw.astype(np.float32), self._info(m, np.zeros(3), 0.0)
+
+    def _reset_to_reference(self):
+        """The rest of :meth:`reset` for a start from a drawn reference state (no push)."""
+        from . import reference_states
+
+        state = reference_states.pick(self._references, self.np_random)
+        reference_states.restore(self, state)
+        self.q_target = np.clip(state["q"], self.lower, self.upper)
+        self._pushes = []
+        raw = self._sense().copy()
+        self._kd_list = self._kd_now.tolist()
+        m = self._measure()
+        if self.filter is not None:
+            self.filter.reset(raw)
+        self._obs = raw
+        self._last = m
+        return np.clip(raw, -OBS_BOUND, OBS_BOUND).astype(np.float32), self._info(m, np.zeros(3), 0.0)
 
     def step(self, action):
         a = np.asarray(action, dtype=float).reshape(-1)
@@ -645,6 +681,7 @@ class ValkyriePushEnv(gym.Env):
             contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], pelvis_quat=np.asarray(self._st[8]),
             power=power,
             q=m["q"], q_target=self.q_target.copy(), push_active=any(pu.active(self.t) for pu in self._pushes),
+            reference_start=self.reference_start,
         )
 
     def set_max_impulse(self, impulse_ns: float) -> None:
