@@ -539,13 +539,17 @@ class ValkyriePushEnv(gym.Env):
         self._st = self._reset_st
         self._qqd_list = [st[:2] for st in self._st[0]]
         self._kd_now[:] = self._reset_kd
+        return self._start(raw)
+
+    def _start(self, raw: np.ndarray):
+        """Finish a reset from the raw observation ``raw`` of the start state: filter, ground truth."""
         self._kd_list = self._kd_now.tolist()
         m = self._measure()
         if self.filter is not None:
             self.filter.reset(raw)
         self._obs = raw
         self._last = m
-        return raw.astype(np.float32), self._info(m, np.zeros(3), 0.0)
+        return np.clip(raw, -OBS_BOUND, OBS_BOUND).astype(np.float32), self._info(m, np.zeros(3), 0.0)
 
     def _reset_to_reference(self):
         """The rest of :meth:`reset` for a start from a drawn reference state (no push)."""
@@ -555,14 +559,7 @@ class ValkyriePushEnv(gym.Env):
         reference_states.restore(self, state)
         self.q_target = np.clip(state["q"], self.lower, self.upper)
         self._pushes = []
-        raw = self._sense().copy()
-        self._kd_list = self._kd_now.tolist()
-        m = self._measure()
-        if self.filter is not None:
-            self.filter.reset(raw)
-        self._obs = raw
-        self._last = m
-        return np.clip(raw, -OBS_BOUND, OBS_BOUND).astype(np.float32), self._info(m, np.zeros(3), 0.0)
+        return self._start(self._sense().copy())
 
     def step(self, action):
         a = np.asarray(action, dtype=float).reshape(-1)
