@@ -185,6 +185,39 @@ def test_bad_feet_gate_is_named(valkyrie_dir):
         ValkyriePushEnv(reward=RewardConfig(w_feet=-0.1))
 
 
+def test_flight_term_charges_only_while_both_feet_are_off(env_factory):
+    from vpush_lib.env import RewardConfig
+
+    rc = RewardConfig(c_flight=0.5)
+    falling = env_factory(sense_hz=100.0, reward=rc, drop_height_m=0.55)
+    falling.reset(seed=0)
+    assert falling.step(np.zeros(11))[4]["reward_terms"]["flight"] == -rc.c_flight  # 40 ms into the drop
+    standing = env_factory(sense_hz=100.0, reward=rc)
+    standing.reset(seed=0)
+    assert standing.step(np.zeros(11))[4]["reward_terms"]["flight"] == 0.0
+    plain = env_factory(sense_hz=100.0)
+    plain.reset(seed=0)
+    assert "flight" not in plain.step(np.zeros(11))[4]["reward_terms"]  # c_flight = 0 leaves it out
+    with pytest.raises(ValueError, match=r"c_flight=-1.0 is out of range: allowed >= 0"):
+        env_factory(reward=RewardConfig(c_flight=-1.0))
+
+
+def test_smooth_term_is_full_for_a_held_target_and_drops_for_a_jump(env_factory):
+    from vpush_lib.env import RewardConfig
+
+    rc = RewardConfig(w_smooth=0.2)
+    env = env_factory(sense_hz=100.0, reward=rc)
+    env.reset(seed=0)
+    assert env.step(np.zeros(11))[4]["reward_terms"]["smooth"] == pytest.approx(rc.w_smooth)  # a = 0 holds q_nominal
+    jump = env.step(np.full(11, 0.2))[4]["reward_terms"]["smooth"]
+    dq2 = float(np.sum((np.clip(env.q_nominal + env.action_scale * 0.2, env.lower, env.upper) - env.q_nominal) ** 2))
+    assert jump == pytest.approx(rc.w_smooth * np.exp(-rc.alpha_smooth * dq2))
+    assert jump < 0.5 * rc.w_smooth
+    plain = env_factory(sense_hz=100.0)
+    plain.reset(seed=0)
+    assert "smooth" not in plain.step(np.zeros(11))[4]["reward_terms"]
+
+
 def test_dcm_term_drops_when_a_push_throws_the_capture_point_out(env_factory):
     from vpush_lib.env import RewardConfig
 

@@ -24,7 +24,9 @@ def _train(args: argparse.Namespace) -> int:
                       start_impulse_ns=args.start_impulse, promote_rate=args.promote_rate,
                       reward={**({} if args.feet_gate is None else {"feet_gate_mps": args.feet_gate}),
                               **({} if args.w_dcm is None else {"w_dcm": args.w_dcm}),
-                              **({} if args.w_feet is None else {"w_feet": args.w_feet})},
+                              **({} if args.w_feet is None else {"w_feet": args.w_feet}),
+                              **({} if args.c_flight is None else {"c_flight": args.c_flight}),
+                              **({} if args.w_smooth is None else {"w_smooth": args.w_smooth})},
                       log_std_joints=None if args.log_std_joints is None else
                       tuple(float(v) for v in args.log_std_joints.split(",")),
                       init_from=None if args.init_from is None else str(args.init_from),
@@ -126,6 +128,10 @@ def parser() -> argparse.ArgumentParser:
                    help="share of episodes started from --reference-states")
     t.add_argument("--w-feet", type=float, default=None,
                    help="weight of the still-feet reward term (default 0.15; 0: off, as in the paper)")
+    t.add_argument("--c-flight", type=float, default=None,
+                   help="penalty per policy step with both feet off the ground (default 0: off, as in the paper)")
+    t.add_argument("--w-smooth", type=float, default=None,
+                   help="weight of the slowly-changing-joint-target reward term (default 0: off, as in the paper)")
     t.add_argument("--log-std-joints", default=None,
                    help="comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11")
     t.add_argument("--push-min-fraction", type=float, default=None,

@@ -82,6 +82,14 @@ class RewardConfig:
     point) ``xi = c_xy + v_xy / omega``, ``omega = sqrt(g / z_nominal)``, over the mid-sole point:
     ``w_dcm exp(-alpha_dcm |xi - p_mid|^2)``. A push that throws ``xi`` out of the feet can only be
     undone by moving the support under it, and the swing foot earns reward on its way there.
+
+    ``c_flight`` (not in the paper; 0 leaves it out) is subtracted while both feet are off the
+    ground (normal force < 1 N on each): a hop. Policies that step hop between steps, and each hop
+    is a bump in the CoM height that no single minimum-jerk plan follows (Table II, z).
+
+    ``w_smooth`` (not in the paper; 0 leaves it out) rewards a slowly changing joint target,
+    ``w_smooth exp(-alpha_smooth sum |q_target - q_target_prev|^2)`` (rad^2, per policy step): a
+    policy that dithers its targets at 25 Hz shakes the CoM height faster than any plan of eq. (5).
     """
 
     w_pose: float = 0.2
@@ -100,6 +108,9 @@ class RewardConfig:
     feet_gate_mps: float | None = None
     w_dcm: float = 0.0
     alpha_dcm: float = 10.0
+    c_flight: float = 0.0
+    w_smooth: float = 0.0
+    alpha_smooth: float = 200.0
 
 
 def _default_kp() -> np.ndarray:
@@ -193,7 +204,7 @@ class EnvConfig:
             if not ok:
                 raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
         gate = self.reward.feet_gate_mps
-        for name in ("w_dcm", "w_feet"):
+        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth"):
             w = getattr(self.reward, name)
             if not (math.isfinite(w) and w >= 0.0):
                 raise ValueError(f"RewardConfig.{name}={w!r} is out of range: allowed >= 0")
@@ -614,7 +625,7 @@ class ValkyriePushEnv(gym.Env):
         com_acc = (m["com_vel"] - self._last["com_vel"]) / (self.substeps * self.dt)
         self._last = m
         power = energy / (self.substeps * self.dt)
-        reward, terms = self._reward(m, power)
+        reward, terms = self._reward(m, power, float(np.sum((self.q_target - q_prev) ** 2)))
         blown = not np.all(np.isfinite(obs)) or np.abs(m["com_vel"]).max() > 50.0
         fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
         terminated = bool(blown or fell)
@@ -636,7 +647,9 @@ class ValkyriePushEnv(gym.Env):
         p.applyExternalForce(self.robot, idx, push.force.tolist(), com, p.WORLD_FRAME,
                              physicsClientId=self.client)
 
-    def _reward(self, m: dict[str, Any], power: float) -> tuple[float, dict[str, float]]:
+    def _reward(self, m: dict[str, Any], power: float, dq2: float = 0.0) -> tuple[float, dict[str, float]]:
+        """Reward (4) and its terms for measurement ``m``, mean power ``power`` (W) and the squared
+        change of the joint targets ``dq2`` (rad^2) this policy step."""
         rc = self.config.reward
         (lx, ly, _), (rx, ry, _) = m["soles"].tolist()
         cx, cy, cz = m["com"].tolist()
@@ -659,6 +672,10 @@ class ValkyriePushEnv(gym.Env):
             w = self._omega
             e_dcm2 = (cx + vx / w - 0.5 * (lx + rx)) ** 2 + (cy + vy / w - 0.5 * (ly + ry)) ** 2
             terms["dcm"] = rc.w_dcm * exp(-rc.alpha_dcm * e_dcm2)
+        if rc.w_smooth:
+            terms["smooth"] = rc.w_smooth * exp(-rc.alpha_smooth * dq2)
+        if rc.c_flight:
+            terms["flight"] = -rc.c_flight * float(f_l < 1.0 and f_r < 1.0)
         return float(sum(terms.values())), terms
 
     def _feet_still(self, still: float, v_xy2: float) -> float:

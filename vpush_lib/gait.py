@@ -1,0 +1,112 @@
+"""What a recovery holds besides one smooth plan: contact events and fast motion (Table II, z).
+
+From the 25 Hz rows of a trial file (``contact_left``, ``contact_right``: 1 while the foot carries
+load), within the analysis window of :mod:`vpush_lib.fitting` (from one sample after the end of the
+push, ``window_s`` long):
+
+* ``touchdowns``: samples where a foot goes from unloaded to loaded, both feet counted;
+* ``flight_s``: time (s) with both feet unloaded (a hop), ``n dt`` for ``n`` such samples;
+* ``single_support_s``: time (s) with exactly one foot loaded.
+
+A minimum-jerk plan from the post-push state to rest (eq. (5)) is one smooth excursion; every
+touchdown jolts the CoM height. The more touchdowns a trial has, the less of its height signal one
+plan can follow, if touchdowns are what limits it: :func:`r2_by_touchdowns` tests that.
+
+:func:`high_frequency_share` is the share of a segment's variance above a cut-off frequency, after
+removing the straight line from its first to its last sample: motion faster than any minimum-jerk
+plan of ``t_f`` ~ 1/cutoff or longer, which caps the R^2 such a plan can reach at about one minus it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from .fitting import WINDOW_S, Segment
+
+#: Bins of the touchdown count for :func:`r2_by_touchdowns` (upper edges, inclusive).
+TOUCHDOWN_BINS = (0, 2, 5, 10, 1000)
+
+
+def contact_events(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: float = WINDOW_S) -> pd.DataFrame:
+    """One row per surviving trial: ``touchdowns``, ``flight_s``, ``single_support_s`` in the window
+    after the push (see the module docstring)."""
+    if not np.isfinite(window_s) or window_s <= 0:
+        raise ValueError(f"window_s must be a finite number > 0 s, got {window_s!r}")
+    rows = []
+    for tid, g in df.groupby("trial_id", sort=True):
+        if not bool(g["survived"].iloc[0]) or len(g) < 2:
+            continue
+        g = g.sort_values("t")
+        w, _ = _window(g, push_duration_s, window_s)
+        dt = float(np.median(np.diff(g["t"].to_numpy())))
+        left = g["contact_left"].to_numpy()[w] > 0.5
+        right = g["contact_right"].to_numpy()[w] > 0.5
+        down = int(np.sum(left[1:] & ~left[:-1]) + np.sum(right[1:] & ~right[:-1]))
+        rows.append(dict(trial_id=int(tid), touchdowns=down, flight_s=float(np.sum(~left & ~right)) * dt,
+                         single_support_s=float(np.sum(left ^ right)) * dt))
+    return pd.DataFrame(rows, columns=["trial_id", "touchdowns", "flight_s", "single_support_s"])
+
+
+def r2_by_touchdowns(scores: pd.DataFrame, events: pd.DataFrame, column: str = "r2",
+                     bins: tuple[int, ...] = TOUCHDOWN_BINS) -> pd.DataFrame:
+    """Mean and median of ``scores[column]`` (one row per trial, with ``trial_id``) and the trial count,
+    per bin of the touchdown count of ``events`` (:func:`contact_events`); bins ``(lo, hi]`` from
+    ``bins``, the first one ``[0, bins[0]]``."""
+    if list(bins) != sorted(set(bins)):
+        raise ValueError(f"bins must be strictly increasing, got {bins!r}")
+    merged = scores.merge(events, on="trial_id", how="inner")
+    edges = [-1, *bins]
+    labels = [f"{lo + 1}-{hi}" if hi > lo + 1 else f"{hi}" for lo, hi in zip(edges[:-1], edges[1:])]
+    labels[-1] = f"> {bins[-2]}" if len(bins) > 1 else labels[-1]
+    merged["touchdown_bin"] = pd.cut(merged["touchdowns"], edges, labels=labels)
+    out = merged.groupby("touchdown_bin", observed=False)[column].agg(["mean", "median", "count"])
+    out.index.name = "touchdowns"
+    return out.rename(columns={"count": "trials"})
+
+
+def _window(g: pd.DataFrame, push_duration_s: float, window_s: float) -> tuple[np.ndarray, float]:
+    """Row mask of the analysis window of one trial's rows ``g`` (sorted by time) and its sample period."""
+    t = g["t"].to_numpy()
+    dt = float(np.median(np.diff(t)))
+    t0 = float(g["push_time_s"].iloc[0]) + push_duration_s + dt
+    return (t >= t0 - 1e-9) & (t <= t0 + window_s + 1e-9), dt
+
+
+def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_duration_s: float = 0.1,
+                                window_s: float = WINDOW_S) -> pd.DataFrame:
+    """Per surviving trial, the median over the action columns ``a_0, a_1, ...`` of
+    :func:`high_frequency_share` in the analysis window: how much the policy dithers its targets."""
+    cols = sorted((c for c in df.columns if c.startswith("a_") and c[2:].isdigit()), key=lambda c: int(c[2:]))
+    if not cols:
+        raise ValueError("the trials have no action columns a_0, a_1, ...")
+    rows = []
+    for tid, g in df.groupby("trial_id", sort=True):
+        if not bool(g["survived"].iloc[0]) or len(g) < 4:
+            continue
+        g = g.sort_values("t")
+        w, dt = _window(g, push_duration_s, window_s)
+        if w.sum() < 4:
+            continue
+        shares = [high_frequency_share(Segment(int(tid), c, g[c].to_numpy()[w], dt, np.zeros(3), 0.0), cutoff_hz)
+                  for c in cols]
+        rows.append(dict(trial_id=int(tid), action_hf_share=float(np.median(shares))))  # NaN if any is NaN
+    return pd.DataFrame(rows, columns=["trial_id", "action_hf_share"])
+
+
+def high_frequency_share(seg: Segment, cutoff_hz: float = 2.0) -> float:
+    """Share in [0, 1] of the detrended power of ``seg.y`` at frequencies above ``cutoff_hz`` (Hz),
+    from its discrete Fourier transform (the mean is left out); 0 for a straight line (to rounding),
+    NaN when ``seg.y`` holds a non-finite sample (e.g. actions a controller does not record)."""
+    nyquist = 0.5 / seg.dt
+    if not (np.isfinite(cutoff_hz) and 0.0 < cutoff_hz < nyquist):
+        raise ValueError(f"cutoff_hz must be in (0, {nyquist:g}) Hz (the Nyquist frequency), got {cutoff_hz!r}")
+    y = np.asarray(seg.y, dtype=float)
+    if not np.all(np.isfinite(y)):
+        return float("nan")
+    r = y - np.linspace(y[0], y[-1], len(y))
+    p = np.abs(np.fft.rfft(r - r.mean())) ** 2
+    f = np.fft.rfftfreq(len(y), seg.dt)
+    total = float(p[1:].sum())
+    scale = len(y) * float(np.sum((y - y.mean()) ** 2))  # Parseval: the power of y itself
+    return float(p[f > cutoff_hz].sum()) / total if total > 1e-20 * scale and total > 0 else 0.0
