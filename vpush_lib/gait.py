@@ -34,14 +34,10 @@ def contact_events(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: flo
     if not np.isfinite(window_s) or window_s <= 0:
         raise ValueError(f"window_s must be a finite number > 0 s, got {window_s!r}")
     rows = []
-    for tid, g in df.groupby("trial_id", sort=True):
-        if not bool(g["survived"].iloc[0]) or len(g) < 2:
-            continue
-        g = g.sort_values("t")
-        w, _ = _window(g, push_duration_s, window_s)
-        dt = float(np.median(np.diff(g["t"].to_numpy())))
-        left = g["contact_left"].to_numpy()[w] > 0.5
-        right = g["contact_right"].to_numpy()[w] > 0.5
+    for tid, g in _windows(df, push_duration_s, window_s, min_rows=2):
+        dt = g.attrs["dt"]
+        left = g["contact_left"].to_numpy() > 0.5
+        right = g["contact_right"].to_numpy() > 0.5
         down = int(np.sum(left[1:] & ~left[:-1]) + np.sum(right[1:] & ~right[:-1]))
         rows.append(dict(trial_id=int(tid), touchdowns=down, flight_s=float(np.sum(~left & ~right)) * dt,
                          single_support_s=float(np.sum(left ^ right)) * dt))
@@ -65,12 +61,21 @@ def r2_by_touchdowns(scores: pd.DataFrame, events: pd.DataFrame, column: str = "
     return out.rename(columns={"count": "trials"})
 
 
-def _window(g: pd.DataFrame, push_duration_s: float, window_s: float) -> tuple[np.ndarray, float]:
-    """Row mask of the analysis window of one trial's rows ``g`` (sorted by time) and its sample period."""
-    t = g["t"].to_numpy()
-    dt = float(np.median(np.diff(t)))
-    t0 = float(g["push_time_s"].iloc[0]) + push_duration_s + dt
-    return (t >= t0 - 1e-9) & (t <= t0 + window_s + 1e-9), dt
+def _windows(df: pd.DataFrame, push_duration_s: float, window_s: float, min_rows: int):
+    """``(trial_id, rows)`` of each surviving trial's analysis window (sorted by time, at least
+    ``min_rows`` of them), the sample period in ``rows.attrs["dt"]`` (s)."""
+    for tid, g in df.groupby("trial_id", sort=True):
+        if not bool(g["survived"].iloc[0]) or len(g) < max(2, min_rows):
+            continue
+        g = g.sort_values("t")
+        t = g["t"].to_numpy()
+        dt = float(np.median(np.diff(t)))
+        t0 = float(g["push_time_s"].iloc[0]) + push_duration_s + dt
+        rows = g[(t >= t0 - 1e-9) & (t <= t0 + window_s + 1e-9)]
+        if len(rows) < min_rows:
+            continue
+        rows.attrs["dt"] = dt
+        yield int(tid), rows
 
 
 def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_duration_s: float = 0.1,
@@ -81,14 +86,8 @@ def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_d
     if not cols:
         raise ValueError("the trials have no action columns a_0, a_1, ...")
     rows = []
-    for tid, g in df.groupby("trial_id", sort=True):
-        if not bool(g["survived"].iloc[0]) or len(g) < 4:
-            continue
-        g = g.sort_values("t")
-        w, dt = _window(g, push_duration_s, window_s)
-        if w.sum() < 4:
-            continue
-        shares = [high_frequency_share(Segment(int(tid), c, g[c].to_numpy()[w], dt, np.zeros(3), 0.0), cutoff_hz)
+    for tid, g in _windows(df, push_duration_s, window_s, min_rows=4):
+        shares = [high_frequency_share(Segment(int(tid), c, g[c].to_numpy(), g.attrs["dt"], np.zeros(3), 0.0), cutoff_hz)
                   for c in cols]
         rows.append(dict(trial_id=int(tid), action_hf_share=float(np.median(shares))))  # NaN if any is NaN
     return pd.DataFrame(rows, columns=["trial_id", "action_hf_share"])
