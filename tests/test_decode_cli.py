@@ -106,5 +106,8 @@ def test_train_reward_options_reach_the_config(tmp_path, monkeypatch):
                      "--w-dcm", "0.3", "--c-flight", "0.5", "--w-smooth", "0.1"]) == 0
     assert seen["cfg"].reward == {"feet_gate_mps": 0.3, "w_dcm": 0.3, "w_feet": 0.0, "c_flight": 0.5, "w_smooth": 0.1}
     seen.clear()
+    assert cli.main(["train", "--out", str(tmp_path / "r"), "--action-filter-hz", "4"]) == 0
+    assert seen["cfg"].env["action_filter_hz"] == 4.0  # kept in the provenance, so evaluation applies it too
+    seen.clear()
     assert cli.main(["train", "--out", str(tmp_path / "r")]) == 0
     assert seen["cfg"].reward == {}  # unset options keep the environment's defaults

@@ -218,6 +218,21 @@ def test_smooth_term_is_full_for_a_held_target_and_drops_for_a_jump(env_factory)
     assert "smooth" not in plain.step(np.zeros(11))[4]["reward_terms"]
 
 
+def test_action_filter_moves_the_target_a_fraction_of_the_way(env_factory):
+    import math
+
+    env = env_factory(sense_hz=100.0, action_filter_hz=5.0)
+    env.reset(seed=0)
+    env.step(np.full(11, 0.2))
+    q_cmd = np.clip(env.q_nominal + env.action_scale * 0.2, env.lower, env.upper)
+    beta = 1.0 - math.exp(-2.0 * math.pi * 5.0 / 25.0)
+    assert np.allclose(env.q_target, env.q_nominal + beta * (q_cmd - env.q_nominal))
+    env.step(np.full(11, 0.2))  # the second step closes the same fraction of what is left
+    assert np.allclose(q_cmd - env.q_target, (1.0 - beta) ** 2 * (q_cmd - env.q_nominal))
+    with pytest.raises(ValueError, match=r"action_filter_hz=20.0 is out of range: allowed None or \(0, policy_hz/2\] Hz"):
+        env_factory(action_filter_hz=20.0)
+
+
 def test_dcm_term_drops_when_a_push_throws_the_capture_point_out(env_factory):
     from vpush_lib.env import RewardConfig
 

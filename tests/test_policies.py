@@ -31,3 +31,10 @@ def test_not_a_model(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="model.zip"):
         policies.load(tmp_path / "empty")
+
+
+def test_evaluation_keeps_the_settings_a_policy_acts_through():
+    p = policies.Policy()
+    p.env_kwargs = {"sense_hz": 100.0, "action_filter_hz": 4.0, "reference_prob": 0.3, "episode_s": 5.0}
+    kw = policies.eval_env_kwargs(p)
+    assert kw == {"sense_hz": 100.0, "action_filter_hz": 4.0, "ground_truth": True}  # no training-only settings

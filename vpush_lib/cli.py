@@ -14,7 +14,8 @@ from pathlib import Path
 def _train(args: argparse.Namespace) -> int:
     from .trpo import TrainConfig, train
 
-    env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False}
+    env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False,
+           **({} if args.action_filter_hz is None else {"action_filter_hz": args.action_filter_hz})}
     if args.reference_states is not None:
         env.update(reference_states=str(args.reference_states), reference_prob=args.reference_prob)
     cfg = TrainConfig(timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
@@ -132,6 +133,8 @@ def parser() -> argparse.ArgumentParser:
                    help="penalty per policy step with both feet off the ground (default 0: off, as in the paper)")
     t.add_argument("--w-smooth", type=float, default=None,
                    help="weight of the slowly-changing-joint-target reward term (default 0: off, as in the paper)")
+    t.add_argument("--action-filter-hz", type=float, default=None,
+                   help="low-pass the joint targets at the policy rate with this cut-off (Hz; default: off, as in the paper)")
     t.add_argument("--log-std-joints", default=None,
                    help="comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11")
     t.add_argument("--push-min-fraction", type=float, default=None,

@@ -153,6 +153,10 @@ class EnvConfig:
         ``reference_prob`` a reset without explicit ``pushes`` starts from one of its states (drawn
         uniformly, PD targets at its joint angles, no push: the state is already pushed) instead of
         standing. ``info["reference_start"]`` tells which episodes did.
+        action_filter_hz: (not in the paper; ``None``: off) a first-order low-pass of the joint
+        targets at the policy rate, ``q_target <- q_target + beta (q_cmd - q_target)`` with
+        ``beta = 1 - exp(-2 pi action_filter_hz / policy_hz)``: it damps a policy's step-to-step
+        dither (chapter III-B) at the cost of a lag of about ``1 / (2 pi action_filter_hz)`` s.
     """
 
     sim_hz: float = 500.0
@@ -177,6 +181,7 @@ class EnvConfig:
     valkyrie_dir: str | None = None
     reference_states: str | None = None
     reference_prob: float = 0.0
+    action_filter_hz: float | None = None
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad parameter and its allowed range."""
@@ -197,6 +202,9 @@ class EnvConfig:
             ("obs_noise_std", self.obs_noise_std >= 0.0, ">= 0"),
             ("filter_hz", self.filter_hz is None or 0.0 < self.filter_hz < self.sense_hz / 2, "(0, sense_hz/2) Hz"),
             ("reference_prob", 0.0 <= self.reference_prob <= 1.0, "[0, 1]"),
+            ("action_filter_hz", self.action_filter_hz is None
+             or (math.isfinite(self.action_filter_hz) and 0.0 < self.action_filter_hz <= self.policy_hz / 2),
+             "None or (0, policy_hz/2] Hz"),
             ("reference_prob", self.reference_prob == 0.0 or self.reference_states is not None,
              "0 unless reference_states names a file"),
         ]
@@ -295,6 +303,8 @@ class ValkyriePushEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)
         self.sense_every = int(round(cfg.sim_hz / cfg.sense_hz))
         self.ramp_steps = int(round(cfg.target_ramp * self.substeps))
+        f_a = cfg.action_filter_hz
+        self.action_beta = 1.0 if f_a is None else 1.0 - math.exp(-2.0 * math.pi * f_a / cfg.policy_hz)
         self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
         self._pushes: list[Push] = []
         self.t = 0.0
@@ -580,7 +590,8 @@ class ValkyriePushEnv(gym.Env):
             raise ValueError("action contains NaN or inf")
         a = np.clip(a, -1.0, 1.0)
         q_prev = self.q_target
-        self.q_target = np.clip(self.q_nominal + self.action_scale * a, self.lower, self.upper)
+        q_cmd = np.clip(self.q_nominal + self.action_scale * a, self.lower, self.upper)
+        self.q_target = q_cmd if self.action_beta == 1.0 else q_prev + self.action_beta * (q_cmd - q_prev)
         c, rob, ids = self.client, self.robot, self.joint_ids
         energy = 0.0
         ground_impulse = np.zeros(3)

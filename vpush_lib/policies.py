@@ -134,7 +134,7 @@ def load(spec: str | os.PathLike | None) -> Policy:
 
 def eval_env_kwargs(policy: Policy) -> dict[str, Any]:
     """Environment settings for evaluating ``policy``: those it was trained with, ground truth on."""
-    kw = {k: v for k, v in policy.env_kwargs.items() if k in ("sense_hz", "filter_hz", "action_scale")}
+    kw = {k: v for k, v in policy.env_kwargs.items() if k in ("sense_hz", "filter_hz", "action_scale", "action_filter_hz")}
     kw.setdefault("sense_hz", 100.0)  # the PD baseline and callables ignore the observation rate
     kw["ground_truth"] = True
     return kw
