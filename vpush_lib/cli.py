@@ -11,6 +11,11 @@ import sys
 from pathlib import Path
 
 
+#: ``vpush train`` options (argparse names) that set a :class:`vpush_lib.env.RewardConfig` field.
+REWARD_OPTIONS = {"feet_gate": "feet_gate_mps", "w_dcm": "w_dcm", "w_feet": "w_feet", "c_flight": "c_flight",
+                  "w_smooth": "w_smooth"}
+
+
 def _train(args: argparse.Namespace) -> int:
     from .trpo import TrainConfig, train
 
@@ -23,11 +28,8 @@ def _train(args: argparse.Namespace) -> int:
                       n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs),
                       gamma=args.gamma, gae_lambda=args.gae_lambda, log_std_init=args.log_std_init,
                       start_impulse_ns=args.start_impulse, promote_rate=args.promote_rate,
-                      reward={**({} if args.feet_gate is None else {"feet_gate_mps": args.feet_gate}),
-                              **({} if args.w_dcm is None else {"w_dcm": args.w_dcm}),
-                              **({} if args.w_feet is None else {"w_feet": args.w_feet}),
-                              **({} if args.c_flight is None else {"c_flight": args.c_flight}),
-                              **({} if args.w_smooth is None else {"w_smooth": args.w_smooth})},
+                      reward={field: getattr(args, arg) for arg, field in REWARD_OPTIONS.items()
+                              if getattr(args, arg) is not None},
                       log_std_joints=None if args.log_std_joints is None else
                       tuple(float(v) for v in args.log_std_joints.split(",")),
                       init_from=None if args.init_from is None else str(args.init_from),

@@ -84,12 +84,12 @@ class RewardConfig:
     undone by moving the support under it, and the swing foot earns reward on its way there.
 
     ``c_flight`` (not in the paper; 0 leaves it out) is subtracted while both feet are off the
-    ground (normal force < 1 N on each): a hop. Policies that step hop between steps, and each hop
-    is a bump in the CoM height that no single minimum-jerk plan follows (Table II, z).
+    ground (normal force < 1 N on each): a hop. The policies of this study hop between steps
+    (chapter III-B counts them).
 
     ``w_smooth`` (not in the paper; 0 leaves it out) rewards a slowly changing joint target,
-    ``w_smooth exp(-alpha_smooth sum |q_target - q_target_prev|^2)`` (rad^2, per policy step): a
-    policy that dithers its targets at 25 Hz shakes the CoM height faster than any plan of eq. (5).
+    ``w_smooth exp(-alpha_smooth sum |q_target - q_target_prev|^2)`` (rad^2, per policy step),
+    against a policy that dithers its targets at 25 Hz (chapter III-B measures the dither).
     """
 
     w_pose: float = 0.2
@@ -155,8 +155,8 @@ class EnvConfig:
         standing. ``info["reference_start"]`` tells which episodes did.
         action_filter_hz: (not in the paper; ``None``: off) a first-order low-pass of the joint
         targets at the policy rate, ``q_target <- q_target + beta (q_cmd - q_target)`` with
-        ``beta = 1 - exp(-2 pi action_filter_hz / policy_hz)``: it damps a policy's step-to-step
-        dither (chapter III-B) at the cost of a lag of about ``1 / (2 pi action_filter_hz)`` s.
+        ``beta = 1 - exp(-2 pi action_filter_hz / policy_hz)``: it damps step-to-step dither of the
+        targets at the cost of a lag of about ``1 / (2 pi action_filter_hz)`` s.
     """
 
     sim_hz: float = 500.0
@@ -636,7 +636,8 @@ class ValkyriePushEnv(gym.Env):
         com_acc = (m["com_vel"] - self._last["com_vel"]) / (self.substeps * self.dt)
         self._last = m
         power = energy / (self.substeps * self.dt)
-        reward, terms = self._reward(m, power, float(np.sum((self.q_target - q_prev) ** 2)))
+        dq2 = float(np.sum((self.q_target - q_prev) ** 2)) if self.config.reward.w_smooth else 0.0
+        reward, terms = self._reward(m, power, dq2)
         blown = not np.all(np.isfinite(obs)) or np.abs(m["com_vel"]).max() > 50.0
         fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
         terminated = bool(blown or fell)

@@ -28,11 +28,28 @@ from .fitting import WINDOW_S, Segment
 TOUCHDOWN_BINS = (0, 2, 5, 10, 1000)
 
 
+def _windows(df: pd.DataFrame, push_duration_s: float, window_s: float, min_rows: int):
+    """``(trial_id, rows)`` of each surviving trial's analysis window (sorted by time, at least
+    ``min_rows`` of them), the sample period in ``rows.attrs["dt"]`` (s)."""
+    if not np.isfinite(window_s) or window_s <= 0:
+        raise ValueError(f"window_s must be a finite number > 0 s, got {window_s!r}")
+    for tid, g in df.groupby("trial_id", sort=True):
+        if not bool(g["survived"].iloc[0]) or len(g) < max(2, min_rows):
+            continue
+        g = g.sort_values("t")
+        t = g["t"].to_numpy()
+        dt = float(np.median(np.diff(t)))
+        t0 = float(g["push_time_s"].iloc[0]) + push_duration_s + dt
+        rows = g[(t >= t0 - 1e-9) & (t <= t0 + window_s + 1e-9)]
+        if len(rows) < min_rows:
+            continue
+        rows.attrs["dt"] = dt
+        yield int(tid), rows
+
+
 def contact_events(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: float = WINDOW_S) -> pd.DataFrame:
     """One row per surviving trial: ``touchdowns``, ``flight_s``, ``single_support_s`` in the window
     after the push (see the module docstring)."""
-    if not np.isfinite(window_s) or window_s <= 0:
-        raise ValueError(f"window_s must be a finite number > 0 s, got {window_s!r}")
     rows = []
     for tid, g in _windows(df, push_duration_s, window_s, min_rows=2):
         dt = g.attrs["dt"]
@@ -59,23 +76,6 @@ def r2_by_touchdowns(scores: pd.DataFrame, events: pd.DataFrame, column: str = "
     out = merged.groupby("touchdown_bin", observed=False)[column].agg(["mean", "median", "count"])
     out.index.name = "touchdowns"
     return out.rename(columns={"count": "trials"})
-
-
-def _windows(df: pd.DataFrame, push_duration_s: float, window_s: float, min_rows: int):
-    """``(trial_id, rows)`` of each surviving trial's analysis window (sorted by time, at least
-    ``min_rows`` of them), the sample period in ``rows.attrs["dt"]`` (s)."""
-    for tid, g in df.groupby("trial_id", sort=True):
-        if not bool(g["survived"].iloc[0]) or len(g) < max(2, min_rows):
-            continue
-        g = g.sort_values("t")
-        t = g["t"].to_numpy()
-        dt = float(np.median(np.diff(t)))
-        t0 = float(g["push_time_s"].iloc[0]) + push_duration_s + dt
-        rows = g[(t >= t0 - 1e-9) & (t <= t0 + window_s + 1e-9)]
-        if len(rows) < min_rows:
-            continue
-        rows.attrs["dt"] = dt
-        yield int(tid), rows
 
 
 def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_duration_s: float = 0.1,
