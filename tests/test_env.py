@@ -218,6 +218,37 @@ def test_smooth_term_is_full_for_a_held_target_and_drops_for_a_jump(env_factory)
     assert "smooth" not in plain.step(np.zeros(11))[4]["reward_terms"]
 
 
+def test_rate_term_is_quadratic_in_the_target_change(env_factory):
+    from vpush_lib.env import RewardConfig
+
+    rc = RewardConfig(k_rate=2.0)
+    env = env_factory(sense_hz=100.0, reward=rc)
+    env.reset(seed=0)
+    assert env.step(np.zeros(11))[4]["reward_terms"]["rate"] == 0.0  # a = 0 holds q_nominal
+    dq = np.clip(env.q_nominal + env.action_scale * 0.2, env.lower, env.upper) - env.q_nominal
+    assert env.step(np.full(11, 0.2))[4]["reward_terms"]["rate"] == pytest.approx(-rc.k_rate * float(dq @ dq))
+    with pytest.raises(ValueError, match=r"k_rate=-1.0 is out of range: allowed >= 0"):
+        env_factory(reward=RewardConfig(k_rate=-1.0))
+
+
+def test_max_flight_ends_a_hop_but_not_a_drop(env_factory):
+    import pybullet as p
+
+    dropped = env_factory(sense_hz=100.0, drop_height_m=0.55, max_flight_s=0.0)
+    dropped.reset(seed=0)
+    info = dropped.step(np.zeros(11))[4]
+    assert not info["contact"].any() and not info["hopped"]  # still falling: never touched down
+    env = env_factory(sense_hz=100.0, max_flight_s=0.0)
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(np.zeros(11))
+    assert not terminated and not info["hopped"]
+    p.resetBaseVelocity(env.robot, [0.0, 0.0, 2.0], [0.0, 0.0, 0.0], physicsClientId=env.client)  # thrown up
+    _, _, terminated, _, info = env.step(np.zeros(11))
+    assert terminated and info["hopped"] and not info["fell"]
+    with pytest.raises(ValueError, match=r"max_flight_s=-0.1 is out of range: allowed None or \[0, episode_s\] s"):
+        env_factory(max_flight_s=-0.1)
+
+
 def test_action_filter_moves_the_target_a_fraction_of_the_way(env_factory):
     import math
 

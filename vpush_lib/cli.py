@@ -13,14 +13,15 @@ from pathlib import Path
 
 #: ``vpush train`` options (argparse names) that set a :class:`vpush_lib.env.RewardConfig` field.
 REWARD_OPTIONS = {"feet_gate": "feet_gate_mps", "w_dcm": "w_dcm", "w_feet": "w_feet", "c_flight": "c_flight",
-                  "w_smooth": "w_smooth"}
+                  "w_smooth": "w_smooth", "k_rate": "k_rate"}
 
 
 def _train(args: argparse.Namespace) -> int:
     from .trpo import TrainConfig, train
 
     env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False,
-           **({} if args.action_filter_hz is None else {"action_filter_hz": args.action_filter_hz})}
+           **{name: getattr(args, name) for name in ("action_filter_hz", "max_flight_s")
+              if getattr(args, name) is not None}}
     if args.reference_states is not None:
         env.update(reference_states=str(args.reference_states), reference_prob=args.reference_prob)
     cfg = TrainConfig(timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
@@ -135,6 +136,10 @@ def parser() -> argparse.ArgumentParser:
                    help="penalty per policy step with both feet off the ground (default 0: off, as in the paper)")
     t.add_argument("--w-smooth", type=float, default=None,
                    help="weight of the slowly-changing-joint-target reward term (default 0: off, as in the paper)")
+    t.add_argument("--k-rate", type=float, default=None,
+                   help="quadratic penalty per rad^2 of joint-target change per policy step (default 0: off, as in the paper)")
+    t.add_argument("--max-flight-s", type=float, default=None,
+                   help="end an episode as failed once both feet are off the ground longer than this (s; default: off)")
     t.add_argument("--action-filter-hz", type=float, default=None,
                    help="low-pass the joint targets at the policy rate with this cut-off (Hz; default: off, as in the paper)")
     t.add_argument("--log-std-joints", default=None,

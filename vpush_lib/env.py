@@ -90,6 +90,11 @@ class RewardConfig:
     ``w_smooth`` (not in the paper; 0 leaves it out) rewards a slowly changing joint target,
     ``w_smooth exp(-alpha_smooth sum |q_target - q_target_prev|^2)`` (rad^2, per policy step),
     against a policy that dithers its targets at 25 Hz (chapter III-B measures the dither).
+
+    ``k_rate`` (not in the paper; 0 leaves it out) penalises the same change quadratically,
+    ``r_rate = -k_rate sum |q_target - q_target_prev|^2`` (per rad^2, per policy step). Unlike the
+    exp-shaped ``w_smooth``, whose slope vanishes once the change exceeds ``1 / sqrt(alpha_smooth)``,
+    its gradient grows with the change.
     """
 
     w_pose: float = 0.2
@@ -111,6 +116,7 @@ class RewardConfig:
     c_flight: float = 0.0
     w_smooth: float = 0.0
     alpha_smooth: float = 200.0
+    k_rate: float = 0.0
 
 
 def _default_kp() -> np.ndarray:
@@ -157,6 +163,11 @@ class EnvConfig:
         targets at the policy rate, ``q_target <- q_target + beta (q_cmd - q_target)`` with
         ``beta = 1 - exp(-2 pi action_filter_hz / policy_hz)``: it damps step-to-step dither of the
         targets at the cost of a lag of about ``1 / (2 pi action_filter_hz)`` s.
+        max_flight_s: (not in the paper; ``None``: off) terminate the episode, like a fall, once
+        both feet have been off the ground (normal force < 1 N each, sampled at the policy rate)
+        for longer than this since the robot first touched down: 0 ends it at the first sampled
+        hop. A training device against hopping; ``info["hopped"]`` flags such an end, and a drop
+        start is not cut short while it falls.
     """
 
     sim_hz: float = 500.0
@@ -182,6 +193,7 @@ class EnvConfig:
     reference_states: str | None = None
     reference_prob: float = 0.0
     action_filter_hz: float | None = None
+    max_flight_s: float | None = None
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad parameter and its allowed range."""
@@ -205,6 +217,9 @@ class EnvConfig:
             ("action_filter_hz", self.action_filter_hz is None
              or (math.isfinite(self.action_filter_hz) and 0.0 < self.action_filter_hz <= self.policy_hz / 2),
              "None or (0, policy_hz/2] Hz"),
+            ("max_flight_s", self.max_flight_s is None
+             or (math.isfinite(self.max_flight_s) and 0.0 <= self.max_flight_s <= self.episode_s),
+             "None or [0, episode_s] s"),
             ("reference_prob", self.reference_prob == 0.0 or self.reference_states is not None,
              "0 unless reference_states names a file"),
         ]
@@ -212,7 +227,7 @@ class EnvConfig:
             if not ok:
                 raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
         gate = self.reward.feet_gate_mps
-        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth"):
+        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth", "k_rate"):
             w = getattr(self.reward, name)
             if not (math.isfinite(w) and w >= 0.0):
                 raise ValueError(f"RewardConfig.{name}={w!r} is out of range: allowed >= 0")
@@ -544,6 +559,7 @@ class ValkyriePushEnv(gym.Env):
         p.restoreState(self._initial_state, physicsClientId=self.client)
         self.t = 0.0
         self.q_target = self.q_nominal.copy()
+        self._touched_down, self._flight_s = False, 0.0
         pushes = options.get("pushes", self.config.pushes)
         self.reference_start = bool(self._references is not None and "pushes" not in options
                                     and self.np_random.random() < self.config.reference_prob)
@@ -636,18 +652,31 @@ class ValkyriePushEnv(gym.Env):
         com_acc = (m["com_vel"] - self._last["com_vel"]) / (self.substeps * self.dt)
         self._last = m
         power = energy / (self.substeps * self.dt)
-        dq2 = float(np.sum((self.q_target - q_prev) ** 2)) if self.config.reward.w_smooth else 0.0
+        rc = self.config.reward
+        dq2 = float(np.sum((self.q_target - q_prev) ** 2)) if rc.w_smooth or rc.k_rate else 0.0
         reward, terms = self._reward(m, power, dq2)
         blown = not np.all(np.isfinite(obs)) or np.abs(m["com_vel"]).max() > 50.0
         fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
-        terminated = bool(blown or fell)
+        hopped = self._hopped(m["normal_force"])
+        terminated = bool(blown or fell or hopped)
         truncated = bool(self.t >= self.config.episode_s - 1e-9) and not terminated
         info = self._info(m, com_acc, power)
-        info.update(reward_terms=terms, ground_impulse=ground_impulse, fell=bool(fell), blown_up=bool(blown))
+        info.update(reward_terms=terms, ground_impulse=ground_impulse, fell=bool(fell), blown_up=bool(blown),
+                    hopped=hopped)
         if blown:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = -1.0
         return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32), float(reward), terminated, truncated, info
+
+    def _hopped(self, normal_force: np.ndarray) -> bool:
+        """Advance the flight clock by one policy period; True once it exceeds ``max_flight_s``."""
+        if normal_force[0] >= 1.0 or normal_force[1] >= 1.0:
+            self._touched_down, self._flight_s = True, 0.0
+            return False
+        if self._touched_down:
+            self._flight_s += 1.0 / self.config.policy_hz
+        limit = self.config.max_flight_s
+        return bool(limit is not None and self._touched_down and self._flight_s > limit + 1e-9)
 
     def _push_link(self, push: Push) -> None:
         """Apply the push at the CoM of a child link (world frame)."""
@@ -686,6 +715,8 @@ class ValkyriePushEnv(gym.Env):
             terms["dcm"] = rc.w_dcm * exp(-rc.alpha_dcm * e_dcm2)
         if rc.w_smooth:
             terms["smooth"] = rc.w_smooth * exp(-rc.alpha_smooth * dq2)
+        if rc.k_rate:
+            terms["rate"] = -rc.k_rate * dq2
         if rc.c_flight:
             terms["flight"] = -rc.c_flight * float(f_l < 1.0 and f_r < 1.0)
         return float(sum(terms.values())), terms

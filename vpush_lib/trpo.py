@@ -161,7 +161,8 @@ def _callback_class():
                 self.state["episodes"] += 1
                 if info.get("reference_start", False):
                     continue  # a start from a reference state: not a push of the curriculum's level
-                self.outcomes.append(not info.get("fell", False))
+                # a hop that ended the episode (EnvConfig.max_flight_s) fails the level like a fall
+                self.outcomes.append(not (info.get("fell", False) or info.get("hopped", False)))
                 if len(self.outcomes) == self.cfg.window:
                     rate = float(np.mean(self.outcomes))
                     step = self.cfg.level_step_ns
