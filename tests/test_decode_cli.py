@@ -37,6 +37,12 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy, tmp_path):
                  "trials.parquet", "provenance.json"):
         assert (decoded_policy / name).is_file(), name
     assert "Mean R^2" in (decoded_policy / "report.md").read_text()
+    cv = __import__("pandas").read_parquet(decoded_policy / "cv.parquet")
+    summary = json.loads((decoded_policy / "gait.json").read_text())["summary"]
+    for axis in ("x", "z"):
+        c = cv[cv.axis == axis]
+        assert summary[axis.upper()]["trials"] == len(c)
+        assert summary[axis.upper()]["CV R^2"] == pytest.approx(c["r2"].mean(), abs=1e-12)
 
 
 def test_decode_pd_baseline(tmp_path, valkyrie_dir):
@@ -58,6 +64,7 @@ def test_decode_recorded_trials(tmp_path):
     rec.mkdir()
     df[["trial_id", "t", "com_x", "com_z", "impulse_ns", "push_time_s"]].to_csv(rec / "trials.csv", index=False)
     assert cli.main(["decode", "--trials", str(rec), "--out", str(tmp_path / "h"), "--k", "3"]) == 0
+    assert not (tmp_path / "h" / "gait.json").exists()  # recordings hold no foot contacts: nothing to count
     assert (tmp_path / "h" / "report.md").is_file()
 
 

@@ -72,3 +72,18 @@ def test_action_share_sees_a_dithering_policy():
     assert np.isnan(gait.action_high_frequency_share(df.assign(a_0=np.nan, a_1=np.nan, a_2=np.nan))["action_hf_share"].iloc[0])
     with pytest.raises(ValueError, match="action columns"):
         gait.action_high_frequency_share(df.drop(columns=["a_0", "a_1", "a_2"]))
+
+
+def test_summarize_splits_r2_by_hops_per_axis():
+    v = pd.DataFrame(dict(trial_id=[0, 1, 2, 0, 1, 2], axis=["x"] * 3 + ["z"] * 3,
+                          r2=[0.9, 0.8, 0.7, 0.9, 0.1, 0.2], flight_s=[0.0, 0.08, 0.04] * 2,
+                          touchdowns=[0, 4, 2] * 2, hf_share=[0.01, 0.02, 0.03, 0.1, 0.7, 0.5],
+                          action_hf_share=[0.6, 0.7, 0.65] * 2))
+    out = gait.summarize(v)
+    assert set(out) == {"X", "Z"}
+    z = out["Z"]
+    assert z["trials"] == 3 and z["CV R^2"] == pytest.approx(0.4)
+    assert z["trials with a hop"] == pytest.approx(2 / 3)
+    assert z["CV R^2, trials with a hop"] == pytest.approx(0.15) and z["CV R^2, trials without"] == pytest.approx(0.9)
+    assert z["median share > 2 Hz"] == pytest.approx(0.5) and z["actions: median share > 2 Hz"] == pytest.approx(0.65)
+    assert z["corr(share, R^2)"] < -0.9  # the more fast motion, the worse the fit

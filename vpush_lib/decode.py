@@ -6,7 +6,8 @@ folder appears only when everything succeeded (it is built beside the target and
 
 Output folder: ``trials.parquet``, ``fits.parquet``, ``cv.parquet``, ``t_f_model.json``,
 ``table_ii.json``, ``fig9.html/.png``, ``fig10.html/.png``, ``strategy_mix.html/.png``,
-``report.md``, ``report.html``, ``provenance.json``.
+``report.md``, ``report.html``, ``provenance.json``, and for a policy's rollouts
+``gait.json`` (:func:`vpush_lib.gait.summarize`: touchdowns, hops and fast motion against R^2).
 """
 
 from __future__ import annotations
@@ -101,6 +102,11 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         if trials is None and cfg.max_impulse:
             extra["max_impulse_ns"] = _max_impulse(policy_spec)
         _report(tmp, df, res, quad, source, extra, cfg)
+        if trials is None:  # recordings carry no foot contacts (the loader marks both feet down)
+            from . import gait
+
+            write_json(tmp / "gait.json", provenance({"cutoff_hz": 2.0, **source}, seed=cfg.seed,
+                                                     summary=gait.summarize(gait.view(df, res["cv"]))))
         write_json(tmp / "provenance.json", provenance(asdict(cfg), seed=cfg.seed, **source, **extra))
         os.replace(tmp, out)
     except BaseException:

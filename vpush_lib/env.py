@@ -323,6 +323,7 @@ class ValkyriePushEnv(gym.Env):
         self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
         self._pushes: list[Push] = []
         self.t = 0.0
+        self._touched_down, self._flight_s = False, 0.0  # the hop clock of max_flight_s
         self._references = None
         if cfg.reference_states is not None:
             from . import reference_states

@@ -109,3 +109,44 @@ def high_frequency_share(seg: Segment, cutoff_hz: float = 2.0) -> float:
     total = float(p[1:].sum())
     scale = len(y) * float(np.sum((y - y.mean()) ** 2))  # Parseval: the power of y itself
     return float(p[f > cutoff_hz].sum()) / total if total > 1e-20 * scale and total > 0 else 0.0
+
+
+def view(df: pd.DataFrame, cv: pd.DataFrame, cutoff_hz: float = 2.0) -> pd.DataFrame:
+    """The held-out rows ``cv`` of :func:`vpush_lib.fitting.fit_dataset` (one per trial and axis, with
+    ``r2``), each with its trial's :func:`contact_events`, its share of power above ``cutoff_hz``
+    (``hf_share``, :func:`high_frequency_share`) and, where ``df`` holds actions, theirs (``action_hf_share``)."""
+    from .fitting import segments
+
+    segs = {(s.trial_id, s.axis): s for s in segments(df)}
+    out = cv.merge(contact_events(df), on="trial_id", how="left")
+    if any(c.startswith("a_") and c[2:].isdigit() for c in df.columns):
+        out = out.merge(action_high_frequency_share(df, cutoff_hz), on="trial_id", how="left")
+    out["hf_share"] = [high_frequency_share(segs[(t, a)], cutoff_hz) if (t, a) in segs else np.nan
+                       for t, a in zip(out.trial_id, out.axis)]
+    out.attrs["cutoff_hz"] = float(cutoff_hz)
+    return out
+
+
+def summarize(v: pd.DataFrame) -> dict[str, dict[str, float]]:
+    """Per axis (``"X"``, ``"Z"``) of a :func:`view`: trials, mean CV R^2, median share above the cut-off
+    (of the signal and of the actions), its correlation with R^2, median touchdowns and theirs, the share
+    of trials with a hop and the mean R^2 of the trials with and without one."""
+    def corr(c: pd.DataFrame, col: str) -> float:
+        return float(c[[col, "r2"]].corr().iloc[0, 1]) if len(c) > 2 else float("nan")
+
+    above = f"share > {v.attrs.get('cutoff_hz', 2.0):g} Hz"
+    out = {}
+    for ax in sorted(v["axis"].unique()):
+        c = v[v["axis"] == ax]
+        hop = c["flight_s"] > 0
+        out[ax.upper()] = {
+            "trials": int(len(c)), "CV R^2": float(c["r2"].mean()),
+            f"median {above}": float(c["hf_share"].median()),
+            f"actions: median {above}": float(c["action_hf_share"].median()) if "action_hf_share" in c else float("nan"),
+            "corr(share, R^2)": corr(c, "hf_share"),
+            "median touchdowns": float(c["touchdowns"].median()),
+            "corr(touchdowns, R^2)": corr(c, "touchdowns"),
+            "trials with a hop": float(hop.mean()),
+            "CV R^2, trials with a hop": float(c.loc[hop, "r2"].mean()),
+            "CV R^2, trials without": float(c.loc[~hop, "r2"].mean())}
+    return out
