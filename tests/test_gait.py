@@ -69,6 +69,8 @@ def test_action_share_sees_a_dithering_policy():
     smooth = df.assign(a_0=0.001 * k, a_1=0.002 * k)
     assert gait.action_high_frequency_share(df)["action_hf_share"].iloc[0] > 0.8  # leakage: the window is not whole periods
     assert gait.action_high_frequency_share(smooth)["action_hf_share"].iloc[0] == pytest.approx(0.0, abs=1e-9)
+    assert gait.action_high_frequency_share(df)["action_change2"].iloc[0] == pytest.approx(2 * 0.2 ** 2)  # two joints flip by 0.2
+    assert gait.action_high_frequency_share(smooth)["action_change2"].iloc[0] == pytest.approx(0.001 ** 2 + 0.002 ** 2)
     assert np.isnan(gait.action_high_frequency_share(df.assign(a_0=np.nan, a_1=np.nan, a_2=np.nan))["action_hf_share"].iloc[0])
     with pytest.raises(ValueError, match="action columns"):
         gait.action_high_frequency_share(df.drop(columns=["a_0", "a_1", "a_2"]))
@@ -78,7 +80,7 @@ def test_summarize_splits_r2_by_hops_per_axis():
     v = pd.DataFrame(dict(trial_id=[0, 1, 2, 0, 1, 2], axis=["x"] * 3 + ["z"] * 3,
                           r2=[0.9, 0.8, 0.7, 0.9, 0.1, 0.2], flight_s=[0.0, 0.08, 0.04] * 2,
                           touchdowns=[0, 4, 2] * 2, hf_share=[0.01, 0.02, 0.03, 0.1, 0.7, 0.5],
-                          action_hf_share=[0.6, 0.7, 0.65] * 2))
+                          action_hf_share=[0.6, 0.7, 0.65] * 2, action_change2=[0.1, 0.3, 0.2] * 2))
     out = gait.summarize(v)
     assert set(out) == {"X", "Z"}
     z = out["Z"]
@@ -86,4 +88,5 @@ def test_summarize_splits_r2_by_hops_per_axis():
     assert z["trials with a hop"] == pytest.approx(2 / 3)
     assert z["CV R^2, trials with a hop"] == pytest.approx(0.15) and z["CV R^2, trials without"] == pytest.approx(0.9)
     assert z["median share > 2 Hz"] == pytest.approx(0.5) and z["actions: median share > 2 Hz"] == pytest.approx(0.65)
+    assert z["actions: median squared change per step"] == pytest.approx(0.2)
     assert z["corr(share, R^2)"] < -0.9  # the more fast motion, the worse the fit

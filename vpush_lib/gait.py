@@ -80,8 +80,11 @@ def r2_by_touchdowns(scores: pd.DataFrame, events: pd.DataFrame, column: str = "
 
 def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_duration_s: float = 0.1,
                                 window_s: float = WINDOW_S) -> pd.DataFrame:
-    """Per surviving trial, the median over the action columns ``a_0, a_1, ...`` of
-    :func:`high_frequency_share` in the analysis window: how much the policy dithers its targets."""
+    """Per surviving trial, in the analysis window: the median over the action columns ``a_0, a_1, ...``
+    of :func:`high_frequency_share` (``action_hf_share``), how much the policy dithers its targets, and
+    the mean over policy steps of ``sum_j (a_j[n] - a_j[n-1])^2`` (``action_change2``, action units^2;
+    times ``action_scale^2`` it is the squared joint-target change in rad^2 that
+    ``RewardConfig.w_smooth`` and ``k_rate`` see, wherever no joint limit clips the target)."""
     cols = sorted((c for c in df.columns if c.startswith("a_") and c[2:].isdigit()), key=lambda c: int(c[2:]))
     if not cols:
         raise ValueError("the trials have no action columns a_0, a_1, ...")
@@ -89,8 +92,10 @@ def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_d
     for tid, g in _windows(df, push_duration_s, window_s, min_rows=4):
         shares = [high_frequency_share(Segment(int(tid), c, g[c].to_numpy(), g.attrs["dt"], np.zeros(3), 0.0), cutoff_hz)
                   for c in cols]
-        rows.append(dict(trial_id=int(tid), action_hf_share=float(np.median(shares))))  # NaN if any is NaN
-    return pd.DataFrame(rows, columns=["trial_id", "action_hf_share"])
+        change2 = float(np.mean(np.sum(np.diff(g[cols].to_numpy(dtype=float), axis=0) ** 2, axis=1)))
+        rows.append(dict(trial_id=int(tid), action_hf_share=float(np.median(shares)),  # NaN if any is NaN
+                         action_change2=change2))
+    return pd.DataFrame(rows, columns=["trial_id", "action_hf_share", "action_change2"])
 
 
 def high_frequency_share(seg: Segment, cutoff_hz: float = 2.0) -> float:
@@ -143,6 +148,8 @@ def summarize(v: pd.DataFrame) -> dict[str, dict[str, float]]:
             "trials": int(len(c)), "CV R^2": float(c["r2"].mean()),
             f"median {above}": float(c["hf_share"].median()),
             f"actions: median {above}": float(c["action_hf_share"].median()) if "action_hf_share" in c else float("nan"),
+            "actions: median squared change per step": float(c["action_change2"].median())
+            if "action_change2" in c else float("nan"),
             "corr(share, R^2)": corr(c, "hf_share"),
             "median touchdowns": float(c["touchdowns"].median()),
             "corr(touchdowns, R^2)": corr(c, "touchdowns"),
