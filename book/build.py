@@ -29,7 +29,7 @@ TRIALS_SMALL = dict(n_trials=24, out_dir="data/cache/trials_small")
 SETTINGS: dict[str, dict[str, dict]] = {
     "full": {},  # every notebook's own defaults are the paper's settings
     "small": {
-        "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small"),
+        "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small", results_dir="data/cache/results_small"),
         "02_collect": TRIALS_SMALL,
         "03_tsne": TRIALS_SMALL | dict(max_points=400, perplexity=15.0, results_dir="data/cache/results_small"),
         "04_mjmpc": TRIALS_SMALL,
