@@ -237,14 +237,14 @@ def test_max_flight_ends_a_hop_but_not_a_drop(env_factory):
     dropped = env_factory(sense_hz=100.0, drop_height_m=0.55, max_flight_s=0.0)
     dropped.reset(seed=0)
     info = dropped.step(np.zeros(11))[4]
-    assert not info["contact"].any() and not info["hopped"]  # still falling: never touched down
+    assert not info["contact"].any() and not info["hopped"] and info["flight_s"] == 0.0  # never touched down
     env = env_factory(sense_hz=100.0, max_flight_s=0.0)
     env.reset(seed=0)
     _, _, terminated, _, info = env.step(np.zeros(11))
     assert not terminated and not info["hopped"]
     p.resetBaseVelocity(env.robot, [0.0, 0.0, 2.0], [0.0, 0.0, 0.0], physicsClientId=env.client)  # thrown up
     _, _, terminated, _, info = env.step(np.zeros(11))
-    assert terminated and info["hopped"] and not info["fell"]
+    assert terminated and info["hopped"] and not info["fell"] and info["flight_s"] > 0.0
     with pytest.raises(ValueError, match=r"max_flight_s=-0.1 is out of range: allowed None or \[0, episode_s\] s"):
         env_factory(max_flight_s=-0.1)
 

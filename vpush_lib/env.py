@@ -164,10 +164,11 @@ class EnvConfig:
         ``beta = 1 - exp(-2 pi action_filter_hz / policy_hz)``: it damps step-to-step dither of the
         targets at the cost of a lag of about ``1 / (2 pi action_filter_hz)`` s.
         max_flight_s: (not in the paper; ``None``: off) terminate the episode, like a fall, once
-        both feet have been off the ground (normal force < 1 N each, sampled at the policy rate)
-        for longer than this since the robot first touched down: 0 ends it at the first sampled
-        hop. A training device against hopping; ``info["hopped"]`` flags such an end, and a drop
-        start is not cut short while it falls.
+        both feet have been off the ground (normal force < 1 N each, sampled at ``sense_hz``) for
+        longer than this since the robot first touched down: 0 ends it at the first sampled hop.
+        A training device against hopping; ``info["hopped"]`` flags such an end (and
+        ``info["flight_s"]`` holds the longest flight within the policy step, s, whether or not
+        the limit is set); a drop start is not cut short while it falls.
     """
 
     sim_hz: float = 500.0
@@ -612,6 +613,7 @@ class ValkyriePushEnv(gym.Env):
         c, rob, ids = self.client, self.robot, self.joint_ids
         energy = 0.0
         ground_impulse = np.zeros(3)
+        longest_flight = 0.0
         se, dt = self.sense_every, self.dt
         kp, tau_max = self._kp_list, self._tau_max_list
         qqd = self._qqd_list
@@ -642,6 +644,7 @@ class ValkyriePushEnv(gym.Env):
             if (k + 1) % se == 0:
                 self._obs = self._filtered(self._sense())
                 qqd = self._qqd_list
+                longest_flight = max(longest_flight, self._advance_flight_clock(self._st[13]))
             else:
                 qqd = [st[:2] for st in joint_states(rob, ids, physicsClientId=c)]
             if track:
@@ -658,26 +661,26 @@ class ValkyriePushEnv(gym.Env):
         reward, terms = self._reward(m, power, dq2)
         blown = not np.all(np.isfinite(obs)) or np.abs(m["com_vel"]).max() > 50.0
         fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
-        hopped = self._hopped(m["normal_force"])
+        limit = self.config.max_flight_s
+        hopped = bool(limit is not None and longest_flight > limit + 1e-9)
         terminated = bool(blown or fell or hopped)
         truncated = bool(self.t >= self.config.episode_s - 1e-9) and not terminated
         info = self._info(m, com_acc, power)
         info.update(reward_terms=terms, ground_impulse=ground_impulse, fell=bool(fell), blown_up=bool(blown),
-                    hopped=hopped)
+                    hopped=hopped, flight_s=longest_flight)
         if blown:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = -1.0
         return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32), float(reward), terminated, truncated, info
 
-    def _hopped(self, normal_force: np.ndarray) -> bool:
-        """Advance the flight clock by one policy period; True once it exceeds ``max_flight_s``."""
+    def _advance_flight_clock(self, normal_force) -> float:
+        """Advance the flight clock by one sensing period: the time (s) both feet have been unloaded
+        (normal force < 1 N each) since the last contact, counted only once the robot has touched down."""
         if normal_force[0] >= 1.0 or normal_force[1] >= 1.0:
             self._touched_down, self._flight_s = True, 0.0
-            return False
-        if self._touched_down:
-            self._flight_s += 1.0 / self.config.policy_hz
-        limit = self.config.max_flight_s
-        return bool(limit is not None and self._touched_down and self._flight_s > limit + 1e-9)
+        elif self._touched_down:
+            self._flight_s += 1.0 / self.config.sense_hz
+        return self._flight_s
 
     def _push_link(self, push: Push) -> None:
         """Apply the push at the CoM of a child link (world frame)."""
