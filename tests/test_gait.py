@@ -24,6 +24,7 @@ def test_touchdowns_and_flight_are_counted_in_the_window():
     assert ev.loc[3, "touchdowns"] == 3  # right at index 3, both at index 6
     assert ev.loc[3, "flight_s"] == pytest.approx(2 * DT)
     assert ev.loc[3, "single_support_s"] == pytest.approx(2 * DT)
+    assert ev.loc[3, "longest_flight_s"] == pytest.approx(2 * DT)
 
 
 def test_falls_are_left_out_and_a_bad_window_is_named():
@@ -80,12 +81,15 @@ def test_summarize_splits_r2_by_hops_per_axis():
     v = pd.DataFrame(dict(trial_id=[0, 1, 2, 0, 1, 2], axis=["x"] * 3 + ["z"] * 3,
                           r2=[0.9, 0.8, 0.7, 0.9, 0.1, 0.2], flight_s=[0.0, 0.08, 0.04] * 2,
                           touchdowns=[0, 4, 2] * 2, hf_share=[0.01, 0.02, 0.03, 0.1, 0.7, 0.5],
-                          action_hf_share=[0.6, 0.7, 0.65] * 2, action_change2=[0.1, 0.3, 0.2] * 2))
+                          action_hf_share=[0.6, 0.7, 0.65] * 2, action_change2=[0.1, 0.3, 0.2] * 2,
+                          longest_flight_s=[0.0, 0.08, 0.04] * 2))
+    v.attrs["dt"] = 0.04
     out = gait.summarize(v)
     assert set(out) == {"X", "Z"}
     z = out["Z"]
     assert z["trials"] == 3 and z["CV R^2"] == pytest.approx(0.4)
     assert z["trials with a hop"] == pytest.approx(2 / 3)
+    assert z["trials with a hop of 2+ samples"] == pytest.approx(1 / 3)
     assert z["CV R^2, trials with a hop"] == pytest.approx(0.15) and z["CV R^2, trials without"] == pytest.approx(0.9)
     assert z["median share > 2 Hz"] == pytest.approx(0.5) and z["actions: median share > 2 Hz"] == pytest.approx(0.65)
     assert z["actions: median squared change per step"] == pytest.approx(0.2)

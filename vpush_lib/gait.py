@@ -6,7 +6,8 @@ push, ``window_s`` long):
 
 * ``touchdowns``: samples where a foot goes from unloaded to loaded, both feet counted;
 * ``flight_s``: time (s) with both feet unloaded (a hop), ``n dt`` for ``n`` such samples;
-* ``single_support_s``: time (s) with exactly one foot loaded.
+* ``single_support_s``: time (s) with exactly one foot loaded;
+* ``longest_flight_s``: the longest run of samples with both feet unloaded, ``n dt`` (s).
 
 A minimum-jerk plan from the post-push state to rest (eq. (5)) is one smooth excursion; every
 touchdown jolts the CoM height. The more touchdowns a trial has, the less of its height signal one
@@ -56,9 +57,20 @@ def contact_events(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: flo
         left = g["contact_left"].to_numpy() > 0.5
         right = g["contact_right"].to_numpy() > 0.5
         down = int(np.sum(left[1:] & ~left[:-1]) + np.sum(right[1:] & ~right[:-1]))
-        rows.append(dict(trial_id=int(tid), touchdowns=down, flight_s=float(np.sum(~left & ~right)) * dt,
-                         single_support_s=float(np.sum(left ^ right)) * dt))
-    return pd.DataFrame(rows, columns=["trial_id", "touchdowns", "flight_s", "single_support_s"])
+        off = ~left & ~right
+        rows.append(dict(trial_id=int(tid), touchdowns=down, flight_s=float(np.sum(off)) * dt,
+                         single_support_s=float(np.sum(left ^ right)) * dt,
+                         longest_flight_s=_longest_run(off) * dt))
+    return pd.DataFrame(rows, columns=["trial_id", "touchdowns", "flight_s", "single_support_s", "longest_flight_s"])
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    """Length of the longest run of True in ``mask``."""
+    best = cur = 0
+    for m in mask.tolist():
+        cur = cur + 1 if m else 0
+        best = max(best, cur)
+    return best
 
 
 def r2_by_touchdowns(scores: pd.DataFrame, events: pd.DataFrame, column: str = "r2",
@@ -129,6 +141,7 @@ def view(df: pd.DataFrame, cv: pd.DataFrame, cutoff_hz: float = 2.0) -> pd.DataF
     out["hf_share"] = [high_frequency_share(segs[(t, a)], cutoff_hz) if (t, a) in segs else np.nan
                        for t, a in zip(out.trial_id, out.axis)]
     out.attrs["cutoff_hz"] = float(cutoff_hz)
+    out.attrs["dt"] = float(np.median(np.diff(df.loc[df["trial_id"] == df["trial_id"].iloc[0], "t"].to_numpy())))
     return out
 
 
@@ -154,6 +167,8 @@ def summarize(v: pd.DataFrame) -> dict[str, dict[str, float]]:
             "median touchdowns": float(c["touchdowns"].median()),
             "corr(touchdowns, R^2)": corr(c, "touchdowns"),
             "trials with a hop": float(hop.mean()),
+            "trials with a hop of 2+ samples": float((c["longest_flight_s"] > 1.5 * v.attrs.get("dt", 0.04)).mean())
+            if "longest_flight_s" in c else float("nan"),
             "CV R^2, trials with a hop": float(c.loc[hop, "r2"].mean()),
             "CV R^2, trials without": float(c.loc[~hop, "r2"].mean())}
     return out
