@@ -19,6 +19,11 @@ def test_figure_builders():
     assert len(fig.data) == 3
     curves = [dict(t=np.arange(3), axis="x", row="position", y=np.zeros(3), strategy="ankle", source="mjmpc")]
     assert len(plots.trajectories(curves, "t").data) == 1
+    trial = dict(trial_id=3, t=np.arange(4) * 0.04, z=np.ones(4), z_fit=np.ones(4), force_left=np.full(4, 500.0),
+                 force_right=np.zeros(4))
+    fig = plots.height_and_contacts([trial, {**trial, "trial_id": 4}], "h")
+    assert len(fig.data) == 8  # height, plan and two feet per trial
+    assert fig.data[2].y.max() == 0.5  # N shown as kN
 
 
 def test_check_params():

@@ -108,6 +108,29 @@ def trajectories(curves: list[dict], title: str, rows: tuple[str, ...] = ("posit
     return fig
 
 
+def height_and_contacts(trials: list[dict], title: str) -> go.Figure:
+    """One row per trial: the CoM height (recording dashed, MJMPC solid; m) and the normal force
+    under each foot (kN) against time after the push (s).
+
+    Each trial: ``dict(trial_id, t, z, z_fit, force_left, force_right)`` (arrays on the same ``t``).
+    """
+    fig = make_subplots(rows=len(trials), cols=2, shared_xaxes=True,
+                        column_titles=("CoM height (m)", "normal force (kN)"))
+    for r, tr in enumerate(trials, start=1):
+        first = r == 1
+        fig.add_scatter(x=tr["t"], y=tr["z"], mode="lines", name="policy", legendgroup="policy", showlegend=first,
+                        line=dict(color="black", dash="dash"), row=r, col=1)
+        fig.add_scatter(x=tr["t"], y=tr["z_fit"], mode="lines", name="MJMPC", legendgroup="mjmpc", showlegend=first,
+                        line=dict(color="royalblue"), row=r, col=1)
+        for side, color in (("left", "firebrick"), ("right", "seagreen")):
+            fig.add_scatter(x=tr["t"], y=np.asarray(tr[f"force_{side}"]) / 1000.0, mode="lines", name=f"{side} foot",
+                            legendgroup=side, showlegend=first, line=dict(color=color), row=r, col=2)
+        fig.update_yaxes(title_text=f"trial {tr['trial_id']}", row=r, col=1)
+    fig.update_xaxes(title_text="time after the push (s)", row=len(trials))
+    fig.update_layout(title=title, height=max(260, 200 * len(trials)))
+    return fig
+
+
 def table_html(df: pd.DataFrame, caption: str = "") -> str:
     """A small HTML table (pandas) with a caption."""
     return (f"<p><b>{caption}</b></p>" if caption else "") + df.to_html(float_format=lambda v: f"{v:.3f}")
