@@ -128,7 +128,7 @@ def from_env(env, step=None, kinematic_reach: bool = False) -> CaptureModel:
     level (its height loss ignored, in the robot's favour)."""
     import pybullet as p
 
-    from .robot import ACTUATED_JOINTS
+    from .robot import ACTUATED_JOINTS, SOLE_SIZE
     from .step_optimizer import StepParams
 
     step = StepParams() if step is None else step
@@ -140,16 +140,10 @@ def from_env(env, step=None, kinematic_reach: bool = False) -> CaptureModel:
         hip = p.getLinkState(env.robot, env.link_index["leftHipRollLink"], physicsClientId=env.client)[4]
         roll_max = float(env.upper[ACTUATED_JOINTS.index("leftHipRoll")])
         separation_max = (hip[1] - ry) + (hip[2] - lz) * math.sin(roll_max)
-    half_length, half_width = (float(v) / 2 for v in _sole_size())
+    half_length, half_width = (float(v) / 2 for v in SOLE_SIZE)
     return CaptureModel(mass_kg=float(env.mass), com_height_m=float(env.nominal_com_height),
                         step_time_s=step.t_min, stance_width_m=width,
                         com_offset_m=float(m["com"][0]) - 0.5 * (lx + rx),
                         sole_front_m=half_length, sole_back_m=half_length, sole_side_m=half_width,
                         step_length_m=step.step_max[0], separation_max_m=max(separation_max, width),
                         separation_min_m=min(step.width_min, width))
-
-
-def _sole_size():
-    from .robot import SOLE_SIZE
-
-    return SOLE_SIZE
