@@ -110,9 +110,9 @@ def test_train_reward_options_reach_the_config(tmp_path, monkeypatch):
     seen = {}
     monkeypatch.setattr(trpo, "train", lambda cfg, out, resume=False: seen.update(cfg=cfg, out=out))
     assert cli.main(["train", "--out", str(tmp_path / "r"), "--w-feet", "0", "--feet-gate", "0.3",
-                     "--w-dcm", "0.3", "--c-flight", "0.5", "--w-smooth", "0.1", "--k-rate", "2"]) == 0
+                     "--w-dcm", "0.3", "--c-flight", "0.5", "--w-smooth", "0.1", "--k-rate", "2", "--k-rise", "4"]) == 0
     assert seen["cfg"].reward == {"feet_gate_mps": 0.3, "w_dcm": 0.3, "w_feet": 0.0, "c_flight": 0.5, "w_smooth": 0.1,
-                                  "k_rate": 2.0}
+                                  "k_rate": 2.0, "k_rise": 4.0}
     seen.clear()
     assert cli.main(["train", "--out", str(tmp_path / "r"), "--action-filter-hz", "4"]) == 0
     assert seen["cfg"].env["action_filter_hz"] == 4.0  # kept in the provenance, so evaluation applies it too

@@ -231,6 +231,27 @@ def test_rate_term_is_quadratic_in_the_target_change(env_factory):
         env_factory(reward=RewardConfig(k_rate=-1.0))
 
 
+def test_rise_term_charges_a_rising_com_only(env_factory):
+    from vpush_lib.env import RewardConfig
+
+    rc = RewardConfig(k_rise=4.0)
+    env = env_factory(sense_hz=100.0, reward=rc)
+    env.reset(seed=0)
+    m = env._measure()
+    m["com_vel"] = np.array([0.3, 0.0, 0.5])  # rising at 0.5 m/s
+    assert env._reward(m, 0.0)[1]["rise"] == pytest.approx(-rc.k_rise * 0.25)
+    m["com_vel"] = np.array([0.3, 0.0, -0.5])  # lowering costs nothing
+    assert env._reward(m, 0.0)[1]["rise"] == 0.0
+    falling = env_factory(sense_hz=100.0, reward=rc, drop_height_m=0.55)
+    falling.reset(seed=0)
+    assert falling.step(np.zeros(11))[4]["reward_terms"]["rise"] == 0.0  # free fall: v_z < 0
+    plain = env_factory(sense_hz=100.0)
+    plain.reset(seed=0)
+    assert "rise" not in plain.step(np.zeros(11))[4]["reward_terms"]  # k_rise = 0 leaves it out
+    with pytest.raises(ValueError, match=r"k_rise=-1.0 is out of range: allowed >= 0"):
+        env_factory(reward=RewardConfig(k_rise=-1.0))
+
+
 def test_max_flight_ends_a_hop_but_not_a_drop(env_factory):
     import pybullet as p
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 #: ``vpush train`` options (argparse names) that set a :class:`vpush_lib.env.RewardConfig` field.
 REWARD_OPTIONS = {"feet_gate": "feet_gate_mps", "w_dcm": "w_dcm", "w_feet": "w_feet", "c_flight": "c_flight",
-                  "w_smooth": "w_smooth", "k_rate": "k_rate"}
+                  "w_smooth": "w_smooth", "k_rate": "k_rate", "k_rise": "k_rise"}
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -138,6 +138,8 @@ def parser() -> argparse.ArgumentParser:
                    help="weight of the slowly-changing-joint-target reward term (default 0: off, as in the paper)")
     t.add_argument("--k-rate", type=float, default=None,
                    help="quadratic penalty per rad^2 of joint-target change per policy step (default 0: off, as in the paper)")
+    t.add_argument("--k-rise", type=float, default=None,
+                   help="quadratic penalty per (m/s)^2 of upward CoM velocity per policy step (default 0: off, as in the paper)")
     t.add_argument("--max-flight-s", type=float, default=None,
                    help="end an episode as failed once both feet are off the ground longer than this (s; default: off)")
     t.add_argument("--action-filter-hz", type=float, default=None,

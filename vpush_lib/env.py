@@ -95,6 +95,11 @@ class RewardConfig:
     ``r_rate = -k_rate sum |q_target - q_target_prev|^2`` (per rad^2, per policy step). Unlike the
     exp-shaped ``w_smooth``, whose slope vanishes once the change exceeds ``1 / sqrt(alpha_smooth)``,
     its gradient grows with the change.
+
+    ``k_rise`` (not in the paper; 0 leaves it out) penalises a rising CoM,
+    ``r_rise = -k_rise max(v_z, 0)^2`` (per (m/s)^2, per policy step): the policies of this study
+    jump after large pushes (chapter III-B), and a jump starts with the CoM pushed upwards. A
+    lowering CoM (a step, a landing) costs nothing, and a slow return to the nominal height little.
     """
 
     w_pose: float = 0.2
@@ -117,6 +122,7 @@ class RewardConfig:
     w_smooth: float = 0.0
     alpha_smooth: float = 200.0
     k_rate: float = 0.0
+    k_rise: float = 0.0
 
 
 def _default_kp() -> np.ndarray:
@@ -228,7 +234,7 @@ class EnvConfig:
             if not ok:
                 raise ValueError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
         gate = self.reward.feet_gate_mps
-        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth", "k_rate"):
+        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth", "k_rate", "k_rise"):
             w = getattr(self.reward, name)
             if not (math.isfinite(w) and w >= 0.0):
                 raise ValueError(f"RewardConfig.{name}={w!r} is out of range: allowed >= 0")
@@ -721,6 +727,8 @@ class ValkyriePushEnv(gym.Env):
             terms["smooth"] = rc.w_smooth * exp(-rc.alpha_smooth * dq2)
         if rc.k_rate:
             terms["rate"] = -rc.k_rate * dq2
+        if rc.k_rise:
+            terms["rise"] = -rc.k_rise * max(vz, 0.0) ** 2
         if rc.c_flight:
             terms["flight"] = -rc.c_flight * float(f_l < 1.0 and f_r < 1.0)
         return float(sum(terms.values())), terms
