@@ -38,7 +38,11 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy, tmp_path):
         assert (decoded_policy / name).is_file(), name
     assert "Mean R^2" in (decoded_policy / "report.md").read_text()
     cv = __import__("pandas").read_parquet(decoded_policy / "cv.parquet")
-    summary = json.loads((decoded_policy / "gait.json").read_text())["summary"]
+    gait_json = json.loads((decoded_policy / "gait.json").read_text())
+    summary = gait_json["summary"]
+    per_trial = read_trials(decoded_policy / "trials.parquet").groupby("trial_id")["survived"].first()
+    assert gait_json["n_trials"] == len(per_trial) == SMALL["n_trials"]
+    assert gait_json["survived"] == pytest.approx(per_trial.mean())
     for axis in ("x", "z"):
         c = cv[cv.axis == axis]
         assert summary[axis.upper()]["trials"] == len(c)

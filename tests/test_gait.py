@@ -36,6 +36,12 @@ def test_falls_are_left_out_and_a_bad_window_is_named():
         gait.contact_events(df, window_s=0.0)
 
 
+def test_survival_counts_trials_not_rows():
+    df = pd.concat([_trial(0, [1] * 6, [1] * 6), _trial(1, [0] * 2, [0] * 2, survived=False),
+                    _trial(2, [1] * 3, [1] * 3)])
+    assert gait.survival(df) == {"n_trials": 3, "survived": pytest.approx(2 / 3)}
+
+
 def test_r2_by_touchdowns_bins_the_scores():
     events = pd.DataFrame(dict(trial_id=[0, 1, 2, 3], touchdowns=[0, 1, 4, 20]))
     scores = pd.DataFrame(dict(trial_id=[0, 1, 2, 3, 9], r2=[0.9, 0.8, 0.5, 0.1, 0.0]))

@@ -105,7 +105,7 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         if trials is None:  # recordings carry no foot contacts (the loader marks both feet down)
             from . import gait
 
-            write_json(tmp / "gait.json", provenance({"cutoff_hz": 2.0, **source}, seed=cfg.seed,
+            write_json(tmp / "gait.json", provenance({"cutoff_hz": 2.0, **source}, seed=cfg.seed, **gait.survival(df),
                                                      summary=gait.summarize(gait.view(df, res["cv"]))))
         write_json(tmp / "provenance.json", provenance(asdict(cfg), seed=cfg.seed, **source, **extra))
         os.replace(tmp, out)

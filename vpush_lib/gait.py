@@ -145,6 +145,12 @@ def view(df: pd.DataFrame, cv: pd.DataFrame, cutoff_hz: float = 2.0) -> pd.DataF
     return out
 
 
+def survival(df: pd.DataFrame) -> dict[str, float]:
+    """The trials of a rollout table ``df`` and the share of them that survived (``n_trials``, ``survived``)."""
+    per_trial = df.groupby("trial_id")["survived"].first().astype(bool)
+    return {"n_trials": int(len(per_trial)), "survived": float(per_trial.mean()) if len(per_trial) else float("nan")}
+
+
 def summarize(v: pd.DataFrame) -> dict[str, dict[str, float]]:
     """Per axis (``"X"``, ``"Z"``) of a :func:`view`: trials, mean CV R^2, median share above the cut-off
     (of the signal and of the actions), its correlation with R^2, median touchdowns and theirs, the share
