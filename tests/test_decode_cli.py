@@ -124,5 +124,8 @@ def test_train_reward_options_reach_the_config(tmp_path, monkeypatch):
     assert cli.main(["train", "--out", str(tmp_path / "r"), "--max-flight-s", "0"]) == 0
     assert seen["cfg"].env["max_flight_s"] == 0.0
     seen.clear()
+    assert cli.main(["train", "--out", str(tmp_path / "r"), "--drop-prob", "0.1", "--drop-max-m", "0.6"]) == 0
+    assert (seen["cfg"].env["drop_prob"], seen["cfg"].env["drop_max_m"]) == (0.1, 0.6)
+    seen.clear()
     assert cli.main(["train", "--out", str(tmp_path / "r")]) == 0
     assert seen["cfg"].reward == {}  # unset options keep the environment's defaults

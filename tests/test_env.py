@@ -109,6 +109,32 @@ def test_push_on_shin_and_drop_start(env_factory):
     assert info["left_foot"][0] < info0["left_foot"][0] - 0.01  # the shin was pulled back
 
 
+def test_drop_starts_fall_from_a_drawn_height_without_a_push(env_factory):
+    """``drop_prob`` 1: every reset starts the standing pose U(0, drop_max_m] above the ground, at
+    rest and in the air; explicit ``pushes`` still start on the ground; 0 never drops."""
+    env = env_factory(drop_prob=1.0, drop_max_m=0.4, sense_hz=100.0,
+                      pushes=RandomPushSchedule(max_impulse_ns=50.0))
+    ground = env_factory(sense_hz=100.0)
+    _, standing = ground.reset(seed=0)
+    heights = []
+    for seed in range(6):
+        _, info = env.reset(seed=seed)
+        assert info["drop_start"] and not info["contact"].any() and env._pushes == []
+        heights.append(info["pelvis"][2] - standing["pelvis"][2])
+    assert 0.0 < min(heights) and max(heights) <= 0.4 + 1e-6 and np.ptp(heights) > 0.05
+    _, info = env.reset(seed=0, options={"pushes": []})
+    assert not info["drop_start"] and abs(info["pelvis"][2] - standing["pelvis"][2]) < 1e-6
+    for _ in range(40):  # lands and stands within 1.6 s
+        _, _, terminated, _, info = env.step(np.zeros(11))
+    _, info = env.reset(seed=1)
+    for _ in range(40):
+        _, _, terminated, _, info = env.step(np.zeros(11))
+        assert not terminated
+    assert info["contact"].all()
+    _, info = ground.reset(seed=0)
+    assert not info["drop_start"]
+
+
 @pytest.mark.parametrize("kwargs, match", [
     (dict(impulse_ns=-1.0), "impulse_ns"),
     (dict(impulse_ns=float("nan")), "impulse_ns"),
@@ -123,6 +149,7 @@ def test_bad_push_is_named(kwargs, match):
 @pytest.mark.parametrize("kwargs, match", [
     (dict(policy_hz=30.0), "policy_hz"), (dict(episode_s=-1.0), "episode_s"),
     (dict(sense_hz=300.0), "sense_hz"), (dict(friction=0.0), "friction"),
+    (dict(drop_prob=1.5), "drop_prob"), (dict(drop_max_m=0.0), "drop_max_m"),
 ])
 def test_bad_config_is_named(valkyrie_dir, kwargs, match):
     from vpush_lib.env import ValkyriePushEnv

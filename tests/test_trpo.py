@@ -183,3 +183,12 @@ def test_reference_starts_leave_the_curriculum_alone(tmp_path, valkyrie_dir):
     plain = tmp_path / "plain"
     train(TrainConfig(timesteps=128, window=1, start_impulse_ns=20.0, promote_rate=0.01, demote_rate=0.0, **TINY), plain)
     assert json.loads((plain / "train_state.json").read_text())["level_ns"] > 20.0  # the same run without RSI moves
+
+
+def test_drop_starts_leave_the_curriculum_alone(tmp_path, valkyrie_dir):
+    """Drop starts (``drop_prob``) train landing but are not pushes of the curriculum's level."""
+    tiny = dict(TINY, env={**TINY["env"], "drop_prob": 1.0})
+    out = tmp_path / "run"
+    train(TrainConfig(timesteps=128, window=1, start_impulse_ns=20.0, promote_rate=0.01, demote_rate=0.0, **tiny), out)
+    state = json.loads((out / "train_state.json").read_text())
+    assert state["episodes"] >= 2 and state["level_ns"] == 20.0

@@ -20,7 +20,7 @@ def _train(args: argparse.Namespace) -> int:
     from .trpo import TrainConfig, train
 
     env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False,
-           **{name: getattr(args, name) for name in ("action_filter_hz", "max_flight_s")
+           **{name: getattr(args, name) for name in ("action_filter_hz", "max_flight_s", "drop_prob", "drop_max_m")
               if getattr(args, name) is not None}}
     if args.reference_states is not None:
         env.update(reference_states=str(args.reference_states), reference_prob=args.reference_prob)
@@ -142,6 +142,10 @@ def parser() -> argparse.ArgumentParser:
                    help="quadratic penalty per (m/s)^2 of upward CoM velocity per policy step (default 0: off, as in the paper)")
     t.add_argument("--max-flight-s", type=float, default=None,
                    help="end an episode as failed once both feet are off the ground longer than this (s; default: off)")
+    t.add_argument("--drop-prob", type=float, default=None,
+                   help="share of episodes started in the air, at rest, without a push (default: 0, as in the paper)")
+    t.add_argument("--drop-max-m", type=float, default=None,
+                   help="drop starts fall from U(0, this] m above the ground (default 0.55, the drop of Sec. II-C)")
     t.add_argument("--action-filter-hz", type=float, default=None,
                    help="low-pass the joint targets at the policy rate with this cut-off (Hz; default: off, as in the paper)")
     t.add_argument("--log-std-joints", default=None,

@@ -175,6 +175,11 @@ class EnvConfig:
         A training device against hopping; ``info["hopped"]`` flags such an end (and
         ``info["flight_s"]`` holds the longest flight within the policy step, s, whether or not
         the limit is set); a drop start is not cut short while it falls.
+        drop_prob, drop_max_m: (not in the paper; 0: off) with probability ``drop_prob`` a reset
+        without explicit ``pushes`` (and not from a reference state) starts the standing pose
+        ``h ~ U(0, drop_max_m]`` m above the ground, at rest and without a push: the drop landing of
+        Sec. II-C as a training episode, so that training on pushes does not unlearn landing.
+        ``info["drop_start"]`` tells which episodes did.
     """
 
     sim_hz: float = 500.0
@@ -201,6 +206,8 @@ class EnvConfig:
     reference_prob: float = 0.0
     action_filter_hz: float | None = None
     max_flight_s: float | None = None
+    drop_prob: float = 0.0
+    drop_max_m: float = 0.55
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad parameter and its allowed range."""
@@ -227,6 +234,8 @@ class EnvConfig:
             ("max_flight_s", self.max_flight_s is None
              or (math.isfinite(self.max_flight_s) and 0.0 <= self.max_flight_s <= self.episode_s),
              "None or [0, episode_s] s"),
+            ("drop_prob", 0.0 <= self.drop_prob <= 1.0, "[0, 1]"),
+            ("drop_max_m", 0.0 < self.drop_max_m <= 2.0, "(0, 2] m"),
             ("reference_prob", self.reference_prob == 0.0 or self.reference_states is not None,
              "0 unless reference_states names a file"),
         ]
@@ -337,6 +346,7 @@ class ValkyriePushEnv(gym.Env):
 
             self._references = reference_states.load(cfg.reference_states)
         self.reference_start = False
+        self.drop_start = False
 
     # ------------------------------------------------------------------ world
     def _build_world(self) -> None:
@@ -569,10 +579,15 @@ class ValkyriePushEnv(gym.Env):
         self.q_target = self.q_nominal.copy()
         self._touched_down, self._flight_s = False, 0.0
         pushes = options.get("pushes", self.config.pushes)
+        self.drop_start = False
         self.reference_start = bool(self._references is not None and "pushes" not in options
                                     and self.np_random.random() < self.config.reference_prob)
         if self.reference_start:
             return self._reset_to_reference()
+        self.drop_start = bool(self.config.drop_prob > 0.0 and "pushes" not in options
+                               and self.np_random.random() < self.config.drop_prob)
+        if self.drop_start:
+            return self._reset_to_drop()
         if isinstance(pushes, RandomPushSchedule):
             self._pushes = pushes.sample(self.np_random)
         else:
@@ -603,6 +618,16 @@ class ValkyriePushEnv(gym.Env):
         state = reference_states.pick(self._references, self.np_random)
         reference_states.restore(self, state)
         self.q_target = np.clip(state["q"], self.lower, self.upper)
+        self._pushes = []
+        return self._start(self._sense().copy())
+
+    def _reset_to_drop(self):
+        """The rest of :meth:`reset` for a drop start: the standing pose ``U(0, drop_max_m]`` m higher
+        than the configured start, at rest, no push."""
+        h = float(self.config.drop_max_m * (1.0 - self.np_random.random()))
+        base = [self.base_start[0], self.base_start[1], self.base_start[2] + self.config.drop_height_m + h]
+        self._set_pose(self.q_nominal, base)
+        self._kd_now[:] = self._reset_kd
         self._pushes = []
         return self._start(self._sense().copy())
 
@@ -751,6 +776,7 @@ class ValkyriePushEnv(gym.Env):
             power=power,
             q=m["q"], q_target=self.q_target.copy(), push_active=any(pu.active(self.t) for pu in self._pushes),
             reference_start=self.reference_start,
+            drop_start=self.drop_start,
         )
 
     def set_max_impulse(self, impulse_ns: float) -> None:

@@ -122,7 +122,7 @@ def make_vec_env(cfg: TrainConfig, level_ns: float):
         def _make():
             env_cfg = env_config_for_training(cfg)
             env_cfg.pushes.max_impulse_ns = level_ns
-            env = Monitor(ValkyriePushEnv(env_cfg), info_keywords=("fell", "reference_start"))
+            env = Monitor(ValkyriePushEnv(env_cfg), info_keywords=("fell", "reference_start", "drop_start"))
             env.reset(seed=cfg.seed + rank)
             return env
         return _make
@@ -159,8 +159,8 @@ def _callback_class():
                 self.returns.append(float(ep["r"]))
                 self.lengths.append(int(ep["l"]))
                 self.state["episodes"] += 1
-                if info.get("reference_start", False):
-                    continue  # a start from a reference state: not a push of the curriculum's level
+                if info.get("reference_start", False) or info.get("drop_start", False):
+                    continue  # a start from a reference state or a drop: not a push of the curriculum's level
                 # a hop that ended the episode (EnvConfig.max_flight_s) fails the level like a fall
                 self.outcomes.append(not (info.get("fell", False) or info.get("hopped", False)))
                 if len(self.outcomes) == self.cfg.window:
