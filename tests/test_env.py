@@ -124,10 +124,8 @@ def test_drop_starts_fall_from_a_drawn_height_without_a_push(env_factory):
     assert 0.0 < min(heights) and max(heights) <= 0.4 + 1e-6 and np.ptp(heights) > 0.05
     _, info = env.reset(seed=0, options={"pushes": []})
     assert not info["drop_start"] and abs(info["pelvis"][2] - standing["pelvis"][2]) < 1e-6
-    for _ in range(40):  # lands and stands within 1.6 s
-        _, _, terminated, _, info = env.step(np.zeros(11))
     _, info = env.reset(seed=1)
-    for _ in range(40):
+    for _ in range(40):  # a drop start lands and stands within 1.6 s
         _, _, terminated, _, info = env.step(np.zeros(11))
         assert not terminated
     assert info["contact"].all()
