@@ -112,7 +112,7 @@ def test_train_reward_options_reach_the_config(tmp_path, monkeypatch):
     from vpush_lib import trpo
 
     seen = {}
-    monkeypatch.setattr(trpo, "train", lambda cfg, out, resume=False: seen.update(cfg=cfg, out=out))
+    monkeypatch.setattr(trpo, "train", lambda cfg, out, resume=False, **kw: seen.update(cfg=cfg, out=out, **kw))
     assert cli.main(["train", "--out", str(tmp_path / "r"), "--w-feet", "0", "--feet-gate", "0.3",
                      "--w-dcm", "0.3", "--c-flight", "0.5", "--w-smooth", "0.1", "--k-rate", "2", "--k-rise", "4"]) == 0
     assert seen["cfg"].reward == {"feet_gate_mps": 0.3, "w_dcm": 0.3, "w_feet": 0.0, "c_flight": 0.5, "w_smooth": 0.1,
@@ -126,6 +126,10 @@ def test_train_reward_options_reach_the_config(tmp_path, monkeypatch):
     seen.clear()
     assert cli.main(["train", "--out", str(tmp_path / "r"), "--drop-prob", "0.1", "--drop-max-m", "0.6"]) == 0
     assert (seen["cfg"].env["drop_prob"], seen["cfg"].env["drop_max_m"]) == (0.1, 0.6)
+    seen.clear()
+    assert cli.main(["train", "--out", str(tmp_path / "r"), "--obs-noise", "0.01", "--use-sde",
+                     "--purpose", "why"]) == 0
+    assert seen["cfg"].env["obs_noise_std"] == 0.01 and seen["cfg"].use_sde and seen["purpose"] == "why"
     seen.clear()
     assert cli.main(["train", "--out", str(tmp_path / "r")]) == 0
     assert seen["cfg"].reward == {}  # unset options keep the environment's defaults

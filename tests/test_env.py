@@ -328,3 +328,25 @@ def test_dcm_term_drops_when_a_push_throws_the_capture_point_out(env_factory):
     plain = env_factory(sense_hz=100.0)
     plain.reset(seed=0)
     assert "dcm" not in plain.step(np.zeros(11))[4]["reward_terms"]  # w_dcm = 0 leaves it out
+
+
+def test_snapshot_continues_on_a_fresh_environment(env_factory):
+    """get_state / set_state (resume): a snapshot taken mid-episode, after a reset and a push, and
+    restored onto a fresh environment (reset with another seed) continues as it does on its own env."""
+    kw = dict(sense_hz=100.0, ground_truth=False, episode_s=1.0, pushes=RandomPushSchedule(max_impulse_ns=60.0))
+    acts = np.random.default_rng(1).uniform(-0.3, 0.3, (60, 11))
+    a = env_factory(**kw)
+    a.reset(seed=3)
+    for x in acts[:32]:  # one reset at 25 steps: the snapshot is 7 steps into the second episode
+        if any(a.step(x)[2:4]):
+            a.reset()
+    snap = a.get_state()
+    a.set_state(snap)
+    ref = [a.step(x) for x in acts[32:]]
+    b = env_factory(**kw)
+    b.reset(seed=99)
+    b.set_state(snap)
+    out = [b.step(x) for x in acts[32:]]
+    for (o1, r1, *_), (o2, r2, *_) in zip(ref, out):
+        assert np.array_equal(o1, o2) and r1 == r2
+    assert b.np_random.bit_generator.state == a.np_random.bit_generator.state

@@ -49,3 +49,13 @@ def test_push_force_is_impulse_over_duration():
     p = Push(50.0, 90.0, "torso", 0.3, 0.1)
     assert np.allclose(p.force, [0.0, 500.0, 0.0], atol=1e-9)
     assert p.active(0.3) and p.active(0.39) and not p.active(0.4)
+
+
+def test_default_training_pushes_hit_pelvis_and_torso_only():
+    """The paper's protocol: the shin push of Fig. 5 is never seen in training."""
+    from vpush_lib.pushes import TRAINING_LINKS
+
+    sched = RandomPushSchedule(max_impulse_ns=100.0, p_push=1.0)
+    rng = np.random.default_rng(0)
+    links = {sched.sample(rng)[0].link for _ in range(2000)}
+    assert links == set(TRAINING_LINKS) == {"pelvis", "torso"}

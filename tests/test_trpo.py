@@ -192,3 +192,73 @@ def test_drop_starts_leave_the_curriculum_alone(tmp_path, valkyrie_dir):
     train(TrainConfig(timesteps=128, window=1, start_impulse_ns=20.0, promote_rate=0.01, demote_rate=0.0, **tiny), out)
     state = json.loads((out / "train_state.json").read_text())
     assert state["episodes"] >= 2 and state["level_ns"] == 20.0
+
+
+def _run_record(out):
+    """What a run leaves that a resume must reproduce: weights, normaliser, curriculum, the environments."""
+    from vpush_lib.trpo import RESUME_FILE
+
+    model, norm, _ = load_policy(out)
+    with open(out / RESUME_FILE, "rb") as fh:
+        envs = pickle.load(fh)["envs"]
+    state = json.loads((out / "train_state.json").read_text())
+    log = [row.rsplit(",", 1)[0] for row in (out / "training_log.csv").read_text().splitlines()]  # without wall_s
+    return model.policy.state_dict(), norm, state, log, envs
+
+
+def test_resume_continues_the_uninterrupted_run(tmp_path, valkyrie_dir):
+    """N steps straight = N/2, stop, resume, N/2: same weights, normaliser, curriculum, log and the
+    same environments (pushes drawn, random generator, physics), not a replay of step 0's pushes."""
+    cfg = dict(TINY, start_impulse_ns=40.0, window=4, promote_rate=0.5, demote_rate=0.25)
+    train(TrainConfig(timesteps=256, **cfg), tmp_path / "straight")
+    train(TrainConfig(timesteps=128, **cfg), tmp_path / "split")
+    train(TrainConfig(timesteps=256, **cfg), tmp_path / "split", resume=True)
+    w1, n1, s1, log1, e1 = _run_record(tmp_path / "straight")
+    w2, n2, s2, log2, e2 = _run_record(tmp_path / "split")
+    for k in w1:
+        assert torch_equal(w1[k], w2[k]), k
+    assert np.array_equal(n1.obs_rms.mean, n2.obs_rms.mean) and np.array_equal(n1.obs_rms.var, n2.obs_rms.var)
+    assert np.array_equal(n1.ret_rms.var, n2.ret_rms.var)
+    for key in ("timesteps", "episodes", "level_ns", "window_outcomes", "recent_returns"):
+        assert s1[key] == s2[key], key
+    assert s1["episodes"] >= 8  # 1 s episodes: the pushes of several episodes were drawn after the resume
+    assert log1 == log2
+    (a,), (b,) = e1, e2
+    assert a["env"]["np_random"] == b["env"]["np_random"]  # the same draws still to come
+    pa, pb = a["env"]["python"], b["env"]["python"]  # (Bullet's bytes hold pointers: compare the readings)
+    assert pa["_pushes"] == pb["_pushes"] and pa["t"] == pb["t"] and np.array_equal(pa["_raw"], pb["_raw"])
+
+
+def test_resume_of_an_old_checkpoint_does_not_replay_the_first_pushes(tmp_path, valkyrie_dir):
+    """A checkpoint without saved environments (older runs) resumes with seeds drawn from the step count."""
+    from vpush_lib.trpo import RESUME_FILE, env_seed
+
+    cfg = TrainConfig(timesteps=64, **TINY)
+    train(cfg, tmp_path)
+    (tmp_path / RESUME_FILE).unlink()
+    train(TrainConfig(timesteps=128, **TINY), tmp_path, resume=True)
+    state = json.loads((tmp_path / "train_state.json").read_text())
+    assert state["changes"][-1] == {"at_timesteps": 64, "resumed_without": RESUME_FILE}
+    assert env_seed(cfg, 0, 64) != env_seed(cfg, 0, 0) == cfg.seed
+
+
+def torch_equal(a, b):
+    import torch
+
+    return torch.equal(a, b)
+
+
+def test_run_record_names_command_parent_revision_and_purpose(trained):
+    from vpush_lib.trpo import RUN_FILE
+
+    train(TrainConfig(timesteps=320, **TINY), trained, resume=True, purpose="ignored on resume",
+          command=["vpush", "train", "--resume"])
+    rec = json.loads((trained / RUN_FILE).read_text())
+    assert rec["id"] == trained.name and rec["parent"] is None and rec["verdict"] is None
+    assert rec["commands"][-1] == {"at_timesteps": 256, "argv": ["vpush", "train", "--resume"]}
+    assert len(rec["commands"]) >= 2 and rec["revisions"][0]["at_timesteps"] == 0
+
+
+def test_sde_and_per_joint_std_exclude_each_other():
+    with pytest.raises(ValueError, match="log_std_joints"):
+        TrainConfig(use_sde=True, log_std_joints=(-3.0,) * 6).validate()

@@ -20,7 +20,8 @@ def _train(args: argparse.Namespace) -> int:
     from .trpo import TrainConfig, train
 
     env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False,
-           **{name: getattr(args, name) for name in ("action_filter_hz", "max_flight_s", "drop_prob", "drop_max_m")
+           **{name: getattr(args, name) for name in ("action_filter_hz", "max_flight_s", "drop_prob", "drop_max_m",
+                                                     "obs_noise_std")
               if getattr(args, name) is not None}}
     if args.reference_states is not None:
         env.update(reference_states=str(args.reference_states), reference_prob=args.reference_prob)
@@ -34,9 +35,15 @@ def _train(args: argparse.Namespace) -> int:
                       log_std_joints=None if args.log_std_joints is None else
                       tuple(float(v) for v in args.log_std_joints.split(",")),
                       init_from=None if args.init_from is None else str(args.init_from),
-                      pushes=_push_options(args))
-    train(cfg, args.out, resume=args.resume)
+                      pushes=_push_options(args), use_sde=args.use_sde, sde_sample_freq=args.sde_sample_freq)
+    train(cfg, args.out, resume=args.resume, purpose=args.purpose, command=["vpush", "train", *sys.argv[2:]]
+          if argv_is_cli() else None)
     return 0
+
+
+def argv_is_cli() -> bool:
+    """Whether ``sys.argv`` is this command line (and not, say, pytest's)."""
+    return len(sys.argv) > 1 and sys.argv[1] == "train"
 
 
 def _push_options(args: argparse.Namespace) -> dict:
@@ -155,7 +162,7 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--push-directions", default=None,
                    help="comma list of force directions (deg, 0 = forward, 90 = left); default: all around")
     t.add_argument("--push-spread", type=float, default=30.0, help="spread around each --push-directions entry (deg)")
-    t.add_argument("--push-links", default=None, help="comma list of links pushed, equally likely (default: mostly pelvis)")
+    t.add_argument("--push-links", default=None, help="comma list of links pushed, equally likely (default: pelvis 0.7, torso 0.3, as in the paper)")
     t.add_argument("--init-from", type=Path, default=None,
                    help="policy folder whose weights and normaliser start a new run")
     t.add_argument("--sense-hz", type=float, default=100.0, help="observation sampling rate (Hz)")
@@ -163,6 +170,13 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--checkpoint-every", type=int, default=50_000, help="policy steps between checkpoints")
     t.add_argument("--max-hours", type=float, default=None, help="stop (and checkpoint) after this wall time (h)")
     t.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
+    t.add_argument("--obs-noise", dest="obs_noise_std", type=float, default=None,
+                   help="std of Gaussian noise on each raw observation channel in training (its units; default 0)")
+    t.add_argument("--use-sde", action="store_true",
+                   help="state-dependent exploration (gSDE): noise that is a function of the state, not white")
+    t.add_argument("--sde-sample-freq", type=int, default=-1,
+                   help="with --use-sde: redraw the exploration matrix every this many steps (-1: once per rollout)")
+    t.add_argument("--purpose", default=None, help="why this run is made (recorded in the run registry, run.json)")
     t.set_defaults(func=_train)
 
     e = sub.add_parser("evaluate", help="max impulse withstood, shin push, drop landing")

@@ -16,9 +16,11 @@
 from __future__ import annotations
 
 import contextlib
+import copy
 import math
 import os
 import sys
+import tempfile
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -778,6 +780,58 @@ class ValkyriePushEnv(gym.Env):
             reference_start=self.reference_start,
             drop_start=self.drop_start,
         )
+
+    #: What an episode changes besides the physics and the random generator (see :meth:`get_state`).
+    EPISODE_ATTRS: tuple[str, ...] = ("t", "q_target", "_pushes", "_touched_down", "_flight_s", "_obs", "_last",
+                                      "_st", "_qqd_list", "_kd_now", "_kd_list", "_raw", "reference_start",
+                                      "drop_start")
+
+    def get_state(self) -> dict[str, Any]:
+        """A picklable snapshot of the whole environment mid-episode: Bullet's world (positions,
+        velocities, contact manifolds, as ``saveBullet`` bytes), the filter, the episode's Python
+        state, the random generator and the push level. :meth:`set_state` on an environment of the
+        same configuration continues as this one would after ``set_state`` of its own snapshot."""
+        fd, path = tempfile.mkstemp(suffix=".bullet")
+        os.close(fd)
+        try:
+            p.saveBullet(path, physicsClientId=self.client)
+            with open(path, "rb") as fh:
+                bullet = fh.read()
+        finally:
+            os.unlink(path)
+        python = {k: getattr(self, k) for k in self.EPISODE_ATTRS}
+        if self.filter is not None:
+            python.update(filter_x=self.filter.x, filter_y=self.filter.y)
+        pushes = self.config.pushes
+        return {"bullet": bullet, "python": copy.deepcopy(python),  # one deepcopy keeps shared arrays shared
+                "np_random": copy.deepcopy(self.np_random.bit_generator.state),
+                "max_impulse_ns": pushes.max_impulse_ns if isinstance(pushes, RandomPushSchedule) else None}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a snapshot of :meth:`get_state` (same configuration; the push level included).
+
+        ``saveBullet`` files hold no contact manifolds, so the manifolds are cleared first (as at a
+        reset): restored onto any environment, fresh or the one that took it, a snapshot continues the
+        same way. Against the environment that was never snapshotted, the first physics step after it
+        differs by the solver's warm start (0.1 m/s in a joint velocity, ``tests/test_env.py``)."""
+        self._clear_contacts()
+        fd, path = tempfile.mkstemp(suffix=".bullet")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(state["bullet"])
+            p.restoreState(fileName=path, physicsClientId=self.client)
+        finally:
+            os.unlink(path)
+        python = copy.deepcopy(state["python"])
+        if self.filter is not None:
+            self.filter.x, self.filter.y = python.pop("filter_x"), python.pop("filter_y")
+        for k in self.EPISODE_ATTRS:
+            setattr(self, k, python[k])
+        rng = np.random.Generator(np.random.PCG64())
+        rng.bit_generator.state = state["np_random"]
+        self.np_random = rng
+        if state.get("max_impulse_ns") is not None:
+            self.set_max_impulse(state["max_impulse_ns"])
 
     def set_max_impulse(self, impulse_ns: float) -> None:
         """Curriculum hook: set the upper end of the random push schedule (N s)."""

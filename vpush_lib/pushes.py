@@ -22,6 +22,11 @@ PUSH_LINKS: tuple[str, ...] = (
 )
 
 
+#: Links the training pushes hit by default, with their weights: the paper's pelvis and torso. Shins
+#: and thighs are left out, so that the shin push of Fig. 5 stays a test of generalisation.
+TRAINING_LINKS: dict[str, float] = {"pelvis": 0.7, "torso": 0.3}
+
+
 @dataclass(frozen=True)
 class Push:
     """One impulse push.
@@ -72,7 +77,7 @@ class RandomPushSchedule:
         max_impulse_ns: upper end of the uniform impulse draw (the curriculum raises it).
         p_push: probability that an episode has a push at all (the rest teach a quiet stance).
         time_range_s: uniform range of the push start time.
-        link_weights: probability of each link being hit.
+        link_weights: probability of each link being hit (default :data:`TRAINING_LINKS`).
         min_fraction: the impulse is drawn from [max(min_impulse_ns, min_fraction * max_impulse_ns),
             max_impulse_ns], so that a curriculum can keep every push near its level.
         direction_centres_deg: force directions are drawn within ``direction_spread_deg`` of one of
@@ -107,8 +112,7 @@ class RandomPushSchedule:
         """Draw the pushes of one episode."""
         if rng.random() >= self.p_push:
             return []
-        weights = self.link_weights or {"pelvis": 0.7, "torso": 0.2, "leftKneePitchLink": 0.05,
-                                        "rightKneePitchLink": 0.05}
+        weights = self.link_weights or TRAINING_LINKS
         links = list(weights)
         p = np.array([weights[k] for k in links], dtype=float)
         link = links[int(rng.choice(len(links), p=p / p.sum()))]

@@ -38,6 +38,8 @@ NORM_FILE = "vecnormalize.pkl"
 STATE_FILE = "train_state.json"
 LOG_FILE = "training_log.csv"
 PROV_FILE = "provenance.json"
+RESUME_FILE = "resume_state.pkl"
+RUN_FILE = "run.json"
 
 
 @dataclass
@@ -71,6 +73,8 @@ class TrainConfig:
     reward: dict[str, Any] = field(default_factory=dict)  # RewardConfig fields that differ from its defaults
     pushes: dict[str, Any] = field(default_factory=dict)  # RandomPushSchedule fields besides max_impulse_ns
     init_from: str | None = None  # a policy folder whose actor, critic and normaliser start this run
+    use_sde: bool = False  # generalised state-dependent exploration (sb3's gSDE) instead of white noise
+    sde_sample_freq: int = -1  # redraw the gSDE matrix every this many steps (-1: once per rollout)
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad parameter and its range."""
@@ -91,6 +95,8 @@ class TrainConfig:
         for name, ok, allowed in checks:
             if not ok:
                 raise ValueError(f"TrainConfig.{name}={getattr(self, name)!r} out of range: allowed {allowed}")
+        if self.use_sde and self.log_std_joints is not None:
+            raise ValueError("TrainConfig.log_std_joints: allowed only with use_sde=False (gSDE's log std is a matrix)")
         if self.log_std_joints is not None and len(self.log_std_joints) not in (6, 11):
             raise ValueError(f"TrainConfig.log_std_joints has {len(self.log_std_joints)} values: allowed 6 "
                              "(torso + one leg, mirrored) or 11")
@@ -113,17 +119,46 @@ def env_config_for_training(cfg: TrainConfig) -> EnvConfig:
                      reward=RewardConfig(**cfg.reward), **cfg.env)
 
 
-def make_vec_env(cfg: TrainConfig, level_ns: float):
-    """``n_envs`` environments, one per process when ``n_envs > 1`` (``SubprocVecEnv``)."""
+def _monitor_class():
     from stable_baselines3.common.monitor import Monitor
+
+    class SnapshotMonitor(Monitor):
+        """SB3's ``Monitor`` with the snapshots that make a resume continue the run: the wrapped
+        environment's :meth:`~vpush_lib.env.ValkyriePushEnv.get_state` and the episode's rewards."""
+
+        def get_state(self) -> dict[str, Any]:
+            return {"env": self.env.unwrapped.get_state(), "rewards": list(self.rewards),
+                    "needs_reset": self.needs_reset}
+
+        def set_state(self, state: dict[str, Any]) -> None:
+            self.env.unwrapped.set_state(state["env"])
+            self.rewards, self.needs_reset = list(state["rewards"]), state["needs_reset"]
+
+    return SnapshotMonitor
+
+
+def env_seed(cfg: TrainConfig, rank: int, timesteps: int = 0) -> int:
+    """The reset seed of environment ``rank`` for a run that starts at ``timesteps``: ``cfg.seed + rank``
+    for a new run (as before); a resume without saved environment states (an old checkpoint) draws a
+    seed from ``(cfg.seed, rank, timesteps)``, so that it does not replay the pushes of step 0."""
+    if timesteps == 0:
+        return cfg.seed + rank
+    return int(np.random.SeedSequence([cfg.seed, rank, timesteps]).generate_state(1)[0])
+
+
+def make_vec_env(cfg: TrainConfig, level_ns: float, timesteps: int = 0):
+    """``n_envs`` environments, one per process when ``n_envs > 1`` (``SubprocVecEnv``), reset with
+    :func:`env_seed`."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    monitor = _monitor_class()
 
     def factory(rank: int):
         def _make():
             env_cfg = env_config_for_training(cfg)
             env_cfg.pushes.max_impulse_ns = level_ns
-            env = Monitor(ValkyriePushEnv(env_cfg), info_keywords=("fell", "reference_start", "drop_start"))
-            env.reset(seed=cfg.seed + rank)
+            env = monitor(ValkyriePushEnv(env_cfg), info_keywords=("fell", "reference_start", "drop_start"))
+            env.reset(seed=env_seed(cfg, rank, timesteps))
             return env
         return _make
 
@@ -131,25 +166,71 @@ def make_vec_env(cfg: TrainConfig, level_ns: float):
     return SubprocVecEnv(fns) if cfg.n_envs > 1 else DummyVecEnv(fns)
 
 
+def save_resume_state(model, path: Path) -> None:
+    """Everything a resume needs besides the model and the normaliser, pickled atomically: each
+    environment's snapshot, the normaliser's running returns, and the learner's random generators
+    (torch, numpy, Python). Saved at a rollout boundary, it makes the resumed run continue the
+    uninterrupted one: the same pushes, and the same weights where torch is deterministic. A snapshot
+    drops Bullet's contact manifolds (:meth:`~vpush_lib.env.ValkyriePushEnv.set_state`), so the
+    uninterrupted run restores its own snapshot too: both runs go on from the same state."""
+    import pickle
+    import random
+
+    import torch
+
+    venv = model.get_vec_normalize_env()
+    envs = model.get_env()
+    states = envs.env_method("get_state")
+    for i, st in enumerate(states):  # the run itself goes on from the snapshot a resume would restore
+        envs.env_method("set_state", st, indices=[i])
+    blob = {"envs": states,
+            "vecnormalize_returns": None if venv is None else venv.returns.copy(),
+            "torch": torch.get_rng_state(), "numpy": np.random.get_state(), "python": random.getstate()}
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            pickle.dump(blob, fh)
+
+
+def load_resume_state(model, path: Path) -> bool:
+    """Restore :func:`save_resume_state` into ``model`` (after ``TRPO.load``, which re-seeds the
+    generators); ``False`` when the checkpoint has none (made before these files existed)."""
+    import pickle
+    import random
+
+    import torch
+
+    if not path.is_file():
+        return False
+    with open(path, "rb") as fh:
+        blob = pickle.load(fh)
+    env = model.get_env()
+    if len(blob["envs"]) != env.num_envs:
+        raise ValueError(f"--resume: the checkpoint has {len(blob['envs'])} environments, n_envs is {env.num_envs}")
+    for i, st in enumerate(blob["envs"]):
+        env.env_method("set_state", st, indices=[i])
+    venv = model.get_vec_normalize_env()
+    if venv is not None and blob["vecnormalize_returns"] is not None:
+        venv.returns = blob["vecnormalize_returns"].copy()
+    torch.set_rng_state(blob["torch"])
+    np.random.set_state(blob["numpy"])
+    random.setstate(blob["python"])
+    return True
+
+
 def _callback_class():
     from stable_baselines3.common.callbacks import BaseCallback
-    from tqdm.auto import tqdm
 
-    class CurriculumCheckpoint(BaseCallback):
-        """Curriculum, CSV log, tqdm bar and periodic checkpoints."""
+    class Curriculum(BaseCallback):
+        """Curriculum and CSV log, one object over all the one-rollout ``learn`` calls of :func:`train`.
+        Its windows (curriculum outcomes, recent returns and lengths) live in ``state``, so that a
+        checkpoint carries them into the resumed run."""
 
-        def __init__(self, cfg: TrainConfig, out: Path, state: dict[str, Any], t_start: float):
+        def __init__(self, cfg: TrainConfig, out: Path, state: dict[str, Any], t_start: float, bar):
             super().__init__()
-            self.cfg, self.out, self.state, self.t_start = cfg, out, state, t_start
-            self.outcomes: deque[bool] = deque(maxlen=cfg.window)
-            self.returns: deque[float] = deque(maxlen=20)
-            self.lengths: deque[int] = deque(maxlen=20)
-            self.next_ckpt = state["timesteps"] + cfg.checkpoint_every
-            self.bar = None
-
-        def _on_training_start(self) -> None:
-            self.bar = tqdm(total=self.cfg.timesteps, initial=self.state["timesteps"], unit="step",
-                            desc="TRPO", mininterval=5.0)
+            self.cfg, self.out, self.state, self.t_start, self.bar = cfg, out, state, t_start, bar
+            self.outcomes: deque[bool] = deque(state.get("window_outcomes", []), maxlen=cfg.window)
+            self.returns: deque[float] = deque(state.get("recent_returns", []), maxlen=20)
+            self.lengths: deque[int] = deque(state.get("recent_lengths", []), maxlen=20)
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
@@ -179,15 +260,13 @@ def _callback_class():
                     self.outcomes.clear()
             self.state["timesteps"] = int(self.num_timesteps)
             self.bar.update(self.num_timesteps - self.bar.n)
-            if self.num_timesteps >= self.next_ckpt:
-                self.next_ckpt += self.cfg.checkpoint_every
-                self.save()
-            if self.cfg.max_hours is not None and self.wall() > self.cfg.max_hours * 3600:
-                return False
             return True
 
         def wall(self) -> float:
             return self.state["wall_s_before"] + time.time() - self.t_start
+
+        def out_of_time(self) -> bool:
+            return self.cfg.max_hours is not None and self.wall() > self.cfg.max_hours * 3600
 
         def log_row(self) -> None:
             path = self.out / LOG_FILE
@@ -205,23 +284,20 @@ def _callback_class():
 
         def _on_rollout_end(self) -> None:
             self.log_row()
-            if self.bar is not None:
-                self.bar.set_postfix(level=self.state["level_ns"],
-                                     ret=f"{np.mean(self.returns) if self.returns else 0:.1f}")
+            self.bar.set_postfix(level=self.state["level_ns"],
+                                 ret=f"{np.mean(self.returns) if self.returns else 0:.1f}")
 
         def save(self) -> None:
+            self.state.update(window_outcomes=list(self.outcomes), recent_returns=list(self.returns),
+                              recent_lengths=list(self.lengths))
             save_checkpoint(self.model, self.out, self.cfg, dict(self.state, wall_s=self.wall()))
 
-        def _on_training_end(self) -> None:
-            self.save()
-            if self.bar is not None:
-                self.bar.close()
-
-    return CurriculumCheckpoint
+    return Curriculum
 
 
 def save_checkpoint(model, out: Path, cfg: TrainConfig, state: dict[str, Any]) -> None:
-    """Atomically write model (with optimiser), normaliser, curriculum state and provenance."""
+    """Atomically write model (with optimiser), normaliser, the environments' and generators' state
+    (:func:`save_resume_state`), curriculum state and provenance. Called at rollout boundaries."""
     tmp = out / f".{MODEL_FILE}.{os.getpid()}.zip"  # SB3 wants a .zip name
     try:
         model.save(tmp)
@@ -230,6 +306,7 @@ def save_checkpoint(model, out: Path, cfg: TrainConfig, state: dict[str, Any]) -
         tmp.unlink(missing_ok=True)
     with atomic_path(out / NORM_FILE) as tmp:
         model.get_vec_normalize_env().save(str(tmp))
+    save_resume_state(model, out / RESUME_FILE)
     write_json(out / STATE_FILE, state)
     # the code that ran is the tree when this (part of the) run started, not the tree at save time
     revs = state.get("git_revisions") or [{"at_timesteps": 0, "revision": None}]
@@ -277,11 +354,12 @@ def load_for_resume(cfg: TrainConfig, out: Path, venv, state: dict[str, Any]):
     is recorded in ``state["changes"]``."""
     from sb3_contrib import TRPO
 
-    model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu")
+    model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu", force_reset=False)
     if (model.n_steps, model.batch_size) != (cfg.n_steps, cfg.batch_size):
         change = {"at_timesteps": state["timesteps"], "n_steps": cfg.n_steps, "batch_size": cfg.batch_size,
                   "was": {"n_steps": model.n_steps, "batch_size": model.batch_size}}
-        model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu", n_steps=cfg.n_steps, batch_size=cfg.batch_size)
+        model = TRPO.load(out / MODEL_FILE, env=venv, device="cpu", force_reset=False, n_steps=cfg.n_steps,
+                          batch_size=cfg.batch_size)
         state.setdefault("changes", []).append(change)
     return model
 
@@ -317,11 +395,29 @@ def init_from_policy(model, venv, folder: Path, log_std_init: float) -> dict[str
             "timesteps": int(source.num_timesteps), "log_std_reset_to": log_std_init}
 
 
-def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
-    """Train (or resume) TRPO in ``out``; returns the model. Checkpoints land in ``out``."""
+def write_run_record(out: Path, cfg: TrainConfig, state: dict[str, Any], purpose: str | None,
+                     command: list[str] | None) -> None:
+    """The run's row of the run registry, ``run.json``: id, command (one per segment), parent run,
+    revisions, purpose and verdict. A resume appends its command and keeps purpose and verdict."""
+    path = out / RUN_FILE
+    rec = json.loads(path.read_text()) if path.is_file() else {
+        "id": out.name, "purpose": purpose, "verdict": None,
+        "parent": cfg.init_from, "commands": []}
+    if purpose is not None and rec.get("purpose") is None:
+        rec["purpose"] = purpose
+    rec["commands"].append({"at_timesteps": state["timesteps"], "argv": command})
+    rec["revisions"] = state.get("git_revisions", [])
+    write_json(path, rec)
+
+
+def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False, purpose: str | None = None,
+          command: list[str] | None = None):
+    """Train (or resume) TRPO in ``out``; returns the model. Checkpoints land in ``out``, and the run's
+    registry row in ``out/run.json`` (:func:`write_run_record`)."""
     import torch
     from sb3_contrib import TRPO
     from stable_baselines3.common.vec_env import VecNormalize
+    from tqdm.auto import tqdm
 
     cfg.validate()
     out = Path(out)
@@ -330,9 +426,14 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
     if resume and (out / MODEL_FILE).exists():
         check_resume_config(cfg, out)
         state = json.loads((out / STATE_FILE).read_text())
-        venv = make_vec_env(cfg, state["level_ns"])
+        venv = make_vec_env(cfg, state["level_ns"], timesteps=state["timesteps"])
         venv = VecNormalize.load(str(out / NORM_FILE), venv)
         model = load_for_resume(cfg, out, venv, state)
+        if not load_resume_state(model, out / RESUME_FILE):
+            # an old checkpoint: environments reseeded by env_seed, the episode in flight restarts
+            state.setdefault("changes", []).append({"at_timesteps": state["timesteps"],
+                                                    "resumed_without": RESUME_FILE})
+            model._last_obs = None
         _truncate_log(out / LOG_FILE, state["timesteps"])
         state.setdefault("git_revisions", []).append({"at_timesteps": state["timesteps"], "revision": git_revision()})
         state["wall_s_before"] = state.get("wall_s", 0.0)
@@ -347,6 +448,7 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
         model = TRPO(
             "MlpPolicy", venv, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, target_kl=cfg.target_kl,
             n_steps=cfg.n_steps, batch_size=cfg.batch_size, learning_rate=cfg.critic_lr, seed=cfg.seed,
+            use_sde=cfg.use_sde, sde_sample_freq=cfg.sde_sample_freq,
             policy_kwargs=dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),
                                activation_fn=torch.nn.ReLU, log_std_init=cfg.log_std_init),
             device="cpu", verbose=0,
@@ -356,11 +458,26 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False):
         if cfg.log_std_joints is not None:
             with torch.no_grad():
                 model.policy.log_std.copy_(torch.as_tensor(joint_log_std(cfg.log_std_joints)))
-    callback = _callback_class()(cfg, out, state, time.time())
-    remaining = max(cfg.timesteps - state["timesteps"], 0)
-    if remaining > 0:
-        model.learn(total_timesteps=remaining, callback=callback, reset_num_timesteps=False)
-    model.get_env().close()
+    write_run_record(out, cfg, state, purpose, command)
+    # One rollout and one update per ``learn`` call: checkpoints, the time limit and a resume all
+    # fall on rollout boundaries, where the state is model + normaliser + environments + generators.
+    bar = tqdm(total=cfg.timesteps, initial=state["timesteps"], unit="step", desc="TRPO", mininterval=5.0)
+    callback = _callback_class()(cfg, out, state, time.time(), bar)
+    rollout = model.n_steps * model.n_envs
+    next_ckpt = state["timesteps"] + cfg.checkpoint_every
+    trained = False
+    try:
+        while state["timesteps"] < cfg.timesteps and not callback.out_of_time():
+            model.learn(total_timesteps=rollout, callback=callback, reset_num_timesteps=False)
+            state["timesteps"], trained = int(model.num_timesteps), True
+            if state["timesteps"] >= next_ckpt:
+                callback.save()
+                next_ckpt = state["timesteps"] + cfg.checkpoint_every
+        if trained:
+            callback.save()
+    finally:
+        bar.close()
+        model.get_env().close()
     return model
 
 
