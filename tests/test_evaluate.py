@@ -9,10 +9,18 @@ from vpush_lib.pushes import Push
 
 
 def test_scan_handles_non_monotonic_survival():
-    assert scan_max(lambda j: j < 47.0, tol_ns=1.0) == pytest.approx(46.25, abs=1.0)
-    assert scan_max(lambda j: True) == 250.0
-    # fails in a middle gap, survives above it: the answer is the start of the gap
-    assert scan_max(lambda j: j < 35.0 or j > 80.0, tol_ns=5.0) < 35.0
+    # survive below 47 N s, step 10, tol 1: the scan passes 10..40 and fails at 50, so [lo, hi] =
+    # [40, 50]; bisection: 45 ok -> [45, 50]; 47.5 fails -> [45, 47.5]; 46.25 ok -> [46.25, 47.5];
+    # 46.875 ok -> [46.875, 47.5], width 0.625 <= 1: returns lo = 46.875 (exact in binary)
+    assert scan_max(lambda j: j < 47.0, tol_ns=1.0) == 46.875
+    seen = []
+    assert scan_max(lambda j: seen.append(j) or j < 47.0, tol_ns=1.0) < 47.0  # never an impulse that fails
+    assert seen == [10.0, 20.0, 30.0, 40.0, 50.0, 45.0, 47.5, 46.25, 46.875]
+    assert scan_max(lambda j: True) == 250.0  # never fails: the top of the 10..250 grid
+    # fails in a middle gap [35, 80], survives above it: 10, 20, 30 pass, 40 fails -> [30, 40];
+    # 35 fails (35 < 35 is false) -> [30, 35], width 5 <= tol 5: the answer 30 is below the gap,
+    # and the survivals above 80 are never reached
+    assert scan_max(lambda j: j < 35.0 or j > 80.0, tol_ns=5.0) == 30.0
     with pytest.raises(ValueError, match="tol_ns"):
         scan_max(lambda j: True, tol_ns=0.0)
 
