@@ -48,6 +48,25 @@ def locked(valkyrie_dir, tmp_path_factory):
     return robot.locked_model(valkyrie_dir, cache_dir=tmp_path_factory.mktemp("cache"))
 
 
+def urdf_mass(locked) -> float:
+    """Total mass (kg): the sum of the <mass> elements of the source URDF (all 78 links, before
+    locking and merging), read by XML parsing; 135.8995945 kg for the staged valkyrie_sim.urdf."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(robot._read_urdf_text(locked.source_urdf))
+    masses = [float(m.get("value")) for link in root.findall("link") for m in link.iter("mass")]
+    assert len(masses) == len(root.findall("link"))  # every link has an inertial (README, modification 3)
+    return float(sum(masses))
+
+
+#: Agreement of PyBullet's link (URDF) frames with pinocchio's, m. PyBullet keeps each link's CoM in
+#: double precision (the CoM agrees to 1e-15 m, test below) but the offset of its URDF frame from the
+#: (principal-axis) inertial frame only to single precision: the differences are exact float32
+#: half-ulps (2^-26 = 1.5e-8 in rotation entries of magnitude 0.25-0.5, 2^-32 m in offsets), and
+#: over the ~1 m leg chain they add up to 3e-8 m. 1e-8 (the README) does not hold for frames.
+FRAME_TOL_M = 1e-7
+
+
 def test_exactly_eleven_moving_joints(locked):
     c = p.connect(p.DIRECT)
     try:
@@ -58,7 +77,7 @@ def test_exactly_eleven_moving_joints(locked):
                   if p.getJointInfo(body, j, physicsClientId=c)[2] != p.JOINT_FIXED]
         assert sorted(moving) == sorted(robot.ACTUATED_JOINTS)
         mass = sum(p.getDynamicsInfo(body, i, physicsClientId=c)[0] for i in range(-1, p.getNumJoints(body, physicsClientId=c)))
-        assert mass == pytest.approx(135.9, abs=0.01)
+        assert mass == pytest.approx(urdf_mass(locked), rel=1e-12)  # merging keeps every kilogram
     finally:
         p.disconnect(c)
 
@@ -73,8 +92,9 @@ def test_pinocchio_matches_pybullet(locked, env_factory):
 
     model, data = robot.load_pinocchio(locked)
     assert model.nq == 7 + 11 and model.nv == 6 + 11
-    assert sum(i.mass for i in model.inertias) == pytest.approx(135.9, abs=0.01)
+    assert sum(i.mass for i in model.inertias) == pytest.approx(urdf_mass(locked), rel=1e-12)
     env = env_factory()
+    assert env.mass == pytest.approx(urdf_mass(locked), rel=1e-12)
     _, info = env.reset(seed=0)
     q = pin.neutral(model)
     pelvis = info["pelvis"]
@@ -82,13 +102,48 @@ def test_pinocchio_matches_pybullet(locked, env_factory):
     q[3:7] = info["pelvis_quat"]  # x, y, z, w in both libraries
     for name, qi in zip(robot.ACTUATED_JOINTS, env.q_nominal):
         q[model.idx_qs[model.getJointId(name)]] = qi
+    # the pelvis pose of ``info`` is PyBullet's base (inertial) frame times its single-precision
+    # inertial offset: it carries the frame error of FRAME_TOL_M into the CoM and the soles
     pin.centerOfMass(model, data, q)
-    np.testing.assert_allclose(data.com[0], info["com"], atol=2e-3)
+    np.testing.assert_allclose(data.com[0], info["com"], rtol=0, atol=FRAME_TOL_M)
     pin.framesForwardKinematics(model, data, q)
     for foot, key in (("leftFoot", "left_foot"), ("rightFoot", "right_foot")):
         M = data.oMf[model.getFrameId(foot)]
         sole = M.translation + M.rotation @ robot.SOLE_OFFSET
-        np.testing.assert_allclose(sole, info[key], atol=2e-3)
+        np.testing.assert_allclose(sole, info[key], rtol=0, atol=FRAME_TOL_M)
+
+
+def test_pinocchio_matches_pybullet_off_nominal(locked, rng):
+    """Random joint angles, the pelvis frame at the origin: PyBullet's mass-weighted link CoMs give
+    pinocchio's CoM to 1e-12 m (double precision end to end), its link frames agree to FRAME_TOL_M."""
+    import pinocchio as pin
+
+    model, data = robot.load_pinocchio(locked)
+    qa = robot.nominal_joint_vector() + rng.normal(0.0, 0.1, 11)
+    q = pin.neutral(model)  # pelvis frame = world frame
+    for name, qi in zip(robot.ACTUATED_JOINTS, qa):
+        q[model.idx_qs[model.getJointId(name)]] = qi
+    pin.framesForwardKinematics(model, data, q)
+    c = p.connect(p.DIRECT)
+    try:
+        body = p.loadURDF(str(locked.urdf_path), flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        n = p.getNumJoints(body, physicsClientId=c)
+        names = {p.getJointInfo(body, j, physicsClientId=c)[1].decode(): j for j in range(n)}
+        for name, qi in zip(robot.ACTUATED_JOINTS, qa):
+            p.resetJointState(body, names[name], float(qi), physicsClientId=c)
+        dyn = p.getDynamicsInfo(body, -1, physicsClientId=c)
+        p.resetBasePositionAndOrientation(body, dyn[3], dyn[4], physicsClientId=c)  # base inertial frame
+        masses = np.array([p.getDynamicsInfo(body, i, physicsClientId=c)[0] for i in range(-1, n)])
+        ls = p.getLinkStates(body, list(range(n)), computeForwardKinematics=1, physicsClientId=c)
+        coms = np.array([dyn[3]] + [st[0] for st in ls])
+        np.testing.assert_allclose(masses @ coms / masses.sum(), pin.centerOfMass(model, data, q), rtol=0, atol=1e-12)
+        for j, st in enumerate(ls):
+            M = data.oMf[model.getFrameId(p.getJointInfo(body, j, physicsClientId=c)[12].decode())]
+            np.testing.assert_allclose(st[4], M.translation, rtol=0, atol=FRAME_TOL_M)
+            R = np.reshape(p.getMatrixFromQuaternion(st[5], physicsClientId=c), (3, 3))
+            np.testing.assert_allclose(R, M.rotation, rtol=0, atol=FRAME_TOL_M)
+    finally:
+        p.disconnect(c)
 
 
 def test_table1_matches_urdf(locked):
