@@ -262,3 +262,84 @@ def test_run_record_names_command_parent_revision_and_purpose(trained):
 def test_sde_and_per_joint_std_exclude_each_other():
     with pytest.raises(ValueError, match="log_std_joints"):
         TrainConfig(use_sde=True, log_std_joints=(-3.0,) * 6).validate()
+
+
+# ---------------------------------------------------------------- curriculum on fake episode infos
+class _FakeVecEnv:
+    """Records the ``env_method`` calls the curriculum makes (``set_max_impulse`` on every env)."""
+
+    def __init__(self):
+        self.calls = []
+
+    def env_method(self, name, *args):
+        self.calls.append((name, *args))
+
+
+class _FakeBar:
+    n = 0
+
+    def update(self, k):
+        self.n += k
+
+
+def _curriculum(tmp_path, **kw):
+    """The callback of :func:`train` on a fake model: window 4, levels 20 .. 40 N s in 10 N s steps,
+    promote at a survival rate >= 0.75, demote below 0.5."""
+    from types import SimpleNamespace
+
+    from vpush_lib.trpo import _callback_class
+
+    cfg = TrainConfig(**{**dict(window=4, start_impulse_ns=20.0, level_step_ns=10.0, max_impulse_ns=40.0,
+                                promote_rate=0.75, demote_rate=0.5), **kw})
+    state = {"timesteps": 0, "level_ns": cfg.start_impulse_ns, "episodes": 0, "wall_s_before": 0.0}
+    cb = _callback_class()(cfg, tmp_path, state, 0.0, _FakeBar())
+    venv = _FakeVecEnv()
+    cb.init_callback(SimpleNamespace(num_timesteps=0, get_env=lambda: venv))
+    return cb, venv
+
+
+def _episodes(cb, *outcomes, **flags):
+    """Feed one step whose infos end one episode per outcome ('S' survived, 'F' fell, 'H' hopped)."""
+    infos = [dict(episode={"r": 1.0, "l": 25}, fell=o == "F", hopped=o == "H", **flags) for o in outcomes]
+    cb.model.num_timesteps += 25
+    cb.locals = {"infos": infos + [{}]}  # an info without "episode" (an episode in progress) is no episode
+    assert cb.on_step() is True
+
+
+def test_curriculum_promotes_demotes_and_clamps_on_fake_infos(tmp_path):
+    cb, venv = _curriculum(tmp_path)
+    _episodes(cb, "S", "S", "S")  # 3 of a 4-episode window: no decision yet
+    assert cb.state["level_ns"] == 20.0 and venv.calls == [] and len(cb.outcomes) == 3
+    _episodes(cb, "S")  # 4/4 = 1.0 >= 0.75: 20 + 10
+    assert cb.state["level_ns"] == 30.0 and venv.calls == [("set_max_impulse", 30.0)] and len(cb.outcomes) == 0
+    _episodes(cb, "S", "F", "S", "S")  # 3/4 = 0.75, the promote rate itself: promote (>=)
+    assert cb.state["level_ns"] == 40.0 and venv.calls[-1] == ("set_max_impulse", 40.0)
+    _episodes(cb, "S", "S", "S", "S")  # promote again: min(40 + 10, max 40) = 40, no call, window restarts
+    assert cb.state["level_ns"] == 40.0 and len(venv.calls) == 2 and len(cb.outcomes) == 0
+    _episodes(cb, "F", "F", "S", "S")  # 2/4 = 0.5: neither >= 0.75 nor < 0.5, the window slides on
+    assert cb.state["level_ns"] == 40.0 and list(cb.outcomes) == [False, False, True, True]
+    _episodes(cb, "F")  # [F, S, S, F]: 0.5, still in between
+    assert cb.state["level_ns"] == 40.0 and len(cb.outcomes) == 4
+    _episodes(cb, "F", "F")  # [S, S, F, F] 0.5, then [S, F, F, F] 0.25 < 0.5: 40 - 10
+    assert cb.state["level_ns"] == 30.0 and venv.calls[-1] == ("set_max_impulse", 30.0) and len(cb.outcomes) == 0
+    _episodes(cb, "H", "H", "S", "H")  # a hop ends the episode like a fall: 1/4 < 0.5: 30 - 10
+    assert cb.state["level_ns"] == 20.0 and venv.calls[-1] == ("set_max_impulse", 20.0)
+    _episodes(cb, "F", "F", "F", "F")  # demote at the start level: max(20 - 10, 20) = 20, no call
+    assert cb.state["level_ns"] == 20.0 and len(venv.calls) == 4  # 30, 40, 30, 20
+    # 3 + 1 + 4 + 4 + 4 + 1 + 2 + 4 + 4 = 27 episodes in 9 steps of 25 timesteps; returns kept 20 deep
+    assert cb.state["episodes"] == 27 and cb.state["timesteps"] == 9 * 25 == cb.bar.n
+    assert len(cb.returns) == 20 and list(cb.lengths) == [25] * 20
+
+
+@pytest.mark.parametrize("flag", ["reference_start", "drop_start"])
+def test_curriculum_ignores_reference_and_drop_starts_on_fake_infos(tmp_path, flag):
+    """Episodes from a reference state or a drop count as episodes (returns, lengths) but are no
+    pushes of the level: with a one-episode window they never move it; plain episodes do."""
+    cb, venv = _curriculum(tmp_path, window=1)
+    _episodes(cb, "S", "S", "F", **{flag: True})
+    assert cb.state["level_ns"] == 20.0 and venv.calls == [] and len(cb.outcomes) == 0
+    assert cb.state["episodes"] == 3 and len(cb.returns) == 3
+    _episodes(cb, "S", **{flag: False})  # the same episode as a plain push: 1/1 survived, 20 + 10
+    assert cb.state["level_ns"] == 30.0 and venv.calls == [("set_max_impulse", 30.0)]
+    _episodes(cb, "F", **{flag: False})  # 0/1 < 0.5: back to 20
+    assert cb.state["level_ns"] == 20.0 and cb.state["episodes"] == 5
