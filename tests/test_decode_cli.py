@@ -8,7 +8,7 @@ import pytest
 
 from vpush_lib import cli, fitting
 from vpush_lib.decode import DecodeConfig, decode
-from vpush_lib.rollouts import CollectConfig, collect, read_trials
+from vpush_lib.rollouts import read_trials
 
 SMALL = dict(n_trials=16, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=2.5)
 
@@ -22,9 +22,13 @@ def decoded_policy(tmp_path_factory, valkyrie_dir):
     return decode(POLICY, out, DecodeConfig(**SMALL), progress=False)
 
 
-def test_decode_of_shipped_policy_matches_library(decoded_policy, tmp_path):
-    cfg = CollectConfig(n_trials=16, impulse_range_ns=(0.0, 60.0), n_jobs=1, duration_s=2.5)
-    lib = fitting.fit_dataset(read_trials(collect(POLICY, cfg, out_dir=tmp_path, progress=False)), k=3, seed=0)
+def test_decode_of_shipped_policy_matches_library(decoded_policy):
+    # the library's fit of the very trials decode collected (one collection for the module: decode's
+    # own trials.parquet, not a second collect() of the same 16 trials)
+    trials = read_trials(decoded_policy / "trials.parquet")
+    per = trials.groupby("trial_id")[["impulse_ns"]].first()
+    assert len(per) == SMALL["n_trials"] and per["impulse_ns"].between(*SMALL["impulse_range_ns"]).all()
+    lib = fitting.fit_dataset(trials, k=3, seed=0)
     table = json.loads((decoded_policy / "table_ii.json").read_text())["table"]
     for axis in ("x", "z"):
         for s, v in lib["table"][axis].items():
@@ -40,7 +44,7 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy, tmp_path):
     cv = __import__("pandas").read_parquet(decoded_policy / "cv.parquet")
     gait_json = json.loads((decoded_policy / "gait.json").read_text())
     summary = gait_json["summary"]
-    per_trial = read_trials(decoded_policy / "trials.parquet").groupby("trial_id")["survived"].first()
+    per_trial = trials.groupby("trial_id")["survived"].first()
     assert gait_json["n_trials"] == len(per_trial) == SMALL["n_trials"]
     assert gait_json["survived"] == pytest.approx(per_trial.mean())
     for axis in ("x", "z"):
@@ -49,15 +53,17 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy, tmp_path):
         assert summary[axis.upper()]["CV R^2"] == pytest.approx(c["r2"].mean(), abs=1e-12)
 
 
-def test_decode_pd_baseline(tmp_path, valkyrie_dir):
-    out = decode("pd", tmp_path / "pd", DecodeConfig(**SMALL), progress=False)
-    assert json.loads((out / "provenance.json").read_text())["policy"] == "pd"
+#: The PD baseline and a callable only need to run end to end: 6 trials of 1.5 s, 3 folds.
+TINY = dict(SMALL, n_trials=6, duration_s=1.5)
+
+
+@pytest.mark.parametrize("spec", ["pd", "tests.policies_for_tests:hold"])
+def test_decode_pd_baseline_and_callable_policy(tmp_path, valkyrie_dir, spec):
+    out = decode(spec, tmp_path / "d", DecodeConfig(**TINY), progress=False)
+    assert json.loads((out / "provenance.json").read_text())["policy"] == spec
     assert (out / "report.md").is_file()
-
-
-def test_decode_callable_policy(tmp_path, valkyrie_dir):
-    out = decode("tests.policies_for_tests:hold", tmp_path / "c", DecodeConfig(**SMALL), progress=False)
-    assert json.loads((out / "provenance.json").read_text())["policy"] == "tests.policies_for_tests:hold"
+    per = read_trials(out / "trials.parquet").groupby("trial_id").size()
+    assert len(per) == TINY["n_trials"]
 
 
 def test_decode_recorded_trials(tmp_path):
