@@ -108,6 +108,16 @@ def _min_norm_gain(n: int, dt: float) -> np.ndarray:
     return K
 
 
+def receding_feedback(t_f: float, dt: float) -> tuple[np.ndarray, float]:
+    """``(k, k_f)`` with the first jerk of the unbounded plan to rest at ``x_f`` within ``t_f``,
+    ``u = k_f x_f - k . s``: the receding-horizon MJMPC as a linear state feedback (jerk in m/s^3
+    for ``s = [x, xdot, xddot]``). ``k_f = k[0]``: at rest on the target the jerk is zero."""
+    n = horizon_steps(t_f, dt)
+    k0 = _min_norm_gain(n, dt)[0]
+    k = k0 @ condensed(n, dt)[0][-3:]
+    return k, float(k0[0])
+
+
 def horizon_steps(t_f: float, dt: float) -> int:
     """``N = round(t_f / dt)``, validated (at least one step)."""
     if not (math.isfinite(t_f) and t_f > 0):

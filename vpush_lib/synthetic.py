@@ -72,3 +72,90 @@ def synthetic_trials(n_trials: int = 40, seed: int = 0, dt: float = 0.04, durati
         truth.append(dict(trial_id=tid, t_f_x=t_f, t_f_z=t_fz, v0=v0))
     df = pd.DataFrame(rows)[SCHEMA]
     return df, pd.DataFrame(truth)
+
+
+def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None, noise_m: float = 0.0005,
+                       dt: float = 0.04, control_dt: float = 0.02, duration_s: float = 3.0, push_time_s: float = 0.5,
+                       push_duration_s: float = 0.1, com_height: float = 1.05, v_max: float = 0.9,
+                       step_params=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``(trials, truth)`` made by the paper's closed loop, with a known ``t_f`` law per axis: the
+    ground truth of :mod:`vpush_lib.decoder` (rung (a) of its validation).
+
+    From the first sample a full period after the push (forward or backward, ``|v0| ~ U(0.1, v_max)``
+    m/s, the height ``dz0 ~ -U(0.01, 0.04)`` m off nominal; at rest before) the CoM follows the receding-horizon MJMPC, re-solved as a QP
+    (:func:`mjmpc.solve`) every ``control_dt``, to the step optimiser's ``x_f`` (steps planned and
+    landed as the engineered controller does) and to the nominal height. ``t_f`` is
+    ``law_x(d_x)`` and ``law_z(d_z)`` of the start displacement ``d = |y_0 - y_ref| + |ydot_0| / omega``
+    (defaults ``0.4 + 1.5 d_x`` and ``0.3 + 10 d_z`` s), rounded to ``control_dt``. Positions get
+    Gaussian noise of ``noise_m`` (m). Columns not modelled are placeholders, as in
+    :func:`synthetic_trials`.
+    """
+    import math
+
+    from .step_optimizer import GRAVITY, StepParams, plan_step
+
+    if n_trials < 1:
+        raise ValueError(f"n_trials must be >= 1, got {n_trials}")
+    sp_params = step_params or StepParams()
+    law_x = law_x or (lambda d: 0.4 + 1.5 * d)
+    law_z = law_z or (lambda d: 0.3 + 10.0 * d)
+    omega = math.sqrt(GRAVITY / com_height)
+    rng = np.random.default_rng(seed)
+    ratio = int(round(dt / control_dt))
+    n = int(round(duration_s / dt))
+    # the loop starts at the decoder's start sample (a full period after the push); before it, rest
+    k0 = int(round((push_time_s + push_duration_s) / dt)) + 1
+    A, B = mjmpc.dynamics(control_dt)
+    rows, truth = [], []
+    for tid in range(n_trials):
+        sgn = float(rng.choice([1.0, -1.0]))
+        v0 = float(rng.uniform(0.1, v_max))
+        dz0 = -float(rng.uniform(0.01, 0.04))
+        t_fx = max(3, round(law_x(v0 / omega) / control_dt)) * control_dt
+        t_fz = max(3, round(law_z(abs(dz0)) / control_dt)) * control_dt
+        feet = {"left": np.array([0.0, 0.138]), "right": np.array([0.0, -0.138])}
+        S = np.array([[0.0, sgn * v0, 0.0], [0.0, 0.0, 0.0]])  # x, y states
+        sz = np.array([com_height + dz0, 0.0, 0.0])
+        swing, x_f, n_steps = None, np.zeros(2), 0
+        states, feet_hist = [], []
+        for i in range((n - k0) * ratio):
+            if i % ratio == 0:
+                states.append((S[:, 0].copy(), S[:, 1].copy(), S[:, 2].copy(), sz.copy()))
+                feet_hist.append((feet["left"].copy(), feet["right"].copy()))
+            t = i * control_dt
+            if swing is not None and t >= swing[1] - 1e-9:
+                feet[swing[0]] = swing[2]
+                swing = None
+            if swing is None:
+                plan = plan_step(S[:, 0], S[:, 1], feet["left"], feet["right"], sp_params)
+                if plan.step:
+                    T = float(np.clip(plan.time_s, sp_params.t_min, sp_params.t_max))
+                    swing = (plan.swing_foot, t + T, np.asarray(plan.location, dtype=float))
+                    x_f = np.asarray(plan.x_f, dtype=float)
+                    n_steps += 1
+                else:
+                    x_f = 0.5 * (feet["left"] + feet["right"])
+            jerk = [mjmpc.solve(S[j], float(x_f[j]), t_fx, control_dt, warm=False).u[0] for j in range(2)]
+            S = S @ A.T + np.outer(jerk, B)
+            sz = A @ sz + B * mjmpc.solve(sz, com_height, t_fz, control_dt, warm=False).u[0]
+        for k in range(n):
+            if k < k0:
+                (cx, cy), (vx, vy), (ax, ay), zs = (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (com_height, 0.0, 0.0)
+                lf, rf = np.array([0.0, 0.138]), np.array([0.0, -0.138])
+            else:
+                c, v, a, zs = states[k - k0]
+                (cx, cy), (vx, vy), (ax, ay) = c, v, a
+                lf, rf = feet_hist[k - k0]
+            rows.append(dict(trial_id=tid, impulse_ns=135.9 * v0, direction_deg=0.0 if sgn > 0 else 180.0,
+                             link="pelvis", push_time_s=push_time_s, survived=True, fell_at_s=np.nan, status="ok",
+                             t=k * dt, com_x=cx + rng.normal(0.0, noise_m), com_y=cy + rng.normal(0.0, noise_m),
+                             com_z=zs[0] + rng.normal(0.0, noise_m), com_vx=vx, com_vy=vy, com_vz=zs[1],
+                             com_ax=ax, com_ay=ay, com_az=zs[2], cop_x=cx, cop_y=cy,
+                             left_foot_x=lf[0], left_foot_y=lf[1], left_foot_z=0.0, left_foot_vx=0.0,
+                             left_foot_vy=0.0, left_foot_vz=0.0, right_foot_x=rf[0], right_foot_y=rf[1],
+                             right_foot_z=0.0, right_foot_vx=0.0, right_foot_vy=0.0, right_foot_vz=0.0,
+                             L_x=0.0, L_y=0.0, L_z=0.0, contact_left=1.0, contact_right=1.0,
+                             force_left=667.0, force_right=667.0, **{f"a_{i}": 0.0 for i in range(11)}))
+        truth.append(dict(trial_id=tid, t_f_x=t_fx, t_f_z=t_fz, v0=v0, dz0=dz0, d_x=v0 / omega, d_z=abs(dz0),
+                          n_steps=n_steps))
+    return pd.DataFrame(rows)[SCHEMA], pd.DataFrame(truth)

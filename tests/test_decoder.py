@@ -1,0 +1,119 @@
+"""The decoder (closed-loop MJMPC, ``x_f`` from the step optimiser, ``t_f`` its only open parameter):
+rung (a) of its validation, and cross-validation that cannot leak."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from vpush_lib import decoder, fitting
+from vpush_lib.synthetic import closed_loop_trials
+
+OMEGA = math.sqrt(9.81 / 1.05)  # the synthetic trials' LIP eigenfrequency (com_height 1.05 m)
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    df, truth = closed_loop_trials(60, seed=1)
+    return df, truth, decoder.decode_frame(df, k=5)
+
+
+def test_rung_a_closed_loop_trials_are_decoded(synthetic):
+    """Rung (a): trials of the paper's closed loop (QP re-solved at 50 Hz, steps from the step
+    optimiser, 0.5 mm noise) give cross-validated R^2 >= 0.98 on both axes, and the t_f law comes
+    back within 5 % over the middle 80 % of the displacements."""
+    df, truth, res = synthetic
+    for axis in ("x", "z"):
+        assert res["table"][axis]["total"]["cross_validated"]["mean"] >= 0.98, axis
+        assert res["table"][axis]["total"]["n"] == len(truth)
+    laws = {"x": lambda d: 0.4 + 1.5 * d, "z": lambda d: 0.3 + 10.0 * d}  # closed_loop_trials' defaults
+    for axis, d in (("x", truth["d_x"]), ("z", truth["d_z"])):
+        grid = np.linspace(*np.quantile(d, [0.1, 0.9]), 20)
+        rel = np.abs(res["law"][axis].predict(grid) - laws[axis](grid)) / laws[axis](grid)
+        assert rel.max() <= 0.05, (axis, rel.max())
+    assert (truth["n_steps"] > 0).mean() > 0.2  # stepping trials are in
+
+
+def test_held_out_recording_does_not_enter_its_prediction(synthetic):
+    """Scrambling a held-out trial's recording after its start sample leaves its cross-validated
+    t_f and plan unchanged; only its score moves."""
+    df, _, res = synthetic
+    trials, fits = res["trials"], res["fits"]
+    cv, _ = decoder.cross_validate(trials, fits)
+    victim = trials[3]
+    rng = np.random.default_rng(0)
+    scrambled = [decoder.Trial(t.start, rng.permutation(t.x), rng.permutation(t.z)) if t is victim else t
+                 for t in trials]
+    cv2, _ = decoder.cross_validate(scrambled, fits)
+    a = cv[cv.trial_id == victim.start.trial_id].set_index("axis")
+    b = cv2[cv2.trial_id == victim.start.trial_id].set_index("axis")
+    assert (a["t_f_cv"] == b["t_f_cv"]).all() and (a["t_f_null"] == b["t_f_null"]).all()
+    assert (a["r2_cv"] != b["r2_cv"]).all()  # the score reads the recording, the prediction does not
+    others = cv[cv.trial_id != victim.start.trial_id].reset_index(drop=True)
+    assert others.equals(cv2[cv2.trial_id != victim.start.trial_id].reset_index(drop=True))
+
+
+def test_a0_fitted_cross_validation_leaks(synthetic):
+    """Why the old Table II was not cross-validated: its held-out prediction changes with the
+    held-out recording (the start acceleration is fitted to it, the law reads its peak displacement)."""
+    df, _, _ = synthetic
+    tid = 3
+    cv = fitting.cross_validate(df, k=5)
+    rng = np.random.default_rng(0)
+    bad = df.copy()
+    rows = (bad.trial_id == tid) & (bad.t > 0.7)
+    bad.loc[rows, "com_x"] = rng.permutation(bad.loc[rows, "com_x"].to_numpy()) * 1.5
+    cv2 = fitting.cross_validate(bad, k=5)
+    pred = cv[(cv.trial_id == tid) & (cv.axis == "x")]["t_f_pred"].to_numpy()
+    pred2 = cv2[(cv2.trial_id == tid) & (cv2.axis == "x")]["t_f_pred"].to_numpy()
+    assert pred.size == pred2.size == 1 and pred[0] != pred2[0]
+
+
+def _g(tau_max: float = 20.0):
+    """The receding MJMPC's closed loop in its own time scale (derived, not the project's code):
+    with ``x = v0 t_f g(t / t_f)`` the loop ``x''' = -(60 x / t_f^3 + 36 x' / t_f^2 + 9 x'' / t_f)``
+    (docstring of ``mjmpc.receding_trajectory``) becomes ``g''' = -(60 g + 36 g' + 9 g'')``,
+    ``g(0) = 0, g'(0) = 1, g''(0) = 0``, the same for every trial."""
+    sol = solve_ivp(lambda s, y: [y[1], y[2], -(60 * y[0] + 36 * y[1] + 9 * y[2])], (0, tau_max), [0, 1, 0],
+                    dense_output=True, rtol=1e-10, atol=1e-12)
+    return lambda tau: sol.sol(np.minimum(tau, tau_max))[0]
+
+
+def test_cross_validation_beats_the_constant_t_f_baseline_by_the_derived_margin():
+    """On trials without steps the null model's loss follows from time scaling alone: trial i is
+    ``v0 t_f,i g(t / t_f,i)``, so the null R^2 of one constant ``t_c`` is
+    ``1 - int (t_f g(t/t_f) - t_c g(t/t_c))^2 / int (t_f g(t/t_f) - mean)^2`` over the 2 s window,
+    whatever ``v0``. The cross-validated R^2 must beat the null by half the null's expected loss."""
+    df, truth = closed_loop_trials(30, seed=5, v_max=0.3, noise_m=0.0005)  # no step below 0.3 m/s
+    res = decoder.decode_frame(df, k=5)
+    g = _g()
+    t = np.arange(0.0, fitting.WINDOW_S + 1e-9, 0.04)
+    t_f = truth["t_f_x"].to_numpy()
+    t_c = float(np.median(t_f))
+
+    def r2(tf):
+        y = tf * g(t / tf)
+        return 1 - np.sum((y - t_c * g(t / t_c)) ** 2) / np.sum((y - y.mean()) ** 2)
+
+    expected_null = float(np.mean([r2(tf) for tf in t_f]))
+    margin = 0.5 * (1.0 - expected_null)
+    assert margin > 0.005  # the law spreads t_f enough for the test to mean something
+    total = res["table"]["x"]["total"]
+    assert (truth["n_steps"] == 0).all()
+    assert total["cross_validated"]["mean"] - total["null_constant_t_f"]["mean"] >= margin
+    assert total["null_constant_t_f"]["mean"] == pytest.approx(expected_null, abs=0.02)  # the derivation holds
+
+
+def test_decoder_bounds_are_the_engineered_controllers(valkyrie_dir):
+    from vpush_lib.controller import ControllerParams
+
+    cp, dp = ControllerParams(), decoder.DecoderParams()
+    assert (dp.control_dt, dp.z_bounds) == (cp.plan_dt, cp.z_bounds)
+
+
+@pytest.mark.parametrize("kw, match", [(dict(control_dt=0.5), "control_dt"), (dict(t_f_grid=(0.01, 2.0, 0.1)), "t_f_grid"),
+                                       (dict(z_bounds=(1.2, 0.8)), "z_bounds")])
+def test_bad_decoder_params_are_named(kw, match):
+    with pytest.raises(ValueError, match=match):
+        decoder.DecoderParams(**kw)

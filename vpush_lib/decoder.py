@@ -1,0 +1,322 @@
+"""The decoded controller: the paper's closed-loop MJMPC (eq. 5) on a point mass, with ``x_f`` from
+the step optimiser, fitted to recorded trials with ``t_f`` as its only open parameter (Sec. III-B).
+
+What the decoder knows of a trial is its :class:`TrialStart`, read at the first sample after the
+push: the CoM position, velocity and acceleration there, the two soles, the pre-push pose (the
+nominal CoM height ``z_f`` and the CoM's offset over the feet). From it the model runs as the
+engineered controller runs (:mod:`vpush_lib.controller`), without the whole-body QP:
+
+* every ``control_dt`` (50 Hz, the controller's ``plan_dt``) the step optimiser
+  (:func:`vpush_lib.step_optimizer.plan_step`) looks at the DCM; in double support it may start a
+  step, whose ``x_f`` (the middle of the new double support) holds until the planned touch-down,
+  when the swing sole lands at the planned location; otherwise ``x_f`` is the support's centre
+  plus the nominal CoM offset;
+* the horizontal CoM follows the receding-horizon MJMPC to ``x_f`` within ``t_f`` (x and y alike),
+  in closed form as a state feedback (:func:`vpush_lib.mjmpc.receding_feedback`);
+* the height follows the receding MJMPC to ``z_f`` within ``t_f,z``, inside the controller's
+  height bounds (a bounded QP only when the unbounded plan leaves them).
+
+``x`` is the CoM displacement along the push direction from the pre-push position, ``z`` the
+height. **In-sample** fits ``t_f`` per trial and axis (grid, then refined). **Cross-validated**
+predicts ``t_f`` of a held-out trial from a model fitted on the other folds (Fig. 9's piecewise
+law) over :func:`start_displacement`, a quantity of the start state alone, and runs the model:
+nothing is fitted to the held-out trial, and its recording after the start sample enters only the
+score (``tests/test_decoder.py`` scrambles it). The **null** model gives every held-out trial one
+constant ``t_f`` per axis (the training folds' median): in ``x`` even an unpredictable ``t_f``
+scores high, and each R^2 is reported beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from sklearn.model_selection import KFold
+
+from . import mjmpc
+from .fitting import (AXES, WINDOW_S, TfModel, fit_tf_model, noise_floor, r2)
+from .step_optimizer import GRAVITY, StepParams, plan_step
+from .strategies import STRATEGIES, calibrate, label_trials
+
+
+@dataclass(frozen=True)
+class DecoderParams:
+    """The decoded controller's fixed settings (SI units); ``t_f`` per axis is all that is fitted.
+
+    ``control_dt`` and ``z_bounds`` are the engineered controller's ``ControllerParams.plan_dt``
+    and ``z_bounds`` (a test keeps them equal); ``step`` its step optimiser. ``t_f`` is searched on
+    a grid ``t_f_grid = (lo, hi, step)`` and refined to ``control_dt`` around the best point.
+    """
+
+    control_dt: float = 0.02
+    z_bounds: tuple[float, float] = (0.85, 1.2)
+    step: StepParams = field(default_factory=StepParams)
+    t_f_grid: tuple[float, float, float] = (0.12, 2.4, 0.08)
+
+    def __post_init__(self) -> None:
+        lo, hi, st = self.t_f_grid
+        if not (0 < self.control_dt <= 0.1):
+            raise ValueError(f"DecoderParams.control_dt={self.control_dt} s out of range: allowed (0, 0.1] s")
+        if not (self.control_dt * 3 <= lo < hi and st > 0):
+            raise ValueError(f"DecoderParams.t_f_grid={self.t_f_grid}: allowed 3 control_dt <= lo < hi, step > 0")
+        if not self.z_bounds[0] < self.z_bounds[1]:
+            raise ValueError(f"DecoderParams.z_bounds={self.z_bounds}: lower must be < upper (m)")
+
+
+@dataclass
+class TrialStart:
+    """A trial as the decoder may know it, at the first sample after the push (world frame, m, s).
+
+    ``c0, v0, a0``: horizontal CoM position, velocity, acceleration; ``s0_z``: height state;
+    ``u``: unit push direction; ``origin``: pre-push horizontal CoM; ``z_f``: pre-push CoM height;
+    ``left, right``: horizontal sole centres; ``offset``: pre-push CoM minus the feet's midpoint;
+    ``dt``: sample period; ``n``: samples to predict.
+    """
+
+    trial_id: int
+    c0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    s0_z: np.ndarray
+    u: np.ndarray
+    origin: np.ndarray
+    z_f: float
+    left: np.ndarray
+    right: np.ndarray
+    offset: np.ndarray
+    dt: float
+    n: int
+
+
+@dataclass
+class Trial:
+    """A :class:`TrialStart` and its recording (``x``, ``z``: n samples from the start sample on)."""
+
+    start: TrialStart
+    x: np.ndarray
+    z: np.ndarray
+
+    def y(self, axis: str) -> np.ndarray:
+        return self.x if axis == "x" else self.z
+
+
+def trials_from_frame(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: float = WINDOW_S) -> list[Trial]:
+    """The surviving trials of a trial table (:data:`vpush_lib.rollouts.SCHEMA`), from the first
+    sample a full period after the push on, ``window_s`` long (the window of :func:`fitting.segments`)."""
+    out = []
+    for tid, g in df.groupby("trial_id", sort=True):
+        g = g.sort_values("t")
+        if not bool(g["survived"].iloc[0]) or len(g) < 10:
+            continue
+        t = g["t"].to_numpy()
+        dt = float(np.median(np.diff(t)))
+        t_push = float(g["push_time_s"].iloc[0])
+        pre = g[t <= t_push + 1e-9]
+        post = g[(t >= t_push + push_duration_s + dt - 1e-9) & (t <= t_push + push_duration_s + dt + window_s + 1e-9)]
+        if len(post) < 8 or len(pre) < 1:
+            continue
+        a = math.radians(float(g["direction_deg"].iloc[0]))
+        u = np.array([math.cos(a), math.sin(a)])
+        p0, s = pre.iloc[-1], post.iloc[0]
+        origin = np.array([p0["com_x"], p0["com_y"]])
+        mid0 = 0.5 * np.array([p0["left_foot_x"] + p0["right_foot_x"], p0["left_foot_y"] + p0["right_foot_y"]])
+        start = TrialStart(
+            trial_id=int(tid), c0=np.array([s["com_x"], s["com_y"]]), v0=np.array([s["com_vx"], s["com_vy"]]),
+            a0=np.array([s["com_ax"], s["com_ay"]]), s0_z=np.array([s["com_z"], s["com_vz"], s["com_az"]]),
+            u=u, origin=origin, z_f=float(p0["com_z"]), left=np.array([s["left_foot_x"], s["left_foot_y"]]),
+            right=np.array([s["right_foot_x"], s["right_foot_y"]]), offset=origin - mid0, dt=dt, n=len(post))
+        xy = post[["com_x", "com_y"]].to_numpy()
+        out.append(Trial(start, (xy - origin) @ u, post["com_z"].to_numpy(dtype=float)))
+    return out
+
+
+def start_displacement(start: TrialStart, axis: str, params: DecoderParams = DecoderParams()) -> float:
+    """The abscissa of the cross-validated ``t_f`` law (m), from the start state alone: the distance
+    the linear inverted pendulum's capture point lies from the pre-push pose along the axis,
+    ``|y_0 - y_ref| + |ydot_0| / omega`` (``omega = sqrt(g / z_f)``)."""
+    omega = math.sqrt(GRAVITY / start.z_f) if start.z_f > 0 else params.step.omega
+    if axis == "x":
+        return abs(float((start.c0 - start.origin) @ start.u)) + abs(float(start.v0 @ start.u)) / omega
+    return abs(float(start.s0_z[0] - start.z_f)) + abs(float(start.s0_z[1])) / omega
+
+
+def _ratio(start: TrialStart, params: DecoderParams) -> int:
+    r = start.dt / params.control_dt
+    if abs(r - round(r)) > 1e-6 or round(r) < 1:
+        raise ValueError(f"sample period {start.dt} s must be a multiple of DecoderParams.control_dt="
+                         f"{params.control_dt} s")
+    return int(round(r))
+
+
+def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
+    """The decoded horizontal CoM at the trial's samples, as displacement along the push (m)."""
+    h = params.control_dt
+    ratio = _ratio(start, params)
+    A, B = mjmpc.dynamics(h)
+    k, k_f = mjmpc.receding_feedback(t_f, h)
+    S = np.column_stack([start.c0, start.v0, start.a0])  # rows: x, y; columns: position, velocity, acceleration
+    feet = {"left": start.left.astype(float).copy(), "right": start.right.astype(float).copy()}
+    swing = None  # (foot, touch-down time, location)
+    x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
+    out = np.empty(start.n)
+    for i in range((start.n - 1) * ratio + 1):
+        if i % ratio == 0:
+            out[i // ratio] = float((S[:, 0] - start.origin) @ start.u)
+        if i == (start.n - 1) * ratio:
+            break
+        t = i * h
+        if swing is not None and t >= swing[1] - 1e-9:
+            feet[swing[0]] = swing[2]
+            swing = None
+        if swing is None:
+            sp = plan_step(S[:, 0], S[:, 1], feet["left"], feet["right"], params.step)
+            if sp.step:
+                T = float(np.clip(sp.time_s, params.step.t_min, params.step.t_max))
+                swing = (sp.swing_foot, t + T, np.asarray(sp.location, dtype=float))
+                x_f = np.asarray(sp.x_f, dtype=float)
+            else:
+                x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
+        jerk = k_f * x_f - S @ k
+        S = S @ A.T + np.outer(jerk, B)
+    return out
+
+
+def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
+    """The decoded CoM height at the trial's samples (m): receding MJMPC to ``z_f`` in the bounds."""
+    h = params.control_dt
+    ratio = _ratio(start, params)
+    m = (start.n - 1) * ratio + 1
+    s0 = np.array(start.s0_z, dtype=float)
+    s0[0] = float(np.clip(s0[0], *params.z_bounds))
+    traj = mjmpc.receding_trajectory(s0, start.z_f, t_f, h, m)
+    lo, hi = params.z_bounds
+    if traj[:, 0].min() < lo - 1e-9 or traj[:, 0].max() > hi + 1e-9:
+        traj = mjmpc.closed_loop(s0, start.z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
+                                 horizon="receding")
+    return traj[::ratio, 0][:start.n]
+
+
+def plan(start: TrialStart, axis: str, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
+    """:func:`plan_x` or :func:`plan_z`."""
+    if axis not in AXES:
+        raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
+    return plan_x(start, t_f, params) if axis == "x" else plan_z(start, t_f, params)
+
+
+def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) -> tuple[float, float]:
+    """In-sample least-squares ``t_f`` (s) of one axis: ``(t_f, R^2)``."""
+    y = trial.y(axis)
+    lo, hi, st = params.t_f_grid
+
+    def sse(t_f: float) -> float:
+        try:
+            return float(np.sum((plan(trial.start, axis, t_f, params) - y) ** 2))
+        except mjmpc.MJMPCInfeasible:
+            return math.inf
+
+    grid = np.arange(lo, hi + 1e-9, st)
+    costs = [sse(t) for t in grid]
+    best = float(grid[int(np.argmin(costs))])
+    h = params.control_dt
+    fine = [t for t in np.arange(best - st + h, best + st - h / 2, h) if t >= lo - 1e-9]
+    best = min(fine + [best], key=sse)
+    best = round(best / h) * h
+    return best, r2(y, plan(trial.start, axis, best, params))
+
+
+def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams = DecoderParams(),
+                   progress: bool = False) -> pd.DataFrame:
+    """One row per (trial, axis): in-sample ``t_f`` and R^2, the start displacement (the law's
+    abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, noise floor flag."""
+    from tqdm.auto import tqdm
+
+    th = calibrate(df)
+    labels = label_trials(df, th)
+    floor = noise_floor(df)
+    rows = []
+    for tr in tqdm(trials, desc="decode t_f", disable=not progress):
+        for axis in AXES:
+            y = tr.y(axis)
+            t_f, score = fit_t_f(tr, axis, params)
+            peak = float(np.max(np.abs(y - y[0])))
+            rows.append(dict(trial_id=tr.start.trial_id, axis=axis, t_f=t_f, r2_in_sample=score,
+                             start_displacement=start_displacement(tr.start, axis, params), peak_displacement=peak,
+                             strategy=labels.get(tr.start.trial_id, "ankle"), above_floor=peak >= floor[axis]))
+    out = pd.DataFrame(rows)
+    out.attrs["noise_floor_m"] = floor
+    return out
+
+
+def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: int = 0,
+                   params: DecoderParams = DecoderParams()) -> tuple[pd.DataFrame, dict[str, list[TfModel]]]:
+    """k-fold CV over trials above the noise floor. Per held-out (trial, axis): ``t_f_cv`` from the
+    piecewise law fitted on the other folds over :func:`start_displacement` and its ``r2_cv``;
+    ``t_f_null`` (the other folds' median ``t_f``) and ``r2_null``. Returns the rows and each fold's law."""
+    if k < 2:
+        raise ValueError(f"k must be >= 2 folds, got {k}")
+    kept = fits[fits["above_floor"]]
+    by_id = {tr.start.trial_id: tr for tr in trials}
+    ids = np.array(sorted(kept["trial_id"].unique()))
+    if len(ids) < k:
+        raise ValueError(f"k={k} folds need at least {k} trials above the noise floor, got {len(ids)}")
+    rows, laws = [], {a: [] for a in AXES}
+    for fold, (tr_idx, te_idx) in enumerate(KFold(k, shuffle=True, random_state=seed).split(ids)):
+        train_ids, test_ids = set(ids[tr_idx]), set(ids[te_idx])
+        for axis in AXES:
+            f_ax = kept[kept["axis"] == axis]
+            train = f_ax[f_ax["trial_id"].isin(train_ids)]
+            if len(train) < 3:
+                continue
+            law = fit_tf_model(train["start_displacement"].to_numpy(), train["t_f"].to_numpy(), "piecewise")
+            law.t_range = (params.t_f_grid[0], params.t_f_grid[1])
+            laws[axis].append(law)
+            t_null = float(np.median(train["t_f"]))
+            for _, row in f_ax[f_ax["trial_id"].isin(test_ids)].iterrows():
+                tr = by_id[int(row["trial_id"])]
+                t_cv = round(float(law.predict(start_displacement(tr.start, axis, params))) / params.control_dt) \
+                    * params.control_dt
+                y = tr.y(axis)
+                rows.append(dict(fold=fold, trial_id=tr.start.trial_id, axis=axis, strategy=row["strategy"],
+                                 t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params)),
+                                 t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params)),
+                                 r2_in_sample=float(row["r2_in_sample"])))
+    return pd.DataFrame(rows), laws
+
+
+def table_ii(cv: pd.DataFrame, fits: pd.DataFrame) -> dict:
+    """Table II: per axis and strategy (and total), mean, std and n of the in-sample, the
+    cross-validated and the null R^2, and per axis the trials the noise floor left out."""
+    out = {}
+    for axis in AXES:
+        c = cv[cv["axis"] == axis]
+        row = {}
+        for s in (*STRATEGIES, "total"):
+            sel = c if s == "total" else c[c["strategy"] == s]
+            row[s] = {"n": int(len(sel))}
+            for col, name in (("r2_in_sample", "in_sample"), ("r2_cv", "cross_validated"), ("r2_null", "null_constant_t_f")):
+                v = sel[col]
+                row[s][name] = {"mean": float(v.mean()) if len(v) else None,
+                                "std": float(v.std(ddof=0)) if len(v) else None}
+        f_ax = fits[fits["axis"] == axis]
+        row["below_noise_floor"] = int((~f_ax["above_floor"]).sum())
+        out[axis] = row
+    return out
+
+
+def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderParams = DecoderParams(),
+                 progress: bool = False) -> dict:
+    """The whole decoding of a trial table: fits, CV rows, the per-fold laws, Table II and the law
+    fitted on all trials (Fig. 9)."""
+    trials = trials_from_frame(df)
+    if not trials:
+        raise ValueError("no surviving trial long enough to decode")
+    fits = per_trial_fits(trials, df, params, progress)
+    cv, laws = cross_validate(trials, fits, k, seed, params)
+    kept = fits[fits["above_floor"]]
+    law = {a: fit_tf_model(kept.loc[kept.axis == a, "start_displacement"].to_numpy(),
+                           kept.loc[kept.axis == a, "t_f"].to_numpy()) if (kept.axis == a).sum() >= 3 else None
+           for a in AXES}
+    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "table": table_ii(cv, fits),
+            "noise_floor_m": fits.attrs.get("noise_floor_m", {})}
