@@ -15,20 +15,22 @@ ifeq ($(VPUSH_VALKYRIE_DIR),)
 endif
 export MPLBACKEND := Agg
 
-.PHONY: venv test book book-small bench train clean
+.PHONY: venv test book book-small bench train clean lab lock
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+# Exact versions from requirements.lock (Linux x86-64, Python 3.11; torch is the CPU build), then the
+# project itself without resolving again; pyproject.toml keeps the ranges for library users.
+$(STAMP): requirements.lock pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e '.[dev]'
+	$(PY) -m pip install -q -r requirements.lock
+	$(PY) -m pip install -q --no-deps -e .
 	$(PY) -m ipykernel install --sys-prefix --name python3 >/dev/null
 	@touch $@
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --durations=15
 
 book: $(STAMP)
 	$(PY) book/build.py --settings full
@@ -41,6 +43,17 @@ bench: $(STAMP)
 
 train: $(STAMP)
 	$(PY) -m vpush_lib train --out data/policy --resume
+
+# JupyterLab on the chapters, with the project's kernel and VPUSH_VALKYRIE_DIR (exported above).
+# `make lab LAB_ARGS=--no-browser` for a headless server.
+lab: $(STAMP)
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir=notebooks $(LAB_ARGS)
+
+# Regenerate requirements.lock from the current .venv: exact versions, no nvidia-* wheels (torch is
+# the CPU build, its local label dropped so that the pin reads torch==2.13.0).
+lock:
+	{ echo "# Exact versions for Linux x86-64, Python 3.11, from \`make lock\` (pip freeze of .venv)."; \
+	  $(PY) -m pip freeze --exclude-editable | grep -v -i '^nvidia-' | sed -E 's/^(torch==[^+]*)\+cpu$$/\1/'; } > requirements.lock
 
 clean:
 	rm -rf book/_build book/chapters

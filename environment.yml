@@ -1,5 +1,5 @@
 # conda users: `conda env create -f environment.yml && conda activate vpush`
-# (the Makefile's .venv is the supported path; this pins the same Python and the same libraries)
+# (the Makefile's .venv is the supported path; this installs the same exact versions, requirements.lock)
 name: vpush
 channels:
   - conda-forge
@@ -7,5 +7,5 @@ dependencies:
   - python=3.11
   - pip
   - pip:
-      - torch==2.13.0
-      - -e .[dev]
+      - -r requirements.lock
+      - -e .   # resolved together with the pins above, so the pins hold
