@@ -22,13 +22,29 @@ def random_state(wbc, rng):
     return State(q, v)
 
 
+def fresh_terms(wbc, s):
+    """Independent of the controller's ``terms``: a fresh pinocchio Data, the actuation matrix built
+    from the joint names, the sole Jacobians (world-aligned) and placements."""
+    m = wbc.model
+    d = m.createData()
+    S = np.zeros((m.nv, 11))
+    for i, name in enumerate(robot.ACTUATED_JOINTS):  # tau is in ACTUATED_JOINTS order
+        S[m.idx_vs[m.getJointId(name)], i] = 1.0
+    pin.computeJointJacobians(m, d, s.q)
+    pin.framesForwardKinematics(m, d, s.q)
+    J = {foot: pin.getFrameJacobian(m, d, wbc.sole_ids[foot], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).copy()
+         for foot in FEET}
+    R = {foot: d.oMf[wbc.sole_ids[foot]].rotation.copy() for foot in FEET}
+    return S, J, R
+
+
 def check_solution(wbc, s, ref, out):
-    t = out["terms"]
-    tau_full = wbc.S @ out["tau"]
-    for i, foot in enumerate(FEET):
-        tau_full = tau_full + t[foot][0].T @ out["wrench"][foot]
-    residual = t["M"] @ out["qdd"] + t["h"] - tau_full
-    assert np.abs(residual).max() < 1e-6
+    # the equations of motion (7) by inverse dynamics on fresh data: rnea(q, v, qdd) = M qdd + h must
+    # equal S tau + sum_c J_c^T lambda_c; terms of magnitude 1e3 N m, so 1e-6 is rounding
+    S, J, R = fresh_terms(wbc, s)
+    tau_id = pin.rnea(wbc.model, wbc.model.createData(), s.q, s.v, out["qdd"])
+    applied = S @ out["tau"] + sum(J[foot].T @ out["wrench"][foot] for foot in FEET)
+    assert np.abs(tau_id - applied).max() < 1e-6
     assert np.all(np.abs(out["tau"]) <= wbc.tau_max + 1e-6)
     p = wbc.p
     for foot in FEET:
@@ -36,8 +52,7 @@ def check_solution(wbc, s, ref, out):
         if foot not in ref.contacts:
             assert np.allclose(w, 0.0, atol=1e-9)
             continue
-        R = t[foot][2].rotation
-        f, m = R.T @ w[:3], R.T @ w[3:]
+        f, m = R[foot].T @ w[:3], R[foot].T @ w[3:]  # world-aligned -> sole frame
         fx, fy, fz, tx, ty, tz = *f, *m
         tol = 1e-6
         assert fz >= p.f_min - tol
@@ -47,6 +62,26 @@ def check_solution(wbc, s, ref, out):
         tmin = -mu * (X + Y) * fz + abs(Y * fx - mu * tx) + abs(X * fy - mu * ty)
         tmax = mu * (X + Y) * fz - abs(Y * fx + mu * tx) - abs(X * fy + mu * ty)
         assert tmin - tol <= tz <= tmax + tol
+
+
+def flat_stance(wbc):
+    """The nominal joints, the pelvis pitched so that both soles are flat (as ``ValkyriePushEnv._set_pose``),
+    at rest: a state whose task stack is consistent (double support: 6 free DoF for CoM 3 + torso 3)."""
+    q = pin.neutral(wbc.model)
+    q[2] = 1.15
+    q[wbc.q_idx] = wbc.q_nominal
+    pitch = -float(wbc.q_nominal[2] + wbc.q_nominal[3] + wbc.q_nominal[4])  # hip + knee + ankle pitch
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, pitch, 0.0)).coeffs()
+    return State(q, np.zeros(wbc.model.nv))
+
+
+def _with(wbc, **params):
+    c = WholeBodyController.__new__(WholeBodyController)
+    c.__dict__.update(wbc.__dict__)
+    c.p = WBCParams(**params)
+    c._cone = c._wrench_cone()
+    c._setup()
+    return c
 
 
 def test_random_states_satisfy_dynamics_and_contacts(wbc, rng):
@@ -93,3 +128,49 @@ def test_infeasible_is_reported(wbc, rng):
     with pytest.raises(WBCInfeasible):
         tight.solve(s, Reference(com=wbc.com_of(s)))
     assert np.all(np.abs(wbc.safe_torques(s)) <= wbc.tau_max)
+
+
+def test_com_acceleration_tracks_the_reference_on_a_feasible_state(wbc, rng):
+    """Double support, flat stance at rest: the CoM acceleration of the solution (pinocchio on fresh
+    data, from qdd) is the task's reference ``com_acc + K_p (com_ref - com) + K_d (vel_ref - vel)``.
+    With the posture weight 1e-3 instead of 0.3 the posture pulls the consistent CoM task off by
+    O((w_posture / w_com)^2) = 1e-8; what remains is the regulariser eps |x|^2 acting on the ~660 N
+    contact forces (eps lambda ~ 7e-4 against w_com^2 = 100): 0.1 % of the reference measured, 1 % asserted."""
+    c = _with(wbc, w_posture=1e-3)
+    s = flat_stance(c)
+    com = c.com_of(s)
+    for _ in range(3):
+        dc, acc = rng.normal(0, 0.01, 3), rng.normal(0, 0.3, 3)
+        out = c.solve(s, Reference(com=com + dc, com_acc=acc))
+        check_solution(c, s, Reference(com=com + dc), out)
+        d = c.model.createData()
+        pin.centerOfMass(c.model, d, s.q, s.v, out["qdd"])
+        a_ref = acc + c.p.kp_com * dc  # at rest: no velocity feedback
+        assert np.linalg.norm(d.acom[0] - a_ref) < 0.01 * np.linalg.norm(a_ref)
+        d = c.model.createData()
+        pin.forwardKinematics(c.model, d, s.q, s.v, out["qdd"])
+        for foot in FEET:  # the contact task: the soles do not accelerate (w_contact = 100)
+            a = pin.getFrameClassicalAcceleration(c.model, d, c.sole_ids[foot], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            assert np.abs(a.vector).max() < 0.01 * np.linalg.norm(a_ref)
+
+
+def test_swing_foot_acceleration_tracks_the_reference_on_a_feasible_state(wbc, rng):
+    """Single support on the left foot, flat stance at rest, the CoM task off (w_com = 0: with the CoM
+    0.1 m beside the stance sole it could not be held) and the posture weight 1e-3: the right sole's
+    linear acceleration (fresh data) is ``swing_acc + K_p (swing_pos - p)`` (at rest) to 1 %."""
+    c = _with(wbc, w_posture=1e-3, w_com=0.0)
+    s = flat_stance(c)
+    d0 = c.model.createData()
+    pin.framesForwardKinematics(c.model, d0, s.q)
+    sole = d0.oMf[c.sole_ids["rightFoot"]].translation.copy()
+    for _ in range(3):
+        dp, acc = rng.normal(0, 0.02, 3), rng.normal(0, 1.0, 3)
+        ref = Reference(com=c.com_of(s), contacts=("leftFoot",), swing="rightFoot", swing_pos=sole + dp,
+                        swing_vel=np.zeros(3), swing_acc=acc)
+        out = c.solve(s, ref)
+        check_solution(c, s, ref, out)
+        d = c.model.createData()
+        pin.forwardKinematics(c.model, d, s.q, s.v, out["qdd"])
+        a = pin.getFrameClassicalAcceleration(c.model, d, c.sole_ids["rightFoot"], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        a_ref = acc + c.p.kp_swing * dp
+        assert np.linalg.norm(a.linear - a_ref) < 0.01 * np.linalg.norm(a_ref)
