@@ -166,14 +166,84 @@ def test_bad_action(env_factory):
 
 
 def test_butterworth_is_a_10hz_lowpass():
-    f = ButterworthFilter(10.0, 500.0, 1)
-    f.reset(np.zeros(1))
-    t = np.arange(500) / 500.0
-    for hz, gain in ((1.0, 0.99), (10.0, 1 / np.sqrt(2)), (100.0, 0.1)):
-        f.reset(np.zeros(1))
-        y = np.array([f(np.array([np.sin(2 * np.pi * hz * ti)]))[0] for ti in t])
-        amp = np.abs(y[250:]).max()
-        assert amp == pytest.approx(gain, rel=0.15, abs=0.02), (hz, amp)
+    """First-order Butterworth by the bilinear transform with pre-warping, K = tan(pi f_c / f_s):
+    H(z) = K (1 + z^-1) / ((1 + K) + (K - 1) z^-1), so b0 = b1 = K / (1 + K), a1 = (K - 1) / (K + 1) and
+    |H(f)|^2 = 1 / (1 + (tan(pi f / f_s) / K)^2): -3 dB exactly at f_c, at any sense rate."""
+    from scipy.optimize import brentq
+
+    for fs in (500.0, 100.0):  # the paper's sensing and the training's
+        f = ButterworthFilter(10.0, fs, 1)
+        K = np.tan(np.pi * 10.0 / fs)
+        assert (f.b0, f.b1, f.a1) == pytest.approx((K / (1 + K), K / (1 + K), (K - 1) / (K + 1)), rel=1e-12)
+
+        def gain(hz):  # |H(e^{j 2 pi hz / fs})| from the filter's own coefficients
+            z1 = np.exp(-2j * np.pi * hz / fs)
+            return abs((f.b0 + f.b1 * z1) / (1.0 + f.a1 * z1))
+
+        cutoff = brentq(lambda hz: gain(hz) - 1 / np.sqrt(2), 0.1, fs / 2 - 1e-6)
+        assert cutoff == pytest.approx(10.0, rel=0.02)
+        assert cutoff == pytest.approx(10.0, rel=1e-9)  # pre-warping puts it on f_c, not just near it
+        # the stateful filter realises that response: steady-state amplitude of a sine (least-squares
+        # fit of sin and cos over the last second; the start transient decays as |a1|^n, a1 = -0.88
+        # at 500 Hz: 0.88^fs < 1e-27 after one second)
+        n = int(2 * fs)
+        t = np.arange(n) / fs
+        for hz in (1.0, 10.0, 40.0):
+            f.reset(np.zeros(1))
+            y = np.array([f(np.array([np.sin(2 * np.pi * hz * ti)]))[0] for ti in t])
+            basis = np.column_stack([np.sin(2 * np.pi * hz * t), np.cos(2 * np.pi * hz * t)])[n // 2:]
+            coef = np.linalg.lstsq(basis, y[n // 2:], rcond=None)[0]
+            expected = 1.0 / np.sqrt(1.0 + (np.tan(np.pi * hz / fs) / K) ** 2)
+            assert np.hypot(*coef) == pytest.approx(expected, rel=1e-6), (fs, hz)
+
+
+def test_reward_terms_by_hand(env_factory):
+    """Reward (4) and the optional terms from a constructed measurement, each value derived here:
+    r_i = w_i exp(-alpha_i e_i^2) with the RewardConfig defaults (w, alpha) = pose (0.2, 20),
+    com_pos (0.2, 50), com_vel (0.2, 5), grf (0.1, 5), feet (0.15, 50); c_foot 0.1, c_body 1,
+    k_power 1e-5; and here w_dcm 0.3 (alpha 10), c_flight 0.5, w_smooth 0.2 (alpha 200), k_rate 2, k_rise 4."""
+    from vpush_lib.env import GRAVITY, RewardConfig
+
+    rc = RewardConfig(w_dcm=0.3, c_flight=0.5, w_smooth=0.2, k_rate=2.0, k_rise=4.0)
+    env = env_factory(sense_hz=100.0, reward=rc)
+    h0, mg = env.nominal_com_height, env.mass * GRAVITY
+    m = dict(
+        soles=np.array([[0.0, 0.1, 0.0], [0.2, -0.1, 0.0]]),  # mid-sole point (0.1, 0)
+        com=np.array([0.16, 0.08, h0]),                      # offset (0.06, 0.08, 0): e^2 = 0.01 m^2
+        com_vel=np.array([0.3, 0.0, 0.4]),                   # |v|^2 = 0.25 (m/s)^2, rising at 0.4 m/s
+        torso_rp=(0.06, 0.08),                               # roll^2 + pitch^2 = 0.01 rad^2
+        normal_force=np.array([0.2 * mg, 0.0]),              # (f_l - f_r) / mg = 0.2; right foot off
+        sole_vel=np.array([[0.1, 0.0, 0.0], [0.0, 0.0, 0.0]]),  # sum |v_foot|^2 = 0.01 (m/s)^2
+        body_contact=True,
+    )
+    omega = np.sqrt(GRAVITY / h0)  # LIPM: xi = c + v / omega
+    e_dcm2 = (0.06 + 0.3 / omega) ** 2 + 0.08 ** 2
+    expected = {
+        "pose": 0.2 * np.exp(-20 * 0.01),      # 0.2 e^-0.2
+        "com_pos": 0.2 * np.exp(-50 * 0.01),   # 0.2 e^-0.5
+        "com_vel": 0.2 * np.exp(-5 * 0.25),    # 0.2 e^-1.25
+        "grf": 0.1 * np.exp(-5 * 0.2 ** 2),    # 0.1 e^-0.2
+        "feet": 0.15 * np.exp(-50 * 0.01),     # 0.15 e^-0.5 (no gate)
+        "contact": -0.1 * 1 - 1.0,             # one foot off, an upper-body contact
+        "power": -1e-5 * 1000.0,               # 1 kW
+        "dcm": 0.3 * np.exp(-10 * e_dcm2),
+        "smooth": 0.2 * np.exp(-200 * 0.005),  # 0.2 e^-1 for dq^2 = 0.005 rad^2
+        "rate": -2.0 * 0.005,
+        "rise": -4.0 * 0.4 ** 2,               # -0.64
+        "flight": 0.0,                         # the left foot carries 0.2 m g
+    }
+    r, terms = env._reward(m, 1000.0, 0.005)
+    assert set(terms) == set(expected)
+    for k, v in expected.items():
+        assert terms[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
+    assert r == pytest.approx(sum(expected.values()), rel=1e-12)
+    # both feet off, equal forces, no body contact, lowering: grf at its maximum 0.1, two feet off,
+    # the flight charge, no rise charge
+    m.update(normal_force=np.array([0.5, 0.5]), body_contact=False, com_vel=np.array([0.3, 0.0, -0.4]))
+    _, terms = env._reward(m, 0.0, 0.0)
+    assert terms["grf"] == pytest.approx(0.1, rel=1e-12) and terms["contact"] == pytest.approx(-0.2)
+    assert terms["flight"] == -0.5 and terms["rise"] == 0.0 and terms["power"] == 0.0
+    assert terms["smooth"] == 0.2 and terms["rate"] == 0.0
 
 
 def test_info_ground_truth(env_factory):
