@@ -420,3 +420,86 @@ def test_snapshot_continues_on_a_fresh_environment(env_factory):
     for (o1, r1, *_), (o2, r2, *_) in zip(ref, out):
         assert np.array_equal(o1, o2) and r1 == r2
     assert b.np_random.bit_generator.state == a.np_random.bit_generator.state
+
+
+@pytest.mark.parametrize("deg, axis, sign", [(0.0, 0, 1), (90.0, 1, 1), (180.0, 0, -1), (270.0, 1, -1)])
+def test_push_direction_moves_the_com_that_way(env_factory, deg, axis, sign):
+    """Force directions (pushes.py): 0 deg = +x, 90 = +y, 180 = -x, 270 = -y. A 40 N s pelvis push
+    over 0.04-0.14 s gives the 136 kg robot 0.29 m/s; at 0.16 s the CoM velocity points that way."""
+    env = env_factory(sense_hz=100.0, pushes=[Push(40.0, deg, "pelvis", time_s=0.04)])
+    _, info0 = env.reset(seed=0)
+    for _ in range(4):
+        _, _, _, _, info = env.step(np.zeros(11))
+    v = info["com_vel"][:2]
+    assert sign * v[axis] > 0.15 and abs(v[1 - axis]) < 0.3 * abs(v[axis])
+    assert sign * (info["com"][axis] - info0["com"][axis]) > 0.0
+
+
+def test_left_sole_is_at_plus_y(env_factory):
+    """The robot faces +x: its left sole is at +y, the right one at -y, symmetric about the pelvis."""
+    env = env_factory(sense_hz=100.0)
+    _, info = env.reset(seed=0)
+    assert info["left_foot"][1] > 0.05 and info["right_foot"][1] < -0.05
+    assert info["left_foot"][1] - info["pelvis"][1] == pytest.approx(info["pelvis"][1] - info["right_foot"][1], abs=1e-6)
+
+
+def _refresh_link_states(env):
+    """Reset each joint to its own state: the robot is unchanged, PyBullet's cached link states are
+    recomputed by forward kinematics from the current base pose."""
+    import pybullet as p
+
+    for j, st in zip(env.joint_ids, p.getJointStates(env.robot, env.joint_ids, physicsClientId=env.client)):
+        p.resetJointState(env.robot, j, st[0], st[1], physicsClientId=env.client)
+
+
+@pytest.mark.xfail(strict=True, reason="library bug: ValkyriePushEnv._sense reads getLinkStates without "
+                   "computeForwardKinematics, and after stepSimulation the cached link states are one physics "
+                   "step (2 ms) older than the base pose: CoM, torso and soles lag by v dt (7e-4 m here)")
+def test_sensed_links_are_current_after_a_step(env_factory):
+    """After a step, the link CoMs that _sense reads are those of the current state (forward kinematics)."""
+    import pybullet as p
+
+    env = env_factory(sense_hz=100.0, pushes=[Push(60.0, 30.0, "pelvis", time_s=0.04)])
+    env.reset(seed=0)
+    for _ in range(4):  # 0.3 m/s after the push
+        env.step(np.zeros(11))
+    cached = p.getLinkStates(env.robot, env._all_links, physicsClientId=env.client)
+    current = p.getLinkStates(env.robot, env._all_links, computeForwardKinematics=1, physicsClientId=env.client)
+    lag = max(np.abs(np.subtract(a[0], b[0])).max() for a, b in zip(cached, current))
+    assert lag < 1e-9, lag
+
+
+def test_local_frame_is_unchanged_by_a_yaw_of_the_whole_robot(env_factory):
+    """Rotate the whole moving robot about the world z axis through the pelvis (base pose and both
+    base velocities; joints unchanged) and sense again: every local-frame entry of the observation is
+    the same, while the world-frame CoM moves. Contact forces are the last step's readings (no step)."""
+    import pybullet as p
+
+    env = env_factory(sense_hz=100.0, filter_hz=None, pushes=[Push(60.0, 30.0, "pelvis", time_s=0.04)])
+    env.reset(seed=0)
+    for _ in range(4):  # pushed: the robot moves, so velocities are not zero
+        env.step(np.zeros(11))
+    c, rob = env.client, env.robot
+    _refresh_link_states(env)  # see test_sensed_links_are_current_after_a_step
+    before = env._sense().copy()
+    com_before = np.array(env._s["com_pv"][:3])
+    pelvis = np.array(env._s["ppos"])
+    yaw = 1.1  # rad
+    Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
+    bpos, born = p.getBasePositionAndOrientation(rob, physicsClientId=c)
+    bvel, bomg = p.getBaseVelocity(rob, physicsClientId=c)
+    qz = p.getQuaternionFromEuler([0.0, 0.0, yaw])
+    new_pos = pelvis + Rz @ (np.asarray(bpos) - pelvis)
+    new_orn = p.multiplyTransforms([0, 0, 0], qz, [0, 0, 0], born)[1]
+    p.resetBasePositionAndOrientation(rob, new_pos.tolist(), new_orn, physicsClientId=c)
+    p.resetBaseVelocity(rob, (Rz @ bvel).tolist(), (Rz @ bomg).tolist(), physicsClientId=c)
+    _refresh_link_states(env)
+    after = env._sense().copy()
+    assert np.linalg.norm(np.array(env._s["com_pv"][:2]) - com_before[:2]) > 0.01  # the world view moved
+    np.testing.assert_allclose(np.array(env._s["com_pv"][:3]) - pelvis, Rz @ (com_before - pelvis), rtol=0, atol=1e-7)
+    sl = obs_slices()
+    for name in ("joint_pos", "joint_vel", "pelvis_lin_vel", "pelvis_ang_vel", "pelvis_roll_pitch", "com_vel",
+                 "com_pos", "contact_force", "torso_pos", "left_foot_pos", "right_foot_pos"):
+        # 1e-7: the base state written back by resetBasePositionAndOrientation / resetBaseVelocity comes
+        # back to about single precision (7e-9 m/s on 0.26 m/s measured); a frame error would be ~0.1
+        np.testing.assert_allclose(after[sl[name]], before[sl[name]], rtol=0, atol=1e-7, err_msg=name)
