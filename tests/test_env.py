@@ -75,10 +75,13 @@ def test_push_changes_momentum_by_the_impulse(env_factory):
         if k == 5:  # t = 0.24 s, after the push
             dp = env.mass * info["com_vel"][:2] - p_before
             break
-    # the push alone: the momentum change minus what the ground supplied meanwhile
-    assert np.linalg.norm(dp) == pytest.approx(impulse, rel=0.25)
-    assert np.linalg.norm(dp - ground[:2]) == pytest.approx(impulse, rel=0.10)
-    assert dp[0] > 0.8 * np.linalg.norm(dp)
+    # Newton: m dv = J_push + J_ground over 0.16-0.24 s (gravity is vertical), so the horizontal
+    # momentum change minus the ground's impulse is the push, 60 N s along +x. Measured: 2e-4 of it
+    # (the ground force is read once per 2 ms physics step, the link velocities one step late, see
+    # test_sensed_links_are_current_after_a_step); asserted to 1 %, inside the 5 % asked of it.
+    assert np.linalg.norm(dp - ground[:2]) == pytest.approx(impulse, rel=0.01)
+    assert abs((dp - ground[:2])[1]) < 0.01 * impulse  # no sideways component: the push is at 0 deg
+    assert ground[0] < 0.0  # friction holds the feet: the ground takes part of the push (dp alone < J)
 
 
 def test_large_push_falls_and_terminates(env_factory):
@@ -304,9 +307,11 @@ def test_smooth_term_is_full_for_a_held_target_and_drops_for_a_jump(env_factory)
     env = env_factory(sense_hz=100.0, reward=rc)
     env.reset(seed=0)
     assert env.step(np.zeros(11))[4]["reward_terms"]["smooth"] == pytest.approx(rc.w_smooth)  # a = 0 holds q_nominal
+    assert np.all(env.q_nominal + 0.1 <= env.upper)  # no joint limit clips the jump below
     jump = env.step(np.full(11, 0.2))[4]["reward_terms"]["smooth"]
-    dq2 = float(np.sum((np.clip(env.q_nominal + env.action_scale * 0.2, env.lower, env.upper) - env.q_nominal) ** 2))
-    assert jump == pytest.approx(rc.w_smooth * np.exp(-rc.alpha_smooth * dq2))
+    # a = 0.2 at 0.5 rad per unit: every target moves 0.1 rad, dq^2 = 11 x 0.01 = 0.11 rad^2,
+    # smooth = 0.2 exp(-200 x 0.11) = 0.2 e^-22
+    assert jump == pytest.approx(0.2 * np.exp(-22.0), rel=1e-9)
     assert jump < 0.5 * rc.w_smooth
     plain = env_factory(sense_hz=100.0)
     plain.reset(seed=0)
@@ -320,8 +325,9 @@ def test_rate_term_is_quadratic_in_the_target_change(env_factory):
     env = env_factory(sense_hz=100.0, reward=rc)
     env.reset(seed=0)
     assert env.step(np.zeros(11))[4]["reward_terms"]["rate"] == 0.0  # a = 0 holds q_nominal
-    dq = np.clip(env.q_nominal + env.action_scale * 0.2, env.lower, env.upper) - env.q_nominal
-    assert env.step(np.full(11, 0.2))[4]["reward_terms"]["rate"] == pytest.approx(-rc.k_rate * float(dq @ dq))
+    assert np.all(env.q_nominal + 0.1 <= env.upper)  # no joint limit clips the jump below
+    # every target moves 0.5 rad x 0.2 = 0.1 rad: dq^2 = 11 x 0.01 = 0.11 rad^2, rate = -2 x 0.11 = -0.22
+    assert env.step(np.full(11, 0.2))[4]["reward_terms"]["rate"] == pytest.approx(-0.22, rel=1e-9)
     with pytest.raises(ValueError, match=r"k_rate=-1.0 is out of range: allowed >= 0"):
         env_factory(reward=RewardConfig(k_rate=-1.0))
 
@@ -371,8 +377,9 @@ def test_action_filter_moves_the_target_a_fraction_of_the_way(env_factory):
     env = env_factory(sense_hz=100.0, action_filter_hz=5.0)
     env.reset(seed=0)
     env.step(np.full(11, 0.2))
-    q_cmd = np.clip(env.q_nominal + env.action_scale * 0.2, env.lower, env.upper)
-    beta = 1.0 - math.exp(-2.0 * math.pi * 5.0 / 25.0)
+    q_cmd = env.q_nominal + 0.1  # 0.5 rad per unit x 0.2, inside every joint limit
+    assert np.all(q_cmd <= env.upper)
+    beta = 1.0 - math.exp(-2.0 * math.pi * 5.0 / 25.0)  # EnvConfig.action_filter_hz: 0.715 at 5 Hz, 25 Hz
     assert np.allclose(env.q_target, env.q_nominal + beta * (q_cmd - env.q_nominal))
     env.step(np.full(11, 0.2))  # the second step closes the same fraction of what is left
     assert np.allclose(q_cmd - env.q_target, (1.0 - beta) ** 2 * (q_cmd - env.q_nominal))
