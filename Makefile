@@ -45,9 +45,9 @@ train: $(STAMP)
 	$(PY) -m vpush_lib train --out data/policy --resume
 
 # JupyterLab on the chapters, with the project's kernel and VPUSH_VALKYRIE_DIR (exported above).
-# `make lab LAB_ARGS=--no-browser` for a headless server.
+# `make lab LAB_ARGS=--no-browser` for a headless server; as root (containers) it adds --allow-root.
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab --ServerApp.root_dir=notebooks $(LAB_ARGS)
+	$(VENV)/bin/jupyter lab --ServerApp.root_dir=notebooks $(if $(filter 0,$(shell id -u)),--allow-root) $(LAB_ARGS)
 
 # Regenerate requirements.lock from the current .venv: exact versions, no nvidia-* wheels (torch is
 # the CPU build, its local label dropped so that the pin reads torch==2.13.0).

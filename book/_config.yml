@@ -26,5 +26,6 @@ sphinx:
       use_issues_button: false
       use_edit_page_button: false
     nb_render_markdown_format: "myst"
+    nb_ipywidgets_js: {}   # progress bars are widgets (ipywidgets); no script from a CDN, the book stays offline
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_sourcelink: false

@@ -54,12 +54,14 @@ def _library_hash() -> str:
     return h.hexdigest()
 
 
-def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = False) -> Path:
-    """Execute ``notebooks/<name>.ipynb`` into ``book/chapters/<name>.ipynb`` (unless cached)."""
+def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = False,
+            chapters: Path = CHAPTERS) -> Path:
+    """Execute ``notebooks/<name>.ipynb`` into ``<chapters>/<name>.ipynb`` (default ``book/chapters``,
+    unless cached); a failing notebook raises and leaves no executed copy behind."""
     import papermill as pm
 
     src = NOTEBOOKS / f"{name}.ipynb"
-    out = CHAPTERS / f"{name}.ipynb"
+    out = Path(chapters) / f"{name}.ipynb"
     key = hashlib.sha256(src.read_bytes() + json.dumps(params, sort_keys=True).encode() + lib_hash.encode()).hexdigest()
     if not force and out.is_file() and cache.get(name) == key:
         print(f"  {name}: unchanged, reused")
@@ -74,19 +76,32 @@ def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = F
     return out
 
 
-def render() -> Path:
-    """Jupyter Book 1 render of the executed chapters, warnings as errors."""
-    static = BOOK / "_static"
+def render(book: Path = BOOK) -> Path:
+    """Jupyter Book 1 render of the executed chapters in ``<book>/chapters``, warnings as errors,
+    into ``<book>/_build/html``; returns its ``index.html``."""
+    static = Path(book) / "_static"
     static.mkdir(exist_ok=True)
     import plotly
 
     shutil.copy(Path(plotly.__file__).parent / "package_data" / "plotly.min.js", static / "plotly.min.js")
     jb = Path(sys.executable).with_name("jupyter-book")
-    cmd = [str(jb), "build", str(BOOK), "--warningiserror", "--keep-going", "--quiet"]
+    cmd = [str(jb), "build", str(book), "--warningiserror", "--keep-going", "--quiet"]
     subprocess.run(cmd, check=True, cwd=ROOT)
-    index = BOOK / "_build" / "html" / "index.html"
+    index = Path(book) / "_build" / "html" / "index.html"
     check_offline(index.parent)
     return index
+
+
+def book_copy(dest: Path, chapters: Path) -> Path:
+    """A copy of the book's sources (configuration, pages, ``_static``; not ``_build``, ``chapters``
+    nor this script) in ``dest``, with the executed notebooks of ``chapters`` as its chapters."""
+    skip = {"_build", "chapters", "build.py", "__pycache__"}
+    dest.mkdir(parents=True, exist_ok=True)
+    for p in BOOK.iterdir():
+        if p.name not in skip:
+            (shutil.copytree if p.is_dir() else shutil.copy)(p, dest / p.name)
+    shutil.copytree(chapters, dest / "chapters", ignore=shutil.ignore_patterns(".*", "*.tmp.ipynb"))
+    return dest
 
 
 def check_offline(html_dir: Path) -> None:

@@ -1,10 +1,13 @@
 """The book: every notebook runs with small parameters, the book builds, pages render offline.
 
-The notebooks execute into book/chapters (the same place `make book-small` puts them), then one
-test renders the book from those executed copies, and one opens the pages in headless Chromium.
+The notebooks execute into a temporary folder of this test session; one test renders the book from
+those fresh copies into another temporary folder (a notebook that failed leaves no copy, and the
+book test fails naming it), and one opens those pages in headless Chromium. Chapters give the same
+results whatever the working directory, and a missing input stops a chapter naming the file.
 """
 
 import importlib.util
+import json
 import os
 import re
 import shutil
@@ -19,6 +22,31 @@ build = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(build)
 NAMES = [p.stem for p in sorted((ROOT / "notebooks").glob("*.ipynb"))]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+EXECUTED: dict[str, Path] = {}  # chapters executed without error in this test session
+BUILT: dict[str, Path] = {}  # "html": the book rendered in this test session
+
+
+@pytest.fixture(scope="session")
+def session_chapters(tmp_path_factory) -> Path:
+    """Where this session's notebook tests put their executed chapters."""
+    return tmp_path_factory.mktemp("chapters")
+
+
+def _outputs(nb) -> list[str]:
+    """Every code cell's outputs as text: streams, errors, and each mime type of a result or
+    display, except plotly figures (their div ids are random)."""
+    texts = []
+    for c in nb.cells:
+        for o in c.get("outputs", []) if c.cell_type == "code" else []:
+            if o.get("output_type") == "stream":
+                texts.append(o.get("text", ""))
+            elif o.get("output_type") == "error":
+                texts.append("\n".join(o.get("traceback", [])))
+            for mime, value in sorted(o.get("data", {}).items()):
+                text = value if isinstance(value, str) else "".join(value) if isinstance(value, list) else str(value)
+                if "plotly" not in text and "widget" not in mime:
+                    texts.append(f"{mime}: {text}")
+    return texts
 
 
 def test_every_chapter_is_in_the_toc():
@@ -27,14 +55,62 @@ def test_every_chapter_is_in_the_toc():
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_notebook_runs_with_small_settings(name, valkyrie_dir):
-    build.CHAPTERS.mkdir(parents=True, exist_ok=True)
-    out = build.execute(name, build.SETTINGS["small"].get(name, {}), {}, "test", force=True)
+def test_notebook_runs_with_small_settings(name, valkyrie_dir, session_chapters):
+    out = build.execute(name, build.SETTINGS["small"].get(name, {}), {}, "test", force=True, chapters=session_chapters)
     import nbformat
 
     nb = nbformat.read(out, as_version=4)
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
+    assert not [t for t in _outputs(nb) if "TqdmWarning" in t], "tqdm fell back to text: is ipywidgets installed?"
+    EXECUTED[name] = out
+
+
+@pytest.mark.parametrize("name, result", [("08_human", "table_iii.json"), ("09_discussion", None)])
+def test_chapter_gives_the_same_results_from_any_folder(name, result, tmp_path, valkyrie_dir):
+    """Run from the root (as the book does), from notebooks/ (as Jupyter does) and from an
+    unrelated folder: the same outputs, and the result file lands under the root each time."""
+    import nbformat
+    import papermill as pm
+
+    params = dict(build.SETTINGS["small"].get(name, {}))
+    if result:  # a relative results folder of its own, which must resolve against the root
+        params["results_dir"] = f"data/cache/test_cwd_{name}"
+    written = ROOT / params["results_dir"] / result if result else None
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    runs = {}
+    for label, cwd in (("root", ROOT), ("notebooks", ROOT / "notebooks"), ("elsewhere", elsewhere)):
+        if written is not None:
+            written.unlink(missing_ok=True)
+        out = tmp_path / f"{label}.ipynb"
+        pm.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=params, cwd=str(cwd),
+                            kernel_name="python3", progress_bar=False)
+        runs[label] = {"outputs": _outputs(nbformat.read(out, as_version=4))}
+        if written is not None:
+            assert written.is_file(), f"{label}: {written} was not written"
+            data = json.loads(written.read_text())
+            data.pop("created_utc")
+            runs[label]["result"] = data
+    assert runs["root"]["outputs"], "the chapter displayed nothing"
+    assert runs["notebooks"] == runs["root"]
+    assert runs["elsewhere"] == runs["root"]
+    assert not (ROOT / "notebooks" / "data").exists() and not any(elsewhere.iterdir())
+
+
+def test_missing_input_stops_the_chapter_naming_file_and_command(tmp_path, valkyrie_dir):
+    """Chapter V on an empty results folder: the error names table_ii.json and `make book`."""
+    import papermill as pm
+
+    from vpush_lib.paths import RESULT_CHAPTERS
+
+    with pytest.raises(pm.PapermillExecutionError) as err:
+        pm.execute_notebook(str(ROOT / "notebooks" / "09_discussion.ipynb"), str(tmp_path / "09.ipynb"),
+                            parameters={"results_dir": str(tmp_path / "empty")}, cwd=str(ROOT),
+                            kernel_name="python3", progress_bar=False)
+    assert err.value.ename == "MissingInputError"
+    assert "table_ii.json" in err.value.evalue and "make book" in err.value.evalue
+    assert RESULT_CHAPTERS["table_ii.json"] in err.value.evalue
 
 
 def test_human_notebook_runs_on_recordings_folder(tmp_path, valkyrie_dir):
@@ -77,14 +153,17 @@ def test_invalid_parameter_fails_in_first_cell(tmp_path, valkyrie_dir):
     assert "check_params" in err.value.source  # the validating cell right after the parameters
 
 
-def test_book_builds_from_executed_copies():
-    missing = [n for n in NAMES if not (build.CHAPTERS / f"{n}.ipynb").is_file()]
-    assert not missing, f"run the notebook tests first: {missing}"
-    index = build.render()
+def test_book_builds_from_executed_copies(tmp_path_factory, session_chapters):
+    """The book renders from the chapters executed in this session (never an older copy on disk)."""
+    missing = [n for n in NAMES if n not in EXECUTED]
+    assert not missing, f"notebooks that failed or did not run in this test session: {missing}"
+    book = build.book_copy(tmp_path_factory.mktemp("book") / "book", session_chapters)
+    index = build.render(book)
     assert index.is_file()
     for n in NAMES:
         assert (index.parent / "chapters" / f"{n}.html").is_file()
     assert (index.parent / "_static" / "plotly.min.js").is_file()
+    BUILT["html"] = index.parent
 
 
 def _dom(page: Path, profile: Path) -> str:
@@ -99,8 +178,8 @@ def test_pages_draw_plots_and_math_in_chromium(tmp_path):
         if os.environ.get("CI") == "true":
             pytest.fail("chromium is required in CI (.ci/run installs it)")
         pytest.skip("chromium is not installed: `apt-get install chromium` to run this check")
-    html = ROOT / "book" / "_build" / "html"
-    assert (html / "index.html").is_file(), "the book test must run first"
+    assert "html" in BUILT, "the book was not built in this test session (test_book_builds_from_executed_copies)"
+    html = BUILT["html"]
     checked = 0
     for n in NAMES:
         page = html / "chapters" / f"{n}.html"
