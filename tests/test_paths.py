@@ -79,3 +79,12 @@ def test_a_lock_with_another_version_is_reported(tmp_path):
     lock.write_text(f"# test\nnumpy=={version('numpy')}\nno-such-package==1.0\npytest==0.0.1\n")
     assert paths.lock_mismatches(lock) == {"no-such-package": ("1.0", None), "pytest": ("0.0.1", version("pytest"))}
     assert not paths.installed_from_lock(lock) and not paths.installed_from_lock(tmp_path / "absent.lock")
+
+
+def test_make_and_conda_install_from_the_lock():
+    """The Makefile's stamp depends on the lock and installs it, then the project without deps;
+    environment.yml installs the same lock."""
+    make = (ROOT / "Makefile").read_text()
+    assert re.search(r"^\$\(STAMP\): requirements\.lock pyproject\.toml$", make, re.M)
+    assert "pip install -q -r requirements.lock" in make and "pip install -q --no-deps -e ." in make
+    assert re.search(r"^\s+- -r requirements\.lock\b", (ROOT / "environment.yml").read_text(), re.M)
