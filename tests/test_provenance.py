@@ -43,3 +43,11 @@ def test_non_finite_numbers_are_written_as_null(tmp_path):
     text = path.read_text()
     assert "NaN" not in text and "Infinity" not in text
     assert json.loads(text) == {"a": None, "b": None, "c": [1.5, None]}
+
+
+def test_provenance_says_whether_the_versions_are_the_locks():
+    from vpush_lib.paths import installed_from_lock
+    from vpush_lib.provenance import provenance
+
+    rec = provenance({}, seed=0)
+    assert rec["installed_from_lock"] is installed_from_lock()

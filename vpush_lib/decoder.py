@@ -144,7 +144,7 @@ def start_displacement(start: TrialStart, axis: str, params: DecoderParams = Dec
 
 def _ratio(start: TrialStart, params: DecoderParams) -> int:
     r = start.dt / params.control_dt
-    if abs(r - round(r)) > 1e-6 or round(r) < 1:
+    if abs(r - round(r)) > 1e-3 or round(r) < 1:  # float32 time stamps: 1e-6 relative
         raise ValueError(f"sample period {start.dt} s must be a multiple of DecoderParams.control_dt="
                          f"{params.control_dt} s")
     return int(round(r))
@@ -320,3 +320,21 @@ def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderPar
            for a in AXES}
     return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "table": table_ii(cv, fits),
             "noise_floor_m": fits.attrs.get("noise_floor_m", {})}
+
+
+def write_decoding(res: dict, path, source: str, k: int = 5, seed: int = 0,
+                   params: DecoderParams = DecoderParams(), **extra) -> dict:
+    """Write a :func:`decode_frame` result as JSON with provenance: Table II (in-sample,
+    cross-validated and null R^2 per strategy), the ``t_f`` law on all trials per axis, the noise
+    floor and ``source`` (what was decoded). Returns the written record."""
+    from dataclasses import asdict
+
+    from .provenance import provenance, write_json
+
+    laws = {a: None if m is None else {"kind": m.kind, "coef": [float(c) for c in m.coef], "knot": float(m.knot),
+                                       "abscissa": "start_displacement_m"} for a, m in res["law"].items()}
+    rec = provenance({"k": k, "decoder": asdict(params)}, seed=seed, source=source, table=res["table"],
+                     t_f_law=laws, noise_floor_m=res["noise_floor_m"], n_trials_decoded=len(res["trials"]),
+                     **extra)
+    write_json(path, rec)
+    return rec

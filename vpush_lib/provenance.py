@@ -17,6 +17,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from .paths import installed_from_lock
+
 _PACKAGES = ("numpy", "pybullet", "gymnasium", "stable-baselines3", "sb3-contrib", "torch", "cvxpy",
              "osqp", "daqp", "pin", "scikit-learn", "pandas", "pyarrow")
 
@@ -48,12 +50,13 @@ def versions() -> dict[str, str]:
 def provenance(params: dict[str, Any], seed: int | None = None, revision: str | None = None,
                **extra: Any) -> dict[str, Any]:
     """A provenance record: parameters, seed, git revision (``revision``, default the tree now),
-    versions, machine, UTC time."""
+    versions, whether they are the lock file's (``requirements.lock``), machine, UTC time."""
     return {
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "seed": seed,
         "git_revision": revision or git_revision(),
         "versions": versions(),
+        "installed_from_lock": installed_from_lock(),
         "machine": {"cores": os.cpu_count(), "platform": platform.platform()},
         "params": to_jsonable(params),
         **to_jsonable(extra),
