@@ -117,3 +117,24 @@ def test_decoder_bounds_are_the_engineered_controllers(valkyrie_dir):
 def test_bad_decoder_params_are_named(kw, match):
     with pytest.raises(ValueError, match=match):
         decoder.DecoderParams(**kw)
+
+
+def test_t_f_comes_back_within_half_a_sample_from_the_continuous_closed_loop():
+    """Independent reference: trials of the continuous receding-horizon loop (``_g``, integrated
+    by scipy, no project code), t_f off the grid, no step (|v0| <= 0.25 m/s stays in the feet): the
+    decoder's fit (ZOH jerk at 50 Hz, sampled at 25 Hz) finds t_f within half a sample (0.02 s)."""
+    g = _g()
+    dt = 0.04
+    t = np.arange(0.0, fitting.WINDOW_S + 1e-9, dt)
+    rng = np.random.default_rng(7)
+    for _ in range(6):
+        v0, t_f = rng.uniform(0.05, 0.25), rng.uniform(0.45, 1.3)
+        x = v0 * t_f * g(t / t_f)
+        vel = np.gradient(x, dt)  # only the start sample's velocity is read: set it exactly
+        vel[0] = v0
+        start = decoder.TrialStart(trial_id=0, c0=np.zeros(2), v0=np.array([v0, 0.0]), a0=np.zeros(2),
+                                   s0_z=np.array([1.05, 0.0, 0.0]), u=np.array([1.0, 0.0]), origin=np.zeros(2),
+                                   z_f=1.05, left=np.array([0.0, 0.138]), right=np.array([0.0, -0.138]),
+                                   offset=np.zeros(2), dt=dt, n=len(t))
+        fit, score = decoder.fit_t_f(decoder.Trial(start, x, np.full(len(t), 1.05)), "x")
+        assert abs(fit - t_f) <= 0.02 + 1e-9 and score > 0.999, (t_f, fit, score)
