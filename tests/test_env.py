@@ -459,21 +459,20 @@ def _refresh_link_states(env):
         p.resetJointState(env.robot, j, st[0], st[1], physicsClientId=env.client)
 
 
-@pytest.mark.xfail(strict=True, reason="library bug: ValkyriePushEnv._sense reads getLinkStates without "
-                   "computeForwardKinematics, and after stepSimulation the cached link states are one physics "
-                   "step (2 ms) older than the base pose: CoM, torso and soles lag by v dt (7e-4 m here)")
 def test_sensed_links_are_current_after_a_step(env_factory):
-    """After a step, the link CoMs that _sense reads are those of the current state (forward kinematics)."""
+    """After a step, the link CoMs that _sense reads are those of the current state: PyBullet's
+    cached link states are one physics step (2 ms) older than the base pose, so _sense asks for
+    forward kinematics (the lag was v dt, 7e-4 m here, before the fix)."""
     import pybullet as p
 
     env = env_factory(sense_hz=100.0, pushes=[Push(60.0, 30.0, "pelvis", time_s=0.04)])
     env.reset(seed=0)
     for _ in range(4):  # 0.3 m/s after the push
         env.step(np.zeros(11))
-    cached = p.getLinkStates(env.robot, env._all_links, physicsClientId=env.client)
+    sensed = env._st[2]  # the link states of the last _sense
     current = p.getLinkStates(env.robot, env._all_links, computeForwardKinematics=1, physicsClientId=env.client)
-    lag = max(np.abs(np.subtract(a[0], b[0])).max() for a, b in zip(cached, current))
-    assert lag < 1e-9, lag
+    lag = max(np.abs(np.subtract(a[0], b[0])).max() for a, b in zip(sensed, current))
+    assert lag < 1e-12, lag
 
 
 def test_local_frame_is_unchanged_by_a_yaw_of_the_whole_robot(env_factory):

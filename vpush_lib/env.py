@@ -453,7 +453,8 @@ class ValkyriePushEnv(gym.Env):
         js = p.getJointStates(rob, self.joint_ids, physicsClientId=c)
         bpos, born = p.getBasePositionAndOrientation(rob, physicsClientId=c)
         bvel, bomg = p.getBaseVelocity(rob, physicsClientId=c)
-        ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, physicsClientId=c)
+        ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, computeForwardKinematics=1,
+                            physicsClientId=c)
         self._qqd_list = [st[:2] for st in js]
         # CoM position and velocity: mass-weighted sums over the base and the 11 links
         mf = self._mf_list
@@ -721,7 +722,7 @@ class ValkyriePushEnv(gym.Env):
         if idx == -1:
             com = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)[0]
         else:
-            com = p.getLinkState(self.robot, idx, physicsClientId=self.client)[0]
+            com = p.getLinkState(self.robot, idx, computeForwardKinematics=1, physicsClientId=self.client)[0]
         p.applyExternalForce(self.robot, idx, push.force.tolist(), com, p.WORLD_FRAME,
                              physicsClientId=self.client)
 
