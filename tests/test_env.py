@@ -509,3 +509,20 @@ def test_local_frame_is_unchanged_by_a_yaw_of_the_whole_robot(env_factory):
         # 1e-7: the base state written back by resetBasePositionAndOrientation / resetBaseVelocity comes
         # back to about single precision (7e-9 m/s on 0.26 m/s measured); a frame error would be ~0.1
         np.testing.assert_allclose(after[sl[name]], before[sl[name]], rtol=0, atol=1e-7, err_msg=name)
+
+
+def test_env_reproduces_the_recorded_trace(valkyrie_dir):
+    """The environment's trajectories are unchanged by its speed-ups: 250 policy steps of random
+    actions with a push and resets (tests/data/make_env_trace.py, recorded before issue 22's
+    optimisations), at sense_hz 100 and 500, reproduce observations, rewards and the info ground
+    truth to 1e-9."""
+    from pathlib import Path
+
+    from tests.data.make_env_trace import CASES, INFO_KEYS, run
+
+    ref = np.load(Path(__file__).parent / "data" / "env_trace.npz")
+    for name in CASES:
+        got = run(name)
+        for key in ("obs0", "obs", "reward", "done") + INFO_KEYS:
+            k = f"{name}_{key}"
+            np.testing.assert_allclose(got[k], ref[k], rtol=0, atol=1e-9, err_msg=k)
