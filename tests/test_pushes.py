@@ -59,3 +59,28 @@ def test_default_training_pushes_hit_pelvis_and_torso_only():
     rng = np.random.default_rng(0)
     links = {sched.sample(rng)[0].link for _ in range(2000)}
     assert links == set(TRAINING_LINKS) == {"pelvis", "torso"}
+
+
+def test_direction_convention_is_the_force_direction():
+    """0 deg is a force along +x (pushes the robot forward: a push from behind), 180 deg along -x (a
+    push from the front), 90 deg along +y (to the robot's left: a push from its right side)."""
+    from vpush_lib.pushes import DIRECTIONS, PUSHED_FROM
+
+    unit = {name: Push(10.0, deg).force / np.linalg.norm(Push(10.0, deg).force) for name, deg in DIRECTIONS.items()}
+    assert np.allclose(Push(60.0, direction_deg=0.0).force / 600.0, [1.0, 0.0, 0.0], atol=1e-12)
+    assert np.allclose(unit["forward"], [1, 0, 0], atol=1e-12) and np.allclose(unit["backward"], [-1, 0, 0], atol=1e-12)
+    assert np.allclose(unit["left"], [0, 1, 0], atol=1e-12) and np.allclose(unit["right"], [0, -1, 0], atol=1e-12)
+    assert PUSHED_FROM["forward"] == "from behind" and PUSHED_FROM["backward"] == "from the front"
+    assert set(PUSHED_FROM) == set(DIRECTIONS)
+
+
+def test_zero_degree_pelvis_push_moves_the_com_forward(env_factory):
+    """A 60 N s pelvis push at 0 deg (from behind), then a few policy steps of zero action: the CoM
+    has moved along +x, and more along x than along y."""
+    env = env_factory(sense_hz=100.0, pushes=[Push(60.0, direction_deg=0.0, link="pelvis", time_s=0.04)])
+    _, info0 = env.reset(seed=0)
+    for _ in range(5):
+        _, _, _, _, info = env.step(np.zeros(11))
+    dx, dy = np.asarray(info["com"][:2]) - np.asarray(info0["com"][:2])
+    assert dx > 0.0 and abs(dy) < abs(dx)
+    assert info["com_vel"][0] > 0.0

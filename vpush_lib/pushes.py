@@ -1,7 +1,9 @@
 """Impulse pushes: an impulse ``impulse_ns`` (N s) = force (N) x duration (s) on one link.
 
 Directions are the direction of the *force* in the horizontal plane, in degrees from the world
-+x axis (the robot faces +x at reset): 0 pushes the robot forward, 180 backward, 90 to its left.
++x axis (the robot faces +x at reset): 0 pushes the robot forward (a push from behind), 180 backward
+(a push from the front), 90 to its left (a push from its right side), 270 to its right (from its left
+side). :data:`DIRECTIONS` names the force's direction, :data:`PUSHED_FROM` where the pusher stands.
 """
 
 from __future__ import annotations
@@ -13,6 +15,11 @@ import numpy as np
 
 #: Named force directions (deg) used by the evaluation.
 DIRECTIONS: dict[str, float] = {"forward": 0.0, "left": 90.0, "backward": 180.0, "right": 270.0}
+
+#: Where the pusher stands for each named force direction of :data:`DIRECTIONS`: a forward force
+#: (0 deg) is a push from behind, a backward one (180 deg) a push from the front.
+PUSHED_FROM: dict[str, str] = {"forward": "from behind", "left": "from its right side",
+                               "backward": "from the front", "right": "from its left side"}
 
 #: Links a push may hit (names of the locked model; the upper body is merged into ``torso``).
 PUSH_LINKS: tuple[str, ...] = (
