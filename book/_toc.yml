@@ -12,6 +12,7 @@ parts:
       - file: chapters/07_wbc
       - file: chapters/08_human
       - file: chapters/09_discussion
+      - file: chapters/10_experiments
   - caption: Reference
     chapters:
       - file: paper_map

@@ -39,6 +39,7 @@ SETTINGS: dict[str, dict[str, dict]] = {
         "07_wbc": dict(evaluate=False, duration_s=2.0),
         "08_human": dict(n_trials=20, k=3, results_dir="data/cache/results_small"),
         "09_discussion": {},
+        "10_experiments": {},
     },
 }
 
@@ -48,8 +49,11 @@ def _library_hash() -> str:
     for f in sorted((ROOT / "vpush_lib").rglob("*")):
         if f.is_file() and f.suffix in (".py", ".csv", ".json"):
             h.update(f.read_bytes())
-    for f in sorted((ROOT / "data" / "policy").rglob("*")):  # the shipped policy and the other runs
+    for f in sorted((ROOT / "data" / "policy").rglob("*")):  # the shipped policy
         if f.is_file() and f.suffix in (".zip", ".pkl", ".json", ".csv"):
+            h.update(f.read_bytes())
+    for f in sorted((ROOT / "data" / "runs").rglob("*")):  # the run registry: records, logs, evaluations
+        if f.is_file() and f.suffix in (".json", ".csv"):
             h.update(f.read_bytes())
     return h.hexdigest()
 

@@ -26,6 +26,13 @@ def test_figure_builders():
     assert fig.data[2].y.max() == 0.5  # N shown as kN
 
 
+def test_learning_curves_draw_one_line_per_run_and_row():
+    full = pd.DataFrame({"timesteps": [1, 2], "mean_return": [0.1, 0.2], "level_ns": [20, 30], "survival_rate": [0.5, 0.6]})
+    fig = plots.learning_curves({"a": full, "b": full.drop(columns="survival_rate")})
+    assert len(fig.data) == 2 * len(plots.LEARNING_ROWS) - 1  # b has no survival column
+    assert [t.name for t in fig.data if t.showlegend] == ["a", "b"]
+
+
 def test_check_params():
     check_params(n=(5, 1, 10), x=(0.5, 0.0, None))
     with pytest.raises(ValueError, match=r"n_trials=-1 is out of range: allowed \[1, 10\]"):

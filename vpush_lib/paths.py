@@ -77,7 +77,7 @@ def command_for(path: str | os.PathLike) -> str:
     if p.name == "evaluation.json":
         return f"`vpush evaluate {folder} --out {relative(p)}`"
     if "decode_" in p.name or p.name == "gait.json":
-        return f"`vpush decode POLICY --out {folder}` (data/README.md gives each run's settings)"
+        return f"`vpush decode POLICY --out {folder}` (the folder's run.json gives its command)"
     if p.name in TRAIN_FILES:
         return f"`vpush train --out {folder}`"
     return "`make book`"

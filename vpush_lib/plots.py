@@ -37,6 +37,30 @@ def learning_curve(log: pd.DataFrame, title: str = "TRPO training") -> go.Figure
     return fig
 
 
+LEARNING_ROWS = (("level_ns", "curriculum level (N s)"), ("survival_rate", "survival (share of episodes)"),
+                 ("mean_return", "mean episode return"))
+"""The rows of :func:`learning_curves`: training-log column and axis title."""
+
+
+def learning_curves(logs: dict[str, pd.DataFrame], title: str = "Learning curves") -> go.Figure:
+    """One line per run (``{name: training log}``) in each row of :data:`LEARNING_ROWS`, over the
+    run's own policy steps (25 Hz); a log lacking a row's column is left out of that row."""
+    fig = make_subplots(rows=len(LEARNING_ROWS), cols=1, shared_xaxes=True, vertical_spacing=0.04)
+    palette = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+               "#bcbd22", "#17becf")
+    for i, (name, log) in enumerate(logs.items()):
+        color = palette[i % len(palette)]
+        for row, (col, _) in enumerate(LEARNING_ROWS, start=1):
+            if col in log:
+                fig.add_scatter(x=log["timesteps"], y=log[col], name=name, legendgroup=name, mode="lines",
+                                line=dict(color=color, width=1), showlegend=row == 1, row=row, col=1)
+    for row, (_, label) in enumerate(LEARNING_ROWS, start=1):
+        fig.update_yaxes(title_text=label, row=row, col=1)
+    fig.update_xaxes(title_text="policy steps of the run (25 Hz)", row=len(LEARNING_ROWS), col=1)
+    fig.update_layout(title=title, height=260 * len(LEARNING_ROWS))
+    return fig
+
+
 def tsne_figure(embedding: np.ndarray, labels, title: str = "t-SNE of the actor's activations (Fig. 7)",
                 hover=None) -> go.Figure:
     """2-D embedding coloured by strategy."""
