@@ -52,7 +52,7 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
     cap, t2, ctl = _load(root, CAPTURABILITY), _load(root, TABLE_II), _load(root, CONTROLLER_DECODING)
     mi = ev["max_impulse_ns"]
     lim = cap["bounds"]["step optimiser's limits"]
-    n_last = str(cap["params"]["n_steps"][-1])
+    n_last = str(cap["params"]["n_steps"][-1])  # the most steps computed (the side bound saturates)
     side = min(lim[d][n_last] for d in ("left", "right"))
     sep = cap["models"]["step optimiser's limits"]["separation_max_m"]
     cv = ctl["summary"]["CV"]
@@ -63,14 +63,13 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
          "paper": "n/a", "file": EVALUATION},
         {"what": "same, engineered controller (MJMPC + QP)", "ours": impulses(wbc["max_impulse_ns"]),
          "paper": "not run", "file": WBC_EVAL},
-        {"what": f"inverted-pendulum bound (N s): forward / backward, 2 steps; sides, {n_last} steps, "
-                 f"soles at most {sep:.2f} m apart",
+        {"what": f"inverted-pendulum bound (N s): forward / backward, 2 steps; sides, feet <= {sep:.2f} m apart",
          "ours": f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f}; {side:.0f}", "paper": "n/a",
          "file": CAPTURABILITY},
         {"what": "Table II total R^2, cross-validated, X / Z",
          "ours": f"{t2['ours']['total']['X']:.2f} / {t2['ours']['total']['Z']:.2f}",
          "paper": f"{t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}", "file": TABLE_II},
-        {"what": "same fitting on the engineered controller's trials (a true MJMPC), X / Z",
+        {"what": "same fitting on the engineered controller (a true MJMPC), X / Z",
          "ours": f"{cv['X']:.2f} / {cv['Z']:.2f}", "paper": "n/a", "file": CONTROLLER_DECODING},
     ]
 
