@@ -269,6 +269,7 @@ class ButterworthFilter:
         self.b0, self.b1, self.a1 = float(b[0]), float(b[1]), float(a[1])
         self.x = np.zeros(n)
         self.y = np.zeros(n)
+        self._weights = {}  # n -> the weights of :meth:`run`
 
     def reset(self, x0: np.ndarray) -> None:
         """Start at steady state on ``x0``."""
@@ -278,6 +279,25 @@ class ButterworthFilter:
     def __call__(self, x: np.ndarray) -> np.ndarray:
         y = self.b0 * x + self.b1 * self.x - self.a1 * self.y
         self.x[:] = x
+        self.y = y
+        return y
+
+    def run(self, xs: np.ndarray) -> np.ndarray:
+        """Filter the rows of ``xs`` (n x channels) in order and return the last output, as n calls
+        would (to rounding, 1e-16 relative): the recursion unrolled, ``y_n = sum_k w_k x_k +
+        w_0 x_0 + (-a1)^n y_0`` with ``x_0``, ``y_0`` the last input and output, one product per call."""
+        n = len(xs)
+        w = self._weights.get(n)
+        if w is None:
+            g = (-self.a1) ** np.arange(n)[::-1]  # (-a1)^(n-k), k = 1..n
+            wk = self.b0 * g
+            wk[:-1] += self.b1 * g[1:]
+            w = self._weights[n] = (wk, self.b1 * g[0], -self.a1 * g[0])
+        wk, w0, d = w
+        y = wk @ xs
+        y += w0 * self.x
+        y += d * self.y
+        self.x[:] = xs[-1]
         self.y = y
         return y
 
@@ -324,6 +344,15 @@ class ValkyriePushEnv(gym.Env):
         self._kd_stance = self.kd.copy()
         self._kd_stance[[4, 5, 9, 10]] = list(cfg.kd_ankle_stance) * 2
         self._kd_now = self.kd.copy()
+        # the ankle damping for (left stance) + 2 (right stance): (list for the PD, array for _kd_now)
+        self._kd_table = []
+        for i in range(4):
+            kd = self.kd.copy()
+            for side, (ia, ib) in enumerate(((4, 5), (9, 10))):
+                if i >> side & 1:
+                    kd[[ia, ib]] = self._kd_stance[[ia, ib]]
+            self._kd_table.append((kd.tolist(), kd))
+        self._kd_list = self._kd_now.tolist()
         self.action_scale = np.broadcast_to(np.asarray(cfg.action_scale, dtype=float), (11,)).copy()
         _, _, _, self.tau_max = actuated_limits()
         self._tau_max_list = self.tau_max.tolist()
@@ -336,6 +365,10 @@ class ValkyriePushEnv(gym.Env):
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)
         self.sense_every = int(round(cfg.sim_hz / cfg.sense_hz))
         self.ramp_steps = int(round(cfg.target_ramp * self.substeps))
+        rs = self.ramp_steps
+        self._ramps = np.array([min(1.0, (k + 1) / rs) if rs else 1.0 for k in range(self.substeps)])[:, None]
+        self._sense_at = [(k + 1) % self.sense_every == 0 for k in range(self.substeps)]
+        self._rows = np.empty((sum(self._sense_at), OBS_DIM))  # the raw readings of one policy step
         f_a = cfg.action_filter_hz
         self.action_beta = 1.0 if f_a is None else 1.0 - math.exp(-2.0 * math.pi * f_a / cfg.policy_hz)
         self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
@@ -373,6 +406,7 @@ class ValkyriePushEnv(gym.Env):
         self.link_index["torso"] = self.link_index["torsoPitchLink"]  # the upper body, merged
         self.foot_ids = [self.link_index[f] for f in FEET]
         self.torso_id = self.link_index["torso"]
+        self._left_id, self._right_id = self.foot_ids
         self._all_links = list(range(self.n_links))
         self._sole = SOLE_OFFSET.tolist()
         self._track_ground = False
@@ -445,62 +479,94 @@ class ValkyriePushEnv(gym.Env):
 
     # ------------------------------------------------------------------ state
     def _sense(self) -> np.ndarray:
-        """Read the state (sense_hz path) and return the raw 47-vector; keeps the readings in ``self._st``.
+        """Read the state (sense_hz path) and return the raw 47-vector; keeps the readings in ``self._st``."""
+        raw = np.array(self._read())
+        self._raw = raw
+        return raw
 
-        Written with scalar Python arithmetic: at 100-500 Hz this runs 5-20 times per policy step,
-        and numpy's per-call overhead on 3-vectors would cost more than the physics."""
+    def _read(self) -> list[float]:
+        """One sensing instant: :meth:`_grab` then :meth:`_row`; returns the raw 47 values as a list."""
+        return self._row(self._grab())
+
+    def _grab(self) -> tuple:
+        """The PyBullet reads of one sensing instant, and what the next physics step needs of them:
+        the joint states (``self._qqd_list``) and the ankle damping (``self._kd_now`` / ``self._kd_list``,
+        from the contact normal forces). Returns the readings for :meth:`_row`.
+
+        :meth:`step` grabs at every sensing instant but turns the readings into observation rows
+        only after its last physics step, in one loop (:meth:`_row`)."""
         c, rob = self.client, self.robot
         js = p.getJointStates(rob, self.joint_ids, physicsClientId=c)
-        bpos, born = p.getBasePositionAndOrientation(rob, physicsClientId=c)
-        bvel, bomg = p.getBaseVelocity(rob, physicsClientId=c)
+        base = p.getBasePositionAndOrientation(rob, physicsClientId=c)
+        vel = p.getBaseVelocity(rob, physicsClientId=c)
         ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, computeForwardKinematics=1,
-                            physicsClientId=c)
-        self._qqd_list = [st[:2] for st in js]
+                             physicsClientId=c)
+        contacts = p.getContactPoints(rob, self.plane, physicsClientId=c)
+        self._qqd_list = js  # (q, qdot, ...) per joint: the PD reads st[0], st[1]
+        left = self._left_id
+        f_l = f_r = 0.0
+        for cp in contacts:
+            if cp[3] == left:
+                f_l += cp[9]
+            else:
+                f_r += cp[9]
+        thr = self.config.stance_force_n
+        kd = self._kd_table[(f_l > thr) + 2 * (f_r > thr)]
+        if self._kd_list is not kd[0]:  # the ankle damping changes (or was restored): update both views
+            self._kd_list = kd[0]
+            self._kd_now[:] = kd[1]
+        return js, base, vel, ls, contacts, f_l, f_r
+
+    def _row(self, grab: tuple) -> list[float]:
+        """The raw 47 observation values (a list) of the readings ``grab`` of :meth:`_grab`; keeps the
+        derived readings in ``self._st`` (what :meth:`_measure` turns into ground truth).
+
+        Scalar Python arithmetic on PyBullet's tuples: numpy's per-call overhead on 3-vectors would
+        cost more than the arithmetic; the filter runs once per policy step on all rows."""
+        js, (bpos, born), (bvel, bomg), ls, contacts, f_l, f_r = grab
         # CoM position and velocity: mass-weighted sums over the base and the 11 links
-        mf = self._mf_list
-        m0 = mf[0]
-        com = [m0 * bpos[0], m0 * bpos[1], m0 * bpos[2], m0 * bvel[0], m0 * bvel[1], m0 * bvel[2]]
+        m0 = self._mf_list[0]
+        cx, cy_, cz = m0 * bpos[0], m0 * bpos[1], m0 * bpos[2]
+        cvx, cvy, cvz = m0 * bvel[0], m0 * bvel[1], m0 * bvel[2]
         for mi, st in zip(self._mf_links, ls):
             (x, y, z), (vx, vy, vz) = st[0], st[6]
-            com[0] += mi * x
-            com[1] += mi * y
-            com[2] += mi * z
-            com[3] += mi * vx
-            com[4] += mi * vy
-            com[5] += mi * vz
-        ppos, porn = p.multiplyTransforms(bpos, born, self._inv_inertial_pos, self._inv_inertial_orn)
-        roll, pitch, yaw = p.getEulerFromQuaternion(porn)
-        fl, fr = ls[self.foot_ids[0]], ls[self.foot_ids[1]]
-        sole_l = p.multiplyTransforms(fl[4], fl[5], self._sole, _QI)[0]
-        sole_r = p.multiplyTransforms(fr[4], fr[5], self._sole, _QI)[0]
+            cx += mi * x
+            cy_ += mi * y
+            cz += mi * z
+            cvx += mi * vx
+            cvy += mi * vy
+            cvz += mi * vz
+        mt = p.multiplyTransforms
+        ppos, porn = mt(bpos, born, self._inv_inertial_pos, self._inv_inertial_orn)
+        rpy = roll, pitch, yaw = p.getEulerFromQuaternion(porn)
+        fl, fr = ls[self._left_id], ls[self._right_id]
+        sole_l = mt(fl[4], fl[5], self._sole, _QI)[0]
+        sole_r = mt(fr[4], fr[5], self._sole, _QI)[0]
         torso = ls[self.torso_id][4]
-        fn = [0.0, 0.0]
-        contacts = p.getContactPoints(rob, self.plane, physicsClientId=c)
-        left = self.foot_ids[0]
-        for cp in contacts:
-            fn[cp[3] != left] += cp[9]
-        kd, stance, swing = self._kd_now, self._kd_stance, self.kd
-        for side, (ia, ib) in enumerate(((4, 5), (9, 10))):
-            src = stance if fn[side] > self.config.stance_force_n else swing
-            kd[ia], kd[ib] = src[ia], src[ib]
-        self._kd_list = kd.tolist()
         # positions relative to the pelvis, then velocities, all rotated into the local frame
-        cy, sy = math.cos(yaw), math.sin(yaw)
+        c_, s_ = math.cos(yaw), math.sin(yaw)
         px, py, pz = ppos
-        loc = []
-        for (x, y, z), rel in (((com[3], com[4], com[5]), False), (bvel, False), (bomg, False),
-                               ((com[0], com[1], com[2]), True), (torso, True), (sole_l, True), (sole_r, True)):
-            if rel:
-                x, y, z = x - px, y - py, z - pz
-            loc += (cy * x + sy * y, -sy * x + cy * y, z)
+        bvx, bvy, bvz = bvel
+        wx, wy, wz = bomg
+        rx, ry = cx - px, cy_ - py
+        tx, ty, tz = torso
+        tx, ty = tx - px, ty - py
+        lx, ly, lz = sole_l
+        lx, ly = lx - px, ly - py
+        qx, qy, qz = sole_r
+        qx, qy = qx - px, qy - py
         w = self._inv_weight
         # layout: q, qd, pelvis v, pelvis w, roll, pitch, com v, com p, forces, torso, feet
-        raw = np.array([st[0] for st in js] + [st[1] for st in js] + loc[3:9] + [roll, pitch] + loc[0:3]
-                       + loc[9:12] + [fn[0] * w, fn[1] * w] + loc[12:21])
-        self._raw = raw
+        raw = [st[0] for st in js]
+        raw += [st[1] for st in js]
+        raw += (c_ * bvx + s_ * bvy, -s_ * bvx + c_ * bvy, bvz, c_ * wx + s_ * wy, -s_ * wx + c_ * wy, wz,
+                roll, pitch, c_ * cvx + s_ * cvy, -s_ * cvx + c_ * cvy, cvz,
+                c_ * rx + s_ * ry, -s_ * rx + c_ * ry, cz - pz, f_l * w, f_r * w,
+                c_ * tx + s_ * ty, -s_ * tx + c_ * ty, tz - pz, c_ * lx + s_ * ly, -s_ * lx + c_ * ly, lz - pz,
+                c_ * qx + s_ * qy, -s_ * qx + c_ * qy, qz - pz)
         # the readings :meth:`_measure` turns into ground truth (a tuple: cheaper than a dict at 500 Hz)
-        self._st = (js, com, ls, bpos, born, bvel, bomg, ppos, porn, (roll, pitch, yaw), sole_l, sole_r, torso, fn,
-                    contacts)
+        self._st = (js, [cx, cy_, cz, cvx, cvy, cvz], ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r,
+                    torso, [f_l, f_r], contacts)
         return raw
 
     @property
@@ -517,16 +583,16 @@ class ValkyriePushEnv(gym.Env):
 
     def _measure(self) -> dict[str, Any]:
         """Policy-rate ground truth (world frame) on top of the last :meth:`_sense` readings."""
-        s = self._s
-        m = dict(q=s["qqd"][:, 0].copy(), qd=s["qqd"][:, 1].copy(), com=s["com_pv"][:3].copy(),
-                 com_vel=s["com_pv"][3:].copy(), ls=s["ls"], base_pos=s["bpos"],
-                 base_orn=s["base_orn"], pelvis_pos=np.asarray(s["ppos"]), pelvis_vel=np.asarray(s["bvel"]),
-                 pelvis_omega=np.asarray(s["bomg"]), roll=s["rpy"][0], pitch=s["rpy"][1], yaw=s["rpy"][2],
-                 soles=np.array([s["sole_l"], s["sole_r"]]), torso_pos=np.asarray(s["torso"]),
-                 normal_force=np.array(s["fn"]), contacts=s["contacts"])
+        js, com, ls, bpos, born, bvel, bomg, ppos, _, rpy, sole_l, sole_r, torso, fn, contacts = self._st
+        m = dict(q=np.array([st[0] for st in js]), qd=np.array([st[1] for st in js]), com=np.array(com[:3]),
+                 com_vel=np.array(com[3:]), ls=ls, base_pos=bpos,
+                 base_orn=born, pelvis_pos=np.array(ppos), pelvis_vel=np.array(bvel),
+                 pelvis_omega=np.array(bomg), roll=rpy[0], pitch=rpy[1], yaw=rpy[2],
+                 soles=np.array([sole_l, sole_r]), torso_pos=np.array(torso),
+                 normal_force=np.array(fn), contacts=contacts)
         ls = m["ls"]
         sole_vel = []
-        for fid, sole in zip(self.foot_ids, (s["sole_l"], s["sole_r"])):
+        for fid, sole in zip(self.foot_ids, (sole_l, sole_r)):
             st = ls[fid]
             (vx, vy, vz), (wx, wy, wz) = st[6], st[7]
             rx, ry, rz = sole[0] - st[0][0], sole[1] - st[0][1], sole[2] - st[0][2]
@@ -534,7 +600,7 @@ class ValkyriePushEnv(gym.Env):
         t_roll, t_pitch, _ = p.getEulerFromQuaternion(ls[self.torso_id][5])
         fx = fy = fz = cx = cy = cz = 0.0
         feet = self.foot_ids
-        for cp in m["contacts"]:
+        for cp in contacts:
             n, n1, n2 = cp[7], cp[11], cp[13]
             f0, f1, f2 = cp[9], cp[10], cp[12]
             fx += f0 * n[0] + f1 * n1[0] + f2 * n2[0]
@@ -546,10 +612,13 @@ class ValkyriePushEnv(gym.Env):
                 cz += f0 * cp[6][2]
         f_world = np.array([fx, fy, fz])
         cop_num = np.array([cx, cy, cz])
-        fsum = s["fn"][0] + s["fn"][1]
-        aabb, c = p.getAABB, self.client
-        body_contact = any(aabb(self.robot, link, physicsClientId=c)[0][2] < self.body_contact_z
-                           for link in self.body_links)
+        fsum = fn[0] + fn[1]
+        aabb, c, rob, z = p.getAABB, self.client, self.robot, self.body_contact_z
+        body_contact = False
+        for link in self.body_links:
+            if aabb(rob, link, physicsClientId=c)[0][2] < z:
+                body_contact = True
+                break
         m.update(body_contact=body_contact, sole_vel=np.array(sole_vel), torso_rp=(t_roll, t_pitch), ground_force=f_world,
                  cop=cop_num / fsum if fsum > 1e-6 else np.full(3, np.nan))
         return m
@@ -558,6 +627,13 @@ class ValkyriePushEnv(gym.Env):
         if self.config.obs_noise_std > 0:
             raw = raw + self.np_random.normal(0.0, self.config.obs_noise_std, raw.shape)
         return self.filter(raw) if self.filter is not None else raw.copy()
+
+    def _filtered_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The observation after the sensing instants ``rows`` (n x 47, in order; overwritten):
+        noise per row, then the filter over all rows; the same numbers as :meth:`_filtered` row by row."""
+        if self.config.obs_noise_std > 0:
+            rows += self.np_random.normal(0.0, self.config.obs_noise_std, rows.shape)
+        return self.filter.run(rows) if self.filter is not None else rows[-1].copy()
 
     def angular_momentum(self, m: dict[str, Any]) -> np.ndarray:
         """Centroidal angular momentum (kg m^2/s): sum m_i (r_i - c) x (v_i - v_c) + R_i I_i R_i^T w_i."""
@@ -635,36 +711,36 @@ class ValkyriePushEnv(gym.Env):
         return self._start(self._sense().copy())
 
     def step(self, action):
-        a = np.asarray(action, dtype=float).reshape(-1)
+        a = np.array(action, dtype=float).reshape(-1)  # a copy: clipped in place below
         if a.shape != (11,):
             raise ValueError(f"action must have 11 entries, got shape {np.shape(action)}")
         if not np.all(np.isfinite(a)):
             raise ValueError("action contains NaN or inf")
-        a = np.clip(a, -1.0, 1.0)
+        np.minimum(np.maximum(a, -1.0, out=a), 1.0, out=a)  # np.clip's values, without its Python wrapper
         q_prev = self.q_target
-        q_cmd = np.clip(self.q_nominal + self.action_scale * a, self.lower, self.upper)
+        q_cmd = np.minimum(np.maximum(self.q_nominal + self.action_scale * a, self.lower), self.upper)
         self.q_target = q_cmd if self.action_beta == 1.0 else q_prev + self.action_beta * (q_cmd - q_prev)
         c, rob, ids = self.client, self.robot, self.joint_ids
         energy = 0.0
         ground_impulse = np.zeros(3)
         longest_flight = 0.0
-        se, dt = self.sense_every, self.dt
-        kp, tau_max = self._kp_list, self._tau_max_list
-        qqd = self._qqd_list
-        delta = (self.q_target - q_prev).tolist()
-        prev = q_prev.tolist()
-        ramp_steps = self.ramp_steps
+        dt = self.dt
+        kp, tau_max, kd = self._kp_list, self._tau_max_list, self._kd_list
+        # the PD reference of each substep: it ramps linearly from the last target to the new one
+        # over ``target_ramp`` of the policy period (same arithmetic as ``prev + ramp * delta``)
+        refs = (q_prev + self._ramps * (self.q_target - q_prev)).tolist()
+        js = self._qqd_list
+        qs, qds = [st[0] for st in js], [st[1] for st in js]
+        grabs, rows = [], self._rows
         pushes, track = self._pushes, self._track_ground
         set_motors, torque_mode = p.setJointMotorControlArray, p.TORQUE_CONTROL
-        step_sim, joint_states = p.stepSimulation, p.getJointStates
-        for k in range(self.substeps):
+        step_sim, joint_states, grab, row = p.stepSimulation, p.getJointStates, self._grab, self._row
+        for ref, sense in zip(refs, self._sense_at):
             # PD at 500 Hz, tau = K_p (ref - q) - K_d qdot clipped to Table I, in scalar Python
-            # (11 joints: cheaper than numpy's per-call overhead); the reference ramps linearly
-            # from the last target to the new one over ``target_ramp`` of the policy period.
-            ramp = min(1.0, (k + 1) / ramp_steps) if ramp_steps else 1.0
+            # (11 joints: cheaper than numpy's per-call overhead)
             tau = []
-            for kp_i, kd_i, tm, p_i, d_i, (q, qd) in zip(kp, self._kd_list, tau_max, prev, delta, qqd):
-                t = kp_i * (p_i + ramp * d_i - q) - kd_i * qd
+            for kp_i, kd_i, tm, r_i, q, qd in zip(kp, kd, tau_max, ref, qs, qds):
+                t = kp_i * (r_i - q) - kd_i * qd
                 t = tm if t > tm else (-tm if t < -tm else t)
                 tau.append(t)
                 energy += abs(t * qd)
@@ -675,15 +751,25 @@ class ValkyriePushEnv(gym.Env):
                         self._push_link(push)
             step_sim(physicsClientId=c)
             self.t += dt
-            if (k + 1) % se == 0:
-                self._obs = self._filtered(self._sense())
-                qqd = self._qqd_list
-                longest_flight = max(longest_flight, self._advance_flight_clock(self._st[13]))
+            if sense:
+                g = grab()
+                grabs.append(g)
+                js = g[0]
+                qs, qds, kd = [st[0] for st in js], [st[1] for st in js], self._kd_list
+                longest_flight = max(longest_flight, self._advance_flight_clock(g[5:7]))
             else:
-                qqd = [st[:2] for st in joint_states(rob, ids, physicsClientId=c)]
-            if track:
+                js = joint_states(rob, ids, physicsClientId=c)
+                qs, qds = [st[0] for st in js], [st[1] for st in js]
+            if track:  # the ground force of the latest readings (the rows are made as they come)
+                if sense:
+                    rows[len(grabs) - 1] = row(g)
                 ground_impulse += self._measure()["ground_force"] * dt
-        self._qqd_list = qqd
+        rows = self._rows
+        if not track:
+            for i, g in enumerate(grabs):
+                rows[i] = row(g)
+        self._raw = rows[-1].copy()
+        self._obs = self._filtered_rows(rows)
         energy *= self.dt
         obs = self._obs
         m = self._measure()
@@ -693,7 +779,8 @@ class ValkyriePushEnv(gym.Env):
         rc = self.config.reward
         dq2 = float(np.sum((self.q_target - q_prev) ** 2)) if rc.w_smooth or rc.k_rate else 0.0
         reward, terms = self._reward(m, power, dq2)
-        blown = not np.all(np.isfinite(obs)) or np.abs(m["com_vel"]).max() > 50.0
+        vx, vy, vz = self._st[1][3:]
+        blown = not np.isfinite(obs).all() or max(abs(vx), abs(vy), abs(vz)) > 50.0
         fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
         limit = self.config.max_flight_s
         hopped = bool(limit is not None and longest_flight > limit + 1e-9)
