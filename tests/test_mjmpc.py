@@ -92,3 +92,58 @@ def test_receding_closed_form_equals_the_re_solved_closed_loop():
     np.testing.assert_allclose(closed_form[-1], [0.05, 0.0, 0.0], atol=1e-4)  # rests at x_f
     with pytest.raises(ValueError, match="t_f"):
         mjmpc.receding_trajectory(s0, 0.05, 0.0, 0.04, 10)
+
+
+def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):
+    """The small-KKT active-set path (warm from the last active set, or refined from the rows the free
+    optimum breaks) and its DAQP fallback give CVXPY's solution to 1e-6 on random bounded problems
+    (velocity and position bounds just inside the free optimum, several horizons, solved in an
+    interleaved order; cases with the jerk near its bound, all but infeasible, left out); most binding
+    cases never reach DAQP."""
+    calls = {"daqp": 0}
+    daqp_path = mjmpc._solve_qp
+
+    def counting(*a, **k):
+        calls["daqp"] += 1
+        return daqp_path(*a, **k)
+
+    monkeypatch.setattr(mjmpc, "_solve_qp", counting)
+    rng = np.random.default_rng(22)
+    refs, binding = {}, 0
+    for _ in range(30):
+        n, dt = int(rng.choice([20, 35, 50])), 0.02
+        s0 = np.array([rng.uniform(-0.05, 0.05), rng.uniform(0.0, 0.3), rng.uniform(-1, 1)])
+        x_f = float(rng.uniform(0.05, 0.3))
+        peak = mjmpc.solve(s0, x_f, n * dt, dt).s.max(axis=0)  # bounds just inside the free optimum
+        x_max = round(max(x_f + 0.01, float(rng.uniform(0.9, 1.05)) * peak[0]), 2)
+        v_max = round(max(s0[1] + 0.02, float(rng.uniform(0.75, 1.05)) * peak[1]), 2)
+        b = mjmpc.Bounds(x=(-1.0, x_max), v=(-1.0, v_max), a=(-3.0, 3.0), j=(-40.0, 40.0))
+        ref = refs.setdefault((n, b), mjmpc.CvxpyMJMPC(n * dt, dt, b))
+        try:
+            slow = ref.solve(s0, x_f)
+        except mjmpc.MJMPCInfeasible:
+            continue
+        if np.abs(slow.u).max() > 0.9 * 40.0:  # all but infeasible: DAQP alone is off by 1e-2
+            continue
+        u_scale = max(1.0, float(np.abs(slow.u).max()))  # jerks of 15 m/s^3 on a chattering plateau: 1e-6 relative
+        free = mjmpc.solve(s0, x_f, n * dt, dt)
+        binding += not mjmpc._within(free.s[1:], free.u, b)
+        for warm in (True, False, True):
+            fast = mjmpc.solve(s0, x_f, n * dt, dt, b, warm=warm)
+            np.testing.assert_allclose(fast.s, slow.s, rtol=0, atol=1e-6)
+            np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-6 * u_scale)
+    assert binding >= 10 and calls["daqp"] < 0.5 * 3 * binding  # 3 solves per case
+
+
+def test_a_wrong_active_set_guess_falls_back_to_the_optimum():
+    """A warm guess that is not the optimum (primal infeasible or multipliers of the wrong sign) is
+    rejected: the solution is still CVXPY's."""
+    b = mjmpc.Bounds(v=(-1.0, 0.45))
+    s0 = np.zeros(3)
+    ref = mjmpc.CvxpyMJMPC(1.0, 0.02, b).solve(s0, 0.3)
+    qp = mjmpc._bounded(50, 0.02, b)
+    for rows in ([100], list(range(99, 150, 3))):  # one velocity row; all of them
+        qp.last = qp.factor(np.array(rows), np.ones(len(rows), dtype=bool))
+        sol = mjmpc.solve(s0, 0.3, 1.0, 0.02, b)
+        np.testing.assert_allclose(sol.s, ref.s, atol=1e-6)
+        assert sol.s[:, 1].max() <= 0.45 + 1e-9

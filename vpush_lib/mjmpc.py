@@ -54,6 +54,8 @@ class Bounds:
                 raise ValueError(f"Bounds.{name}=({lo}, {hi}): lower bound must be <= upper bound")
         active = any(abs(b) < INF for name in ("x", "v", "a", "j") for b in getattr(self, name))
         object.__setattr__(self, "_active", active)
+        object.__setattr__(self, "_lo", (self.x[0], self.v[0], self.a[0]))
+        object.__setattr__(self, "_hi", (self.x[1], self.v[1], self.a[1]))
 
     def lower(self) -> np.ndarray:
         return np.array([self.x[0], self.v[0], self.a[0]])
@@ -138,7 +140,7 @@ def _check_state(name: str, s: np.ndarray, bounds: Bounds) -> np.ndarray:
         raise ValueError(f"{name}={s.tolist()} is not finite")
     if not bounds.active:
         return s
-    lo, hi = bounds.lower(), bounds.upper()
+    lo, hi = bounds._lo, bounds._hi
     for i in range(3):
         if not (lo[i] - 1e-6 <= s[i] <= hi[i] + 1e-6):
             raise MJMPCInfeasible(f"{name} {_STATE[i]}={s[i]:.6g} is outside its bound [{lo[i]:.6g}, {hi[i]:.6g}]")
@@ -162,9 +164,113 @@ class _Warm:
     sense: dict[tuple[int, float], np.ndarray] = {}
 
 
+class _BoundedQP:
+    """The bounded QP of one ``(N, dt, bounds)``, prebuilt: the rows ``R u + F s0`` (4N: the jerks
+    ``u_0..u_{N-1}``, then the states ``s_1..s_N``, 3 rows each, the last 3 the terminal equality),
+    their bounds with the tolerance folded in, and the small KKT factorisation of each active set met.
+
+    For an active set (binding rows at the bound they bind, plus the terminal rows) ``C u = b`` with
+    ``H = dt I``: ``u = C^T y``, ``C C^T y = b``, multipliers ``lambda = -dt y``; an upper bound needs
+    ``y <= 0``, a lower one ``y >= 0``. ``P = C^T (C C^T)^-1`` and ``Q = (C C^T)^-1`` depend on the set
+    alone, so a warm start costs two products."""
+
+    tol = 1e-9
+
+    def __init__(self, n: int, dt: float, b: Bounds):
+        Phi, Gamma = condensed(n, dt)
+        self.n = n
+        self.R = np.vstack([np.eye(n), Gamma])
+        self.F = np.vstack([np.zeros((n, 3)), Phi])
+        lo = np.concatenate([np.full(n, b.j[0], dtype=float), np.tile(b.lower(), n)]).astype(float)
+        hi = np.concatenate([np.full(n, b.j[1], dtype=float), np.tile(b.upper(), n)]).astype(float)
+        lo[-3:], hi[-3:] = -np.inf, np.inf  # the terminal rows: equalities, checked on their own
+        self.lo, self.hi = lo, hi
+        self.lo_t, self.hi_t = lo - self.tol, hi + self.tol
+        self.term = np.arange(4 * n - 3, 4 * n)
+        self.sets: dict[bytes, tuple | None] = {}
+        self.last: tuple | None = None  # the active set of the last solution
+
+    def factor(self, idx: np.ndarray, upper: np.ndarray):
+        key = idx.tobytes() + upper.tobytes()
+        got = self.sets.get(key, False)
+        if got is not False:
+            return got
+        rows = np.concatenate([idx, self.term])
+        C = self.R[rows]
+        G = C @ C.T
+        try:
+            Q = np.linalg.inv(G)
+        except np.linalg.LinAlgError:
+            Q = None
+        if Q is None or not np.all(np.isfinite(Q)) or np.abs(G @ Q - np.eye(len(rows))).max() > 1e-8:
+            got = None  # rows (nearly) dependent: DAQP decides
+        else:
+            got = (idx, upper, C.T @ Q, Q, self.F[rows], np.where(upper, self.hi[idx], self.lo[idx]),
+                   np.where(upper, 1.0, -1.0), len(idx))
+        if len(self.sets) < 512:
+            self.sets[key] = got
+        return got
+
+    def try_set(self, fac, s0: np.ndarray, sf: np.ndarray):
+        """``(u, w, ok, wrong)``: the KKT point of the set ``fac``, the rows ``w = R u + F s0``,
+        whether it is the optimum, and which of its bounds have multipliers of the wrong sign."""
+        idx, upper, P, Q, F_act, bvals, sgn, k = fac
+        rhs = np.concatenate([bvals, sf])
+        rhs -= F_act @ s0
+        u = P @ rhs
+        w = self.R @ u
+        w += self.F @ s0
+        wrong = (Q[:k] @ rhs) * sgn > 1e-12 if k else None
+        ok = (not (w < self.lo_t).any() and not (w > self.hi_t).any() and (k == 0 or not wrong.any())
+              and float(np.abs(w[-3:] - sf).max()) <= self.tol)
+        return u, w, ok, wrong
+
+    def solve(self, u_free: np.ndarray, s0: np.ndarray, sf: np.ndarray, warm: bool, iterations: int = 8):
+        """The optimum ``(u, w, active rows)`` from the last active set (``warm``) or the rows the free
+        optimum ``u_free`` breaks, refined by primal-dual active-set steps; ``None`` if that fails."""
+        if warm and self.last is not None:
+            fac = self.last
+        else:
+            w = self.R @ u_free + self.F @ s0
+            up, dn = w > self.hi_t, w < self.lo_t
+            idx = np.flatnonzero(up | dn)
+            fac = self.factor(idx, up[idx])
+        for _ in range(iterations):
+            if fac is None:
+                return None
+            u, w, ok, wrong = self.try_set(fac, s0, sf)
+            if ok:
+                self.last = fac
+                return u, w, fac[0]
+            idx, upper = fac[0], fac[1]
+            keep = ~wrong if wrong is not None else np.ones(0, dtype=bool)
+            up, dn = w > self.hi_t, w < self.lo_t
+            bad = np.flatnonzero(up | dn)
+            idx_new = np.concatenate([idx[keep], bad])
+            upper_new = np.concatenate([upper[keep], up[bad]])
+            order = np.argsort(idx_new, kind="stable")
+            if len(idx_new) + 3 > self.n:  # more rows than unknowns: leave it to DAQP
+                return None
+            fac = self.factor(idx_new[order], upper_new[order])
+        return None
+
+
+@lru_cache(maxsize=64)
+def _bounded(n: int, dt: float, bounds: Bounds) -> _BoundedQP:
+    return _BoundedQP(n, dt, bounds)
+
+
 def solve(s0, x_f: float, t_f: float, dt: float, bounds: Bounds = UNBOUNDED, warm: bool = True,
           s_f=None) -> Solution:
     """Fast path of eq. (5): condensed QP in the jerk sequence.
+
+    Without bounds, or when the unconstrained optimum keeps them, the minimum-norm jerk meeting the
+    terminal state is the solution (a closed form). With bounds, the rows that bind are guessed (the
+    last active set of this horizon, step and bounds when ``warm``, tried first; else the rows the
+    free optimum breaks) and refined by a few primal-dual active-set steps on the small KKT system of
+    those rows alone (:class:`_BoundedQP`): a guess that is primal feasible with multipliers of the
+    right signs is the optimum (the QP is strictly convex). When the guess fails, DAQP solves the
+    full QP (warm-started from the last active set).
 
     Args:
         s0: initial ``[x0, xdot0, xddot0]``. x_f: final position (final velocity and
@@ -177,6 +283,12 @@ def solve(s0, x_f: float, t_f: float, dt: float, bounds: Bounds = UNBOUNDED, war
     s0 = _check_state("initial state s0", s0, bounds)
     sf = _check_state("final state s_f", [x_f, 0.0, 0.0] if s_f is None else s_f, bounds)
     Phi, Gamma = condensed(n, dt)
+    qp = _bounded(n, dt, bounds) if bounds.active and n >= 3 else None
+    if qp is not None and warm and qp.last is not None and qp.last[-1] > 0:
+        # the last solution had binding rows: try its active set first (two products)
+        u, w, ok, _ = qp.try_set(qp.last, s0, sf)
+        if ok:
+            return _solution(n, dt, s0, u, w[n:], qp.last[0])
     # terminal equality: Gamma_N u = s_f - Phi_N s0
     # minimum-norm u, the unconstrained optimum (least squares when N < 3 cannot reach s_f exactly)
     u = _min_norm_gain(n, dt) @ (sf - Phi[-3:] @ s0)
@@ -185,9 +297,24 @@ def solve(s0, x_f: float, t_f: float, dt: float, bounds: Bounds = UNBOUNDED, war
     states[1:] = (Phi @ s0 + Gamma @ u).reshape(n, 3)
     active = None
     if bounds.active and not _within(states[1:], u, bounds):
+        got = qp.solve(u, s0, sf, warm) if qp is not None else None
+        if got is not None:
+            return _solution(n, dt, s0, got[0], got[1][n:], got[2])
         u, active = _solve_qp(n, dt, s0, sf, Phi, Gamma, bounds, warm)
         states[1:] = (Phi @ s0 + Gamma @ u).reshape(n, 3)
+    elif qp is not None:
+        qp.last = None
     return Solution(u=u, s=states, t=_times(n, dt), cost=0.5 * float(u @ u) * dt, active_set=active)
+
+
+def _solution(n: int, dt: float, s0: np.ndarray, u: np.ndarray, w_states: np.ndarray, idx: np.ndarray) -> Solution:
+    """A bounded solution from the active-set path: ``w_states`` the stacked ``s_1..s_N``."""
+    states = np.empty((n + 1, 3))
+    states[0] = s0
+    states[1:] = w_states.reshape(n, 3)
+    sense = np.zeros(4 * n, dtype=np.int32)
+    sense[idx] = 1
+    return Solution(u=u, s=states, t=_times(n, dt), cost=0.5 * float(u @ u) * dt, active_set=sense)
 
 
 @lru_cache(maxsize=256)
@@ -230,7 +357,14 @@ def _solve_qp(n, dt, s0, sf, Phi, Gamma, b: Bounds, warm: bool):
     new_sense = np.zeros(len(bl), dtype=np.int32)
     new_sense[np.abs(lam) > 1e-12] = 1
     _Warm.sense[key] = new_sense
-    return np.asarray(x), new_sense
+    u = np.asarray(x)
+    if n >= 3:  # the small-KKT guess of the next solve: DAQP's binding rows at the bound they bind
+        qp = _bounded(n, dt, b)
+        act = np.flatnonzero(new_sense[:-3])
+        z = A @ u
+        qp.last = qp.factor(act, np.abs(z[act - n] - bu[act]) <= np.abs(z[act - n] - bl[act]) if len(act) else
+                            np.zeros(0, dtype=bool))
+    return u, new_sense
 
 
 class CvxpyMJMPC:
