@@ -89,3 +89,21 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
                       n_rows=len(data), wall_time_s=time.time() - t_start)
     out.parent.mkdir(parents=True, exist_ok=True)
     return write_parquet(data, out, meta)
+
+
+def reference_trial(ctl: EngineeredController, push: Push, duration_s: float, seed: int = 0) -> pd.DataFrame:
+    """One trial of ``ctl`` with its own plan beside the outcome, per policy period: the actual CoM
+    (``com_*``, m), the MJMPC reference the QP tracks at that tick (``ref_*``), the step optimiser's
+    horizontal target (``x_f_x``, ``x_f_y``), whether a foot swings, the number of steps so far and
+    ``fell``. Where the decoding of the controller loses R^2, this tells QP tracking error
+    (actual against reference) from the decoder's model error (decoded plan against reference)."""
+    rows = []
+    for t, m, fell in ctl.episode([push], duration_s, seed=seed):
+        plan = ctl.plan
+        k = min(int((t - ctl.env.dt - plan["t0"]) / ctl.cp.plan_dt) + 1, len(plan["s"]) - 1)
+        ref = plan["s"][k][0]  # position row of (state, axis)
+        x_f = getattr(ctl, "x_f", np.full(2, np.nan))
+        rows.append(dict(t=t, com_x=m["com"][0], com_y=m["com"][1], com_z=m["com"][2], ref_x=ref[0], ref_y=ref[1],
+                         ref_z=ref[2], x_f_x=float(x_f[0]), x_f_y=float(x_f[1]), swinging=ctl.swing is not None,
+                         steps=ctl.steps, fell=fell))
+    return pd.DataFrame(rows)

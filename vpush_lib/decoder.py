@@ -41,6 +41,11 @@ from .step_optimizer import GRAVITY, StepParams, plan_step
 from .strategies import STRATEGIES, calibrate, label_trials
 
 
+#: Where the horizontal model starts (:class:`DecoderParams`).
+X_STARTS = ("push", "end")
+VALKYRIE_MASS = 135.8995945  # kg, the sum of the URDF's <mass> elements (tests/test_robot.py reads it)
+
+
 @dataclass(frozen=True)
 class DecoderParams:
     """The decoded controller's fixed settings (SI units); ``t_f`` per axis is all that is fitted.
@@ -48,14 +53,28 @@ class DecoderParams:
     ``control_dt`` and ``z_bounds`` are the engineered controller's ``ControllerParams.plan_dt``
     and ``z_bounds`` (a test keeps them equal); ``step`` its step optimiser. ``t_f`` is searched on
     a grid ``t_f_grid = (lo, hi, step)`` and refined to ``control_dt`` around the best point.
+
+    ``x_start`` (see :data:`X_STARTS`): ``"push"`` runs the horizontal model from the pre-push rest
+    with the push as a known force ``J / duration`` on the point mass of ``mass_kg``, so that a
+    step the controller plans during the push is planned by the model too; ``"end"`` starts it at
+    the measured state after the push, as eq. (5) is stated (a step begun during the push is then
+    missed). The height always starts from the measured state after the push, towards
+    ``z_nominal_m``: the nominal pose's CoM height (``ValkyriePushEnv.nominal_com_height``; the
+    engineered controller's target), or with ``None`` the trial's mean height over the 0.2 s
+    before the push (the policy has no height target of its own).
     """
 
     control_dt: float = 0.02
     z_bounds: tuple[float, float] = (0.85, 1.2)
     step: StepParams = field(default_factory=StepParams)
     t_f_grid: tuple[float, float, float] = (0.12, 2.4, 0.08)
+    x_start: str = "push"
+    mass_kg: float = VALKYRIE_MASS
+    z_nominal_m: float | None = None
 
     def __post_init__(self) -> None:
+        if self.x_start not in X_STARTS:
+            raise ValueError(f"DecoderParams.x_start={self.x_start!r}: allowed {X_STARTS}")
         lo, hi, st = self.t_f_grid
         if not (0 < self.control_dt <= 0.1):
             raise ValueError(f"DecoderParams.control_dt={self.control_dt} s out of range: allowed (0, 0.1] s")
@@ -72,7 +91,9 @@ class TrialStart:
     ``c0, v0, a0``: horizontal CoM position, velocity, acceleration; ``s0_z``: height state;
     ``u``: unit push direction; ``origin``: pre-push horizontal CoM; ``z_f``: pre-push CoM height;
     ``left, right``: horizontal sole centres; ``offset``: pre-push CoM minus the feet's midpoint;
-    ``dt``: sample period; ``n``: samples to predict.
+    ``dt``: sample period; ``n``: samples to predict. The push (known input): ``impulse_ns`` (N s)
+    from ``push_time_s`` for ``push_duration_s``; ``t_pre``: the last pre-push sample's time,
+    ``feet_pre`` the soles then; ``t_start``: the start sample's time.
     """
 
     trial_id: int
@@ -88,6 +109,12 @@ class TrialStart:
     offset: np.ndarray
     dt: float
     n: int
+    t_pre: float = 0.0
+    push_time_s: float = 0.0
+    push_duration_s: float = 0.1
+    impulse_ns: float = 0.0
+    t_start: float = 0.0
+    feet_pre: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass
@@ -120,26 +147,34 @@ def trials_from_frame(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: 
         a = math.radians(float(g["direction_deg"].iloc[0]))
         u = np.array([math.cos(a), math.sin(a)])
         p0, s = pre.iloc[-1], post.iloc[0]
-        origin = np.array([p0["com_x"], p0["com_y"]])
-        mid0 = 0.5 * np.array([p0["left_foot_x"] + p0["right_foot_x"], p0["left_foot_y"] + p0["right_foot_y"]])
+        quiet = pre[pre["t"] >= float(p0["t"]) - 0.2 - 1e-9]  # the last 0.2 s before the push: its mean
+        origin = quiet[["com_x", "com_y"]].to_numpy(dtype=float).mean(axis=0)  # is the pre-push pose
+        feet0 = quiet[["left_foot_x", "left_foot_y", "right_foot_x", "right_foot_y"]].to_numpy(dtype=float).mean(axis=0)
+        mid0 = 0.5 * (feet0[:2] + feet0[2:])
         start = TrialStart(
             trial_id=int(tid), c0=np.array([s["com_x"], s["com_y"]]), v0=np.array([s["com_vx"], s["com_vy"]]),
             a0=np.array([s["com_ax"], s["com_ay"]]), s0_z=np.array([s["com_z"], s["com_vz"], s["com_az"]]),
-            u=u, origin=origin, z_f=float(p0["com_z"]), left=np.array([s["left_foot_x"], s["left_foot_y"]]),
-            right=np.array([s["right_foot_x"], s["right_foot_y"]]), offset=origin - mid0, dt=dt, n=len(post))
+            u=u, origin=origin, z_f=float(quiet["com_z"].mean()), left=np.array([s["left_foot_x"], s["left_foot_y"]]),
+            right=np.array([s["right_foot_x"], s["right_foot_y"]]), offset=origin - mid0, dt=dt, n=len(post),
+            t_pre=float(p0["t"]), push_time_s=t_push, push_duration_s=push_duration_s,
+            impulse_ns=float(g["impulse_ns"].iloc[0]), t_start=float(s["t"]), feet_pre=(feet0[:2], feet0[2:]))
         xy = post[["com_x", "com_y"]].to_numpy()
         out.append(Trial(start, (xy - origin) @ u, post["com_z"].to_numpy(dtype=float)))
     return out
 
 
 def start_displacement(start: TrialStart, axis: str, params: DecoderParams = DecoderParams()) -> float:
-    """The abscissa of the cross-validated ``t_f`` law (m), from the start state alone: the distance
-    the linear inverted pendulum's capture point lies from the pre-push pose along the axis,
-    ``|y_0 - y_ref| + |ydot_0| / omega`` (``omega = sqrt(g / z_f)``)."""
+    """The abscissa of the cross-validated ``t_f`` law (m), from what the model starts from alone:
+    the distance the linear inverted pendulum's capture point lies from the pre-push pose along the
+    axis, ``|y_0 - y_ref| + |ydot_0| / omega`` (``omega = sqrt(g / z_f)``) at the start sample; for
+    ``x`` with ``x_start="push"``, ``J / (m omega)``, from the push alone."""
     omega = math.sqrt(GRAVITY / start.z_f) if start.z_f > 0 else params.step.omega
+    if axis == "x" and params.x_start == "push":
+        return start.impulse_ns / params.mass_kg / omega  # the push's velocity J / m, as a capture offset
     if axis == "x":
         return abs(float((start.c0 - start.origin) @ start.u)) + abs(float(start.v0 @ start.u)) / omega
-    return abs(float(start.s0_z[0] - start.z_f)) + abs(float(start.s0_z[1])) / omega
+    z_ref = start.z_f if params.z_nominal_m is None else params.z_nominal_m
+    return abs(float(start.s0_z[0] - z_ref)) + abs(float(start.s0_z[1])) / omega
 
 
 def _ratio(start: TrialStart, params: DecoderParams) -> int:
@@ -156,17 +191,29 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     ratio = _ratio(start, params)
     A, B = mjmpc.dynamics(h)
     k, k_f = mjmpc.receding_feedback(t_f, h)
-    S = np.column_stack([start.c0, start.v0, start.a0])  # rows: x, y; columns: position, velocity, acceleration
-    feet = {"left": start.left.astype(float).copy(), "right": start.right.astype(float).copy()}
+    if params.x_start == "push":
+        # from the pre-push rest, the push a known force on the point mass: x'' = a_cmd + F / m
+        S = np.column_stack([start.origin, np.zeros(2), np.zeros(2)])
+        feet = {"left": start.feet_pre[0].astype(float).copy(), "right": start.feet_pre[1].astype(float).copy()}
+        t0 = start.t_pre
+        f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
+    else:
+        S = np.column_stack([start.c0, start.v0, start.a0])  # rows x, y; columns position, velocity, acceleration
+        feet = {"left": start.left.astype(float).copy(), "right": start.right.astype(float).copy()}
+        t0 = start.t_start
+        f_acc = np.zeros(2)
+    lead = int(round((start.t_start - t0) / h))
+    push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
     swing = None  # (foot, touch-down time, location)
     x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
     out = np.empty(start.n)
-    for i in range((start.n - 1) * ratio + 1):
-        if i % ratio == 0:
-            out[i // ratio] = float((S[:, 0] - start.origin) @ start.u)
-        if i == (start.n - 1) * ratio:
+    last = lead + (start.n - 1) * ratio
+    for i in range(last + 1):
+        if i >= lead and (i - lead) % ratio == 0:
+            out[(i - lead) // ratio] = float((S[:, 0] - start.origin) @ start.u)
+        if i == last:
             break
-        t = i * h
+        t = t0 + i * h
         if swing is not None and t >= swing[1] - 1e-9:
             feet[swing[0]] = swing[2]
             swing = None
@@ -180,6 +227,9 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
                 x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
         jerk = k_f * x_f - S @ k
         S = S @ A.T + np.outer(jerk, B)
+        if push_on <= t < push_off:  # the push's acceleration over this control step
+            S[:, 0] += f_acc * h * h / 2
+            S[:, 1] += f_acc * h
     return out
 
 
@@ -190,10 +240,11 @@ def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     m = (start.n - 1) * ratio + 1
     s0 = np.array(start.s0_z, dtype=float)
     s0[0] = float(np.clip(s0[0], *params.z_bounds))
-    traj = mjmpc.receding_trajectory(s0, start.z_f, t_f, h, m)
+    z_f = start.z_f if params.z_nominal_m is None else params.z_nominal_m
+    traj = mjmpc.receding_trajectory(s0, z_f, t_f, h, m)
     lo, hi = params.z_bounds
     if traj[:, 0].min() < lo - 1e-9 or traj[:, 0].max() > hi + 1e-9:
-        traj = mjmpc.closed_loop(s0, start.z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
+        traj = mjmpc.closed_loop(s0, z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
                                  horizon="receding")
     return traj[::ratio, 0][:start.n]
 

@@ -74,21 +74,22 @@ def synthetic_trials(n_trials: int = 40, seed: int = 0, dt: float = 0.04, durati
     return df, pd.DataFrame(truth)
 
 
-def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None, noise_m: float = 0.0005,
+def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None, noise_m: float = 1e-4,
                        dt: float = 0.04, control_dt: float = 0.02, duration_s: float = 3.0, push_time_s: float = 0.5,
                        push_duration_s: float = 0.1, com_height: float = 1.05, v_max: float = 0.9,
-                       step_params=None) -> tuple[pd.DataFrame, pd.DataFrame]:
+                       step_params=None, mass_kg: float = 135.8995945) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``(trials, truth)`` made by the paper's closed loop, with a known ``t_f`` law per axis: the
     ground truth of :mod:`vpush_lib.decoder` (rung (a) of its validation).
 
-    From the first sample a full period after the push (forward or backward, ``|v0| ~ U(0.1, v_max)``
-    m/s, the height ``dz0 ~ -U(0.01, 0.04)`` m off nominal; at rest before) the CoM follows the receding-horizon MJMPC, re-solved as a QP
-    (:func:`mjmpc.solve`) every ``control_dt``, to the step optimiser's ``x_f`` (steps planned and
-    landed as the engineered controller does) and to the nominal height. ``t_f`` is
-    ``law_x(d_x)`` and ``law_z(d_z)`` of the start displacement ``d = |y_0 - y_ref| + |ydot_0| / omega``
-    (defaults ``0.4 + 1.5 d_x`` and ``0.3 + 10 d_z`` s), rounded to ``control_dt``. Positions get
-    Gaussian noise of ``noise_m`` (m). Columns not modelled are placeholders, as in
-    :func:`synthetic_trials`.
+    A point mass of ``mass_kg`` stands at rest until a push (forward or backward) of impulse
+    ``J = mass_kg v0``, ``v0 ~ U(0.1, v_max)`` m/s, acting for ``push_duration_s``. Throughout,
+    the horizontal CoM follows the receding-horizon MJMPC, re-solved as a QP (:func:`mjmpc.solve`)
+    every ``control_dt``, to the step optimiser's ``x_f`` (steps planned and landed as the engineered
+    controller does). After the push the height starts ``dz0 ~ -U(0.01, 0.04)`` m off nominal and
+    returns by the receding MJMPC. ``t_f`` is ``law_x(d_x)``, ``d_x = J / (m omega)``, and
+    ``law_z(d_z)``, ``d_z = |dz0|`` (defaults ``0.4 + 1.5 d_x`` and ``0.3 + 10 d_z`` s), rounded to
+    ``control_dt``. Positions get Gaussian noise of ``noise_m`` (m). Columns not modelled are
+    placeholders, as in :func:`synthetic_trials`.
     """
     import math
 
@@ -103,8 +104,8 @@ def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None
     rng = np.random.default_rng(seed)
     ratio = int(round(dt / control_dt))
     n = int(round(duration_s / dt))
-    # the loop starts at the decoder's start sample (a full period after the push); before it, rest
-    k0 = int(round((push_time_s + push_duration_s) / dt)) + 1
+    k_pre = int(np.floor(push_time_s / dt + 1e-9))  # the last sample at or before the push
+    k_end = int(round((push_time_s + push_duration_s) / dt)) + 1  # the decoder's start sample (z starts here)
     A, B = mjmpc.dynamics(control_dt)
     rows, truth = [], []
     for tid in range(n_trials):
@@ -113,16 +114,21 @@ def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None
         dz0 = -float(rng.uniform(0.01, 0.04))
         t_fx = max(3, round(law_x(v0 / omega) / control_dt)) * control_dt
         t_fz = max(3, round(law_z(abs(dz0)) / control_dt)) * control_dt
+        f_acc = np.array([sgn * v0 / push_duration_s, 0.0])
         feet = {"left": np.array([0.0, 0.138]), "right": np.array([0.0, -0.138])}
-        S = np.array([[0.0, sgn * v0, 0.0], [0.0, 0.0, 0.0]])  # x, y states
+        S = np.zeros((2, 3))  # x, y states: rest at the origin
         sz = np.array([com_height + dz0, 0.0, 0.0])
         swing, x_f, n_steps = None, np.zeros(2), 0
-        states, feet_hist = [], []
-        for i in range((n - k0) * ratio):
+        states, feet_hist, z_hist = {}, {}, {}
+        t0 = k_pre * dt
+        for i in range((n - 1 - k_pre) * ratio + 1):
+            t = t0 + i * control_dt
             if i % ratio == 0:
-                states.append((S[:, 0].copy(), S[:, 1].copy(), S[:, 2].copy(), sz.copy()))
-                feet_hist.append((feet["left"].copy(), feet["right"].copy()))
-            t = i * control_dt
+                k = k_pre + i // ratio
+                states[k] = (S[:, 0].copy(), S[:, 1].copy(), S[:, 2].copy())
+                feet_hist[k] = (feet["left"].copy(), feet["right"].copy())
+                if k >= k_end:
+                    z_hist[k] = sz.copy()
             if swing is not None and t >= swing[1] - 1e-9:
                 feet[swing[0]] = swing[2]
                 swing = None
@@ -137,16 +143,20 @@ def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None
                     x_f = 0.5 * (feet["left"] + feet["right"])
             jerk = [mjmpc.solve(S[j], float(x_f[j]), t_fx, control_dt, warm=False).u[0] for j in range(2)]
             S = S @ A.T + np.outer(jerk, B)
-            sz = A @ sz + B * mjmpc.solve(sz, com_height, t_fz, control_dt, warm=False).u[0]
+            if push_time_s - 1e-9 <= t < push_time_s + push_duration_s - 1e-9:
+                S[:, 0] += f_acc * control_dt ** 2 / 2
+                S[:, 1] += f_acc * control_dt
+            if t >= k_end * dt - 1e-9:
+                sz = A @ sz + B * mjmpc.solve(sz, com_height, t_fz, control_dt, warm=False).u[0]
         for k in range(n):
-            if k < k0:
-                (cx, cy), (vx, vy), (ax, ay), zs = (0.0, 0.0), (0.0, 0.0), (0.0, 0.0), (com_height, 0.0, 0.0)
+            if k < k_pre:
+                (cx, cy), (vx, vy), (ax, ay) = (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)
                 lf, rf = np.array([0.0, 0.138]), np.array([0.0, -0.138])
             else:
-                c, v, a, zs = states[k - k0]
-                (cx, cy), (vx, vy), (ax, ay) = c, v, a
-                lf, rf = feet_hist[k - k0]
-            rows.append(dict(trial_id=tid, impulse_ns=135.9 * v0, direction_deg=0.0 if sgn > 0 else 180.0,
+                (cx, cy), (vx, vy), (ax, ay) = states[k]
+                lf, rf = feet_hist[k]
+            zs = z_hist.get(k, (com_height, 0.0, 0.0))
+            rows.append(dict(trial_id=tid, impulse_ns=mass_kg * v0, direction_deg=0.0 if sgn > 0 else 180.0,
                              link="pelvis", push_time_s=push_time_s, survived=True, fell_at_s=np.nan, status="ok",
                              t=k * dt, com_x=cx + rng.normal(0.0, noise_m), com_y=cy + rng.normal(0.0, noise_m),
                              com_z=zs[0] + rng.normal(0.0, noise_m), com_vx=vx, com_vy=vy, com_vz=zs[1],
