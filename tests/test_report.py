@@ -37,8 +37,11 @@ def test_readme_rows_quote_their_files():
     t2 = json.loads((ROOT / report.TABLE_II).read_text())
     assert f"{t2['ours']['total']['X']:.2f} / {t2['ours']['total']['Z']:.2f}" in rows[report.TABLE_II]
     assert f"{t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}" in rows[report.TABLE_II]
-    cv = json.loads((ROOT / report.CONTROLLER_DECODING).read_text())["summary"]["CV"]
-    assert f"{cv['X']:.2f} / {cv['Z']:.2f}" in rows[report.CONTROLLER_DECODING]
+    val = json.loads((ROOT / report.DECODER_VALIDATION).read_text())
+    for rung in ("rung_a", "rung_b"):
+        tot = val[rung]["table"]
+        cv = f"{tot['x']['total']['cross_validated']['mean']:.2f} / {tot['z']['total']['cross_validated']['mean']:.2f}"
+        assert cv in rows[report.DECODER_VALIDATION], rung
     cap = json.loads((ROOT / report.CAPTURABILITY).read_text())["bounds"]["step optimiser's limits"]
     assert f"{cap['forward']['2']:.0f} / {cap['backward']['2']:.0f}" in rows[report.CAPTURABILITY]
 

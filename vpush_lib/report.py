@@ -30,6 +30,7 @@ WBC_EVAL = "data/results/wbc_eval.json"
 CAPTURABILITY = "data/results/capturability.json"
 TABLE_II = "data/results/table_ii.json"
 CONTROLLER_DECODING = "data/results/controller_decoding.json"
+DECODER_VALIDATION = "data/results/decoder_validation.json"
 
 
 def impulses(by_direction: dict[str, float]) -> str:
@@ -46,16 +47,22 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
     """The six headline numbers of the study, each ``{"what", "ours", "paper", "file"}`` (``file``
     relative to ``root``), read from the result files under ``root``: max impulse of the learned
     policy, the PD baseline and the engineered controller (N s, force forward / left / backward /
-    right), the linear inverted pendulum's bound, Table II and its positive control (R^2).
+    right), the linear inverted pendulum's bound, the old Table II, and the new decoder's validation
+    (cross-validated R^2 beside the constant-t_f null, ``decoder_validation.json``).
     A missing file raises :class:`vpush_lib.paths.MissingInputError` naming it."""
     ev, wbc = _load(root, EVALUATION), _load(root, WBC_EVAL)
-    cap, t2, ctl = _load(root, CAPTURABILITY), _load(root, TABLE_II), _load(root, CONTROLLER_DECODING)
+    cap, t2, val = _load(root, CAPTURABILITY), _load(root, TABLE_II), _load(root, DECODER_VALIDATION)
     mi = ev["max_impulse_ns"]
     lim = cap["bounds"]["step optimiser's limits"]
     n_last = str(cap["params"]["n_steps"][-1])  # the most steps computed (the side bound saturates)
     side = min(lim[d][n_last] for d in ("left", "right"))
     sep = cap["models"]["step optimiser's limits"]["separation_max_m"]
-    cv = ctl["summary"]["CV"]
+    def cv_null(rung: str) -> str:
+        tot = {a: val[rung]["table"][a]["total"] for a in ("x", "z")}
+        cv = " / ".join(f"{tot[a]['cross_validated']['mean']:.2f}" for a in ("x", "z"))
+        null = " / ".join(f"{tot[a]['null_constant_t_f']['mean']:.2f}" for a in ("x", "z"))
+        return f"{cv} ({null})"
+
     return [
         {"what": "max impulse, learned policy (N s; force forward / left / backward / right)",
          "ours": impulses({d: mi[d]["policy"] for d in FORCE_ORDER}), "paper": "up to 210", "file": EVALUATION},
@@ -66,11 +73,11 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
         {"what": f"inverted-pendulum bound (N s): forward / backward, 2 steps; sides, feet <= {sep:.2f} m apart",
          "ours": f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f}; {side:.0f}", "paper": "n/a",
          "file": CAPTURABILITY},
-        {"what": "Table II total R^2, cross-validated, X / Z",
+        {"what": "Table II R^2 X / Z, old fit (leaks: start acceleration fitted to the held-out trial)",
          "ours": f"{t2['ours']['total']['X']:.2f} / {t2['ours']['total']['Z']:.2f}",
          "paper": f"{t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}", "file": TABLE_II},
-        {"what": "same fitting on the engineered controller (a true MJMPC), X / Z",
-         "ours": f"{cv['X']:.2f} / {cv['Z']:.2f}", "paper": "n/a", "file": CONTROLLER_DECODING},
+        {"what": "new decoder, CV R^2 X / Z (null: one t_f): synthetic closed loop; engineered controller",
+         "ours": f"{cv_null('rung_a')}; {cv_null('rung_b')}", "paper": "n/a", "file": DECODER_VALIDATION},
     ]
 
 
