@@ -59,24 +59,32 @@ def _library_hash() -> str:
 
 
 def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = False,
-            chapters: Path = CHAPTERS) -> Path:
+            chapters: Path = CHAPTERS, progress: bool = False) -> Path:
     """Execute ``notebooks/<name>.ipynb`` into ``<chapters>/<name>.ipynb`` (default ``book/chapters``,
-    unless cached); a failing notebook raises and leaves no executed copy behind."""
+    unless cached); a failing notebook raises and leaves no executed copy behind. A line per chapter
+    with its time; with ``progress`` also papermill's bar over the cells and the notebook's output
+    (its tqdm bars included) streamed to the terminal."""
     import papermill as pm
 
     src = NOTEBOOKS / f"{name}.ipynb"
     out = Path(chapters) / f"{name}.ipynb"
     key = hashlib.sha256(src.read_bytes() + json.dumps(params, sort_keys=True).encode() + lib_hash.encode()).hexdigest()
     if not force and out.is_file() and cache.get(name) == key:
-        print(f"  {name}: unchanged, reused")
+        print(f"  {name}: unchanged, reused", flush=True)
         return out
     t0 = time.time()
     tmp = out.with_suffix(".tmp.ipynb")
+    print(f"  {name}: executing ...", flush=True)
+    # progress on the terminal: papermill's bar over the cells, and the notebook's stdout/stderr
+    # streamed as it comes (stdout_file/stderr_file; log_output would print stderr twice, through
+    # papermill's logger). Text tqdm bars arrive on stderr; widget bars (tqdm.auto with ipywidgets)
+    # are display data and show only in the rendered chapter.
     pm.execute_notebook(str(src), str(tmp), parameters=params, cwd=str(ROOT), kernel_name="python3",
-                        progress_bar=False, log_output=False)
+                        progress_bar=progress, log_output=False, stdout_file=sys.stdout if progress else None,
+                        stderr_file=sys.stderr if progress else None)
     os.replace(tmp, out)
     cache[name] = key
-    print(f"  {name}: executed in {time.time() - t0:.0f} s")
+    print(f"  {name}: executed in {time.time() - t0:.0f} s", flush=True)
     return out
 
 
@@ -122,6 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", nargs="*", default=None, help="execute only these notebooks (names without .ipynb)")
     ap.add_argument("--no-render", action="store_true", help="execute, do not render")
     ap.add_argument("--force", action="store_true", help="re-execute even when cached")
+    ap.add_argument("--quiet", action="store_true", help="a line per chapter only (no cell bar, no notebook output)")
     args = ap.parse_args(argv)
     CHAPTERS.mkdir(parents=True, exist_ok=True)
     cache_file = CHAPTERS / ".cache.json"
@@ -129,11 +138,12 @@ def main(argv: list[str] | None = None) -> int:
     lib_hash = _library_hash() + args.settings
     names = [p.stem for p in sorted(NOTEBOOKS.glob("*.ipynb"))]
     t0 = time.time()
-    print(f"executing {len(names)} notebooks ({args.settings} settings)")
-    for name in names:
-        if args.only is None or name in args.only:
-            execute(name, SETTINGS[args.settings].get(name, {}), cache, lib_hash, args.force)
-            cache_file.write_text(json.dumps(cache, indent=1))
+    todo = [n for n in names if args.only is None or n in args.only]
+    print(f"executing {len(todo)} notebooks ({args.settings} settings)", flush=True)
+    for i, name in enumerate(todo, 1):
+        print(f"[{i}/{len(todo)}] {name} ({time.time() - t0:.0f} s so far)", flush=True)
+        execute(name, SETTINGS[args.settings].get(name, {}), cache, lib_hash, args.force, progress=not args.quiet)
+        cache_file.write_text(json.dumps(cache, indent=1))
     if not args.no_render:
         index = render()
         print(f"book: {index} ({time.time() - t0:.0f} s)")
