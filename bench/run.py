@@ -67,15 +67,20 @@ def bench_env() -> None:
             spent[0] += time.perf_counter() - t0
             return out
 
-        n = 600
+        n, reps = 200, 3  # the median over 3 runs of 200 policy steps (the other core is often busy)
+        runs = []
         p.stepSimulation = timed
         try:
-            t = time.perf_counter()
-            for _ in range(n):
-                env.step(np.zeros(11))
-            wall = time.perf_counter() - t
+            for _ in range(reps):
+                spent[0] = 0.0
+                t = time.perf_counter()
+                for _ in range(n):
+                    env.step(np.zeros(11))
+                runs.append((time.perf_counter() - t, spent[0]))
         finally:
             p.stepSimulation = real_step
+        ratios = [s_ / w_ for w_, s_ in runs]
+        wall, spent[0] = runs[int(np.argsort(ratios)[reps // 2])]
         policy_steps = n / wall
         physics = policy_steps * env.substeps
         in_env_raw = n * env.substeps / spent[0]
@@ -88,9 +93,9 @@ def bench_env() -> None:
         res[name] = {"policy_steps_per_s": policy_steps, "env_physics_steps_per_s": physics,
                      "raw_stepSimulation_in_env_per_s": in_env_raw, "raw_stepSimulation_bare_per_s": bare,
                      "ratio_to_raw": physics / in_env_raw, "ratio_to_bare_raw": physics / bare,
-                     "solver_iterations": env.config.solver_iterations}
+                     "solver_iterations": env.config.solver_iterations, "ratio_to_raw_runs": sorted(ratios)}
         env.close()
-    res["targets"] = {"policy_steps_per_s": 350, "ratio_to_raw": 0.75}
+    res["targets"] = {"policy_steps_per_s": 350, "ratio_to_raw": {"training_100hz": 0.80, "paper_500hz": 0.65}}
     _write("env.json", res)
 
 
@@ -200,15 +205,33 @@ def bench_mjmpc() -> None:
 
     s0, dt, n = np.array([0.0, 0.5, 0.0]), 0.02, 50
     b = mjmpc.Bounds(x=(-1, 0.12), v=(-1, 1), a=(-3, 3), j=(-40, 40))
+    bv = mjmpc.Bounds(v=(-1.0, 0.45))  # binds: the free plan from rest to 0.3 m in 1 s peaks at 0.56 m/s
     ref = mjmpc.CvxpyMJMPC(n * dt, dt, b)
+    unb = float(np.median(timeit(lambda: mjmpc.solve(s0, 0.1, n * dt, dt), 2000)))
+    pos = float(np.median(timeit(lambda: mjmpc.solve(s0, 0.1, n * dt, dt, b), 1000)))
+    vel = float(np.median(timeit(lambda: mjmpc.solve(np.zeros(3), 0.3, n * dt, dt, bv), 1000)))
+    cold = float(np.median(timeit(lambda: mjmpc.solve(np.zeros(3), 0.3, n * dt, dt, bv, warm=False), 300)))
+    # closed loop (receding horizon, re-solved every step from the state it reached): warm starts
+    # from the previous tick's active set, as in use
+    t = time.perf_counter()
+    mjmpc.closed_loop(np.zeros(3), 0.3, n * dt, dt, 2.0, bounds=bv, horizon="receding")
+    loop = (time.perf_counter() - t) / int(round(2.0 / dt))
     res = {
         "horizon": n,
         "cvxpy_reference_median_s": float(np.median(timeit(lambda: ref.solve(s0, 0.1), 30))),
-        "fast_path_unbounded_median_s": float(np.median(timeit(lambda: mjmpc.solve(s0, 0.1, n * dt, dt), 2000))),
-        "fast_path_bounds_active_median_s": float(np.median(timeit(lambda: mjmpc.solve(s0, 0.1, n * dt, dt, b), 500))),
+        "fast_path_unbounded_median_s": unb,
+        "fast_path_bounds_active_median_s": pos,
+        "fast_path_velocity_bound_binding_median_s": vel,
+        "fast_path_velocity_bound_cold_median_s": cold,
+        "closed_loop_receding_velocity_bound_per_solve_s": loop,
+        "ratio_bounds_active_to_unbounded": pos / unb,
+        "ratio_velocity_bound_to_unbounded": vel / unb,
+        "ratio_velocity_bound_cold_to_unbounded": cold / unb,
+        "ratio_closed_loop_per_solve_to_unbounded": loop / unb,
         "step_optimizer_median_s": float(np.median(timeit(
             lambda: plan_step([0.02, 0.0], [1.0, 0.1], [0.04, 0.138], [0.04, -0.138]), 2000))),
         "targets_s": {"fast_path": 50e-6, "step_optimizer": 0.3e-3},
+        "targets": {"ratio_velocity_bound_to_unbounded": 3.0},
     }
     _write("mjmpc.json", res)
 
@@ -229,7 +252,8 @@ def bench_wbc() -> None:
     env.close()
     _write("wbc.json", {"tick_median_s": float(np.median(times)), "tick_p95_s": float(np.percentile(times, 95)),
                         "pinocchio_terms_median_s": float(np.median(terms)), "model_dof": int(ctl.wbc.nv),
-                        "target_median_s": 70e-6})
+                        "ratio_tick_to_terms": float(np.median(times) / np.median(terms)),
+                        "target_median_s": 70e-6, "target_ratio_tick_to_terms": 3.0})
 
 
 def bench_collect() -> None:
