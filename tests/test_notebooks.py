@@ -54,9 +54,15 @@ def test_every_chapter_is_in_the_toc():
     assert NAMES and all(f"chapters/{n}" in toc for n in NAMES)
 
 
+#: What the tests change of the small settings: chapter I trains 256 steps (one TRPO update, enough to
+#: exercise the training cells) and renders no snapshots (the snapshot cell is tested by make book-small).
+TEST_OVERRIDES = {"01_train": dict(timesteps=256, snapshots=False)}
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_notebook_runs_with_small_settings(name, valkyrie_dir, session_chapters):
-    out = build.execute(name, build.SETTINGS["small"].get(name, {}), {}, "test", force=True, chapters=session_chapters)
+    params = dict(build.SETTINGS["small"].get(name, {}), **TEST_OVERRIDES.get(name, {}))
+    out = build.execute(name, params, {}, "test", force=True, chapters=session_chapters)
     import nbformat
 
     nb = nbformat.read(out, as_version=4)
