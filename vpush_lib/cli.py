@@ -59,9 +59,18 @@ def _push_options(args: argparse.Namespace) -> dict:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .evaluate import evaluate_policy_folder
+    from .evaluate import add_obs_noise, evaluate_policy_folder
 
-    result = evaluate_policy_folder(args.policy, out=args.out, seeds=args.seeds, tol_ns=args.tol_ns)
+    if args.noise_only:
+        sweep = add_obs_noise(args.policy, out=args.out, noise_levels=args.noise_levels, seeds=args.seeds,
+                              stance_s=args.noise_stance_s)
+        print(json.dumps({k: sweep[k] for k in ("levels", "survival_rate", "absorbed_up_to",
+                                                "stands_where_pd_does")}, indent=2))
+        return 0
+    if args.noise_stance_s != 10.0:
+        raise ValueError("--noise-stance-s: only with --noise-only (the full evaluation's stance is 10 s)")
+    result = evaluate_policy_folder(args.policy, out=args.out, seeds=3 if args.seeds is None else args.seeds,
+                                    tol_ns=args.tol_ns, noise_levels=args.noise_levels)
     print(json.dumps(result["max_impulse_ns"], indent=2))
     return 0
 
@@ -182,8 +191,17 @@ def parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="max impulse withstood, shin push, drop landing")
     e.add_argument("policy", help="policy folder, or 'pd' for the PD-hold baseline")
     e.add_argument("--out", type=Path, default=None, help="evaluation JSON file")
-    e.add_argument("--seeds", type=int, default=3, help="seeds per bisection probe")
+    e.add_argument("--seeds", type=int, default=None,
+                   help="seeds per bisection probe and per noise level (default 3; with --noise-only the file's)")
     e.add_argument("--tol-ns", type=float, default=5.0, help="bisection tolerance (N s)")
+    e.add_argument("--noise-levels", type=float, nargs="*", metavar="STD",
+                   default=[0.0, 0.01, 0.02, 0.05, 0.1, 0.2],  # vpush_lib.evaluate.NOISE_LEVELS (no simulator import)
+                   help="observation-noise std per raw channel (its own units) for the noise sweep (key obs_noise; "
+                        "none given: no sweep); default %(default)s")
+    e.add_argument("--noise-only", action="store_true",
+                   help="run only the noise sweep and merge it into the existing evaluation JSON")
+    e.add_argument("--noise-stance-s", type=float, default=10.0,
+                   help="unpushed stance of the noise sweep (s); only with --noise-only")
     e.set_defaults(func=_evaluate)
 
     for name, helptext in (("collect", "collect push trials as Parquet"), ("decode", "collect, fit and report")):
