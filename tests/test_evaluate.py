@@ -7,7 +7,7 @@ import pytest
 
 from vpush_lib import policies
 from vpush_lib.env import ButterworthFilter, ValkyriePushEnv
-from vpush_lib.evaluate import (absorbed_up_to, add_obs_noise, filtered_noise_gain, obs_noise_comparison,
+from vpush_lib.evaluate import (absorbed_up_to, add_obs_noise, filtered_noise_gain, noise_diagnosis, obs_noise_comparison,
                                 run_episode, scan_max)
 from vpush_lib.pushes import Push
 
@@ -136,3 +136,12 @@ def test_cli_noise_only(valkyrie_dir, tmp_path, capsys):
     assert json.loads(path.read_text())["obs_noise"]["trials"]["stance_s"] == 1.0
     assert main(["evaluate", "pd", "--out", str(path), "--noise-only", "--noise-levels"]) == 2  # no level
     assert "noise levels" in capsys.readouterr().err
+
+
+def test_noise_diagnosis_channel_noise(valkyrie_dir):
+    # a callable policy has no normaliser: only the level cases; startle reads joint velocities, which
+    # "0.2 on all but torso_pos, com_pos" reaches and "0.2 on torso_pos only" does not
+    r = noise_diagnosis("tests.test_evaluate:startle", seeds=1, stance_s=1.5, levels=(0.2,))
+    assert r["train_std"] is None and set(r["cases"]) == {"0.2 on all but torso_pos, com_pos", "0.2 on torso_pos only"}
+    assert r["cases"]["0.2 on all but torso_pos, com_pos"]["rate"] == 0.0
+    assert r["cases"]["0.2 on torso_pos only"]["rate"] == 1.0

@@ -63,12 +63,12 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     if args.noise_only:
         sweep = add_obs_noise(args.policy, out=args.out, noise_levels=args.noise_levels, seeds=args.seeds,
-                              stance_s=args.noise_stance_s)
+                              stance_s=args.noise_stance_s, diagnosis=args.noise_diagnosis)
         print(json.dumps({k: sweep[k] for k in ("levels", "survival_rate", "absorbed_up_to",
                                                 "stands_where_pd_does")}, indent=2))
         return 0
-    if args.noise_stance_s != 10.0:
-        raise ValueError("--noise-stance-s: only with --noise-only (the full evaluation's stance is 10 s)")
+    if args.noise_stance_s != 10.0 or args.noise_diagnosis:
+        raise ValueError("--noise-stance-s, --noise-diagnosis: only with --noise-only")
     result = evaluate_policy_folder(args.policy, out=args.out, seeds=3 if args.seeds is None else args.seeds,
                                     tol_ns=args.tol_ns, noise_levels=args.noise_levels)
     print(json.dumps(result["max_impulse_ns"], indent=2))
@@ -202,6 +202,8 @@ def parser() -> argparse.ArgumentParser:
                    help="run only the noise sweep and merge it into the existing evaluation JSON")
     e.add_argument("--noise-stance-s", type=float, default=10.0,
                    help="unpushed stance of the noise sweep (s); only with --noise-only")
+    e.add_argument("--noise-diagnosis", action="store_true",
+                   help="with --noise-only: also which channels' noise fells the policy (obs_noise.diagnosis)")
     e.set_defaults(func=_evaluate)
 
     for name, helptext in (("collect", "collect push trials as Parquet"), ("decode", "collect, fit and report")):

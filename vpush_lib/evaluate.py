@@ -214,6 +214,63 @@ def obs_noise_comparison(policy_spec: str | os.PathLike | None, levels=NOISE_LEV
     return out
 
 
+class _ChannelNoiseEnv(ValkyriePushEnv):
+    """The evaluation environment with noise of a per-channel std ``channel_std`` (47 values, each
+    channel's units) on every raw row before the filter, where ``EnvConfig.obs_noise_std`` is one
+    number for all channels (a diagnostic of :func:`noise_diagnosis`; it overrides the private
+    :meth:`ValkyriePushEnv._filtered_rows`, so it follows that method's contract)."""
+
+    channel_std: np.ndarray = np.zeros(47)
+
+    def _filtered_rows(self, rows: np.ndarray) -> np.ndarray:
+        rows += self.np_random.normal(0.0, 1.0, rows.shape) * self.channel_std
+        return self.filter.run(rows) if self.filter is not None else rows[-1].copy()
+
+
+def noise_diagnosis(policy_spec: str | os.PathLike, seeds: int = 3, stance_s: float = 10.0,
+                    levels=(0.01, 0.05), train_std_fractions=(0.1, 0.3, 1.0)) -> dict[str, Any]:
+    """Which channels' noise fells the policy in the quiet stance (``stance_s`` s, seeds ``0..seeds-1``).
+
+    One uniform std for all 47 channels (the sweep of :func:`obs_noise_sweep`) is a much larger noise
+    for a channel that barely varies (the torso's lateral offset from the pelvis) than for a joint
+    velocity, and the observation normaliser (``vecnormalize.pkl``) divides each channel by its
+    training std. Cases: each level of ``levels`` on every channel except ``torso_pos`` and ``com_pos``,
+    and on ``torso_pos`` alone; and noise of each fraction of ``train_std_fractions`` times each
+    channel's training std (before the filter; only for a policy with a normaliser). Returns per case
+    the per-channel std description, the survivals and end times, and the normaliser's ``train_std``."""
+    from .env import obs_slices
+
+    policy = policies.load(str(policy_spec))
+    kw = policies.eval_env_kwargs(policy)
+    sl = obs_slices()
+    cases: dict[str, np.ndarray] = {}
+    for lvl in levels:
+        m = np.full(47, float(lvl))
+        m[sl["torso_pos"]] = m[sl["com_pos"]] = 0.0
+        cases[f"{lvl:g} on all but torso_pos, com_pos"] = m
+        m = np.zeros(47)
+        m[sl["torso_pos"]] = float(lvl)
+        cases[f"{lvl:g} on torso_pos only"] = m
+    norm = getattr(policy, "norm", None)
+    train_std = None
+    if norm is not None:
+        train_std = np.sqrt(norm.obs_rms.var + norm.epsilon)
+        for frac in train_std_fractions:
+            cases[f"{frac:g} x training std per channel"] = frac * train_std
+    out: dict[str, Any] = {"policy_digest": policy.digest, "stance_s": stance_s, "seeds": seeds,
+                           "train_std": None if train_std is None else train_std.tolist(), "cases": {}}
+    for name, std in cases.items():
+        env = _ChannelNoiseEnv(episode_s=stance_s + 1.0, **kw)
+        env.channel_std = std
+        try:
+            runs = [run_episode(policy, env, [], stance_s, seed=s) for s in range(seeds)]
+        finally:
+            env.close()
+        out["cases"][name] = {"survived": [r["survived"] for r in runs], "t_end": [r["t_end"] for r in runs],
+                              "rate": float(np.mean([r["survived"] for r in runs]))}
+    return out
+
+
 def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: float = 5.0,
              directions: dict[str, float] | None = None, progress: bool = True) -> dict[str, Any]:
     """All evaluation numbers for one policy (``'pd'`` for the PD-hold baseline)."""
@@ -266,11 +323,13 @@ def evaluate_policy_folder(policy: str | os.PathLike, out: str | os.PathLike | N
 
 
 def add_obs_noise(policy: str | os.PathLike, out: str | os.PathLike | None = None, noise_levels=NOISE_LEVELS,
-                  seeds: int | None = None, baseline: bool = True, **kw: Any) -> dict[str, Any]:
+                  seeds: int | None = None, baseline: bool = True, diagnosis: bool = False,
+                  **kw: Any) -> dict[str, Any]:
     """Run :func:`obs_noise_comparison` and merge it, as ``obs_noise``, into an existing evaluation file
     (default ``<policy folder>/evaluation.json``) without touching its other keys or its provenance;
     the sweep carries its own provenance record under ``obs_noise["provenance"]``. ``seeds`` defaults to
-    the file's ``params.seeds``. Refuses a file whose ``policy.policy_digest`` is not this policy's."""
+    the file's ``params.seeds``. Refuses a file whose ``policy.policy_digest`` is not this policy's.
+    ``diagnosis`` adds :func:`noise_diagnosis` (same seeds and stance) under ``obs_noise["diagnosis"]``."""
     import json
 
     path = Path(out) if out is not None else Path(policy) / "evaluation.json"
@@ -284,8 +343,10 @@ def add_obs_noise(policy: str | os.PathLike, out: str | os.PathLike | None = Non
     if digest is not None and digest != loaded.digest:
         raise ValueError(f"{path} evaluates policy digest {digest}, but {policy} has digest {loaded.digest}")
     sweep = obs_noise_comparison(policy, noise_levels, seeds, baseline=baseline, **kw)
+    if diagnosis:
+        sweep["diagnosis"] = noise_diagnosis(policy, seeds, stance_s=kw.get("stance_s", 10.0))
     sweep["provenance"] = provenance({"policy": str(policy), "noise_levels": [float(x) for x in noise_levels],
-                                      "seeds": seeds, "baseline": baseline, **kw}, seed=0)
+                                      "seeds": seeds, "baseline": baseline, "diagnosis": diagnosis, **kw}, seed=0)
     record["obs_noise"] = sweep
     write_json(path, record)
     return sweep
