@@ -153,3 +153,22 @@ def test_half_a_millimetre_flips_a_step_decision_at_the_threshold():
         tr = decoder.trials_from_frame(df[df.trial_id == 33])[0]
         scores[noise] = fitting.r2(tr.x, decoder.plan_x(tr.start, float(truth.loc[33, "t_f_x"])))
     assert scores[0.0] > 0.999 and scores[0.0005] < 0.0
+
+
+def test_oracle_x_f_is_never_called_cross_validated(synthetic):
+    """x_f_source='oracle' plans to the held-out trial's own recorded rest: its held-out column has
+    another name, and its prediction moves when the held-out recording does."""
+    df, _, res = synthetic
+    P = decoder.DecoderParams(x_f_source="oracle")
+    trials = res["trials"][:12]
+    fits = decoder.per_trial_fits(trials, df[df.trial_id.isin([t.start.trial_id for t in trials])], P)
+    cv, _ = decoder.cross_validate(trials, fits, k=3, params=P)
+    table = decoder.table_ii(cv, fits, P)
+    assert "cross_validated" not in table["x"]["total"] and "held_out_t_f_oracle_x_f" in table["x"]["total"]
+    victim = trials[0]
+    moved = decoder.Trial(victim.start, victim.x + 0.05, victim.z)  # another rest, same start
+    y_a = decoder.plan(victim.start, "x", 0.6, P, rest=float(np.mean(victim.x[-5:])))
+    y_b = decoder.plan(moved.start, "x", 0.6, P, rest=float(np.mean(moved.x[-5:])))
+    assert np.abs(y_a - y_b).max() > 0.01
+    with pytest.raises(ValueError, match="rest"):
+        decoder.plan(victim.start, "x", 0.6, P)

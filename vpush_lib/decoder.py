@@ -43,6 +43,10 @@ from .strategies import STRATEGIES, calibrate, label_trials
 
 #: Where the horizontal model starts (:class:`DecoderParams`).
 X_STARTS = ("push", "end")
+#: Where ``x_f`` comes from: the step optimiser (the paper's model; cross-validated), or the trial's
+#: own recorded rest position (``"oracle"``: it reads the held-out trial's future, so its scores are
+#: never cross-validated, whatever the t_f law; the old fit of :mod:`vpush_lib.fitting` did this).
+X_F_SOURCES = ("step_optimiser", "oracle")
 VALKYRIE_MASS = 135.8995945  # kg, the sum of the URDF's <mass> elements (tests/test_robot.py reads it)
 
 
@@ -58,7 +62,8 @@ class DecoderParams:
     with the push as a known force ``J / duration`` on the point mass of ``mass_kg``, so that a
     step the controller plans during the push is planned by the model too; ``"end"`` starts it at
     the measured state after the push, as eq. (5) is stated (a step begun during the push is then
-    missed). The height always starts from the measured state after the push, towards
+    missed). ``x_f_source`` (see :data:`X_F_SOURCES`): with ``"oracle"`` both axes plan from the
+    measured state after the push to the trial's recorded rest (mean of its last 0.2 s). The height always starts from the measured state after the push, towards
     ``z_nominal_m``: the nominal pose's CoM height (``ValkyriePushEnv.nominal_com_height``; the
     engineered controller's target), or with ``None`` the trial's mean height over the 0.2 s
     before the push (the policy has no height target of its own).
@@ -71,8 +76,11 @@ class DecoderParams:
     x_start: str = "push"
     mass_kg: float = VALKYRIE_MASS
     z_nominal_m: float | None = None
+    x_f_source: str = "step_optimiser"
 
     def __post_init__(self) -> None:
+        if self.x_f_source not in X_F_SOURCES:
+            raise ValueError(f"DecoderParams.x_f_source={self.x_f_source!r}: allowed {X_F_SOURCES}")
         if self.x_start not in X_STARTS:
             raise ValueError(f"DecoderParams.x_start={self.x_start!r}: allowed {X_STARTS}")
         lo, hi, st = self.t_f_grid
@@ -249,21 +257,43 @@ def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     return traj[::ratio, 0][:start.n]
 
 
-def plan(start: TrialStart, axis: str, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
-    """:func:`plan_x` or :func:`plan_z`."""
+def plan(start: TrialStart, axis: str, t_f: float, params: DecoderParams = DecoderParams(),
+         rest: float | None = None) -> np.ndarray:
+    """:func:`plan_x` or :func:`plan_z`; with ``params.x_f_source == "oracle"``, the receding
+    MJMPC from the measured state after the push to ``rest`` (the recorded rest, required)."""
     if axis not in AXES:
         raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
+    if params.x_f_source == "oracle":
+        if rest is None:
+            raise ValueError("x_f_source='oracle' needs rest= the trial's recorded rest position (m)")
+        ratio = _ratio(start, params)
+        if axis == "x":
+            s0 = np.array([float((start.c0 - start.origin) @ start.u), float(start.v0 @ start.u),
+                           float(start.a0 @ start.u)])
+        else:
+            s0 = np.array(start.s0_z, dtype=float)
+        traj = mjmpc.receding_trajectory(s0, rest, t_f, params.control_dt, (start.n - 1) * ratio + 1)
+        return traj[::ratio, 0][:start.n]
     return plan_x(start, t_f, params) if axis == "x" else plan_z(start, t_f, params)
+
+
+def _rest(trial: "Trial", axis: str, params: DecoderParams) -> float | None:
+    """The recorded rest (mean of the last 0.2 s) in oracle mode, else ``None``."""
+    if params.x_f_source != "oracle":
+        return None
+    y = trial.y(axis)
+    return float(np.mean(y[-max(1, int(round(0.2 / trial.start.dt))):]))
 
 
 def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) -> tuple[float, float]:
     """In-sample least-squares ``t_f`` (s) of one axis: ``(t_f, R^2)``."""
     y = trial.y(axis)
+    rest = _rest(trial, axis, params)
     lo, hi, st = params.t_f_grid
 
     def sse(t_f: float) -> float:
         try:
-            return float(np.sum((plan(trial.start, axis, t_f, params) - y) ** 2))
+            return float(np.sum((plan(trial.start, axis, t_f, params, rest) - y) ** 2))
         except mjmpc.MJMPCInfeasible:
             return math.inf
 
@@ -274,7 +304,7 @@ def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) ->
     fine = [t for t in np.arange(best - st + h, best + st - h / 2, h) if t >= lo - 1e-9]
     best = min(fine + [best], key=sse)
     best = round(best / h) * h
-    return best, r2(y, plan(trial.start, axis, best, params))
+    return best, r2(y, plan(trial.start, axis, best, params, rest))
 
 
 def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams = DecoderParams(),
@@ -328,17 +358,19 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
                 tr = by_id[int(row["trial_id"])]
                 t_cv = round(float(law.predict(start_displacement(tr.start, axis, params))) / params.control_dt) \
                     * params.control_dt
-                y = tr.y(axis)
+                y, rest = tr.y(axis), _rest(tr, axis, params)
                 rows.append(dict(fold=fold, trial_id=tr.start.trial_id, axis=axis, strategy=row["strategy"],
-                                 t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params)),
-                                 t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params)),
+                                 t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params, rest)),
+                                 t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params, rest)),
                                  r2_in_sample=float(row["r2_in_sample"])))
     return pd.DataFrame(rows), laws
 
 
-def table_ii(cv: pd.DataFrame, fits: pd.DataFrame) -> dict:
+def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = DecoderParams()) -> dict:
     """Table II: per axis and strategy (and total), mean, std and n of the in-sample, the
-    cross-validated and the null R^2, and per axis the trials the noise floor left out."""
+    cross-validated and the null R^2, and per axis the trials the noise floor left out. With
+    ``x_f_source="oracle"`` the held-out column is named ``held_out_t_f_oracle_x_f``: its t_f is
+    predicted, its x_f is the held-out trial's own rest, so it is not cross-validated."""
     out = {}
     for axis in AXES:
         c = cv[cv["axis"] == axis]
@@ -346,7 +378,8 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame) -> dict:
         for s in (*STRATEGIES, "total"):
             sel = c if s == "total" else c[c["strategy"] == s]
             row[s] = {"n": int(len(sel))}
-            for col, name in (("r2_in_sample", "in_sample"), ("r2_cv", "cross_validated"), ("r2_null", "null_constant_t_f")):
+            held_out = "cross_validated" if params.x_f_source == "step_optimiser" else "held_out_t_f_oracle_x_f"
+            for col, name in (("r2_in_sample", "in_sample"), ("r2_cv", held_out), ("r2_null", "null_constant_t_f")):
                 v = sel[col]
                 row[s][name] = {"mean": float(v.mean()) if len(v) else None,
                                 "std": float(v.std(ddof=0)) if len(v) else None}
@@ -369,7 +402,7 @@ def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderPar
     law = {a: fit_tf_model(kept.loc[kept.axis == a, "start_displacement"].to_numpy(),
                            kept.loc[kept.axis == a, "t_f"].to_numpy()) if (kept.axis == a).sum() >= 3 else None
            for a in AXES}
-    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "table": table_ii(cv, fits),
+    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "table": table_ii(cv, fits, params),
             "noise_floor_m": fits.attrs.get("noise_floor_m", {})}
 
 
