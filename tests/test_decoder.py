@@ -172,3 +172,13 @@ def test_oracle_x_f_is_never_called_cross_validated(synthetic):
     assert np.abs(y_a - y_b).max() > 0.01
     with pytest.raises(ValueError, match="rest"):
         decoder.plan(victim.start, "x", 0.6, P)
+
+
+def test_vectorised_plans_equal_the_plain_loop(synthetic):
+    """plan_x_many (the fit's grid at once) is plan_x candidate by candidate, steps included."""
+    _, truth, res = synthetic
+    grid = [0.3, 0.6, 0.9, 1.4]
+    for tr in [t for t in res["trials"] if truth.set_index("trial_id").loc[t.start.trial_id, "n_steps"] > 0][:4]:
+        many = decoder.plan_x_many(tr.start, grid)
+        for row, t_f in zip(many, grid):
+            np.testing.assert_allclose(row, decoder.plan_x(tr.start, t_f), atol=1e-12)

@@ -241,6 +241,72 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     return out
 
 
+def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()) -> np.ndarray:
+    """:func:`plan_x` for several ``t_f`` at once (rows of the result, m x n): the same closed loop,
+    vectorised over the candidates; the step optimiser's QP runs only for a candidate whose DCM
+    leaves its support (the test of :func:`vpush_lib.step_optimizer.inside_support`, vectorised)."""
+    t_fs = np.atleast_1d(np.asarray(t_fs, dtype=float))
+    m, h = len(t_fs), params.control_dt
+    ratio = _ratio(start, params)
+    A, B = mjmpc.dynamics(h)
+    gains = [mjmpc.receding_feedback(float(t), h) for t in t_fs]
+    K = np.stack([g[0] for g in gains])
+    KF = np.array([g[1] for g in gains])
+    if params.x_start == "push":
+        s0 = np.column_stack([start.origin, np.zeros(2), np.zeros(2)])
+        left, right = start.feet_pre
+        t0 = start.t_pre
+        f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
+    else:
+        s0 = np.column_stack([start.c0, start.v0, start.a0])
+        left, right = start.left, start.right
+        t0 = start.t_start
+        f_acc = np.zeros(2)
+    S = np.repeat(s0[None].astype(float), m, axis=0)  # (m, axis x/y, state)
+    feet = np.repeat(np.array([left, right], dtype=float)[None], m, axis=0)  # (m, left/right, xy)
+    landing = np.full(m, np.inf)
+    swing_foot = np.zeros(m, dtype=int)
+    swing_loc = np.zeros((m, 2))
+    sp_ = params.step
+    half = np.array([sp_.foot_half_length - sp_.margin, sp_.foot_half_width - sp_.margin])
+    x_f = feet.mean(axis=1) + start.offset
+    lead = int(round((start.t_start - t0) / h))
+    push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
+    out = np.empty((m, start.n))
+    last = lead + (start.n - 1) * ratio
+    for i in range(last + 1):
+        if i >= lead and (i - lead) % ratio == 0:
+            out[:, (i - lead) // ratio] = (S[:, :, 0] - start.origin) @ start.u
+        if i == last:
+            break
+        t = t0 + i * h
+        land = landing <= t + 1e-9
+        if land.any():
+            idx = np.flatnonzero(land)
+            feet[idx, swing_foot[idx]] = swing_loc[idx]
+            landing[idx] = np.inf
+        free = np.isinf(landing)
+        xi = S[:, :, 0] + S[:, :, 1] / sp_.omega
+        inside = np.all((xi >= feet.min(axis=1) - half) & (xi <= feet.max(axis=1) + half), axis=1)
+        calm = free & inside
+        x_f[calm] = feet[calm].mean(axis=1) + start.offset
+        for j in np.flatnonzero(free & ~inside):
+            sp = plan_step(S[j, :, 0], S[j, :, 1], feet[j, 0], feet[j, 1], sp_)
+            if sp.step:
+                T = float(np.clip(sp.time_s, sp_.t_min, sp_.t_max))
+                landing[j], swing_foot[j] = t + T, 0 if sp.swing_foot == "left" else 1
+                swing_loc[j] = sp.location
+                x_f[j] = sp.x_f
+            else:
+                x_f[j] = feet[j].mean(axis=0) + start.offset
+        jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
+        S = S @ A.T + jerk[:, :, None] * B
+        if push_on <= t < push_off:
+            S[:, :, 0] += f_acc * h * h / 2
+            S[:, :, 1] += f_acc * h
+    return out
+
+
 def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
     """The decoded CoM height at the trial's samples (m): receding MJMPC to ``z_f`` in the bounds."""
     h = params.control_dt
@@ -286,24 +352,28 @@ def _rest(trial: "Trial", axis: str, params: DecoderParams) -> float | None:
 
 
 def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) -> tuple[float, float]:
-    """In-sample least-squares ``t_f`` (s) of one axis: ``(t_f, R^2)``."""
+    """In-sample least-squares ``t_f`` (s) of one axis: ``(t_f, R^2)``: the grid ``t_f_grid``, then
+    every ``control_dt`` within one grid step of its best point."""
     y = trial.y(axis)
     rest = _rest(trial, axis, params)
     lo, hi, st = params.t_f_grid
-
-    def sse(t_f: float) -> float:
-        try:
-            return float(np.sum((plan(trial.start, axis, t_f, params, rest) - y) ** 2))
-        except mjmpc.MJMPCInfeasible:
-            return math.inf
-
-    grid = np.arange(lo, hi + 1e-9, st)
-    costs = [sse(t) for t in grid]
-    best = float(grid[int(np.argmin(costs))])
     h = params.control_dt
-    fine = [t for t in np.arange(best - st + h, best + st - h / 2, h) if t >= lo - 1e-9]
-    best = min(fine + [best], key=sse)
-    best = round(best / h) * h
+
+    def sse(t_fs) -> np.ndarray:
+        if axis == "x" and params.x_f_source == "step_optimiser":
+            return np.sum((plan_x_many(trial.start, t_fs, params) - y) ** 2, axis=1)
+        out = []
+        for t_f in t_fs:
+            try:
+                out.append(float(np.sum((plan(trial.start, axis, t_f, params, rest) - y) ** 2)))
+            except mjmpc.MJMPCInfeasible:
+                out.append(math.inf)
+        return np.array(out)
+
+    grid = np.round(np.arange(lo, hi + 1e-9, st) / h) * h
+    best = float(grid[int(np.argmin(sse(grid)))])
+    fine = np.round(np.arange(max(lo, best - st + h), best + st - h / 2, h) / h) * h
+    best = float(fine[int(np.argmin(sse(fine)))]) if len(fine) else best
     return best, r2(y, plan(trial.start, axis, best, params, rest))
 
 
