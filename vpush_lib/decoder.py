@@ -377,25 +377,47 @@ def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) ->
     return best, r2(y, plan(trial.start, axis, best, params, rest))
 
 
+def _fit_rows(trials: list[Trial], params: DecoderParams) -> list[dict]:
+    """``(trial_id, axis, t_f, r2_in_sample, start_displacement, peak_displacement)`` rows of a chunk."""
+    rows = []
+    for tr in trials:
+        for axis in AXES:
+            y = tr.y(axis)
+            t_f, score = fit_t_f(tr, axis, params)
+            rows.append(dict(trial_id=tr.start.trial_id, axis=axis, t_f=t_f, r2_in_sample=score,
+                             start_displacement=start_displacement(tr.start, axis, params),
+                             peak_displacement=float(np.max(np.abs(y - y[0])))))
+    return rows
+
+
 def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams = DecoderParams(),
-                   progress: bool = False) -> pd.DataFrame:
+                   progress: bool = False, n_jobs: int = 1, chunk: int = 50) -> pd.DataFrame:
     """One row per (trial, axis): in-sample ``t_f`` and R^2, the start displacement (the law's
-    abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, noise floor flag."""
+    abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, noise floor flag.
+    ``n_jobs > 1`` fits chunks of ``chunk`` trials on local processes (joblib); -1: all cores."""
     from tqdm.auto import tqdm
 
     th = calibrate(df)
     labels = label_trials(df, th)
     floor = noise_floor(df)
+    chunks = [trials[i:i + chunk] for i in range(0, len(trials), chunk)]
+    bar = tqdm(total=len(trials), desc="decode t_f", unit="trial", disable=not progress)
     rows = []
-    for tr in tqdm(trials, desc="decode t_f", disable=not progress):
-        for axis in AXES:
-            y = tr.y(axis)
-            t_f, score = fit_t_f(tr, axis, params)
-            peak = float(np.max(np.abs(y - y[0])))
-            rows.append(dict(trial_id=tr.start.trial_id, axis=axis, t_f=t_f, r2_in_sample=score,
-                             start_displacement=start_displacement(tr.start, axis, params), peak_displacement=peak,
-                             strategy=labels.get(tr.start.trial_id, "ankle"), above_floor=peak >= floor[axis]))
+    if n_jobs == 1:
+        for ch in chunks:
+            rows += _fit_rows(ch, params)
+            bar.update(len(ch))
+    else:
+        from joblib import Parallel, delayed
+
+        par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
+        for ch, part in zip(chunks, par(delayed(_fit_rows)(ch, params) for ch in chunks)):
+            rows += part
+            bar.update(len(ch))
+    bar.close()
     out = pd.DataFrame(rows)
+    out["strategy"] = [labels.get(int(t), "ankle") for t in out["trial_id"]]
+    out["above_floor"] = out["peak_displacement"] >= out["axis"].map(floor)
     out.attrs["noise_floor_m"] = floor
     return out
 
@@ -460,13 +482,13 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
 
 
 def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderParams = DecoderParams(),
-                 progress: bool = False) -> dict:
+                 progress: bool = False, n_jobs: int = 1) -> dict:
     """The whole decoding of a trial table: fits, CV rows, the per-fold laws, Table II and the law
     fitted on all trials (Fig. 9)."""
     trials = trials_from_frame(df)
     if not trials:
         raise ValueError("no surviving trial long enough to decode")
-    fits = per_trial_fits(trials, df, params, progress)
+    fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs)
     cv, laws = cross_validate(trials, fits, k, seed, params)
     kept = fits[fits["above_floor"]]
     law = {a: fit_tf_model(kept.loc[kept.axis == a, "start_displacement"].to_numpy(),
