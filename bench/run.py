@@ -270,8 +270,27 @@ def bench_collect() -> None:
                             "file_mb": path.stat().st_size / 1e6, "target_wall_s": 600})
 
 
+def bench_decode() -> None:
+    """The decoder (:func:`vpush_lib.decoder.decode_frame`, the paper's model, t_f the only open
+    parameter) on the shipped policy's 2000 trials (collected first if absent), all local cores;
+    target 300 s on 2 cores (issue 19). ``VPUSH_BENCH_DECODE_TRIALS`` decodes the first N only."""
+    from vpush_lib import decoder
+    from vpush_lib.rollouts import CollectConfig, collect, read_trials
+
+    path = collect(ROOT / "data" / "policy", CollectConfig(), out_dir=ROOT / "data" / "trials")
+    df = read_trials(path)
+    n = int(os.environ.get("VPUSH_BENCH_DECODE_TRIALS", "0")) or df["trial_id"].nunique()
+    df = df[df["trial_id"] < n]
+    t = time.perf_counter()
+    res = decoder.decode_frame(df, k=5, n_jobs=-1)
+    wall = time.perf_counter() - t
+    _write("decode.json", {"n_trials": int(n), "n_decoded": len(res["trials"]), "wall_s": wall,
+                           "s_per_decoded_trial": wall / max(1, len(res["trials"])), "cores": os.cpu_count(),
+                           "file": path.name, "target_wall_s_2000_trials": 300})
+
+
 if __name__ == "__main__":
     OUT.mkdir(parents=True, exist_ok=True)
-    which = sys.argv[1:] or ["env", "mjmpc", "wbc", "noise", "policy_noise", "controller_pd", "collect"]
+    which = sys.argv[1:] or ["env", "mjmpc", "wbc", "noise", "policy_noise", "controller_pd", "collect", "decode"]
     for name in which:
         globals()[f"bench_{name}"]()
