@@ -1,6 +1,9 @@
 format: jb-book
 root: intro
 parts:
+  - caption: Protocol
+    chapters:
+      - file: protocol
   - caption: The study
     chapters:
       - file: chapters/01_train
