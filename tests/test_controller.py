@@ -33,3 +33,16 @@ def test_steps_for_a_push_beyond_the_ankle_strategy(ctl):
     r = ctl.run([Push(75.0, 0.0, "pelvis", 0.3)], 3.0)
     assert r["survived"] and r["steps"] >= 1
     assert np.linalg.norm(r["log"][-1, 4:6]) < 0.15  # the CoM came to rest
+
+
+def test_height_returns_to_its_target_after_a_step(ctl):
+    """After a recovery step the CoM rests at the MJMPC's height target (the nominal height less
+    ``crouch_m``): the stance a step leaves can reach it, and the QP's posture rows no longer pull
+    towards the nominal joints (``WBCParams.kp_posture = 0``). Measured: 0.03-0.5 mm off after 3 s
+    for 60-80 N s steps forward and back; the controller before rested 10-15 mm low, more than a
+    third of the crouch. A tenth of the crouch is asserted."""
+    for push in (Push(75.0, 0.0, "pelvis", 0.3), Push(65.0, 180.0, "pelvis", 0.3)):
+        r = ctl.run([push], 3.3)
+        assert r["survived"] and r["steps"] >= 1
+        assert abs(r["log"][-1, 3] - ctl.z_target) < 0.1 * ctl.cp.crouch_m
+        assert ctl.z_target == pytest.approx(ctl.com0[2] - ctl.cp.crouch_m)

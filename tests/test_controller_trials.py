@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from vpush_lib import fitting
-from vpush_lib.controller_trials import collect_controller
+from vpush_lib.controller import EngineeredController
+from vpush_lib.controller_trials import collect_controller, decoder_params
+from vpush_lib.env import ValkyriePushEnv
 from vpush_lib.rollouts import SCHEMA, CollectConfig, read_provenance, read_trials
 
 
@@ -38,3 +40,21 @@ def test_mjmpc_fits_the_controller_it_is(trials):
     fits = fitting.per_trial_fits(df)
     pushed = fits[(fits.axis == "x") & fits.above_floor]
     assert len(pushed) == 2 and (pushed["r2_fit"] > 0.9).all()  # a 60 N s push, forward and back (a step)
+
+
+def test_decoder_params_are_the_controllers(valkyrie_dir):
+    """The decoded model's fixed settings are read off the controller, the height target included:
+    the starting CoM height less the crouch, where the controller's CoM rests after a run."""
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)
+    try:
+        ctl = EngineeredController(env)
+        p = decoder_params(ctl, x_start="end")
+        assert p.control_dt == ctl.cp.plan_dt and p.z_bounds == tuple(ctl.cp.z_bounds) and p.step == ctl.sp
+        assert p.x_start == "end"
+        assert p.z_nominal_m == pytest.approx(env.nominal_com_height - ctl.cp.crouch_m, abs=1e-3 * ctl.cp.crouch_m)
+        r = ctl.run([], 2.0)
+        # the receding plan (t_f = 0.6 s) leaves exp(-(2.0 - crouch_s) / t_f)-like remainders of the
+        # crouch's tracking lag (mm at crouch_s); a tenth of the crouch bounds them
+        assert abs(r["log"][-1, 3] - p.z_nominal_m) < 0.1 * ctl.cp.crouch_m
+    finally:
+        env.close()

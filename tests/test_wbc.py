@@ -174,3 +174,34 @@ def test_swing_foot_acceleration_tracks_the_reference_on_a_feasible_state(wbc, r
         a = pin.getFrameClassicalAcceleration(c.model, d, c.sole_ids["rightFoot"], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         a_ref = acc + c.p.kp_swing * dp
         assert np.linalg.norm(a.linear - a_ref) < 0.01 * np.linalg.norm(a_ref)
+
+
+def test_posture_rows_do_not_pull_at_rest_off_the_nominal_joints(wbc):
+    """At rest on a flat stance with the knees bent off the nominal joints (hip, knee, ankle pitch
+    changed by -d, 2d, -d: the soles stay flat) and the CoM on its reference, a posture stiffness
+    (the former ``kp_posture`` = 50 /s^2) pulls the CoM up, back towards the nominal joints
+    (measured 0.25 m/s^2); the default (``kp_posture = 0``: the rows damp, they do not pull) does
+    not. What it leaves (0.02 m/s^2 measured) is the torso task's own pull at this stance, whose
+    pelvis is pitched to keep the soles flat (0.04 m/s^2 without the bend); a quarter of the
+    stiff pull is asserted."""
+    bend = 0.15  # rad, about the knee bend of a 3 cm crouch
+
+    def com_acc(c, d_q):
+        s = flat_stance(c)
+        for leg in (1, 6):  # the hip roll of each leg in ACTUATED_JOINTS; then hip pitch, knee, ankle pitch
+            s.q[c.q_idx[leg + 1]] -= d_q
+            s.q[c.q_idx[leg + 2]] += 2 * d_q
+            s.q[c.q_idx[leg + 3]] -= d_q
+        ref = Reference(com=c.com_of(s), contacts=FEET)
+        out = c.solve(s, ref)
+        check_solution(c, s, ref, out)
+        d = c.model.createData()
+        pin.centerOfMass(c.model, d, s.q, s.v, out["qdd"])
+        return d.acom[0].copy()
+
+    assert wbc.p.kp_posture == 0.0
+    stiff = _with(wbc, kp_posture=50.0)
+    assert np.allclose(com_acc(stiff, 0.0), com_acc(wbc, 0.0))  # on the nominal joints the stiffness asks nothing
+    pull = com_acc(stiff, bend)
+    assert pull[2] > 0  # up, towards the nominal (straighter) legs
+    assert np.linalg.norm(com_acc(wbc, bend)) < 0.25 * np.linalg.norm(pull)

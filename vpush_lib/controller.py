@@ -11,6 +11,18 @@ Per 500 Hz tick on the same PyBullet model as the learned policy:
 
 Contacts switch at touch-down (the swing foot's sole reports a normal force after half the step).
 An infeasible QP falls back to :meth:`WholeBodyController.safe_torques`.
+
+The height target is ``z_target = com0_z - crouch_m``, below the CoM height of the nominal pose
+the episode starts in (``com0_z``). Reason: the nominal legs are nearly straight (about 16 mm of
+extension before the CoM can rise no further with flat soles and an upright torso), and a
+recovery step widens the stance, which lowers the highest CoM the legs reach with hip yaw locked:
+after a 60 N s forward step the nominal height lies about 17 mm beyond reach (inverse kinematics
+on the final stance), so the old controller rested 10-15 mm low however its QP was weighted and
+its receding plan, re-planned from the low measurement, never arrived. ``crouch_m = 0.03`` m
+keeps the target reachable after every step of the step optimiser seen in the scan of
+``tests/test_controller.py``. The crouch is one eq. (5) plan from the rest at the start to the rest at
+``z_target`` in ``crouch_s`` (what a shrinking horizon gives when tracked), before the trials'
+pushes (0.3 s); from ``crouch_s`` on the receding plan holds the height.
 """
 
 from __future__ import annotations
@@ -39,6 +51,8 @@ class ControllerParams:
     plan_every: int = 10
     step_height: float = 0.07
     z_bounds: tuple[float, float] = (0.85, 1.2)
+    crouch_m: float = 0.03  # m; the height target lies this far below the starting (nominal) CoM height
+    crouch_s: float = 0.24  # s; the crouch from the nominal pose, an eq. (5) plan ending here (before 0.3 s pushes)
     adapt_steps: bool = False  # re-solve the step location during the swing (Khadiv et al. 2016)
 
 
@@ -80,6 +94,12 @@ class EngineeredController:
         s = self.read_state()
         t = self.wbc.terms(s)
         self.com0 = t["com"].copy()
+        self.z_target = float(self.com0[2]) - self.cp.crouch_m  # m, the MJMPC's height target
+        # eq. (5) from the rest at the start to the rest at z_target in crouch_s (a shrinking horizon
+        # tracked exactly is this one plan); (N+1, 3) rows of (z, zdot, zddot) every plan_dt
+        n_c = int(round(self.cp.crouch_s / self.cp.plan_dt))
+        self._crouch = mjmpc.solve(np.array([self.com0[2], 0.0, 0.0]), self.z_target, n_c * self.cp.plan_dt,
+                                   self.cp.plan_dt, warm=False).s if n_c >= 3 else np.zeros((0, 3))
         self.feet = {f: t[f][2].translation.copy() for f in FEET}
         self.com_offset = self.com0[:2] - np.mean([self.feet[f][:2] for f in FEET], axis=0)
         self.contacts = list(FEET)
@@ -118,15 +138,20 @@ class EngineeredController:
             self.x_f = self._support_target()
         a_prev = self.plan["acc"] if self.plan is not None else np.zeros(3)
         traj = []
-        targets = [self.x_f[0], self.x_f[1], self.com0[2]]
+        targets = [self.x_f[0], self.x_f[1], self.z_target]
         for i in range(3):
             bounds = mjmpc.Bounds(x=cp.z_bounds) if i == 2 else mjmpc.UNBOUNDED
             s0 = np.array([com[i], com_vel[i], a_prev[i]])
             if i == 2:
                 s0[0] = np.clip(s0[0], *cp.z_bounds)
+                k = int(round(t_now / cp.plan_dt))
+                if k < len(self._crouch) - 1:  # the crouch: its plan from the start, the rest that is left
+                    traj.append(self._crouch[k:])
+                    continue
             sol = mjmpc.solve(s0, targets[i], cp.t_f, cp.plan_dt, bounds, warm=False)  # history-free
             traj.append(sol.s)
-        traj = np.stack(traj, axis=2)  # (N+1, 3 state, 3 axes)
+        n = max(len(tr) for tr in traj)  # a shorter (crouch) plan rests at its end: hold its last state
+        traj = np.stack([np.vstack([tr, np.repeat(tr[-1:], n - len(tr), axis=0)]) for tr in traj], axis=2)  # (N+1, 3, 3)
         self.plan = dict(t0=t_now, s=traj, acc=traj[1, 2])
 
     def _swing_reference(self, t_now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

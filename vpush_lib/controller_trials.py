@@ -91,6 +91,22 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
     return write_parquet(data, out, meta)
 
 
+def decoder_params(ctl: EngineeredController, **overrides):
+    """The :class:`vpush_lib.decoder.DecoderParams` of the model the engineered controller
+    implements: its plan period (``control_dt = plan_dt``), height bounds, step optimiser and height
+    target (``z_nominal_m = ctl.z_target``, m: the starting CoM height less ``crouch_m``; measured
+    at a reset of ``ctl``'s environment when ``ctl`` has not been reset). ``overrides`` go to
+    ``DecoderParams`` (e.g. ``x_start``)."""
+    from .decoder import DecoderParams
+
+    if not hasattr(ctl, "z_target"):
+        ctl.env.reset(seed=0)
+        ctl.reset()
+    kw = dict(control_dt=ctl.cp.plan_dt, z_bounds=tuple(ctl.cp.z_bounds), step=ctl.sp, z_nominal_m=float(ctl.z_target))
+    kw.update(overrides)
+    return DecoderParams(**kw)
+
+
 def reference_trial(ctl: EngineeredController, push: Push, duration_s: float, seed: int = 0) -> pd.DataFrame:
     """One trial of ``ctl`` with its own plan beside the outcome, per policy period: the actual CoM
     (``com_*``, m), the MJMPC reference the QP tracks at that tick (``ref_*``), the step optimiser's

@@ -44,7 +44,18 @@ class WBCInfeasible(RuntimeError):
 
 @dataclass
 class WBCParams:
-    """Weights, gains and contact parameters (SI units). Sole half-sizes X, Y from the 0.27 x 0.16 m box."""
+    """Weights, gains and contact parameters (SI units). Sole half-sizes X, Y from the 0.27 x 0.16 m box.
+
+    The posture task asks ``qdd_j = K_p (q_nom - q) - K_d qdot`` of every joint at weight
+    ``w_posture``. A stiffness ``K_p > 0`` pulls towards the nominal joints, whose CoM height and
+    stance are those of the start: after a step (a wider stance) or at any other height target the
+    pull is inconsistent with the CoM task, and the weighted least squares (6) settles where the
+    two balance, off the CoM target. With the default ``K_p = 50`` the engineered controller rested
+    13-15 mm below its height target after a step (the QP gave a CoM acceleration of 0.001 of the
+    0.35 m/s^2 its CoM task asked; with ``w_posture`` = 1e-3 at the same state, all of it). With
+    ``K_p = 0`` the posture rows are a joint damping and a regulariser of the redundant directions:
+    at rest they ask nothing, and the CoM task's reference is met at steady state (test_wbc).
+    The max impulse of the engineered controller is unchanged by it (data/results/wbc_eval.json)."""
 
     mu: float = 0.7
     half_length: float = 0.12   # X (m), a little inside the sole
@@ -60,7 +71,7 @@ class WBCParams:
     kd_com: float = 15.0
     kp_torso: float = 100.0
     kd_torso: float = 20.0
-    kp_posture: float = 50.0
+    kp_posture: float = 0.0     # 1/s^2; 0: the posture rows damp the joints and bias no state at rest (below)
     kd_posture: float = 10.0
     kp_swing: float = 400.0
     kd_swing: float = 40.0
