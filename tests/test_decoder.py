@@ -182,3 +182,19 @@ def test_vectorised_plans_equal_the_plain_loop(synthetic):
         many = decoder.plan_x_many(tr.start, grid)
         for row, t_f in zip(many, grid):
             np.testing.assert_allclose(row, decoder.plan_x(tr.start, t_f), atol=1e-12)
+
+
+def test_feasibility_and_tf_models_of_a_decoding(synthetic):
+    """feasibility(): every held-out trial once per source, shares in [0, 1], a standing CoM needs
+    about its weight (m g = 1333 N for 135.9 kg); tf_models(): the laws' CV error beats the spread."""
+    _, _, res = synthetic
+    feas = decoder.feasibility(res)
+    both = res["cv"].groupby("trial_id")["axis"].nunique()
+    assert feas["n_trials"] == int((both == 2).sum())  # held out on both axes
+    for source in ("mjmpc", "policy"):
+        tot = feas[source]["total"]
+        assert tot["n"] == feas["n_trials"] and 0.0 <= tot["share_feasible"] <= 1.0
+        assert tot["min_force_n"] < 135.9 * 9.81 < tot["peak_force_n"]
+    laws = decoder.tf_models(res)
+    law = laws["x"]["start_displacement"]["piecewise"]
+    assert law["cv_rmse_s"] < 0.5 * law["null_rmse_s"]

@@ -34,3 +34,11 @@ def test_bad_input():
         feasibility.required_wrench([0, 0], [1], [0], [0])
     with pytest.raises(ValueError, match="above the pivot"):
         feasibility.required_wrench([0], [-1], [0], [0])
+
+
+def test_a_pulling_kick_force_is_infeasible():
+    """A CoM accelerating downwards faster than gravity needs the leg to pull: F < 0, infeasible
+    however small |F| is. (az = -2 g at rest over the pivot: F = m (az + g) = -m g.)"""
+    w = feasibility.required_wrench(np.zeros(3), np.full(3, 1.0), np.zeros(3), np.full(3, -2 * 9.81))
+    assert np.all(w.force < 0) and abs(w.force[0]) < 2500.0
+    assert not w.feasible()

@@ -132,6 +132,7 @@ class Trial:
     start: TrialStart
     x: np.ndarray
     z: np.ndarray
+    cop: np.ndarray | None = None  # the recorded CoP along the push (m from the pre-push CoM): the pivot
 
     def y(self, axis: str) -> np.ndarray:
         return self.x if axis == "x" else self.z
@@ -167,7 +168,8 @@ def trials_from_frame(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: 
             t_pre=float(p0["t"]), push_time_s=t_push, push_duration_s=push_duration_s,
             impulse_ns=float(g["impulse_ns"].iloc[0]), t_start=float(s["t"]), feet_pre=(feet0[:2], feet0[2:]))
         xy = post[["com_x", "com_y"]].to_numpy()
-        out.append(Trial(start, (xy - origin) @ u, post["com_z"].to_numpy(dtype=float)))
+        cop = (post[["cop_x", "cop_y"]].to_numpy(dtype=float) - origin) @ u
+        out.append(Trial(start, (xy - origin) @ u, post["com_z"].to_numpy(dtype=float), cop))
     return out
 
 
@@ -241,10 +243,13 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     return out
 
 
-def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()) -> np.ndarray:
+def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams(),
+                support: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
     """:func:`plan_x` for several ``t_f`` at once (rows of the result, m x n): the same closed loop,
     vectorised over the candidates; the step optimiser's QP runs only for a candidate whose DCM
-    leaves its support (the test of :func:`vpush_lib.step_optimizer.inside_support`, vectorised)."""
+    leaves its support (the test of :func:`vpush_lib.step_optimizer.inside_support`, vectorised).
+    ``support=True`` also returns the model's support centre along the push (m x n: the stance
+    sole during a swing, else the middle of both), the inverted pendulum's pivot."""
     t_fs = np.atleast_1d(np.asarray(t_fs, dtype=float))
     m, h = len(t_fs), params.control_dt
     ratio = _ratio(start, params)
@@ -273,10 +278,15 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
     lead = int(round((start.t_start - t0) / h))
     push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
     out = np.empty((m, start.n))
+    piv = np.empty((m, start.n))
+    rows = np.arange(m)
     last = lead + (start.n - 1) * ratio
     for i in range(last + 1):
         if i >= lead and (i - lead) % ratio == 0:
             out[:, (i - lead) // ratio] = (S[:, :, 0] - start.origin) @ start.u
+            if support:
+                centre = np.where(np.isinf(landing)[:, None], feet.mean(axis=1), feet[rows, 1 - swing_foot])
+                piv[:, (i - lead) // ratio] = (centre - start.origin) @ start.u
         if i == last:
             break
         t = t0 + i * h
@@ -304,7 +314,7 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
         if push_on <= t < push_off:
             S[:, :, 0] += f_acc * h * h / 2
             S[:, :, 1] += f_acc * h
-    return out
+    return (out, piv) if support else out
 
 
 def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
@@ -514,3 +524,79 @@ def write_decoding(res: dict, path, source: str, k: int = 5, seed: int = 0,
                      **extra)
     write_json(path, rec)
     return rec
+
+
+def feasibility(res: dict, params: DecoderParams = DecoderParams(), f_max: float | None = None,
+                tau_max: float | None = None) -> dict:
+    """Inverted-pendulum feasibility (Fig. 10, :mod:`vpush_lib.feasibility`) of every held-out
+    trial of a :func:`decode_frame` result: the decoded plan with its cross-validated ``t_f``
+    (``"mjmpc"``; pivot: the model's support centre) and the recording (``"policy"``; pivot: the
+    recorded CoP; accelerations by second differences of the 25 Hz positions). Per strategy and in
+    total: peak kick force (N), lowest kick force (N; below 0 the leg would pull), peak |pivot
+    torque| (N m), and the share of trials with ``0 <= F <= f_max`` and ``|tau| <= tau_max``."""
+    from . import feasibility as ip
+
+    f_max = ip.F_MAX if f_max is None else f_max
+    tau_max = ip.TAU_MAX if tau_max is None else tau_max
+    cv = res["cv"]
+    t_cv = {(int(r.trial_id), r.axis): float(r.t_f_cv) for r in cv.itertuples()}
+    strat = {int(r.trial_id): r.strategy for r in cv.itertuples()}
+    rows = []
+    for tr in res["trials"]:
+        tid = tr.start.trial_id
+        if (tid, "x") not in t_cv or (tid, "z") not in t_cv:
+            continue
+        dt = tr.start.dt
+        if params.x_f_source == "step_optimiser":
+            (x,), (piv,) = plan_x_many(tr.start, [t_cv[(tid, "x")]], params, support=True)
+        else:
+            x, piv = plan(tr.start, "x", t_cv[(tid, "x")], params, _rest(tr, "x", params)), np.zeros(tr.start.n)
+        z = plan(tr.start, "z", t_cv[(tid, "z")], params, _rest(tr, "z", params))
+        for source, (xs, zs, pv) in (("mjmpc", (x, z, piv)),
+                                     ("policy", (tr.x, tr.z, tr.cop if tr.cop is not None else np.zeros_like(tr.x)))):
+            ax = np.gradient(np.gradient(xs, dt), dt)
+            az = np.gradient(np.gradient(zs, dt), dt)
+            w = ip.required_wrench(xs, zs, ax, az, pivot_x=np.nan_to_num(pv), mass=params.mass_kg)
+            rows.append(dict(trial_id=tid, source=source, strategy=strat[tid], peak_force=float(w.force.max()),
+                             min_force=float(w.force.min()), peak_torque=float(np.abs(w.torque).max()),
+                             feasible=w.feasible(f_max, tau_max)))
+    df = pd.DataFrame(rows)
+    out = {"limits": {"f_max_n": f_max, "tau_max_nm": tau_max}, "n_trials": int(df["trial_id"].nunique()) if len(df) else 0}
+    for source in ("mjmpc", "policy"):
+        d = df[df["source"] == source] if len(df) else df
+        out[source] = {}
+        for s in (*STRATEGIES, "total"):
+            sel = d if s == "total" else d[d["strategy"] == s]
+            out[source][s] = {"n": int(len(sel))} if len(sel) == 0 else {
+                "n": int(len(sel)), "peak_force_n": float(sel["peak_force"].max()),
+                "min_force_n": float(sel["min_force"].min()), "peak_torque_nm": float(sel["peak_torque"].max()),
+                "share_feasible": float(sel["feasible"].mean())}
+    return out
+
+
+def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
+    """Fig. 9's two laws of ``t_f``, piecewise-linear and quadratic, per axis: fitted on all trials
+    above the noise floor over the start displacement (the abscissa the cross-validation uses) and
+    over the peak recorded displacement (the paper's Fig. 9, descriptive: it reads each trial's
+    future), with coefficients and the k-fold cross-validated RMSE of ``t_f`` (s)."""
+    fits = res["fits"][res["fits"]["above_floor"]]
+    out = {}
+    for axis in AXES:
+        f = fits[fits["axis"] == axis]
+        out[axis] = {}
+        for abscissa in ("start_displacement", "peak_displacement"):
+            d, t = f[abscissa].to_numpy(), f["t_f"].to_numpy()
+            out[axis][abscissa] = {}
+            for kind in ("piecewise", "quadratic"):
+                if len(d) < max(3, k):
+                    out[axis][abscissa][kind] = None
+                    continue
+                m = fit_tf_model(d, t, kind)
+                err = []
+                for tr_idx, te_idx in KFold(k, shuffle=True, random_state=seed).split(d):
+                    mk = fit_tf_model(d[tr_idx], t[tr_idx], kind)
+                    err += list(mk.predict(d[te_idx]) - t[te_idx])
+                out[axis][abscissa][kind] = {"coef": [float(c) for c in m.coef], "knot": float(m.knot),
+                                             "cv_rmse_s": float(np.sqrt(np.mean(np.square(err)))),
+                                             "null_rmse_s": float(np.std(t)), "n": int(len(d))}
+    return out

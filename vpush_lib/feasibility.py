@@ -8,7 +8,8 @@ acceleration ``a`` the ground must supply ``f = m (a + g e_z)``, so
     tau = (r x f)_y = z f_x - x f_z     (pivot torque, N m; positive pitches the CoM forward)
 
 With the torque limits of Valkyrie's actuators the paper takes ``f_max = 2500 N`` and
-``tau_max = 1000 N m``; a reference is feasible if ``|F| <= f_max`` and ``|tau| <= tau_max`` all along.
+``tau_max = 1000 N m``; a reference is feasible if ``0 <= F <= f_max`` and ``|tau| <= tau_max`` all
+along: a negative kick force would pull on the ground, which a foot cannot do.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import numpy as np
 GRAVITY = 9.81
 F_MAX = 2500.0
 TAU_MAX = 1000.0
-VALKYRIE_MASS = 135.9  # kg, the locked model (measured in PyBullet)
+VALKYRIE_MASS = 135.8995945  # kg, the sum of the URDF's <mass> elements (tests/test_robot.py reads it)
 
 
 @dataclass
@@ -31,7 +32,9 @@ class Wrench:
     torque: np.ndarray
 
     def feasible(self, f_max: float = F_MAX, tau_max: float = TAU_MAX) -> bool:
-        return bool(np.all(np.abs(self.force) <= f_max) and np.all(np.abs(self.torque) <= tau_max))
+        """``0 <= F <= f_max`` (a foot pushes, never pulls) and ``|tau| <= tau_max`` at every sample."""
+        return bool(np.all(self.force >= 0.0) and np.all(self.force <= f_max)
+                    and np.all(np.abs(self.torque) <= tau_max))
 
     def margins(self, f_max: float = F_MAX, tau_max: float = TAU_MAX) -> dict[str, float]:
         """Peak usage as a fraction of each limit."""
