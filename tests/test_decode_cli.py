@@ -41,6 +41,15 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy):
                  "trials.parquet", "provenance.json"):
         assert (decoded_policy / name).is_file(), name
     assert "Mean R^2" in (decoded_policy / "report.md").read_text()
+    from vpush_lib import decoder
+
+    new = json.loads((decoded_policy / "decoder_table_ii.json").read_text())
+    for name in decoder.RESULT_FILES:  # the decoder's files, in the schema of data/results/
+        assert (decoded_policy / name).is_file(), name
+    assert set(new) >= {"paper", "paper_model", "oracle_x_f", "n_trials"} and new["n_trials"] == SMALL["n_trials"]
+    if new["paper_model"] is not None:
+        assert "cross_validated" in new["paper_model"]["x"]["total"]
+        assert "cross_validated" not in new["oracle_x_f"]["x"]["total"]
     cv = __import__("pandas").read_parquet(decoded_policy / "cv.parquet")
     gait_json = json.loads((decoded_policy / "gait.json").read_text())
     summary = gait_json["summary"]

@@ -91,6 +91,17 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
             shutil.rmtree(tmp / "cache", ignore_errors=True)
         if trials is not None:
             df.to_parquet(tmp / "trials.parquet")
+        from . import decoder
+
+        z_nominal = None
+        if trials is None:  # a simulated policy: the nominal CoM height of the model is the paper's z_f
+            from .env import ValkyriePushEnv
+
+            env = ValkyriePushEnv(sense_hz=100.0)
+            z_nominal = float(env.nominal_com_height)
+            env.close()
+        decoder.write_results(df, tmp, source, k=cfg.k, seed=cfg.seed, n_jobs=cfg.n_jobs, z_nominal_m=z_nominal,
+                              progress=progress)
         res = fitting.fit_dataset(df, k=cfg.k, seed=cfg.seed, out_dir=tmp)
         kept = fitting.used(res["fits"])
         quad = {a: fitting.fit_tf_model_or_none(kept.loc[kept.axis == a, "displacement"],
@@ -175,7 +186,8 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
     table = res["table_df"]
     lines = ["# Decoding report", "", f"Source: {json.dumps(source)}", "",
              f"Trials: {trial.shape[0]}, surviving and fitted: {fits.trial_id.nunique()}, k = {cfg.k}, seed = {cfg.seed}",
-             "", "## Mean R^2 (Table II style, cross-validated)", "",
+             "", "## Mean R^2, the old fit (start acceleration fitted to each trial, x_f its recorded rest: "
+             "not cross-validated; the decoder's Table II is in decoder_table_ii.json)", "",
              "| axis | " + " | ".join((*STRATEGIES, "total")) + " |", "|---" * (len(STRATEGIES) + 2) + "|"]
     for ax in ("X", "Z"):
         cells = [f"{table.loc[ax, (s, 'mean')]:.3f} (n={int(table.loc[ax, (s, 'n')])})"

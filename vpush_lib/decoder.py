@@ -539,6 +539,8 @@ def feasibility(res: dict, params: DecoderParams = DecoderParams(), f_max: float
     f_max = ip.F_MAX if f_max is None else f_max
     tau_max = ip.TAU_MAX if tau_max is None else tau_max
     cv = res["cv"]
+    if cv.empty:  # no trial held out (too few above the noise floor)
+        return {"limits": {"f_max_n": f_max, "tau_max_nm": tau_max}, "n_trials": 0, "mjmpc": {}, "policy": {}}
     t_cv = {(int(r.trial_id), r.axis): float(r.t_f_cv) for r in cv.itertuples()}
     strat = {int(r.trial_id): r.strategy for r in cv.itertuples()}
     rows = []
@@ -560,10 +562,11 @@ def feasibility(res: dict, params: DecoderParams = DecoderParams(), f_max: float
             rows.append(dict(trial_id=tid, source=source, strategy=strat[tid], peak_force=float(w.force.max()),
                              min_force=float(w.force.min()), peak_torque=float(np.abs(w.torque).max()),
                              feasible=w.feasible(f_max, tau_max)))
-    df = pd.DataFrame(rows)
-    out = {"limits": {"f_max_n": f_max, "tau_max_nm": tau_max}, "n_trials": int(df["trial_id"].nunique()) if len(df) else 0}
+    df = pd.DataFrame(rows, columns=["trial_id", "source", "strategy", "peak_force", "min_force", "peak_torque",
+                                     "feasible"])
+    out = {"limits": {"f_max_n": f_max, "tau_max_nm": tau_max}, "n_trials": int(df["trial_id"].nunique())}
     for source in ("mjmpc", "policy"):
-        d = df[df["source"] == source] if len(df) else df
+        d = df[df["source"] == source]
         out[source] = {}
         for s in (*STRATEGIES, "total"):
             sel = d if s == "total" else d[d["strategy"] == s]
@@ -588,7 +591,7 @@ def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
             d, t = f[abscissa].to_numpy(), f["t_f"].to_numpy()
             out[axis][abscissa] = {}
             for kind in ("piecewise", "quadratic"):
-                if len(d) < max(3, k):
+                if len(d) < max(3, k) or len(d) - int(np.ceil(len(d) / k)) < 3:  # every training fold >= 3
                     out[axis][abscissa][kind] = None
                     continue
                 m = fit_tf_model(d, t, kind)
@@ -600,3 +603,48 @@ def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
                                              "cv_rmse_s": float(np.sqrt(np.mean(np.square(err)))),
                                              "null_rmse_s": float(np.std(t)), "n": int(len(d))}
     return out
+
+
+#: The paper's Table II (R^2 per strategy and total), for the side-by-side tables.
+PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
+                  "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
+#: The files :func:`write_results` writes (the same in ``data/results/`` and in a ``vpush decode`` folder).
+RESULT_FILES = ("decoder_table_ii.json", "tf_models.json", "feasibility.json")
+
+
+def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
+                  z_nominal_m: float | None = None, progress: bool = False) -> dict:
+    """Decode ``df`` with the paper's model (cross-validated) and with the oracle ``x_f`` (named so),
+    and write :data:`RESULT_FILES` into ``out_dir`` with provenance: Table II (in-sample,
+    cross-validated, null and the paper's, per strategy, with the noise floor's drops), Fig. 9's
+    ``t_f`` laws (:func:`tf_models`) and the inverted pendulum's feasibility (:func:`feasibility`)
+    of the paper's model. Returns ``{"paper_model": result, "oracle_x_f": result}``."""
+    from dataclasses import asdict
+    from pathlib import Path
+
+    from .provenance import provenance, write_json
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    variants = {"paper_model": DecoderParams(z_nominal_m=z_nominal_m),
+                "oracle_x_f": DecoderParams(x_f_source="oracle")}
+    results, errors = {}, {}
+    for name, P in variants.items():
+        try:
+            results[name] = decode_frame(df, k=k, seed=seed, params=P, progress=progress, n_jobs=n_jobs)
+        except ValueError as exc:  # too few trials to fit or fold: said in the files, not hidden
+            results[name], errors[name] = None, str(exc)
+    meta = {"k": k, "decoders": {n: asdict(P) for n, P in variants.items()}}
+    first = next((r for r in results.values() if r is not None), None)
+    write_json(out / "decoder_table_ii.json", provenance(
+        meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()),
+        n_survived_decoded=0 if first is None else len(first["trials"]),
+        noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
+        **{name: None if res is None else res["table"] for name, res in results.items()}))
+    write_json(out / "tf_models.json", provenance(meta, seed=seed, **source, errors=errors, **{
+        name: None if res is None else tf_models(res, k, seed) for name, res in results.items()}))
+    pm = results["paper_model"]
+    write_json(out / "feasibility.json", provenance(meta, seed=seed, **source, errors=errors,
+                                                    paper_model=None if pm is None else
+                                                    feasibility(pm, variants["paper_model"])))
+    return results
