@@ -35,7 +35,7 @@ SETTINGS: dict[str, dict[str, dict]] = {
         "04_mjmpc": TRIALS_SMALL,
         "05_fit_tables": TRIALS_SMALL | dict(k=3, results_dir="data/cache/results_small", controller_trials=8,
                                              controller_impulse_max=60.0),
-        "06_feasibility": TRIALS_SMALL,
+        "06_feasibility": TRIALS_SMALL | dict(results_dir="data/cache/results_small"),
         "07_wbc": dict(evaluate=False, duration_s=2.0),
         "08_human": dict(n_trials=20, k=3, results_dir="data/cache/results_small"),
         "09_discussion": {},
