@@ -648,3 +648,49 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
                                                     paper_model=None if pm is None else
                                                     feasibility(pm, variants["paper_model"])))
     return results
+
+
+def write_validation(controller_df: pd.DataFrame, path, controller_params: DecoderParams, k: int = 5,
+                     seed: int = 0, source: str = "", n_synthetic: int = 60) -> dict:
+    """The decoder's validation ladder as JSON with provenance (``decoder_validation.json``):
+
+    * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
+      (:func:`vpush_lib.synthetic.closed_loop_trials`, seed 1, 0.1 mm noise), decoded;
+    * ``rung_b``: the engineered controller's trials ``controller_df``, decoded with the model it
+      implements (``controller_params``: ``vpush_lib.controller_trials.decoder_params(ctl)``), and
+      ``rung_b_x_start_end`` with the horizontal model started after the push;
+    * ``rung_b_diagnosis``: median in-sample ``t_f`` in x (the controller's is ``t_f`` of its
+      parameters), median in-sample R^2 per strategy and axis, and the median rest height against
+      the target (m) of the trials with and without a step (a foot faster than 0.5 m/s).
+    Returns the record."""
+    import dataclasses
+
+    from .provenance import provenance, write_json
+    from .synthetic import closed_loop_trials
+
+    syn, _ = closed_loop_trials(n_synthetic, seed=1)
+    res_a = decode_frame(syn, k=k, seed=seed)
+    res_b = decode_frame(controller_df, k=k, seed=seed, params=controller_params)
+    res_e = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="end"))
+    kept = res_b["fits"][res_b["fits"]["above_floor"]]
+    z_target = controller_params.z_nominal_m
+    z_rest = {t.start.trial_id: float(np.mean(t.z[-5:])) - (t.start.z_f if z_target is None else z_target)
+              for t in res_b["trials"]}
+    fast = (controller_df[["left_foot_vx", "left_foot_vy"]].pow(2).sum(axis=1) > 0.25) | \
+           (controller_df[["right_foot_vx", "right_foot_vy"]].pow(2).sum(axis=1) > 0.25)
+    stepped = set(controller_df.loc[fast, "trial_id"].astype(int))
+    diagnosis = {
+        "in_sample_t_f_x_median_s": float(kept[kept["axis"] == "x"]["t_f"].median()),
+        "in_sample_r2_median_by_strategy": {a: {s: float(v) for s, v in kept[kept["axis"] == a]
+                                                .groupby("strategy")["r2_in_sample"].median().items()} for a in AXES},
+        "z_rest_minus_target_m_median": {
+            "stepped": float(np.median([v for i, v in z_rest.items() if i in stepped])) if stepped & set(z_rest) else None,
+            "no_step": float(np.median([v for i, v in z_rest.items() if i not in stepped]))
+            if set(z_rest) - stepped else None}}
+    rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
+                     rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
+                                       "through a known push, 0.1 mm noise", "table": res_a["table"]},
+                     rung_b={"source": source, "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
+                     rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis)
+    write_json(path, rec)
+    return rec
