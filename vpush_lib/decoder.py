@@ -1,29 +1,35 @@
 """The decoded controller: the paper's closed-loop MJMPC (eq. 5) on a point mass, with ``x_f`` from
 the step optimiser, fitted to recorded trials with ``t_f`` as its only open parameter (Sec. III-B).
 
-What the decoder knows of a trial is its :class:`TrialStart`, read at the first sample after the
-push: the CoM position, velocity and acceleration there, the two soles, the pre-push pose (the
-nominal CoM height ``z_f`` and the CoM's offset over the feet). From it the model runs as the
-engineered controller runs (:mod:`vpush_lib.controller`), without the whole-body QP:
+What the decoder knows of a trial is its :class:`TrialStart`: the pre-push pose (the mean over the
+0.2 s before the push of the CoM and the soles), the push itself (impulse, direction, duration:
+the known input), and the CoM state at the first sample a full period after the push. From it the
+model runs as the engineered controller runs (:mod:`vpush_lib.controller`), without the QP:
 
+* the horizontal point mass starts at rest on the pre-push pose and receives the push as the
+  acceleration ``J / (duration m)`` (``x_start="push"``, the default; ``"end"`` starts it at the
+  measured state after the push, as eq. (5) is written, and misses a step begun during the push);
 * every ``control_dt`` (50 Hz, the controller's ``plan_dt``) the step optimiser
   (:func:`vpush_lib.step_optimizer.plan_step`) looks at the DCM; in double support it may start a
   step, whose ``x_f`` (the middle of the new double support) holds until the planned touch-down,
   when the swing sole lands at the planned location; otherwise ``x_f`` is the support's centre
   plus the nominal CoM offset;
 * the horizontal CoM follows the receding-horizon MJMPC to ``x_f`` within ``t_f`` (x and y alike),
-  in closed form as a state feedback (:func:`vpush_lib.mjmpc.receding_feedback`);
-* the height follows the receding MJMPC to ``z_f`` within ``t_f,z``, inside the controller's
+  in closed form as a state feedback ``u = k_f x_f - k . s`` (:func:`vpush_lib.mjmpc.receding_feedback`);
+* the height starts at its measured state after the push and follows the receding MJMPC to ``z_f``
+  (``DecoderParams.z_nominal_m``, the nominal CoM height) within ``t_f,z``, inside the controller's
   height bounds (a bounded QP only when the unbounded plan leaves them).
 
 ``x`` is the CoM displacement along the push direction from the pre-push position, ``z`` the
-height. **In-sample** fits ``t_f`` per trial and axis (grid, then refined). **Cross-validated**
-predicts ``t_f`` of a held-out trial from a model fitted on the other folds (Fig. 9's piecewise
-law) over :func:`start_displacement`, a quantity of the start state alone, and runs the model:
-nothing is fitted to the held-out trial, and its recording after the start sample enters only the
-score (``tests/test_decoder.py`` scrambles it). The **null** model gives every held-out trial one
-constant ``t_f`` per axis (the training folds' median): in ``x`` even an unpredictable ``t_f``
-scores high, and each R^2 is reported beside it.
+height; both are scored from the start sample on, over ``fitting.WINDOW_S``. **In-sample** fits
+``t_f`` per trial and axis (a grid, then every ``control_dt`` near the best). **Cross-validated**
+predicts ``t_f`` of a held-out trial from Fig. 9's piecewise law fitted on the other folds over
+:func:`start_displacement` (for ``x`` the push's capture offset ``J / (m omega)``: the push alone),
+and runs the model: nothing is fitted to the held-out trial, and its recording after the start
+sample enters only the score (``tests/test_decoder.py`` scrambles it). The **null** model gives
+every held-out trial one constant ``t_f`` per axis (the training folds' median), and each R^2 is
+reported beside it. ``x_f_source="oracle"`` plans to the trial's own recorded rest instead; its
+held-out column is named for what it is (:func:`table_ii`). Validation: :func:`write_validation`.
 """
 
 from __future__ import annotations
