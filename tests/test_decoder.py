@@ -104,6 +104,13 @@ def test_cross_validation_beats_the_constant_t_f_baseline_by_the_derived_margin(
     assert (truth["n_steps"] == 0).all()
     assert total["cross_validated"]["mean"] - total["null_constant_t_f"]["mean"] >= margin
     assert total["null_constant_t_f"]["mean"] == pytest.approx(expected_null, abs=0.02)  # the derivation holds
+    # the old fit (start acceleration fitted to each held-out trial) cannot tell its law from one constant t_f:
+    old = fitting.cross_validate(df, k=5)
+    segs = {(sg.trial_id, sg.axis): sg for sg in fitting.segments(df)}
+    t_old = float(np.median(fitting.per_trial_fits(df).query("axis == 'x'")["t_f"]))
+    ox = old[old.axis == "x"]
+    old_null = np.mean([fitting.r2(segs[(t, "x")].y, fitting.simulate(segs[(t, "x")], t_old)) for t in ox.trial_id])
+    assert ox["r2"].mean() - old_null < margin
 
 
 def test_decoder_bounds_are_the_engineered_controllers(valkyrie_dir):
