@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vpush_lib import reference_states as rs
+from vpush_lib.controller_trials import RecordConfig, record_reference_states
 from vpush_lib.pushes import Push
 
 
@@ -13,7 +14,7 @@ from vpush_lib.pushes import Push
 def recorded(tmp_path_factory, valkyrie_dir):
     """The engineered controller's stepping recoveries (seeded: 3 of these 6 pushes step and survive)."""
     out = tmp_path_factory.mktemp("ref") / "states.npz"
-    return rs.record(rs.RecordConfig(n_pushes=6, seed=0), out, progress=False)
+    return record_reference_states(RecordConfig(n_pushes=6, seed=0), out, progress=False)
 
 
 def test_record_keeps_states_after_the_push_with_provenance(recorded):
@@ -77,4 +78,4 @@ def test_bad_reference_settings_are_named(valkyrie_dir, tmp_path):
     with pytest.raises(ValueError, match="base_pos must be 2 finite rows of 3"):
         rs.load(bad)
     with pytest.raises(ValueError, match=r"RecordConfig.impulse_range_ns=\(90.0, 50.0\)"):
-        rs.RecordConfig(impulse_range_ns=(90.0, 50.0)).validate()
+        RecordConfig(impulse_range_ns=(90.0, 50.0)).validate()

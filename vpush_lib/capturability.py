@@ -132,7 +132,7 @@ def from_env(env, step=None, kinematic_reach: bool = False) -> CaptureModel:
     from .step_optimizer import StepParams
 
     step = StepParams() if step is None else step
-    m = env._measure()
+    m = env.measure()
     (lx, ly, lz), (rx, ry, _) = m["soles"].tolist()
     width = abs(ly - ry)
     separation_max = step.step_max[1]

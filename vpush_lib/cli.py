@@ -101,11 +101,11 @@ def _fit(args: argparse.Namespace) -> int:
 
 
 def _reference_states(args: argparse.Namespace) -> int:
-    from .reference_states import RecordConfig, record
+    from .controller_trials import RecordConfig, record_reference_states
 
     cfg = RecordConfig(n_pushes=args.n_pushes, impulse_range_ns=(args.impulse_min, args.impulse_max),
                        window_s=args.window, seed=args.seed)
-    print(record(cfg, args.out))
+    print(record_reference_states(cfg, args.out))
     return 0
 
 

@@ -76,7 +76,7 @@ class EngineeredController:
         env, c = self.env, self.env.client
         bpos, born = p.getBasePositionAndOrientation(env.robot, physicsClientId=c)
         bvel, bomg = p.getBaseVelocity(env.robot, physicsClientId=c)
-        ppos, porn = p.multiplyTransforms(bpos, born, env._inv_inertial_pos, env._inv_inertial_orn)
+        ppos, porn = p.multiplyTransforms(bpos, born, *env.inertial_to_urdf)
         R = np.array(p.getMatrixFromQuaternion(porn)).reshape(3, 3)
         w = np.asarray(bomg)
         v_origin = np.asarray(bvel) - np.cross(w, R @ self._r_inertial)
@@ -221,11 +221,11 @@ class EngineeredController:
             p.setJointMotorControlArray(env.robot, env.joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
             for push in pushes:
                 if push.active(t_now):
-                    env._push_link(push)
+                    env.push_link(push)
             p.stepSimulation(physicsClientId=c)
             if k % env.substeps == env.substeps - 1:
-                env._sense()
-                m = env._measure()
+                env.sense()
+                m = env.measure()
                 fell = bool(m["pelvis_pos"][2] < env.config.fall_height_m or m["body_contact"])
                 yield t_now + env.dt, m, fell
                 if fell:

@@ -10,18 +10,20 @@ controller runs at 500 Hz; a row is written every policy period), the action col
 
 from __future__ import annotations
 
+import json
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from . import reference_states
 from .controller import ControllerParams, EngineeredController
-from .provenance import params_hash, provenance
+from .provenance import atomic_path, params_hash, provenance
 from .pushes import Push
-from .rollouts import STEP_COLUMNS, CollectConfig, _frame, _row, joblib_frames, trial_pushes, write_parquet
+from .rollouts import STEP_COLUMNS, CollectConfig, joblib_frames, step_row, trial_frame, trial_pushes, write_parquet
 
 
 def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, duration_s: float) -> dict:
@@ -37,7 +39,7 @@ def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, d
         acc = np.zeros(3) if v_last is None else (v - v_last) / (env.substeps * env.dt)
         v_last = v.copy()
         env.t = t
-        rows.append(_row(env._info(m, acc, 0.0), nan_action))
+        rows.append(step_row(env.info(m, acc, 0.0), nan_action))
         if fell:
             status, fell_at = "fell", float(t)
     trial = dict(trial_id=trial_id, impulse_ns=push.impulse_ns, direction_deg=push.direction_deg, link=push.link,
@@ -52,7 +54,7 @@ def run_controller_chunk(params: dict, pushes: list[Push], first_id: int, durati
     env = ValkyriePushEnv(sense_hz=100.0, episode_s=duration_s + 1.0)
     try:
         ctl = EngineeredController(env, ControllerParams(**params))
-        frames = [_frame(run_controller_trial(ctl, push, first_id + k, duration_s), 0) for k, push in enumerate(pushes)]
+        frames = [trial_frame(run_controller_trial(ctl, push, first_id + k, duration_s), 0) for k, push in enumerate(pushes)]
     finally:
         env.close()
     return pd.concat(frames, ignore_index=True)
@@ -123,3 +125,72 @@ def reference_trial(ctl: EngineeredController, push: Push, duration_s: float, se
                          ref_z=ref[2], x_f_x=float(x_f[0]), x_f_y=float(x_f[1]), swinging=ctl.swing is not None,
                          steps=ctl.steps, fell=fell))
     return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------- reference states (RSI)
+@dataclass
+class RecordConfig:
+    """Which engineered-controller episodes give reference states.
+
+    ``n_pushes`` pelvis pushes with impulses uniform in ``impulse_range_ns`` (N s) and directions
+    uniform all around; from each episode that survives and steps, one state every policy period
+    from the end of the push for ``window_s`` (s).
+    """
+
+    n_pushes: int = 40
+    impulse_range_ns: tuple[float, float] = (50.0, 90.0)
+    window_s: float = 0.8
+    push_time_s: float = 0.3
+    after_s: float = 2.5
+    seed: int = 0
+
+    def validate(self) -> None:
+        lo, hi = self.impulse_range_ns
+        checks = [("n_pushes", self.n_pushes >= 1, ">= 1"),
+                  ("impulse_range_ns", 0.0 <= lo <= hi <= 250.0, "0 <= low <= high <= 250 N s"),
+                  ("window_s", 0.0 < self.window_s <= self.after_s, "(0, after_s] s"),
+                  ("push_time_s", 0.0 <= self.push_time_s <= 5.0, "[0, 5] s"),
+                  ("after_s", 0.0 < self.after_s <= 30.0, "(0, 30] s")]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ValueError(f"RecordConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
+
+
+def record_reference_states(cfg: RecordConfig, out: str | os.PathLike, progress: bool = True) -> Path:
+    """Run the engineered controller's pushed episodes and write their reference states to ``out``
+    (``.npz``, atomically; the provenance as a JSON string under ``provenance``). Returns the path."""
+    from tqdm.auto import tqdm
+
+    from .env import ValkyriePushEnv
+
+    cfg.validate()
+    rng = np.random.default_rng(cfg.seed)
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=60.0)
+    states: list[dict[str, np.ndarray]] = []
+    kept = 0
+    try:
+        ctl = EngineeredController(env)
+        for i in tqdm(range(cfg.n_pushes), desc="reference states", disable=not progress):
+            push = Push(float(rng.uniform(*cfg.impulse_range_ns)), float(rng.uniform(0.0, 360.0)), "pelvis",
+                        cfg.push_time_s)
+            t_end = push.time_s + push.duration_s
+            episode, fell = [], False
+            for t, _, fell in ctl.episode([push], t_end + cfg.after_s, seed=i):
+                if t_end - 1e-9 <= t <= t_end + cfg.window_s + 1e-9:
+                    episode.append(reference_states.capture(env))
+            if not fell and ctl.steps > 0:
+                states += episode
+                kept += 1
+    finally:
+        env.close()
+    if not states:
+        raise RuntimeError(f"no pushed episode of the engineered controller survived with a step "
+                           f"(impulse_range_ns={cfg.impulse_range_ns}); nothing written to {out}")
+    arrays = {k: np.stack([s[k] for s in states]) for k in reference_states.KEYS}
+    meta = provenance(asdict(cfg), seed=cfg.seed, episodes_kept=kept, states=len(states))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, provenance=json.dumps(meta, default=str), **arrays)
+    return out

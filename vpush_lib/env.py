@@ -30,6 +30,7 @@ import pybullet as p
 from gymnasium import spaces
 from scipy.signal import butter
 
+from . import reference_states
 from .limits import actuated_limits
 from .pushes import PUSH_LINKS, Push, RandomPushSchedule
 from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model, nominal_joint_vector
@@ -377,8 +378,6 @@ class ValkyriePushEnv(gym.Env):
         self._touched_down, self._flight_s = False, 0.0  # the hop clock of max_flight_s
         self._references = None
         if cfg.reference_states is not None:
-            from . import reference_states
-
             self._references = reference_states.load(cfg.reference_states)
         self.reference_start = False
         self.drop_start = False
@@ -692,8 +691,6 @@ class ValkyriePushEnv(gym.Env):
 
     def _reset_to_reference(self):
         """The rest of :meth:`reset` for a start from a drawn reference state (no push)."""
-        from . import reference_states
-
         state = reference_states.pick(self._references, self.np_random)
         reference_states.restore(self, state)
         self.q_target = np.clip(state["q"], self.lower, self.upper)
@@ -868,6 +865,29 @@ class ValkyriePushEnv(gym.Env):
             reference_start=self.reference_start,
             drop_start=self.drop_start,
         )
+
+    # ------------------------------------------------------------------ public simulator access
+    # For code that drives the robot without env.step (the engineered controller, capturability):
+    def sense(self) -> np.ndarray:
+        """Read the robot's state now (what the observation is made of); returns the raw 47-vector."""
+        return self._sense()
+
+    def measure(self) -> dict[str, Any]:
+        """World-frame ground truth from the last :meth:`sense` (CoM, velocities, soles, contacts)."""
+        return self._measure()
+
+    def push_link(self, push: Push) -> None:
+        """Apply ``push``'s force for one physics step at the CoM of its link (world frame)."""
+        self._push_link(push)
+
+    def info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
+        """The ``info`` dict of :meth:`step` for measurement ``m``, CoM acceleration (m/s^2), power (W)."""
+        return self._info(m, com_acc, power)
+
+    @property
+    def inertial_to_urdf(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """``(position, quaternion)`` taking PyBullet's base (the pelvis inertial frame) to the pelvis URDF frame."""
+        return self._inv_inertial_pos, self._inv_inertial_orn
 
     #: What an episode changes besides the physics and the random generator (see :meth:`get_state`).
     EPISODE_ATTRS: tuple[str, ...] = ("t", "q_target", "_pushes", "_touched_down", "_flight_s", "_obs", "_last",

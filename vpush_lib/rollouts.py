@@ -123,7 +123,7 @@ def run_trial(env, policy, push: Push, trial_id: int, duration_s: float, keep_ac
         obs, _, terminated, _, info = env.step(np.clip(np.nan_to_num(action), -1, 1))
         if keep_activations and policy.last_activations is not None:
             acts.append(policy.last_activations.astype(np.float32))
-        rows.append(_row(info, action))
+        rows.append(step_row(info, action))
         if terminated:
             status = "diverged" if info.get("blown_up") else "fell"
             fell_at = float(info["t"])
@@ -133,7 +133,7 @@ def run_trial(env, policy, push: Push, trial_id: int, duration_s: float, keep_ac
     return {"rows": rows, "acts": np.array(acts) if acts else None, "trial": trial}
 
 
-def _row(info: dict[str, Any], action) -> list[float]:
+def step_row(info: dict[str, Any], action) -> list[float]:
     lf, rf, lv, rv = info["left_foot"], info["right_foot"], info["left_foot_vel"], info["right_foot_vel"]
     cop = info["cop"]
     return ([info["t"], *info["com"], *info["com_vel"], *info["com_acc"], cop[0], cop[1], *lf, *lv, *rf, *rv,
@@ -155,13 +155,13 @@ def run_chunk(policy_spec: str | None, env_kwargs: dict[str, Any], pushes: list[
             tid = first_id + k
             keep = activations_every > 0 and tid % activations_every == 0
             res = run_trial(env, policy, push, tid, duration_s, keep)
-            frames.append(_frame(res, policy.n_activations))
+            frames.append(trial_frame(res, policy.n_activations))
     finally:
         env.close()
     return pd.concat(frames, ignore_index=True)
 
 
-def _frame(res: dict[str, Any], n_acts: int) -> pd.DataFrame:
+def trial_frame(res: dict[str, Any], n_acts: int) -> pd.DataFrame:
     rows = res["rows"]
     df = pd.DataFrame(rows, columns=STEP_COLUMNS) if rows else pd.DataFrame(
         [[np.nan] * len(STEP_COLUMNS)], columns=STEP_COLUMNS)
