@@ -51,7 +51,7 @@ def bench_env() -> None:
     ``stepSimulation`` on the same model with no torques (the robot sags; fewer contacts)."""
     import pybullet as p
 
-    from vpush_lib.env import ValkyriePushEnv
+    from vpush_lib.envs.push_env import ValkyriePushEnv
 
     res = {}
     for name, kw in (("training_100hz", dict(sense_hz=100.0, ground_truth=False)),
@@ -63,8 +63,8 @@ def bench_env() -> None:
 
         def timed(*a, **k):
             t0 = time.perf_counter()
-            out = real_step(*a, **k)
-            spent[0] += time.perf_counter() - t0
+            out = real_step(*a, **k)  # noqa: B023 - called within this iteration
+            spent[0] += time.perf_counter() - t0  # noqa: B023 - called within this iteration
             return out
 
         n, reps = 200, 3  # the median over 3 runs of 200 policy steps (the other core is often busy)
@@ -102,7 +102,7 @@ def bench_env() -> None:
 def bench_noise() -> None:
     """Why exploration is hard here: survival time and foot travel of the unpushed robot when its PD
     targets get white Gaussian noise at 25 Hz (the policy's exploration), 4 seeds x 5 s per level."""
-    from vpush_lib.env import ValkyriePushEnv
+    from vpush_lib.envs.push_env import ValkyriePushEnv
 
     env = ValkyriePushEnv(sense_hz=100.0, ground_truth=False, episode_s=5.0)
     scale = float(np.mean(env.action_scale))
@@ -139,8 +139,8 @@ def bench_policy_noise() -> None:
     (action units; 1 unit = 0.5 rad): falls and survival time over 4 seeds x 5 s."""
     import torch
 
-    from vpush_lib.env import EnvConfig, ValkyriePushEnv
-    from vpush_lib.trpo import joint_log_std, load_policy
+    from vpush_lib.envs.push_env import EnvConfig, ValkyriePushEnv
+    from vpush_lib.learning.trpo import joint_log_std, load_policy
 
     model, norm, kw = load_policy(ROOT / "data" / "policy")
     env = ValkyriePushEnv(EnvConfig(**dict(kw, episode_s=5.0)))
@@ -171,9 +171,9 @@ def bench_controller_pd() -> None:
     several policy rates: does the PD-target interface carry a recovery step?"""
     import pybullet as p
 
-    from vpush_lib.controller import ControllerParams, EngineeredController
-    from vpush_lib.env import ValkyriePushEnv
-    from vpush_lib.pushes import Push
+    from vpush_lib.control.controller import ControllerParams, EngineeredController
+    from vpush_lib.envs.push_env import ValkyriePushEnv
+    from vpush_lib.sim.pushes import Push
 
     res = []
     for impulse, hz, ramp in ((70.0, 25.0, 1.0), (90.0, 25.0, 1.0), (90.0, 100.0, 0.0)):
@@ -200,8 +200,8 @@ def bench_controller_pd() -> None:
 
 
 def bench_mjmpc() -> None:
-    from vpush_lib import mjmpc
-    from vpush_lib.step_optimizer import plan_step
+    from vpush_lib.decoding import mjmpc
+    from vpush_lib.decoding.step_optimizer import plan_step
 
     s0, dt, n = np.array([0.0, 0.5, 0.0]), 0.02, 50
     b = mjmpc.Bounds(x=(-1, 0.12), v=(-1, 1), a=(-3, 3), j=(-40, 40))
@@ -237,9 +237,9 @@ def bench_mjmpc() -> None:
 
 
 def bench_wbc() -> None:
-    from vpush_lib.controller import EngineeredController
-    from vpush_lib.env import ValkyriePushEnv
-    from vpush_lib.wbc import Reference
+    from vpush_lib.control.controller import EngineeredController
+    from vpush_lib.control.wbc import Reference
+    from vpush_lib.envs.push_env import ValkyriePushEnv
 
     env = ValkyriePushEnv(sense_hz=100.0)
     ctl = EngineeredController(env)
@@ -258,7 +258,7 @@ def bench_wbc() -> None:
 
 def bench_collect() -> None:
     """The paper's 2000 trials from the shipped policy with all local cores (the book reuses the file)."""
-    from vpush_lib.rollouts import CollectConfig, collect, read_provenance
+    from vpush_lib.trials.rollouts import CollectConfig, collect, read_provenance
 
     cfg = CollectConfig()
     t = time.perf_counter()
@@ -271,11 +271,11 @@ def bench_collect() -> None:
 
 
 def bench_decode() -> None:
-    """The decoder (:func:`vpush_lib.decoder.decode_frame`, the paper's model, t_f the only open
+    """The decoder (:func:`vpush_lib.decoding.decoder.decode_frame`, the paper's model, t_f the only open
     parameter) on the shipped policy's 2000 trials (collected first if absent), all local cores;
     target 300 s on 2 cores (issue 19). ``VPUSH_BENCH_DECODE_TRIALS`` decodes the first N only."""
-    from vpush_lib import decoder
-    from vpush_lib.rollouts import CollectConfig, collect, read_trials
+    from vpush_lib.decoding import decoder
+    from vpush_lib.trials.rollouts import CollectConfig, collect, read_trials
 
     path = collect(ROOT / "data" / "policy", CollectConfig(), out_dir=ROOT / "data" / "trials")
     df = read_trials(path)

@@ -21,7 +21,7 @@ def valkyrie_dir() -> Path:
 
 @pytest.fixture(scope="session")
 def env_factory(valkyrie_dir):
-    from vpush_lib.env import ValkyriePushEnv
+    from vpush_lib.envs.push_env import ValkyriePushEnv
 
     made = []
 

@@ -6,9 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vpush_lib import cli, fitting
+from vpush_lib import cli
 from vpush_lib.decode import DecodeConfig, decode
-from vpush_lib.rollouts import read_trials
+from vpush_lib.decoding import fitting
+from vpush_lib.trials.rollouts import read_trials
 
 SMALL = dict(n_trials=16, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=2.5)
 
@@ -41,7 +42,7 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy):
                  "trials.parquet", "provenance.json"):
         assert (decoded_policy / name).is_file(), name
     assert "Mean R^2" in (decoded_policy / "report.md").read_text()
-    from vpush_lib import decoder
+    from vpush_lib.decoding import decoder
 
     new = json.loads((decoded_policy / "decoder_table_ii.json").read_text())
     for name in decoder.RESULT_FILES:  # the decoder's files, in the schema of data/results/
@@ -76,7 +77,7 @@ def test_decode_pd_baseline_and_callable_policy(tmp_path, valkyrie_dir, spec):
 
 
 def test_decode_recorded_trials(tmp_path):
-    from vpush_lib.human_surrogate import surrogate_trials
+    from vpush_lib.human.surrogate import surrogate_trials
 
     df, _ = surrogate_trials(12, seed=3)
     rec = tmp_path / "rec"
@@ -124,7 +125,7 @@ def test_collect_engineered_controller(tmp_path, valkyrie_dir):
 
 
 def test_train_reward_options_reach_the_config(tmp_path, monkeypatch):
-    from vpush_lib import trpo
+    from vpush_lib.learning import trpo
 
     seen = {}
     monkeypatch.setattr(trpo, "train", lambda cfg, out, resume=False, **kw: seen.update(cfg=cfg, out=out, **kw))

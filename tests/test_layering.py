@@ -1,16 +1,66 @@
-"""The package's layering: no module reaches into another module's private names, and the imports
-between its modules (those inside functions included) form no circle."""
+"""The package's layering: no module reaches into another module's private names, the imports
+between its modules (those inside functions included) form no circle, and no module imports from
+a higher floor than its own (the floors of ``vpush_lib/__init__.py`` and /work/shared/design/layout.md)."""
 
 import ast
+import importlib
 from pathlib import Path
+
+import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "vpush_lib"
 #: Private names of other libraries the package uses on purpose, each with its reason.
 THIRD_PARTY = {"_last_obs": "SB3's learner state: set to None so that a resume without saved environments resets them"}
+#: The floor of each top-level module and subpackage: a module imports only from its own floor or lower.
+FLOORS = {
+    "": 0, "_lazy": 0, "errors": 0, "paths": 0, "provenance": 0,  # "" is vpush_lib/__init__.py (ENV_ID)
+    "sim": 1,
+    "envs": 2,
+    "learning": 3,
+    "trials": 4,
+    "decoding": 5,
+    "control": 6, "human": 6,
+    "report": 7,
+    "decode": 8, "cli": 8, "__main__": 8,
+}
+
+
+def _name(f: Path) -> str:
+    """``sim.robot`` for vpush_lib/sim/robot.py, ``sim`` for vpush_lib/sim/__init__.py, ``""`` for the top."""
+    parts = list(f.relative_to(PKG).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
 def _modules():
-    return {f.stem: ast.parse(f.read_text()) for f in sorted(PKG.glob("*.py"))}
+    return {_name(f): ast.parse(f.read_text()) for f in sorted(PKG.rglob("*.py")) if "data" not in f.parts}
+
+
+def _is_package(name: str) -> bool:
+    return (PKG / name.replace(".", "/") / "__init__.py").is_file() if name else True
+
+
+def _imports(name: str, tree) -> list[tuple[int, str]]:
+    """``(line, module)`` of each import of a package module (relative imports; top-level and inside
+    functions alike), the module in the naming of :func:`_name`."""
+    own = name if _is_package(name) else name.rpartition(".")[0]
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level >= 1:
+            base = own.split(".") if own else []
+            base = base[:len(base) - (node.level - 1)] if node.level > 1 else base
+            target = ".".join(base + (node.module.split(".") if node.module else []))
+            subs = [f"{target}.{a.name}".lstrip(".") for a in node.names]
+            found = [s for s in subs if (PKG / (s.replace(".", "/") + ".py")).is_file() or _is_package(s)]
+            out += [(node.lineno, s) for s in found] or [(node.lineno, target)]
+        elif isinstance(node, (ast.Import, ast.ImportFrom)):
+            mods = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+            out += [(node.lineno, m[len("vpush_lib."):] if m != "vpush_lib" else "")
+                    for m in mods if m == "vpush_lib" or m.startswith("vpush_lib.")]
+    return out
+
+
+def _floor(name: str) -> int:
+    return FLOORS[name.split(".")[0]]
 
 
 def _defined_private(tree) -> set[str]:
@@ -43,23 +93,15 @@ def test_no_module_uses_another_modules_private_names():
                 if isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"):
                     continue
                 if node.attr not in own and node.attr not in THIRD_PARTY:
-                    bad.append(f"{name}.py:{node.lineno} {ast.unparse(node)}")
+                    bad.append(f"vpush_lib.{name}:{node.lineno} {ast.unparse(node)}")
             if isinstance(node, ast.ImportFrom) and node.level >= 1:
-                bad += [f"{name}.py:{node.lineno} imports {a.name}" for a in node.names if a.name.startswith("_")]
+                bad += [f"vpush_lib.{name}:{node.lineno} imports {a.name}" for a in node.names if a.name.startswith("_")]
     assert not bad, "private names used across modules:\n" + "\n".join(bad)
 
 
 def test_imports_between_modules_form_no_circle():
     mods = _modules()
-    graph = {m: set() for m in mods}
-    for name, tree in mods.items():
-        for node in ast.walk(tree):  # top-level and function-level imports alike
-            if isinstance(node, ast.ImportFrom) and node.level == 1:
-                if node.module:
-                    graph[name].add(node.module.split(".")[0])
-                else:
-                    graph[name] |= {a.name for a in node.names if a.name in mods}
-    graph = {m: {d for d in deps if d in mods and d != m and d != "__init__"} for m, deps in graph.items()}
+    graph = {m: {d for _, d in _imports(m, tree) if d in mods and d != m} for m, tree in mods.items()}
     state, cycle = {}, []
 
     def visit(m, path):
@@ -75,3 +117,39 @@ def test_imports_between_modules_form_no_circle():
         if m not in state:
             visit(m, [])
     assert not cycle, "import circles: " + "; ".join(" -> ".join(c) for c in cycle)
+
+
+def test_every_module_has_a_floor():
+    missing = sorted(m for m in _modules() if m.split(".")[0] not in FLOORS)
+    assert not missing, f"modules without a floor in FLOORS: {missing}"
+
+
+def test_no_module_imports_from_a_higher_floor():
+    bad = []
+    for name, tree in _modules().items():
+        for line, dep in _imports(name, tree):
+            if _floor(dep) > _floor(name):
+                bad.append(f"vpush_lib.{name or '__init__'}:{line} (floor {_floor(name)}) imports "
+                           f"vpush_lib.{dep} (floor {_floor(dep)})")
+    assert not bad, "imports from a higher floor:\n" + "\n".join(bad)
+
+
+def test_the_floor_check_sees_relative_and_absolute_imports():
+    tree = ast.parse("from ..control import wbc\nfrom ..decoding.fitting import r2\nfrom .. import ENV_ID\n"
+                     "import vpush_lib.report.plots\ndef f():\n    from . import push_env\n")
+    assert sorted(d for _, d in _imports("envs.reference_states", tree)) == [
+        "", "control.wbc", "decoding.fitting", "envs.push_env", "report.plots"]
+
+
+def test_every_module_lists_its_public_names():
+    bad = [m for m, tree in _modules().items() if m.split(".")[-1] not in ("", "__main__")
+           and not any(isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "__all__" for t in n.targets)
+                       for n in tree.body)]
+    assert not bad, f"modules without __all__: {bad}"
+
+
+@pytest.mark.parametrize("package", sorted(m for m in _modules() if _is_package(m)))
+def test_package_names_resolve(package):
+    mod = importlib.import_module("vpush_lib" + (f".{package}" if package else ""))
+    missing = [n for n in mod.__all__ if not hasattr(mod, n)]
+    assert not missing, f"vpush_lib.{package}.__all__ names nothing for {missing}"

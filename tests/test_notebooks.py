@@ -124,8 +124,8 @@ def test_human_notebook_runs_on_recordings_folder(tmp_path, valkyrie_dir):
     import numpy as np
     import papermill as pm
 
-    from vpush_lib import human
-    from vpush_lib.human_surrogate import surrogate_trials
+    from vpush_lib.human import loaders as human
+    from vpush_lib.human.surrogate import surrogate_trials
 
     rec = tmp_path / "recordings"
     rec.mkdir()

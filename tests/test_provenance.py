@@ -51,3 +51,18 @@ def test_provenance_says_whether_the_versions_are_the_locks():
 
     rec = provenance({}, seed=0)
     assert rec["installed_from_lock"] is installed_from_lock()
+
+
+def test_load_pickle_reads_pickles_from_the_flat_layout():
+    """Pickles made before the subpackages name classes by the old modules (vpush_lib.pushes)."""
+    import io
+    import pickle
+
+    from vpush_lib.provenance import MOVED_MODULES, load_pickle
+    from vpush_lib.sim.pushes import Push
+
+    push = Push(impulse_ns=40.0)
+    old = pickle.dumps(push, protocol=0).replace(b"vpush_lib.sim.pushes", b"vpush_lib.pushes")
+    assert b"vpush_lib.pushes\n" in old
+    assert load_pickle(io.BytesIO(old)) == push
+    assert MOVED_MODULES["vpush_lib.env"] == "vpush_lib.envs.push_env"

@@ -10,14 +10,19 @@ import json
 import sys
 from pathlib import Path
 
+__all__ = ["REWARD_OPTIONS", "argv_is_cli", "parser", "main"]
 
-#: ``vpush train`` options (argparse names) that set a :class:`vpush_lib.env.RewardConfig` field.
+
+# Each command imports its stage inside its function: ``vpush --help`` and ``import vpush_lib.cli`` load
+# no simulator, torch or plotly (0.2 s), and a test may replace a stage's function (``trpo.train``).
+
+#: ``vpush train`` options (argparse names) that set a :class:`vpush_lib.envs.push_env.RewardConfig` field.
 REWARD_OPTIONS = {"feet_gate": "feet_gate_mps", "w_dcm": "w_dcm", "w_feet": "w_feet", "c_flight": "c_flight",
                   "w_smooth": "w_smooth", "k_rate": "k_rate", "k_rise": "k_rise"}
 
 
 def _train(args: argparse.Namespace) -> int:
-    from .trpo import TrainConfig, train
+    from .learning.trpo import TrainConfig, train
 
     env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False,
            **{name: getattr(args, name) for name in ("action_filter_hz", "max_flight_s", "drop_prob", "drop_max_m",
@@ -59,7 +64,7 @@ def _push_options(args: argparse.Namespace) -> dict:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .evaluate import add_obs_noise, evaluate_policy_folder
+    from .learning.evaluate import add_obs_noise, evaluate_policy_folder
 
     if args.noise_only:
         sweep = add_obs_noise(args.policy, out=args.out, noise_levels=args.noise_levels, seeds=args.seeds,
@@ -76,12 +81,12 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _collect(args: argparse.Namespace) -> int:
-    from .rollouts import CollectConfig, collect
+    from .trials.rollouts import CollectConfig, collect
 
     cfg = CollectConfig(n_trials=args.n_trials, impulse_range_ns=(args.impulse_min, args.impulse_max),
                         seed=args.seed, n_jobs=args.n_jobs)
     if args.policy == "engineered":
-        from .controller_trials import collect_controller
+        from .control.controller_trials import collect_controller
 
         if args.scheduler is not None:
             raise ValueError("--scheduler: the engineered controller's trials run on local processes only")
@@ -93,7 +98,7 @@ def _collect(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from .fitting import fit_dataset
+    from .decoding.fitting import fit_dataset
 
     result = fit_dataset(args.trials, k=args.k, seed=args.seed, out_dir=args.out)
     print(json.dumps(result["table"], indent=2))
@@ -101,7 +106,7 @@ def _fit(args: argparse.Namespace) -> int:
 
 
 def _reference_states(args: argparse.Namespace) -> int:
-    from .controller_trials import RecordConfig, record_reference_states
+    from .control.controller_trials import RecordConfig, record_reference_states
 
     cfg = RecordConfig(n_pushes=args.n_pushes, impulse_range_ns=(args.impulse_min, args.impulse_max),
                        window_s=args.window, seed=args.seed)
@@ -195,7 +200,7 @@ def parser() -> argparse.ArgumentParser:
                    help="seeds per bisection probe and per noise level (default 3; with --noise-only the file's)")
     e.add_argument("--tol-ns", type=float, default=5.0, help="bisection tolerance (N s)")
     e.add_argument("--noise-levels", type=float, nargs="*", metavar="STD",
-                   default=[0.0, 0.01, 0.02, 0.05, 0.1, 0.2],  # vpush_lib.evaluate.NOISE_LEVELS (no simulator import)
+                   default=[0.0, 0.01, 0.02, 0.05, 0.1, 0.2],  # vpush_lib.learning.evaluate.NOISE_LEVELS (no simulator import)
                    help="observation-noise std per raw channel (its own units) for the noise sweep (key obs_noise; "
                         "none given: no sweep); default %(default)s")
     e.add_argument("--noise-only", action="store_true",

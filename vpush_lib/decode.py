@@ -7,7 +7,7 @@ folder appears only when everything succeeded (it is built beside the target and
 Output folder: ``trials.parquet``, ``fits.parquet``, ``cv.parquet``, ``t_f_model.json``,
 ``table_ii.json``, ``fig9.html/.png``, ``fig10.html/.png``, ``strategy_mix.html/.png``,
 ``report.md``, ``report.html``, ``provenance.json``, and for a policy's rollouts
-``gait.json`` (:func:`vpush_lib.gait.summarize`: touchdowns, hops and fast motion against R^2).
+``gait.json`` (:func:`vpush_lib.decoding.gait.summarize`: touchdowns, hops and fast motion against R^2).
 """
 
 from __future__ import annotations
@@ -24,6 +24,11 @@ import pandas as pd
 
 from . import ENV_ID
 from .provenance import provenance, write_json
+
+# The stages (simulator, torch, sklearn, plotly) are imported inside the functions that use them, as in
+# cli.py: this module is on the top floor and importing it (``vpush decode --help``) stays light.
+
+__all__ = ["DecodeConfig", "decode"]
 
 
 @dataclass
@@ -55,15 +60,17 @@ def _check_env(env_id: str) -> None:
         spec = gym.spec(env_id)
     except Exception as exc:  # noqa: BLE001 - gymnasium raises several kinds
         raise ValueError(f"environment id {env_id!r} does not exist ({type(exc).__name__})") from exc
-    if "vpush_lib.env" not in str(spec.entry_point):
+    if "vpush_lib.envs.push_env" not in str(spec.entry_point):
         raise ValueError(f"environment {env_id!r} is not a vpush push-recovery environment")
 
 
 def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: DecodeConfig = DecodeConfig(),
            scheduler: str | None = None, trials: str | os.PathLike | None = None, progress: bool = True) -> Path:
     """Run the whole decoding and write ``out``; returns its path."""
-    from . import fitting, human, policies
-    from .rollouts import CollectConfig, collect, read_trials
+    from .decoding import fitting
+    from .human import loaders as human
+    from .learning import policies
+    from .trials.rollouts import CollectConfig, collect, read_trials
 
     cfg.validate()
     out = Path(out)
@@ -91,11 +98,11 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
             shutil.rmtree(tmp / "cache", ignore_errors=True)
         if trials is not None:
             df.to_parquet(tmp / "trials.parquet")
-        from . import decoder
+        from .decoding import decoder
 
         z_nominal = None
         if trials is None:  # a simulated policy: the nominal CoM height of the model is the paper's z_f
-            from .env import ValkyriePushEnv
+            from .envs.push_env import ValkyriePushEnv
 
             env = ValkyriePushEnv(sense_hz=100.0)
             z_nominal = float(env.nominal_com_height)
@@ -114,7 +121,7 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
             extra["max_impulse_ns"] = _max_impulse(policy_spec)
         _report(tmp, df, res, quad, source, extra, cfg)
         if trials is None:  # recordings carry no foot contacts (the loader marks both feet down)
-            from . import gait
+            from .decoding import gait
 
             write_json(tmp / "gait.json", provenance({"cutoff_hz": 2.0, **source}, seed=cfg.seed, **gait.survival(df),
                                                      summary=gait.summarize(gait.view(df, res["cv"]))))
@@ -127,10 +134,10 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
 
 
 def _max_impulse(policy_spec) -> dict[str, float]:
-    from . import policies
-    from .env import ValkyriePushEnv
-    from .evaluate import max_impulse
-    from .pushes import DIRECTIONS
+    from .envs.push_env import ValkyriePushEnv
+    from .learning import policies
+    from .learning.evaluate import max_impulse
+    from .sim.pushes import DIRECTIONS
 
     pol = policies.load(None if policy_spec is None else str(policy_spec))
     env = ValkyriePushEnv(episode_s=30.0, **policies.eval_env_kwargs(pol))
@@ -141,7 +148,7 @@ def _max_impulse(policy_spec) -> dict[str, float]:
 
 
 def _save(fig, base: Path) -> list[str]:
-    from .plots import html
+    from .report.plots import html
 
     base.with_suffix(".html").write_text(f"<html><body>{html(fig)}</body></html>")
     files = [base.with_suffix(".html").name]
@@ -156,8 +163,9 @@ def _save(fig, base: Path) -> list[str]:
 def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, extra: dict, cfg: DecodeConfig) -> None:
     import plotly.express as px
 
-    from . import fitting, plots
-    from .strategies import COLORS, STRATEGIES, calibrate, label_trials
+    from .decoding import fitting
+    from .report import plots
+    from .trials.strategies import COLORS, STRATEGIES, calibrate, label_trials
 
     models = {a: {"piecewise": res["models"][a], "quadratic": quad[a]} for a in fitting.AXES}
     figs = {"fig9": plots.fig9(res["fits"], models)}

@@ -14,6 +14,12 @@ import re
 from pathlib import Path
 from typing import Any
 
+from .errors import MissingInputError
+
+__all__ = ["ROOT", "LOCK", "CACHE", "RESULT_CHAPTERS", "TRAIN_FILES", "MissingInputError", "resolve",
+           "resolve_policy", "relative", "command_for", "require", "load_result", "read_lock", "lock_mismatches",
+           "installed_from_lock"]
+
 ROOT = Path(__file__).resolve().parents[1]
 """The repository root: the folder holding ``vpush_lib/`` (an editable install, as ``make`` does)."""
 
@@ -36,8 +42,8 @@ RESULT_CHAPTERS = {
 TRAIN_FILES = ("model.zip", "vecnormalize.pkl", "provenance.json", "train_state.json", "training_log.csv")
 
 
-class MissingInputError(FileNotFoundError):
-    """An input file of a chapter is missing; the message names the file and the command that makes it."""
+# MissingInputError is defined in vpush_lib.errors (VpushError its base, FileNotFoundError kept) and
+# imported above, so that ``vpush_lib.paths.MissingInputError`` still names it.
 
 
 def resolve(path: str | os.PathLike) -> Path:

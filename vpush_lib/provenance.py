@@ -7,6 +7,7 @@ import hashlib
 import json
 import math
 import os
+import pickle
 import platform
 import subprocess
 import tempfile
@@ -19,8 +20,57 @@ import numpy as np
 
 from .paths import installed_from_lock
 
+__all__ = ["git_revision", "versions", "provenance", "to_jsonable", "atomic_path", "write_json", "file_sha256",
+           "params_hash", "MOVED_MODULES", "load_pickle"]
+
 _PACKAGES = ("numpy", "pybullet", "gymnasium", "stable-baselines3", "sb3-contrib", "torch", "cvxpy",
              "osqp", "daqp", "pin", "scikit-learn", "pandas", "pyarrow")
+
+#: Where each module of the flat layout (before the subpackages by paper stage) lives now: pickles
+#: made before the move (``data/cache/fit_*.pkl``, a run's ``resume_state.pkl``) name their classes
+#: by the old module, and :func:`load_pickle` reads them through this table.
+MOVED_MODULES = {
+    "vpush_lib.robot": "vpush_lib.sim.robot",
+    "vpush_lib.limits": "vpush_lib.sim.limits",
+    "vpush_lib.pushes": "vpush_lib.sim.pushes",
+    "vpush_lib.env": "vpush_lib.envs.push_env",
+    "vpush_lib.reference_states": "vpush_lib.envs.reference_states",
+    "vpush_lib.trpo": "vpush_lib.learning.trpo",
+    "vpush_lib.policies": "vpush_lib.learning.policies",
+    "vpush_lib.evaluate": "vpush_lib.learning.evaluate",
+    "vpush_lib.registry": "vpush_lib.learning.registry",
+    "vpush_lib.rollouts": "vpush_lib.trials.rollouts",
+    "vpush_lib.strategies": "vpush_lib.trials.strategies",
+    "vpush_lib.mjmpc": "vpush_lib.decoding.mjmpc",
+    "vpush_lib.step_optimizer": "vpush_lib.decoding.step_optimizer",
+    "vpush_lib.fitting": "vpush_lib.decoding.fitting",
+    "vpush_lib.tsne": "vpush_lib.decoding.tsne",
+    "vpush_lib.gait": "vpush_lib.decoding.gait",
+    "vpush_lib.decoder": "vpush_lib.decoding.decoder",
+    "vpush_lib.synthetic": "vpush_lib.decoding.synthetic",
+    "vpush_lib.feasibility": "vpush_lib.decoding.feasibility",
+    "vpush_lib.wbc": "vpush_lib.control.wbc",
+    "vpush_lib.controller": "vpush_lib.control.controller",
+    "vpush_lib.controller_trials": "vpush_lib.control.controller_trials",
+    "vpush_lib.capturability": "vpush_lib.control.capturability",
+    "vpush_lib.human": "vpush_lib.human.loaders",
+    "vpush_lib.human_surrogate": "vpush_lib.human.surrogate",
+    "vpush_lib.plots": "vpush_lib.report.plots",
+    "vpush_lib.snapshots": "vpush_lib.report.snapshots",
+    "vpush_lib.notebook": "vpush_lib.report.notebook",
+    "vpush_lib.report": "vpush_lib.report.readme",
+}
+
+
+class _MovedModulesUnpickler(pickle.Unpickler):
+    def find_class(self, module, name):
+        return super().find_class(MOVED_MODULES.get(module, module), name)
+
+
+def load_pickle(fh) -> Any:
+    """``pickle.load(fh)`` that also reads pickles written before the subpackage layout
+    (:data:`MOVED_MODULES`)."""
+    return _MovedModulesUnpickler(fh).load()
 
 
 def git_revision(root: str | os.PathLike | None = None) -> str:

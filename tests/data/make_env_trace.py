@@ -1,4 +1,4 @@
-"""Record the environment trace that tests/test_env.py::test_env_reproduces_the_recorded_trace replays.
+"""Record the environment trace that tests/envs/test_env.py::test_env_reproduces_the_recorded_trace replays.
 
     VPUSH_VALKYRIE_DIR=... .venv/bin/python tests/data/make_env_trace.py
 
@@ -20,8 +20,8 @@ INFO_KEYS = ("com", "com_vel", "contact_force", "left_foot", "right_foot", "pelv
 
 
 def run(name: str) -> dict[str, np.ndarray]:
-    from vpush_lib.env import ValkyriePushEnv
-    from vpush_lib.pushes import Push
+    from vpush_lib.envs.push_env import ValkyriePushEnv
+    from vpush_lib.sim.pushes import Push
 
     env = ValkyriePushEnv(episode_s=10.0, pushes=[Push(60.0, 30.0, "pelvis", time_s=0.5)], **CASES[name])
     acts = np.random.default_rng(22).uniform(-0.3, 0.3, (N_STEPS, 11))

@@ -1,0 +1,48 @@
+"""The engineered controller (step optimiser + MJMPC + QP) balances the simulated Valkyrie."""
+
+import numpy as np
+import pytest
+
+from vpush_lib.control.controller import EngineeredController
+from vpush_lib.envs.push_env import ValkyriePushEnv
+from vpush_lib.sim.pushes import Push
+
+
+@pytest.fixture(scope="module")
+def ctl(valkyrie_dir):
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=60.0)
+    yield EngineeredController(env)
+    env.close()
+
+
+def test_state_mapping_matches_pybullet(ctl):
+    ctl.env.reset(seed=0)
+    s = ctl.read_state()
+    com = ctl.wbc.com_of(s)
+    ctl.env._sense()
+    np.testing.assert_allclose(com, ctl.env._s["com_pv"][:3], atol=1e-6)
+
+
+def test_stands_and_absorbs_an_ankle_size_push(ctl):
+    r = ctl.run([Push(40.0, 180.0, "pelvis", 0.3)], 2.5)
+    assert r["survived"] and r["steps"] == 0 and r["fallbacks"] == 0
+    assert np.abs(r["log"][-1, 1:3] - r["log"][0, 1:3]).max() < 0.03  # back near the start
+
+
+def test_steps_for_a_push_beyond_the_ankle_strategy(ctl):
+    r = ctl.run([Push(75.0, 0.0, "pelvis", 0.3)], 3.0)
+    assert r["survived"] and r["steps"] >= 1
+    assert np.linalg.norm(r["log"][-1, 4:6]) < 0.15  # the CoM came to rest
+
+
+def test_height_returns_to_its_target_after_a_step(ctl):
+    """After a recovery step the CoM rests at the MJMPC's height target (the nominal height less
+    ``crouch_m``): the stance a step leaves can reach it, and the QP's posture rows no longer pull
+    towards the nominal joints (``WBCParams.kp_posture = 0``). Measured: 0.03-0.5 mm off after 3 s
+    for 60-80 N s steps forward and back; the controller before rested 10-15 mm low, more than a
+    third of the crouch. A tenth of the crouch is asserted."""
+    for push in (Push(75.0, 0.0, "pelvis", 0.3), Push(65.0, 180.0, "pelvis", 0.3)):
+        r = ctl.run([push], 3.3)
+        assert r["survived"] and r["steps"] >= 1
+        assert abs(r["log"][-1, 3] - ctl.z_target) < 0.1 * ctl.cp.crouch_m
+        assert ctl.z_target == pytest.approx(ctl.com0[2] - ctl.cp.crouch_m)

@@ -1,0 +1,60 @@
+"""Trials of the engineered controller: the rollouts schema, and the MJMPC fits its own CoM."""
+
+import numpy as np
+import pytest
+
+from vpush_lib.control.controller import EngineeredController
+from vpush_lib.control.controller_trials import collect_controller, decoder_params
+from vpush_lib.decoding import fitting
+from vpush_lib.envs.push_env import ValkyriePushEnv
+from vpush_lib.trials.rollouts import SCHEMA, CollectConfig, read_provenance, read_trials
+
+
+@pytest.fixture(scope="module")
+def trials(tmp_path_factory, valkyrie_dir):
+    cfg = CollectConfig(n_trials=4, impulse_range_ns=(0.0, 60.0), grid=4, chunk_size=4, n_jobs=1, duration_s=2.5)
+    out = tmp_path_factory.mktemp("ctrl")
+    return collect_controller(cfg, out_dir=out, progress=False), cfg, out
+
+
+def test_schema_and_outcomes(trials):
+    path, cfg, _ = trials
+    df = read_trials(path)
+    assert list(df.columns) == SCHEMA  # no activation columns: the controller has no network
+    per = df.groupby("trial_id").first()
+    assert list(per["impulse_ns"]) == [0.0, 0.0, 60.0, 60.0] and per["survived"].all()
+    assert df[[f"a_{i}" for i in range(11)]].isna().all().all()  # torques, not PD targets
+    assert np.allclose(np.diff(df[df.trial_id == 0]["t"]), 0.04)  # 25 Hz rows
+    prov = read_provenance(path)
+    assert prov["policy"] == "engineered controller" and prov["controller"]["t_f"] > 0
+
+
+def test_cached_by_configuration(trials):
+    path, cfg, out = trials
+    before = path.stat().st_mtime_ns
+    assert collect_controller(cfg, out_dir=out, progress=False) == path and path.stat().st_mtime_ns == before
+
+
+def test_mjmpc_fits_the_controller_it_is(trials):
+    df = read_trials(trials[0])
+    fits = fitting.per_trial_fits(df)
+    pushed = fits[(fits.axis == "x") & fits.above_floor]
+    assert len(pushed) == 2 and (pushed["r2_fit"] > 0.9).all()  # a 60 N s push, forward and back (a step)
+
+
+def test_decoder_params_are_the_controllers(valkyrie_dir):
+    """The decoded model's fixed settings are read off the controller, the height target included:
+    the starting CoM height less the crouch, where the controller's CoM rests after a run."""
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)
+    try:
+        ctl = EngineeredController(env)
+        p = decoder_params(ctl, x_start="end")
+        assert p.control_dt == ctl.cp.plan_dt and p.z_bounds == tuple(ctl.cp.z_bounds) and p.step == ctl.sp
+        assert p.x_start == "end"
+        assert p.z_nominal_m == pytest.approx(env.nominal_com_height - ctl.cp.crouch_m, abs=1e-3 * ctl.cp.crouch_m)
+        r = ctl.run([], 2.0)
+        # the receding plan (t_f = 0.6 s) leaves exp(-(2.0 - crouch_s) / t_f)-like remainders of the
+        # crouch's tracking lag (mm at crouch_s); a tenth of the crouch bounds them
+        assert abs(r["log"][-1, 3] - p.z_nominal_m) < 0.1 * ctl.cp.crouch_m
+    finally:
+        env.close()

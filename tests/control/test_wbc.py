@@ -1,0 +1,207 @@
+"""Whole-body QP (eqs. 6-7): dynamics to 1e-6, every contact constraint, infeasibility reported."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from vpush_lib.control.wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyController
+from vpush_lib.sim import robot
+
+
+@pytest.fixture(scope="module")
+def wbc(valkyrie_dir, tmp_path_factory):
+    return WholeBodyController(robot.locked_model(valkyrie_dir, cache_dir=tmp_path_factory.mktemp("c")))
+
+
+def random_state(wbc, rng):
+    q = pin.neutral(wbc.model)
+    q[2] = 1.15
+    q[wbc.q_idx] = wbc.q_nominal + rng.normal(0, 0.05, 11)
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rng.normal(0, 0.03, 3))).coeffs()
+    v = rng.normal(0, 0.2, wbc.model.nv)
+    return State(q, v)
+
+
+def fresh_terms(wbc, s):
+    """Independent of the controller's ``terms``: a fresh pinocchio Data, the actuation matrix built
+    from the joint names, the sole Jacobians (world-aligned) and placements."""
+    m = wbc.model
+    d = m.createData()
+    S = np.zeros((m.nv, 11))
+    for i, name in enumerate(robot.ACTUATED_JOINTS):  # tau is in ACTUATED_JOINTS order
+        S[m.idx_vs[m.getJointId(name)], i] = 1.0
+    pin.computeJointJacobians(m, d, s.q)
+    pin.framesForwardKinematics(m, d, s.q)
+    J = {foot: pin.getFrameJacobian(m, d, wbc.sole_ids[foot], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).copy()
+         for foot in FEET}
+    R = {foot: d.oMf[wbc.sole_ids[foot]].rotation.copy() for foot in FEET}
+    return S, J, R
+
+
+def check_solution(wbc, s, ref, out):
+    # the equations of motion (7) by inverse dynamics on fresh data: rnea(q, v, qdd) = M qdd + h must
+    # equal S tau + sum_c J_c^T lambda_c; terms of magnitude 1e3 N m, so 1e-6 is rounding
+    S, J, R = fresh_terms(wbc, s)
+    tau_id = pin.rnea(wbc.model, wbc.model.createData(), s.q, s.v, out["qdd"])
+    applied = S @ out["tau"] + sum(J[foot].T @ out["wrench"][foot] for foot in FEET)
+    assert np.abs(tau_id - applied).max() < 1e-6
+    assert np.all(np.abs(out["tau"]) <= wbc.tau_max + 1e-6)
+    p = wbc.p
+    for foot in FEET:
+        w = out["wrench"][foot]
+        if foot not in ref.contacts:
+            assert np.allclose(w, 0.0, atol=1e-9)
+            continue
+        f, m = R[foot].T @ w[:3], R[foot].T @ w[3:]  # world-aligned -> sole frame
+        fx, fy, fz, tx, ty, tz = *f, *m
+        tol = 1e-6
+        assert fz >= p.f_min - tol
+        assert abs(fx) <= p.mu * fz + tol and abs(fy) <= p.mu * fz + tol
+        assert abs(tx) <= p.half_width * fz + tol and abs(ty) <= p.half_length * fz + tol
+        X, Y, mu = p.half_length, p.half_width, p.mu
+        tmin = -mu * (X + Y) * fz + abs(Y * fx - mu * tx) + abs(X * fy - mu * ty)
+        tmax = mu * (X + Y) * fz - abs(Y * fx + mu * tx) - abs(X * fy + mu * ty)
+        assert tmin - tol <= tz <= tmax + tol
+
+
+def flat_stance(wbc):
+    """The nominal joints, the pelvis pitched so that both soles are flat (as ``ValkyriePushEnv._set_pose``),
+    at rest: a state whose task stack is consistent (double support: 6 free DoF for CoM 3 + torso 3)."""
+    q = pin.neutral(wbc.model)
+    q[2] = 1.15
+    q[wbc.q_idx] = wbc.q_nominal
+    pitch = -float(wbc.q_nominal[2] + wbc.q_nominal[3] + wbc.q_nominal[4])  # hip + knee + ankle pitch
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, pitch, 0.0)).coeffs()
+    return State(q, np.zeros(wbc.model.nv))
+
+
+def _with(wbc, **params):
+    c = WholeBodyController.__new__(WholeBodyController)
+    c.__dict__.update(wbc.__dict__)
+    c.p = WBCParams(**params)
+    c._cone = c._wrench_cone()
+    c._setup()
+    return c
+
+
+def test_random_states_satisfy_dynamics_and_contacts(wbc, rng):
+    for _ in range(10):
+        s = random_state(wbc, rng)
+        com = wbc.com_of(s)
+        ref = Reference(com=com + rng.normal(0, 0.02, 3), com_acc=rng.normal(0, 0.5, 3))
+        check_solution(wbc, s, ref, wbc.solve(s, ref))
+
+
+def test_single_support_and_swing_task(wbc, rng):
+    s = random_state(wbc, rng)
+    pin.framesForwardKinematics(wbc.model, wbc.data, s.q)
+    sole = wbc.data.oMf[wbc.sole_ids["rightFoot"]].translation.copy()
+    ref = Reference(com=wbc.com_of(s), contacts=("leftFoot",), swing="rightFoot", swing_pos=sole + [0.05, 0, 0.05],
+                    swing_vel=np.zeros(3), swing_acc=np.zeros(3))
+    out = wbc.solve(s, ref)
+    check_solution(wbc, s, ref, out)
+    assert out["wrench"]["leftFoot"][2] > 500  # the stance foot carries the robot
+
+
+def test_double_support_is_well_posed(wbc, rng):
+    """Hip yaw is locked: the feet's yaw rows are dependent, yet the QP Hessian is positive definite."""
+    s = random_state(wbc, rng)
+    s.q[wbc.q_idx] = wbc.q_nominal  # the nominal stance: both legs in sagittal planes
+    s.q[3:7] = [0, 0, 0, 1]
+    H, f, A, *_ = wbc.build(s, Reference(com=wbc.com_of(s)))
+    assert np.linalg.eigvalsh(H).min() > 0
+    Jl, Jr = wbc.terms(s)["leftFoot"][0], wbc.terms(s)["rightFoot"][0]
+    stacked = np.vstack([Jl, Jr])
+    assert np.linalg.matrix_rank(stacked, tol=1e-8) < 12  # the rank deficiency of a hard formulation
+    out = wbc.solve(s, Reference(com=wbc.com_of(s)))
+    check_solution(wbc, s, Reference(com=wbc.com_of(s)), out)
+    assert np.linalg.matrix_rank(A[:6]) == 6  # the floating-base rows of (7), the only equalities, are full rank
+
+
+def test_infeasible_is_reported(wbc, rng):
+    s = random_state(wbc, rng)
+    tight = WholeBodyController.__new__(WholeBodyController)
+    tight.__dict__.update(wbc.__dict__)
+    tight.p = WBCParams(half_length=-0.01)  # an empty CoP region: no wrench can satisfy the cone
+    tight._cone = tight._wrench_cone()
+    tight._setup()
+    with pytest.raises(WBCInfeasible):
+        tight.solve(s, Reference(com=wbc.com_of(s)))
+    assert np.all(np.abs(wbc.safe_torques(s)) <= wbc.tau_max)
+
+
+def test_com_acceleration_tracks_the_reference_on_a_feasible_state(wbc, rng):
+    """Double support, flat stance at rest: the CoM acceleration of the solution (pinocchio on fresh
+    data, from qdd) is the task's reference ``com_acc + K_p (com_ref - com) + K_d (vel_ref - vel)``.
+    With the posture weight 1e-3 instead of 0.3 the posture pulls the consistent CoM task off by
+    O((w_posture / w_com)^2) = 1e-8; what remains is the regulariser eps |x|^2 acting on the ~660 N
+    contact forces (eps lambda ~ 7e-4 against w_com^2 = 100): 0.1 % of the reference measured, 1 % asserted."""
+    c = _with(wbc, w_posture=1e-3)
+    s = flat_stance(c)
+    com = c.com_of(s)
+    for _ in range(3):
+        dc, acc = rng.normal(0, 0.01, 3), rng.normal(0, 0.3, 3)
+        out = c.solve(s, Reference(com=com + dc, com_acc=acc))
+        check_solution(c, s, Reference(com=com + dc), out)
+        d = c.model.createData()
+        pin.centerOfMass(c.model, d, s.q, s.v, out["qdd"])
+        a_ref = acc + c.p.kp_com * dc  # at rest: no velocity feedback
+        assert np.linalg.norm(d.acom[0] - a_ref) < 0.01 * np.linalg.norm(a_ref)
+        d = c.model.createData()
+        pin.forwardKinematics(c.model, d, s.q, s.v, out["qdd"])
+        for foot in FEET:  # the contact task: the soles do not accelerate (w_contact = 100)
+            a = pin.getFrameClassicalAcceleration(c.model, d, c.sole_ids[foot], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            assert np.abs(a.vector).max() < 0.01 * np.linalg.norm(a_ref)
+
+
+def test_swing_foot_acceleration_tracks_the_reference_on_a_feasible_state(wbc, rng):
+    """Single support on the left foot, flat stance at rest, the CoM task off (w_com = 0: with the CoM
+    0.1 m beside the stance sole it could not be held) and the posture weight 1e-3: the right sole's
+    linear acceleration (fresh data) is ``swing_acc + K_p (swing_pos - p)`` (at rest) to 1 %."""
+    c = _with(wbc, w_posture=1e-3, w_com=0.0)
+    s = flat_stance(c)
+    d0 = c.model.createData()
+    pin.framesForwardKinematics(c.model, d0, s.q)
+    sole = d0.oMf[c.sole_ids["rightFoot"]].translation.copy()
+    for _ in range(3):
+        dp, acc = rng.normal(0, 0.02, 3), rng.normal(0, 1.0, 3)
+        ref = Reference(com=c.com_of(s), contacts=("leftFoot",), swing="rightFoot", swing_pos=sole + dp,
+                        swing_vel=np.zeros(3), swing_acc=acc)
+        out = c.solve(s, ref)
+        check_solution(c, s, ref, out)
+        d = c.model.createData()
+        pin.forwardKinematics(c.model, d, s.q, s.v, out["qdd"])
+        a = pin.getFrameClassicalAcceleration(c.model, d, c.sole_ids["rightFoot"], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        a_ref = acc + c.p.kp_swing * dp
+        assert np.linalg.norm(a.linear - a_ref) < 0.01 * np.linalg.norm(a_ref)
+
+
+def test_posture_rows_do_not_pull_at_rest_off_the_nominal_joints(wbc):
+    """At rest on a flat stance with the knees bent off the nominal joints (hip, knee, ankle pitch
+    changed by -d, 2d, -d: the soles stay flat) and the CoM on its reference, a posture stiffness
+    (the former ``kp_posture`` = 50 /s^2) pulls the CoM up, back towards the nominal joints
+    (measured 0.25 m/s^2); the default (``kp_posture = 0``: the rows damp, they do not pull) does
+    not. What it leaves (0.02 m/s^2 measured) is the torso task's own pull at this stance, whose
+    pelvis is pitched to keep the soles flat (0.04 m/s^2 without the bend); a quarter of the
+    stiff pull is asserted."""
+    bend = 0.15  # rad, about the knee bend of a 3 cm crouch
+
+    def com_acc(c, d_q):
+        s = flat_stance(c)
+        for leg in (1, 6):  # the hip roll of each leg in ACTUATED_JOINTS; then hip pitch, knee, ankle pitch
+            s.q[c.q_idx[leg + 1]] -= d_q
+            s.q[c.q_idx[leg + 2]] += 2 * d_q
+            s.q[c.q_idx[leg + 3]] -= d_q
+        ref = Reference(com=c.com_of(s), contacts=FEET)
+        out = c.solve(s, ref)
+        check_solution(c, s, ref, out)
+        d = c.model.createData()
+        pin.centerOfMass(c.model, d, s.q, s.v, out["qdd"])
+        return d.acom[0].copy()
+
+    assert wbc.p.kp_posture == 0.0
+    stiff = _with(wbc, kp_posture=50.0)
+    assert np.allclose(com_acc(stiff, 0.0), com_acc(wbc, 0.0))  # on the nominal joints the stiffness asks nothing
+    pull = com_acc(stiff, bend)
+    assert pull[2] > 0  # up, towards the nominal (straighter) legs
+    assert np.linalg.norm(com_acc(wbc, bend)) < 0.25 * np.linalg.norm(pull)

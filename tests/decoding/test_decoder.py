@@ -1,0 +1,219 @@
+"""The decoder (closed-loop MJMPC, ``x_f`` from the step optimiser, ``t_f`` its only open parameter):
+rung (a) of its validation, and cross-validation that cannot leak."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from vpush_lib.decoding import decoder, fitting
+from vpush_lib.decoding.synthetic import closed_loop_trials
+
+OMEGA = math.sqrt(9.81 / 1.05)  # the synthetic trials' LIP eigenfrequency (com_height 1.05 m)
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    df, truth = closed_loop_trials(60, seed=1)
+    return df, truth, decoder.decode_frame(df, k=5)
+
+
+def test_rung_a_closed_loop_trials_are_decoded(synthetic):
+    """Rung (a): trials of the paper's closed loop (QP re-solved at 50 Hz, steps from the step
+    optimiser, 0.1 mm noise: 1000 times the float32 resolution of the recorded ground truth) give
+    cross-validated R^2 >= 0.98 on both axes, and the t_f law comes back within 5 % over the middle
+    80 % of the displacements."""
+    df, truth, res = synthetic
+    for axis in ("x", "z"):
+        assert res["table"][axis]["total"]["cross_validated"]["mean"] >= 0.98, axis
+        assert res["table"][axis]["total"]["n"] + res["table"][axis]["below_noise_floor"] == len(truth)
+    laws = {"x": lambda d: 0.4 + 1.5 * d, "z": lambda d: 0.3 + 10.0 * d}  # closed_loop_trials' defaults
+    for axis, d in (("x", truth["d_x"]), ("z", truth["d_z"])):
+        grid = np.linspace(*np.quantile(d, [0.1, 0.9]), 20)
+        rel = np.abs(res["law"][axis].predict(grid) - laws[axis](grid)) / laws[axis](grid)
+        assert rel.max() <= 0.05, (axis, rel.max())
+    assert (truth["n_steps"] > 0).mean() > 0.2  # stepping trials are in
+
+
+def test_held_out_recording_does_not_enter_its_prediction(synthetic):
+    """Scrambling a held-out trial's recording after its start sample leaves its cross-validated
+    t_f and plan unchanged; only its score moves."""
+    df, _, res = synthetic
+    trials, fits = res["trials"], res["fits"]
+    cv, _ = decoder.cross_validate(trials, fits)
+    victim = trials[3]
+    rng = np.random.default_rng(0)
+    scrambled = [decoder.Trial(t.start, rng.permutation(t.x), rng.permutation(t.z)) if t is victim else t
+                 for t in trials]
+    cv2, _ = decoder.cross_validate(scrambled, fits)
+    a = cv[cv.trial_id == victim.start.trial_id].set_index("axis")
+    b = cv2[cv2.trial_id == victim.start.trial_id].set_index("axis")
+    assert (a["t_f_cv"] == b["t_f_cv"]).all() and (a["t_f_null"] == b["t_f_null"]).all()
+    assert (a["r2_cv"] != b["r2_cv"]).all()  # the score reads the recording, the prediction does not
+    others = cv[cv.trial_id != victim.start.trial_id].reset_index(drop=True)
+    assert others.equals(cv2[cv2.trial_id != victim.start.trial_id].reset_index(drop=True))
+
+
+def test_a0_fitted_cross_validation_leaks(synthetic):
+    """Why the old Table II was not cross-validated: its held-out prediction changes with the
+    held-out recording (the start acceleration is fitted to it, the law reads its peak displacement)."""
+    df, _, _ = synthetic
+    tid = 3
+    cv = fitting.cross_validate(df, k=5)
+    rng = np.random.default_rng(0)
+    bad = df.copy()
+    rows = (bad.trial_id == tid) & (bad.t > 0.7)
+    bad.loc[rows, "com_x"] = rng.permutation(bad.loc[rows, "com_x"].to_numpy()) * 1.5
+    cv2 = fitting.cross_validate(bad, k=5)
+    pred = cv[(cv.trial_id == tid) & (cv.axis == "x")]["t_f_pred"].to_numpy()
+    pred2 = cv2[(cv2.trial_id == tid) & (cv2.axis == "x")]["t_f_pred"].to_numpy()
+    assert pred.size == pred2.size == 1 and pred[0] != pred2[0]
+
+
+def _g(tau_max: float = 20.0):
+    """The receding MJMPC's closed loop in its own time scale (derived, not the project's code):
+    with ``x = v0 t_f g(t / t_f)`` the loop ``x''' = -(60 x / t_f^3 + 36 x' / t_f^2 + 9 x'' / t_f)``
+    (docstring of ``mjmpc.receding_trajectory``) becomes ``g''' = -(60 g + 36 g' + 9 g'')``,
+    ``g(0) = 0, g'(0) = 1, g''(0) = 0``, the same for every trial."""
+    sol = solve_ivp(lambda s, y: [y[1], y[2], -(60 * y[0] + 36 * y[1] + 9 * y[2])], (0, tau_max), [0, 1, 0],
+                    dense_output=True, rtol=1e-10, atol=1e-12)
+    return lambda tau: sol.sol(np.minimum(tau, tau_max))[0]
+
+
+def test_cross_validation_beats_the_constant_t_f_baseline_by_the_derived_margin():
+    """On trials without steps the null model's loss follows from time scaling alone: trial i is
+    ``v0 t_f,i g(t / t_f,i)``, so the null R^2 of one constant ``t_c`` is
+    ``1 - int (t_f g(t/t_f) - t_c g(t/t_c))^2 / int (t_f g(t/t_f) - mean)^2`` over the 2 s window,
+    whatever ``v0``. The cross-validated R^2 must beat the null by half the null's expected loss."""
+    df, truth = closed_loop_trials(30, seed=5, v_max=0.3)  # no step below 0.3 m/s
+    res = decoder.decode_frame(df, k=5)
+    g = _g()
+    t = np.arange(0.0, fitting.WINDOW_S + 1e-9, 0.04)
+    t_f = truth["t_f_x"].to_numpy()
+    t_c = float(np.median(t_f))
+
+    def r2(tf):
+        y = tf * g(t / tf)
+        return 1 - np.sum((y - t_c * g(t / t_c)) ** 2) / np.sum((y - y.mean()) ** 2)
+
+    expected_null = float(np.mean([r2(tf) for tf in t_f]))
+    margin = 0.5 * (1.0 - expected_null)
+    assert margin > 0.005  # the law spreads t_f enough for the test to mean something
+    total = res["table"]["x"]["total"]
+    assert (truth["n_steps"] == 0).all()
+    assert total["cross_validated"]["mean"] - total["null_constant_t_f"]["mean"] >= margin
+    assert total["null_constant_t_f"]["mean"] == pytest.approx(expected_null, abs=0.02)  # the derivation holds
+    # the old fit (start acceleration fitted to each held-out trial) cannot tell its law from one constant t_f:
+    old = fitting.cross_validate(df, k=5)
+    segs = {(sg.trial_id, sg.axis): sg for sg in fitting.segments(df)}
+    t_old = float(np.median(fitting.per_trial_fits(df).query("axis == 'x'")["t_f"]))
+    ox = old[old.axis == "x"]
+    old_null = np.mean([fitting.r2(segs[(t, "x")].y, fitting.simulate(segs[(t, "x")], t_old)) for t in ox.trial_id])
+    assert ox["r2"].mean() - old_null < margin
+
+
+def test_decoder_bounds_are_the_engineered_controllers(valkyrie_dir):
+    from vpush_lib.control.controller import ControllerParams
+
+    cp, dp = ControllerParams(), decoder.DecoderParams()
+    assert (dp.control_dt, dp.z_bounds) == (cp.plan_dt, cp.z_bounds)
+
+
+@pytest.mark.parametrize("kw, match", [(dict(control_dt=0.5), "control_dt"), (dict(t_f_grid=(0.01, 2.0, 0.1)), "t_f_grid"),
+                                       (dict(z_bounds=(1.2, 0.8)), "z_bounds")])
+def test_bad_decoder_params_are_named(kw, match):
+    with pytest.raises(ValueError, match=match):
+        decoder.DecoderParams(**kw)
+
+
+def test_t_f_comes_back_within_half_a_sample_from_the_continuous_closed_loop():
+    """Independent reference: trials of the continuous receding-horizon loop (``_g``, integrated
+    by scipy, no project code), t_f off the grid, no step (|v0| <= 0.25 m/s stays in the feet): the
+    decoder's fit (ZOH jerk at 50 Hz, sampled at 25 Hz) finds t_f within half a sample (0.02 s)."""
+    g = _g()
+    dt = 0.04
+    t = np.arange(0.0, fitting.WINDOW_S + 1e-9, dt)
+    rng = np.random.default_rng(7)
+    for _ in range(6):
+        v0, t_f = rng.uniform(0.05, 0.25), rng.uniform(0.45, 1.3)
+        x = v0 * t_f * g(t / t_f)
+        vel = np.gradient(x, dt)  # only the start sample's velocity is read: set it exactly
+        vel[0] = v0
+        start = decoder.TrialStart(trial_id=0, c0=np.zeros(2), v0=np.array([v0, 0.0]), a0=np.zeros(2),
+                                   s0_z=np.array([1.05, 0.0, 0.0]), u=np.array([1.0, 0.0]), origin=np.zeros(2),
+                                   z_f=1.05, left=np.array([0.0, 0.138]), right=np.array([0.0, -0.138]),
+                                   offset=np.zeros(2), dt=dt, n=len(t))
+        trial = decoder.Trial(start, x, np.full(len(t), 1.05))
+        fit, score = decoder.fit_t_f(trial, "x", decoder.DecoderParams(x_start="end"))  # from the measured state
+        assert abs(fit - t_f) <= 0.02 + 1e-9 and score > 0.999, (t_f, fit, score)
+
+
+def test_half_a_millimetre_flips_a_step_decision_at_the_threshold():
+    """A measured negative: the step optimiser's threshold (the DCM leaving the shrunk support) makes
+    the decoded plan discontinuous in its start. Noise-free, trial 33 of this set is reproduced at its
+    true t_f (R^2 1); with 0.5 mm of position noise its pre-push pose moves enough for the model to
+    take another step decision at that t_f, and R^2 falls below 0."""
+    scores = {}
+    for noise in (0.0, 0.0005):
+        df, truth = closed_loop_trials(34, seed=1, noise_m=noise)
+        tr = decoder.trials_from_frame(df[df.trial_id == 33])[0]
+        scores[noise] = fitting.r2(tr.x, decoder.plan_x(tr.start, float(truth.loc[33, "t_f_x"])))
+    assert scores[0.0] > 0.999 and scores[0.0005] < 0.0
+
+
+def test_oracle_x_f_is_never_called_cross_validated(synthetic):
+    """x_f_source='oracle' plans to the held-out trial's own recorded rest: its held-out column has
+    another name, and its prediction moves when the held-out recording does."""
+    df, _, res = synthetic
+    P = decoder.DecoderParams(x_f_source="oracle")
+    trials = res["trials"][:12]
+    fits = decoder.per_trial_fits(trials, df[df.trial_id.isin([t.start.trial_id for t in trials])], P)
+    cv, _ = decoder.cross_validate(trials, fits, k=3, params=P)
+    table = decoder.table_ii(cv, fits, P)
+    assert "cross_validated" not in table["x"]["total"] and "held_out_t_f_oracle_x_f" in table["x"]["total"]
+    victim = trials[0]
+    moved = decoder.Trial(victim.start, victim.x + 0.05, victim.z)  # another rest, same start
+    y_a = decoder.plan(victim.start, "x", 0.6, P, rest=float(np.mean(victim.x[-5:])))
+    y_b = decoder.plan(moved.start, "x", 0.6, P, rest=float(np.mean(moved.x[-5:])))
+    assert np.abs(y_a - y_b).max() > 0.01
+    with pytest.raises(ValueError, match="rest"):
+        decoder.plan(victim.start, "x", 0.6, P)
+
+
+def test_vectorised_plans_equal_the_plain_loop(synthetic):
+    """plan_x_many (the fit's grid at once) is plan_x candidate by candidate, steps included."""
+    _, truth, res = synthetic
+    grid = [0.3, 0.6, 0.9, 1.4]
+    for tr in [t for t in res["trials"] if truth.set_index("trial_id").loc[t.start.trial_id, "n_steps"] > 0][:4]:
+        many = decoder.plan_x_many(tr.start, grid)
+        for row, t_f in zip(many, grid):
+            np.testing.assert_allclose(row, decoder.plan_x(tr.start, t_f), atol=1e-12)
+
+
+def test_feasibility_and_tf_models_of_a_decoding(synthetic):
+    """feasibility(): every held-out trial once per source, shares in [0, 1], a standing CoM needs
+    about its weight (m g = 1333 N for 135.9 kg); tf_models(): the laws' CV error beats the spread."""
+    _, _, res = synthetic
+    feas = decoder.feasibility(res)
+    both = res["cv"].groupby("trial_id")["axis"].nunique()
+    assert feas["n_trials"] == int((both == 2).sum())  # held out on both axes
+    for source in ("mjmpc", "policy"):
+        tot = feas[source]["total"]
+        assert tot["n"] == feas["n_trials"] and 0.0 <= tot["share_feasible"] <= 1.0
+        assert tot["min_force_n"] < 135.9 * 9.81 < tot["peak_force_n"]
+    laws = decoder.tf_models(res)
+    law = laws["x"]["start_displacement"]["piecewise"]
+    assert law["cv_rmse_s"] < 0.5 * law["null_rmse_s"]
+
+
+def test_write_validation_records_both_rungs(tmp_path):
+    """The ladder's file: rung (a) decoded from its own synthetic set, rung (b) from the trials given
+    (here closed-loop trials stand in for the controller's), and the diagnosis."""
+    df, _ = closed_loop_trials(12, seed=3)
+    rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12)
+    on_disk = __import__("json").loads((tmp_path / "v.json").read_text())
+    assert on_disk["rung_b"]["n_survived_decoded"] == rec["rung_b"]["n_survived_decoded"] == 12
+    for rung in ("rung_a", "rung_b", "rung_b_x_start_end"):
+        assert set(on_disk[rung]["table"]) == {"x", "z"}
+    assert on_disk["rung_b_diagnosis"]["z_rest_minus_target_m_median"]["no_step"] is not None

@@ -1,0 +1,149 @@
+"""MJMPC, eq. (5): quintic without bounds, boundary conditions, bounds, CVXPY = fast path, errors."""
+
+import numpy as np
+import pytest
+
+from vpush_lib.decoding import mjmpc
+
+S0 = np.array([0.0, 0.5, 0.0])
+
+
+def test_unbounded_equals_closed_form_quintic():
+    for dt in (0.004, 0.002, 0.001):
+        sol = mjmpc.solve(S0, 0.1, 1.0, dt)
+        q = mjmpc.quintic(S0, [0.1, 0, 0], 1.0, sol.t)
+        err = np.abs(sol.s - q).max(axis=0)
+        assert err[0] < 2e-6 * (dt / 0.001) ** 2 + 1e-9  # ZOH error, O(dt^2)
+        assert err[1] < 1e-5 * (dt / 0.001) ** 2 + 1e-9
+
+
+def test_boundary_conditions_hold():
+    sol = mjmpc.solve([0.02, -0.3, 1.0], 0.25, 0.8, 0.02)
+    np.testing.assert_allclose(sol.s[0], [0.02, -0.3, 1.0])
+    np.testing.assert_allclose(sol.s[-1], [0.25, 0.0, 0.0], atol=1e-10)
+    assert len(sol.u) == 40 and sol.t[-1] == pytest.approx(0.8)
+
+
+BOUNDS = mjmpc.Bounds(x=(-1.0, 0.12), v=(-1.0, 0.6), a=(-3.0, 3.0), j=(-40.0, 40.0))
+
+
+def test_bounds_hold_and_are_active():
+    free = mjmpc.solve(S0, 0.1, 1.0, 0.02)
+    assert free.s[:, 0].max() > 0.12  # the free solution overshoots the bound
+    sol = mjmpc.solve(S0, 0.1, 1.0, 0.02, BOUNDS)
+    assert sol.s[:, 0].max() <= 0.12 + 1e-7
+    assert np.all(np.abs(sol.s[:, 2]) <= 3 + 1e-7) and np.all(np.abs(sol.u) <= 40 + 1e-7)
+    np.testing.assert_allclose(sol.s[-1], [0.1, 0, 0], atol=1e-7)
+    assert sol.cost > free.cost
+
+
+@pytest.mark.parametrize("bounds", [mjmpc.UNBOUNDED, BOUNDS])
+def test_cvxpy_reference_equals_fast_path(bounds):
+    fast = mjmpc.solve(S0, 0.1, 1.0, 0.02, bounds)
+    ref = mjmpc.CvxpyMJMPC(1.0, 0.02, bounds)
+    slow = ref.solve(S0, 0.1)
+    np.testing.assert_allclose(fast.u, slow.u, atol=1e-6)
+    np.testing.assert_allclose(fast.s, slow.s, atol=1e-6)
+    again = ref.solve([0.01, 0.2, 0.0], 0.05)  # parameters: compiled once, solved again
+    np.testing.assert_allclose(again.s, mjmpc.solve([0.01, 0.2, 0.0], 0.05, 1.0, 0.02, bounds).s, atol=1e-6)
+
+
+def test_closed_loop_reproduces_the_plan():
+    plan = mjmpc.solve(S0, 0.1, 1.0, 0.02)
+    cl = mjmpc.closed_loop(S0, 0.1, 1.0, 0.02, duration=1.4)
+    np.testing.assert_allclose(cl[:51], plan.s, atol=1e-9)
+    np.testing.assert_allclose(cl[51:], np.tile([0.1, 0, 0], (20, 1)), atol=1e-9)
+    rec = mjmpc.closed_loop(S0, 0.1, 0.5, 0.02, duration=4.0, horizon="receding")
+    assert abs(rec[-1, 0] - 0.1) < 1e-3  # the receding horizon converges to x_f
+
+
+def test_trajectory_rests_after_t_f():
+    tr = mjmpc.trajectory(S0, 0.1, 0.5, 0.04, 30)
+    assert tr.shape == (30, 3) and np.allclose(tr[13:], [0.1, 0, 0])
+
+
+@pytest.mark.parametrize("args, match", [
+    (dict(t_f=0.0), "t_f"), (dict(t_f=-1.0), "t_f"), (dict(t_f=0.001), "shorter than one step"),
+    (dict(s0=[np.nan, 0, 0]), "not finite"), (dict(dt=0.0), "dt"),
+])
+def test_bad_input_is_rejected(args, match):
+    kw = dict(s0=S0, x_f=0.1, t_f=1.0, dt=0.02) | args
+    with pytest.raises(ValueError, match=match):
+        mjmpc.solve(**kw)
+
+
+def test_infeasible_bounds_name_bound_and_state():
+    with pytest.raises(mjmpc.MJMPCInfeasible, match="initial state s0 velocity"):
+        mjmpc.solve([0, 2.0, 0], 0.1, 1.0, 0.02, BOUNDS)
+    with pytest.raises(mjmpc.MJMPCInfeasible, match="final state s_f position"):
+        mjmpc.solve(S0, 0.5, 1.0, 0.02, BOUNDS)
+    tight = mjmpc.Bounds(j=(-1.0, 1.0))
+    with pytest.raises(mjmpc.MJMPCInfeasible, match="no minimum-jerk trajectory"):
+        mjmpc.solve(S0, 0.1, 0.3, 0.02, tight)
+    with pytest.raises(ValueError, match="Bounds.x"):
+        mjmpc.Bounds(x=(1.0, -1.0))
+
+
+def test_receding_closed_form_equals_the_re_solved_closed_loop():
+    s0 = [0.02, 0.4, -1.0]
+    closed_form = mjmpc.receding_trajectory(s0, 0.05, 0.6, 0.04, 60)
+    re_solved = mjmpc.closed_loop(s0, 0.05, 0.6, 0.04, 59 * 0.04, horizon="receding")
+    np.testing.assert_allclose(closed_form, re_solved, atol=1e-12)
+    np.testing.assert_allclose(closed_form[-1], [0.05, 0.0, 0.0], atol=1e-4)  # rests at x_f
+    with pytest.raises(ValueError, match="t_f"):
+        mjmpc.receding_trajectory(s0, 0.05, 0.0, 0.04, 10)
+
+
+def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):
+    """The small-KKT active-set path (warm from the last active set, or refined from the rows the free
+    optimum breaks) and its DAQP fallback give CVXPY's solution to 1e-6 on random bounded problems
+    (velocity and position bounds just inside the free optimum, several horizons, solved in an
+    interleaved order; cases with the jerk near its bound, all but infeasible, left out); most binding
+    cases never reach DAQP."""
+    calls = {"daqp": 0}
+    daqp_path = mjmpc._solve_qp
+
+    def counting(*a, **k):
+        calls["daqp"] += 1
+        return daqp_path(*a, **k)
+
+    monkeypatch.setattr(mjmpc, "_solve_qp", counting)
+    rng = np.random.default_rng(22)
+    refs, binding = {}, 0
+    for _ in range(30):
+        n, dt = int(rng.choice([20, 35, 50])), 0.02
+        s0 = np.array([rng.uniform(-0.05, 0.05), rng.uniform(0.0, 0.3), rng.uniform(-1, 1)])
+        x_f = float(rng.uniform(0.05, 0.3))
+        peak = mjmpc.solve(s0, x_f, n * dt, dt).s.max(axis=0)  # bounds just inside the free optimum
+        x_max = round(max(x_f + 0.01, float(rng.uniform(0.9, 1.05)) * peak[0]), 2)
+        v_max = round(max(s0[1] + 0.02, float(rng.uniform(0.75, 1.05)) * peak[1]), 2)
+        b = mjmpc.Bounds(x=(-1.0, x_max), v=(-1.0, v_max), a=(-3.0, 3.0), j=(-40.0, 40.0))
+        ref = refs.setdefault((n, b), mjmpc.CvxpyMJMPC(n * dt, dt, b))
+        try:
+            slow = ref.solve(s0, x_f)
+        except mjmpc.MJMPCInfeasible:
+            continue
+        if np.abs(slow.u).max() > 0.9 * 40.0:  # all but infeasible: DAQP alone is off by 1e-2
+            continue
+        u_scale = max(1.0, float(np.abs(slow.u).max()))  # jerks of 15 m/s^3 on a chattering plateau: 1e-6 relative
+        free = mjmpc.solve(s0, x_f, n * dt, dt)
+        binding += not mjmpc._within(free.s[1:], free.u, b)
+        for warm in (True, False, True):
+            fast = mjmpc.solve(s0, x_f, n * dt, dt, b, warm=warm)
+            np.testing.assert_allclose(fast.s, slow.s, rtol=0, atol=1e-6)
+            np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-6 * u_scale)
+    assert binding >= 10 and calls["daqp"] < 0.5 * 3 * binding  # 3 solves per case
+
+
+def test_a_wrong_active_set_guess_falls_back_to_the_optimum():
+    """A warm guess that is not the optimum (primal infeasible or multipliers of the wrong sign) is
+    rejected: the solution is still CVXPY's."""
+    b = mjmpc.Bounds(v=(-1.0, 0.45))
+    s0 = np.zeros(3)
+    ref = mjmpc.CvxpyMJMPC(1.0, 0.02, b).solve(s0, 0.3)
+    qp = mjmpc._bounded(50, 0.02, b)
+    for rows in ([100], list(range(99, 150, 3))):  # one velocity row; all of them
+        qp.last = qp.factor(np.array(rows), np.ones(len(rows), dtype=bool))
+        sol = mjmpc.solve(s0, 0.3, 1.0, 0.02, b)
+        np.testing.assert_allclose(sol.s, ref.s, atol=1e-6)
+        assert sol.s[:, 1].max() <= 0.45 + 1e-9

@@ -1,0 +1,85 @@
+"""The run registry: every folder of data/runs has a run.json, and load_runs tables them."""
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from vpush_lib.learning.registry import COLUMNS, REQUIRED, load_runs, read_run
+from vpush_lib.report.readme import FORCE_ORDER
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _record(rid, parent=None):
+    return {"id": rid, "purpose": "p", "verdict": "v", "parent": parent,
+            "commands": [{"at_timesteps": 0, "argv": ["vpush", "train", "--out", f"data/runs/{rid}"]}],
+            "revisions": [{"at_timesteps": 0, "revision": "abc"}]}
+
+
+def test_every_run_folder_has_a_record_and_the_registry_lists_it():
+    folders = sorted(p for p in (ROOT / "data" / "runs").iterdir() if p.is_dir())
+    assert folders and not [p.name for p in folders if not (p / "run.json").is_file()]
+    assert not [p.name for p in (ROOT / "data" / "runs").iterdir() if p.is_file()], "loose files in data/runs"
+    assert not (ROOT / "data" / "policy" / "alternatives").exists(), "runs live in data/runs now"
+    df = load_runs(ROOT)
+    assert list(df.columns) == list(COLUMNS) and df["id"].is_unique
+    assert set(df["folder"]) == {f"data/runs/{p.name}" for p in folders} | {"data/policy"}
+    for parent in df["parent"].dropna():
+        assert (ROOT / parent).is_dir(), f"parent {parent} is not a folder"
+    for row in df.itertuples():
+        log = ROOT / row.folder / "training_log.csv"
+        assert (not pd.isna(row.training_log)) == log.is_file()
+
+
+def test_verdicts_quote_their_evaluation_files():
+    """A verdict that cites evaluation.json carries that file's max impulses (force forward / left /
+    backward / right), and one that cites decode_<n>_table_ii.json carries its X and Z."""
+    for row in load_runs(ROOT).itertuples():
+        folder = ROOT / row.folder
+        ev = folder / "evaluation.json"
+        if "evaluation.json" in row.verdict:
+            mi = json.loads(ev.read_text())["policy"]["max_impulse_ns"]
+            assert " / ".join(f"{mi[d]:.0f}" for d in FORCE_ORDER) in row.verdict, row.id
+        for f in folder.glob("decode_*_table_ii.json"):
+            if f.name in row.verdict:
+                t = json.loads(f.read_text())["table"]
+                assert f"X {t['x']['total']:.2f} / Z {t['z']['total']:.2f}" in row.verdict, (row.id, f.name)
+
+
+def test_load_runs_reads_records_and_training_state(tmp_path):
+    for rid, parent in (("one", None), ("two", "data/runs/one")):
+        d = tmp_path / "data" / "runs" / rid
+        d.mkdir(parents=True)
+        (d / "run.json").write_text(json.dumps(_record(rid, parent)))
+    (tmp_path / "data" / "runs" / "one" / "train_state.json").write_text(json.dumps({"timesteps": 1000, "wall_s": 7200.0}))
+    (tmp_path / "data" / "runs" / "one" / "training_log.csv").write_text("timesteps\n0\n")
+    df = load_runs(tmp_path).set_index("id")
+    assert list(df.index) == ["one", "two"]
+    assert df.loc["one", "timesteps"] == 1000 and df.loc["one", "wall_h"] == pytest.approx(2.0)
+    assert df.loc["one", "training_log"] == "data/runs/one/training_log.csv" and pd.isna(df.loc["two", "training_log"])
+    assert df.loc["two", "parent"] == "data/runs/one" and df.loc["two", "command"] == "vpush train --out data/runs/two"
+    assert df.loc["one", "revision"] == "abc" and df.loc["one", "segments"] == 1
+    assert load_runs(tmp_path / "nowhere").empty
+
+
+@pytest.mark.parametrize("key", REQUIRED)
+def test_a_record_missing_a_key_is_named(tmp_path, key):
+    rec = _record("bad")
+    del rec[key]
+    f = tmp_path / "run.json"
+    f.write_text(json.dumps(rec))
+    with pytest.raises(ValueError, match=key) as err:
+        read_run(f)
+    assert str(f) in str(err.value)
+
+
+def test_duplicate_ids_are_refused_naming_both_files(tmp_path):
+    for folder in ("a", "b"):
+        d = tmp_path / "data" / "runs" / folder
+        d.mkdir(parents=True)
+        (d / "run.json").write_text(json.dumps(_record("same")))
+    with pytest.raises(ValueError, match="same") as err:
+        load_runs(tmp_path)
+    assert "runs/a/run.json" in str(err.value) and "runs/b/run.json" in str(err.value)

@@ -1,0 +1,103 @@
+"""The README's headline numbers are those of the result files, and the README stays a front door."""
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from vpush_lib.paths import MissingInputError
+from vpush_lib.report import readme as report
+
+ROOT = Path(__file__).resolve().parents[2]
+README = ROOT / "README.md"
+
+
+def _block_rows(text):
+    block = report.current_block(text)
+    return [line for line in block.splitlines() if line.startswith("| ") and not line.startswith("| what")]
+
+
+def test_readme_numbers_are_the_result_files():
+    """The README block is what the files give now (run `python -m vpush_lib.report.readme` after a rebuild)."""
+    assert report.current_block(README.read_text()) == report.numbers_block(ROOT)
+    assert not report.update_readme(README, ROOT, write=False)
+
+
+def test_readme_rows_quote_their_files():
+    """Each number is checked against its file directly, not through headline_numbers."""
+    rows = {r.split(" | ")[-1].strip(" |`"): r for r in _block_rows(README.read_text())}
+    ev = json.loads((ROOT / report.EVALUATION).read_text())["max_impulse_ns"]
+    ev_rows = [r for r in _block_rows(README.read_text()) if report.EVALUATION in r]
+    for who, row in zip(("policy", "pd_baseline"), ev_rows):
+        assert " / ".join(f"{ev[d][who]:.0f}" for d in report.FORCE_ORDER) in row
+    wbc = json.loads((ROOT / report.WBC_EVAL).read_text())["max_impulse_ns"]
+    assert " / ".join(f"{wbc[d]:.0f}" for d in report.FORCE_ORDER) in rows[report.WBC_EVAL]
+    t2 = json.loads((ROOT / report.TABLE_II).read_text())
+    assert f"{t2['ours']['total']['X']:.2f} / {t2['ours']['total']['Z']:.2f}" in rows[report.TABLE_II]
+    assert f"{t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}" in rows[report.TABLE_II]
+    val = json.loads((ROOT / report.DECODER_VALIDATION).read_text())
+    for rung in ("rung_a", "rung_b"):
+        tot = val[rung]["table"]
+        cv = f"{tot['x']['total']['cross_validated']['mean']:.2f} / {tot['z']['total']['cross_validated']['mean']:.2f}"
+        assert cv in rows[report.DECODER_VALIDATION], rung
+    cap = json.loads((ROOT / report.CAPTURABILITY).read_text())["bounds"]["step optimiser's limits"]
+    assert f"{cap['forward']['2']:.0f} / {cap['backward']['2']:.0f}" in rows[report.CAPTURABILITY]
+
+
+def test_readme_is_a_front_door():
+    text = README.read_text()
+    assert len(text.encode()) <= 4096
+    assert len(_block_rows(text)) <= 6
+    for cmd in ("make book", "make test", "make lab", "papermill", 'gym.make("vpush/ValkyriePush-v0"', "vpush decode"):
+        assert cmd in text, cmd
+    for link in re.findall(r"\]\(([^)]+)\)", text):
+        assert (ROOT / link).exists(), f"README links to {link}, which does not exist"
+
+
+def test_update_readme_rewrites_only_the_block(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text(f"intro\n{report.BEGIN}\n| old | 1 |\n{report.END}\nend\n")
+    assert report.update_readme(readme, ROOT)
+    text = readme.read_text()
+    assert text.startswith("intro\n") and text.endswith("end\n") and "| old | 1 |" not in text
+    assert report.current_block(text) == report.numbers_block(ROOT)
+    assert not report.update_readme(readme, ROOT)  # now current
+    assert report.main(["--readme", str(readme), "--check"]) == 0
+
+
+def test_stale_or_unmarked_readme_is_named(tmp_path):
+    readme = tmp_path / "README.md"
+    readme.write_text("no markers\n")
+    with pytest.raises(ValueError, match="README.md"):
+        report.update_readme(readme, ROOT)
+    readme.write_text(f"{report.BEGIN}\n| stale |\n{report.END}\n")
+    assert report.main(["--readme", str(readme), "--check"]) == 1
+    assert "| stale |" in readme.read_text()  # a check writes nothing
+
+
+def test_a_missing_result_file_is_named(tmp_path):
+    (tmp_path / "data" / "policy").mkdir(parents=True)
+    shutil.copy(ROOT / report.EVALUATION, tmp_path / report.EVALUATION)
+    with pytest.raises(MissingInputError, match="wbc_eval.json"):
+        report.headline_numbers(tmp_path)
+
+
+def test_compare_max_impulse_groups_by_outcome():
+    """Read from the files: where the engineered controller withstands less than PD, the sentence says so."""
+    ev = json.loads((ROOT / report.EVALUATION).read_text())["max_impulse_ns"]
+    pd_hold = {d: v["pd_baseline"] for d, v in ev.items()}
+    wbc = json.loads((ROOT / report.WBC_EVAL).read_text())["max_impulse_ns"]
+    text = report.compare_max_impulse(wbc, pd_hold, "PD")
+    where = {"forward": "forward", "backward": "backward", "left": "to the left", "right": "to the right"}
+    less = [d for d in report.FORCE_ORDER if wbc[d] < pd_hold[d]]
+    more = [d for d in report.FORCE_ORDER if wbc[d] > pd_hold[d]]
+    for d in less:
+        assert f"less {where[d]} ({wbc[d]:.0f} against {pd_hold[d]:.0f} N s)" in text or \
+            f"less than PD {where[d]} ({wbc[d]:.0f} against {pd_hold[d]:.0f} N s)" in text
+    for d in more:
+        assert f"{where[d]} ({wbc[d]:.0f} against {pd_hold[d]:.0f} N s)" in text.split("less")[0]
+    assert report.compare_max_impulse({"left": 2.0}, {"left": 3.0}, "PD") == "less than PD to the left (2 against 3 N s)"
+    assert report.compare_max_impulse({"forward": 1.0, "left": 2.0}, {"forward": 1.0, "left": 3.0}, "PD") == \
+        "as much as PD forward (1 against 1 N s); less to the left (2 against 3 N s)"

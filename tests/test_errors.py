@@ -1,0 +1,64 @@
+"""vpush_lib.errors: every error the library raises on purpose is a VpushError and still the builtin
+it replaced; one real call raises each."""
+
+import pytest
+
+from vpush_lib import errors
+from vpush_lib.decoding.decoder import DecoderParams
+from vpush_lib.envs.push_env import EnvConfig
+from vpush_lib.learning import trpo
+from vpush_lib.paths import MissingInputError as FromPaths
+from vpush_lib.paths import load_result
+from vpush_lib.sim import robot
+from vpush_lib.trials.rollouts import CollectConfig
+
+BUILTIN = {
+    errors.ParameterError: ValueError,
+    errors.MissingInputError: FileNotFoundError,
+    errors.RobotDescriptionNotFound: FileNotFoundError,
+    errors.ResumeMismatchError: ValueError,
+}
+
+
+@pytest.mark.parametrize("cls", sorted(BUILTIN, key=lambda c: c.__name__))
+def test_each_error_is_a_vpush_error_and_its_builtin(cls):
+    assert issubclass(cls, errors.VpushError) and issubclass(cls, BUILTIN[cls])
+
+
+def test_public_names():
+    import vpush_lib
+
+    assert set(errors.__all__) == {"VpushError", *(c.__name__ for c in BUILTIN)}
+    assert all(getattr(vpush_lib, n) is getattr(errors, n) for n in errors.__all__)
+    assert FromPaths is errors.MissingInputError and robot.ValkyrieNotFoundError is errors.RobotDescriptionNotFound
+
+
+@pytest.mark.parametrize("make", [lambda: trpo.TrainConfig(timesteps=0).validate(),
+                                  lambda: EnvConfig(sim_hz=-1).validate(),
+                                  lambda: CollectConfig(n_trials=0).validate(),
+                                  lambda: DecoderParams(x_start="nowhere")],
+                         ids=["TrainConfig", "EnvConfig", "CollectConfig", "DecoderParams"])
+def test_config_validation_raises_parameter_error(make):
+    with pytest.raises(errors.ParameterError):
+        make()
+    with pytest.raises(ValueError):  # what callers caught before
+        make()
+
+
+def test_missing_result_file_raises_missing_input_error(tmp_path):
+    with pytest.raises(errors.MissingInputError, match="nothing_here.json"):
+        load_result(tmp_path / "nothing_here.json")
+
+
+def test_missing_robot_description_raises_robot_description_not_found(tmp_path):
+    with pytest.raises(errors.RobotDescriptionNotFound, match="path argument"):
+        robot.find_valkyrie_dir(tmp_path)
+
+
+def test_resume_with_other_settings_raises_resume_mismatch(tmp_path):
+    import json
+
+    cfg = trpo.TrainConfig()
+    (tmp_path / trpo.PROV_FILE).write_text(json.dumps({"params": {"gamma": cfg.gamma + 0.001}}))
+    with pytest.raises(errors.ResumeMismatchError, match="gamma"):
+        trpo.check_resume_config(cfg, tmp_path)

@@ -1,0 +1,273 @@
+"""The engineered policy (Fig. 11): step optimiser -> MJMPC -> whole-body QP -> torques.
+
+Per 500 Hz tick on the same PyBullet model as the learned policy:
+
+* every ``plan_every`` ticks (50 Hz): the step optimiser checks the DCM against the support
+  polygon and, in double support, may start a step (swing foot, location, duration); the MJMPC
+  (eq. 5) plans the CoM from its measured state to rest at ``x_f`` (the support centre, or the
+  middle of the new double support) within ``t_f`` (receding horizon), for x, y and z;
+* the whole-body QP (eqs. 6-7) tracks the planned CoM state, the swing foot's minimum-jerk path
+  (apex ``step_height``), an upright torso and the nominal posture; its torques go to the robot.
+
+Contacts switch at touch-down (the swing foot's sole reports a normal force after half the step).
+An infeasible QP falls back to :meth:`WholeBodyController.safe_torques`.
+
+The height target is ``z_target = com0_z - crouch_m``, below the CoM height of the nominal pose
+the episode starts in (``com0_z``). Reason: the nominal legs are nearly straight (about 16 mm of
+extension before the CoM can rise no further with flat soles and an upright torso), and a
+recovery step widens the stance, which lowers the highest CoM the legs reach with hip yaw locked:
+after a 60 N s forward step the nominal height lies about 17 mm beyond reach (inverse kinematics
+on the final stance), so the old controller rested 10-15 mm low however its QP was weighted and
+its receding plan, re-planned from the low measurement, never arrived. ``crouch_m = 0.03`` m
+keeps the target reachable after every step of the step optimiser seen in the scan of
+``tests/control/test_controller.py``. The crouch is one eq. (5) plan from the rest at the start to the rest at
+``z_target`` in ``crouch_s`` (what a shrinking horizon gives when tracked), before the trials'
+pushes (0.3 s); from ``crouch_s`` on the receding plan holds the height.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import pybullet as p
+
+from ..decoding import mjmpc
+from ..decoding.step_optimizer import StepParams, plan_step
+from ..envs.push_env import ValkyriePushEnv
+from ..learning.evaluate import scan_max
+from ..provenance import provenance, write_json
+from ..sim.pushes import DIRECTIONS, Push
+from .wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyController
+
+__all__ = ["ControllerParams", "EngineeredController", "max_impulse", "evaluate_controller"]
+
+
+@dataclass
+class ControllerParams:
+    """Outer-loop settings (SI units)."""
+
+    t_f: float = 0.6  # s; a scan of 0.45-0.9 (10 N s resolution): 0.55-0.7 withstand the most,
+    # 90/80/70/80 N s fwd/left/back/right, against 65/75/70/75 with 0.9 (a slower return steps laterally and falls)
+    plan_dt: float = 0.02
+    plan_every: int = 10
+    step_height: float = 0.07
+    z_bounds: tuple[float, float] = (0.85, 1.2)
+    crouch_m: float = 0.03  # m; the height target lies this far below the starting (nominal) CoM height
+    crouch_s: float = 0.24  # s; the crouch from the nominal pose, an eq. (5) plan ending here (before 0.3 s pushes)
+    adapt_steps: bool = False  # re-solve the step location during the swing (Khadiv et al. 2016)
+
+
+class EngineeredController:
+    """Step optimiser + MJMPC + whole-body QP, driving a :class:`ValkyriePushEnv`'s robot directly."""
+
+    def __init__(self, env: ValkyriePushEnv, params: ControllerParams | None = None,
+                 wbc_params: WBCParams | None = None, step_params: StepParams | None = None):
+        self.env = env
+        self.cp = params or ControllerParams()
+        self.wbc = WholeBodyController(env.model, wbc_params)
+        self.sp = step_params or StepParams()
+        r = np.asarray(env.base_inertial_pos)
+        self._r_inertial = r
+        self.fallbacks = 0
+        self.ticks = 0
+
+    # ---------------------------------------------------------------- state
+    def read_state(self) -> State:
+        """PyBullet -> pinocchio: pelvis URDF pose, base velocity in the base frame, joints."""
+        env, c = self.env, self.env.client
+        bpos, born = p.getBasePositionAndOrientation(env.robot, physicsClientId=c)
+        bvel, bomg = p.getBaseVelocity(env.robot, physicsClientId=c)
+        ppos, porn = p.multiplyTransforms(bpos, born, *env.inertial_to_urdf)
+        R = np.array(p.getMatrixFromQuaternion(porn)).reshape(3, 3)
+        w = np.asarray(bomg)
+        v_origin = np.asarray(bvel) - np.cross(w, R @ self._r_inertial)
+        js = p.getJointStates(env.robot, env.joint_ids, physicsClientId=c)
+        q = np.zeros(self.wbc.model.nq)
+        v = np.zeros(self.wbc.model.nv)
+        q[:3], q[3:7] = ppos, porn
+        v[:3], v[3:6] = R.T @ v_origin, R.T @ w
+        q[self.wbc.q_idx] = [s[0] for s in js]
+        v[self.wbc.v_idx] = [s[1] for s in js]
+        return State(q, v)
+
+    # ---------------------------------------------------------------- episode
+    def reset(self) -> None:
+        s = self.read_state()
+        t = self.wbc.terms(s)
+        self.com0 = t["com"].copy()
+        self.z_target = float(self.com0[2]) - self.cp.crouch_m  # m, the MJMPC's height target
+        # eq. (5) from the rest at the start to the rest at z_target in crouch_s (a shrinking horizon
+        # tracked exactly is this one plan); (N+1, 3) rows of (z, zdot, zddot) every plan_dt
+        n_c = int(round(self.cp.crouch_s / self.cp.plan_dt))
+        self._crouch = mjmpc.solve(np.array([self.com0[2], 0.0, 0.0]), self.z_target, n_c * self.cp.plan_dt,
+                                   self.cp.plan_dt, warm=False).s if n_c >= 3 else np.zeros((0, 3))
+        self.feet = {f: t[f][2].translation.copy() for f in FEET}
+        self.com_offset = self.com0[:2] - np.mean([self.feet[f][:2] for f in FEET], axis=0)
+        self.contacts = list(FEET)
+        self.swing = None
+        self.plan = None
+        self.fallbacks = 0
+        self.ticks = 0
+        self.steps = 0
+
+    def _support_target(self) -> np.ndarray:
+        """Rest point of the CoM: the middle of the contact soles plus the nominal stance's offset."""
+        pts = np.array([self.feet[f][:2] for f in self.contacts])
+        return pts.mean(axis=0) + (self.com_offset if len(self.contacts) == 2 else 0.0)
+
+    def _replan(self, t_now: float, com: np.ndarray, com_vel: np.ndarray) -> None:
+        cp = self.cp
+        if self.swing is not None and cp.adapt_steps and t_now - self.swing["t0"] < 0.6 * self.swing["T"]:
+            # step adaptation (Khadiv et al. 2016): re-solve the location for the swinging foot
+            stance = self.contacts[0]
+            feet = {stance: self.feet[stance][:2], self.swing["foot"]: self.swing["start"][:2]}
+            sp = plan_step(com[:2], com_vel[:2], feet["leftFoot"], feet["rightFoot"], self.sp)
+            if sp.step and ("leftFoot" if sp.swing_foot == "left" else "rightFoot") == self.swing["foot"]:
+                self.swing["target"][:2] = sp.location
+                self.x_f = np.array(sp.x_f)
+        if self.swing is None:
+            sp = plan_step(com[:2], com_vel[:2], self.feet["leftFoot"][:2], self.feet["rightFoot"][:2], self.sp)
+            if sp.step:
+                foot = "leftFoot" if sp.swing_foot == "left" else "rightFoot"
+                T = float(np.clip(sp.time_s, self.sp.t_min, self.sp.t_max))
+                start = self.feet[foot].copy()
+                target = np.array([sp.location[0], sp.location[1], start[2]])
+                self.swing = dict(foot=foot, t0=t_now, T=T, start=start, target=target)
+                self.contacts = [f for f in FEET if f != foot]
+                self.x_f = np.array(sp.x_f)
+        if self.swing is None:
+            self.x_f = self._support_target()
+        a_prev = self.plan["acc"] if self.plan is not None else np.zeros(3)
+        traj = []
+        targets = [self.x_f[0], self.x_f[1], self.z_target]
+        for i in range(3):
+            bounds = mjmpc.Bounds(x=cp.z_bounds) if i == 2 else mjmpc.UNBOUNDED
+            s0 = np.array([com[i], com_vel[i], a_prev[i]])
+            if i == 2:
+                s0[0] = np.clip(s0[0], *cp.z_bounds)
+                k = int(round(t_now / cp.plan_dt))
+                if k < len(self._crouch) - 1:  # the crouch: its plan from the start, the rest that is left
+                    traj.append(self._crouch[k:])
+                    continue
+            sol = mjmpc.solve(s0, targets[i], cp.t_f, cp.plan_dt, bounds, warm=False)  # history-free
+            traj.append(sol.s)
+        n = max(len(tr) for tr in traj)  # a shorter (crouch) plan rests at its end: hold its last state
+        traj = np.stack([np.vstack([tr, np.repeat(tr[-1:], n - len(tr), axis=0)]) for tr in traj], axis=2)  # (N+1, 3, 3)
+        self.plan = dict(t0=t_now, s=traj, acc=traj[1, 2])
+
+    def _swing_reference(self, t_now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        sw = self.swing
+        tau = float(np.clip((t_now - sw["t0"]) / sw["T"], 0.0, 1.0))
+        T = sw["T"]
+        s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
+        ds = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / T
+        dds = (60 * tau - 180 * tau ** 2 + 120 * tau ** 3) / T ** 2
+        d = sw["target"] - sw["start"]
+        pos = sw["start"] + s * d
+        vel = ds * d
+        acc = dds * d
+        h = self.cp.step_height
+        pos[2] += h * 16 * tau ** 2 * (1 - tau) ** 2
+        vel[2] += h * 16 * (2 * tau - 6 * tau ** 2 + 4 * tau ** 3) / T
+        acc[2] += h * 16 * (2 - 12 * tau + 12 * tau ** 2) / T ** 2
+        return pos, vel, acc
+
+    def tick(self, t_now: float) -> np.ndarray:
+        """Torques for this 500 Hz tick."""
+        s = self.read_state()
+        pin.centerOfMass(self.wbc.model, self.wbc.data, s.q, s.v)
+        com, com_vel = self.wbc.data.com[0].copy(), self.wbc.data.vcom[0].copy()
+        if self.swing is not None:
+            sw = self.swing
+            fn = self._foot_force(sw["foot"])
+            if t_now - sw["t0"] >= 0.5 * sw["T"] and (fn > 30.0 or t_now - sw["t0"] > 1.5 * sw["T"]):
+                self.feet[sw["foot"]] = self._sole_position(s, sw["foot"])
+                self.contacts = list(FEET)
+                self.swing = None
+                self.steps += 1
+                self.plan = None
+        if self.plan is None or self.ticks % self.cp.plan_every == 0:
+            self._replan(t_now, com, com_vel)
+        k = min(int((t_now - self.plan["t0"]) / self.cp.plan_dt) + 1, len(self.plan["s"]) - 1)
+        st = self.plan["s"][k]
+        ref = Reference(com=st[0], com_vel=st[1], com_acc=st[2], contacts=tuple(self.contacts))
+        if self.swing is not None:
+            pos, vel, acc = self._swing_reference(t_now)
+            ref.swing, ref.swing_pos, ref.swing_vel, ref.swing_acc = self.swing["foot"], pos, vel, acc
+        self.ticks += 1
+        try:
+            return self.wbc.solve(s, ref)["tau"]
+        except WBCInfeasible:
+            self.fallbacks += 1
+            return self.wbc.safe_torques(s)
+
+    def _foot_force(self, foot: str) -> float:
+        env = self.env
+        fid = env.foot_ids[FEET.index(foot)]
+        return float(sum(cp[9] for cp in p.getContactPoints(env.robot, env.plane, fid, physicsClientId=env.client)))
+
+    def _sole_position(self, s: State, foot: str) -> np.ndarray:
+        """The sole centre from the last tick's kinematics (2 ms old)."""
+        return self.wbc.data.oMf[self.wbc.sole_ids[foot]].translation.copy()
+
+    def episode(self, pushes: list[Push], duration_s: float, seed: int = 0) -> Iterator[tuple[float, dict, bool]]:
+        """Reset, then run the 500 Hz torque loop; every policy period yield ``(t, measurement,
+        fell)`` (the environment's ground truth), stopping after ``duration_s`` or at a fall."""
+        env, c = self.env, self.env.client
+        env.reset(seed=seed, options={"pushes": pushes})
+        self.reset()
+        for k in range(int(round(duration_s * env.config.sim_hz))):
+            t_now = k * env.dt
+            tau = np.clip(self.tick(t_now), -env.tau_max, env.tau_max)
+            p.setJointMotorControlArray(env.robot, env.joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
+            for push in pushes:
+                if push.active(t_now):
+                    env.push_link(push)
+            p.stepSimulation(physicsClientId=c)
+            if k % env.substeps == env.substeps - 1:
+                env.sense()
+                m = env.measure()
+                fell = bool(m["pelvis_pos"][2] < env.config.fall_height_m or m["body_contact"])
+                yield t_now + env.dt, m, fell
+                if fell:
+                    return
+
+    def run(self, pushes: list[Push], duration_s: float, seed: int = 0) -> dict:
+        """One episode in torque control at 500 Hz; returns survival, steps, fallbacks and the CoM log."""
+        log, fell = [], False
+        for t, m, fell in self.episode(pushes, duration_s, seed):  # noqa: B007 - the last value is read after the loop
+            log.append([t, *m["com"], *m["com_vel"]])
+        return {"survived": not fell, "steps": self.steps, "fallbacks": self.fallbacks,
+                "log": np.array(log), "ticks": self.ticks}
+
+
+def max_impulse(ctl: EngineeredController, direction_deg: float, tol_ns: float = 5.0, hi_ns: float = 250.0,
+                link: str = "pelvis", push_time_s: float = 0.3, after_s: float = 3.0, step_ns: float = 10.0) -> float:
+    """Largest impulse (N s) below which the engineered controller survives every push: the same
+    upward scan and bisection as :func:`vpush_lib.learning.evaluate.max_impulse`."""
+
+    return scan_max(lambda j: ctl.run([Push(j, direction_deg, link, push_time_s)], push_time_s + after_s)["survived"],
+                    tol_ns, hi_ns, step_ns)
+
+
+def evaluate_controller(tol_ns: float = 5.0, out: str | None = None, progress: bool = True) -> dict:
+    """Max impulse in the four directions and the 108 N s shin push, for the engineered controller."""
+    from tqdm.auto import tqdm
+
+
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=60.0)
+    try:
+        ctl = EngineeredController(env)
+        result = {"max_impulse_ns": {}}
+        for name, deg in tqdm(DIRECTIONS.items(), desc="engineered max impulse", disable=not progress):
+            result["max_impulse_ns"][name] = max_impulse(ctl, deg, tol_ns)
+        shin = ctl.run([Push(108.0, 180.0, "leftKneePitchLink", 0.3)], 4.0)
+        result["shin_push_108ns"] = {"survived": shin["survived"], "steps": shin["steps"]}
+    finally:
+        env.close()
+    if out is not None:
+        write_json(out, provenance({"tol_ns": tol_ns}, seed=0, **result))
+    return result

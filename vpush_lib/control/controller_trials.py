@@ -1,0 +1,206 @@
+"""Push trials of the engineered controller, in the schema of :mod:`vpush_lib.trials.rollouts`.
+
+A positive control for the decoding of Sec. III-B: the engineered controller *is* an MJMPC
+(receding horizon, ``t_f`` = :attr:`ControllerParams.t_f`) behind a whole-body QP, so fitting the
+MJMPC to its recorded CoM must give R^2 near 1 if the fitting is sound, whatever the learned
+policy does. Same pushes as :func:`vpush_lib.trials.rollouts.trial_pushes`, the same 25 Hz rows (the
+controller runs at 500 Hz; a row is written every policy period), the action columns ``a_*`` NaN
+(the controller commands torques, not PD targets).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..decoding.decoder import DecoderParams
+from ..envs import reference_states
+from ..envs.push_env import ValkyriePushEnv
+from ..provenance import atomic_path, params_hash, provenance
+from ..sim.pushes import Push
+from ..trials.rollouts import (
+    STEP_COLUMNS,
+    CollectConfig,
+    joblib_frames,
+    step_row,
+    trial_frame,
+    trial_pushes,
+    write_parquet,
+)
+from .controller import ControllerParams, EngineeredController
+
+__all__ = ["run_controller_trial", "run_controller_chunk", "collect_controller", "decoder_params",
+           "reference_trial", "RecordConfig", "record_reference_states"]
+
+
+def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, duration_s: float) -> dict:
+    """One trial of ``ctl`` on its environment; returns ``{"rows", "acts", "trial"}`` like
+    :func:`vpush_lib.trials.rollouts.run_trial`."""
+    env = ctl.env
+    rows = []
+    v_last = None
+    status, fell_at = "ok", float("nan")
+    nan_action = np.full(11, np.nan)
+    for t, m, fell in ctl.episode([push], duration_s, seed=trial_id):
+        v = m["com_vel"]
+        acc = np.zeros(3) if v_last is None else (v - v_last) / (env.substeps * env.dt)
+        v_last = v.copy()
+        env.t = t
+        rows.append(step_row(env.info(m, acc, 0.0), nan_action))
+        if fell:
+            status, fell_at = "fell", float(t)
+    trial = dict(trial_id=trial_id, impulse_ns=push.impulse_ns, direction_deg=push.direction_deg, link=push.link,
+                 push_time_s=push.time_s, survived=(status == "ok"), fell_at_s=fell_at, status=status)
+    return {"rows": rows, "acts": None, "trial": trial}
+
+
+def run_controller_chunk(params: dict, pushes: list[Push], first_id: int, duration_s: float) -> pd.DataFrame:
+    """Consecutive trials ``first_id, ...`` in a fresh environment and controller."""
+
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=duration_s + 1.0)
+    try:
+        ctl = EngineeredController(env, ControllerParams(**params))
+        frames = [trial_frame(run_controller_trial(ctl, push, first_id + k, duration_s), 0) for k, push in enumerate(pushes)]
+    finally:
+        env.close()
+    return pd.concat(frames, ignore_index=True)
+
+
+def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_range_ns=(0.0, 100.0)),
+                       params: ControllerParams | None = None, out_dir: str | os.PathLike = "data/trials",
+                       progress: bool = True, use_cache: bool = True) -> Path:
+    """Trials of the engineered controller into ``out_dir/controller_trials_<hash>.parquet``
+    (joblib over ``cfg.n_jobs`` local processes; cached by the configuration's hash)."""
+    from tqdm.auto import tqdm
+
+    cfg.validate()
+    params = params or ControllerParams()
+    pdict = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()}
+    c = asdict(cfg)
+    c.pop("n_jobs")
+    key = params_hash({"controller": pdict, "cfg": c, "schema": 1})
+    out = Path(out_dir) / f"controller_trials_{key}.parquet"
+    if use_cache and out.is_file():
+        return out
+    t_start = time.time()
+    pushes = trial_pushes(cfg)
+    chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
+    bar = tqdm(total=len(pushes), desc="controller trials", unit="trial", disable=not progress)
+    frames = joblib_frames(run_controller_chunk, [(asdict(params), ch, first, cfg.duration_s) for first, ch in chunks],
+                           [len(ch) for _, ch in chunks], cfg.n_jobs, bar)
+    bar.close()
+    data = pd.concat(frames, ignore_index=True)
+    data["link"] = data["link"].astype("category")
+    data[STEP_COLUMNS] = data[STEP_COLUMNS].astype(np.float32)
+    data["t"] = data["t"].astype(np.float64)
+    meta = provenance(asdict(cfg), seed=cfg.seed, policy="engineered controller", controller=pdict, cache_key=key,
+                      n_rows=len(data), wall_time_s=time.time() - t_start)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return write_parquet(data, out, meta)
+
+
+def decoder_params(ctl: EngineeredController, **overrides):
+    """The :class:`vpush_lib.decoding.decoder.DecoderParams` of the model the engineered controller
+    implements: its plan period (``control_dt = plan_dt``), height bounds, step optimiser and height
+    target (``z_nominal_m = ctl.z_target``, m: the starting CoM height less ``crouch_m``; measured
+    at a reset of ``ctl``'s environment when ``ctl`` has not been reset). ``overrides`` go to
+    ``DecoderParams`` (e.g. ``x_start``)."""
+
+    if not hasattr(ctl, "z_target"):
+        ctl.env.reset(seed=0)
+        ctl.reset()
+    kw = dict(control_dt=ctl.cp.plan_dt, z_bounds=tuple(ctl.cp.z_bounds), step=ctl.sp, z_nominal_m=float(ctl.z_target))
+    kw.update(overrides)
+    return DecoderParams(**kw)
+
+
+def reference_trial(ctl: EngineeredController, push: Push, duration_s: float, seed: int = 0) -> pd.DataFrame:
+    """One trial of ``ctl`` with its own plan beside the outcome, per policy period: the actual CoM
+    (``com_*``, m), the MJMPC reference the QP tracks at that tick (``ref_*``), the step optimiser's
+    horizontal target (``x_f_x``, ``x_f_y``), whether a foot swings, the number of steps so far and
+    ``fell``. Where the decoding of the controller loses R^2, this tells QP tracking error
+    (actual against reference) from the decoder's model error (decoded plan against reference)."""
+    rows = []
+    for t, m, fell in ctl.episode([push], duration_s, seed=seed):
+        plan = ctl.plan
+        k = min(int((t - ctl.env.dt - plan["t0"]) / ctl.cp.plan_dt) + 1, len(plan["s"]) - 1)
+        ref = plan["s"][k][0]  # position row of (state, axis)
+        x_f = getattr(ctl, "x_f", np.full(2, np.nan))
+        rows.append(dict(t=t, com_x=m["com"][0], com_y=m["com"][1], com_z=m["com"][2], ref_x=ref[0], ref_y=ref[1],
+                         ref_z=ref[2], x_f_x=float(x_f[0]), x_f_y=float(x_f[1]), swinging=ctl.swing is not None,
+                         steps=ctl.steps, fell=fell))
+    return pd.DataFrame(rows)
+
+
+# ---------------------------------------------------------------- reference states (RSI)
+@dataclass
+class RecordConfig:
+    """Which engineered-controller episodes give reference states.
+
+    ``n_pushes`` pelvis pushes with impulses uniform in ``impulse_range_ns`` (N s) and directions
+    uniform all around; from each episode that survives and steps, one state every policy period
+    from the end of the push for ``window_s`` (s).
+    """
+
+    n_pushes: int = 40
+    impulse_range_ns: tuple[float, float] = (50.0, 90.0)
+    window_s: float = 0.8
+    push_time_s: float = 0.3
+    after_s: float = 2.5
+    seed: int = 0
+
+    def validate(self) -> None:
+        lo, hi = self.impulse_range_ns
+        checks = [("n_pushes", self.n_pushes >= 1, ">= 1"),
+                  ("impulse_range_ns", 0.0 <= lo <= hi <= 250.0, "0 <= low <= high <= 250 N s"),
+                  ("window_s", 0.0 < self.window_s <= self.after_s, "(0, after_s] s"),
+                  ("push_time_s", 0.0 <= self.push_time_s <= 5.0, "[0, 5] s"),
+                  ("after_s", 0.0 < self.after_s <= 30.0, "(0, 30] s")]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ValueError(f"RecordConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
+
+
+def record_reference_states(cfg: RecordConfig, out: str | os.PathLike, progress: bool = True) -> Path:
+    """Run the engineered controller's pushed episodes and write their reference states to ``out``
+    (``.npz``, atomically; the provenance as a JSON string under ``provenance``). Returns the path."""
+    from tqdm.auto import tqdm
+
+
+    cfg.validate()
+    rng = np.random.default_rng(cfg.seed)
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=60.0)
+    states: list[dict[str, np.ndarray]] = []
+    kept = 0
+    try:
+        ctl = EngineeredController(env)
+        for i in tqdm(range(cfg.n_pushes), desc="reference states", disable=not progress):
+            push = Push(float(rng.uniform(*cfg.impulse_range_ns)), float(rng.uniform(0.0, 360.0)), "pelvis",
+                        cfg.push_time_s)
+            t_end = push.time_s + push.duration_s
+            episode, fell = [], False
+            for t, _, fell in ctl.episode([push], t_end + cfg.after_s, seed=i):  # noqa: B007 - the last value is read after the loop
+                if t_end - 1e-9 <= t <= t_end + cfg.window_s + 1e-9:
+                    episode.append(reference_states.capture(env))
+            if not fell and ctl.steps > 0:
+                states += episode
+                kept += 1
+    finally:
+        env.close()
+    if not states:
+        raise RuntimeError(f"no pushed episode of the engineered controller survived with a step "
+                           f"(impulse_range_ns={cfg.impulse_range_ns}); nothing written to {out}")
+    arrays = {k: np.stack([s[k] for s in states]) for k in reference_states.KEYS}
+    meta = provenance(asdict(cfg), seed=cfg.seed, episodes_kept=kept, states=len(states))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, provenance=json.dumps(meta, default=str), **arrays)
+    return out

@@ -1,0 +1,706 @@
+"""The decoded controller: the paper's closed-loop MJMPC (eq. 5) on a point mass, with ``x_f`` from
+the step optimiser, fitted to recorded trials with ``t_f`` as its only open parameter (Sec. III-B).
+
+What the decoder knows of a trial is its :class:`TrialStart`: the pre-push pose (the mean over the
+0.2 s before the push of the CoM and the soles), the push itself (impulse, direction, duration:
+the known input), and the CoM state at the first sample a full period after the push. From it the
+model runs as the engineered controller runs (:mod:`vpush_lib.control.controller`), without the QP:
+
+* the horizontal point mass starts at rest on the pre-push pose and receives the push as the
+  acceleration ``J / (duration m)`` (``x_start="push"``, the default; ``"end"`` starts it at the
+  measured state after the push, as eq. (5) is written, and misses a step begun during the push);
+* every ``control_dt`` (50 Hz, the controller's ``plan_dt``) the step optimiser
+  (:func:`vpush_lib.decoding.step_optimizer.plan_step`) looks at the DCM; in double support it may start a
+  step, whose ``x_f`` (the middle of the new double support) holds until the planned touch-down,
+  when the swing sole lands at the planned location; otherwise ``x_f`` is the support's centre
+  plus the nominal CoM offset;
+* the horizontal CoM follows the receding-horizon MJMPC to ``x_f`` within ``t_f`` (x and y alike),
+  in closed form as a state feedback ``u = k_f x_f - k . s`` (:func:`vpush_lib.decoding.mjmpc.receding_feedback`);
+* the height starts at its measured state after the push and follows the receding MJMPC to ``z_f``
+  (``DecoderParams.z_nominal_m``, the nominal CoM height) within ``t_f,z``, inside the controller's
+  height bounds (a bounded QP only when the unbounded plan leaves them).
+
+``x`` is the CoM displacement along the push direction from the pre-push position, ``z`` the
+height; both are scored from the start sample on, over ``fitting.WINDOW_S``. **In-sample** fits
+``t_f`` per trial and axis (a grid, then every ``control_dt`` near the best). **Cross-validated**
+predicts ``t_f`` of a held-out trial from Fig. 9's piecewise law fitted on the other folds over
+:func:`start_displacement` (for ``x`` the push's capture offset ``J / (m omega)``: the push alone),
+and runs the model: nothing is fitted to the held-out trial, and its recording after the start
+sample enters only the score (``tests/decoding/test_decoder.py`` scrambles it). The **null** model gives
+every held-out trial one constant ``t_f`` per axis (the training folds' median), and each R^2 is
+reported beside it. ``x_f_source="oracle"`` plans to the trial's own recorded rest instead; its
+held-out column is named for what it is (:func:`table_ii`). Validation: :func:`write_validation`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+from sklearn.model_selection import KFold
+
+from ..errors import ParameterError
+from ..provenance import provenance, write_json
+from ..trials.strategies import STRATEGIES, calibrate, label_trials
+from . import feasibility as ip
+from . import mjmpc
+from .fitting import AXES, WINDOW_S, TfModel, fit_tf_model, noise_floor, r2
+from .step_optimizer import GRAVITY, StepParams, plan_step
+from .synthetic import closed_loop_trials
+
+__all__ = ["X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame",
+           "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
+           "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
+           "PAPER_TABLE_II", "RESULT_FILES", "write_results", "write_validation"]
+
+
+#: Where the horizontal model starts (:class:`DecoderParams`).
+X_STARTS = ("push", "end")
+#: Where ``x_f`` comes from: the step optimiser (the paper's model; cross-validated), or the trial's
+#: own recorded rest position (``"oracle"``: it reads the held-out trial's future, so its scores are
+#: never cross-validated, whatever the t_f law; the old fit of :mod:`vpush_lib.decoding.fitting` did this).
+X_F_SOURCES = ("step_optimiser", "oracle")
+VALKYRIE_MASS = 135.8995945  # kg, the sum of the URDF's <mass> elements (tests/sim/test_robot.py reads it)
+
+
+@dataclass(frozen=True)
+class DecoderParams:
+    """The decoded controller's fixed settings (SI units); ``t_f`` per axis is all that is fitted.
+
+    ``control_dt`` and ``z_bounds`` are the engineered controller's ``ControllerParams.plan_dt``
+    and ``z_bounds`` (a test keeps them equal); ``step`` its step optimiser. ``t_f`` is searched on
+    a grid ``t_f_grid = (lo, hi, step)`` and refined to ``control_dt`` around the best point.
+
+    ``x_start`` (see :data:`X_STARTS`): ``"push"`` runs the horizontal model from the pre-push rest
+    with the push as a known force ``J / duration`` on the point mass of ``mass_kg``, so that a
+    step the controller plans during the push is planned by the model too; ``"end"`` starts it at
+    the measured state after the push, as eq. (5) is stated (a step begun during the push is then
+    missed). ``x_f_source`` (see :data:`X_F_SOURCES`): with ``"oracle"`` both axes plan from the
+    measured state after the push to the trial's recorded rest (mean of its last 0.2 s). The height always starts from the measured state after the push, towards
+    ``z_nominal_m``: the nominal pose's CoM height (``ValkyriePushEnv.nominal_com_height``; the
+    engineered controller's target), or with ``None`` the trial's mean height over the 0.2 s
+    before the push (the policy has no height target of its own).
+    """
+
+    control_dt: float = 0.02
+    z_bounds: tuple[float, float] = (0.85, 1.2)
+    step: StepParams = field(default_factory=StepParams)
+    t_f_grid: tuple[float, float, float] = (0.12, 2.4, 0.08)
+    x_start: str = "push"
+    mass_kg: float = VALKYRIE_MASS
+    z_nominal_m: float | None = None
+    x_f_source: str = "step_optimiser"
+
+    def __post_init__(self) -> None:
+        if self.x_f_source not in X_F_SOURCES:
+            raise ParameterError(f"DecoderParams.x_f_source={self.x_f_source!r}: allowed {X_F_SOURCES}")
+        if self.x_start not in X_STARTS:
+            raise ParameterError(f"DecoderParams.x_start={self.x_start!r}: allowed {X_STARTS}")
+        lo, hi, st = self.t_f_grid
+        if not (0 < self.control_dt <= 0.1):
+            raise ParameterError(f"DecoderParams.control_dt={self.control_dt} s out of range: allowed (0, 0.1] s")
+        if not (self.control_dt * 3 <= lo < hi and st > 0):
+            raise ParameterError(f"DecoderParams.t_f_grid={self.t_f_grid}: allowed 3 control_dt <= lo < hi, step > 0")
+        if not self.z_bounds[0] < self.z_bounds[1]:
+            raise ParameterError(f"DecoderParams.z_bounds={self.z_bounds}: lower must be < upper (m)")
+
+
+@dataclass
+class TrialStart:
+    """A trial as the decoder may know it, at the first sample after the push (world frame, m, s).
+
+    ``c0, v0, a0``: horizontal CoM position, velocity, acceleration; ``s0_z``: height state;
+    ``u``: unit push direction; ``origin``: pre-push horizontal CoM; ``z_f``: pre-push CoM height;
+    ``left, right``: horizontal sole centres; ``offset``: pre-push CoM minus the feet's midpoint;
+    ``dt``: sample period; ``n``: samples to predict. The push (known input): ``impulse_ns`` (N s)
+    from ``push_time_s`` for ``push_duration_s``; ``t_pre``: the last pre-push sample's time,
+    ``feet_pre`` the soles then; ``t_start``: the start sample's time.
+    """
+
+    trial_id: int
+    c0: np.ndarray
+    v0: np.ndarray
+    a0: np.ndarray
+    s0_z: np.ndarray
+    u: np.ndarray
+    origin: np.ndarray
+    z_f: float
+    left: np.ndarray
+    right: np.ndarray
+    offset: np.ndarray
+    dt: float
+    n: int
+    t_pre: float = 0.0
+    push_time_s: float = 0.0
+    push_duration_s: float = 0.1
+    impulse_ns: float = 0.0
+    t_start: float = 0.0
+    feet_pre: tuple[np.ndarray, np.ndarray] | None = None
+
+
+@dataclass
+class Trial:
+    """A :class:`TrialStart` and its recording (``x``, ``z``: n samples from the start sample on)."""
+
+    start: TrialStart
+    x: np.ndarray
+    z: np.ndarray
+    cop: np.ndarray | None = None  # the recorded CoP along the push (m from the pre-push CoM): the pivot
+
+    def y(self, axis: str) -> np.ndarray:
+        return self.x if axis == "x" else self.z
+
+
+def trials_from_frame(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: float = WINDOW_S) -> list[Trial]:
+    """The surviving trials of a trial table (:data:`vpush_lib.trials.rollouts.SCHEMA`), from the first
+    sample a full period after the push on, ``window_s`` long (the window of :func:`fitting.segments`)."""
+    out = []
+    for tid, g in df.groupby("trial_id", sort=True):
+        g = g.sort_values("t")
+        if not bool(g["survived"].iloc[0]) or len(g) < 10:
+            continue
+        t = g["t"].to_numpy()
+        dt = float(np.median(np.diff(t)))
+        t_push = float(g["push_time_s"].iloc[0])
+        pre = g[t <= t_push + 1e-9]
+        post = g[(t >= t_push + push_duration_s + dt - 1e-9) & (t <= t_push + push_duration_s + dt + window_s + 1e-9)]
+        if len(post) < 8 or len(pre) < 1:
+            continue
+        a = math.radians(float(g["direction_deg"].iloc[0]))
+        u = np.array([math.cos(a), math.sin(a)])
+        p0, s = pre.iloc[-1], post.iloc[0]
+        quiet = pre[pre["t"] >= float(p0["t"]) - 0.2 - 1e-9]  # the last 0.2 s before the push: its mean
+        origin = quiet[["com_x", "com_y"]].to_numpy(dtype=float).mean(axis=0)  # is the pre-push pose
+        feet0 = quiet[["left_foot_x", "left_foot_y", "right_foot_x", "right_foot_y"]].to_numpy(dtype=float).mean(axis=0)
+        mid0 = 0.5 * (feet0[:2] + feet0[2:])
+        start = TrialStart(
+            trial_id=int(tid), c0=np.array([s["com_x"], s["com_y"]]), v0=np.array([s["com_vx"], s["com_vy"]]),
+            a0=np.array([s["com_ax"], s["com_ay"]]), s0_z=np.array([s["com_z"], s["com_vz"], s["com_az"]]),
+            u=u, origin=origin, z_f=float(quiet["com_z"].mean()), left=np.array([s["left_foot_x"], s["left_foot_y"]]),
+            right=np.array([s["right_foot_x"], s["right_foot_y"]]), offset=origin - mid0, dt=dt, n=len(post),
+            t_pre=float(p0["t"]), push_time_s=t_push, push_duration_s=push_duration_s,
+            impulse_ns=float(g["impulse_ns"].iloc[0]), t_start=float(s["t"]), feet_pre=(feet0[:2], feet0[2:]))
+        xy = post[["com_x", "com_y"]].to_numpy()
+        cop = (post[["cop_x", "cop_y"]].to_numpy(dtype=float) - origin) @ u
+        out.append(Trial(start, (xy - origin) @ u, post["com_z"].to_numpy(dtype=float), cop))
+    return out
+
+
+def start_displacement(start: TrialStart, axis: str, params: DecoderParams = DecoderParams()) -> float:
+    """The abscissa of the cross-validated ``t_f`` law (m), from what the model starts from alone:
+    the distance the linear inverted pendulum's capture point lies from the pre-push pose along the
+    axis, ``|y_0 - y_ref| + |ydot_0| / omega`` (``omega = sqrt(g / z_f)``) at the start sample; for
+    ``x`` with ``x_start="push"``, ``J / (m omega)``, from the push alone."""
+    omega = math.sqrt(GRAVITY / start.z_f) if start.z_f > 0 else params.step.omega
+    if axis == "x" and params.x_start == "push":
+        return start.impulse_ns / params.mass_kg / omega  # the push's velocity J / m, as a capture offset
+    if axis == "x":
+        return abs(float((start.c0 - start.origin) @ start.u)) + abs(float(start.v0 @ start.u)) / omega
+    z_ref = start.z_f if params.z_nominal_m is None else params.z_nominal_m
+    return abs(float(start.s0_z[0] - z_ref)) + abs(float(start.s0_z[1])) / omega
+
+
+def _ratio(start: TrialStart, params: DecoderParams) -> int:
+    r = start.dt / params.control_dt
+    if abs(r - round(r)) > 1e-3 or round(r) < 1:  # float32 time stamps: 1e-6 relative
+        raise ValueError(f"sample period {start.dt} s must be a multiple of DecoderParams.control_dt="
+                         f"{params.control_dt} s")
+    return int(round(r))
+
+
+def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
+    """The decoded horizontal CoM at the trial's samples, as displacement along the push (m)."""
+    h = params.control_dt
+    ratio = _ratio(start, params)
+    A, B = mjmpc.dynamics(h)
+    k, k_f = mjmpc.receding_feedback(t_f, h)
+    if params.x_start == "push":
+        # from the pre-push rest, the push a known force on the point mass: x'' = a_cmd + F / m
+        S = np.column_stack([start.origin, np.zeros(2), np.zeros(2)])
+        feet = {"left": start.feet_pre[0].astype(float).copy(), "right": start.feet_pre[1].astype(float).copy()}
+        t0 = start.t_pre
+        f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
+    else:
+        S = np.column_stack([start.c0, start.v0, start.a0])  # rows x, y; columns position, velocity, acceleration
+        feet = {"left": start.left.astype(float).copy(), "right": start.right.astype(float).copy()}
+        t0 = start.t_start
+        f_acc = np.zeros(2)
+    lead = int(round((start.t_start - t0) / h))
+    push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
+    swing = None  # (foot, touch-down time, location)
+    x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
+    out = np.empty(start.n)
+    last = lead + (start.n - 1) * ratio
+    for i in range(last + 1):
+        if i >= lead and (i - lead) % ratio == 0:
+            out[(i - lead) // ratio] = float((S[:, 0] - start.origin) @ start.u)
+        if i == last:
+            break
+        t = t0 + i * h
+        if swing is not None and t >= swing[1] - 1e-9:
+            feet[swing[0]] = swing[2]
+            swing = None
+        if swing is None:
+            sp = plan_step(S[:, 0], S[:, 1], feet["left"], feet["right"], params.step)
+            if sp.step:
+                T = float(np.clip(sp.time_s, params.step.t_min, params.step.t_max))
+                swing = (sp.swing_foot, t + T, np.asarray(sp.location, dtype=float))
+                x_f = np.asarray(sp.x_f, dtype=float)
+            else:
+                x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
+        jerk = k_f * x_f - S @ k
+        S = S @ A.T + np.outer(jerk, B)
+        if push_on <= t < push_off:  # the push's acceleration over this control step
+            S[:, 0] += f_acc * h * h / 2
+            S[:, 1] += f_acc * h
+    return out
+
+
+def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams(),
+                support: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """:func:`plan_x` for several ``t_f`` at once (rows of the result, m x n): the same closed loop,
+    vectorised over the candidates; the step optimiser's QP runs only for a candidate whose DCM
+    leaves its support (the test of :func:`vpush_lib.decoding.step_optimizer.inside_support`, vectorised).
+    ``support=True`` also returns the model's support centre along the push (m x n: the stance
+    sole during a swing, else the middle of both), the inverted pendulum's pivot."""
+    t_fs = np.atleast_1d(np.asarray(t_fs, dtype=float))
+    m, h = len(t_fs), params.control_dt
+    ratio = _ratio(start, params)
+    A, B = mjmpc.dynamics(h)
+    gains = [mjmpc.receding_feedback(float(t), h) for t in t_fs]
+    K = np.stack([g[0] for g in gains])
+    KF = np.array([g[1] for g in gains])
+    if params.x_start == "push":
+        s0 = np.column_stack([start.origin, np.zeros(2), np.zeros(2)])
+        left, right = start.feet_pre
+        t0 = start.t_pre
+        f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
+    else:
+        s0 = np.column_stack([start.c0, start.v0, start.a0])
+        left, right = start.left, start.right
+        t0 = start.t_start
+        f_acc = np.zeros(2)
+    S = np.repeat(s0[None].astype(float), m, axis=0)  # (m, axis x/y, state)
+    feet = np.repeat(np.array([left, right], dtype=float)[None], m, axis=0)  # (m, left/right, xy)
+    landing = np.full(m, np.inf)
+    swing_foot = np.zeros(m, dtype=int)
+    swing_loc = np.zeros((m, 2))
+    sp_ = params.step
+    half = np.array([sp_.foot_half_length - sp_.margin, sp_.foot_half_width - sp_.margin])
+    x_f = feet.mean(axis=1) + start.offset
+    lead = int(round((start.t_start - t0) / h))
+    push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
+    out = np.empty((m, start.n))
+    piv = np.empty((m, start.n))
+    rows = np.arange(m)
+    last = lead + (start.n - 1) * ratio
+    for i in range(last + 1):
+        if i >= lead and (i - lead) % ratio == 0:
+            out[:, (i - lead) // ratio] = (S[:, :, 0] - start.origin) @ start.u
+            if support:
+                centre = np.where(np.isinf(landing)[:, None], feet.mean(axis=1), feet[rows, 1 - swing_foot])
+                piv[:, (i - lead) // ratio] = (centre - start.origin) @ start.u
+        if i == last:
+            break
+        t = t0 + i * h
+        land = landing <= t + 1e-9
+        if land.any():
+            idx = np.flatnonzero(land)
+            feet[idx, swing_foot[idx]] = swing_loc[idx]
+            landing[idx] = np.inf
+        free = np.isinf(landing)
+        xi = S[:, :, 0] + S[:, :, 1] / sp_.omega
+        inside = np.all((xi >= feet.min(axis=1) - half) & (xi <= feet.max(axis=1) + half), axis=1)
+        calm = free & inside
+        x_f[calm] = feet[calm].mean(axis=1) + start.offset
+        for j in np.flatnonzero(free & ~inside):
+            sp = plan_step(S[j, :, 0], S[j, :, 1], feet[j, 0], feet[j, 1], sp_)
+            if sp.step:
+                T = float(np.clip(sp.time_s, sp_.t_min, sp_.t_max))
+                landing[j], swing_foot[j] = t + T, 0 if sp.swing_foot == "left" else 1
+                swing_loc[j] = sp.location
+                x_f[j] = sp.x_f
+            else:
+                x_f[j] = feet[j].mean(axis=0) + start.offset
+        jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
+        S = S @ A.T + jerk[:, :, None] * B
+        if push_on <= t < push_off:
+            S[:, :, 0] += f_acc * h * h / 2
+            S[:, :, 1] += f_acc * h
+    return (out, piv) if support else out
+
+
+def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
+    """The decoded CoM height at the trial's samples (m): receding MJMPC to ``z_f`` in the bounds."""
+    h = params.control_dt
+    ratio = _ratio(start, params)
+    m = (start.n - 1) * ratio + 1
+    s0 = np.array(start.s0_z, dtype=float)
+    s0[0] = float(np.clip(s0[0], *params.z_bounds))
+    z_f = start.z_f if params.z_nominal_m is None else params.z_nominal_m
+    traj = mjmpc.receding_trajectory(s0, z_f, t_f, h, m)
+    lo, hi = params.z_bounds
+    if traj[:, 0].min() < lo - 1e-9 or traj[:, 0].max() > hi + 1e-9:
+        traj = mjmpc.closed_loop(s0, z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
+                                 horizon="receding")
+    return traj[::ratio, 0][:start.n]
+
+
+def plan(start: TrialStart, axis: str, t_f: float, params: DecoderParams = DecoderParams(),
+         rest: float | None = None) -> np.ndarray:
+    """:func:`plan_x` or :func:`plan_z`; with ``params.x_f_source == "oracle"``, the receding
+    MJMPC from the measured state after the push to ``rest`` (the recorded rest, required)."""
+    if axis not in AXES:
+        raise ParameterError(f"axis must be one of {AXES}, got {axis!r}")
+    if params.x_f_source == "oracle":
+        if rest is None:
+            raise ParameterError("x_f_source='oracle' needs rest= the trial's recorded rest position (m)")
+        ratio = _ratio(start, params)
+        if axis == "x":
+            s0 = np.array([float((start.c0 - start.origin) @ start.u), float(start.v0 @ start.u),
+                           float(start.a0 @ start.u)])
+        else:
+            s0 = np.array(start.s0_z, dtype=float)
+        traj = mjmpc.receding_trajectory(s0, rest, t_f, params.control_dt, (start.n - 1) * ratio + 1)
+        return traj[::ratio, 0][:start.n]
+    return plan_x(start, t_f, params) if axis == "x" else plan_z(start, t_f, params)
+
+
+def _rest(trial: "Trial", axis: str, params: DecoderParams) -> float | None:
+    """The recorded rest (mean of the last 0.2 s) in oracle mode, else ``None``."""
+    if params.x_f_source != "oracle":
+        return None
+    y = trial.y(axis)
+    return float(np.mean(y[-max(1, int(round(0.2 / trial.start.dt))):]))
+
+
+def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) -> tuple[float, float]:
+    """In-sample least-squares ``t_f`` (s) of one axis: ``(t_f, R^2)``: the grid ``t_f_grid``, then
+    every ``control_dt`` within one grid step of its best point."""
+    y = trial.y(axis)
+    rest = _rest(trial, axis, params)
+    lo, hi, st = params.t_f_grid
+    h = params.control_dt
+
+    def sse(t_fs) -> np.ndarray:
+        if axis == "x" and params.x_f_source == "step_optimiser":
+            return np.sum((plan_x_many(trial.start, t_fs, params) - y) ** 2, axis=1)
+        out = []
+        for t_f in t_fs:
+            try:
+                out.append(float(np.sum((plan(trial.start, axis, t_f, params, rest) - y) ** 2)))
+            except mjmpc.MJMPCInfeasible:
+                out.append(math.inf)
+        return np.array(out)
+
+    grid = np.round(np.arange(lo, hi + 1e-9, st) / h) * h
+    best = float(grid[int(np.argmin(sse(grid)))])
+    fine = np.round(np.arange(max(lo, best - st + h), best + st - h / 2, h) / h) * h
+    best = float(fine[int(np.argmin(sse(fine)))]) if len(fine) else best
+    return best, r2(y, plan(trial.start, axis, best, params, rest))
+
+
+def _fit_rows(trials: list[Trial], params: DecoderParams) -> list[dict]:
+    """``(trial_id, axis, t_f, r2_in_sample, start_displacement, peak_displacement)`` rows of a chunk."""
+    rows = []
+    for tr in trials:
+        for axis in AXES:
+            y = tr.y(axis)
+            t_f, score = fit_t_f(tr, axis, params)
+            rows.append(dict(trial_id=tr.start.trial_id, axis=axis, t_f=t_f, r2_in_sample=score,
+                             start_displacement=start_displacement(tr.start, axis, params),
+                             peak_displacement=float(np.max(np.abs(y - y[0])))))
+    return rows
+
+
+def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams = DecoderParams(),
+                   progress: bool = False, n_jobs: int = 1, chunk: int = 50) -> pd.DataFrame:
+    """One row per (trial, axis): in-sample ``t_f`` and R^2, the start displacement (the law's
+    abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, noise floor flag.
+    ``n_jobs > 1`` fits chunks of ``chunk`` trials on local processes (joblib); -1: all cores."""
+    from tqdm.auto import tqdm
+
+    th = calibrate(df)
+    labels = label_trials(df, th)
+    floor = noise_floor(df)
+    chunks = [trials[i:i + chunk] for i in range(0, len(trials), chunk)]
+    bar = tqdm(total=len(trials), desc="decode t_f", unit="trial", disable=not progress)
+    rows = []
+    if n_jobs == 1:
+        for ch in chunks:
+            rows += _fit_rows(ch, params)
+            bar.update(len(ch))
+    else:
+        from joblib import Parallel, delayed
+
+        par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
+        for ch, part in zip(chunks, par(delayed(_fit_rows)(ch, params) for ch in chunks)):
+            rows += part
+            bar.update(len(ch))
+    bar.close()
+    out = pd.DataFrame(rows)
+    out["strategy"] = [labels.get(int(t), "ankle") for t in out["trial_id"]]
+    out["above_floor"] = out["peak_displacement"] >= out["axis"].map(floor)
+    out.attrs["noise_floor_m"] = floor
+    return out
+
+
+def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: int = 0,
+                   params: DecoderParams = DecoderParams()) -> tuple[pd.DataFrame, dict[str, list[TfModel]]]:
+    """k-fold CV over trials above the noise floor. Per held-out (trial, axis): ``t_f_cv`` from the
+    piecewise law fitted on the other folds over :func:`start_displacement` and its ``r2_cv``;
+    ``t_f_null`` (the other folds' median ``t_f``) and ``r2_null``. Returns the rows and each fold's law."""
+    if k < 2:
+        raise ParameterError(f"k must be >= 2 folds, got {k}")
+    kept = fits[fits["above_floor"]]
+    by_id = {tr.start.trial_id: tr for tr in trials}
+    ids = np.array(sorted(kept["trial_id"].unique()))
+    if len(ids) < k:
+        raise ValueError(f"k={k} folds need at least {k} trials above the noise floor, got {len(ids)}")
+    rows, laws = [], {a: [] for a in AXES}
+    for fold, (tr_idx, te_idx) in enumerate(KFold(k, shuffle=True, random_state=seed).split(ids)):
+        train_ids, test_ids = set(ids[tr_idx]), set(ids[te_idx])
+        for axis in AXES:
+            f_ax = kept[kept["axis"] == axis]
+            train = f_ax[f_ax["trial_id"].isin(train_ids)]
+            if len(train) < 3:
+                continue
+            law = fit_tf_model(train["start_displacement"].to_numpy(), train["t_f"].to_numpy(), "piecewise")
+            law.t_range = (params.t_f_grid[0], params.t_f_grid[1])
+            laws[axis].append(law)
+            t_null = float(np.median(train["t_f"]))
+            for _, row in f_ax[f_ax["trial_id"].isin(test_ids)].iterrows():
+                tr = by_id[int(row["trial_id"])]
+                t_cv = round(float(law.predict(start_displacement(tr.start, axis, params))) / params.control_dt) \
+                    * params.control_dt
+                y, rest = tr.y(axis), _rest(tr, axis, params)
+                rows.append(dict(fold=fold, trial_id=tr.start.trial_id, axis=axis, strategy=row["strategy"],
+                                 t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params, rest)),
+                                 t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params, rest)),
+                                 r2_in_sample=float(row["r2_in_sample"])))
+    return pd.DataFrame(rows), laws
+
+
+def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = DecoderParams()) -> dict:
+    """Table II: per axis and strategy (and total), mean, std and n of the in-sample, the
+    cross-validated and the null R^2, and per axis the trials the noise floor left out. With
+    ``x_f_source="oracle"`` the held-out column is named ``held_out_t_f_oracle_x_f``: its t_f is
+    predicted, its x_f is the held-out trial's own rest, so it is not cross-validated."""
+    out = {}
+    for axis in AXES:
+        c = cv[cv["axis"] == axis]
+        row = {}
+        for s in (*STRATEGIES, "total"):
+            sel = c if s == "total" else c[c["strategy"] == s]
+            row[s] = {"n": int(len(sel))}
+            held_out = "cross_validated" if params.x_f_source == "step_optimiser" else "held_out_t_f_oracle_x_f"
+            for col, name in (("r2_in_sample", "in_sample"), ("r2_cv", held_out), ("r2_null", "null_constant_t_f")):
+                v = sel[col]
+                row[s][name] = {"mean": float(v.mean()) if len(v) else None,
+                                "std": float(v.std(ddof=0)) if len(v) else None}
+        f_ax = fits[fits["axis"] == axis]
+        row["below_noise_floor"] = int((~f_ax["above_floor"]).sum())
+        out[axis] = row
+    return out
+
+
+def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderParams = DecoderParams(),
+                 progress: bool = False, n_jobs: int = 1) -> dict:
+    """The whole decoding of a trial table: fits, CV rows, the per-fold laws, Table II and the law
+    fitted on all trials (Fig. 9)."""
+    trials = trials_from_frame(df)
+    if not trials:
+        raise ValueError("no surviving trial long enough to decode")
+    fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs)
+    cv, laws = cross_validate(trials, fits, k, seed, params)
+    kept = fits[fits["above_floor"]]
+    law = {a: fit_tf_model(kept.loc[kept.axis == a, "start_displacement"].to_numpy(),
+                           kept.loc[kept.axis == a, "t_f"].to_numpy()) if (kept.axis == a).sum() >= 3 else None
+           for a in AXES}
+    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "table": table_ii(cv, fits, params),
+            "noise_floor_m": fits.attrs.get("noise_floor_m", {})}
+
+
+def write_decoding(res: dict, path, source: str, k: int = 5, seed: int = 0,
+                   params: DecoderParams = DecoderParams(), **extra) -> dict:
+    """Write a :func:`decode_frame` result as JSON with provenance: Table II (in-sample,
+    cross-validated and null R^2 per strategy), the ``t_f`` law on all trials per axis, the noise
+    floor and ``source`` (what was decoded). Returns the written record."""
+    from dataclasses import asdict
+
+
+    laws = {a: None if m is None else {"kind": m.kind, "coef": [float(c) for c in m.coef], "knot": float(m.knot),
+                                       "abscissa": "start_displacement_m"} for a, m in res["law"].items()}
+    rec = provenance({"k": k, "decoder": asdict(params)}, seed=seed, source=source, table=res["table"],
+                     t_f_law=laws, noise_floor_m=res["noise_floor_m"], n_trials_decoded=len(res["trials"]),
+                     **extra)
+    write_json(path, rec)
+    return rec
+
+
+def feasibility(res: dict, params: DecoderParams = DecoderParams(), f_max: float | None = None,
+                tau_max: float | None = None) -> dict:
+    """Inverted-pendulum feasibility (Fig. 10, :mod:`vpush_lib.decoding.feasibility`) of every held-out
+    trial of a :func:`decode_frame` result: the decoded plan with its cross-validated ``t_f``
+    (``"mjmpc"``; pivot: the model's support centre) and the recording (``"policy"``; pivot: the
+    recorded CoP; accelerations by second differences of the 25 Hz positions). Per strategy and in
+    total: peak kick force (N), lowest kick force (N; below 0 the leg would pull), peak |pivot
+    torque| (N m), and the share of trials with ``0 <= F <= f_max`` and ``|tau| <= tau_max``."""
+
+    f_max = ip.F_MAX if f_max is None else f_max
+    tau_max = ip.TAU_MAX if tau_max is None else tau_max
+    cv = res["cv"]
+    if cv.empty:  # no trial held out (too few above the noise floor)
+        return {"limits": {"f_max_n": f_max, "tau_max_nm": tau_max}, "n_trials": 0, "mjmpc": {}, "policy": {}}
+    t_cv = {(int(r.trial_id), r.axis): float(r.t_f_cv) for r in cv.itertuples()}
+    strat = {int(r.trial_id): r.strategy for r in cv.itertuples()}
+    rows = []
+    for tr in res["trials"]:
+        tid = tr.start.trial_id
+        if (tid, "x") not in t_cv or (tid, "z") not in t_cv:
+            continue
+        dt = tr.start.dt
+        if params.x_f_source == "step_optimiser":
+            (x,), (piv,) = plan_x_many(tr.start, [t_cv[(tid, "x")]], params, support=True)
+        else:
+            x, piv = plan(tr.start, "x", t_cv[(tid, "x")], params, _rest(tr, "x", params)), np.zeros(tr.start.n)
+        z = plan(tr.start, "z", t_cv[(tid, "z")], params, _rest(tr, "z", params))
+        for source, (xs, zs, pv) in (("mjmpc", (x, z, piv)),
+                                     ("policy", (tr.x, tr.z, tr.cop if tr.cop is not None else np.zeros_like(tr.x)))):
+            ax = np.gradient(np.gradient(xs, dt), dt)
+            az = np.gradient(np.gradient(zs, dt), dt)
+            w = ip.required_wrench(xs, zs, ax, az, pivot_x=np.nan_to_num(pv), mass=params.mass_kg)
+            rows.append(dict(trial_id=tid, source=source, strategy=strat[tid], peak_force=float(w.force.max()),
+                             min_force=float(w.force.min()), peak_torque=float(np.abs(w.torque).max()),
+                             feasible=w.feasible(f_max, tau_max)))
+    df = pd.DataFrame(rows, columns=["trial_id", "source", "strategy", "peak_force", "min_force", "peak_torque",
+                                     "feasible"])
+    out = {"limits": {"f_max_n": f_max, "tau_max_nm": tau_max}, "n_trials": int(df["trial_id"].nunique())}
+    for source in ("mjmpc", "policy"):
+        d = df[df["source"] == source]
+        out[source] = {}
+        for s in (*STRATEGIES, "total"):
+            sel = d if s == "total" else d[d["strategy"] == s]
+            out[source][s] = {"n": int(len(sel))} if len(sel) == 0 else {
+                "n": int(len(sel)), "peak_force_n": float(sel["peak_force"].max()),
+                "min_force_n": float(sel["min_force"].min()), "peak_torque_nm": float(sel["peak_torque"].max()),
+                "share_feasible": float(sel["feasible"].mean())}
+    return out
+
+
+def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
+    """Fig. 9's two laws of ``t_f``, piecewise-linear and quadratic, per axis: fitted on all trials
+    above the noise floor over the start displacement (the abscissa the cross-validation uses) and
+    over the peak recorded displacement (the paper's Fig. 9, descriptive: it reads each trial's
+    future), with coefficients and the k-fold cross-validated RMSE of ``t_f`` (s)."""
+    fits = res["fits"][res["fits"]["above_floor"]]
+    out = {}
+    for axis in AXES:
+        f = fits[fits["axis"] == axis]
+        out[axis] = {}
+        for abscissa in ("start_displacement", "peak_displacement"):
+            d, t = f[abscissa].to_numpy(), f["t_f"].to_numpy()
+            out[axis][abscissa] = {}
+            for kind in ("piecewise", "quadratic"):
+                if len(d) < max(3, k) or len(d) - int(np.ceil(len(d) / k)) < 3:  # every training fold >= 3
+                    out[axis][abscissa][kind] = None
+                    continue
+                m = fit_tf_model(d, t, kind)
+                err = []
+                for tr_idx, te_idx in KFold(k, shuffle=True, random_state=seed).split(d):
+                    mk = fit_tf_model(d[tr_idx], t[tr_idx], kind)
+                    err += list(mk.predict(d[te_idx]) - t[te_idx])
+                out[axis][abscissa][kind] = {"coef": [float(c) for c in m.coef], "knot": float(m.knot),
+                                             "cv_rmse_s": float(np.sqrt(np.mean(np.square(err)))),
+                                             "null_rmse_s": float(np.std(t)), "n": int(len(d))}
+    return out
+
+
+#: The paper's Table II (R^2 per strategy and total), for the side-by-side tables.
+PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
+                  "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
+#: The files :func:`write_results` writes (the same in ``data/results/`` and in a ``vpush decode`` folder).
+RESULT_FILES = ("decoder_table_ii.json", "tf_models.json", "feasibility.json")
+
+
+def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
+                  z_nominal_m: float | None = None, progress: bool = False) -> dict:
+    """Decode ``df`` with the paper's model (cross-validated) and with the oracle ``x_f`` (named so),
+    and write :data:`RESULT_FILES` into ``out_dir`` with provenance: Table II (in-sample,
+    cross-validated, null and the paper's, per strategy, with the noise floor's drops), Fig. 9's
+    ``t_f`` laws (:func:`tf_models`) and the inverted pendulum's feasibility (:func:`feasibility`)
+    of the paper's model. Returns ``{"paper_model": result, "oracle_x_f": result}``."""
+    from dataclasses import asdict
+    from pathlib import Path
+
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    variants = {"paper_model": DecoderParams(z_nominal_m=z_nominal_m),
+                "oracle_x_f": DecoderParams(x_f_source="oracle")}
+    results, errors = {}, {}
+    for name, P in variants.items():
+        try:
+            results[name] = decode_frame(df, k=k, seed=seed, params=P, progress=progress, n_jobs=n_jobs)
+        except ValueError as exc:  # too few trials to fit or fold: said in the files, not hidden
+            results[name], errors[name] = None, str(exc)
+    meta = {"k": k, "decoders": {n: asdict(P) for n, P in variants.items()}}
+    first = next((r for r in results.values() if r is not None), None)
+    write_json(out / "decoder_table_ii.json", provenance(
+        meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()),
+        n_survived_decoded=0 if first is None else len(first["trials"]),
+        noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
+        **{name: None if res is None else res["table"] for name, res in results.items()}))
+    write_json(out / "tf_models.json", provenance(meta, seed=seed, **source, errors=errors, **{
+        name: None if res is None else tf_models(res, k, seed) for name, res in results.items()}))
+    pm = results["paper_model"]
+    write_json(out / "feasibility.json", provenance(meta, seed=seed, **source, errors=errors,
+                                                    paper_model=None if pm is None else
+                                                    feasibility(pm, variants["paper_model"])))
+    return results
+
+
+def write_validation(controller_df: pd.DataFrame, path, controller_params: DecoderParams, k: int = 5,
+                     seed: int = 0, source: str = "", n_synthetic: int = 60) -> dict:
+    """The decoder's validation ladder as JSON with provenance (``decoder_validation.json``):
+
+    * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
+      (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`, seed 1, 0.1 mm noise), decoded;
+    * ``rung_b``: the engineered controller's trials ``controller_df``, decoded with the model it
+      implements (``controller_params``: ``vpush_lib.control.controller_trials.decoder_params(ctl)``), and
+      ``rung_b_x_start_end`` with the horizontal model started after the push;
+    * ``rung_b_diagnosis``: median in-sample ``t_f`` in x (the controller's is ``t_f`` of its
+      parameters), median in-sample R^2 per strategy and axis, and the median rest height against
+      the target (m) of the trials with and without a step (a foot faster than 0.5 m/s).
+    Returns the record."""
+    import dataclasses
+
+
+    syn, _ = closed_loop_trials(n_synthetic, seed=1)
+    res_a = decode_frame(syn, k=k, seed=seed)
+    res_b = decode_frame(controller_df, k=k, seed=seed, params=controller_params)
+    res_e = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="end"))
+    kept = res_b["fits"][res_b["fits"]["above_floor"]]
+    z_target = controller_params.z_nominal_m
+    z_rest = {t.start.trial_id: float(np.mean(t.z[-5:])) - (t.start.z_f if z_target is None else z_target)
+              for t in res_b["trials"]}
+    fast = (controller_df[["left_foot_vx", "left_foot_vy"]].pow(2).sum(axis=1) > 0.25) | \
+           (controller_df[["right_foot_vx", "right_foot_vy"]].pow(2).sum(axis=1) > 0.25)
+    stepped = set(controller_df.loc[fast, "trial_id"].astype(int))
+    diagnosis = {
+        "in_sample_t_f_x_median_s": float(kept[kept["axis"] == "x"]["t_f"].median()),
+        "in_sample_r2_median_by_strategy": {a: {s: float(v) for s, v in kept[kept["axis"] == a]
+                                                .groupby("strategy")["r2_in_sample"].median().items()} for a in AXES},
+        "z_rest_minus_target_m_median": {
+            "stepped": float(np.median([v for i, v in z_rest.items() if i in stepped])) if stepped & set(z_rest) else None,
+            "no_step": float(np.median([v for i, v in z_rest.items() if i not in stepped]))
+            if set(z_rest) - stepped else None}}
+    rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
+                     rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
+                                       "through a known push, 0.1 mm noise", "table": res_a["table"]},
+                     rung_b={"source": source, "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
+                     rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis)
+    write_json(path, rec)
+    return rec

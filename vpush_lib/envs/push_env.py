@@ -1,0 +1,977 @@
+"""``vpush/ValkyriePush-v0``: Valkyrie push recovery in PyBullet (Yuan et al. 2020, Sec. II-B).
+
+* Action: 11 target joint angles at 25 Hz, as offsets from the nominal stance,
+  ``q_target = q_nominal + action_scale * a`` with ``a`` in [-1, 1]^11 (so ``a = 0`` holds the
+  nominal pose), clipped to the URDF joint limits; tracked by a torque PD loop at 500 Hz,
+  ``tau = K_p (q_target - q) - K_d qdot``, clipped to the torques of Table I.
+* Observation: the 47 values of :data:`OBS_LAYOUT`, sampled at 500 Hz and filtered per channel by a
+  first-order Butterworth low-pass (10 Hz cut-off), optionally with Gaussian sensor noise.
+  "Local" means the yaw-aligned frame at the pelvis: rotated by the pelvis yaw, origin at the pelvis.
+* Reward (4): ``r = r_pose + r_CoM pos + r_CoM vel + r_GRF + r_contact + r_power`` (+ ``r_feet``,
+  see :class:`RewardConfig`).
+* ``info`` carries world-frame ground truth: ``com``, ``com_vel``, ``com_acc``, ``cop``, feet sole
+  positions and velocities, centroidal angular momentum, contact flags and forces.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import math
+import os
+import sys
+import tempfile
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pybullet as p
+from gymnasium import spaces
+from scipy.signal import butter
+
+from ..errors import ParameterError
+from ..sim.limits import actuated_limits
+from ..sim.pushes import PUSH_LINKS, Push, RandomPushSchedule
+from ..sim.robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model, nominal_joint_vector
+from . import reference_states
+
+GRAVITY = 9.81
+_QI = (0.0, 0.0, 0.0, 1.0)
+OBS_BOUND = 1000.0  # |observation| cap; reached only by a numerical blow-up
+
+#: The 47 observation entries (name, size), in order.
+OBS_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("joint_pos", 11),          # rad, ACTUATED_JOINTS order
+    ("joint_vel", 11),          # rad/s
+    ("pelvis_lin_vel", 3),      # m/s, local frame
+    ("pelvis_ang_vel", 3),      # rad/s, local frame
+    ("pelvis_roll_pitch", 2),   # rad
+    ("com_vel", 3),             # m/s, local frame
+    ("com_pos", 3),             # m, local frame (relative to the pelvis)
+    ("contact_force", 2),       # normal ground force on left, right foot (N / (m g))
+    ("torso_pos", 3),           # m, local frame
+    ("left_foot_pos", 3),       # m, sole centre, local frame
+    ("right_foot_pos", 3),      # m, sole centre, local frame
+)
+OBS_DIM = sum(n for _, n in OBS_LAYOUT)
+assert OBS_DIM == 47
+
+
+def obs_slices() -> dict[str, slice]:
+    """``{name: slice}`` into the 47-vector."""
+    out, i = {}, 0
+    for name, n in OBS_LAYOUT:
+        out[name] = slice(i, i + n)
+        i += n
+    return out
+
+
+@dataclass
+class RewardConfig:
+    """Weights ``w_*`` and RBF widths ``alpha_*`` of reward (4), ``r_i = w_i exp(-alpha_i e_i^2)``.
+
+    Errors: torso roll/pitch (rad); CoM horizontal offset from the mid-sole point and CoM height
+    offset from nominal (m); CoM velocity (m/s); left-right normal force difference over body weight.
+    ``r_contact`` subtracts ``c_foot`` per foot off the ground and ``c_body`` for an upper-body
+    contact; ``r_power = -k_power sum |tau qdot|`` (W). ``r_feet`` (not in the paper) rewards still
+    feet, ``w_feet exp(-alpha_feet sum |v_foot|^2)``: without it policies learn to shuffle.
+
+    ``feet_gate_mps`` (not in the paper; ``None`` keeps the plain term) asks for still feet only
+    while the CoM is slow: with ``s = exp(-(|v_com,xy| / feet_gate_mps)^2)`` the term becomes
+    ``w_feet (s exp(-alpha_feet sum |v_foot|^2) + 1 - s)``, so a pushed robot that steps loses
+    nothing for it while an unpushed one is still asked to stand still.
+
+    ``w_dcm`` (not in the paper; 0 leaves it out) rewards a divergent component of motion (capture
+    point) ``xi = c_xy + v_xy / omega``, ``omega = sqrt(g / z_nominal)``, over the mid-sole point:
+    ``w_dcm exp(-alpha_dcm |xi - p_mid|^2)``. A push that throws ``xi`` out of the feet can only be
+    undone by moving the support under it, and the swing foot earns reward on its way there.
+
+    ``c_flight`` (not in the paper; 0 leaves it out) is subtracted while both feet are off the
+    ground (normal force < 1 N on each): a hop. The policies of this study hop between steps
+    (chapter III-B counts them).
+
+    ``w_smooth`` (not in the paper; 0 leaves it out) rewards a slowly changing joint target,
+    ``w_smooth exp(-alpha_smooth sum |q_target - q_target_prev|^2)`` (rad^2, per policy step),
+    against a policy that dithers its targets at 25 Hz (chapter III-B measures the dither).
+
+    ``k_rate`` (not in the paper; 0 leaves it out) penalises the same change quadratically,
+    ``r_rate = -k_rate sum |q_target - q_target_prev|^2`` (per rad^2, per policy step). Unlike the
+    exp-shaped ``w_smooth``, whose slope vanishes once the change exceeds ``1 / sqrt(alpha_smooth)``,
+    its gradient grows with the change.
+
+    ``k_rise`` (not in the paper; 0 leaves it out) penalises a rising CoM,
+    ``r_rise = -k_rise max(v_z, 0)^2`` (per (m/s)^2, per policy step): the policies of this study
+    jump after large pushes (chapter III-B), and a jump starts with the CoM pushed upwards. A
+    lowering CoM (a step, a landing) costs nothing, and a slow return to the nominal height little.
+    """
+
+    w_pose: float = 0.2
+    alpha_pose: float = 20.0
+    w_com_pos: float = 0.2
+    alpha_com_pos: float = 50.0
+    w_com_vel: float = 0.2
+    alpha_com_vel: float = 5.0
+    w_grf: float = 0.1
+    alpha_grf: float = 5.0
+    w_feet: float = 0.15
+    alpha_feet: float = 50.0
+    c_foot: float = 0.1
+    c_body: float = 1.0
+    k_power: float = 1e-5
+    feet_gate_mps: float | None = None
+    w_dcm: float = 0.0
+    alpha_dcm: float = 10.0
+    c_flight: float = 0.0
+    w_smooth: float = 0.0
+    alpha_smooth: float = 200.0
+    k_rate: float = 0.0
+    k_rise: float = 0.0
+
+
+def _default_kp() -> np.ndarray:
+    # torso, then per leg: hip roll, hip pitch, knee, ankle pitch, ankle roll (Nm/rad)
+    leg = [3000.0, 3000.0, 3000.0, 2000.0, 1000.0]
+    return np.array([3000.0] + leg + leg)
+
+
+def _default_kd() -> np.ndarray:
+    # Explicit damping at 500 Hz: higher values (e.g. 150 on hips and knees) make the stance
+    # bounce and rock under small target changes; these survive 0.05 rad target noise.
+    leg = [45.0, 45.0, 45.0, 3.0, 1.5]
+    return np.array([90.0] + leg + leg)
+
+
+@dataclass
+class EnvConfig:
+    """Parameters of the environment; SI units.
+
+    Attributes:
+        sim_hz: physics and PD rate (500 Hz). policy_hz: action rate (25 Hz). sense_hz: rate at
+        which the 47 observation channels are sampled and filtered (the paper's 500 Hz; a divisor
+        such as 100 Hz makes the environment about twice as fast).
+        action_scale: rad per unit action (per joint or scalar).
+        filter_hz: Butterworth cut-off (Hz); ``None`` disables the filter.
+        obs_noise_std: std of Gaussian noise on each raw observation channel.
+        episode_s: truncation time (s). pushes: scripted pushes (a list of :class:`Push`) or a
+        :class:`RandomPushSchedule`; ``None`` means no push. drop_height_m: start this far above
+        the ground (the 0.55 m drop landing of Sec. II-C). friction: lateral friction of feet and ground.
+        fall_height_m: terminate when the pelvis is lower than this.
+        target_ramp: the PD reference ramps from the previous target to the new one over this
+        fraction of the policy period (0: a step every 40 ms, which makes the feet bounce).
+        kd_ankle_stance: ankle pitch and roll damping (N m s/rad) while that sole carries more than
+        ``stance_force_n`` (N), updated at ``sense_hz``; otherwise ``kd`` applies.
+        ground_truth: compute the centroidal angular momentum for ``info`` (training can skip it).
+        solver_iterations: Bullet's contact-solver iterations per physics step (its default, 50,
+        costs 120 us a step on this model; 20 gives the same stance and push responses, see
+        ``tests/envs/test_env.py``, at 80 us).
+        reference_states: a ``.npz`` of :mod:`vpush_lib.envs.reference_states`; with probability
+        ``reference_prob`` a reset without explicit ``pushes`` starts from one of its states (drawn
+        uniformly, PD targets at its joint angles, no push: the state is already pushed) instead of
+        standing. ``info["reference_start"]`` tells which episodes did.
+        action_filter_hz: (not in the paper; ``None``: off) a first-order low-pass of the joint
+        targets at the policy rate, ``q_target <- q_target + beta (q_cmd - q_target)`` with
+        ``beta = 1 - exp(-2 pi action_filter_hz / policy_hz)``: it damps step-to-step dither of the
+        targets at the cost of a lag of about ``1 / (2 pi action_filter_hz)`` s.
+        max_flight_s: (not in the paper; ``None``: off) terminate the episode, like a fall, once
+        both feet have been off the ground (normal force < 1 N each, sampled at ``sense_hz``) for
+        longer than this since the robot first touched down: 0 ends it at the first sampled hop.
+        A training device against hopping; ``info["hopped"]`` flags such an end (and
+        ``info["flight_s"]`` holds the longest flight within the policy step, s, whether or not
+        the limit is set); a drop start is not cut short while it falls.
+        drop_prob, drop_max_m: (not in the paper; 0: off) with probability ``drop_prob`` a reset
+        without explicit ``pushes`` (and not from a reference state) starts the standing pose
+        ``h ~ U(0, drop_max_m]`` m above the ground, at rest and without a push: the drop landing of
+        Sec. II-C as a training episode, so that training on pushes does not unlearn landing.
+        ``info["drop_start"]`` tells which episodes did.
+    """
+
+    sim_hz: float = 500.0
+    policy_hz: float = 25.0
+    sense_hz: float = 500.0
+    kd_ankle_stance: tuple[float, float] = (75.0, 30.0)
+    target_ramp: float = 1.0
+    stance_force_n: float = 50.0
+    ground_truth: bool = True
+    kp: np.ndarray = field(default_factory=_default_kp)
+    kd: np.ndarray = field(default_factory=_default_kd)
+    action_scale: float | np.ndarray = 0.5
+    filter_hz: float | None = 10.0
+    obs_noise_std: float = 0.0
+    episode_s: float = 6.0
+    pushes: list[Push] | RandomPushSchedule | None = None
+    drop_height_m: float = 0.0
+    friction: float = 1.0
+    solver_iterations: int = 50
+    fall_height_m: float = 0.65
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    valkyrie_dir: str | None = None
+    reference_states: str | None = None
+    reference_prob: float = 0.0
+    action_filter_hz: float | None = None
+    max_flight_s: float | None = None
+    drop_prob: float = 0.0
+    drop_max_m: float = 0.55
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` naming the first bad parameter and its allowed range."""
+        checks = [
+            ("sim_hz", 100.0 <= self.sim_hz <= 5000.0, "[100, 5000] Hz"),
+            ("policy_hz", 1.0 <= self.policy_hz <= self.sim_hz, f"[1, sim_hz={self.sim_hz}] Hz"),
+            ("policy_hz", abs(self.sim_hz / self.policy_hz - round(self.sim_hz / self.policy_hz)) < 1e-9,
+             "a divisor of sim_hz"),
+            ("sense_hz", self.policy_hz <= self.sense_hz <= self.sim_hz, "[policy_hz, sim_hz] Hz"),
+            ("sense_hz", abs(self.sim_hz / self.sense_hz - round(self.sim_hz / self.sense_hz)) < 1e-9
+             and abs(self.sense_hz / self.policy_hz - round(self.sense_hz / self.policy_hz)) < 1e-9,
+             "a divisor of sim_hz and a multiple of policy_hz"),
+            ("episode_s", 0.0 < self.episode_s <= 600.0, "(0, 600] s"),
+            ("drop_height_m", 0.0 <= self.drop_height_m <= 2.0, "[0, 2] m"),
+            ("friction", 0.0 < self.friction <= 5.0, "(0, 5]"),
+            ("solver_iterations", isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 500,
+             "an integer in [1, 500]"),
+            ("obs_noise_std", self.obs_noise_std >= 0.0, ">= 0"),
+            ("filter_hz", self.filter_hz is None or 0.0 < self.filter_hz < self.sense_hz / 2, "(0, sense_hz/2) Hz"),
+            ("reference_prob", 0.0 <= self.reference_prob <= 1.0, "[0, 1]"),
+            ("action_filter_hz", self.action_filter_hz is None
+             or (math.isfinite(self.action_filter_hz) and 0.0 < self.action_filter_hz <= self.policy_hz / 2),
+             "None or (0, policy_hz/2] Hz"),
+            ("max_flight_s", self.max_flight_s is None
+             or (math.isfinite(self.max_flight_s) and 0.0 <= self.max_flight_s <= self.episode_s),
+             "None or [0, episode_s] s"),
+            ("drop_prob", 0.0 <= self.drop_prob <= 1.0, "[0, 1]"),
+            ("drop_max_m", 0.0 < self.drop_max_m <= 2.0, "(0, 2] m"),
+            ("reference_prob", self.reference_prob == 0.0 or self.reference_states is not None,
+             "0 unless reference_states names a file"),
+        ]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ParameterError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
+        gate = self.reward.feet_gate_mps
+        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth", "k_rate", "k_rise"):
+            w = getattr(self.reward, name)
+            if not (math.isfinite(w) and w >= 0.0):
+                raise ParameterError(f"RewardConfig.{name}={w!r} is out of range: allowed >= 0")
+        if gate is not None and not (math.isfinite(gate) and gate > 0.0):
+            raise ParameterError(f"RewardConfig.feet_gate_mps={gate!r} is out of range: allowed None or > 0 m/s")
+        for name in ("kp", "kd"):
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.shape != (11,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+                raise ParameterError(f"EnvConfig.{name} must be 11 finite gains >= 0, got {arr}")
+        if isinstance(self.pushes, list):
+            for push in self.pushes:
+                if not isinstance(push, Push):
+                    raise ParameterError(f"EnvConfig.pushes must hold Push objects, got {push!r}")
+
+
+class ButterworthFilter:
+    """Stateful first-order IIR low-pass per channel, ``y_n = b0 x_n + b1 x_{n-1} - a1 y_{n-1}``."""
+
+    def __init__(self, cutoff_hz: float, fs_hz: float, n: int):
+        b, a = butter(1, cutoff_hz, fs=fs_hz)
+        self.b0, self.b1, self.a1 = float(b[0]), float(b[1]), float(a[1])
+        self.x = np.zeros(n)
+        self.y = np.zeros(n)
+        self._weights = {}  # n -> the weights of :meth:`run`
+
+    def reset(self, x0: np.ndarray) -> None:
+        """Start at steady state on ``x0``."""
+        self.x[:] = x0
+        self.y[:] = x0
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        y = self.b0 * x + self.b1 * self.x - self.a1 * self.y
+        self.x[:] = x
+        self.y = y
+        return y
+
+    def run(self, xs: np.ndarray) -> np.ndarray:
+        """Filter the rows of ``xs`` (n x channels) in order and return the last output, as n calls
+        would (to rounding, 1e-16 relative): the recursion unrolled, ``y_n = sum_k w_k x_k +
+        w_0 x_0 + (-a1)^n y_0`` with ``x_0``, ``y_0`` the last input and output, one product per call."""
+        n = len(xs)
+        w = self._weights.get(n)
+        if w is None:
+            g = (-self.a1) ** np.arange(n)[::-1]  # (-a1)^(n-k), k = 1..n
+            wk = self.b0 * g
+            wk[:-1] += self.b1 * g[1:]
+            w = self._weights[n] = (wk, self.b1 * g[0], -self.a1 * g[0])
+        wk, w0, d = w
+        y = wk @ xs
+        y += w0 * self.x
+        y += d * self.y
+        self.x[:] = xs[-1]
+        self.y = y
+        return y
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level writes to stdout (file descriptor 1)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(devnull)
+        os.close(saved)
+
+
+def _yaw_rot(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world -> local
+
+
+class ValkyriePushEnv(gym.Env):
+    """Valkyrie push recovery; see the module docstring for the spaces and the reward."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any):
+        self.config = replace(config or EnvConfig(), **overrides)
+        self.config.validate()
+        if render_mode not in (None, "rgb_array"):
+            raise ParameterError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        cfg = self.config
+        self.dt = 1.0 / cfg.sim_hz
+        self.substeps = int(round(cfg.sim_hz / cfg.policy_hz))
+        self.q_nominal = nominal_joint_vector()
+        self.kp = np.asarray(cfg.kp, dtype=float)
+        self.kd = np.asarray(cfg.kd, dtype=float)
+        # Ankle damping while a sole carries load (the swing values in ``kd`` would leave the
+        # whole-body sway undamped; stance values this high are unstable for a foot in the air).
+        self._kd_stance = self.kd.copy()
+        self._kd_stance[[4, 5, 9, 10]] = list(cfg.kd_ankle_stance) * 2
+        self._kd_now = self.kd.copy()
+        # the ankle damping for (left stance) + 2 (right stance): (list for the PD, array for _kd_now)
+        self._kd_table = []
+        for i in range(4):
+            kd = self.kd.copy()
+            for side, (ia, ib) in enumerate(((4, 5), (9, 10))):
+                if i >> side & 1:
+                    kd[[ia, ib]] = self._kd_stance[[ia, ib]]
+            self._kd_table.append((kd.tolist(), kd))
+        self._kd_list = self._kd_now.tolist()
+        self.action_scale = np.broadcast_to(np.asarray(cfg.action_scale, dtype=float), (11,)).copy()
+        _, _, _, self.tau_max = actuated_limits()
+        self._tau_max_list = self.tau_max.tolist()
+        self._kp_list = self.kp.tolist()
+
+        self.model = locked_model(cfg.valkyrie_dir)
+        self.client = p.connect(p.DIRECT)
+        self._build_world()
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(11,), dtype=np.float32)
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)
+        self.sense_every = int(round(cfg.sim_hz / cfg.sense_hz))
+        self.ramp_steps = int(round(cfg.target_ramp * self.substeps))
+        rs = self.ramp_steps
+        self._ramps = np.array([min(1.0, (k + 1) / rs) if rs else 1.0 for k in range(self.substeps)])[:, None]
+        self._sense_at = [(k + 1) % self.sense_every == 0 for k in range(self.substeps)]
+        self._rows = np.empty((sum(self._sense_at), OBS_DIM))  # the raw readings of one policy step
+        f_a = cfg.action_filter_hz
+        self.action_beta = 1.0 if f_a is None else 1.0 - math.exp(-2.0 * math.pi * f_a / cfg.policy_hz)
+        self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
+        self._pushes: list[Push] = []
+        self.t = 0.0
+        self._touched_down, self._flight_s = False, 0.0  # the hop clock of max_flight_s
+        self._references = None
+        if cfg.reference_states is not None:
+            self._references = reference_states.load(cfg.reference_states)
+        self.reference_start = False
+        self.drop_start = False
+
+    # ------------------------------------------------------------------ world
+    def _build_world(self) -> None:
+        c = self.client
+        p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
+        p.setTimeStep(self.dt, physicsClientId=c)
+        p.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations, physicsClientId=c)
+        self.plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c),
+                                       physicsClientId=c)
+        flags = p.URDF_USE_INERTIA_FROM_FILE  # the locked file is merged already (robot.merge_fixed_links)
+        with _quiet_stdout():
+            self.robot = p.loadURDF(str(self.model.urdf_path), [0, 0, 1.2], flags=flags, physicsClientId=c)
+        names = {}
+        for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
+            info = p.getJointInfo(self.robot, j, physicsClientId=c)
+            names[info[1].decode()] = j
+            names["link:" + info[12].decode()] = j
+        self.joint_ids = [names[j] for j in ACTUATED_JOINTS]
+        self.n_links = p.getNumJoints(self.robot, physicsClientId=c)
+        self.link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
+        self.link_index["pelvis"] = -1
+        self.link_index["torso"] = self.link_index["torsoPitchLink"]  # the upper body, merged
+        self.foot_ids = [self.link_index[f] for f in FEET]
+        self.torso_id = self.link_index["torso"]
+        self._left_id, self._right_id = self.foot_ids
+        self._all_links = list(range(self.n_links))
+        self._sole = SOLE_OFFSET.tolist()
+        self._track_ground = False
+        self.body_contact_z = 0.01  # m: a non-foot link whose AABB reaches below this touches the ground  # integrate the ground force per substep (tests of the impulse)
+        self.lower = np.array([p.getJointInfo(self.robot, j, physicsClientId=c)[8] for j in self.joint_ids])
+        self.upper = np.array([p.getJointInfo(self.robot, j, physicsClientId=c)[9] for j in self.joint_ids])
+        p.setJointMotorControlArray(self.robot, self.joint_ids, p.VELOCITY_CONTROL,
+                                    forces=[0.0] * 11, physicsClientId=c)
+        for link in [-1] + list(range(self.n_links)):
+            p.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
+                             physicsClientId=c)
+        for link in self.foot_ids:
+            p.changeDynamics(self.robot, link, lateralFriction=self.config.friction, physicsClientId=c)
+        # Only the soles collide with the ground (the upper body alone is 49 convex meshes and
+        # halves the physics rate); ground contact of any other link is detected from its AABB.
+        self.body_links = [-1] + [i for i in range(self.n_links) if i not in self.foot_ids]
+        for link in self.body_links:
+            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 0, physicsClientId=c)
+        p.changeDynamics(self.plane, -1, lateralFriction=self.config.friction, physicsClientId=c)
+        dyn = p.getDynamicsInfo(self.robot, -1, physicsClientId=c)
+        self.base_inertial_pos, self.base_inertial_orn = dyn[3], dyn[4]
+        self._inv_inertial_pos, self._inv_inertial_orn = p.invertTransform(dyn[3], dyn[4])
+        self.masses = np.array([dyn[0]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[0]
+                                           for i in range(self.n_links)])
+        self.mass = float(self.masses.sum())
+        self._mass_fraction = self.masses / self.mass
+        self._mf_list = self._mass_fraction.tolist()
+        self._mf_links = self._mf_list[1:]
+        self._inv_weight = 1.0 / (self.mass * GRAVITY)
+        self._raw = np.zeros(OBS_DIM)
+        self.inertia_diag = np.array([dyn[2]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[2]
+                                                 for i in range(self.n_links)])
+        # Stand the nominal pose with the soles on the ground.
+        self._set_pose(self.q_nominal, [0, 0, 1.2])
+        soles = self._sole_positions()
+        z0 = 1.2 - float(soles[:, 2].min())
+        self.base_start = [0.0, 0.0, z0]
+        self._set_pose(self.q_nominal, [0.0, 0.0, z0 + self.config.drop_height_m])
+        self._initial_state = p.saveState(physicsClientId=c)
+        # After restoreState, getContactPoints still lists the last step's contacts; a reset
+        # therefore reports the readings taken here, before any step (no contact force yet).
+        self._reset_raw = self._sense().copy()
+        self._reset_st = self._st
+        self._reset_kd = self._kd_now.copy()
+        self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
+        self._omega = math.sqrt(GRAVITY / self.nominal_com_height)  # LIPM eigenfrequency (1/s)
+
+    def _clear_contacts(self) -> None:
+        """Drop Bullet's persistent contact manifolds (their warm-start impulses survive
+        ``restoreState`` and would make an episode depend on the one before it)."""
+        c = self.client
+        for link in self.foot_ids:
+            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 0, physicsClientId=c)
+        p.performCollisionDetection(physicsClientId=c)
+        for link in self.foot_ids:
+            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 1, physicsClientId=c)
+
+    def _set_pose(self, q: np.ndarray, base_pos) -> None:
+        """Pelvis URDF frame at ``base_pos``, pitched so that both soles are flat (sagittal chain
+        ``pelvis pitch + hip + knee + ankle = 0``); PyBullet's base is the pelvis inertial frame."""
+        c = self.client
+        pitch = -float(q[2] + q[3] + q[4])
+        base_orn = p.getQuaternionFromEuler([0.0, pitch, 0.0])
+        pos, orn = p.multiplyTransforms(base_pos, base_orn, self.base_inertial_pos,
+                                        self.base_inertial_orn)
+        p.resetBasePositionAndOrientation(self.robot, pos, orn, physicsClientId=c)
+        p.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        for j, qi in zip(self.joint_ids, q):
+            p.resetJointState(self.robot, j, float(qi), 0.0, physicsClientId=c)
+
+    # ------------------------------------------------------------------ state
+    def _sense(self) -> np.ndarray:
+        """Read the state (sense_hz path) and return the raw 47-vector; keeps the readings in ``self._st``."""
+        raw = np.array(self._read())
+        self._raw = raw
+        return raw
+
+    def _read(self) -> list[float]:
+        """One sensing instant: :meth:`_grab` then :meth:`_row`; returns the raw 47 values as a list."""
+        return self._row(self._grab())
+
+    def _grab(self) -> tuple:
+        """The PyBullet reads of one sensing instant, and what the next physics step needs of them:
+        the joint states (``self._qqd_list``) and the ankle damping (``self._kd_now`` / ``self._kd_list``,
+        from the contact normal forces). Returns the readings for :meth:`_row`.
+
+        :meth:`step` grabs at every sensing instant but turns the readings into observation rows
+        only after its last physics step, in one loop (:meth:`_row`)."""
+        c, rob = self.client, self.robot
+        js = p.getJointStates(rob, self.joint_ids, physicsClientId=c)
+        base = p.getBasePositionAndOrientation(rob, physicsClientId=c)
+        vel = p.getBaseVelocity(rob, physicsClientId=c)
+        ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, computeForwardKinematics=1,
+                             physicsClientId=c)
+        contacts = p.getContactPoints(rob, self.plane, physicsClientId=c)
+        self._qqd_list = js  # (q, qdot, ...) per joint: the PD reads st[0], st[1]
+        left = self._left_id
+        f_l = f_r = 0.0
+        for cp in contacts:
+            if cp[3] == left:
+                f_l += cp[9]
+            else:
+                f_r += cp[9]
+        thr = self.config.stance_force_n
+        kd = self._kd_table[(f_l > thr) + 2 * (f_r > thr)]
+        if self._kd_list is not kd[0]:  # the ankle damping changes (or was restored): update both views
+            self._kd_list = kd[0]
+            self._kd_now[:] = kd[1]
+        return js, base, vel, ls, contacts, f_l, f_r
+
+    def _row(self, grab: tuple) -> list[float]:
+        """The raw 47 observation values (a list) of the readings ``grab`` of :meth:`_grab`; keeps the
+        derived readings in ``self._st`` (what :meth:`_measure` turns into ground truth).
+
+        Scalar Python arithmetic on PyBullet's tuples: numpy's per-call overhead on 3-vectors would
+        cost more than the arithmetic; the filter runs once per policy step on all rows."""
+        js, (bpos, born), (bvel, bomg), ls, contacts, f_l, f_r = grab
+        # CoM position and velocity: mass-weighted sums over the base and the 11 links
+        m0 = self._mf_list[0]
+        cx, cy_, cz = m0 * bpos[0], m0 * bpos[1], m0 * bpos[2]
+        cvx, cvy, cvz = m0 * bvel[0], m0 * bvel[1], m0 * bvel[2]
+        for mi, st in zip(self._mf_links, ls):
+            (x, y, z), (vx, vy, vz) = st[0], st[6]
+            cx += mi * x
+            cy_ += mi * y
+            cz += mi * z
+            cvx += mi * vx
+            cvy += mi * vy
+            cvz += mi * vz
+        mt = p.multiplyTransforms
+        ppos, porn = mt(bpos, born, self._inv_inertial_pos, self._inv_inertial_orn)
+        rpy = roll, pitch, yaw = p.getEulerFromQuaternion(porn)
+        fl, fr = ls[self._left_id], ls[self._right_id]
+        sole_l = mt(fl[4], fl[5], self._sole, _QI)[0]
+        sole_r = mt(fr[4], fr[5], self._sole, _QI)[0]
+        torso = ls[self.torso_id][4]
+        # positions relative to the pelvis, then velocities, all rotated into the local frame
+        c_, s_ = math.cos(yaw), math.sin(yaw)
+        px, py, pz = ppos
+        bvx, bvy, bvz = bvel
+        wx, wy, wz = bomg
+        rx, ry = cx - px, cy_ - py
+        tx, ty, tz = torso
+        tx, ty = tx - px, ty - py
+        lx, ly, lz = sole_l
+        lx, ly = lx - px, ly - py
+        qx, qy, qz = sole_r
+        qx, qy = qx - px, qy - py
+        w = self._inv_weight
+        # layout: q, qd, pelvis v, pelvis w, roll, pitch, com v, com p, forces, torso, feet
+        raw = [st[0] for st in js]
+        raw += [st[1] for st in js]
+        raw += (c_ * bvx + s_ * bvy, -s_ * bvx + c_ * bvy, bvz, c_ * wx + s_ * wy, -s_ * wx + c_ * wy, wz,
+                roll, pitch, c_ * cvx + s_ * cvy, -s_ * cvx + c_ * cvy, cvz,
+                c_ * rx + s_ * ry, -s_ * rx + c_ * ry, cz - pz, f_l * w, f_r * w,
+                c_ * tx + s_ * ty, -s_ * tx + c_ * ty, tz - pz, c_ * lx + s_ * ly, -s_ * lx + c_ * ly, lz - pz,
+                c_ * qx + s_ * qy, -s_ * qx + c_ * qy, qz - pz)
+        # the readings :meth:`_measure` turns into ground truth (a tuple: cheaper than a dict at 500 Hz)
+        self._st = (js, [cx, cy_, cz, cvx, cvy, cvz], ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r,
+                    torso, [f_l, f_r], contacts)
+        return raw
+
+    @property
+    def _s(self) -> dict[str, Any]:
+        """The last readings of :meth:`_sense` by name (world frame)."""
+        js, com, ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r, torso, fn, contacts = self._st
+        return dict(qqd=np.array([st[:2] for st in js]), com_pv=np.array(com), ls=ls, bpos=bpos, base_orn=born,
+                    ppos=ppos, porn=porn, bomg=bomg, bvel=bvel, rpy=rpy, sole_l=sole_l, sole_r=sole_r, torso=torso,
+                    fn=fn, contacts=contacts)
+
+    def _sole_positions(self) -> np.ndarray:
+        ls = p.getLinkStates(self.robot, self.foot_ids, physicsClientId=self.client)
+        return np.array([p.multiplyTransforms(s[4], s[5], self._sole, _QI)[0] for s in ls])
+
+    def _measure(self) -> dict[str, Any]:
+        """Policy-rate ground truth (world frame) on top of the last :meth:`_sense` readings."""
+        js, com, ls, bpos, born, bvel, bomg, ppos, _, rpy, sole_l, sole_r, torso, fn, contacts = self._st
+        m = dict(q=np.array([st[0] for st in js]), qd=np.array([st[1] for st in js]), com=np.array(com[:3]),
+                 com_vel=np.array(com[3:]), ls=ls, base_pos=bpos,
+                 base_orn=born, pelvis_pos=np.array(ppos), pelvis_vel=np.array(bvel),
+                 pelvis_omega=np.array(bomg), roll=rpy[0], pitch=rpy[1], yaw=rpy[2],
+                 soles=np.array([sole_l, sole_r]), torso_pos=np.array(torso),
+                 normal_force=np.array(fn), contacts=contacts)
+        ls = m["ls"]
+        sole_vel = []
+        for fid, sole in zip(self.foot_ids, (sole_l, sole_r)):
+            st = ls[fid]
+            (vx, vy, vz), (wx, wy, wz) = st[6], st[7]
+            rx, ry, rz = sole[0] - st[0][0], sole[1] - st[0][1], sole[2] - st[0][2]
+            sole_vel.append((vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx))
+        t_roll, t_pitch, _ = p.getEulerFromQuaternion(ls[self.torso_id][5])
+        fx = fy = fz = cx = cy = cz = 0.0
+        feet = self.foot_ids
+        for cp in contacts:
+            n, n1, n2 = cp[7], cp[11], cp[13]
+            f0, f1, f2 = cp[9], cp[10], cp[12]
+            fx += f0 * n[0] + f1 * n1[0] + f2 * n2[0]
+            fy += f0 * n[1] + f1 * n1[1] + f2 * n2[1]
+            fz += f0 * n[2] + f1 * n1[2] + f2 * n2[2]
+            if cp[3] in feet:
+                cx += f0 * cp[6][0]
+                cy += f0 * cp[6][1]
+                cz += f0 * cp[6][2]
+        f_world = np.array([fx, fy, fz])
+        cop_num = np.array([cx, cy, cz])
+        fsum = fn[0] + fn[1]
+        aabb, c, rob, z = p.getAABB, self.client, self.robot, self.body_contact_z
+        body_contact = False
+        for link in self.body_links:
+            if aabb(rob, link, physicsClientId=c)[0][2] < z:
+                body_contact = True
+                break
+        m.update(body_contact=body_contact, sole_vel=np.array(sole_vel), torso_rp=(t_roll, t_pitch), ground_force=f_world,
+                 cop=cop_num / fsum if fsum > 1e-6 else np.full(3, np.nan))
+        return m
+
+    def _filtered(self, raw: np.ndarray) -> np.ndarray:
+        if self.config.obs_noise_std > 0:
+            raw = raw + self.np_random.normal(0.0, self.config.obs_noise_std, raw.shape)
+        return self.filter(raw) if self.filter is not None else raw.copy()
+
+    def _filtered_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The observation after the sensing instants ``rows`` (n x 47, in order; overwritten):
+        noise per row, then the filter over all rows; the same numbers as :meth:`_filtered` row by row."""
+        if self.config.obs_noise_std > 0:
+            rows += self.np_random.normal(0.0, self.config.obs_noise_std, rows.shape)
+        return self.filter.run(rows) if self.filter is not None else rows[-1].copy()
+
+    def angular_momentum(self, m: dict[str, Any]) -> np.ndarray:
+        """Centroidal angular momentum (kg m^2/s): sum m_i (r_i - c) x (v_i - v_c) + R_i I_i R_i^T w_i."""
+        pv = np.array([tuple(m["base_pos"]) + tuple(m["pelvis_vel"])] + [st[0] + st[6] for st in m["ls"]])
+        r = pv[:, :3] - m["com"]
+        v = pv[:, 3:] - m["com_vel"]
+        L = (self.masses[:, None] * np.cross(r, v)).sum(axis=0)
+        orns = [m["base_orn"]] + [s[1] for s in m["ls"]]
+        omegas = [m["pelvis_omega"]] + [np.asarray(s[7]) for s in m["ls"]]
+        for orn, w, inertia in zip(orns, omegas, self.inertia_diag):
+            Rl = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+            L += Rl @ (np.asarray(inertia) * (Rl.T @ w))
+        return L
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        self._clear_contacts()
+        p.restoreState(self._initial_state, physicsClientId=self.client)
+        self.t = 0.0
+        self.q_target = self.q_nominal.copy()
+        self._touched_down, self._flight_s = False, 0.0
+        pushes = options.get("pushes", self.config.pushes)
+        self.drop_start = False
+        self.reference_start = bool(self._references is not None and "pushes" not in options
+                                    and self.np_random.random() < self.config.reference_prob)
+        if self.reference_start:
+            return self._reset_to_reference()
+        self.drop_start = bool(self.config.drop_prob > 0.0 and "pushes" not in options
+                               and self.np_random.random() < self.config.drop_prob)
+        if self.drop_start:
+            return self._reset_to_drop()
+        if isinstance(pushes, RandomPushSchedule):
+            self._pushes = pushes.sample(self.np_random)
+        else:
+            self._pushes = list(pushes or [])
+        for push in self._pushes:
+            if not isinstance(push, Push):
+                raise ParameterError(f"pushes must be Push objects, got {push!r}")
+        raw = self._reset_raw.copy()
+        self._st = self._reset_st
+        self._qqd_list = [st[:2] for st in self._st[0]]
+        self._kd_now[:] = self._reset_kd
+        return self._start(raw)
+
+    def _start(self, raw: np.ndarray):
+        """Finish a reset from the raw observation ``raw`` of the start state: filter, ground truth."""
+        self._kd_list = self._kd_now.tolist()
+        m = self._measure()
+        if self.filter is not None:
+            self.filter.reset(raw)
+        self._obs = raw
+        self._last = m
+        return np.clip(raw, -OBS_BOUND, OBS_BOUND).astype(np.float32), self._info(m, np.zeros(3), 0.0)
+
+    def _reset_to_reference(self):
+        """The rest of :meth:`reset` for a start from a drawn reference state (no push)."""
+        state = reference_states.pick(self._references, self.np_random)
+        reference_states.restore(self, state)
+        self.q_target = np.clip(state["q"], self.lower, self.upper)
+        self._pushes = []
+        return self._start(self._sense().copy())
+
+    def _reset_to_drop(self):
+        """The rest of :meth:`reset` for a drop start: the standing pose ``U(0, drop_max_m]`` m higher
+        than the configured start, at rest, no push."""
+        h = float(self.config.drop_max_m * (1.0 - self.np_random.random()))
+        base = [self.base_start[0], self.base_start[1], self.base_start[2] + self.config.drop_height_m + h]
+        self._set_pose(self.q_nominal, base)
+        self._kd_now[:] = self._reset_kd
+        self._pushes = []
+        return self._start(self._sense().copy())
+
+    def step(self, action):
+        a = np.array(action, dtype=float).reshape(-1)  # a copy: clipped in place below
+        if a.shape != (11,):
+            raise ParameterError(f"action must have 11 entries, got shape {np.shape(action)}")
+        if not np.all(np.isfinite(a)):
+            raise ParameterError("action contains NaN or inf")
+        np.minimum(np.maximum(a, -1.0, out=a), 1.0, out=a)  # np.clip's values, without its Python wrapper
+        q_prev = self.q_target
+        q_cmd = np.minimum(np.maximum(self.q_nominal + self.action_scale * a, self.lower), self.upper)
+        self.q_target = q_cmd if self.action_beta == 1.0 else q_prev + self.action_beta * (q_cmd - q_prev)
+        c, rob, ids = self.client, self.robot, self.joint_ids
+        energy = 0.0
+        ground_impulse = np.zeros(3)
+        longest_flight = 0.0
+        dt = self.dt
+        kp, tau_max, kd = self._kp_list, self._tau_max_list, self._kd_list
+        # the PD reference of each substep: it ramps linearly from the last target to the new one
+        # over ``target_ramp`` of the policy period (same arithmetic as ``prev + ramp * delta``)
+        refs = (q_prev + self._ramps * (self.q_target - q_prev)).tolist()
+        js = self._qqd_list
+        qs, qds = [st[0] for st in js], [st[1] for st in js]
+        grabs, rows = [], self._rows
+        pushes, track = self._pushes, self._track_ground
+        set_motors, torque_mode = p.setJointMotorControlArray, p.TORQUE_CONTROL
+        step_sim, joint_states, grab, row = p.stepSimulation, p.getJointStates, self._grab, self._row
+        for ref, sense in zip(refs, self._sense_at):
+            # PD at 500 Hz, tau = K_p (ref - q) - K_d qdot clipped to Table I, in scalar Python
+            # (11 joints: cheaper than numpy's per-call overhead)
+            tau = []
+            for kp_i, kd_i, tm, r_i, q, qd in zip(kp, kd, tau_max, ref, qs, qds):
+                t = kp_i * (r_i - q) - kd_i * qd
+                t = tm if t > tm else (-tm if t < -tm else t)
+                tau.append(t)
+                energy += abs(t * qd)
+            set_motors(rob, ids, torque_mode, forces=tau, physicsClientId=c)
+            if pushes:
+                for push in pushes:
+                    if push.active(self.t):
+                        self._push_link(push)
+            step_sim(physicsClientId=c)
+            self.t += dt
+            if sense:
+                g = grab()
+                grabs.append(g)
+                js = g[0]
+                qs, qds, kd = [st[0] for st in js], [st[1] for st in js], self._kd_list
+                longest_flight = max(longest_flight, self._advance_flight_clock(g[5:7]))
+            else:
+                js = joint_states(rob, ids, physicsClientId=c)
+                qs, qds = [st[0] for st in js], [st[1] for st in js]
+            if track:  # the ground force of the latest readings (the rows are made as they come)
+                if sense:
+                    rows[len(grabs) - 1] = row(g)
+                ground_impulse += self._measure()["ground_force"] * dt
+        rows = self._rows
+        if not track:
+            for i, g in enumerate(grabs):
+                rows[i] = row(g)
+        self._raw = rows[-1].copy()
+        self._obs = self._filtered_rows(rows)
+        energy *= self.dt
+        obs = self._obs
+        m = self._measure()
+        com_acc = (m["com_vel"] - self._last["com_vel"]) / (self.substeps * self.dt)
+        self._last = m
+        power = energy / (self.substeps * self.dt)
+        rc = self.config.reward
+        dq2 = float(np.sum((self.q_target - q_prev) ** 2)) if rc.w_smooth or rc.k_rate else 0.0
+        reward, terms = self._reward(m, power, dq2)
+        vx, vy, vz = self._st[1][3:]
+        blown = not np.isfinite(obs).all() or max(abs(vx), abs(vy), abs(vz)) > 50.0
+        fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
+        limit = self.config.max_flight_s
+        hopped = bool(limit is not None and longest_flight > limit + 1e-9)
+        terminated = bool(blown or fell or hopped)
+        truncated = bool(self.t >= self.config.episode_s - 1e-9) and not terminated
+        info = self._info(m, com_acc, power)
+        info.update(reward_terms=terms, ground_impulse=ground_impulse, fell=bool(fell), blown_up=bool(blown),
+                    hopped=hopped, flight_s=longest_flight)
+        if blown:
+            obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
+            reward = -1.0
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32), float(reward), terminated, truncated, info
+
+    def _advance_flight_clock(self, normal_force) -> float:
+        """Advance the flight clock by one sensing period: the time (s) both feet have been unloaded
+        (normal force < 1 N each) since the last contact, counted only once the robot has touched down."""
+        if normal_force[0] >= 1.0 or normal_force[1] >= 1.0:
+            self._touched_down, self._flight_s = True, 0.0
+        elif self._touched_down:
+            self._flight_s += 1.0 / self.config.sense_hz
+        return self._flight_s
+
+    def _push_link(self, push: Push) -> None:
+        """Apply the push at the CoM of a child link (world frame)."""
+        idx = self.link_index[push.link]
+        if idx == -1:
+            com = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)[0]
+        else:
+            com = p.getLinkState(self.robot, idx, computeForwardKinematics=1, physicsClientId=self.client)[0]
+        p.applyExternalForce(self.robot, idx, push.force.tolist(), com, p.WORLD_FRAME,
+                             physicsClientId=self.client)
+
+    def _reward(self, m: dict[str, Any], power: float, dq2: float = 0.0) -> tuple[float, dict[str, float]]:
+        """Reward (4) and its terms for measurement ``m``, mean power ``power`` (W) and the squared
+        change of the joint targets ``dq2`` (rad^2) this policy step."""
+        rc = self.config.reward
+        (lx, ly, _), (rx, ry, _) = m["soles"].tolist()
+        cx, cy, cz = m["com"].tolist()
+        e_pos2 = (cx - 0.5 * (lx + rx)) ** 2 + (cy - 0.5 * (ly + ry)) ** 2 + (cz - self.nominal_com_height) ** 2
+        vx, vy, vz = m["com_vel"].tolist()
+        f_l, f_r = m["normal_force"].tolist()
+        t_roll, t_pitch = m["torso_rp"]
+        feet_v2 = sum(v * v for v in m["sole_vel"].ravel().tolist())
+        exp = math.exp
+        terms = {
+            "pose": rc.w_pose * exp(-rc.alpha_pose * (t_roll ** 2 + t_pitch ** 2)),
+            "com_pos": rc.w_com_pos * exp(-rc.alpha_com_pos * e_pos2),
+            "com_vel": rc.w_com_vel * exp(-rc.alpha_com_vel * (vx * vx + vy * vy + vz * vz)),
+            "grf": rc.w_grf * exp(-rc.alpha_grf * ((f_l - f_r) / (self.mass * GRAVITY)) ** 2),
+            "feet": rc.w_feet * self._feet_still(exp(-rc.alpha_feet * feet_v2), vx * vx + vy * vy),
+            "contact": -rc.c_foot * ((f_l < 1.0) + (f_r < 1.0)) - rc.c_body * float(m["body_contact"]),
+            "power": -rc.k_power * power,
+        }
+        if rc.w_dcm:
+            w = self._omega
+            e_dcm2 = (cx + vx / w - 0.5 * (lx + rx)) ** 2 + (cy + vy / w - 0.5 * (ly + ry)) ** 2
+            terms["dcm"] = rc.w_dcm * exp(-rc.alpha_dcm * e_dcm2)
+        if rc.w_smooth:
+            terms["smooth"] = rc.w_smooth * exp(-rc.alpha_smooth * dq2)
+        if rc.k_rate:
+            terms["rate"] = -rc.k_rate * dq2
+        if rc.k_rise:
+            terms["rise"] = -rc.k_rise * max(vz, 0.0) ** 2
+        if rc.c_flight:
+            terms["flight"] = -rc.c_flight * float(f_l < 1.0 and f_r < 1.0)
+        return float(sum(terms.values())), terms
+
+    def _feet_still(self, still: float, v_xy2: float) -> float:
+        """The still-feet factor in [0, 1], gated by the CoM speed when ``feet_gate_mps`` is set."""
+        gate = self.config.reward.feet_gate_mps
+        if gate is None:
+            return still
+        s = math.exp(-v_xy2 / (gate * gate))
+        return s * still + 1.0 - s
+
+    def _info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
+        return dict(
+            t=self.t, com=m["com"].copy(), com_vel=m["com_vel"].copy(), com_acc=np.asarray(com_acc),
+            cop=m["cop"], left_foot=m["soles"][0], right_foot=m["soles"][1],
+            left_foot_vel=m["sole_vel"][0], right_foot_vel=m["sole_vel"][1],
+            angular_momentum=self.angular_momentum(m) if self.config.ground_truth else np.zeros(3), contact=(m["normal_force"] > 1.0),
+            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], pelvis_quat=np.asarray(self._st[8]),
+            power=power,
+            q=m["q"], q_target=self.q_target.copy(), push_active=any(pu.active(self.t) for pu in self._pushes),
+            reference_start=self.reference_start,
+            drop_start=self.drop_start,
+        )
+
+    # ------------------------------------------------------------------ public simulator access
+    # For code that drives the robot without env.step (the engineered controller, capturability):
+    def sense(self) -> np.ndarray:
+        """Read the robot's state now (what the observation is made of); returns the raw 47-vector."""
+        return self._sense()
+
+    def measure(self) -> dict[str, Any]:
+        """World-frame ground truth from the last :meth:`sense` (CoM, velocities, soles, contacts)."""
+        return self._measure()
+
+    def push_link(self, push: Push) -> None:
+        """Apply ``push``'s force for one physics step at the CoM of its link (world frame)."""
+        self._push_link(push)
+
+    def info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
+        """The ``info`` dict of :meth:`step` for measurement ``m``, CoM acceleration (m/s^2), power (W)."""
+        return self._info(m, com_acc, power)
+
+    @property
+    def inertial_to_urdf(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """``(position, quaternion)`` taking PyBullet's base (the pelvis inertial frame) to the pelvis URDF frame."""
+        return self._inv_inertial_pos, self._inv_inertial_orn
+
+    #: What an episode changes besides the physics and the random generator (see :meth:`get_state`).
+    EPISODE_ATTRS: tuple[str, ...] = ("t", "q_target", "_pushes", "_touched_down", "_flight_s", "_obs", "_last",
+                                      "_st", "_qqd_list", "_kd_now", "_kd_list", "_raw", "reference_start",
+                                      "drop_start")
+
+    def get_state(self) -> dict[str, Any]:
+        """A picklable snapshot of the whole environment mid-episode: Bullet's world (positions,
+        velocities, contact manifolds, as ``saveBullet`` bytes), the filter, the episode's Python
+        state, the random generator and the push level. :meth:`set_state` on an environment of the
+        same configuration continues as this one would after ``set_state`` of its own snapshot."""
+        fd, path = tempfile.mkstemp(suffix=".bullet")
+        os.close(fd)
+        try:
+            p.saveBullet(path, physicsClientId=self.client)
+            with open(path, "rb") as fh:
+                bullet = fh.read()
+        finally:
+            os.unlink(path)
+        python = {k: getattr(self, k) for k in self.EPISODE_ATTRS}
+        if self.filter is not None:
+            python.update(filter_x=self.filter.x, filter_y=self.filter.y)
+        pushes = self.config.pushes
+        return {"bullet": bullet, "python": copy.deepcopy(python),  # one deepcopy keeps shared arrays shared
+                "np_random": copy.deepcopy(self.np_random.bit_generator.state),
+                "max_impulse_ns": pushes.max_impulse_ns if isinstance(pushes, RandomPushSchedule) else None}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a snapshot of :meth:`get_state` (same configuration; the push level included).
+
+        ``saveBullet`` files hold no contact manifolds, so the manifolds are cleared first (as at a
+        reset): restored onto any environment, fresh or the one that took it, a snapshot continues the
+        same way. Against the environment that was never snapshotted, the first physics step after it
+        differs by the solver's warm start (0.1 m/s in a joint velocity, ``tests/envs/test_env.py``)."""
+        self._clear_contacts()
+        fd, path = tempfile.mkstemp(suffix=".bullet")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(state["bullet"])
+            p.restoreState(fileName=path, physicsClientId=self.client)
+        finally:
+            os.unlink(path)
+        python = copy.deepcopy(state["python"])
+        if self.filter is not None:
+            self.filter.x, self.filter.y = python.pop("filter_x"), python.pop("filter_y")
+        for k in self.EPISODE_ATTRS:
+            setattr(self, k, python[k])
+        rng = np.random.Generator(np.random.PCG64())
+        rng.bit_generator.state = state["np_random"]
+        self.np_random = rng
+        if state.get("max_impulse_ns") is not None:
+            self.set_max_impulse(state["max_impulse_ns"])
+
+    def set_max_impulse(self, impulse_ns: float) -> None:
+        """Curriculum hook: set the upper end of the random push schedule (N s)."""
+        if not (math.isfinite(impulse_ns) and impulse_ns >= 0):
+            raise ParameterError(f"impulse_ns must be >= 0, got {impulse_ns!r}")
+        if isinstance(self.config.pushes, RandomPushSchedule):
+            self.config.pushes.max_impulse_ns = float(impulse_ns)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        return render_rgb(self.client, target=self._last["com"])
+
+    def close(self):
+        if getattr(self, "client", None) is not None and p.isConnected(self.client):
+            p.disconnect(self.client)
+        self.client = None
+
+
+def render_rgb(client: int, target, width: int = 320, height: int = 320, yaw: float = 50.0) -> np.ndarray:
+    """An RGB image (H x W x 3, uint8) from PyBullet's offline TinyRenderer."""
+    view = p.computeViewMatrixFromYawPitchRoll(list(target), 3.0, yaw, -15, 0, 2, physicsClientId=client)
+    proj = p.computeProjectionMatrixFOV(50, width / height, 0.1, 20, physicsClientId=client)
+    img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=client)
+    return np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
+
+
+def make_env(**kwargs: Any) -> ValkyriePushEnv:
+    """Entry point of ``vpush/ValkyriePush-v0``."""
+    return ValkyriePushEnv(**kwargs)
+
+
+__all__ = ["ValkyriePushEnv", "EnvConfig", "RewardConfig", "OBS_LAYOUT", "OBS_DIM", "obs_slices",
+           "make_env", "render_rgb", "PUSH_LINKS"]

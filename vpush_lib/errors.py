@@ -1,0 +1,32 @@
+"""The errors the library raises on purpose, under one base class :class:`VpushError`.
+
+Each subclass also subclasses the builtin it replaces, so that code written against the builtin
+(``except ValueError``, ``pytest.raises(FileNotFoundError)``) keeps working.
+"""
+
+from __future__ import annotations
+
+__all__ = ["VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound", "ResumeMismatchError"]
+
+
+class VpushError(Exception):
+    """Base class of the errors vpush raises on purpose."""
+
+
+class ParameterError(VpushError, ValueError):
+    """A parameter value is out of range or of the wrong kind (the configuration dataclasses'
+    validation: ``TrainConfig``, ``EnvConfig``, ``RewardConfig``, ``CollectConfig``, ``DecoderParams``)."""
+
+
+class MissingInputError(VpushError, FileNotFoundError):
+    """An input file of a chapter is missing; the message names the file and the command that makes it."""
+
+
+class RobotDescriptionNotFound(VpushError, FileNotFoundError):
+    """No NASA Valkyrie description was found (``$VPUSH_VALKYRIE_DIR``, the ``path`` argument,
+    ``robot_descriptions``); the message names the ways to supply it."""
+
+
+class ResumeMismatchError(VpushError, ValueError):
+    """``vpush train --resume`` refused: the checkpoint was made with other settings that define the
+    task (:data:`vpush_lib.learning.trpo.RESUME_FIXED`) or another number of environments."""

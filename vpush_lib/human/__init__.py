@@ -1,0 +1,18 @@
+"""Human push recovery (paper Sec. IV): C3D and tabular loaders of recorded human trials
+(:mod:`.loaders`) and the labelled human surrogate (:mod:`.surrogate`). Floor 6, beside
+:mod:`vpush_lib.control`; it imports only :mod:`vpush_lib.trials`.
+"""
+
+from .._lazy import attach
+
+#: Each public name and the module that defines it (imported on first use).
+_NAMES = {
+    "SEGMENTS": ".loaders", "MARKERS": ".loaders", "REQUIRED_COLUMNS": ".loaders",
+    "FORCE_CHANNEL": ".loaders", "RecordingError": ".loaders", "segment_com": ".loaders",
+    "read_table": ".loaders", "read_c3d": ".loaders", "impulse_from_force": ".loaders",
+    "load_recordings": ".loaders", "write_c3d": ".loaders",
+    "GRAVITY": ".surrogate", "SURROGATE_LABEL": ".surrogate", "HumanParams": ".surrogate",
+    "simulate_trial": ".surrogate", "surrogate_trials": ".surrogate",
+}
+__all__ = sorted(_NAMES)
+__getattr__, __dir__ = attach(__name__, _NAMES)

@@ -1,0 +1,148 @@
+"""The study's headline numbers, read from its result files, and the README block that shows them.
+
+``python -m vpush_lib.report.readme`` rewrites the block of ``README.md`` between the lines
+``<!-- numbers -->`` and ``<!-- /numbers -->`` from the committed files (``data/policy/evaluation.json``
+and ``data/results/*.json``); ``--check`` only reports whether the block is current (exit status 1 if
+not). ``tests/report/test_report.py`` fails when a README number differs from its file.
+
+Impulses are in N s and listed by the direction of the *force* (:data:`vpush_lib.sim.pushes.DIRECTIONS`):
+a forward force is a push from behind, a backward one a push from the front.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..paths import ROOT, load_result
+
+__all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "CONTROLLER_DECODING",
+           "DECODER_VALIDATION", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",
+           "compare_max_impulse", "main"]
+
+FORCE_ORDER = ("forward", "left", "backward", "right")
+"""The order in which per-direction impulses are listed (force directions)."""
+
+BEGIN, END = "<!-- numbers -->", "<!-- /numbers -->"
+"""The lines that delimit the generated block in README.md."""
+
+EVALUATION = "data/policy/evaluation.json"
+WBC_EVAL = "data/results/wbc_eval.json"
+CAPTURABILITY = "data/results/capturability.json"
+TABLE_II = "data/results/table_ii.json"
+CONTROLLER_DECODING = "data/results/controller_decoding.json"
+DECODER_VALIDATION = "data/results/decoder_validation.json"
+
+
+def impulses(by_direction: dict[str, float]) -> str:
+    """``"90 / 80 / 160 / 95"``: the impulses (N s) of ``by_direction`` in :data:`FORCE_ORDER`,
+    rounded to whole N s."""
+    return " / ".join(f"{by_direction[d]:.0f}" for d in FORCE_ORDER)
+
+
+def _load(root: str | os.PathLike, rel: str) -> Any:
+    return load_result(Path(root) / rel)
+
+
+def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
+    """The six headline numbers of the study, each ``{"what", "ours", "paper", "file"}`` (``file``
+    relative to ``root``), read from the result files under ``root``: max impulse of the learned
+    policy, the PD baseline and the engineered controller (N s, force forward / left / backward /
+    right), the linear inverted pendulum's bound, the old Table II, and the new decoder's validation
+    (cross-validated R^2 beside the constant-t_f null, ``decoder_validation.json``).
+    A missing file raises :class:`vpush_lib.paths.MissingInputError` naming it."""
+    ev, wbc = _load(root, EVALUATION), _load(root, WBC_EVAL)
+    cap, t2, val = _load(root, CAPTURABILITY), _load(root, TABLE_II), _load(root, DECODER_VALIDATION)
+    mi = ev["max_impulse_ns"]
+    lim = cap["bounds"]["step optimiser's limits"]
+    n_last = str(cap["params"]["n_steps"][-1])  # the most steps computed (the side bound saturates)
+    side = min(lim[d][n_last] for d in ("left", "right"))
+    sep = cap["models"]["step optimiser's limits"]["separation_max_m"]
+    def cv_null(rung: str) -> str:
+        tot = {a: val[rung]["table"][a]["total"] for a in ("x", "z")}
+        cv = " / ".join(f"{tot[a]['cross_validated']['mean']:.2f}" for a in ("x", "z"))
+        null = " / ".join(f"{tot[a]['null_constant_t_f']['mean']:.2f}" for a in ("x", "z"))
+        return f"{cv} ({null})"
+
+    return [
+        {"what": "max impulse, learned policy (N s; force forward / left / backward / right)",
+         "ours": impulses({d: mi[d]["policy"] for d in FORCE_ORDER}), "paper": "up to 210", "file": EVALUATION},
+        {"what": "same, PD holding the pose", "ours": impulses({d: mi[d]["pd_baseline"] for d in FORCE_ORDER}),
+         "paper": "n/a", "file": EVALUATION},
+        {"what": "same, engineered controller (MJMPC + QP)", "ours": impulses(wbc["max_impulse_ns"]),
+         "paper": "not run", "file": WBC_EVAL},
+        {"what": f"inverted-pendulum bound (N s): forward / backward, 2 steps; sides, feet <= {sep:.2f} m apart",
+         "ours": f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f}; {side:.0f}", "paper": "n/a",
+         "file": CAPTURABILITY},
+        {"what": "Table II R^2 X / Z, old fit (leaks: start acceleration fitted to the held-out trial)",
+         "ours": f"{t2['ours']['total']['X']:.2f} / {t2['ours']['total']['Z']:.2f}",
+         "paper": f"{t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}", "file": TABLE_II},
+        {"what": "new decoder, CV R^2 X / Z (null: one t_f): synthetic closed loop; engineered controller",
+         "ours": f"{cv_null('rung_a')}; {cv_null('rung_b')}", "paper": "n/a", "file": DECODER_VALIDATION},
+    ]
+
+
+def numbers_block(root: str | os.PathLike = ROOT) -> str:
+    """The Markdown table of :func:`headline_numbers`, between the :data:`BEGIN` and :data:`END` lines."""
+    rows = ["| what | this study | paper | file |", "|---|---|---|---|"]
+    rows += [f"| {r['what']} | {r['ours']} | {r['paper']} | `{r['file']}` |" for r in headline_numbers(root)]
+    return "\n".join([BEGIN, *rows, END])
+
+
+def current_block(text: str, name: str = "README.md") -> str:
+    """The block of ``text`` from the :data:`BEGIN` line to the :data:`END` line, both included;
+    ``ValueError`` naming ``name`` if either marker is missing or they are out of order."""
+    i, j = text.find(BEGIN), text.find(END)
+    if i < 0 or j < i:
+        raise ValueError(f"{name}: no block between {BEGIN!r} and {END!r}")
+    return text[i:j + len(END)]
+
+
+def update_readme(readme: str | os.PathLike = ROOT / "README.md", root: str | os.PathLike = ROOT,
+                  write: bool = True) -> bool:
+    """Replace the numbers block of ``readme`` by :func:`numbers_block` of ``root``; returns whether it
+    changed (with ``write=False`` nothing is written: a check)."""
+    readme = Path(readme)
+    text = readme.read_text()
+    old = current_block(text, str(readme))
+    new = numbers_block(root)
+    if old != new and write:
+        readme.write_text(text.replace(old, new))
+    return old != new
+
+
+def compare_max_impulse(a: dict[str, float], b: dict[str, float], name_b: str) -> str:
+    """How the max impulses ``a`` compare with ``b`` (both N s by force direction), over the
+    directions of :data:`FORCE_ORDER` present in both, grouped by outcome, e.g. ``"more than PD
+    forward (95 against 45 N s) and backward (75 against 30 N s); less to the right (80 against
+    85 N s)"``; equal values read "as much as"."""
+    where = {"forward": "forward", "backward": "backward", "left": "to the left", "right": "to the right"}
+    groups: dict[str, list[str]] = {"more than": [], "as much as": [], "less than": []}
+    for d in (d for d in FORCE_ORDER if d in a and d in b):
+        rel = "more than" if a[d] > b[d] else "less than" if a[d] < b[d] else "as much as"
+        groups[rel].append(f"{where[d]} ({a[d]:.0f} against {b[d]:.0f} N s)")
+    out = []
+    for rel, items in groups.items():
+        if items:
+            listed = items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
+            out.append(f"{rel} {name_b} {listed}" if not out else f"{rel.removesuffix(' than')} {listed}")
+    return "; ".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description="Rewrite the numbers block of README.md from the result files.")
+    ap.add_argument("--readme", default=str(ROOT / "README.md"))
+    ap.add_argument("--check", action="store_true", help="only check; exit status 1 if the block is stale")
+    args = ap.parse_args(argv)
+    changed = update_readme(args.readme, write=not args.check)
+    if args.check and changed:
+        print(f"{args.readme}: the numbers block differs from the result files; run python -m vpush_lib.report.readme")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

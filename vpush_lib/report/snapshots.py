@@ -1,0 +1,37 @@
+"""Robot snapshots with PyBullet's offline TinyRenderer (Fig. 1, Fig. 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..envs.push_env import ValkyriePushEnv, render_rgb
+from ..learning import policies
+from ..sim.pushes import Push
+
+__all__ = ["episode_snapshots"]
+
+
+def episode_snapshots(policy_spec, push: dict | None, n_frames: int = 6, every_s: float = 0.4, size: int = 240,
+                      push_time_s: float = 0.3, drop_height_m: float = 0.0) -> np.ndarray:
+    """A horizontal strip (H x n*W x 3, uint8) of frames every ``every_s`` seconds after a push
+    (``push`` = keyword arguments of :class:`Push`, or ``None``), optionally from a drop start."""
+    policy = policies.load(None if policy_spec is None else str(policy_spec))
+    env = ValkyriePushEnv(episode_s=60.0, drop_height_m=drop_height_m, **policies.eval_env_kwargs(policy))
+    try:
+        pushes = [] if push is None else [Push(time_s=push_time_s, **push)]
+        obs, info = env.reset(seed=0, options={"pushes": pushes})
+        frames = [render_rgb(env.client, info["com"], size, size)]
+        per = max(1, int(round(every_s * env.config.policy_hz)))
+        k = 0
+        while len(frames) < n_frames:
+            obs, _, terminated, _, info = env.step(np.clip(policy(obs), -1, 1))
+            k += 1
+            if k % per == 0 or terminated:
+                frames.append(render_rgb(env.client, [info["com"][0], info["com"][1], 0.9], size, size))
+            if terminated:
+                break
+    finally:
+        env.close()
+    while len(frames) < n_frames:
+        frames.append(frames[-1])
+    return np.concatenate(frames, axis=1)

@@ -1,0 +1,277 @@
+"""Push trials from a policy, written as one Parquet table (one row per 25 Hz time step).
+
+A trial starts at rest, is pushed once (impulse, direction, link), and runs until
+``duration_s`` or a fall. Trials are grouped in fixed chunks of ``chunk_size`` consecutive ids, each
+run in a fresh environment and seeded by its trial id, so the data are identical whichever backend
+(joblib processes or a Dask cluster) and however many workers run them.
+
+Schema (:data:`SCHEMA`): trial parameters and outcome, then per step ``t`` (s); CoM position,
+velocity and acceleration ``com_*``, ``com_v*``, ``com_a*`` (m, m/s, m/s^2, world frame); CoP
+``cop_x``, ``cop_y`` (m); sole centres and velocities ``{left,right}_foot_{x,y,z,vx,vy,vz}``;
+centroidal angular momentum ``L_{x,y,z}`` (kg m^2/s); contact flags and normal forces
+``contact_{left,right}``, ``force_{left,right}`` (N); the action ``a_0..a_10`` and, for network
+policies, the actor's activations ``n_0..n_{K-1}`` (float16, on every ``activations_every``-th trial,
+NaN elsewhere).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..envs.push_env import ValkyriePushEnv
+from ..errors import ParameterError
+from ..learning import policies
+from ..provenance import atomic_path, params_hash, provenance
+from ..sim.pushes import PUSH_LINKS, Push
+
+__all__ = ["TRIAL_COLUMNS", "STEP_COLUMNS", "SCHEMA", "CollectConfig", "trial_pushes", "run_trial", "step_row",
+           "run_chunk", "trial_frame", "cache_key", "collect", "joblib_frames", "write_parquet", "read_trials",
+           "read_provenance"]
+
+TRIAL_COLUMNS = ["trial_id", "impulse_ns", "direction_deg", "link", "push_time_s", "survived", "fell_at_s",
+                 "status"]
+STEP_COLUMNS = (["t", "com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "com_ax", "com_ay", "com_az",
+                 "cop_x", "cop_y"]
+                + [f"{s}_foot_{c}" for s in ("left", "right") for c in ("x", "y", "z", "vx", "vy", "vz")]
+                + ["L_x", "L_y", "L_z", "contact_left", "contact_right", "force_left", "force_right"]
+                + [f"a_{i}" for i in range(11)])
+SCHEMA = TRIAL_COLUMNS + STEP_COLUMNS
+
+
+@dataclass
+class CollectConfig:
+    """What to collect.
+
+    Attributes:
+        n_trials: number of pushes (>= 1). impulse_range_ns: uniform impulse draw (N s, within [0, 1000]).
+        sagittal_fraction: share of pushes straight forward or backward (the rest: any direction).
+        pelvis_fraction: share of pushes on the pelvis (the rest: torso, thighs, shins).
+        push_time_s: push start; push_duration_s: its length; duration_s: trial length (s).
+        grid: the first trials sweep a regular grid of impulses (forward/backward) before random draws.
+        activations_every: keep actor activations on every k-th trial (0: none) to bound the file size.
+    """
+
+    n_trials: int = 2000
+    impulse_range_ns: tuple[float, float] = (0.0, 210.0)
+    seed: int = 0
+    sagittal_fraction: float = 0.7
+    pelvis_fraction: float = 0.8
+    push_time_s: float = 0.3
+    push_duration_s: float = 0.1
+    duration_s: float = 3.5
+    grid: int = 44
+    chunk_size: int = 25
+    n_jobs: int = -1
+    activations_every: int = 8
+
+    def validate(self) -> None:
+        lo, hi = self.impulse_range_ns
+        checks = [
+            ("n_trials", 1 <= self.n_trials <= 1_000_000, "[1, 1000000]"),
+            ("impulse_range_ns", 0.0 <= lo <= hi <= 1000.0, "0 <= min <= max <= 1000 N s"),
+            ("sagittal_fraction", 0.0 <= self.sagittal_fraction <= 1.0, "[0, 1]"),
+            ("pelvis_fraction", 0.0 <= self.pelvis_fraction <= 1.0, "[0, 1]"),
+            ("duration_s", self.push_time_s + self.push_duration_s < self.duration_s <= 60.0,
+             "(push end, 60] s"),
+            ("chunk_size", self.chunk_size >= 1, ">= 1"),
+            ("grid", self.grid >= 0, ">= 0"),
+            ("activations_every", self.activations_every >= 0, ">= 0"),
+        ]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ParameterError(f"CollectConfig.{name}={getattr(self, name)!r} out of range: allowed {allowed}")
+
+
+def trial_pushes(cfg: CollectConfig) -> list[Push]:
+    """The pushes of all trials, a pure function of the configuration (seeded)."""
+    cfg.validate()
+    rng = np.random.default_rng(cfg.seed)
+    lo, hi = cfg.impulse_range_ns
+    others = [link for link in PUSH_LINKS if link != "pelvis"]
+    pushes = []
+    n_grid = min(cfg.grid, cfg.n_trials)
+    for i in range(n_grid):
+        frac = (i // 2) / max(n_grid // 2 - 1, 1)
+        pushes.append(Push(lo + (hi - lo) * frac, 0.0 if i % 2 == 0 else 180.0, "pelvis",
+                           cfg.push_time_s, cfg.push_duration_s))
+    for _ in range(cfg.n_trials - n_grid):
+        impulse = float(rng.uniform(lo, hi))
+        if rng.random() < cfg.sagittal_fraction:
+            direction = 0.0 if rng.random() < 0.5 else 180.0
+        else:
+            direction = float(rng.uniform(0.0, 360.0))
+        link = "pelvis" if rng.random() < cfg.pelvis_fraction else others[int(rng.integers(len(others)))]
+        pushes.append(Push(impulse, direction, link, cfg.push_time_s, cfg.push_duration_s))
+    return pushes
+
+
+def run_trial(env, policy, push: Push, trial_id: int, duration_s: float, keep_activations: bool) -> dict[str, Any]:
+    """One trial; returns ``{"rows": [...], "acts": array or None, "trial": {...}}``."""
+    obs, info = env.reset(seed=trial_id, options={"pushes": [push]})
+    rows, acts = [], []
+    status, fell_at = "ok", float("nan")
+    n_steps = int(round(duration_s * env.config.policy_hz))
+    for _ in range(n_steps):
+        try:
+            action = policy(obs)
+        except Exception as exc:  # a failing policy is recorded, not dropped
+            status = f"policy_error: {type(exc).__name__}: {exc}"[:200]
+            break
+        obs, _, terminated, _, info = env.step(np.clip(np.nan_to_num(action), -1, 1))
+        if keep_activations and policy.last_activations is not None:
+            acts.append(policy.last_activations.astype(np.float32))
+        rows.append(step_row(info, action))
+        if terminated:
+            status = "diverged" if info.get("blown_up") else "fell"
+            fell_at = float(info["t"])
+            break
+    trial = dict(trial_id=trial_id, impulse_ns=push.impulse_ns, direction_deg=push.direction_deg, link=push.link,
+                 push_time_s=push.time_s, survived=(status == "ok"), fell_at_s=fell_at, status=status)
+    return {"rows": rows, "acts": np.array(acts) if acts else None, "trial": trial}
+
+
+def step_row(info: dict[str, Any], action) -> list[float]:
+    lf, rf, lv, rv = info["left_foot"], info["right_foot"], info["left_foot_vel"], info["right_foot_vel"]
+    cop = info["cop"]
+    return ([info["t"], *info["com"], *info["com_vel"], *info["com_acc"], cop[0], cop[1], *lf, *lv, *rf, *rv,
+             *info["angular_momentum"], float(info["contact"][0]), float(info["contact"][1]),
+             *info["contact_force"]] + list(np.asarray(action, dtype=float)))
+
+
+def run_chunk(policy_spec: str | None, env_kwargs: dict[str, Any], pushes: list[Push], first_id: int,
+              duration_s: float, activations_every: int) -> pd.DataFrame:
+    """Run consecutive trials ``first_id, first_id + 1, ...`` in a fresh environment."""
+
+    policy = policies.load(policy_spec)
+    env = ValkyriePushEnv(**env_kwargs)
+    frames = []
+    try:
+        for k, push in enumerate(pushes):
+            tid = first_id + k
+            keep = activations_every > 0 and tid % activations_every == 0
+            res = run_trial(env, policy, push, tid, duration_s, keep)
+            frames.append(trial_frame(res, policy.n_activations))
+    finally:
+        env.close()
+    return pd.concat(frames, ignore_index=True)
+
+
+def trial_frame(res: dict[str, Any], n_acts: int) -> pd.DataFrame:
+    rows = res["rows"]
+    df = pd.DataFrame(rows, columns=STEP_COLUMNS) if rows else pd.DataFrame(
+        [[np.nan] * len(STEP_COLUMNS)], columns=STEP_COLUMNS)
+    trial = pd.DataFrame([res["trial"]] * len(df))
+    df = pd.concat([trial.reset_index(drop=True), df.reset_index(drop=True)], axis=1)
+    df[STEP_COLUMNS] = df[STEP_COLUMNS].astype(np.float32)
+    df["t"] = df["t"].astype(np.float64)
+    if n_acts:
+        acts = res["acts"]
+        block = np.full((len(df), n_acts), np.nan, dtype=np.float16)  # enough for t-SNE, half the bytes
+        if acts is not None and len(acts) == len(df):
+            block[:] = acts
+        df = pd.concat([df, pd.DataFrame(block, columns=[f"n_{i}" for i in range(n_acts)])], axis=1)
+    return df
+
+
+def cache_key(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]) -> str:
+    """Hash of everything the data depend on (not of how they are computed)."""
+    c = asdict(cfg)
+    c.pop("n_jobs")
+    return params_hash({"policy": policy_digest, "cfg": c, "env": env_kwargs, "schema": 1})
+
+
+def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectConfig(),
+            out_dir: str | os.PathLike = "data/trials", scheduler: str | Any | None = None,
+            progress: bool = True, use_cache: bool = True) -> Path:
+    """Collect ``cfg.n_trials`` trials into ``out_dir/trials_<hash>.parquet`` and return the path.
+
+    ``scheduler``: a Dask scheduler address (or ``distributed.Client``) to run the chunks there;
+    otherwise joblib with ``cfg.n_jobs`` local processes. A cached file with the same hash is reused.
+    """
+    from tqdm.auto import tqdm
+
+
+    cfg.validate()
+    spec = None if policy_spec is None else str(policy_spec)
+    policy = policies.load(spec)
+    env_kwargs = policies.eval_env_kwargs(policy)
+    env_kwargs["episode_s"] = cfg.duration_s + 1.0
+    key = cache_key(policy.digest, cfg, env_kwargs)
+    out = Path(out_dir) / f"trials_{key}.parquet"
+    if use_cache and out.is_file():
+        return out
+    t_start = time.time()
+    pushes = trial_pushes(cfg)
+    chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
+    args = [(spec, env_kwargs, ch, first, cfg.duration_s, cfg.activations_every) for first, ch in chunks]
+    bar = tqdm(total=len(pushes), desc="trials", unit="trial", disable=not progress)
+    frames: list[pd.DataFrame | None] = [None] * len(chunks)
+    if scheduler is not None:
+        from distributed import Client, as_completed
+
+        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+        futures = {client.submit(run_chunk, *a, pure=False): i for i, a in enumerate(args)}
+        for fut in as_completed(futures):
+            frames[futures[fut]] = fut.result()
+            bar.update(len(chunks[futures[fut]][1]))
+        if not isinstance(scheduler, Client):
+            client.close()
+    else:
+        frames = joblib_frames(run_chunk, args, [len(ch) for _, ch in chunks], cfg.n_jobs, bar)
+    bar.close()
+    data = pd.concat(frames, ignore_index=True)
+    data["link"] = data["link"].astype("category")
+    meta = provenance(asdict(cfg), seed=cfg.seed, policy=policy.name, policy_digest=policy.digest,
+                      env_kwargs=env_kwargs, cache_key=key, n_rows=len(data), wall_time_s=time.time() - t_start,
+                      workers=(cfg.n_jobs if scheduler is None else "dask"))
+    write_parquet(data, out, meta)
+    return out
+
+
+def joblib_frames(fn, args: list[tuple], sizes: list[int], n_jobs: int, bar) -> list[pd.DataFrame]:
+    """``fn(*a)`` for each ``a`` of ``args`` on ``n_jobs`` local processes (joblib, loky), in order;
+    ``bar`` (tqdm) advances by ``sizes[i]`` trials as chunk ``i`` lands."""
+    from joblib import Parallel, delayed
+
+    par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
+    frames = []
+    for size, df in zip(sizes, par(delayed(fn)(*a) for a in args)):
+        frames.append(df)
+        bar.update(size)
+    return frames
+
+
+def write_parquet(df: pd.DataFrame, path: Path, meta: dict[str, Any]) -> Path:
+    """Atomic Parquet write with the provenance JSON in the schema metadata (key ``vpush``)."""
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}), b"vpush": json.dumps(meta).encode()})
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp, compression="zstd", compression_level=9)
+    return path
+
+
+def read_trials(path: str | os.PathLike, columns: list[str] | None = None) -> pd.DataFrame:
+    """Read a trial file (or the newest ``trials_*.parquet`` in a folder)."""
+    path = Path(path)
+    if path.is_dir():
+        files = sorted(path.glob("trials_*.parquet"), key=lambda f: f.stat().st_mtime)
+        if not files:
+            raise FileNotFoundError(f"no trials_*.parquet in {path}")
+        path = files[-1]
+    return pd.read_parquet(path, columns=columns)
+
+
+def read_provenance(path: str | os.PathLike) -> dict[str, Any]:
+    """The provenance stored in a trial file's metadata."""
+    meta = pq.read_schema(path).metadata or {}
+    return json.loads(meta.get(b"vpush", b"{}"))
