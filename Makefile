@@ -30,6 +30,7 @@ $(STAMP): requirements.lock pyproject.toml
 	@touch $@
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check vpush_lib tests bench book
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q --durations=15  # one OpenMP thread: t-SNE spin-waits 6x slower beside another process
 
 book: $(STAMP)
