@@ -46,3 +46,33 @@ def test_height_returns_to_its_target_after_a_step(ctl):
         assert r["survived"] and r["steps"] >= 1
         assert abs(r["log"][-1, 3] - ctl.z_target) < 0.1 * ctl.cp.crouch_m
         assert ctl.z_target == pytest.approx(ctl.com0[2] - ctl.cp.crouch_m)
+
+
+def test_the_reference_is_the_plan_at_the_instant(ctl):
+    """The QP tracks the plan at the current time: at each plan sample its stored state, between
+    samples the triple integrator with that interval's jerk (continuous in position, velocity and
+    acceleration), not the next sample."""
+    ctl.run([Push(30.0, 0.0, "pelvis", 0.3)], 0.5)
+    s, h, t0 = ctl.plan["s"], ctl.cp.plan_dt, ctl.plan["t0"]
+    for k in range(3):
+        np.testing.assert_allclose(ctl.plan_state(t0 + k * h), s[k], atol=1e-12)
+        np.testing.assert_allclose(ctl.plan_state(t0 + (k + 1) * h - 1e-9), s[k + 1], atol=1e-6)
+    mid = ctl.plan_state(t0 + 0.5 * h)
+    assert not np.allclose(mid, s[1]) and not np.allclose(mid, s[0])
+
+
+@pytest.mark.parametrize("push", [Push(20.0, 90.0, "pelvis", 0.3), Push(40.0, 270.0, "pelvis", 0.3)],
+                         ids=["20Ns_left", "40Ns_right"])
+def test_the_decoder_recovers_the_controller_t_f_where_it_tracks(ctl, push):
+    """Rung (b) where the controller is an MJMPC: a lateral push the QP tracks (the CoP off its
+    bound) decodes, in-sample, to the controller's own ``t_f`` within 5 % and R^2 >= 0.99. Before
+    the reference was sampled at the instant, these fitted 0.52-0.56 s against the true 0.6 s."""
+    from vpush_lib.control.controller_trials import decoder_params, run_controller_trial
+    from vpush_lib.decoding import decoder
+    from vpush_lib.trials.rollouts import trial_frame
+
+    frame = trial_frame(run_controller_trial(ctl, push, 0, 3.0), 0)
+    (trial,) = decoder.trials_from_frame(frame)
+    t_f, r2 = decoder.fit_t_f(trial, "x", decoder_params(ctl))
+    assert abs(t_f - ctl.cp.t_f) <= 0.05 * ctl.cp.t_f
+    assert r2 >= 0.99

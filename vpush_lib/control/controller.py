@@ -158,6 +158,25 @@ class EngineeredController:
         traj = np.stack([np.vstack([tr, np.repeat(tr[-1:], n - len(tr), axis=0)]) for tr in traj], axis=2)  # (N+1, 3, 3)
         self.plan = dict(t0=t_now, s=traj, acc=traj[1, 2])
 
+    def plan_state(self, t_now: float) -> np.ndarray:
+        """The reference the QP tracks at ``t_now`` (s): the current plan's ``(position, velocity,
+        acceleration) x (x, y, z)`` at that instant, the triple integrator of eq. (5) run from the
+        plan sample before ``t_now`` with that interval's jerk ``(a_{k+1} - a_k) / plan_dt``.
+
+        It used to be the plan's next sample (up to ``plan_dt`` ahead): the QP then tracked a
+        state 0-20 ms in the future, and the closed loop rested faster than its ``t_f``, so that
+        the decoder fitted 0.52-0.56 s to trials of ``t_f = 0.6`` s; sampled at the instant, small
+        lateral pushes decode to ``t_f`` = 0.58-0.60 s (``tests/control/test_controller.py``)."""
+        s, h = self.plan["s"], self.cp.plan_dt
+        tau = t_now - self.plan["t0"]
+        if len(s) < 2 or tau <= 0.0:
+            return s[0].copy()
+        k = min(int(tau / h + 1e-9), len(s) - 2)
+        d = min(tau - k * h, h)
+        j = (s[k + 1, 2] - s[k, 2]) / h
+        p0, v0, a0 = s[k]
+        return np.array([p0 + v0 * d + a0 * d * d / 2 + j * d ** 3 / 6, v0 + a0 * d + j * d * d / 2, a0 + j * d])
+
     def _swing_reference(self, t_now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         sw = self.swing
         tau = float(np.clip((t_now - sw["t0"]) / sw["T"], 0.0, 1.0))
@@ -191,8 +210,7 @@ class EngineeredController:
                 self.plan = None
         if self.plan is None or self.ticks % self.cp.plan_every == 0:
             self._replan(t_now, com, com_vel)
-        k = min(int((t_now - self.plan["t0"]) / self.cp.plan_dt) + 1, len(self.plan["s"]) - 1)
-        st = self.plan["s"][k]
+        st = self.plan_state(t_now)
         ref = Reference(com=st[0], com_vel=st[1], com_acc=st[2], contacts=tuple(self.contacts))
         if self.swing is not None:
             pos, vel, acc = self._swing_reference(t_now)

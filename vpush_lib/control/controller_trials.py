@@ -128,9 +128,7 @@ def reference_trial(ctl: EngineeredController, push: Push, duration_s: float, se
     (actual against reference) from the decoder's model error (decoded plan against reference)."""
     rows = []
     for t, m, fell in ctl.episode([push], duration_s, seed=seed):
-        plan = ctl.plan
-        k = min(int((t - ctl.env.dt - plan["t0"]) / ctl.cp.plan_dt) + 1, len(plan["s"]) - 1)
-        ref = plan["s"][k][0]  # position row of (state, axis)
+        ref = ctl.plan_state(t - ctl.env.dt)[0]  # position row of (state, axis), the last tick's reference
         x_f = getattr(ctl, "x_f", np.full(2, np.nan))
         rows.append(dict(t=t, com_x=m["com"][0], com_y=m["com"][1], com_z=m["com"][2], ref_x=ref[0], ref_y=ref[1],
                          ref_z=ref[2], x_f_x=float(x_f[0]), x_f_y=float(x_f[1]), swinging=ctl.swing is not None,
