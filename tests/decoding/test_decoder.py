@@ -217,3 +217,36 @@ def test_write_validation_records_both_rungs(tmp_path):
     for rung in ("rung_a", "rung_b", "rung_b_x_start_end"):
         assert set(on_disk[rung]["table"]) == {"x", "z"}
     assert on_disk["rung_b_diagnosis"]["z_rest_minus_target_m_median"]["no_step"] is not None
+
+
+def test_fig10_curves_are_each_strategys_median_held_out_trial(synthetic):
+    """Fig. 10's curves: per strategy the held-out trial of median cross-validated x R^2, the MJMPC
+    run with that trial's cross-validated t_f (nothing fitted to it) beside its recording."""
+    _, _, res = synthetic
+    curves = decoder.fig10_curves(res)["strategies"]
+    assert curves
+    cv = res["cv"]
+    by_id = {t.start.trial_id: t for t in res["trials"]}
+    for s, c in curves.items():
+        r2x = cv[(cv["axis"] == "x") & (cv["strategy"] == s)].set_index("trial_id")["r2_cv"]
+        r2x = r2x[r2x.index.isin(cv[cv["axis"] == "z"]["trial_id"])].sort_values()
+        assert c["trial_id"] == int(r2x.index[(len(r2x) - 1) // 2])
+        tr = by_id[c["trial_id"]]
+        t_cv = cv[(cv["trial_id"] == c["trial_id"]) & (cv["axis"] == "x")]["t_f_cv"].iloc[0]
+        np.testing.assert_allclose(c["mjmpc"]["x"], decoder.plan(tr.start, "x", float(t_cv)), atol=1e-12)
+        np.testing.assert_allclose(c["policy"]["x"], tr.x)
+        assert len(c["t"]) == len(c["policy"]["torque"]) == len(c["mjmpc"]["zdot"]) == tr.start.n
+
+
+def test_loss_split_puts_every_decoded_trial_in_one_group(synthetic):
+    """loss_split(): each trial above the floor lands in exactly one group (CoP at or off the sole
+    rectangles' edge); soles too large for the CoP to reach put every trial off the bound."""
+    df, _, res = synthetic
+    kept = res["fits"][res["fits"]["above_floor"]]
+    for half, all_off in (((5.0, 5.0), True), ((0.12, 0.07), False)):
+        split = decoder.loss_split(res, df, decoder.DecoderParams(), 0.6, half)
+        for axis in ("x", "z"):
+            n = [split["groups"][g][axis]["n"] for g in ("cop_off_bound", "cop_at_bound")]
+            assert sum(n) == int((kept["axis"] == axis).sum())
+            if all_off:
+                assert n[1] == 0

@@ -100,3 +100,21 @@ def test_summarize_splits_r2_by_hops_per_axis():
     assert z["median share > 2 Hz"] == pytest.approx(0.5) and z["actions: median share > 2 Hz"] == pytest.approx(0.65)
     assert z["actions: median squared change per step"] == pytest.approx(0.2)
     assert z["corr(share, R^2)"] < -0.9  # the more fast motion, the worse the fit
+
+
+def test_cop_at_bound_measures_the_cop_against_the_soles_edge_along_the_push():
+    """A backward push (180 deg) with the CoP 0.118 m behind both sole centres of half length 0.12 m
+    sits within 5 mm of the edge along the push; at the sole centres it is 0.12 m inside; a foot in
+    the air does not count as support."""
+    t = np.arange(0.0, 1.0, 0.04)
+    base = dict(trial_id=0, impulse_ns=40.0, direction_deg=180.0, push_time_s=0.3, survived=True, t=t,
+                left_foot_x=0.0, left_foot_y=0.1, right_foot_x=0.0, right_foot_y=-0.1, contact_left=1.0,
+                contact_right=1.0, cop_y=0.0)
+    at = gait.cop_at_bound(pd.DataFrame({**base, "cop_x": -0.118}), 0.12, 0.07)
+    assert at["cop_at_bound_share"].iloc[0] == 1.0 and at["min_margin_m"].iloc[0] == pytest.approx(0.002)
+    mid = gait.cop_at_bound(pd.DataFrame({**base, "cop_x": 0.0}), 0.12, 0.07)
+    assert mid["cop_at_bound_share"].iloc[0] == 0.0 and mid["min_margin_m"].iloc[0] == pytest.approx(0.12)
+    lateral = pd.DataFrame({**base, "direction_deg": 90.0, "cop_x": 0.0, "cop_y": 0.16, "contact_left": 0.0})
+    assert gait.cop_at_bound(lateral, 0.12, 0.07)["min_margin_m"].iloc[0] == pytest.approx(-0.1 + 0.07 - 0.16)  # right sole only
+    with pytest.raises(ValueError, match="half_length"):
+        gait.cop_at_bound(pd.DataFrame({**base, "cop_x": 0.0}), 0.0, 0.07)

@@ -84,7 +84,7 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
     pdict = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()}
     c = asdict(cfg)
     c.pop("n_jobs")
-    key = params_hash({"controller": pdict, "cfg": c, "schema": 1})
+    key = params_hash({"controller": pdict, "cfg": c, "schema": 2})  # 2: the QP tracks plan_state (ab57caf)
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
     if use_cache and out.is_file():
         return out

@@ -28,14 +28,14 @@ _NAMES = {
     "Embedding": ".tsne", "neighbour_purity": ".tsne", "activation_columns": ".tsne", "embed": ".tsne",
     "TOUCHDOWN_BINS": ".gait", "contact_events": ".gait", "r2_by_touchdowns": ".gait",
     "action_high_frequency_share": ".gait", "high_frequency_share": ".gait", "view": ".gait",
-    "survival": ".gait", "summarize": ".gait",
+    "survival": ".gait", "summarize": ".gait", "cop_at_bound": ".gait",
     "F_MAX": ".feasibility", "TAU_MAX": ".feasibility", "VALKYRIE_MASS": ".feasibility",
     "Wrench": ".feasibility", "required_wrench": ".feasibility",
     "X_STARTS": ".decoder", "X_F_SOURCES": ".decoder", "DecoderParams": ".decoder", "TrialStart": ".decoder",
     "Trial": ".decoder", "trials_from_frame": ".decoder", "start_displacement": ".decoder",
     "plan_x": ".decoder", "plan_x_many": ".decoder", "plan_z": ".decoder", "plan": ".decoder",
     "decode_frame": ".decoder", "write_decoding": ".decoder", "tf_models": ".decoder",
-    "RESULT_FILES": ".decoder", "write_results": ".decoder", "write_validation": ".decoder",
+    "RESULT_FILES": ".decoder", "fig10_curves": ".decoder", "loss_split": ".decoder", "write_results": ".decoder", "write_validation": ".decoder",
     "synthetic_trials": ".synthetic", "closed_loop_trials": ".synthetic",
 }
 __all__ = sorted(_NAMES)

@@ -50,10 +50,10 @@ from .fitting import AXES, WINDOW_S, TfModel, fit_tf_model, noise_floor, r2
 from .step_optimizer import GRAVITY, StepParams, plan_step
 from .synthetic import closed_loop_trials
 
-__all__ = ["X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame",
+__all__ = ["loss_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
-           "PAPER_TABLE_II", "RESULT_FILES", "write_results", "write_validation"]
+           "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation"]
 
 
 #: Where the horizontal model starts (:class:`DecoderParams`).
@@ -590,6 +590,59 @@ def feasibility(res: dict, params: DecoderParams = DecoderParams(), f_max: float
     return out
 
 
+def fig10_curves(res: dict, params: DecoderParams = DecoderParams()) -> dict:
+    """Fig. 10's curves: per strategy, the held-out trial whose cross-validated x R^2 is the
+    strategy's median, as the policy recorded it and as the decoded MJMPC runs it with its
+    cross-validated ``t_f`` (nothing fitted to the trial): x (m, along the push, from the pre-push
+    pose) and z (m) with their velocities (m/s, central differences at the sample rate), and the
+    inverted pendulum's required kick force (N) and pivot torque (N m) (:func:`feasibility`'s
+    pivots). Returns ``{"strategies": {s: {"trial_id", "impulse_ns", "direction_deg", "t_f_cv_s":
+    {"x", "z"}, "r2_cv": {"x", "z"}, "t": [...], "policy": {...}, "mjmpc": {...}}}}`` with the
+    series ``x, xdot, force, z, zdot, torque`` (lists) under each source; ``t`` is s after the
+    start sample."""
+    cv = res["cv"]
+    out: dict = {"strategies": {}}
+    if cv.empty:
+        return out
+    by_id = {t.start.trial_id: t for t in res["trials"]}
+    wide = cv.pivot_table(index="trial_id", columns="axis", values=["t_f_cv", "r2_cv"], aggfunc="first")
+    wide = wide.dropna()
+    strat = cv.drop_duplicates("trial_id").set_index("trial_id")["strategy"]
+    for s in STRATEGIES:
+        ids = [i for i in wide.index if strat.get(i) == s]
+        if not ids:
+            continue
+        r2x = wide.loc[ids, ("r2_cv", "x")].sort_values()
+        tid = int(r2x.index[(len(r2x) - 1) // 2])
+        tr = by_id[tid]
+        dt = tr.start.dt
+        t_x, t_z = float(wide.loc[tid, ("t_f_cv", "x")]), float(wide.loc[tid, ("t_f_cv", "z")])
+        if params.x_f_source == "step_optimiser":
+            (x,), (piv,) = plan_x_many(tr.start, [t_x], params, support=True)
+        else:
+            x, piv = plan(tr.start, "x", t_x, params, _rest(tr, "x", params)), np.zeros(tr.start.n)
+        z = plan(tr.start, "z", t_z, params, _rest(tr, "z", params))
+        series = {}
+        for source, (xs, zs, pv) in (("mjmpc", (x, z, piv)),
+                                     ("policy", (tr.x, tr.z, tr.cop if tr.cop is not None else np.zeros_like(tr.x)))):
+            vx, vz = np.gradient(xs, dt), np.gradient(zs, dt)
+            w = ip.required_wrench(xs, zs, np.gradient(vx, dt), np.gradient(vz, dt), pivot_x=np.nan_to_num(pv),
+                                   mass=params.mass_kg)
+            series[source] = {"x": list(map(float, xs)), "xdot": list(map(float, vx)), "force": list(map(float, w.force)),
+                              "z": list(map(float, zs)), "zdot": list(map(float, vz)),
+                              "torque": list(map(float, w.torque))}
+        g = res["fits"]
+        trial_row = g[g["trial_id"] == tid].iloc[0]
+        out["strategies"][s] = {"trial_id": tid, "impulse_ns": float(tr.start.impulse_ns),
+                                "direction_deg": float(np.degrees(np.arctan2(tr.start.u[1], tr.start.u[0]))) % 360.0,
+                                "t_f_cv_s": {"x": t_x, "z": t_z},
+                                "r2_cv": {"x": float(wide.loc[tid, ("r2_cv", "x")]),
+                                          "z": float(wide.loc[tid, ("r2_cv", "z")])},
+                                "strategy": str(trial_row["strategy"]),
+                                "t": [float(i * dt) for i in range(tr.start.n)], **series}
+    return out
+
+
 def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
     """Fig. 9's two laws of ``t_f``, piecewise-linear and quadratic, per axis: fitted on all trials
     above the noise floor over the start displacement (the abscissa the cross-validation uses) and
@@ -622,7 +675,7 @@ def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
 PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
                   "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
 #: The files :func:`write_results` writes (the same in ``data/results/`` and in a ``vpush decode`` folder).
-RESULT_FILES = ("decoder_table_ii.json", "tf_models.json", "feasibility.json")
+RESULT_FILES = ("decoder_table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
 
 
 def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
@@ -659,11 +712,50 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     write_json(out / "feasibility.json", provenance(meta, seed=seed, **source, errors=errors,
                                                     paper_model=None if pm is None else
                                                     feasibility(pm, variants["paper_model"])))
+    write_json(out / "fig10.json", provenance(meta, seed=seed, **source, errors=errors,
+                                              paper_model=None if pm is None else
+                                              fig10_curves(pm, variants["paper_model"])))
     return results
 
 
+def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
+               sole_half_m: tuple[float, float], tol_m: float = 0.005) -> dict:
+    """Where a decoding of the engineered controller loses R^2: the trials of ``res``
+    (:func:`decode_frame` of ``df``) split by whether the CoP reached the QP's sole rectangles
+    (``sole_half_m``, m; :func:`vpush_lib.decoding.gait.cop_at_bound` within ``tol_m``) after the push.
+    Where it never does, the QP can realise the MJMPC's plan and the decoder should recover the
+    controller's own ``t_f_s``; where it does, the robot follows what its feet allow, not the plan.
+
+    Per group (``"cop_off_bound"``, ``"cop_at_bound"``) and axis: ``n``, the median and mean R^2
+    of the decoded model at ``t_f_s`` (nothing fitted), the median in-sample R^2 and ``t_f`` (s);
+    also the share of trials at the bound per strategy."""
+    from .gait import cop_at_bound
+
+    sat = cop_at_bound(df, *sole_half_m, tol_m=tol_m).set_index("trial_id")["cop_at_bound_share"]
+    fits = res["fits"][res["fits"]["above_floor"]]
+    by_id = {t.start.trial_id: t for t in res["trials"]}
+    out: dict = {"tol_m": tol_m, "sole_half_m": list(sole_half_m), "controller_t_f_s": t_f_s, "groups": {}}
+    for name, at in (("cop_off_bound", False), ("cop_at_bound", True)):
+        g = {}
+        for axis in AXES:
+            f = fits[(fits["axis"] == axis) & fits["trial_id"].isin(sat.index)]
+            f = f[(sat.loc[f["trial_id"]].to_numpy() > 0) == at]
+            r_true = [r2(by_id[i].y(axis), plan(by_id[i].start, axis, t_f_s, params)) for i in f["trial_id"]]
+            g[axis] = {"n": int(len(f)),
+                       "r2_at_controller_t_f": {"median": float(np.median(r_true)) if r_true else None,
+                                                "mean": float(np.mean(r_true)) if r_true else None},
+                       "r2_in_sample_median": float(f["r2_in_sample"].median()) if len(f) else None,
+                       "t_f_in_sample_median_s": float(f["t_f"].median()) if len(f) else None}
+        out["groups"][name] = g
+    fx = fits[(fits["axis"] == "x") & fits["trial_id"].isin(sat.index)]
+    out["share_at_bound_by_strategy"] = {s: float((sat.loc[grp["trial_id"]] > 0).mean())
+                                         for s, grp in fx.groupby("strategy")}
+    return out
+
+
 def write_validation(controller_df: pd.DataFrame, path, controller_params: DecoderParams, k: int = 5,
-                     seed: int = 0, source: str = "", n_synthetic: int = 60) -> dict:
+                     seed: int = 0, source: str = "", n_synthetic: int = 60, controller_t_f_s: float | None = None,
+                     sole_half_m: tuple[float, float] | None = None) -> dict:
     """The decoder's validation ladder as JSON with provenance (``decoder_validation.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
@@ -673,7 +765,9 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       ``rung_b_x_start_end`` with the horizontal model started after the push;
     * ``rung_b_diagnosis``: median in-sample ``t_f`` in x (the controller's is ``t_f`` of its
       parameters), median in-sample R^2 per strategy and axis, and the median rest height against
-      the target (m) of the trials with and without a step (a foot faster than 0.5 m/s).
+      the target (m) of the trials with and without a step (a foot faster than 0.5 m/s);
+      with ``sole_half_m`` (the QP's CoP rectangle, m) and ``controller_t_f_s`` (the controller's
+      own ``t_f``), ``loss_split``: where the loss sits (:func:`loss_split`).
     Returns the record."""
     import dataclasses
 
@@ -697,6 +791,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
             "stepped": float(np.median([v for i, v in z_rest.items() if i in stepped])) if stepped & set(z_rest) else None,
             "no_step": float(np.median([v for i, v in z_rest.items() if i not in stepped]))
             if set(z_rest) - stepped else None}}
+    if sole_half_m is not None and controller_t_f_s is not None:
+        diagnosis["loss_split"] = loss_split(res_b, controller_df, controller_params, controller_t_f_s, sole_half_m)
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
                      rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
                                        "through a known push, 0.1 mm noise", "table": res_a["table"]},

@@ -25,7 +25,7 @@ import pandas as pd
 
 from .fitting import WINDOW_S, Segment, segments
 
-__all__ = ["TOUCHDOWN_BINS", "contact_events", "r2_by_touchdowns", "action_high_frequency_share",
+__all__ = ["TOUCHDOWN_BINS", "contact_events", "cop_at_bound", "r2_by_touchdowns", "action_high_frequency_share",
            "high_frequency_share", "view", "survival", "summarize"]
 
 #: Bins of the touchdown count for :func:`r2_by_touchdowns` (upper edges, inclusive).
@@ -65,6 +65,46 @@ def contact_events(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: flo
                          single_support_s=float(np.sum(left ^ right)) * dt,
                          longest_flight_s=_longest_run(off) * dt))
     return pd.DataFrame(rows, columns=["trial_id", "touchdowns", "flight_s", "single_support_s", "longest_flight_s"])
+
+
+def cop_at_bound(df: pd.DataFrame, half_length: float, half_width: float, tol_m: float = 0.005,
+                 push_duration_s: float = 0.1, window_s: float = WINDOW_S) -> pd.DataFrame:
+    """One row per surviving trial: ``cop_at_bound_share``, the share of its samples from the push
+    on (``push_duration_s + window_s`` s) whose centre of pressure lies within ``tol_m`` (m) of the
+    support's edge along the push, and ``min_margin_m``, the least such distance (m).
+
+    The support is the soles in contact (``contact_left/right``), each a rectangle of half sizes
+    ``half_length`` x ``half_width`` (m) about ``left_foot_x/y`` (resp. right), axis-aligned (the
+    locked hip yaw keeps the feet facing +x); its edge along the unit push direction ``u`` is the
+    largest ``u . corner``. A CoP at the edge means the contact can give no more moment that way:
+    a whole-body QP whose CoP bound is these rectangles then cannot realise a larger CoM
+    acceleration than the one it has, whatever its CoM plan asks (the plan stops being tracked)."""
+    if not (half_length > 0 and half_width > 0 and tol_m >= 0):
+        raise ValueError(f"half_length={half_length}, half_width={half_width} must be > 0 m and tol_m={tol_m} >= 0 m")
+    rows = []
+    for tid, g in df.groupby("trial_id", sort=True):
+        if not bool(g["survived"].iloc[0]):
+            continue
+        g = g.sort_values("t")
+        t = g["t"].to_numpy()
+        t_push = float(g["push_time_s"].iloc[0])
+        g = g[(t >= t_push - 1e-9) & (t <= t_push + push_duration_s + window_s + 1e-9)]
+        if len(g) < 2:
+            continue
+        a = np.radians(float(g["direction_deg"].iloc[0]))
+        u = np.array([np.cos(a), np.sin(a)])
+        reach = abs(u[0]) * half_length + abs(u[1]) * half_width  # a rectangle's corner along u
+        edge = np.full(len(g), -np.inf)
+        for side in ("left", "right"):
+            c = g[[f"{side}_foot_x", f"{side}_foot_y"]].to_numpy(dtype=float) @ u + reach
+            edge = np.where(g[f"contact_{side}"].to_numpy() > 0.5, np.maximum(edge, c), edge)
+        ok = np.isfinite(edge)
+        if not ok.any():
+            continue
+        margin = edge[ok] - g[["cop_x", "cop_y"]].to_numpy(dtype=float)[ok] @ u
+        rows.append(dict(trial_id=int(tid), cop_at_bound_share=float(np.mean(margin < tol_m)),
+                         min_margin_m=float(margin.min())))
+    return pd.DataFrame(rows, columns=["trial_id", "cop_at_bound_share", "min_margin_m"])
 
 
 def _longest_run(mask: np.ndarray) -> int:

@@ -10,7 +10,7 @@ from plotly.subplots import make_subplots
 
 from ..trials.strategies import COLORS, STRATEGIES
 
-__all__ = ["html", "show", "learning_curve", "LEARNING_ROWS", "learning_curves", "tsne_figure", "fig9",
+__all__ = ["fig10", "html", "show", "learning_curve", "LEARNING_ROWS", "learning_curves", "tsne_figure", "fig9",
            "trajectories", "height_and_contacts", "table_html"]
 
 
@@ -133,6 +133,20 @@ def trajectories(curves: list[dict], title: str, rows: tuple[str, ...] = ("posit
     fig.update_xaxes(title_text="time after the push (s)", row=len(rows))
     fig.update_layout(title=title, height=260 * len(rows))
     return fig
+
+
+def fig10(curves: dict, title: str = "Fig. 10: the policy (dashed) and the decoded MJMPC (solid), per strategy") -> go.Figure:
+    """Fig. 10 from ``fig10.json``'s ``paper_model`` (:func:`vpush_lib.decoding.decoder.fig10_curves`):
+    left column x (along the push) position, velocity and the inverted pendulum's kick force;
+    right column z position, velocity and pivot torque; one colour per strategy."""
+    rows = []
+    for s, c in curves.get("strategies", {}).items():
+        for source in ("mjmpc", "policy"):
+            d = c[source]
+            for axis, series in (("x", ("x", "xdot", "force")), ("z", ("z", "zdot", "torque"))):
+                for row, key in zip(("position", "velocity", "force | torque"), series):
+                    rows.append(dict(t=c["t"], axis=axis, row=row, y=d[key], strategy=s, source=source))
+    return trajectories(rows, title, rows=("position", "velocity", "force | torque"), units=("m", "m/s", "N | N m"))
 
 
 def height_and_contacts(trials: list[dict], title: str) -> go.Figure:
