@@ -11,7 +11,7 @@ _NAMES = {
     "html": ".plots", "show": ".plots", "learning_curve": ".plots", "LEARNING_ROWS": ".plots",
     "learning_curves": ".plots", "tsne_figure": ".plots", "fig9": ".plots", "fig10": ".plots", "trajectories": ".plots",
     "height_and_contacts": ".plots", "table_html": ".plots",
-    "episode_snapshots": ".snapshots",
+    "episode_snapshots": ".snapshots", "strategy_trials": ".snapshots",
     "check_params": ".notebook",
     "FORCE_ORDER": ".readme", "EVALUATION": ".readme", "WBC_EVAL": ".readme", "CAPTURABILITY": ".readme",
     "TABLE_II": ".readme", "CONTROLLER_DECODING": ".readme", "DECODER_VALIDATION": ".readme",
