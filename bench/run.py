@@ -169,8 +169,6 @@ def bench_controller_pd() -> None:
     """The engineered controller's torques turned into PD targets once per policy period
     (``q + (tau + K_d qdot) / K_p``, the reference that gives its torque at that instant), at
     several policy rates: does the PD-target interface carry a recovery step?"""
-    import pybullet as p
-
     from vpush_lib.control.controller import ControllerParams, EngineeredController
     from vpush_lib.envs.push_env import ValkyriePushEnv
     from vpush_lib.sim.pushes import Push
@@ -185,7 +183,7 @@ def bench_controller_pd() -> None:
         kp = np.asarray(env.config.kp)
         term = trunc = False
         while not (term or trunc):
-            js = p.getJointStates(env.robot, env.joint_ids, physicsClientId=env.client)
+            js = env.sim.joint_states()
             q, qd = np.array([s[0] for s in js]), np.array([s[1] for s in js])
             tau = np.clip(ctl.tick(info["t"]), -env.tau_max, env.tau_max)
             a = (q + (tau + np.asarray(env._kd_now) * qd) / kp - env.q_nominal) / env.action_scale

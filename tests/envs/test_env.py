@@ -470,7 +470,7 @@ def test_sensed_links_are_current_after_a_step(env_factory):
     for _ in range(4):  # 0.3 m/s after the push
         env.step(np.zeros(11))
     sensed = env._st[2]  # the link states of the last _sense
-    current = p.getLinkStates(env.robot, env._all_links, computeForwardKinematics=1, physicsClientId=env.client)
+    current = p.getLinkStates(env.robot, env.sim.all_links, computeForwardKinematics=1, physicsClientId=env.client)
     lag = max(np.abs(np.subtract(a[0], b[0])).max() for a, b in zip(sensed, current))
     assert lag < 1e-12, lag
 

@@ -131,20 +131,17 @@ def from_env(env, step=None, kinematic_reach: bool = False) -> CaptureModel:
     the widest stance is instead the most the leg's hip roll allows: the far sole where it stands and
     the near leg, hip to sole as long as standing, swung out to its hip-roll limit with the pelvis
     level (its height loss ignored, in the robot's favour)."""
-    import pybullet as p
-
-
     step = StepParams() if step is None else step
     m = env.measure()
     (lx, ly, lz), (rx, ry, _) = m["soles"].tolist()
     width = abs(ly - ry)
     separation_max = step.step_max[1]
     if kinematic_reach:
-        hip = p.getLinkState(env.robot, env.link_index["leftHipRollLink"], physicsClientId=env.client)[4]
-        roll_max = float(env.upper[ACTUATED_JOINTS.index("leftHipRoll")])
+        hip = env.sim.link_position("leftHipRollLink")
+        roll_max = float(env.sim.upper[ACTUATED_JOINTS.index("leftHipRoll")])
         separation_max = (hip[1] - ry) + (hip[2] - lz) * math.sin(roll_max)
     half_length, half_width = (float(v) / 2 for v in SOLE_SIZE)
-    return CaptureModel(mass_kg=float(env.mass), com_height_m=float(env.nominal_com_height),
+    return CaptureModel(mass_kg=float(env.sim.mass), com_height_m=float(env.nominal_com_height),
                         step_time_s=step.t_min, stance_width_m=width,
                         com_offset_m=float(m["com"][0]) - 0.5 * (lx + rx),
                         sole_front_m=half_length, sole_back_m=half_length, sole_side_m=half_width,

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-import pybullet as p
 
 from ..decoding import mjmpc
 from ..decoding.step_optimizer import StepParams, plan_step
@@ -69,7 +68,7 @@ class EngineeredController:
         self.cp = params or ControllerParams()
         self.wbc = WholeBodyController(env.model, wbc_params)
         self.sp = step_params or StepParams()
-        r = np.asarray(env.base_inertial_pos)
+        r = np.asarray(env.sim.base_inertial_pos)
         self._r_inertial = r
         self.fallbacks = 0
         self.ticks = 0
@@ -77,14 +76,11 @@ class EngineeredController:
     # ---------------------------------------------------------------- state
     def read_state(self) -> State:
         """PyBullet -> pinocchio: pelvis URDF pose, base velocity in the base frame, joints."""
-        env, c = self.env, self.env.client
-        bpos, born = p.getBasePositionAndOrientation(env.robot, physicsClientId=c)
-        bvel, bomg = p.getBaseVelocity(env.robot, physicsClientId=c)
-        ppos, porn = p.multiplyTransforms(bpos, born, *env.inertial_to_urdf)
-        R = np.array(p.getMatrixFromQuaternion(porn)).reshape(3, 3)
+        sim = self.env.sim
+        ppos, porn, R, bvel, bomg = sim.pelvis_state()
         w = np.asarray(bomg)
         v_origin = np.asarray(bvel) - np.cross(w, R @ self._r_inertial)
-        js = p.getJointStates(env.robot, env.joint_ids, physicsClientId=c)
+        js = sim.joint_states()
         q = np.zeros(self.wbc.model.nq)
         v = np.zeros(self.wbc.model.nv)
         q[:3], q[3:7] = ppos, porn
@@ -223,9 +219,7 @@ class EngineeredController:
             return self.wbc.safe_torques(s)
 
     def _foot_force(self, foot: str) -> float:
-        env = self.env
-        fid = env.foot_ids[FEET.index(foot)]
-        return float(sum(cp[9] for cp in p.getContactPoints(env.robot, env.plane, fid, physicsClientId=env.client)))
+        return self.env.sim.foot_force(FEET.index(foot))
 
     def _sole_position(self, s: State, foot: str) -> np.ndarray:
         """The sole centre from the last tick's kinematics (2 ms old)."""
@@ -234,17 +228,17 @@ class EngineeredController:
     def episode(self, pushes: list[Push], duration_s: float, seed: int = 0) -> Iterator[tuple[float, dict, bool]]:
         """Reset, then run the 500 Hz torque loop; every policy period yield ``(t, measurement,
         fell)`` (the environment's ground truth), stopping after ``duration_s`` or at a fall."""
-        env, c = self.env, self.env.client
+        env, sim = self.env, self.env.sim
         env.reset(seed=seed, options={"pushes": pushes})
         self.reset()
         for k in range(int(round(duration_s * env.config.sim_hz))):
             t_now = k * env.dt
             tau = np.clip(self.tick(t_now), -env.tau_max, env.tau_max)
-            p.setJointMotorControlArray(env.robot, env.joint_ids, p.TORQUE_CONTROL, forces=tau, physicsClientId=c)
+            sim.apply_torques(tau)
             for push in pushes:
                 if push.active(t_now):
-                    env.push_link(push)
-            p.stepSimulation(physicsClientId=c)
+                    sim.push_link(push)
+            sim.step()
             if k % env.substeps == env.substeps - 1:
                 env.sense()
                 m = env.measure()

@@ -15,29 +15,23 @@
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import math
-import os
-import sys
-import tempfile
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import pybullet as p
 from gymnasium import spaces
 from scipy.signal import butter
 
 from ..errors import ParameterError
 from ..sim.limits import actuated_limits
 from ..sim.pushes import PUSH_LINKS, Push, RandomPushSchedule
-from ..sim.robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model, nominal_joint_vector
+from ..sim.robot import nominal_joint_vector
+from ..sim.world import GRAVITY, ValkyrieSim, render_rgb
 from . import reference_states
 
-GRAVITY = 9.81
-_QI = (0.0, 0.0, 0.0, 1.0)
 OBS_BOUND = 1000.0  # |observation| cap; reached only by a numerical blow-up
 
 #: The 47 observation entries (name, size), in order.
@@ -304,21 +298,6 @@ class ButterworthFilter:
         return y
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """Silence C-level writes to stdout (file descriptor 1)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(devnull)
-        os.close(saved)
-
-
 def _yaw_rot(yaw: float) -> np.ndarray:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world -> local
@@ -360,8 +339,8 @@ class ValkyriePushEnv(gym.Env):
         self._tau_max_list = self.tau_max.tolist()
         self._kp_list = self.kp.tolist()
 
-        self.model = locked_model(cfg.valkyrie_dir)
-        self.client = p.connect(p.DIRECT)
+        self.sim = ValkyrieSim(cfg.valkyrie_dir, cfg.sim_hz, cfg.solver_iterations, cfg.friction)
+        self.model = self.sim.model
         self._build_world()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(11,), dtype=np.float32)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_DIM,), dtype=np.float32)
@@ -384,68 +363,37 @@ class ValkyriePushEnv(gym.Env):
         self.drop_start = False
 
     # ------------------------------------------------------------------ world
+    #: Read-only views of the simulator's ids and constants (``env.sim`` holds them).
+    client = property(lambda self: self.sim.client)
+    robot = property(lambda self: self.sim.robot)
+    plane = property(lambda self: self.sim.plane)
+    joint_ids = property(lambda self: self.sim.joint_ids)
+    link_index = property(lambda self: self.sim.link_index)
+    foot_ids = property(lambda self: self.sim.foot_ids)
+    torso_id = property(lambda self: self.sim.torso_id)
+    n_links = property(lambda self: self.sim.n_links)
+    body_links = property(lambda self: self.sim.body_links)
+    lower = property(lambda self: self.sim.lower)
+    upper = property(lambda self: self.sim.upper)
+    masses = property(lambda self: self.sim.masses)
+    mass = property(lambda self: self.sim.mass)
+    inertia_diag = property(lambda self: self.sim.inertia_diag)
+    base_inertial_pos = property(lambda self: self.sim.base_inertial_pos)
+    base_inertial_orn = property(lambda self: self.sim.base_inertial_orn)
+
     def _build_world(self) -> None:
-        c = self.client
-        p.setGravity(0, 0, -GRAVITY, physicsClientId=c)
-        p.setTimeStep(self.dt, physicsClientId=c)
-        p.setPhysicsEngineParameter(numSolverIterations=self.config.solver_iterations, physicsClientId=c)
-        self.plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c),
-                                       physicsClientId=c)
-        flags = p.URDF_USE_INERTIA_FROM_FILE  # the locked file is merged already (robot.merge_fixed_links)
-        with _quiet_stdout():
-            self.robot = p.loadURDF(str(self.model.urdf_path), [0, 0, 1.2], flags=flags, physicsClientId=c)
-        names = {}
-        for j in range(p.getNumJoints(self.robot, physicsClientId=c)):
-            info = p.getJointInfo(self.robot, j, physicsClientId=c)
-            names[info[1].decode()] = j
-            names["link:" + info[12].decode()] = j
-        self.joint_ids = [names[j] for j in ACTUATED_JOINTS]
-        self.n_links = p.getNumJoints(self.robot, physicsClientId=c)
-        self.link_index = {k[5:]: v for k, v in names.items() if k.startswith("link:")}
-        self.link_index["pelvis"] = -1
-        self.link_index["torso"] = self.link_index["torsoPitchLink"]  # the upper body, merged
-        self.foot_ids = [self.link_index[f] for f in FEET]
-        self.torso_id = self.link_index["torso"]
-        self._left_id, self._right_id = self.foot_ids
-        self._all_links = list(range(self.n_links))
-        self._sole = SOLE_OFFSET.tolist()
-        self._track_ground = False
-        self.body_contact_z = 0.01  # m: a non-foot link whose AABB reaches below this touches the ground  # integrate the ground force per substep (tests of the impulse)
-        self.lower = np.array([p.getJointInfo(self.robot, j, physicsClientId=c)[8] for j in self.joint_ids])
-        self.upper = np.array([p.getJointInfo(self.robot, j, physicsClientId=c)[9] for j in self.joint_ids])
-        p.setJointMotorControlArray(self.robot, self.joint_ids, p.VELOCITY_CONTROL,
-                                    forces=[0.0] * 11, physicsClientId=c)
-        for link in [-1] + list(range(self.n_links)):
-            p.changeDynamics(self.robot, link, linearDamping=0.0, angularDamping=0.0,
-                             physicsClientId=c)
-        for link in self.foot_ids:
-            p.changeDynamics(self.robot, link, lateralFriction=self.config.friction, physicsClientId=c)
-        # Only the soles collide with the ground (the upper body alone is 49 convex meshes and
-        # halves the physics rate); ground contact of any other link is detected from its AABB.
-        self.body_links = [-1] + [i for i in range(self.n_links) if i not in self.foot_ids]
-        for link in self.body_links:
-            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 0, physicsClientId=c)
-        p.changeDynamics(self.plane, -1, lateralFriction=self.config.friction, physicsClientId=c)
-        dyn = p.getDynamicsInfo(self.robot, -1, physicsClientId=c)
-        self.base_inertial_pos, self.base_inertial_orn = dyn[3], dyn[4]
-        self._inv_inertial_pos, self._inv_inertial_orn = p.invertTransform(dyn[3], dyn[4])
-        self.masses = np.array([dyn[0]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[0]
-                                           for i in range(self.n_links)])
-        self.mass = float(self.masses.sum())
-        self._mass_fraction = self.masses / self.mass
-        self._mf_list = self._mass_fraction.tolist()
-        self._mf_links = self._mf_list[1:]
-        self._inv_weight = 1.0 / (self.mass * GRAVITY)
+        """The start state: the nominal pose standing on the ground (``drop_height_m`` above it)."""
+        sim = self.sim
+        self._track_ground = False  # integrate the ground force per substep (tests of the impulse)
+        self._inv_weight = 1.0 / (sim.mass * GRAVITY)
         self._raw = np.zeros(OBS_DIM)
-        self.inertia_diag = np.array([dyn[2]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[2]
-                                                 for i in range(self.n_links)])
         # Stand the nominal pose with the soles on the ground.
-        self._set_pose(self.q_nominal, [0, 0, 1.2])
-        soles = self._sole_positions()
+        sim.set_pose(self.q_nominal, [0, 0, 1.2])
+        soles = sim.sole_positions()
         z0 = 1.2 - float(soles[:, 2].min())
         self.base_start = [0.0, 0.0, z0]
-        self._set_pose(self.q_nominal, [0.0, 0.0, z0 + self.config.drop_height_m])
-        self._initial_state = p.saveState(physicsClientId=c)
+        sim.set_pose(self.q_nominal, [0.0, 0.0, z0 + self.config.drop_height_m])
+        self._initial_state = sim.save()
         # After restoreState, getContactPoints still lists the last step's contacts; a reset
         # therefore reports the readings taken here, before any step (no contact force yet).
         self._reset_raw = self._sense().copy()
@@ -454,28 +402,8 @@ class ValkyriePushEnv(gym.Env):
         self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
         self._omega = math.sqrt(GRAVITY / self.nominal_com_height)  # LIPM eigenfrequency (1/s)
 
-    def _clear_contacts(self) -> None:
-        """Drop Bullet's persistent contact manifolds (their warm-start impulses survive
-        ``restoreState`` and would make an episode depend on the one before it)."""
-        c = self.client
-        for link in self.foot_ids:
-            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 0, physicsClientId=c)
-        p.performCollisionDetection(physicsClientId=c)
-        for link in self.foot_ids:
-            p.setCollisionFilterPair(self.robot, self.plane, link, -1, 1, physicsClientId=c)
-
     def _set_pose(self, q: np.ndarray, base_pos) -> None:
-        """Pelvis URDF frame at ``base_pos``, pitched so that both soles are flat (sagittal chain
-        ``pelvis pitch + hip + knee + ankle = 0``); PyBullet's base is the pelvis inertial frame."""
-        c = self.client
-        pitch = -float(q[2] + q[3] + q[4])
-        base_orn = p.getQuaternionFromEuler([0.0, pitch, 0.0])
-        pos, orn = p.multiplyTransforms(base_pos, base_orn, self.base_inertial_pos,
-                                        self.base_inertial_orn)
-        p.resetBasePositionAndOrientation(self.robot, pos, orn, physicsClientId=c)
-        p.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=c)
-        for j, qi in zip(self.joint_ids, q):
-            p.resetJointState(self.robot, j, float(qi), 0.0, physicsClientId=c)
+        self.sim.set_pose(q, base_pos)
 
     # ------------------------------------------------------------------ state
     def _sense(self) -> np.ndarray:
@@ -495,27 +423,20 @@ class ValkyriePushEnv(gym.Env):
 
         :meth:`step` grabs at every sensing instant but turns the readings into observation rows
         only after its last physics step, in one loop (:meth:`_row`)."""
-        c, rob = self.client, self.robot
-        js = p.getJointStates(rob, self.joint_ids, physicsClientId=c)
-        base = p.getBasePositionAndOrientation(rob, physicsClientId=c)
-        vel = p.getBaseVelocity(rob, physicsClientId=c)
-        ls = p.getLinkStates(rob, self._all_links, computeLinkVelocity=1, computeForwardKinematics=1,
-                             physicsClientId=c)
-        contacts = p.getContactPoints(rob, self.plane, physicsClientId=c)
-        self._qqd_list = js  # (q, qdot, ...) per joint: the PD reads st[0], st[1]
-        left = self._left_id
-        f_l = f_r = 0.0
-        for cp in contacts:
-            if cp[3] == left:
-                f_l += cp[9]
-            else:
-                f_r += cp[9]
+        g = self.sim.grab()
+        self._update_kd(g)
+        return g
+
+    def _update_kd(self, g: tuple) -> list[float]:
+        """Keep the joint states of the readings ``g`` (``self._qqd_list``: the PD reads st[0], st[1])
+        and set the ankle damping from their normal forces; returns the damping as a list."""
+        self._qqd_list = g[0]
         thr = self.config.stance_force_n
-        kd = self._kd_table[(f_l > thr) + 2 * (f_r > thr)]
+        kd = self._kd_table[(g[5] > thr) + 2 * (g[6] > thr)]
         if self._kd_list is not kd[0]:  # the ankle damping changes (or was restored): update both views
             self._kd_list = kd[0]
             self._kd_now[:] = kd[1]
-        return js, base, vel, ls, contacts, f_l, f_r
+        return kd[0]
 
     def _row(self, grab: tuple) -> list[float]:
         """The raw 47 observation values (a list) of the readings ``grab`` of :meth:`_grab`; keeps the
@@ -523,26 +444,9 @@ class ValkyriePushEnv(gym.Env):
 
         Scalar Python arithmetic on PyBullet's tuples: numpy's per-call overhead on 3-vectors would
         cost more than the arithmetic; the filter runs once per policy step on all rows."""
-        js, (bpos, born), (bvel, bomg), ls, contacts, f_l, f_r = grab
-        # CoM position and velocity: mass-weighted sums over the base and the 11 links
-        m0 = self._mf_list[0]
-        cx, cy_, cz = m0 * bpos[0], m0 * bpos[1], m0 * bpos[2]
-        cvx, cvy, cvz = m0 * bvel[0], m0 * bvel[1], m0 * bvel[2]
-        for mi, st in zip(self._mf_links, ls):
-            (x, y, z), (vx, vy, vz) = st[0], st[6]
-            cx += mi * x
-            cy_ += mi * y
-            cz += mi * z
-            cvx += mi * vx
-            cvy += mi * vy
-            cvz += mi * vz
-        mt = p.multiplyTransforms
-        ppos, porn = mt(bpos, born, self._inv_inertial_pos, self._inv_inertial_orn)
-        rpy = roll, pitch, yaw = p.getEulerFromQuaternion(porn)
-        fl, fr = ls[self._left_id], ls[self._right_id]
-        sole_l = mt(fl[4], fl[5], self._sole, _QI)[0]
-        sole_r = mt(fr[4], fr[5], self._sole, _QI)[0]
-        torso = ls[self.torso_id][4]
+        self._st = st = self.sim.readings(grab)
+        js, (cx, cy_, cz, cvx, cvy, cvz), _, _, _, bvel, bomg, ppos, _, (roll, pitch, yaw), sole_l, sole_r, torso, \
+            (f_l, f_r), _ = st
         # positions relative to the pelvis, then velocities, all rotated into the local frame
         c_, s_ = math.cos(yaw), math.sin(yaw)
         px, py, pz = ppos
@@ -564,9 +468,6 @@ class ValkyriePushEnv(gym.Env):
                 c_ * rx + s_ * ry, -s_ * rx + c_ * ry, cz - pz, f_l * w, f_r * w,
                 c_ * tx + s_ * ty, -s_ * tx + c_ * ty, tz - pz, c_ * lx + s_ * ly, -s_ * lx + c_ * ly, lz - pz,
                 c_ * qx + s_ * qy, -s_ * qx + c_ * qy, qz - pz)
-        # the readings :meth:`_measure` turns into ground truth (a tuple: cheaper than a dict at 500 Hz)
-        self._st = (js, [cx, cy_, cz, cvx, cvy, cvz], ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r,
-                    torso, [f_l, f_r], contacts)
         return raw
 
     @property
@@ -577,51 +478,9 @@ class ValkyriePushEnv(gym.Env):
                     ppos=ppos, porn=porn, bomg=bomg, bvel=bvel, rpy=rpy, sole_l=sole_l, sole_r=sole_r, torso=torso,
                     fn=fn, contacts=contacts)
 
-    def _sole_positions(self) -> np.ndarray:
-        ls = p.getLinkStates(self.robot, self.foot_ids, physicsClientId=self.client)
-        return np.array([p.multiplyTransforms(s[4], s[5], self._sole, _QI)[0] for s in ls])
-
     def _measure(self) -> dict[str, Any]:
         """Policy-rate ground truth (world frame) on top of the last :meth:`_sense` readings."""
-        js, com, ls, bpos, born, bvel, bomg, ppos, _, rpy, sole_l, sole_r, torso, fn, contacts = self._st
-        m = dict(q=np.array([st[0] for st in js]), qd=np.array([st[1] for st in js]), com=np.array(com[:3]),
-                 com_vel=np.array(com[3:]), ls=ls, base_pos=bpos,
-                 base_orn=born, pelvis_pos=np.array(ppos), pelvis_vel=np.array(bvel),
-                 pelvis_omega=np.array(bomg), roll=rpy[0], pitch=rpy[1], yaw=rpy[2],
-                 soles=np.array([sole_l, sole_r]), torso_pos=np.array(torso),
-                 normal_force=np.array(fn), contacts=contacts)
-        ls = m["ls"]
-        sole_vel = []
-        for fid, sole in zip(self.foot_ids, (sole_l, sole_r)):
-            st = ls[fid]
-            (vx, vy, vz), (wx, wy, wz) = st[6], st[7]
-            rx, ry, rz = sole[0] - st[0][0], sole[1] - st[0][1], sole[2] - st[0][2]
-            sole_vel.append((vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, vz + wx * ry - wy * rx))
-        t_roll, t_pitch, _ = p.getEulerFromQuaternion(ls[self.torso_id][5])
-        fx = fy = fz = cx = cy = cz = 0.0
-        feet = self.foot_ids
-        for cp in contacts:
-            n, n1, n2 = cp[7], cp[11], cp[13]
-            f0, f1, f2 = cp[9], cp[10], cp[12]
-            fx += f0 * n[0] + f1 * n1[0] + f2 * n2[0]
-            fy += f0 * n[1] + f1 * n1[1] + f2 * n2[1]
-            fz += f0 * n[2] + f1 * n1[2] + f2 * n2[2]
-            if cp[3] in feet:
-                cx += f0 * cp[6][0]
-                cy += f0 * cp[6][1]
-                cz += f0 * cp[6][2]
-        f_world = np.array([fx, fy, fz])
-        cop_num = np.array([cx, cy, cz])
-        fsum = fn[0] + fn[1]
-        aabb, c, rob, z = p.getAABB, self.client, self.robot, self.body_contact_z
-        body_contact = False
-        for link in self.body_links:
-            if aabb(rob, link, physicsClientId=c)[0][2] < z:
-                body_contact = True
-                break
-        m.update(body_contact=body_contact, sole_vel=np.array(sole_vel), torso_rp=(t_roll, t_pitch), ground_force=f_world,
-                 cop=cop_num / fsum if fsum > 1e-6 else np.full(3, np.nan))
-        return m
+        return self.sim.measure(self._st)
 
     def _filtered(self, raw: np.ndarray) -> np.ndarray:
         if self.config.obs_noise_std > 0:
@@ -636,24 +495,14 @@ class ValkyriePushEnv(gym.Env):
         return self.filter.run(rows) if self.filter is not None else rows[-1].copy()
 
     def angular_momentum(self, m: dict[str, Any]) -> np.ndarray:
-        """Centroidal angular momentum (kg m^2/s): sum m_i (r_i - c) x (v_i - v_c) + R_i I_i R_i^T w_i."""
-        pv = np.array([tuple(m["base_pos"]) + tuple(m["pelvis_vel"])] + [st[0] + st[6] for st in m["ls"]])
-        r = pv[:, :3] - m["com"]
-        v = pv[:, 3:] - m["com_vel"]
-        L = (self.masses[:, None] * np.cross(r, v)).sum(axis=0)
-        orns = [m["base_orn"]] + [s[1] for s in m["ls"]]
-        omegas = [m["pelvis_omega"]] + [np.asarray(s[7]) for s in m["ls"]]
-        for orn, w, inertia in zip(orns, omegas, self.inertia_diag):
-            Rl = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
-            L += Rl @ (np.asarray(inertia) * (Rl.T @ w))
-        return L
+        """Centroidal angular momentum (kg m^2/s) of measurement ``m`` (:meth:`ValkyrieSim.angular_momentum`)."""
+        return self.sim.angular_momentum(m)
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = options or {}
-        self._clear_contacts()
-        p.restoreState(self._initial_state, physicsClientId=self.client)
+        self.sim.restore(self._initial_state)
         self.t = 0.0
         self.q_target = self.q_nominal.copy()
         self._touched_down, self._flight_s = False, 0.0
@@ -718,52 +567,36 @@ class ValkyriePushEnv(gym.Env):
         q_prev = self.q_target
         q_cmd = np.minimum(np.maximum(self.q_nominal + self.action_scale * a, self.lower), self.upper)
         self.q_target = q_cmd if self.action_beta == 1.0 else q_prev + self.action_beta * (q_cmd - q_prev)
-        c, rob, ids = self.client, self.robot, self.joint_ids
-        energy = 0.0
         ground_impulse = np.zeros(3)
         longest_flight = 0.0
         dt = self.dt
-        kp, tau_max, kd = self._kp_list, self._tau_max_list, self._kd_list
         # the PD reference of each substep: it ramps linearly from the last target to the new one
         # over ``target_ramp`` of the policy period (same arithmetic as ``prev + ramp * delta``)
         refs = (q_prev + self._ramps * (self.q_target - q_prev)).tolist()
-        js = self._qqd_list
-        qs, qds = [st[0] for st in js], [st[1] for st in js]
         grabs, rows = [], self._rows
-        pushes, track = self._pushes, self._track_ground
-        set_motors, torque_mode = p.setJointMotorControlArray, p.TORQUE_CONTROL
-        step_sim, joint_states, grab, row = p.stepSimulation, p.getJointStates, self._grab, self._row
-        for ref, sense in zip(refs, self._sense_at):
-            # PD at 500 Hz, tau = K_p (ref - q) - K_d qdot clipped to Table I, in scalar Python
-            # (11 joints: cheaper than numpy's per-call overhead)
-            tau = []
-            for kp_i, kd_i, tm, r_i, q, qd in zip(kp, kd, tau_max, ref, qs, qds):
-                t = kp_i * (r_i - q) - kd_i * qd
-                t = tm if t > tm else (-tm if t < -tm else t)
-                tau.append(t)
-                energy += abs(t * qd)
-            set_motors(rob, ids, torque_mode, forces=tau, physicsClientId=c)
-            if pushes:
-                for push in pushes:
-                    if push.active(self.t):
-                        self._push_link(push)
-            step_sim(physicsClientId=c)
-            self.t += dt
-            if sense:
-                g = grab()
-                grabs.append(g)
-                js = g[0]
-                qs, qds, kd = [st[0] for st in js], [st[1] for st in js], self._kd_list
-                longest_flight = max(longest_flight, self._advance_flight_clock(g[5:7]))
-            else:
-                js = joint_states(rob, ids, physicsClientId=c)
-                qs, qds = [st[0] for st in js], [st[1] for st in js]
-            if track:  # the ground force of the latest readings (the rows are made as they come)
-                if sense:
-                    rows[len(grabs) - 1] = row(g)
-                ground_impulse += self._measure()["ground_force"] * dt
+        track = self._track_ground
+        flight_clock, update_kd = self._advance_flight_clock, self._update_kd
+
+        def on_sense(g):
+            nonlocal longest_flight
+            grabs.append(g)
+            f = flight_clock(g[5:7])
+            if f > longest_flight:
+                longest_flight = f
+            return update_kd(g)
+
+        def on_step(g):  # the ground force of the latest readings (the rows are made as they come)
+            nonlocal ground_impulse
+            if g is not None:
+                rows[len(grabs) - 1] = self._row(g)
+            ground_impulse = ground_impulse + self.sim.ground_force(self._st[14]) * dt
+
+        energy, self.t, _ = self.sim.run_pd(refs, self._kp_list, self._kd_list, self._tau_max_list, self._qqd_list,
+                                            self._sense_at, on_sense, self._pushes, self.t,
+                                            on_step if track else None)
         rows = self._rows
         if not track:
+            row = self._row
             for i, g in enumerate(grabs):
                 rows[i] = row(g)
         self._raw = rows[-1].copy()
@@ -802,14 +635,7 @@ class ValkyriePushEnv(gym.Env):
         return self._flight_s
 
     def _push_link(self, push: Push) -> None:
-        """Apply the push at the CoM of a child link (world frame)."""
-        idx = self.link_index[push.link]
-        if idx == -1:
-            com = p.getBasePositionAndOrientation(self.robot, physicsClientId=self.client)[0]
-        else:
-            com = p.getLinkState(self.robot, idx, computeForwardKinematics=1, physicsClientId=self.client)[0]
-        p.applyExternalForce(self.robot, idx, push.force.tolist(), com, p.WORLD_FRAME,
-                             physicsClientId=self.client)
+        self.sim.push_link(push)
 
     def _reward(self, m: dict[str, Any], power: float, dq2: float = 0.0) -> tuple[float, dict[str, float]]:
         """Reward (4) and its terms for measurement ``m``, mean power ``power`` (W) and the squared
@@ -888,7 +714,7 @@ class ValkyriePushEnv(gym.Env):
     @property
     def inertial_to_urdf(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """``(position, quaternion)`` taking PyBullet's base (the pelvis inertial frame) to the pelvis URDF frame."""
-        return self._inv_inertial_pos, self._inv_inertial_orn
+        return self.sim.inertial_to_urdf
 
     #: What an episode changes besides the physics and the random generator (see :meth:`get_state`).
     EPISODE_ATTRS: tuple[str, ...] = ("t", "q_target", "_pushes", "_touched_down", "_flight_s", "_obs", "_last",
@@ -900,14 +726,7 @@ class ValkyriePushEnv(gym.Env):
         velocities, contact manifolds, as ``saveBullet`` bytes), the filter, the episode's Python
         state, the random generator and the push level. :meth:`set_state` on an environment of the
         same configuration continues as this one would after ``set_state`` of its own snapshot."""
-        fd, path = tempfile.mkstemp(suffix=".bullet")
-        os.close(fd)
-        try:
-            p.saveBullet(path, physicsClientId=self.client)
-            with open(path, "rb") as fh:
-                bullet = fh.read()
-        finally:
-            os.unlink(path)
+        bullet = self.sim.get_state()
         python = {k: getattr(self, k) for k in self.EPISODE_ATTRS}
         if self.filter is not None:
             python.update(filter_x=self.filter.x, filter_y=self.filter.y)
@@ -923,14 +742,7 @@ class ValkyriePushEnv(gym.Env):
         reset): restored onto any environment, fresh or the one that took it, a snapshot continues the
         same way. Against the environment that was never snapshotted, the first physics step after it
         differs by the solver's warm start (0.1 m/s in a joint velocity, ``tests/envs/test_env.py``)."""
-        self._clear_contacts()
-        fd, path = tempfile.mkstemp(suffix=".bullet")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(state["bullet"])
-            p.restoreState(fileName=path, physicsClientId=self.client)
-        finally:
-            os.unlink(path)
+        self.sim.set_state(state["bullet"])
         python = copy.deepcopy(state["python"])
         if self.filter is not None:
             self.filter.x, self.filter.y = python.pop("filter_x"), python.pop("filter_y")
@@ -952,20 +764,11 @@ class ValkyriePushEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        return render_rgb(self.client, target=self._last["com"])
+        return self.sim.render(self._last["com"])
 
     def close(self):
-        if getattr(self, "client", None) is not None and p.isConnected(self.client):
-            p.disconnect(self.client)
-        self.client = None
-
-
-def render_rgb(client: int, target, width: int = 320, height: int = 320, yaw: float = 50.0) -> np.ndarray:
-    """An RGB image (H x W x 3, uint8) from PyBullet's offline TinyRenderer."""
-    view = p.computeViewMatrixFromYawPitchRoll(list(target), 3.0, yaw, -15, 0, 2, physicsClientId=client)
-    proj = p.computeProjectionMatrixFOV(50, width / height, 0.1, 20, physicsClientId=client)
-    img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=client)
-    return np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
+        if getattr(self, "sim", None) is not None:
+            self.sim.close()
 
 
 def make_env(**kwargs: Any) -> ValkyriePushEnv:

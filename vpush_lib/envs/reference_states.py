@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as p
 
 __all__ = ["KEYS", "WIDTHS", "capture", "restore", "load", "pick"]
 
@@ -33,21 +32,12 @@ WIDTHS = {"base_pos": 3, "base_orn": 4, "base_lin": 3, "base_ang": 3, "q": 11, "
 
 def capture(env) -> dict[str, np.ndarray]:
     """The current simulator state of ``env``'s robot (see the module docstring)."""
-    c, rob = env.client, env.robot
-    pos, orn = p.getBasePositionAndOrientation(rob, physicsClientId=c)
-    lin, ang = p.getBaseVelocity(rob, physicsClientId=c)
-    js = p.getJointStates(rob, env.joint_ids, physicsClientId=c)
-    return {"base_pos": np.array(pos), "base_orn": np.array(orn), "base_lin": np.array(lin),
-            "base_ang": np.array(ang), "q": np.array([s[0] for s in js]), "qd": np.array([s[1] for s in js])}
+    return env.sim.robot_state()
 
 
 def restore(env, state: dict[str, np.ndarray]) -> None:
     """Put ``env``'s robot into ``state`` (the inverse of :func:`capture`)."""
-    c, rob = env.client, env.robot
-    p.resetBasePositionAndOrientation(rob, state["base_pos"].tolist(), state["base_orn"].tolist(), physicsClientId=c)
-    p.resetBaseVelocity(rob, state["base_lin"].tolist(), state["base_ang"].tolist(), physicsClientId=c)
-    for j, q, qd in zip(env.joint_ids, state["q"].tolist(), state["qd"].tolist()):
-        p.resetJointState(rob, j, q, qd, physicsClientId=c)
+    env.sim.set_robot_state(state)
 
 
 def load(path: str | os.PathLike) -> dict[str, np.ndarray]:

@@ -1,6 +1,7 @@
 """The simulated robot (paper Sec. II, Table I): the NASA Valkyrie model loader and its locked URDF
-(:mod:`.robot`), the joint limits of Table I (:mod:`.limits`) and the push definitions and
-schedules (:mod:`.pushes`). Floor 1: it imports only the top-level floor-0 modules.
+(:mod:`.robot`), the joint limits of Table I (:mod:`.limits`), the push definitions and
+schedules (:mod:`.pushes`) and the PyBullet world the environment and the controller drive
+(:mod:`.world`, :class:`~.world.ValkyrieSim`). Floor 1: it imports only the top-level floor-0 modules.
 """
 
 from .._lazy import attach
@@ -15,6 +16,7 @@ _NAMES = {
     "JointLimit": ".limits", "table1": ".limits", "joint_type": ".limits", "actuated_limits": ".limits",
     "DIRECTIONS": ".pushes", "PUSHED_FROM": ".pushes", "PUSH_LINKS": ".pushes", "TRAINING_LINKS": ".pushes",
     "Push": ".pushes", "RandomPushSchedule": ".pushes",
+    "ValkyrieSim": ".world", "render_rgb": ".world",
 }
 __all__ = sorted(_NAMES)
 __getattr__, __dir__ = attach(__name__, _NAMES)
