@@ -23,7 +23,7 @@ import contextlib
 import os
 import sys
 import tempfile
-from operator import mul
+from operator import itemgetter, mul
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,7 @@ __all__ = ["GRAVITY", "ValkyrieSim", "render_rgb"]
 
 GRAVITY = 9.81
 _QI = (0.0, 0.0, 0.0, 1.0)
+_qdot = itemgetter(1)  # a joint state's velocity
 
 
 @contextlib.contextmanager
@@ -377,14 +378,12 @@ class ValkyrieSim:
         c, rob, ids = self.client, self.robot, self.joint_ids
         dt = self.dt
         set_motors, torque_mode = p.setJointMotorControlArray, p.TORQUE_CONTROL
-        step_sim, joint_states, grab, push_link = p.stepSimulation, p.getJointStates, self.grab, self.push_link
+        step_sim, joint_states, grab, push_link, qdot = p.stepSimulation, p.getJointStates, self.grab, self.push_link, _qdot
         power = 0.0
         for ref, sense in zip(refs, sense_at):
-            qds = [st[1] for st in js]
-            tau = [tm if u > tm else (-tm if u < -tm else u)
-                   for u, tm in zip([kp_i * (r_i - st[0]) - kd_i * qd
-                                     for kp_i, kd_i, r_i, st, qd in zip(kp, kd, ref, js, qds)], tau_max)]
-            power += sum(map(abs, map(mul, tau, qds)))
+            tau = [tm if (u := kp_i * (r_i - st[0]) - kd_i * st[1]) > tm else (-tm if u < -tm else u)
+                   for kp_i, kd_i, tm, r_i, st in zip(kp, kd, tau_max, ref, js)]
+            power += sum(map(abs, map(mul, tau, map(qdot, js))))
             set_motors(rob, ids, torque_mode, forces=tau, physicsClientId=c)
             if pushes:
                 for push in pushes:
