@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import daqp
 import numpy as np
 import pinocchio as pin
 
@@ -166,6 +167,10 @@ class WholeBodyController:
         self._Rb = np.zeros((6, 6))
         self._zero_v = np.zeros(nv)
         self._frames = [*self.sole_ids.items(), ("torso", self.torso_id)]
+        self._tmp = np.zeros(self.n_x + n_rows)
+        self._bounds_for = None  # the contact set the contact-dependent bounds in _lo, _hi were set for
+        n_x = self.n_x
+        self._hi[n_x + nv:] = 1e9  # the cone rows' upper bounds never change
 
     # ---------------------------------------------------------------- constraints
     def _wrench_cone(self) -> np.ndarray:
@@ -260,7 +265,10 @@ class WholeBodyController:
         A[:nv, :nv] = t["M"]
         np.negative(t[FEET[0]][0].T, out=A[:nv, nv:nv + 6])
         np.negative(t[FEET[1]][0].T, out=A[:nv, nv + 6:nv + 12])
-        lo[:n_x], hi[:n_x] = -1e9, 1e9
+        contacts = tuple(ref.contacts)
+        bounds_set = self._bounds_for == contacts  # simple bounds and cone lower bounds depend on the contacts only
+        if not bounds_set:
+            lo[:n_x], hi[:n_x] = -1e9, 1e9
         np.negative(h[:6], out=lo[n_x:n_x + 6])
         hi[n_x:n_x + 6] = lo[n_x:n_x + 6]
         np.subtract(-self._tau_max_pin, h[6:], out=lo[n_x + 6:n_x + nv])
@@ -269,31 +277,34 @@ class WholeBodyController:
         Rb = self._Rb
         for i, foot in enumerate(FEET):
             r0, c0 = nv + i * nc, nv + 6 * i
-            if foot in ref.contacts:
+            if foot in contacts:
                 Rt = t[foot][2].rotation.T  # world -> sole
                 Rb[:3, :3] = Rt
                 Rb[3:, 3:] = Rt
                 np.matmul(self._cone_fz, Rb, out=A[r0:r0 + nc, c0:c0 + 6])
-                lo[n_x + r0:n_x + r0 + nc] = self._cone_lb
-            else:
+                if not bounds_set:
+                    lo[n_x + r0:n_x + r0 + nc] = self._cone_lb
+            elif not bounds_set:
                 A[r0:r0 + nc, c0:c0 + 6] = 0.0
                 lo[n_x + r0:n_x + r0 + nc] = -1e9  # an empty row; the swing wrench is zero
                 lo[c0:c0 + 6] = hi[c0:c0 + 6] = 0.0
-        hi[n_x + nv:] = 1e9
+        self._bounds_for = contacts
         return H, f, A, lo, hi, t
 
     def solve(self, s: State, ref: Reference) -> dict:
         """One tick: returns ``{"qdd", "tau", "wrench": {foot: 6-vector}, "terms"}``."""
-        import daqp
-
         H, f, A, lo, hi, t = self.build(s, ref)
         x, _, flag, _ = daqp.solve(H, f, A, hi, lo, self._sense)
         if flag < 1:
             raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
         z, n_x, nv = self._z, self.n_x, self.nv
         z[:n_x] = x  # [x; A x], checked against [lo, hi]
-        np.dot(A, z[:n_x], out=z[n_x:])
-        viol = max(float((lo - z).max()), float((z - hi).max()))
+        np.dot(A, x, out=z[n_x:])
+        tmp = self._tmp
+        np.subtract(lo, z, out=tmp)
+        viol = float(tmp.max())
+        np.subtract(z, hi, out=tmp)
+        viol = max(viol, float(tmp.max()))
         if viol > self.tolerance:
             raise WBCInfeasible(f"whole-body QP returned a point that violates its constraints by {viol:.3g} "
                                 f"(DAQP exit flag {flag}): no feasible torques for these tasks")
