@@ -1,4 +1,4 @@
-"""Command line: ``vpush train | evaluate | collect | fit | decode`` (also ``python -m vpush_lib``).
+"""Command line: ``vpush train | evaluate | collect | fit | decode | results`` (also ``python -m vpush_lib``).
 
 Every error from bad input ends with one line on stderr naming the problem and exit status 2.
 """
@@ -248,7 +248,21 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--window", type=float, default=0.8, help="states kept from the end of the push for this long (s)")
     r.add_argument("--seed", type=int, default=0)
     r.set_defaults(func=_reference_states)
+
+    res = sub.add_parser("results", help="compute and write the files of data/results/ (what the book reads)")
+    res.add_argument("--settings", choices=("full", "small"), default="full",
+                     help="the paper's settings (data/results/) or the book's small ones (data/cache/results_small/)")
+    res.add_argument("--only", nargs="+", default=None, metavar="NAME",
+                     help="only these results (step names such as table_ii, or file names such as tsne.json)")
+    res.set_defaults(func=_results)
     return ap
+
+
+def _results(args: argparse.Namespace) -> int:
+    from .report.results import build_all
+
+    build_all(args.settings, only=args.only, log=lambda line: print(line, flush=True))
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,7 +16,7 @@ from typing import Any
 
 from .errors import MissingInputError
 
-__all__ = ["ROOT", "LOCK", "CACHE", "RESULT_CHAPTERS", "TRAIN_FILES", "MissingInputError", "resolve",
+__all__ = ["ROOT", "LOCK", "CACHE", "RESULT_CHAPTERS", "RESULT_STEPS", "TRAIN_FILES", "MissingInputError", "resolve",
            "resolve_policy", "relative", "command_for", "require", "load_result", "read_lock", "lock_mismatches",
            "installed_from_lock"]
 
@@ -29,16 +29,24 @@ LOCK = ROOT / "requirements.lock"
 CACHE = ROOT / "data" / "cache"
 """Where the chapters cache fits (``fitting.cached_fit(..., cache_dir=CACHE)``) and small-setting trials."""
 
-# Which chapter writes each result file (book/build.py executes it; `make book` runs them all).
+# Which chapter shows each result file; `vpush results` (vpush_lib.report.results) writes them all, and
+# book/build.py runs it before it executes the chapters, which only read them.
 RESULT_CHAPTERS = {
     "capturability.json": "01_train",
     "tsne.json": "03_tsne",
     "table_ii.json": "05_fit_tables",
+    "decoder_table_ii.json": "05_fit_tables",
+    "tf_models.json": "05_fit_tables",
+    "feasibility.json": "06_feasibility",
     "controller_decoding.json": "05_fit_tables",
+    "decoder_validation.json": "05_fit_tables",
     "z_gait.json": "05_fit_tables",
     "wbc_eval.json": "07_wbc",
     "table_iii.json": "08_human",
 }
+# The step of `vpush results --only STEP` that writes each result file (vpush_lib.report.results.RESULTS).
+RESULT_STEPS = {name: {"decoder_table_ii.json": "decoder_tables", "tf_models.json": "decoder_tables",
+                       "feasibility.json": "decoder_tables"}.get(name, name[:-5]) for name in RESULT_CHAPTERS}
 TRAIN_FILES = ("model.zip", "vecnormalize.pkl", "provenance.json", "train_state.json", "training_log.csv")
 
 
@@ -79,7 +87,8 @@ def command_for(path: str | os.PathLike) -> str:
     p = resolve(path)
     folder = relative(p.parent)
     if p.name in RESULT_CHAPTERS:
-        return f"`make book` (or `python book/build.py --only {RESULT_CHAPTERS[p.name]}`)"
+        return (f"`make book` (or `vpush results --only {RESULT_STEPS[p.name]}`; chapter {RESULT_CHAPTERS[p.name]} "
+                "shows it)")
     if p.name == "evaluation.json":
         return f"`vpush evaluate {folder} --out {relative(p)}`"
     if "decode_" in p.name or p.name == "gait.json":

@@ -1,0 +1,517 @@
+"""Every file of ``data/results/``, computed and written by the library (``vpush results``).
+
+One function per result file (:data:`RESULTS`: file name -> function); each (re)computes its file
+from the trials, the policy and the lower floors' writers, and writes it atomically with provenance
+(:func:`vpush_lib.provenance.write_json`). :func:`build_all` runs them in dependency order with the
+parameters of the paper (``"full"``) or the book's small settings (``"small"``); ``book/build.py``
+runs it before executing the notebooks, which only read these files (and the trials) and plot.
+
+Floor 7 (report): imports trials, decoding, control and human, never the CLI.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
+
+__all__ = ["Settings", "SETTINGS", "RESULTS", "ORDER", "settings_for", "policy_trials", "controller_trials_path",
+           "wbc_eval", "capturability", "tsne", "table_ii", "decoder_tables", "controller_decoding",
+           "decoder_validation", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
+           "build_all", "load", "table_iii_frame", "result_line", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The parameters the chapters use (their parameter cells; ``book/build.py`` small settings)."""
+
+    name: str = "full"
+    policy: str = "data/policy"
+    n_trials: int = 2000
+    impulse_min: float = 0.0
+    impulse_max: float = 210.0
+    seed: int = 0
+    out_dir: str = "data/trials"
+    results_dir: str = "data/results"
+    max_points: int = 6000          # t-SNE (chapter 03)
+    perplexity: float = 30.0
+    k: int = 5                      # folds of Table II (chapter 05)
+    controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
+    controller_impulse_max: float = 100.0
+    human_trials: int = 60          # the human surrogate (chapter 08)
+    human_k: int = 5
+    wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
+    tol_ns: float = 5.0
+
+    @property
+    def results(self) -> Path:
+        return resolve(self.results_dir)
+
+
+SETTINGS = {
+    "full": Settings(),
+    "small": Settings(name="small", n_trials=24, out_dir="data/cache/trials_small",
+                      results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
+                      controller_trials=8, controller_impulse_max=60.0, human_trials=20, human_k=3, wbc=False),
+}
+N_STEPS = (0, 1, 2, 4, 50)
+#: Table III of the paper (60 real human trials), mean R^2.
+PAPER_TABLE_III = {"X": {"ankle": 0.76, "hip": 0.84, "toe": 0.95, "step": 0.89, "total": 0.86},
+                   "Z": {"ankle": 0.95, "hip": 0.92, "toe": 0.86, "step": 0.59, "total": 0.83}}
+GAIT_COLUMNS = ["trial_id", "t", "survived", "push_time_s", "direction_deg", "impulse_ns", "contact_left",
+                "contact_right", *[f"com_{c}" for c in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")]]
+STRATEGY_COLUMNS = ("ankle", "hip", "toe", "step", "total")
+
+
+def settings_for(settings: str | Settings | None = None, **overrides) -> Settings:
+    """``"full"``, ``"small"`` or a :class:`Settings`, with ``overrides`` replaced."""
+    s = SETTINGS[settings or "full"] if not isinstance(settings, Settings) else settings
+    return dataclasses.replace(s, **overrides) if overrides else s
+
+
+def policy_trials(s: Settings) -> Path:
+    """The policy's trials of chapter III-A (collected once, reused from ``s.out_dir``)."""
+    from ..trials.rollouts import CollectConfig, collect
+
+    cfg = CollectConfig(n_trials=s.n_trials, impulse_range_ns=(s.impulse_min, s.impulse_max), seed=s.seed)
+    return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
+
+
+def controller_trials_path(s: Settings) -> Path:
+    """The engineered controller's push trials of the positive control (chapter III-B)."""
+    from ..control.controller_trials import collect_controller
+    from ..trials.rollouts import CollectConfig
+
+    cfg = CollectConfig(n_trials=s.controller_trials, impulse_range_ns=(0.0, s.controller_impulse_max), seed=s.seed,
+                        grid=min(44, s.controller_trials))
+    return collect_controller(cfg, out_dir=resolve(s.out_dir), progress=False)
+
+
+def _controller_k(s: Settings) -> int:
+    return min(s.k, max(2, s.controller_trials // 4))
+
+
+def _fit(path: Path, s: Settings, **kw) -> dict:
+    from ..decoding import fitting
+
+    return fitting.cached_fit(path, cache_dir=CACHE, k=s.k, seed=s.seed, **kw)
+
+
+# --- one function per result file -----------------------------------------------------------------
+
+
+def wbc_eval(s: Settings) -> Path:
+    """``wbc_eval.json``: the engineered controller's max impulse in four directions and the 108 N s
+    shin push (:func:`vpush_lib.control.controller.evaluate_controller`)."""
+    from ..control.controller import evaluate_controller
+
+    out = s.results / "wbc_eval.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    evaluate_controller(tol_ns=s.tol_ns, out=str(out), progress=False)
+    return out
+
+
+def capturability(s: Settings) -> Path:
+    """``capturability.json``: the LIP's N-step bound on the impulse (step optimiser's limits and
+    hip-roll reach), beside the measured max impulses (policy, PD hold, and the engineered
+    controller where ``wbc_eval.json`` of the same results folder exists)."""
+    from ..control import capturability as cap
+    from ..envs.push_env import EnvConfig, ValkyriePushEnv
+    from ..provenance import provenance, write_json
+
+    ev_path = require(Path(resolve(s.policy)) / "evaluation.json")
+    ev = json.loads(ev_path.read_text())
+    env = ValkyriePushEnv(EnvConfig(sense_hz=100.0, ground_truth=False))
+    try:
+        env.reset(seed=0)
+        models = {"step optimiser's limits": cap.from_env(env),
+                  "hip-roll reach": cap.from_env(env, kinematic_reach=True)}
+    finally:
+        env.close()
+    bounds = {name: cap.bounds_table(m, N_STEPS) for name, m in models.items()}
+    measured = {"policy": {d: v["policy"] for d, v in ev["max_impulse_ns"].items()},
+                "PD hold": {d: v["pd_baseline"] for d, v in ev["max_impulse_ns"].items()}}
+    wbc_path = s.results / "wbc_eval.json"
+    if wbc_path.is_file():
+        measured["engineered controller (WBC)"] = json.loads(wbc_path.read_text())["max_impulse_ns"]
+    return write_json(s.results / "capturability.json", provenance(
+        {"n_steps": list(N_STEPS), "evaluation": relative(ev_path)}, seed=0,
+        models={name: vars(m) for name, m in models.items()},
+        bounds={name: {d: {str(n): v for n, v in r.items()} for d, r in b.items()} for name, b in bounds.items()},
+        measured=measured))
+
+
+def tsne(s: Settings) -> Path:
+    """``tsne.json`` (Fig. 7): points per strategy, silhouettes, neighbourhood purity; the embedding
+    itself goes to ``data/cache/tsne_<hash>.parquet``, named in the file (``embedding``)."""
+    import pandas as pd
+
+    from ..decoding.tsne import embed
+    from ..provenance import provenance, write_json
+    from ..trials.rollouts import read_trials
+
+    path = policy_trials(s)
+    emb = embed(read_trials(path), max_points=s.max_points, perplexity=s.perplexity, seed=s.seed)
+    key = hashlib.sha256(f"{path.name}|{s.max_points}|{s.perplexity}|{s.seed}".encode()).hexdigest()[:16]
+    emb_path = CACHE / f"tsne_{key}.parquet"
+    emb_path.parent.mkdir(parents=True, exist_ok=True)
+    rows = emb.rows[["trial_id", "impulse_ns", "t"]].reset_index(drop=True)
+    table = rows.assign(x=emb.xy[:, 0], y=emb.xy[:, 1], label=emb.labels)
+    tmp = emb_path.with_suffix(".tmp.parquet")
+    table.to_parquet(tmp, index=False)
+    tmp.replace(emb_path)
+    counts = pd.Series(emb.labels).value_counts()
+    return write_json(s.results / "tsne.json", provenance(
+        {"n_trials": s.n_trials, "max_points": s.max_points, "perplexity": s.perplexity, "trials": relative(path)},
+        seed=s.seed, points=counts.to_dict(), silhouette_embedding=emb.silhouette,
+        silhouette_activations=emb.silhouette_activations, silhouette_per_label=emb.silhouette_present,
+        neighbour_purity_k10=emb.purity, embedding=relative(emb_path)))
+
+
+def table_ii(s: Settings) -> Path:
+    """``table_ii.json``: the old fit's Table II (mean, std, trials per cell), its in-sample ceiling,
+    the noise floor, and R^2 by the start-acceleration estimate and the horizon; the paper's beside."""
+    import pandas as pd
+
+    from ..decoding import fitting
+    from ..provenance import provenance, write_json
+
+    path = policy_trials(s)
+    res = _fit(path, s)
+    table = res["table_df"]
+
+    def frame(col):
+        return pd.DataFrame({ax.upper(): {st: table.loc[ax.upper(), (st, col)] for st in STRATEGY_COLUMNS}
+                             for ax in ("x", "z")}).T
+
+    ours, std, n = frame("mean"), frame("std"), frame("n")
+    paper = pd.DataFrame(fitting.PAPER_TABLE_II).T.rename(index=str.upper)
+    kept = fitting.used(res["fits"])
+    insample = kept.pivot_table(index="axis", columns="strategy", values="r2_fit", aggfunc="mean")
+    insample["total"] = kept.groupby("axis")["r2_fit"].mean()
+    modes = {}
+
+    def add(label, r):
+        kept_r = fitting.used(r["fits"])
+        for ax in ("x", "z"):
+            modes[f"{label}_{ax.upper()}"] = {"CV total": r["table"][ax]["total"],
+                                              "in-sample mean": kept_r.loc[kept_r.axis == ax, "r2_fit"].mean(),
+                                              "in-sample median": kept_r.loc[kept_r.axis == ax, "r2_fit"].median()}
+
+    for accel in fitting.ACCEL_MODES:
+        add(accel, res if accel == res["accel"] else _fit(path, s, accel=accel))
+    add("fit, receding", _fit(path, s, horizon="receding"))
+    return write_json(s.results / "table_ii.json", provenance(
+        {"k": s.k, "trials": relative(path)}, seed=s.seed, ours=ours.to_dict(), std=std.to_dict(), n=n.to_dict(),
+        in_sample=insample.rename(index=str.upper).to_dict(), noise_floor_m=res["noise_floor_m"],
+        excluded_below_floor=res["excluded_below_floor"], accel=res["accel"], accel_modes=modes,
+        paper=paper.to_dict()))
+
+
+def decoder_tables(s: Settings) -> Path:
+    """``decoder_table_ii.json`` (with ``tf_models.json`` and ``feasibility.json``, which the same
+    decoding writes): :func:`vpush_lib.decoding.decoder.write_results` on the policy's trials."""
+    from ..decoding import decoder
+    from ..envs.push_env import ValkyriePushEnv
+    from ..trials.rollouts import read_trials
+
+    path = policy_trials(s)
+    env = ValkyriePushEnv(sense_hz=100.0)
+    z_nominal = float(env.nominal_com_height)  # the paper's z_f: the nominal pose's CoM height
+    env.close()
+    decoder.write_results(read_trials(path), s.results, {"trials": relative(path)}, k=s.k, seed=s.seed,
+                          n_jobs=-1, z_nominal_m=z_nominal, progress=False)
+    return s.results / "decoder_table_ii.json"
+
+
+def controller_decoding(s: Settings) -> Path | None:
+    """``controller_decoding.json``: the old fit on the engineered controller's own trials (the
+    positive control), beside the policy's CV R^2; ``None`` (nothing written) when
+    ``s.controller_trials`` is 0."""
+    import pandas as pd
+
+    from ..decoding import fitting
+    from ..provenance import provenance, write_json
+
+    if s.controller_trials <= 0:
+        return None
+    res = _fit(policy_trials(s), s)
+    cpath = controller_trials_path(s)
+    ck = _controller_k(s)
+    cres = fitting.cached_fit(cpath, cache_dir=CACHE, k=ck, seed=s.seed)
+    crec = fitting.cached_fit(cpath, cache_dir=CACHE, k=ck, seed=s.seed, horizon="receding")
+    ckept, ccv = fitting.used(cres["fits"]), cres["cv"]
+    axes = ("x", "z")
+    ctab = pd.DataFrame({"CV": {ax.upper(): cres["table"][ax]["total"] for ax in axes},
+                         "CV median": {ax.upper(): ccv.loc[ccv.axis == ax, "r2"].median() for ax in axes},
+                         "in-sample": {ax.upper(): ckept.loc[ckept.axis == ax, "r2_fit"].mean() for ax in axes},
+                         "trials": {ax.upper(): int((ckept.axis == ax).sum()) for ax in axes},
+                         "CV, receding fit": {ax.upper(): crec["table"][ax]["total"] for ax in axes},
+                         "policy CV": {ax.upper(): res["table"][ax]["total"] for ax in axes},
+                         "policy CV median": {ax.upper(): res["cv"].loc[res["cv"].axis == ax, "r2"].median()
+                                              for ax in axes}})
+    return write_json(s.results / "controller_decoding.json", provenance(
+        {"k": s.k, "trials": relative(cpath), "n_trials": s.controller_trials,
+         "impulse_max_ns": s.controller_impulse_max},
+        seed=s.seed, table=cres["table"], summary=ctab.to_dict(),
+        in_sample={ax: float(ckept.loc[ckept.axis == ax, "r2_fit"].mean()) for ax in axes},
+        t_f_median={ax: float(ckept.loc[ckept.axis == ax, "t_f"].median()) for ax in axes},
+        receding_t_f_median={ax: float(fitting.used(crec["fits"]).query("axis == @ax")["t_f"].median()) for ax in axes},
+        noise_floor_m=cres["noise_floor_m"], excluded_below_floor=cres["excluded_below_floor"]))
+
+
+def decoder_validation(s: Settings) -> Path | None:
+    """``decoder_validation.json``: the decoder's validation ladder (rung a: a known closed loop;
+    rung b: the engineered controller, decoded with the model it implements), by
+    :func:`vpush_lib.decoding.decoder.write_validation`; ``None`` when ``s.controller_trials`` is 0."""
+    from ..control.controller import EngineeredController
+    from ..control.controller_trials import decoder_params
+    from ..decoding import decoder
+    from ..envs.push_env import ValkyriePushEnv
+    from ..trials.rollouts import read_trials
+
+    if s.controller_trials <= 0:
+        return None
+    cpath = controller_trials_path(s)
+    env = ValkyriePushEnv(sense_hz=100.0)
+    try:
+        cparams = decoder_params(EngineeredController(env))
+    finally:
+        env.close()
+    out = s.results / "decoder_validation.json"
+    decoder.write_validation(read_trials(cpath), out, cparams, k=_controller_k(s), seed=s.seed,
+                             source=f"engineered controller, {s.controller_trials} trials over "
+                                    f"0-{s.controller_impulse_max:.0f} N s ({relative(cpath)})")
+    return out
+
+
+def gait_view(trial_path, result: dict):
+    """Per held-out (trial, axis) of ``result`` (a fit): CV R^2 with the trial's touchdowns, its share
+    of power above 2 Hz and that of its actions (joint targets), where the file holds them."""
+    import pyarrow.parquet as pq
+
+    from ..decoding import gait
+    from ..trials.rollouts import read_trials
+
+    actions = [c for c in pq.read_schema(trial_path).names if c.startswith("a_") and c[2:].isdigit()]
+    return gait.view(read_trials(trial_path, columns=GAIT_COLUMNS + actions), result["cv"])
+
+
+def z_gait(s: Settings) -> Path:
+    """``z_gait.json``: why z fits worse than x, for the policy and the engineered controller
+    (touchdowns and the share of power above 2 Hz, :mod:`vpush_lib.decoding.gait`)."""
+
+    from ..decoding import fitting, gait
+    from ..provenance import provenance, write_json
+
+    path = policy_trials(s)
+    sources = {"policy": gait_view(path, _fit(path, s))}
+    cpath = None
+    if s.controller_trials > 0:
+        cpath = controller_trials_path(s)
+        sources["engineered controller"] = gait_view(cpath, fitting.cached_fit(cpath, cache_dir=CACHE,
+                                                                                k=_controller_k(s), seed=s.seed))
+    summary = {(name, ax): row for name, cv in sources.items() for ax, row in gait.summarize(cv).items()}
+    by_td = {name: gait.r2_by_touchdowns(cv.loc[cv.axis == "z", ["trial_id", "r2"]],
+                                         cv.loc[cv.axis == "z", ["trial_id", "touchdowns"]])
+             for name, cv in sources.items()}
+    return write_json(s.results / "z_gait.json", provenance(
+        {"trials": relative(path), "controller_trials": relative(cpath) if cpath is not None else None,
+         "cutoff_hz": 2.0},
+        seed=s.seed, summary={f"{n}_{a}": v for (n, a), v in summary.items()},
+        z_by_touchdowns={n: t.reset_index().astype({"touchdowns": str}).to_dict(orient="records")
+                         for n, t in by_td.items()}))
+
+
+def human_trials(human_data: str = "", n_trials: int = 60, seed: int = 0):
+    """``(trials, label)``: the recordings of the folder ``human_data``, or the surrogate's trials."""
+    from ..human import loaders as human
+    from ..human.surrogate import SURROGATE_LABEL, surrogate_trials
+
+    if human_data:
+        return human.load_recordings(resolve(human_data)), f"recordings from {resolve(human_data)}"
+    df, _ = surrogate_trials(n_trials, seed=seed)
+    return df, SURROGATE_LABEL
+
+
+def table_iii_frame(res: dict):
+    """Table III's mean R^2 (axes by strategy) from a fit of :func:`vpush_lib.decoding.fitting.fit_dataset`."""
+    import pandas as pd
+
+    table = res["table_df"]
+    return pd.DataFrame({ax.upper(): {st: table.loc[ax.upper(), (st, "mean")] for st in STRATEGY_COLUMNS}
+                         for ax in ("x", "z")}).T
+
+
+def table_iii(s: Settings) -> Path:
+    """``table_iii.json``: Table III on the human surrogate, the paper's beside."""
+    import pandas as pd
+
+    from ..decoding import fitting
+    from ..provenance import provenance, write_json
+
+    df, label = human_trials("", s.human_trials, s.seed)
+    res = fitting.fit_dataset(df, k=s.human_k, seed=s.seed)
+    return write_json(s.results / "table_iii.json", provenance(
+        {"k": s.human_k, "n_trials": s.human_trials}, seed=s.seed, label=label,
+        ours=table_iii_frame(res).to_dict(), paper=pd.DataFrame(PAPER_TABLE_III).T.to_dict()))
+
+
+def largest_height_excursions(trial_path, fit: dict, view, n: int = 4) -> list[dict]:
+    """The ``n`` trials of ``view`` (:func:`gait_view`) whose height moves most: per trial its recorded
+    height, the fitted plan, the foot forces over the fit's window and its CV R^2 in z."""
+    import numpy as np
+
+    from ..decoding import fitting
+    from ..trials.rollouts import read_trials
+
+    zfits = fit["fits"][fit["fits"].axis == "z"].set_index("trial_id")
+    zsegs = {sg.trial_id: sg for sg in fitting.segments(read_trials(trial_path, columns=GAIT_COLUMNS)) if sg.axis == "z"}
+    top = (zfits.loc[zfits.index.isin(view.loc[view.axis == "z", "trial_id"])]["displacement"].abs()
+           .sort_values(ascending=False).index[:n])
+    forces = read_trials(trial_path, columns=["trial_id", "t", "push_time_s", "impulse_ns", "direction_deg",
+                                              "force_left", "force_right"])
+    cvz = view[view.axis == "z"].set_index("trial_id")["r2"]
+    panels = []
+    for tid in top:
+        seg = zsegs[int(tid)]
+        t = np.arange(len(seg.y)) * seg.dt
+        g = forces[forces.trial_id == tid].sort_values("t")
+        t0 = float(g["push_time_s"].iloc[0]) + 0.1 + seg.dt  # the fit's window starts one sample after the push
+        fr = g[(g.t >= t0 - 1e-9)].iloc[:len(t)]
+        panels.append(dict(trial_id=int(tid), t=t, z=seg.y, impulse_ns=float(g["impulse_ns"].iloc[0]),
+                           direction_deg=float(g["direction_deg"].iloc[0]),
+                           z_fit=fitting.fitted_trajectory(seg, float(zfits.loc[tid, "t_f"]), accel=fit["accel"])[:, 0],
+                           force_left=fr["force_left"].to_numpy(), force_right=fr["force_right"].to_numpy(),
+                           cv_r2=float(cvz.loc[tid])))
+    return panels
+
+
+#: Each result file and the function that writes it (the decoder's three files come from one call).
+RESULTS: dict[str, Callable[[Settings], Path | None]] = {
+    "wbc_eval.json": wbc_eval,
+    "capturability.json": capturability,
+    "tsne.json": tsne,
+    "table_ii.json": table_ii,
+    "decoder_table_ii.json": decoder_tables,
+    "tf_models.json": decoder_tables,
+    "feasibility.json": decoder_tables,
+    "controller_decoding.json": controller_decoding,
+    "decoder_validation.json": decoder_validation,
+    "z_gait.json": z_gait,
+    "table_iii.json": table_iii,
+}
+#: The steps of :func:`build_all`, in dependency order (capturability reads wbc_eval.json).
+ORDER = ("wbc_eval", "capturability", "tsne", "table_ii", "decoder_tables", "controller_decoding",
+         "decoder_validation", "z_gait", "table_iii")
+
+
+def build_all(settings: str | Settings = "full", only: list[str] | None = None, log: Callable[[str], None] | None = print
+              ) -> dict[str, Path | None]:
+    """Run the steps of :data:`ORDER` (or those named in ``only``: step names, or result file names
+    with or without ``.json``) with ``settings``; a line per step through ``log``. ``wbc_eval`` runs
+    only where ``settings.wbc`` (the small settings keep ``data/results/wbc_eval.json``). Returns
+    ``{step: written path or None}``."""
+    s = settings_for(settings)
+    steps = list(ORDER)
+    if only:
+        names = set()
+        for o in only:
+            o = o[:-5] if o.endswith(".json") else o
+            fn = RESULTS.get(f"{o}.json")
+            name = fn.__name__ if fn is not None else o
+            if name not in ORDER:
+                raise ValueError(f"unknown result {o!r}: one of {', '.join(ORDER)} or a file of "
+                                 f"{', '.join(sorted(RESULTS))}")
+            names.add(name)
+        steps = [n for n in steps if n in names]
+    elif not s.wbc:
+        steps.remove("wbc_eval")
+    s.results.mkdir(parents=True, exist_ok=True)
+    done, t0 = {}, time.time()
+    for i, name in enumerate(steps, 1):
+        t1 = time.time()
+        if log:
+            log(f"[{i}/{len(steps)}] {name} ({s.name} settings, {time.time() - t0:.0f} s so far)")
+        done[name] = globals()[name](s)
+        if log:
+            where = relative(done[name]) if done[name] is not None else "skipped (no controller trials)"
+            log(f"  {name}: {where} in {time.time() - t1:.0f} s")
+    return done
+
+
+def load(settings: str | Settings, name: str):
+    """The JSON of the result file ``name`` in the results folder of ``settings``."""
+    return load_result(settings_for(settings).results / name)
+
+
+def _fmt_ns(m: dict) -> str:
+    return " / ".join(f"{m[d]:.0f}" for d in ("forward", "left", "backward", "right") if d in m)
+
+
+def result_line(chapter: str, results_dir="data/results", policy_dir="data/policy", trials=None) -> str:
+    """The one line (Markdown) that ends chapter ``chapter``: its result, formatted from its result
+    file (``trials``: the chapter's trial file, for chapter 02)."""
+    r = Path(resolve(results_dir))
+
+    def get(name):
+        return load_result(r / name)
+
+    if chapter == "01_train":
+        c = get("capturability.json")
+        pol, lim = c["measured"]["policy"], c["bounds"]["step optimiser's limits"]
+        return (f"**Result.** The shipped policy withstands {_fmt_ns(pol)} N s (force forward / left / backward / "
+                f"right; `capturability.json`); with two steps the LIP allows {lim['forward']['2']:.0f} / "
+                f"{lim['backward']['2']:.0f} N s fore and aft.")
+    if chapter == "02_collect":
+        import pandas as pd
+
+        p = require(trials)
+        t = pd.read_parquet(p, columns=["trial_id", "survived"]).groupby("trial_id")["survived"].first()
+        return (f"**Result.** {len(t)} trials over the push range, {t.mean():.0%} of them survived "
+                f"(`{relative(p)}`).")
+    if chapter == "03_tsne":
+        t = get("tsne.json")
+        pur = ", ".join(f"{k} {v['lift']:.1f}" for k, v in t["neighbour_purity_k10"].items())
+        return (f"**Result.** Silhouette of the strategy labels {t['silhouette_embedding']:.2f} in the embedding, "
+                f"{t['silhouette_activations']:.2f} in the activations; neighbour lift {pur} (`tsne.json`).")
+    if chapter == "04_mjmpc":
+        t = get("table_ii.json")["in_sample"]["total"]
+        return (f"**Result.** With $t_f$ fitted to each trial, the MJMPC follows the policy's CoM with mean R^2 "
+                f"X {t['X']:.2f} / Z {t['Z']:.2f} (in-sample, `table_ii.json`).")
+    if chapter == "05_fit_tables":
+        t = get("decoder_table_ii.json")
+        cv = {a: t["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
+        return (f"**Result.** Decoded with the paper's model, cross-validated R^2 X {cv['x']:.2f} / Z {cv['z']:.2f} "
+                f"against the paper's {t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f} "
+                f"(`decoder_table_ii.json`).")
+    if chapter == "06_feasibility":
+        f = get("feasibility.json")["paper_model"]
+        return (f"**Result.** {f['mjmpc']['total'].get('share_feasible', float('nan')):.0%} of the decoded plans and "
+                f"{f['policy']['total'].get('share_feasible', float('nan')):.0%} of the policy's motions stay within "
+                f"{f['limits']['f_max_n']:.0f} N and {f['limits']['tau_max_nm']:.0f} N m (`feasibility.json`).")
+    if chapter == "07_wbc":
+        w = get("wbc_eval.json")
+        return (f"**Result.** The engineered controller withstands {_fmt_ns(w['max_impulse_ns'])} N s (force forward / "
+                f"left / backward / right) and {'survives' if w['shin_push_108ns']['survived'] else 'falls after'} "
+                f"the 108 N s shin push (`wbc_eval.json`).")
+    if chapter == "08_human":
+        t = get("table_iii.json")
+        return (f"**Result.** Table III on the {t['label'].split(':')[0].strip()}: mean R^2 X {t['ours']['total']['X']:.2f} / "
+                f"Z {t['ours']['total']['Z']:.2f}, the paper's {t['paper']['total']['X']:.2f} / "
+                f"{t['paper']['total']['Z']:.2f} (`table_iii.json`).")
+    if chapter == "09_discussion":
+        t, w = get("decoder_table_ii.json"), get("wbc_eval.json")
+        ev = load_result(Path(resolve(policy_dir)) / "evaluation.json")
+        pol = {d: v["policy"] for d, v in ev["max_impulse_ns"].items()}
+        cv = {a: t["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
+        return (f"**Result.** Policy {_fmt_ns(pol)} N s, engineered controller {_fmt_ns(w['max_impulse_ns'])} N s; "
+                f"decoded Table II X {cv['x']:.2f} / Z {cv['z']:.2f} against the paper's "
+                f"{t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f}.")
+    raise ValueError(f"no result line for chapter {chapter!r}")
