@@ -16,6 +16,7 @@ launch_buttons:
 sphinx:
   extra_extensions:
     - "sphinx-mathjax-offline"
+    - "sphinx.ext.graphviz"
   config:
     html_static_path: ["_static"]
     html_js_files: ["plotly.min.js"]
@@ -29,3 +30,4 @@ sphinx:
     nb_ipywidgets_js: {}   # progress bars are widgets (ipywidgets); no script from a CDN, the book stays offline
     suppress_warnings: ["mystnb.unknown_mime_type"]
     html_show_sourcelink: false
+    graphviz_output_format: "svg"

@@ -1,9 +1,12 @@
-"""Build the book: papermill executes every notebook with its parameters, Jupyter Book renders them.
+"""Build the book: the library writes the result files, papermill executes every notebook with its
+parameters (the notebooks only read those files and plot), Jupyter Book renders them.
 
     python book/build.py --settings full    # the paper's settings (make book)
     python book/build.py --settings small   # small settings, same book (make book-small, CI)
 
-An executed chapter is reused when the notebook, its parameters and the library are unchanged
+First ``vpush_lib.report.results.build_all`` (``vpush results``) (re)computes every file of
+``data/results/`` (small settings: ``data/cache/results_small/``), a line per result. An executed
+chapter is reused when the notebook, its parameters and the library are unchanged
 (hash in ``book/chapters/.cache.json``), so a rebuild after a text change takes seconds.
 """
 
@@ -32,13 +35,13 @@ SETTINGS: dict[str, dict[str, dict]] = {
         "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small", results_dir="data/cache/results_small"),
         "02_collect": TRIALS_SMALL,
         "03_tsne": TRIALS_SMALL | dict(max_points=400, perplexity=15.0, results_dir="data/cache/results_small"),
-        "04_mjmpc": TRIALS_SMALL,
+        "04_mjmpc": TRIALS_SMALL | dict(results_dir="data/cache/results_small"),
         "05_fit_tables": TRIALS_SMALL | dict(k=3, results_dir="data/cache/results_small", controller_trials=8,
                                              controller_impulse_max=60.0),
         "06_feasibility": TRIALS_SMALL | dict(results_dir="data/cache/results_small"),
-        "07_wbc": dict(evaluate=False, duration_s=2.0),
+        "07_wbc": dict(duration_s=2.0),  # the small settings evaluate no controller: data/results/wbc_eval.json
         "08_human": dict(n_trials=20, k=3, results_dir="data/cache/results_small"),
-        "09_discussion": {},
+        "09_discussion": {},  # reads data/results/ (the paper's settings): the small results lack wbc_eval.json
         "10_experiments": {},
     },
 }
@@ -82,10 +85,44 @@ def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = F
     pm.execute_notebook(str(src), str(tmp), parameters=params, cwd=str(ROOT), kernel_name="python3",
                         progress_bar=progress, log_output=False, stdout_file=sys.stdout if progress else None,
                         stderr_file=sys.stderr if progress else None)
+    hide_injected_parameters(tmp)
     os.replace(tmp, out)
     cache[name] = key
     print(f"  {name}: executed in {time.time() - t0:.0f} s", flush=True)
     return out
+
+
+def hide_injected_parameters(path: Path) -> None:
+    """Tag papermill's injected-parameters cell ``remove-cell``: the reader sees no parameter code."""
+    nb = json.loads(Path(path).read_text())
+    changed = False
+    for c in nb["cells"]:
+        tags = c.get("metadata", {}).get("tags", [])
+        if "injected-parameters" in tags and "remove-cell" not in tags:
+            c["metadata"]["tags"] = [*tags, "remove-cell"]
+            changed = True
+    if changed:
+        Path(path).write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n")
+
+
+def results(settings: str, cache: dict, lib_hash: str, force: bool = False, only: list[str] | None = None) -> None:
+    """Compute the result files with the library (``vpush_lib.report.results.build_all``), a line per
+    result; skipped when the library, the policy, the runs and the settings are unchanged since the
+    last build and every file is there."""
+    from vpush_lib.report import results as res
+
+    folder = res.settings_for(settings).results
+    files = [f for f in res.RESULTS if settings == "full" or f != "wbc_eval.json"]
+    key = f"results:{settings}"
+    if not force and only is None and cache.get(key) == lib_hash and all((folder / f).is_file() for f in files):
+        print(f"results ({settings} settings): unchanged, reused", flush=True)
+        return
+    t0 = time.time()
+    print(f"computing the result files ({settings} settings) into {folder}", flush=True)
+    res.build_all(settings, only=only, log=lambda line: print(f"  {line}", flush=True))
+    if only is None:
+        cache[key] = lib_hash
+    print(f"results: {time.time() - t0:.0f} s", flush=True)
 
 
 def render(book: Path = BOOK) -> Path:
@@ -131,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-render", action="store_true", help="execute, do not render")
     ap.add_argument("--force", action="store_true", help="re-execute even when cached")
     ap.add_argument("--quiet", action="store_true", help="a line per chapter only (no cell bar, no notebook output)")
+    ap.add_argument("--no-results", action="store_true", help="do not recompute the result files first")
     args = ap.parse_args(argv)
     CHAPTERS.mkdir(parents=True, exist_ok=True)
     cache_file = CHAPTERS / ".cache.json"
@@ -138,6 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     lib_hash = _library_hash() + args.settings
     names = [p.stem for p in sorted(NOTEBOOKS.glob("*.ipynb"))]
     t0 = time.time()
+    if not args.no_results:
+        results(args.settings, cache, lib_hash, args.force)
+        cache_file.write_text(json.dumps(cache, indent=1))
     todo = [n for n in names if args.only is None or n in args.only]
     print(f"executing {len(todo)} notebooks ({args.settings} settings)", flush=True)
     for i, name in enumerate(todo, 1):

@@ -7,7 +7,6 @@ results whatever the working directory, and a missing input stops a chapter nami
 """
 
 import importlib.util
-import json
 import os
 import re
 import shutil
@@ -24,6 +23,16 @@ NAMES = [p.stem for p in sorted((ROOT / "notebooks").glob("*.ipynb"))]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 EXECUTED: dict[str, Path] = {}  # chapters executed without error in this test session
 BUILT: dict[str, Path] = {}  # "html": the book rendered in this test session
+
+
+@pytest.fixture(scope="session")
+def small_results(valkyrie_dir) -> Path:
+    """The result files of the small settings, written by the library (``vpush results --settings
+    small``) into ``data/cache/results_small``, as ``book/build.py`` does before the chapters run."""
+    from vpush_lib.report import results
+
+    results.build_all("small", log=None)
+    return results.SETTINGS["small"].results
 
 
 @pytest.fixture(scope="session")
@@ -60,7 +69,7 @@ TEST_OVERRIDES = {"01_train": dict(timesteps=256, snapshots=False)}
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_notebook_runs_with_small_settings(name, valkyrie_dir, session_chapters):
+def test_notebook_runs_with_small_settings(name, valkyrie_dir, small_results, session_chapters):
     params = dict(build.SETTINGS["small"].get(name, {}), **TEST_OVERRIDES.get(name, {}))
     out = build.execute(name, params, {}, "test", force=True, chapters=session_chapters)
     import nbformat
@@ -69,39 +78,69 @@ def test_notebook_runs_with_small_settings(name, valkyrie_dir, session_chapters)
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
     assert not [t for t in _outputs(nb) if "TqdmWarning" in t], "tqdm fell back to text: is ipywidgets installed?"
+    assert not [t for t in _outputs(nb) if "Warning" in t], "a warning in the outputs"
     EXECUTED[name] = out
 
 
 @pytest.mark.parametrize("name, result", [("08_human", "table_iii.json"), ("09_discussion", None)])
 def test_chapter_gives_the_same_results_from_any_folder(name, result, tmp_path, valkyrie_dir):
     """Run from the root (as the book does), from notebooks/ (as Jupyter does) and from an
-    unrelated folder: the same outputs, and the result file lands under the root each time."""
+    unrelated folder: the same outputs, and the chapter writes nothing (its result file, written by
+    the library into a relative results folder of its own, resolved against the root, is unchanged)."""
     import nbformat
     import papermill as pm
 
+    from vpush_lib.report import results
+
     params = dict(build.SETTINGS["small"].get(name, {}))
+    written = None
     if result:  # a relative results folder of its own, which must resolve against the root
         params["results_dir"] = f"data/cache/test_cwd_{name}"
-    written = ROOT / params["results_dir"] / result if result else None
+        s = results.settings_for("small", results_dir=params["results_dir"])
+        written = results.RESULTS[result](s)
+        assert written == ROOT / params["results_dir"] / result
+        before = written.read_bytes()
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     runs = {}
     for label, cwd in (("root", ROOT), ("notebooks", ROOT / "notebooks"), ("elsewhere", elsewhere)):
-        if written is not None:
-            written.unlink(missing_ok=True)
         out = tmp_path / f"{label}.ipynb"
         pm.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=params, cwd=str(cwd),
                             kernel_name="python3", progress_bar=False)
         runs[label] = {"outputs": _outputs(nbformat.read(out, as_version=4))}
         if written is not None:
-            assert written.is_file(), f"{label}: {written} was not written"
-            data = json.loads(written.read_text())
-            data.pop("created_utc")
-            runs[label]["result"] = data
+            assert written.read_bytes() == before, f"{label}: the chapter rewrote {written}"
     assert runs["root"]["outputs"], "the chapter displayed nothing"
     assert runs["notebooks"] == runs["root"]
     assert runs["elsewhere"] == runs["root"]
     assert not (ROOT / "notebooks" / "data").exists() and not any(elsewhere.iterdir())
+
+
+#: What a notebook cell must not do: write into a results folder (the library does, `vpush results`).
+WRITES = re.compile(r"write_json|write_results|write_validation|\.to_json\(|\.to_csv\(|\.to_parquet\(|"
+                    r"write_text\(|evaluate_controller\(|open\([^)]*['\"][wa]['\"]")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_no_notebook_writes_results(name):
+    """The chapters only read data/results/ (and the trials): no cell calls a writer of result files."""
+    import nbformat
+
+    nb = nbformat.read(ROOT / "notebooks" / f"{name}.ipynb", as_version=4)
+    code = [re.sub(r"(?m)#.*$", "", c.source) for c in nb.cells if c.cell_type == "code"]  # comments may name writers
+    bad = [src for src in code if WRITES.search(src) or ("results" in src and "mkdir" in src)]
+    assert not bad, f"{name} writes results in a cell: {bad[0][:300]}"
+
+
+def test_every_result_file_has_its_library_function():
+    from vpush_lib.paths import RESULT_CHAPTERS, RESULT_STEPS
+    from vpush_lib.report import results
+
+    assert set(results.RESULTS) == set(RESULT_CHAPTERS) == set(RESULT_STEPS)
+    assert all(results.RESULTS[f].__name__ == RESULT_STEPS[f] for f in results.RESULTS)
+    assert set(results.ORDER) == {f.__name__ for f in results.RESULTS.values()}
+    shipped = {p.name for p in (ROOT / "data" / "results").glob("*.json")}
+    assert set(results.RESULTS) <= shipped
 
 
 def test_missing_input_stops_the_chapter_naming_file_and_command(tmp_path, valkyrie_dir):
@@ -116,6 +155,7 @@ def test_missing_input_stops_the_chapter_naming_file_and_command(tmp_path, valky
                             kernel_name="python3", progress_bar=False)
     assert err.value.ename == "MissingInputError"
     assert "table_ii.json" in err.value.evalue and "make book" in err.value.evalue
+    assert "vpush results --only table_ii" in err.value.evalue
     assert RESULT_CHAPTERS["table_ii.json"] in err.value.evalue
 
 
@@ -170,6 +210,25 @@ def test_book_builds_from_executed_copies(tmp_path_factory, session_chapters):
         assert (index.parent / "chapters" / f"{n}.html").is_file()
     assert (index.parent / "_static" / "plotly.min.js").is_file()
     BUILT["html"] = index.parent
+
+
+#: The paper's diagrams drawn with graphviz, and the chapter that shows each.
+DIAGRAMS = {"Fig. 4": "01_train", "Fig. 6": "05_fit_tables", "Fig. 8": "04_mjmpc", "Fig. 11": "07_wbc"}
+
+
+def test_built_pages_show_no_code_of_parameters_nor_warnings_and_draw_the_diagrams():
+    """What the reader sees: no warning in any cell output, no parameter check outside a hidden input
+    (check_params cells are removed), and the four diagrams of the paper drawn (svg or graphviz img)."""
+    assert "html" in BUILT, "the book was not built in this test session (test_book_builds_from_executed_copies)"
+    html = BUILT["html"]
+    for n in NAMES:
+        src = (html / "chapters" / f"{n}.html").read_text()
+        assert not re.search(r"\w*Warning\b", src), f"{n}: a warning in the page"
+        assert "check_params" not in src, f"{n}: the parameter check is visible"
+        assert "injected-parameters" not in src, f"{n}: papermill's parameters are shown"
+    for fig, n in DIAGRAMS.items():
+        src = (html / "chapters" / f"{n}.html").read_text()
+        assert fig in src and re.search(r'<(svg|object|img)[^>]*(graphviz|svg)', src), f"{n}: {fig} is not drawn"
 
 
 def _dom(page: Path, profile: Path) -> str:

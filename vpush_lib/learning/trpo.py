@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import sys
 import time
 from collections import deque
 from dataclasses import asdict, dataclass, field
@@ -420,7 +421,7 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False, purpos
     import torch
     from sb3_contrib import TRPO
     from stable_baselines3.common.vec_env import VecNormalize
-    from tqdm.auto import tqdm
+    from tqdm.std import tqdm  # a text bar in a terminal; none in a notebook (no widget, no stderr stream)
 
     cfg.validate()
     out = Path(out)
@@ -464,7 +465,9 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False, purpos
     write_run_record(out, cfg, state, purpose, command)
     # One rollout and one update per ``learn`` call: checkpoints, the time limit and a resume all
     # fall on rollout boundaries, where the state is model + normaliser + environments + generators.
-    bar = tqdm(total=cfg.timesteps, initial=state["timesteps"], unit="step", desc="TRPO", mininterval=5.0)
+    in_kernel = "ipykernel" in sys.modules
+    bar = tqdm(total=cfg.timesteps, initial=state["timesteps"], unit="step", desc="TRPO", mininterval=5.0,
+               disable=in_kernel)
     callback = _callback_class()(cfg, out, state, time.time(), bar)
     rollout = model.n_steps * model.n_envs
     next_ckpt = state["timesteps"] + cfg.checkpoint_every

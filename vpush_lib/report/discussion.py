@@ -1,0 +1,244 @@
+"""The discussion chapter's prose and tables, composed from the result files (chapter 09).
+
+Every number is read from a file that the code wrote; the functions return a table or Markdown that
+the chapter displays. Floor 7 (report).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..paths import load_result as load
+from ..paths import resolve
+
+__all__ = ["reproduced_table", "decoder_findings", "differences", "runs_line", "table_iv", "EARLY_RUNS"]
+
+EARLY_RUNS = ("a", "b", "e", "f", "g", "j_1050k")  # chapter II's runs; the chapter Training experiments has all
+
+
+def _dirs(policy_dir, results_dir):
+    return Path(resolve(policy_dir)), Path(resolve(results_dir))
+
+
+def runs_line(folder) -> str:
+    """'name: fwd / left / back / right N s, shin and drop' for one evaluated run folder."""
+    e = load(Path(folder) / "evaluation.json")
+    m = e["max_impulse_ns"]
+    shin, drop = e["policy"]["shin_push_108ns"], e["policy"]["drop_0p55m"]
+    return (f"`{Path(folder).name}` {m['forward']['policy']:.0f} / {m['left']['policy']:.0f} / {m['backward']['policy']:.0f} / "
+            f"{m['right']['policy']:.0f} N s, shin push {'survived' if shin['survived'] else 'fell'} "
+            f"({shin['steps']} step{'' if shin['steps'] == 1 else 's'}), "
+            f"drop {'survived' if drop['survived'] else 'fell'}")
+
+
+def _lever_line() -> str:
+    """Whether the charge raises Z reliably: runs u (k_rise 2, another seed), v (run t trained longer) and x
+    (r's charge, another seed, drop starts), on the same 400 pushes."""
+    runs = {n: load(f"data/runs/{n}/decode_400_table_ii.json") for n in ("r", "t", "u", "v", "x")}
+    z = {n: d["table"]["z"]["total"] for n, d in runs.items()}
+    return (f"The lever is not reliable: with `k_rise` 2 and another seed (run u) Z is {z['u']:.2f} on 400 pushes, "
+            f"run t (Z {z['t']:.2f}) trained 1.15 h longer (run v) falls to {z['v']:.2f}, and r's own charge with "
+            f"another seed and drop-landing starts (run x) gives {z['x']:.2f}, against r's {z['r']:.2f}.")
+
+
+
+
+def reproduced_table(policy_dir="data/policy", results_dir="data/results"):
+    """The study's headline numbers beside the paper's: a table (quantity -> paper, ours)."""
+    import pandas as pd
+
+    policy_dir, results_dir = _dirs(policy_dir, results_dir)
+    ev = load(Path(policy_dir) / "evaluation.json")
+    t2 = load(Path(results_dir) / "table_ii.json")
+    t3 = load(Path(results_dir) / "table_iii.json")
+    wbc = load(Path(results_dir) / "wbc_eval.json")
+    prov = load(Path(policy_dir) / "provenance.json")
+    rows = []
+    if prov:
+        rows.append(("training time", "6-8 h (GPU desktop)", f"{prov['wall_time_s'] / 3600:.2f} h, {prov['machine']['cores']} CPU cores"))
+    if ev:
+        mi = ev["max_impulse_ns"]
+        rows.append(("max impulse, force forward / backward (N s)", "up to 210 (the range of the trials)",
+                     f"{mi['forward']['policy']:.0f} / {mi['backward']['policy']:.0f} (PD: {mi['forward']['pd_baseline']:.0f} / {mi['backward']['pd_baseline']:.0f})"))
+        rows.append(("max impulse, force left / right (N s)", "n/a", f"{mi['left']['policy']:.0f} / {mi['right']['policy']:.0f}"))
+        rows.append(("108 N s shin push", "survives, 3 steps", f"survived={ev['policy']['shin_push_108ns']['survived']}, steps={ev['policy']['shin_push_108ns']['steps']}"))
+        rows.append(("0.55 m drop", "survives", f"survived={ev['policy']['drop_0p55m']['survived']}"))
+    if t2:
+        for ax in ("X", "Z"):
+            rows.append((f"Table II total, {ax}", f"{t2['paper']['total'][ax]:.2f}", f"{t2['ours']['total'][ax]:.2f}"))
+    if t3:
+        for ax in ("X", "Z"):
+            rows.append((f"Table III total, {ax} (surrogate humans)", f"{t3['paper']['total'][ax]:.2f}", f"{t3['ours']['total'][ax]:.2f}"))
+    if wbc:
+        rows.append(("engineered controller max impulse forward (N s)", "not run in the paper", f"{wbc['max_impulse_ns'].get('forward', float('nan')):.0f}"))
+    return pd.DataFrame(rows, columns=["quantity", "paper", "ours"]).set_index("quantity")
+
+
+def decoder_findings(results_dir="data/results") -> str:
+    """What the decoder shows about the policy, as Markdown bullets read from its files."""
+    results_dir = Path(resolve(results_dir))
+    t2 = load(results_dir / "table_ii.json")
+    val = load(Path(results_dir) / "decoder_validation.json")
+    dt2 = load(Path(results_dir) / "decoder_table_ii.json")
+    feas = load(Path(results_dir) / "feasibility.json")["paper_model"]
+
+    def r2s(table, col):
+        return " / ".join(f"{table[a]['total'][col]['mean']:.2f}" for a in ("x", "z"))
+
+    pm = dt2["paper_model"]
+    lines = [
+        f"* **The decoder recovers a controller whose answer it knows**: on closed-loop synthetic trials its "
+        f"cross-validated R^2 is {r2s(val['rung_a']['table'], 'cross_validated')} (X / Z; one constant t_f: "
+        f"{r2s(val['rung_a']['table'], 'null_constant_t_f')}).",
+        f"* **It does not yet recover the engineered controller** (rung b): cross-validated "
+        f"{r2s(val['rung_b']['table'], 'cross_validated')}, in-sample {r2s(val['rung_b']['table'], 'in_sample')}; "
+        "its stepping trials and its height lose the most (`rung_b_diagnosis`). Until it does, a low R^2 of the policy "
+        "cannot be laid on the policy alone.",
+        f"* **The policy departs from the paper's model** on its {dt2['n_survived_decoded']} surviving pushes: "
+        f"cross-validated {r2s(pm, 'cross_validated')} against one constant t_f {r2s(pm, 'null_constant_t_f')} and the "
+        f"paper's {dt2['paper']['x']['total']:.2f} / {dt2['paper']['z']['total']:.2f}. Given each trial's own recorded "
+        f"rest as x_f (oracle, not cross-validated) the held-out R^2 is {r2s(dt2['oracle_x_f'], 'held_out_t_f_oracle_x_f')}: "
+        "where the policy steps to is what the step optimiser does not predict. The old Table II "
+        f"({t2['ours']['total']['X']:.2f} in X) needed the start "
+        "acceleration fitted to each held-out trial.",
+        f"* **Feasibility**: {feas['mjmpc']['total'].get('share_feasible', float('nan')):.0%} of the decoded plans and "
+        f"{feas['policy']['total'].get('share_feasible', float('nan')):.0%} of the policy's recorded motions stay within "
+        f"{feas['limits']['f_max_n']:.0f} N and {feas['limits']['tau_max_nm']:.0f} N m with a kick force that never pulls "
+        f"(lowest kick force of the recordings {feas['policy']['total'].get('min_force_n', float('nan')):.0f} N): the paper's "
+        "'well below the limits' holds for the plans only as far as this share says.",
+    ]
+    return "\n".join(lines)
+
+
+def differences(policy_dir="data/policy", results_dir="data/results") -> str:
+    """Where and why the study differs from the paper, as Markdown bullets read from the result files."""
+    policy_dir, results_dir = _dirs(policy_dir, results_dir)
+    ev = load(policy_dir / "evaluation.json")
+    t2 = load(results_dir / "table_ii.json")
+    state = load(Path(policy_dir) / "train_state.json")
+    parent = state.get("init_from") or {}
+    parent_state = load(Path(parent["folder"]) / "train_state.json") if parent.get("folder") else None
+    lineage_h = (state.get("wall_s", 0.0) + (parent_state or {}).get("wall_s", 0.0)) / 3600
+    others = [runs_line(f) for f in (resolve("data/runs") / n for n in EARLY_RUNS) if (f / "evaluation.json").is_file()]
+    tsne = load(Path(results_dir) / "tsne.json")
+    ctl = load(Path(results_dir) / "controller_decoding.json")
+    zg = load(Path(results_dir) / "z_gait.json")
+    capb = load(Path(results_dir) / "capturability.json")
+    text = []
+    if ev:
+        mi = ev["max_impulse_ns"]
+        ratio = {k: mi[k]["policy"] / mi[k]["pd_baseline"] for k in mi}
+        text.append(
+            f"* **Training budget and stepping.** The paper trained 6-8 hours on a GPU desktop; the shipped policy trained "
+            f"{state.get('timesteps', 0) / 1e6:.2f} M steps in {state.get('wall_s', 0) / 3600:.2f} h on one CPU core"
+            + (f", starting from `{parent['folder']}` ({parent.get('timesteps', 0) / 1e6:.2f} M steps, {lineage_h:.2f} h in all)"
+               if parent_state else "")
+            + f", with a 100 Hz sensor rate (the paper samples at 500 Hz). It withstands {runs_line(policy_dir).split(' ', 1)[1]}; "
+            f"against the PD baseline that is {' / '.join(f'{ratio[k]:.1f}x' for k in ('forward', 'left', 'backward', 'right'))} "
+            "(force forward, left, backward, right): it steps, pushed backward (from the front) most of all, but pushed forward (from behind) it stays far from the paper's 210 N s. "
+            "What made it step: exploration noise of about 0.07 rad from the start (`--log-std-init -2`; earlier runs used "
+            "0.025 rad, because 0.07 rad fells a policy that never met it, `bench/results/exploration_noise.json`), "
+            "a still-feet term that applies only while the CoM is slow (`--feet-gate 0.3`), a reward for the capture point over "
+            "the feet (`--w-dcm 0.3`), a curriculum promoted at 60 % survival, and, in its second part, 30 % of the episodes "
+            "started mid-recovery from the engineered controller's stepping states (`--reference-states`). "
+            "The other runs, evaluated the same way: " + "; ".join(others) + ".")
+        if capb:
+            b, meas = capb["bounds"], capb["measured"]
+            n_last = str(capb["params"]["n_steps"][-1])
+            reach, lim = b["hip-roll reach"], b["step optimiser's limits"]
+            side = max(reach[d][n_last] for d in ("left", "right"))
+            text.append(
+                f"* **What the body allows.** A linear inverted pendulum of Valkyrie's mass, its CoP always on the sole edge "
+                f"nearest the push and moved the instant a foot lands, steps of 0.25 s, legs that cannot cross, stops at most "
+                f"{side:.0f} N s from the side with {n_last} steps and {max(reach[d]['1'] for d in ('left', 'right')):.0f} N s "
+                "with one, even with the near leg swung to its hip-roll limit on every step, and "
+                f"{lim['left'][n_last]:.0f} N s within the step optimiser's 0.45 m stance "
+                f"(ankle strategy alone: {lim['left']['0']:.0f} N s). Every controller here stops near the latter: "
+                + ", ".join(f"{k} {v['left']:.0f} / {v['right']:.0f} N s" for k, v in meas.items())
+                + " (left / right). The 150 N s side target lies above even the generous bound: the rest, about "
+                f"{150 - side:.0f} N s, would have to come from the hip strategy, which the model leaves out. Fore and aft, two steps allow "
+                f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f} N s (force forward / backward): 210 N s is a matter of "
+                "training there, not of the body (chapter II, `data/results/capturability.json`).")
+    if t2 and ctl:
+        s = ctl["summary"]
+        text.append(
+            f"* **Table II.** Cross-validated, X {t2['ours']['total']['X']:.2f} and Z {t2['ours']['total']['Z']:.2f} "
+            f"(the paper: {t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}); in-sample, with $t_f$ fitted to each trial, "
+            f"X {t2['in_sample']['total']['X']:.2f} and Z {t2['in_sample']['total']['Z']:.2f}. "
+            "Our $x_f$ is where the policy brought the CoM to rest (the paper takes it from its step optimiser), and $t_f$ is "
+            "predicted from the peak displacement by the Fig. 9 model. The start acceleration is estimated by least squares with "
+            "$t_f$: read off one 25 Hz sample it holds the ankle's sharp reaction at the end of the push, and the fit collapses "
+            "(chapter III-B shows all three estimates). Trials within the policy's unpushed sway are left out. "
+            f"**The positive control**, the same fitting on {ctl['params']['n_trials']} push trials of the engineered controller "
+            f"(an MJMPC by construction), reaches cross-validated X {s['CV']['X']:.2f} and Z {s['CV']['Z']:.2f}, in-sample X "
+            f"{s['in-sample']['X']:.2f}: predicting $t_f$ from the displacement costs R^2 on a true MJMPC too, and fitting the "
+            "controller's own receding-horizon family instead does not close that gap (chapter III-B).")
+        if zg:
+            nums = {k: {q: float("nan") if v is None else v for q, v in row.items()} for k, row in zg["summary"].items()}
+            pz, px, cz = nums["policy_Z"], nums["policy_X"], nums.get("engineered controller_Z")
+            r_share, r_td = pz["corr(share, R^2)"], pz["corr(touchdowns, R^2)"]
+            verdict = ("so the steps are not what one plan misses, the fast motion is" if r_share < -0.2 and abs(r_td) < 0.2
+                       else "so neither alone explains the gap")
+            text.append(
+                f"* **Why Z fits worse.** The policy's CoM height holds {100 * pz['median share > 2 Hz']:.0f} % of its power above "
+                f"2 Hz (median trial; its x: {100 * px['median share > 2 Hz']:.0f} %"
+                + (f", the engineered controller's height: {100 * cz['median share > 2 Hz']:.0f} %" if cz else "")
+                + f"), faster than any plan of eq. (5); its joint targets hold {100 * pz['actions: median share > 2 Hz']:.0f} %. "
+                f"A trial's Z R^2 correlates r = {r_share:+.2f} with that share and r = {r_td:+.2f} with its number of touchdowns, "
+                f"{verdict}"
+                + (f"; trials with a hop (both feet off, {100 * pz['trials with a hop']:.0f} % of them) reach Z "
+                   f"{pz['CV R^2, trials with a hop']:.2f}, the others {pz['CV R^2, trials without']:.2f}"
+                   if "CV R^2, trials with a hop" in pz else "")
+                + " (chapter III-B, `data/results/z_gait.json`).")
+    rise = load("data/runs/r/decode_2000_table_ii.json")
+    rise_ev = load("data/runs/r/evaluation.json")
+    if rise and rise_ev and t2:
+        rt = rise["table"]
+        text.append(
+            f"* **What raised Z.** Charging a rising CoM, `k_rise max(v_z, 0)^2` per policy step (not in the paper), "
+            f"trained 1.1 h from the shipped policy with `k_rise` 3 (run r), reaches X {rt['x']['total']:.2f} and Z "
+            f"{rt['z']['total']:.2f} on its own 2000 pushes, against the shipped policy's {t2['ours']['total']['X']:.2f} and "
+            f"{t2['ours']['total']['Z']:.2f}. It withstands {runs_line(resolve('data/runs/r')).split(' ', 1)[1]}, so it is not shipped "
+            "(`data/runs/r/`, chapter III-B)."
+            + "".join(f" {txt}" for txt in [_lever_line()] if txt))
+    if tsne:
+        pur = tsne["neighbour_purity_k10"]
+        text.append(
+            f"* **t-SNE.** The silhouette of the labels in the embedding is {tsne['silhouette_embedding']:.2f} "
+            f"({tsne['silhouette_activations']:.2f} in the 175-dimensional activations), yet the strategies keep to regions of "
+            "their own: of the 10 nearest points (from other trials) of a time step labelled "
+            + ", ".join(f"{k} {100 * v['purity']:.0f} % share its label against {100 * v['frequency']:.0f} % by chance"
+                        for k, v in pur.items())
+            + " (`data/results/tsne.json`). t-SNE draws long, curved regions, which the silhouette scores poorly.")
+    return "\n".join(text)
+
+
+def table_iv(policy_dir="data/policy", wbc_eval="data/results/wbc_eval.json") -> str:
+    """The paper's Table IV (control paradigms) as Markdown, with this study's column; its robustness
+    and emergence-time cells read from the evaluation files."""
+    from ..paths import relative
+    from .readme import compare_max_impulse
+
+    ev4 = load(resolve(policy_dir) / "evaluation.json")
+    wbc4 = load(resolve(wbc_eval))
+    state4 = load(resolve(policy_dir) / "train_state.json")
+    parent4 = (state4.get("init_from") or {}).get("folder")
+    hours4 = (state4["wall_s"] + (load(resolve(parent4) / "train_state.json")["wall_s"] if parent4 else 0.0)) / 3600
+    pd4 = {d: v["pd_baseline"] for d, v in ev4["max_impulse_ns"].items()}
+    robustness = ("the engineered controller withstands " + compare_max_impulse(wbc4["max_impulse_ns"], pd4, "the PD baseline")
+                  + f" (`{relative(resolve(wbc_eval))}`, `{relative(resolve(policy_dir) / 'evaluation.json')}`)")
+    emergence = (f"the shipped policy trained {hours4:.2f} h on one CPU core"
+                 + (f", counting the run it started from (`{parent4}`)" if parent4 else "")
+                 + f" (`{relative(resolve(policy_dir) / 'train_state.json')}`)")
+    rows = [  # attribute: Control, DRL, Humans, Control + DRL, Control + Human, this study
+        ("Optimality", "optimal", "sub-optimal", "near-optimal", "optimal", "optimal", "the MJMPC is optimal for its model"),
+        ("Robustness", "high", "low", "high", "high", "high", robustness),
+        ("Behaviour emergence time", "weeks", "weeks", "months", "weeks", "weeks", emergence),
+        ("Generalisability", "high", "high", "low", "high", "low", "the same fitting code runs on robot and human data"),
+        ("Data collection time", "n/a", "low", "high", "low", "high", "2000 robot trials take minutes; no human data are public"),
+        ("Prior knowledge required", "high", "low", "high", "low", "high", "a reward and a curriculum; no gait model"),
+        ("Safety / accountability", "high", "low", "high", "high", "high",
+         "the deployed controller is a QP with explicit constraints"),
+    ]
+    head = ("attribute", "Control", "DRL", "Humans", "Control + DRL", "Control + Human", "this study")
+    return "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] + ["| " + " | ".join(r) + " |" for r in rows])
