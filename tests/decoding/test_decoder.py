@@ -13,17 +13,20 @@ from vpush_lib.decoding.synthetic import closed_loop_trials
 OMEGA = math.sqrt(9.81 / 1.05)  # the synthetic trials' LIP eigenfrequency (com_height 1.05 m)
 
 
+PUSH = decoder.DecoderParams(x_start="push")  # the point mass given the known push: exact for rung (a)
+
+
 @pytest.fixture(scope="module")
 def synthetic():
     df, truth = closed_loop_trials(60, seed=1)
-    return df, truth, decoder.decode_frame(df, k=5)
+    return df, truth, decoder.decode_frame(df, k=5, params=PUSH)
 
 
 def test_rung_a_closed_loop_trials_are_decoded(synthetic):
     """Rung (a): trials of the paper's closed loop (QP re-solved at 50 Hz, steps from the step
-    optimiser, 0.1 mm noise: 1000 times the float32 resolution of the recorded ground truth) give
-    cross-validated R^2 >= 0.98 on both axes, and the t_f law comes back within 5 % over the middle
-    80 % of the displacements."""
+    optimiser, 0.1 mm noise: 1000 times the float32 resolution of the recorded ground truth),
+    decoded from the known push, give cross-validated R^2 >= 0.98 on both axes, and the t_f law
+    comes back within 5 % over the middle 80 % of the displacements."""
     df, truth, res = synthetic
     for axis in ("x", "z"):
         assert res["table"][axis]["total"]["cross_validated"]["mean"] >= 0.98, axis
@@ -34,6 +37,33 @@ def test_rung_a_closed_loop_trials_are_decoded(synthetic):
         rel = np.abs(res["law"][axis].predict(grid) - laws[axis](grid)) / laws[axis](grid)
         assert rel.max() <= 0.05, (axis, rel.max())
     assert (truth["n_steps"] > 0).mean() > 0.2  # stepping trials are in
+
+
+def test_the_measured_start_misses_only_trials_at_the_step_threshold(synthetic):
+    """Rung (a) from the measured start (the default): the model runs from the recorded state after
+    the push, its step decided on the recorded push (25 Hz, interpolated to 50 Hz). It reproduces
+    every trial at its true t_f (R^2 >= 0.99) except where the DCM passed within a millimetre of
+    the step threshold during the push: there the recording cannot say which 50 Hz instant the
+    step began at (2 of these 60 trials, margins 0.1 and 0.4 mm). No other trial is missed."""
+    df, truth, _ = synthetic
+    t_true = truth.set_index("trial_id")["t_f_x"]
+    missed = []
+    for tr in decoder.trials_from_frame(df):
+        score = fitting.r2(tr.x, decoder.plan_x(tr.start, float(t_true.loc[tr.start.trial_id])))
+        if score < 0.99:
+            missed.append(decoder.decision_margin(tr.start))
+    assert len(missed) <= 0.05 * len(truth)
+    assert all(m < 0.001 for m in missed), missed
+
+
+def test_push_window_interpolates_the_recorded_push_at_the_control_rate(synthetic):
+    """push_window(): every control_dt from the last pre-push sample, through the samples exactly."""
+    tr = synthetic[2]["trials"][0]
+    t, c, v = decoder.push_window(tr.start)
+    assert np.allclose(np.diff(t), 0.02) and t[0] == tr.start.push_t[0] and t[-1] < tr.start.t_start
+    for k, ts in enumerate(tr.start.push_t):
+        i = int(np.argmin(np.abs(t - ts)))
+        np.testing.assert_allclose([c[i], v[i]], [tr.start.push_c[k], tr.start.push_v[k]], atol=1e-12)
 
 
 def test_held_out_recording_does_not_enter_its_prediction(synthetic):
@@ -87,7 +117,7 @@ def test_cross_validation_beats_the_constant_t_f_baseline_by_the_derived_margin(
     ``1 - int (t_f g(t/t_f) - t_c g(t/t_c))^2 / int (t_f g(t/t_f) - mean)^2`` over the 2 s window,
     whatever ``v0``. The cross-validated R^2 must beat the null by half the null's expected loss."""
     df, truth = closed_loop_trials(30, seed=5, v_max=0.3)  # no step below 0.3 m/s
-    res = decoder.decode_frame(df, k=5)
+    res = decoder.decode_frame(df, k=5, params=PUSH)  # the derivation runs each trial from the push
     g = _g()
     t = np.arange(0.0, fitting.WINDOW_S + 1e-9, 0.04)
     t_f = truth["t_f_x"].to_numpy()
@@ -158,7 +188,7 @@ def test_half_a_millimetre_flips_a_step_decision_at_the_threshold():
     for noise in (0.0, 0.0005):
         df, truth = closed_loop_trials(34, seed=1, noise_m=noise)
         tr = decoder.trials_from_frame(df[df.trial_id == 33])[0]
-        scores[noise] = fitting.r2(tr.x, decoder.plan_x(tr.start, float(truth.loc[33, "t_f_x"])))
+        scores[noise] = fitting.r2(tr.x, decoder.plan_x(tr.start, float(truth.loc[33, "t_f_x"]), PUSH))
     assert scores[0.0] > 0.999 and scores[0.0005] < 0.0
 
 
@@ -186,9 +216,10 @@ def test_vectorised_plans_equal_the_plain_loop(synthetic):
     _, truth, res = synthetic
     grid = [0.3, 0.6, 0.9, 1.4]
     for tr in [t for t in res["trials"] if truth.set_index("trial_id").loc[t.start.trial_id, "n_steps"] > 0][:4]:
-        many = decoder.plan_x_many(tr.start, grid)
-        for row, t_f in zip(many, grid):
-            np.testing.assert_allclose(row, decoder.plan_x(tr.start, t_f), atol=1e-12)
+        for params in (PUSH, decoder.DecoderParams()):  # the known push, and the measured start
+            many = decoder.plan_x_many(tr.start, grid, params)
+            for row, t_f in zip(many, grid):
+                np.testing.assert_allclose(row, decoder.plan_x(tr.start, t_f, params), atol=1e-12)
 
 
 def test_feasibility_and_tf_models_of_a_decoding(synthetic):
@@ -223,7 +254,7 @@ def test_fig10_curves_are_each_strategys_median_held_out_trial(synthetic):
     """Fig. 10's curves: per strategy the held-out trial of median cross-validated x R^2, the MJMPC
     run with that trial's cross-validated t_f (nothing fitted to it) beside its recording."""
     _, _, res = synthetic
-    curves = decoder.fig10_curves(res)["strategies"]
+    curves = decoder.fig10_curves(res, PUSH)["strategies"]
     assert curves
     cv = res["cv"]
     by_id = {t.start.trial_id: t for t in res["trials"]}
@@ -233,7 +264,7 @@ def test_fig10_curves_are_each_strategys_median_held_out_trial(synthetic):
         assert c["trial_id"] == int(r2x.index[(len(r2x) - 1) // 2])
         tr = by_id[c["trial_id"]]
         t_cv = cv[(cv["trial_id"] == c["trial_id"]) & (cv["axis"] == "x")]["t_f_cv"].iloc[0]
-        np.testing.assert_allclose(c["mjmpc"]["x"], decoder.plan(tr.start, "x", float(t_cv)), atol=1e-12)
+        np.testing.assert_allclose(c["mjmpc"]["x"], decoder.plan(tr.start, "x", float(t_cv), PUSH), atol=1e-12)
         np.testing.assert_allclose(c["policy"]["x"], tr.x)
         assert len(c["t"]) == len(c["policy"]["torque"]) == len(c["mjmpc"]["zdot"]) == tr.start.n
 
@@ -244,7 +275,7 @@ def test_loss_split_puts_every_decoded_trial_in_one_group(synthetic):
     df, _, res = synthetic
     kept = res["fits"][res["fits"]["above_floor"]]
     for half, all_off in (((5.0, 5.0), True), ((0.12, 0.07), False)):
-        split = decoder.loss_split(res, df, decoder.DecoderParams(), 0.6, half)
+        split = decoder.loss_split(res, df, PUSH, 0.6, half)
         for axis in ("x", "z"):
             n = [split["groups"][g][axis]["n"] for g in ("cop_off_bound", "cop_at_bound")]
             assert sum(n) == int((kept["axis"] == axis).sum())

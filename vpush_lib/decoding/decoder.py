@@ -2,13 +2,20 @@
 the step optimiser, fitted to recorded trials with ``t_f`` as its only open parameter (Sec. III-B).
 
 What the decoder knows of a trial is its :class:`TrialStart`: the pre-push pose (the mean over the
-0.2 s before the push of the CoM and the soles), the push itself (impulse, direction, duration:
-the known input), and the CoM state at the first sample a full period after the push. From it the
-model runs as the engineered controller runs (:mod:`vpush_lib.control.controller`), without the QP:
+0.2 s before the push of the CoM and the soles), the push itself (impulse, direction, duration),
+the recorded CoM during the push, and the CoM state at the first sample a full period after the
+push. From it the model runs as the engineered controller runs (:mod:`vpush_lib.control.controller`),
+without the QP:
 
-* the horizontal point mass starts at rest on the pre-push pose and receives the push as the
-  acceleration ``J / (duration m)`` (``x_start="push"``, the default; ``"end"`` starts it at the
-  measured state after the push, as eq. (5) is written, and misses a step begun during the push);
+* the horizontal point mass starts at the measured CoM state after the push (eq. (5)'s initial
+  condition; ``x_start="measured"``, the default); the step optimiser has already watched the
+  push on the recorded CoM (:func:`push_step`), so a step the controller begins during the push is
+  begun by the model too. ``"push"`` starts the point mass at rest on the pre-push pose and gives
+  it the push as the acceleration ``J / (duration m)``: exact for a point mass (rung (a)), wrong
+  where the ground takes part of the push (a shin or thigh push, or a whole-body QP that resists
+  it: the engineered controller's CoM gets about 80 % of ``J / m`` from a pelvis push and little
+  from a shin push). ``"end"`` starts at the measured state without the push window, and misses a
+  step begun during the push;
 * every ``control_dt`` (50 Hz, the controller's ``plan_dt``) the step optimiser
   (:func:`vpush_lib.decoding.step_optimizer.plan_step`) looks at the DCM; in double support it may start a
   step, whose ``x_f`` (the middle of the new double support) holds until the planned touch-down,
@@ -24,7 +31,8 @@ model runs as the engineered controller runs (:mod:`vpush_lib.control.controller
 height; both are scored from the start sample on, over ``fitting.WINDOW_S``. **In-sample** fits
 ``t_f`` per trial and axis (a grid, then every ``control_dt`` near the best). **Cross-validated**
 predicts ``t_f`` of a held-out trial from Fig. 9's piecewise law fitted on the other folds over
-:func:`start_displacement` (for ``x`` the push's capture offset ``J / (m omega)``: the push alone),
+:func:`start_displacement` (the capture offset at the start sample; with ``x_start="push"`` that of
+the push alone, ``J / (m omega)``),
 and runs the model: nothing is fitted to the held-out trial, and its recording after the start
 sample enters only the score (``tests/decoding/test_decoder.py`` scrambles it). The **null** model gives
 every held-out trial one constant ``t_f`` per axis (the training folds' median), and each R^2 is
@@ -50,14 +58,14 @@ from .fitting import AXES, WINDOW_S, TfModel, fit_tf_model, noise_floor, r2
 from .step_optimizer import GRAVITY, StepParams, plan_step
 from .synthetic import closed_loop_trials
 
-__all__ = ["loss_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame",
+__all__ = ["loss_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
            "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation"]
 
 
 #: Where the horizontal model starts (:class:`DecoderParams`).
-X_STARTS = ("push", "end")
+X_STARTS = ("push", "end", "measured")
 #: Where ``x_f`` comes from: the step optimiser (the paper's model; cross-validated), or the trial's
 #: own recorded rest position (``"oracle"``: it reads the held-out trial's future, so its scores are
 #: never cross-validated, whatever the t_f law; the old fit of :mod:`vpush_lib.decoding.fitting` did this).
@@ -73,11 +81,11 @@ class DecoderParams:
     and ``z_bounds`` (a test keeps them equal); ``step`` its step optimiser. ``t_f`` is searched on
     a grid ``t_f_grid = (lo, hi, step)`` and refined to ``control_dt`` around the best point.
 
-    ``x_start`` (see :data:`X_STARTS`): ``"push"`` runs the horizontal model from the pre-push rest
-    with the push as a known force ``J / duration`` on the point mass of ``mass_kg``, so that a
-    step the controller plans during the push is planned by the model too; ``"end"`` starts it at
-    the measured state after the push, as eq. (5) is stated (a step begun during the push is then
-    missed). ``x_f_source`` (see :data:`X_F_SOURCES`): with ``"oracle"`` both axes plan from the
+    ``x_start`` (see :data:`X_STARTS`): ``"measured"`` starts the horizontal model at the measured
+    state after the push, the step optimiser having watched the recorded push (:func:`push_step`);
+    ``"push"`` runs it from the pre-push rest with the push as a known force ``J / duration`` on
+    the point mass of ``mass_kg``; ``"end"`` starts at the measured state after the push with no
+    step decided during it (the module docstring says when each is right). ``x_f_source`` (see :data:`X_F_SOURCES`): with ``"oracle"`` both axes plan from the
     measured state after the push to the trial's recorded rest (mean of its last 0.2 s). The height always starts from the measured state after the push, towards
     ``z_nominal_m``: the nominal pose's CoM height (``ValkyriePushEnv.nominal_com_height``; the
     engineered controller's target), or with ``None`` the trial's mean height over the 0.2 s
@@ -88,7 +96,7 @@ class DecoderParams:
     z_bounds: tuple[float, float] = (0.85, 1.2)
     step: StepParams = field(default_factory=StepParams)
     t_f_grid: tuple[float, float, float] = (0.12, 2.4, 0.08)
-    x_start: str = "push"
+    x_start: str = "measured"
     mass_kg: float = VALKYRIE_MASS
     z_nominal_m: float | None = None
     x_f_source: str = "step_optimiser"
@@ -138,6 +146,9 @@ class TrialStart:
     impulse_ns: float = 0.0
     t_start: float = 0.0
     feet_pre: tuple[np.ndarray, np.ndarray] | None = None
+    push_t: np.ndarray | None = None  # the recorded samples from t_pre to before t_start (s)
+    push_c: np.ndarray | None = None  # their horizontal CoM (k x 2, m)
+    push_v: np.ndarray | None = None  # and velocity (k x 2, m/s)
 
 
 @dataclass
@@ -182,6 +193,10 @@ def trials_from_frame(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: 
             right=np.array([s["right_foot_x"], s["right_foot_y"]]), offset=origin - mid0, dt=dt, n=len(post),
             t_pre=float(p0["t"]), push_time_s=t_push, push_duration_s=push_duration_s,
             impulse_ns=float(g["impulse_ns"].iloc[0]), t_start=float(s["t"]), feet_pre=(feet0[:2], feet0[2:]))
+        during = g[(t >= float(p0["t"]) - 1e-9) & (t < float(s["t"]) - 1e-9)]  # the last pre-push sample on
+        start.push_t = during["t"].to_numpy(dtype=float)
+        start.push_c = during[["com_x", "com_y"]].to_numpy(dtype=float)
+        start.push_v = during[["com_vx", "com_vy"]].to_numpy(dtype=float)
         xy = post[["com_x", "com_y"]].to_numpy()
         cop = (post[["cop_x", "cop_y"]].to_numpy(dtype=float) - origin) @ u
         out.append(Trial(start, (xy - origin) @ u, post["com_z"].to_numpy(dtype=float), cop))
@@ -210,6 +225,62 @@ def _ratio(start: TrialStart, params: DecoderParams) -> int:
     return int(round(r))
 
 
+def push_window(start: TrialStart, params: DecoderParams = DecoderParams()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(t, c, v)``: the recorded horizontal CoM (m) and velocity (m/s) every ``control_dt`` from
+    the last pre-push sample to before the start sample, between samples with the constant
+    acceleration that joins their velocities (the velocity linear, the position quadratic). Empty
+    when the trial carries no push window (``TrialStart.push_t``)."""
+    if start.push_t is None or len(start.push_t) == 0:
+        return np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2))
+    ts = np.append(start.push_t, start.t_start)
+    cs, vs = np.vstack([start.push_c, start.c0]), np.vstack([start.push_v, start.v0])
+    h = params.control_dt
+    grid = ts[0] + h * np.arange(int(round((ts[-1] - ts[0]) / h)))
+    k = np.clip(np.searchsorted(ts, grid + 1e-9) - 1, 0, len(ts) - 2)
+    tau, span = (grid - ts[k])[:, None], (ts[k + 1] - ts[k])[:, None]
+    acc = (vs[k + 1] - vs[k]) / span
+    return grid, cs[k] + vs[k] * tau + acc * tau * tau / 2, vs[k] + acc * tau
+
+
+def decision_margin(start: TrialStart, params: DecoderParams = DecoderParams()) -> float:
+    """How near the step optimiser's threshold :func:`push_step` decides (m): the least distance of
+    the DCM ``c + v / omega`` from the edge of the shrunk support of the pre-push soles over the
+    push window, up to the first sample where it leaves it (``inf`` without a window). Below the
+    interpolation's error (about a millimetre in the synthetic trials) the 25 Hz recording does not
+    say at which 50 Hz instant the step began, and a step begun 20 ms later lands elsewhere."""
+    sp = params.step
+    left, right = start.feet_pre
+    half = np.array([sp.foot_half_length - sp.margin, sp.foot_half_width - sp.margin])
+    lo, hi = np.minimum(left, right) - half, np.maximum(left, right) + half
+    best = math.inf
+    for _, c, v in zip(*push_window(start, params)):
+        xi = c + v / sp.omega
+        inside = bool(np.all(xi >= lo) and np.all(xi <= hi))
+        d = float(np.min(np.minimum(xi - lo, hi - xi))) if inside else float(np.max(np.maximum(lo - xi, xi - hi)))
+        best = min(best, d)
+        if not inside:
+            break
+    return best
+
+
+def push_step(start: TrialStart, params: DecoderParams = DecoderParams()):
+    """``x_start="measured"``: what the step optimiser decides during the push, run every
+    ``control_dt`` on the recorded CoM of :func:`push_window` (the trial's past, as the controller
+    sees its measured state) with the pre-push soles. At 25 Hz alone a step begun mid-push would be
+    decided up to 20 ms late, when the pushed CoM is much faster (0.51 against 0.34 m/s in a
+    synthetic trial: the step lands twice as far). Returns ``(swing, x_f)``: ``swing`` ``(foot,
+    touch-down time (s), location (2,))`` of the first step it starts, or ``None``, and the
+    horizontal target then (m)."""
+    feet = {"left": start.feet_pre[0].astype(float), "right": start.feet_pre[1].astype(float)}
+    x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
+    for t, c, v in zip(*push_window(start, params)):
+        sp = plan_step(c, v, feet["left"], feet["right"], params.step)
+        if sp.step:
+            T = float(np.clip(sp.time_s, params.step.t_min, params.step.t_max))
+            return (sp.swing_foot, float(t) + T, np.asarray(sp.location, dtype=float)), np.asarray(sp.x_f, dtype=float)
+    return None, x_f
+
+
 def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
     """The decoded horizontal CoM at the trial's samples, as displacement along the push (m)."""
     h = params.control_dt
@@ -224,13 +295,16 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
         f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
     else:
         S = np.column_stack([start.c0, start.v0, start.a0])  # rows x, y; columns position, velocity, acceleration
-        feet = {"left": start.left.astype(float).copy(), "right": start.right.astype(float).copy()}
+        pre = start.feet_pre if params.x_start == "measured" else (start.left, start.right)
+        feet = {"left": pre[0].astype(float).copy(), "right": pre[1].astype(float).copy()}
         t0 = start.t_start
         f_acc = np.zeros(2)
     lead = int(round((start.t_start - t0) / h))
     push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
     swing = None  # (foot, touch-down time, location)
     x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
+    if params.x_start == "measured":
+        swing, x_f = push_step(start, params)
     out = np.empty(start.n)
     last = lead + (start.n - 1) * ratio
     for i in range(last + 1):
@@ -279,7 +353,7 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
         f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
     else:
         s0 = np.column_stack([start.c0, start.v0, start.a0])
-        left, right = start.left, start.right
+        left, right = start.feet_pre if params.x_start == "measured" else (start.left, start.right)
         t0 = start.t_start
         f_acc = np.zeros(2)
     S = np.repeat(s0[None].astype(float), m, axis=0)  # (m, axis x/y, state)
@@ -290,6 +364,11 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
     sp_ = params.step
     half = np.array([sp_.foot_half_length - sp_.margin, sp_.foot_half_width - sp_.margin])
     x_f = feet.mean(axis=1) + start.offset
+    if params.x_start == "measured":
+        sw, xf0 = push_step(start, params)
+        x_f[:] = xf0
+        if sw is not None:
+            landing[:], swing_foot[:], swing_loc[:] = sw[1], 0 if sw[0] == "left" else 1, sw[2]
     lead = int(round((start.t_start - t0) / h))
     push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
     out = np.empty((m, start.n))
@@ -606,6 +685,8 @@ def fig10_curves(res: dict, params: DecoderParams = DecoderParams()) -> dict:
         return out
     by_id = {t.start.trial_id: t for t in res["trials"]}
     wide = cv.pivot_table(index="trial_id", columns="axis", values=["t_f_cv", "r2_cv"], aggfunc="first")
+    if not all((c, a) in wide.columns for c in ("t_f_cv", "r2_cv") for a in AXES):
+        return out  # no trial held out on both axes (one axis below the noise floor throughout)
     wide = wide.dropna()
     strat = cv.drop_duplicates("trial_id").set_index("trial_id")["strategy"]
     for s in STRATEGIES:
@@ -759,10 +840,12 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     """The decoder's validation ladder as JSON with provenance (``decoder_validation.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
-      (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`, seed 1, 0.1 mm noise), decoded;
+      (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`, seed 1, 0.1 mm noise), decoded, with
+      ``missed_at_true_t_f``: the trials whose decoded plan at their own true ``t_f`` scores below
+      0.99 and their :func:`decision_margin`; ``rung_a_x_start_push``: decoded from the known push;
     * ``rung_b``: the engineered controller's trials ``controller_df``, decoded with the model it
       implements (``controller_params``: ``vpush_lib.control.controller_trials.decoder_params(ctl)``), and
-      ``rung_b_x_start_end`` with the horizontal model started after the push;
+      ``rung_b_x_start_push`` / ``rung_b_x_start_end`` with the other starts (:data:`X_STARTS`);
     * ``rung_b_diagnosis``: median in-sample ``t_f`` in x (the controller's is ``t_f`` of its
       parameters), median in-sample R^2 per strategy and axis, and the median rest height against
       the target (m) of the trials with and without a step (a foot faster than 0.5 m/s);
@@ -772,10 +855,19 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     import dataclasses
 
 
-    syn, _ = closed_loop_trials(n_synthetic, seed=1)
+    syn, truth = closed_loop_trials(n_synthetic, seed=1)
     res_a = decode_frame(syn, k=k, seed=seed)
+    res_ap = decode_frame(syn, k=k, seed=seed, params=DecoderParams(x_start="push"))
     res_b = decode_frame(controller_df, k=k, seed=seed, params=controller_params)
+    res_bp = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="push"))
     res_e = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="end"))
+    t_true = truth.set_index("trial_id")["t_f_x"]
+    missed = []  # rung (a) trials the default model misses at their true t_f, and how near the threshold
+    for tr in res_a["trials"]:
+        score = r2(tr.x, plan_x(tr.start, float(t_true.loc[tr.start.trial_id]), DecoderParams()))
+        if score < 0.99:
+            missed.append({"trial_id": tr.start.trial_id, "r2_at_true_t_f": score,
+                           "decision_margin_m": decision_margin(tr.start)})
     kept = res_b["fits"][res_b["fits"]["above_floor"]]
     z_target = controller_params.z_nominal_m
     z_rest = {t.start.trial_id: float(np.mean(t.z[-5:])) - (t.start.z_f if z_target is None else z_target)
@@ -795,8 +887,11 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
         diagnosis["loss_split"] = loss_split(res_b, controller_df, controller_params, controller_t_f_s, sole_half_m)
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
                      rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
-                                       "through a known push, 0.1 mm noise", "table": res_a["table"]},
+                                       "through a known push, 0.1 mm noise", "table": res_a["table"],
+                             "missed_at_true_t_f": missed},
+                     rung_a_x_start_push={"table": res_ap["table"]},
                      rung_b={"source": source, "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
+                     rung_b_x_start_push={"table": res_bp["table"]},
                      rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis)
     write_json(path, rec)
     return rec
