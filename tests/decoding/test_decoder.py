@@ -281,3 +281,20 @@ def test_loss_split_puts_every_decoded_trial_in_one_group(synthetic):
             assert sum(n) == int((kept["axis"] == axis).sum())
             if all_off:
                 assert n[1] == 0
+
+
+def test_tf_models_carry_fig9s_points_and_plot(synthetic):
+    """tf_models(): one point per fit and axis (JSON-ready), and plots.fig9_models draws them with
+    the two laws on the chosen abscissa."""
+    import json
+
+    from vpush_lib.report import plots
+
+    _, _, res = synthetic
+    laws = json.loads(json.dumps(decoder.tf_models(res)))  # what the file holds
+    for axis in ("x", "z"):
+        pts = laws["points"][axis]
+        assert len(pts["t_f"]) == int((res["fits"]["axis"] == axis).sum()) == len(pts["peak_displacement"])
+    fig = plots.fig9_models(laws, "start_displacement")
+    names = {tr.name for tr in fig.data}
+    assert {"piecewise fit", "quadratic fit"} <= names

@@ -728,9 +728,14 @@ def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
     """Fig. 9's two laws of ``t_f``, piecewise-linear and quadratic, per axis: fitted on all trials
     above the noise floor over the start displacement (the abscissa the cross-validation uses) and
     over the peak recorded displacement (the paper's Fig. 9, descriptive: it reads each trial's
-    future), with coefficients and the k-fold cross-validated RMSE of ``t_f`` (s)."""
-    fits = res["fits"][res["fits"]["above_floor"]]
-    out = {}
+    future), with coefficients and the k-fold cross-validated RMSE of ``t_f`` (s); ``points``: per
+    axis the per-trial ``t_f`` (s) with both abscissae (m), strategy and ``above_floor`` (Fig. 9's
+    scatter)."""
+    allfits = res["fits"]
+    fits = allfits[allfits["above_floor"]]
+    out: dict = {"points": {a: {c: [v.item() if hasattr(v, "item") else v for v in allfits.loc[allfits["axis"] == a, c]]
+                                for c in ("trial_id", "t_f", "start_displacement", "peak_displacement", "strategy",
+                                          "above_floor")} for a in AXES}}
     for axis in AXES:
         f = fits[fits["axis"] == axis]
         out[axis] = {}

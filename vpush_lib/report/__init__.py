@@ -9,7 +9,7 @@ from .._lazy import attach
 #: Each public name and the module that defines it (imported on first use).
 _NAMES = {
     "html": ".plots", "show": ".plots", "learning_curve": ".plots", "LEARNING_ROWS": ".plots",
-    "learning_curves": ".plots", "tsne_figure": ".plots", "fig9": ".plots", "fig10": ".plots", "trajectories": ".plots",
+    "learning_curves": ".plots", "tsne_figure": ".plots", "fig9": ".plots", "fig10": ".plots", "fig9_models": ".plots", "trajectories": ".plots",
     "height_and_contacts": ".plots", "table_html": ".plots",
     "episode_snapshots": ".snapshots", "strategy_trials": ".snapshots",
     "check_params": ".notebook",

@@ -8,9 +8,10 @@ import pandas as pd
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from ..decoding.fitting import TfModel
 from ..trials.strategies import COLORS, STRATEGIES
 
-__all__ = ["fig10", "html", "show", "learning_curve", "LEARNING_ROWS", "learning_curves", "tsne_figure", "fig9",
+__all__ = ["fig10", "fig9_models", "html", "show", "learning_curve", "LEARNING_ROWS", "learning_curves", "tsne_figure", "fig9",
            "trajectories", "height_and_contacts", "table_html"]
 
 
@@ -107,6 +108,23 @@ def fig9(fits: pd.DataFrame, models: dict, title: str = "Fig. 9: t_f over CoM di
         fig.update_xaxes(title_text="peak displacement (m)", row=1, col=col)
         fig.update_yaxes(title_text="t_f (s)", row=1, col=col)
     fig.update_layout(title=title, height=420)
+    return fig
+
+
+def fig9_models(tf_models: dict, abscissa: str = "peak_displacement",
+                title: str = "Fig. 9: t_f over CoM displacement (decoder, in-sample t_f per trial)") -> go.Figure:
+    """:func:`fig9` from one variant of ``tf_models.json`` (:func:`vpush_lib.decoding.decoder.tf_models`):
+    its per-trial points over ``abscissa`` (``"peak_displacement"``, the paper's, or
+    ``"start_displacement"``, the cross-validation's) and its two laws on that abscissa."""
+    rows = []
+    for axis, pts in tf_models["points"].items():
+        for i in range(len(pts["t_f"])):
+            rows.append(dict(axis=axis, t_f=pts["t_f"][i], displacement=pts[abscissa][i], strategy=pts["strategy"][i],
+                             above_floor=bool(pts["above_floor"][i])))
+    models = {axis: {kind: None if law is None else TfModel(kind, np.asarray(law["coef"]), law["knot"])
+                     for kind, law in tf_models[axis][abscissa].items()} for axis in tf_models["points"]}
+    fig = fig9(pd.DataFrame(rows), models, title)
+    fig.update_xaxes(title_text=abscissa.replace("_", " ") + " (m)")
     return fig
 
 
