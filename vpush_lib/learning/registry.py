@@ -16,8 +16,9 @@ import shlex
 from pathlib import Path
 
 from ..paths import ROOT
+from ..sim.pushes import TRAINING_LINKS
 
-__all__ = ["REQUIRED", "COLUMNS", "read_run", "load_runs"]
+__all__ = ["REQUIRED", "COLUMNS", "read_run", "load_runs", "protocol_summary"]
 
 REQUIRED = ("id", "purpose", "verdict", "parent", "commands", "revisions")
 """Keys every ``run.json`` must hold."""
@@ -94,3 +95,74 @@ def load_runs(root: str | os.PathLike = ROOT, include_shipped: bool = True):
             "training_log": _rel(log, root) if log.is_file() else None,
         })
     return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+#: The commit from which training pushes hit the pelvis and torso only by default (before it, 5 % of
+#: pushes went to each shin and thigh): a run whose provenance names no ``link_weights`` used the
+#: default of its revision.
+PROTOCOL_LINKS_REVISION = "e6a86ba877eed7c57a24d52e73f50440bb4cce70"
+
+
+def _default_links(prov: dict) -> dict | None:
+    """The link weights a run without explicit ``link_weights`` trained with: :data:`TRAINING_LINKS`
+    when every revision it ran at descends from :data:`PROTOCOL_LINKS_REVISION` (``git
+    merge-base --is-ancestor``), ``None`` (unknown: an older default) otherwise."""
+    import subprocess
+
+    revs = [r.get("revision") for r in prov.get("git_revisions") or [{"revision": prov.get("git_revision")}]]
+    for rev in revs:
+        rev = (rev or "").removesuffix("-dirty")
+        if not rev:
+            return None
+        try:
+            ok = subprocess.run(["git", "-C", str(ROOT), "merge-base", "--is-ancestor", PROTOCOL_LINKS_REVISION, rev],
+                                capture_output=True, timeout=10).returncode == 0
+        except (OSError, subprocess.SubprocessError):
+            return None
+        if not ok:
+            return None
+    return dict(TRAINING_LINKS)
+
+
+def _run_folder(spec: str | None, near: Path) -> Path | None:
+    """A run's parent folder as recorded (``init_from``), else the registry's copy of it:
+    ``data/runs/<name>`` for a parent trained outside the repository (``/work/runs/<name>``)."""
+    if not spec:
+        return None
+    for cand in (Path(spec), near / spec, ROOT / spec, ROOT / "data" / "runs" / Path(spec).name):
+        if (cand / "provenance.json").is_file():
+            return cand
+    raise FileNotFoundError(f"init_from={spec!r}: no provenance.json there nor in data/runs/{Path(spec).name}")
+
+
+def protocol_summary(folder: str | os.PathLike) -> dict:
+    """What the policy in ``folder`` was trained under, over its whole chain of runs (``init_from``
+    parents, followed through their ``provenance.json``): the push links and their weights (the
+    schedule's ``link_weights``, else :data:`vpush_lib.sim.pushes.TRAINING_LINKS`), whether any run
+    started episodes from the engineered controller's states (``reference_prob > 0``), drop starts,
+    observation noise, and per run and in total the policy steps and training hours. Issue 20's
+    protocol check: no controller-derived start, no push below the torso, the training time."""
+    chain, folder = [], Path(folder)
+    seen = set()
+    while folder is not None and folder.resolve() not in seen:
+        seen.add(folder.resolve())
+        prov = json.loads((folder / "provenance.json").read_text())
+        params = prov.get("params", {})
+        env = params.get("env", {}) or {}
+        links = (params.get("pushes") or {}).get("link_weights") or _default_links(prov)
+        chain.append({"folder": str(folder), "timesteps": int(prov.get("total_timesteps") or 0),
+                      "wall_h": float(prov.get("wall_time_s") or 0.0) / 3600.0,
+                      "push_links": None if links is None else dict(links),
+                      "reference_prob": float(env.get("reference_prob", 0.0) or 0.0),
+                      "reference_states": env.get("reference_states"),
+                      "drop_prob": float(env.get("drop_prob", 0.0) or 0.0),
+                      "obs_noise_std": float(env.get("obs_noise_std", 0.0) or 0.0),
+                      "init_from": params.get("init_from")})
+        folder = _run_folder(params.get("init_from"), folder)
+    return {"chain": chain,
+            "push_links": None if any(c["push_links"] is None for c in chain)
+            else sorted({k for c in chain for k in c["push_links"]}),
+            "controller_derived_starts": any(c["reference_prob"] > 0 for c in chain),
+            "drop_starts": any(c["drop_prob"] > 0 for c in chain),
+            "total_timesteps": sum(c["timesteps"] for c in chain),
+            "total_training_h": sum(c["wall_h"] for c in chain)}

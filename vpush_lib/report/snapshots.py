@@ -8,9 +8,9 @@ import pandas as pd
 from ..envs.push_env import ValkyriePushEnv, render_rgb
 from ..learning import policies
 from ..sim.pushes import Push
-from ..trials.strategies import STRATEGIES
+from ..trials.strategies import STRATEGIES, calibrate, label_trials
 
-__all__ = ["episode_snapshots", "strategy_trials"]
+__all__ = ["episode_snapshots", "strategy_trials", "fig1_trials"]
 
 
 def episode_snapshots(policy_spec, push: dict | None, n_frames: int = 6, every_s: float = 0.4, size: int = 240,
@@ -58,3 +58,10 @@ def strategy_trials(trials: pd.DataFrame, labels: pd.Series) -> dict[str, dict]:
                       "direction_deg": float(r["direction_deg"]), "link": str(r["link"]),
                       "push_time_s": float(r["push_time_s"])}
     return out
+
+
+def fig1_trials(df: pd.DataFrame) -> dict[str, dict]:
+    """:func:`strategy_trials` of a trial table with its own labels (thresholds :func:`calibrate`\ d on
+    it, as Table II labels them): Fig. 1's one trial per strategy, replayable with
+    ``episode_snapshots(policy, {impulse_ns, direction_deg, link}, push_time_s=..., seed=trial_id)``."""
+    return strategy_trials(df, label_trials(df, calibrate(df)))

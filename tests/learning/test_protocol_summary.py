@@ -1,0 +1,33 @@
+"""protocol_summary(): what a policy's whole chain of runs was trained under (issue 20's check)."""
+
+import json
+import subprocess
+
+from vpush_lib.learning.registry import PROTOCOL_LINKS_REVISION, protocol_summary
+from vpush_lib.paths import ROOT
+
+
+def _prov(folder, rev, timesteps, wall_s, env=None, init_from=None, pushes=None):
+    folder.mkdir(parents=True)
+    (folder / "provenance.json").write_text(json.dumps({
+        "git_revisions": [{"at_timesteps": 0, "revision": rev}], "total_timesteps": timesteps, "wall_time_s": wall_s,
+        "params": {"env": env or {}, "init_from": init_from, "pushes": pushes or {}}}))
+
+
+def test_the_chain_is_followed_and_summed(tmp_path):
+    old = subprocess.run(["git", "-C", str(ROOT), "rev-parse", PROTOCOL_LINKS_REVISION + "~1"], capture_output=True,
+                         text=True, check=True).stdout.strip()
+    _prov(tmp_path / "parent", PROTOCOL_LINKS_REVISION, 3_000_000, 7200.0)
+    _prov(tmp_path / "child", PROTOCOL_LINKS_REVISION, 1_000_000, 3600.0, env={"obs_noise_std": 0.01},
+          init_from=str(tmp_path / "parent"))
+    s = protocol_summary(tmp_path / "child")
+    assert [c["timesteps"] for c in s["chain"]] == [1_000_000, 3_000_000]
+    assert s["total_timesteps"] == 4_000_000 and abs(s["total_training_h"] - 3.0) < 1e-12
+    assert s["push_links"] == ["pelvis", "torso"] and not s["controller_derived_starts"] and not s["drop_starts"]
+    assert s["chain"][0]["obs_noise_std"] == 0.01
+    # an older revision's default pushed the legs too: unknown unless the weights are recorded
+    _prov(tmp_path / "legacy", old, 10, 1.0, env={"reference_prob": 0.3, "reference_states": "r.npz"})
+    legacy = protocol_summary(tmp_path / "legacy")
+    assert legacy["push_links"] is None and legacy["controller_derived_starts"]
+    _prov(tmp_path / "explicit", old, 10, 1.0, pushes={"link_weights": {"pelvis": 1.0}})
+    assert protocol_summary(tmp_path / "explicit")["push_links"] == ["pelvis"]
