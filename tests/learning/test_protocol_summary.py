@@ -31,3 +31,28 @@ def test_the_chain_is_followed_and_summed(tmp_path):
     assert legacy["push_links"] is None and legacy["controller_derived_starts"]
     _prov(tmp_path / "explicit", old, 10, 1.0, pushes={"link_weights": {"pelvis": 1.0}})
     assert protocol_summary(tmp_path / "explicit")["push_links"] == ["pelvis"]
+
+
+def test_ship_archives_the_old_policy_and_records_the_protocol(tmp_path):
+    import pytest
+
+    from vpush_lib.learning.registry import SHIP_FILES, ship
+
+    run = tmp_path / "run"
+    _prov(run, PROTOCOL_LINKS_REVISION, 5, 10.0)
+    for f in SHIP_FILES:
+        if f != "provenance.json":
+            (run / f).write_text(f)
+    policy = tmp_path / "policy"
+    policy.mkdir()
+    (policy / "model.zip").write_text("old")
+    with pytest.raises(FileExistsError, match="archive"):
+        ship(run, policy, policy)
+    (run / "evaluation.json").unlink()
+    with pytest.raises(FileNotFoundError, match="evaluation.json"):
+        ship(run, policy, tmp_path / "archive")
+    (run / "evaluation.json").write_text("{}")
+    summary = ship(run, policy, tmp_path / "archive")
+    assert (tmp_path / "archive" / "model.zip").read_text() == "old" and (policy / "model.zip").read_text() == "model.zip"
+    prov = json.loads((policy / "provenance.json").read_text())
+    assert prov["protocol"] == summary and prov["total_timesteps"] == 5  # the record itself unchanged

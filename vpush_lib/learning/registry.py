@@ -15,10 +15,11 @@ import os
 import shlex
 from pathlib import Path
 
-from ..paths import ROOT
+from ..paths import ROOT, TRAIN_FILES
+from ..provenance import write_json
 from ..sim.pushes import TRAINING_LINKS
 
-__all__ = ["REQUIRED", "COLUMNS", "read_run", "load_runs", "protocol_summary"]
+__all__ = ["REQUIRED", "COLUMNS", "SHIP_FILES", "read_run", "load_runs", "protocol_summary", "ship"]
 
 REQUIRED = ("id", "purpose", "verdict", "parent", "commands", "revisions")
 """Keys every ``run.json`` must hold."""
@@ -166,3 +167,33 @@ def protocol_summary(folder: str | os.PathLike) -> dict:
             "drop_starts": any(c["drop_prob"] > 0 for c in chain),
             "total_timesteps": sum(c["timesteps"] for c in chain),
             "total_training_h": sum(c["wall_h"] for c in chain)}
+
+
+#: What a shipped policy folder holds: the training files, its run record and its evaluation.
+SHIP_FILES = (*TRAIN_FILES, "run.json", "evaluation.json")
+
+
+def ship(run: str | os.PathLike, policy_dir: str | os.PathLike, archive: str | os.PathLike) -> dict:
+    """Make the run in folder ``run`` the shipped policy in ``policy_dir``: the policy now there is
+    first copied whole into ``archive`` (a ``data/runs/<id>`` folder, which must not exist), then
+    :data:`SHIP_FILES` are copied from ``run`` (all must exist: evaluate the run first), and the
+    copied ``provenance.json`` gains a ``protocol`` key, :func:`protocol_summary` of ``run`` (its
+    chain of parents), the training record itself unchanged. Returns that summary."""
+    import shutil
+
+    run, policy_dir, archive = Path(run), Path(policy_dir), Path(archive)
+    missing = [f for f in SHIP_FILES if not (run / f).is_file()]
+    if missing:
+        raise FileNotFoundError(f"ship: {run} lacks {missing} (vpush evaluate writes evaluation.json)")
+    if archive.exists():
+        raise FileExistsError(f"ship: archive={archive} exists; name a new data/runs/<id> folder")
+    summary = protocol_summary(run)
+    if policy_dir.exists():
+        shutil.copytree(policy_dir, archive)
+    policy_dir.mkdir(parents=True, exist_ok=True)
+    for f in SHIP_FILES:
+        shutil.copy2(run / f, policy_dir / f)
+    prov = json.loads((policy_dir / "provenance.json").read_text())
+    prov["protocol"] = summary
+    write_json(policy_dir / "provenance.json", prov)
+    return summary
