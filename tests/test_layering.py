@@ -21,7 +21,7 @@ FLOORS = {
     "decoding": 5,
     "control": 6, "human": 6,
     "report": 7,
-    "decode": 8, "cli": 8, "__main__": 8,
+    "decode": 8, "cli": 8, "cli_options": 8, "__main__": 8,
 }
 
 

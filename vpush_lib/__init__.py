@@ -11,7 +11,7 @@ and the floors below; ``tests/test_layering.py`` checks it):
 5. :mod:`vpush_lib.decoding` (Sec. III-A/B)
 6. :mod:`vpush_lib.control` (Sec. III-C), :mod:`vpush_lib.human` (Sec. IV)
 7. :mod:`vpush_lib.report` (the book)
-8. ``decode`` (``vpush decode``), ``cli`` (``vpush``)
+8. ``decode`` (``vpush decode``), ``cli`` (``vpush``), ``cli_options`` (options from configuration fields)
 
 The names below are imported on first use, so that ``import vpush_lib`` stays light.
 """

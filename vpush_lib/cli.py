@@ -10,57 +10,136 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["REWARD_OPTIONS", "argv_is_cli", "parser", "main"]
+from .cli_options import FieldOptions
+
+__all__ = ["NOT_OPTIONS", "REFERENCE_PROB", "argv_is_cli", "collect_options", "main", "parser", "train_config",
+           "train_options"]
 
 
 # Each command imports its stage inside its function: ``vpush --help`` and ``import vpush_lib.cli`` load
 # no simulator, torch or plotly (0.2 s), and a test may replace a stage's function (``trpo.train``).
 
-#: ``vpush train`` options (argparse names) that set a :class:`vpush_lib.envs.push_env.RewardConfig` field.
-REWARD_OPTIONS = {"feet_gate": "feet_gate_mps", "w_dcm": "w_dcm", "w_feet": "w_feet", "c_flight": "c_flight",
-                  "w_smooth": "w_smooth", "k_rate": "k_rate", "k_rise": "k_rise"}
+#: Why each configuration field that ``vpush train`` and ``vpush collect`` do not expose is not an option
+#: (the others carry their help text and flag on the field: :mod:`vpush_lib.cli_options`).
+NOT_OPTIONS = {
+    "TrainConfig": {
+        "target_kl": "the trust region of eq. (3): fixed, so that runs compare",
+        "batch_size": "derived: min(256, n_steps x n_envs)",
+        "critic_lr": "fixed, so that runs compare",
+        "net_arch": "the lab's 100-50-25 network, whose 175 actor neurons Fig. 7 maps",
+        "level_step_ns": "a curriculum constant (trpo's module docstring)",
+        "max_impulse_ns": "a curriculum constant (trpo's module docstring)",
+        "window": "a curriculum constant (trpo's module docstring)",
+        "demote_rate": "a curriculum constant (trpo's module docstring)",
+        "env": "set by the EnvConfig options",
+        "reward": "set by the RewardConfig options",
+        "pushes": "set by the RandomPushSchedule options",
+    },
+    "EnvConfig": {
+        "sim_hz": "the paper's 500 Hz PD rate", "policy_hz": "the paper's 25 Hz action rate",
+        "kd_ankle_stance": "PD gains (code: _default_kd)", "target_ramp": "PD reference shape (EnvConfig docstring)",
+        "stance_force_n": "PD gains (code: _default_kd)", "kp": "PD gains, an array per joint",
+        "kd": "PD gains, an array per joint", "action_scale": "the action bound of the study, 0.5 rad",
+        "filter_hz": "the paper's 10 Hz Butterworth filter", "ground_truth": "training skips it (False)",
+        "pushes": "set by the RandomPushSchedule options and the curriculum",
+        "drop_height_m": "the evaluation's drop landing; training uses --drop-prob",
+        "friction": "the world's constant", "solver_iterations": "the world's constant",
+        "fall_height_m": "the fall criterion, fixed so that runs compare", "reward": "set by the RewardConfig options",
+        "valkyrie_dir": "VPUSH_VALKYRIE_DIR",
+    },
+    "RewardConfig": {
+        **{f"{kind}_{term}": "reward (4)'s terms, fixed so that runs compare"
+           for kind in ("w", "alpha") for term in ("pose", "com_pos", "com_vel", "grf")},
+        "alpha_feet": "RBF width, fixed", "alpha_dcm": "RBF width, fixed", "alpha_smooth": "RBF width, fixed",
+        "c_foot": "reward (4)'s contact term, fixed", "c_body": "reward (4)'s contact term, fixed",
+        "k_power": "reward (4)'s power term, fixed",
+    },
+    "RandomPushSchedule": {
+        "max_impulse_ns": "the curriculum's level (--start-impulse)", "min_impulse_ns": "0, so that --push-min-fraction sets the floor",
+        "p_push": "fixed: the unpushed episodes teach a quiet stance", "time_range_s": "fixed, so that runs compare",
+        "duration_s": "fixed, so that runs compare",
+    },
+    "CollectConfig": {
+        "sagittal_fraction": "the trial design of Sec. III-A, fixed so that datasets compare",
+        "pelvis_fraction": "the trial design of Sec. III-A, fixed so that datasets compare",
+        "push_time_s": "the trial design of Sec. III-A, fixed so that datasets compare",
+        "push_duration_s": "the trial design of Sec. III-A, fixed so that datasets compare",
+        "duration_s": "the trial design of Sec. III-A, fixed so that datasets compare",
+        "grid": "the trial design of Sec. III-A, fixed so that datasets compare",
+        "chunk_size": "a scheduling detail", "activations_every": "bounds the file size; fixed",
+    },
+}
+#: ``--reference-prob`` without a value: the share of episodes started from ``--reference-states``.
+REFERENCE_PROB = 0.3
+
+
+def train_options() -> dict[str, FieldOptions]:
+    """The option groups of ``vpush train``: title -> the fields of one configuration dataclass."""
+    from .envs.push_env import EnvConfig, RewardConfig
+    from .learning.trpo import TrainConfig
+    from .sim.pushes import RandomPushSchedule
+
+    env = TrainConfig().env
+    return {
+        "training (TrainConfig)": FieldOptions(TrainConfig, NOT_OPTIONS["TrainConfig"]),
+        "environment (EnvConfig; TrainConfig.env holds those given)": FieldOptions(
+            EnvConfig, NOT_OPTIONS["EnvConfig"], overrides=True, defaults={**env, "reference_prob": REFERENCE_PROB}),
+        "reward (RewardConfig; TrainConfig.reward holds those given)": FieldOptions(
+            RewardConfig, NOT_OPTIONS["RewardConfig"], overrides=True),
+        "training pushes (RandomPushSchedule; TrainConfig.pushes holds those given)": FieldOptions(
+            RandomPushSchedule, NOT_OPTIONS["RandomPushSchedule"], overrides=True),
+    }
+
+
+def train_config(args: argparse.Namespace):
+    """The :class:`~vpush_lib.learning.trpo.TrainConfig` of parsed ``vpush train`` options."""
+    from .learning.trpo import TrainConfig
+
+    train, env, reward, pushes = (g.values(args) for g in train_options().values())
+    env = {**TrainConfig().env, **env}
+    if env.get("reference_states") is None:  # --reference-prob applies to --reference-states only
+        env.pop("reference_prob", None)
+        env.pop("reference_states", None)
+    else:
+        env.setdefault("reference_prob", REFERENCE_PROB)
+    if "direction_centres_deg" in pushes:  # --push-spread applies to --push-directions only
+        pushes.setdefault("direction_spread_deg", 30.0)
+    else:
+        pushes.pop("direction_spread_deg", None)
+    return TrainConfig(**train, env=env, reward=reward, pushes=pushes,
+                       batch_size=min(256, train["n_steps"] * train["n_envs"]))
 
 
 def _train(args: argparse.Namespace) -> int:
-    from .learning.trpo import TrainConfig, train
+    from .learning.trpo import train
 
-    env = {"sense_hz": args.sense_hz, "episode_s": args.episode_s, "ground_truth": False,
-           **{name: getattr(args, name) for name in ("action_filter_hz", "max_flight_s", "drop_prob", "drop_max_m",
-                                                     "obs_noise_std")
-              if getattr(args, name) is not None}}
-    if args.reference_states is not None:
-        env.update(reference_states=str(args.reference_states), reference_prob=args.reference_prob)
-    cfg = TrainConfig(timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs,
-                      checkpoint_every=args.checkpoint_every, max_hours=args.max_hours, env=env,
-                      n_steps=args.n_steps, batch_size=min(256, args.n_steps * args.n_envs),
-                      gamma=args.gamma, gae_lambda=args.gae_lambda, log_std_init=args.log_std_init,
-                      start_impulse_ns=args.start_impulse, promote_rate=args.promote_rate,
-                      reward={field: getattr(args, arg) for arg, field in REWARD_OPTIONS.items()
-                              if getattr(args, arg) is not None},
-                      log_std_joints=None if args.log_std_joints is None else
-                      tuple(float(v) for v in args.log_std_joints.split(",")),
-                      init_from=None if args.init_from is None else str(args.init_from),
-                      pushes=_push_options(args), use_sde=args.use_sde, sde_sample_freq=args.sde_sample_freq)
-    train(cfg, args.out, resume=args.resume, purpose=args.purpose, command=["vpush", "train", *sys.argv[2:]]
-          if argv_is_cli() else None)
+    train(train_config(args), args.out, resume=args.resume, purpose=args.purpose,
+          command=["vpush", "train", *sys.argv[2:]] if argv_is_cli() else None)
     return 0
+
+
+def _train_parser(t: argparse.ArgumentParser) -> None:
+    t.add_argument("--out", type=Path, default=Path("data/policy"), help="checkpoint folder")
+    t.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
+    t.add_argument("--purpose", default=None, help="why this run is made (recorded in the run registry, run.json)")
+    for title, options in train_options().items():
+        options.add_to(t.add_argument_group(title))
+
+
+def collect_options() -> FieldOptions:
+    """The :class:`~vpush_lib.trials.rollouts.CollectConfig` options of ``vpush collect``."""
+    from .trials.rollouts import CollectConfig
+
+    return FieldOptions(CollectConfig, NOT_OPTIONS["CollectConfig"])
+
+
+def _collect_parser(c: argparse.ArgumentParser) -> None:
+    collect_options().add_to(c)
 
 
 def argv_is_cli() -> bool:
     """Whether ``sys.argv`` is this command line (and not, say, pytest's)."""
     return len(sys.argv) > 1 and sys.argv[1] == "train"
-
-
-def _push_options(args: argparse.Namespace) -> dict:
-    out = {}
-    if args.push_min_fraction is not None:
-        out["min_fraction"] = args.push_min_fraction
-    if args.push_directions is not None:
-        out["direction_centres_deg"] = tuple(float(v) for v in args.push_directions.split(","))
-        out["direction_spread_deg"] = args.push_spread
-    if args.push_links is not None:
-        out["link_weights"] = {k: 1.0 for k in args.push_links.split(",")}
-    return out
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -81,10 +160,9 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _collect(args: argparse.Namespace) -> int:
-    from .trials.rollouts import CollectConfig, collect
+    from .trials.rollouts import collect
 
-    cfg = CollectConfig(n_trials=args.n_trials, impulse_range_ns=(args.impulse_min, args.impulse_max),
-                        seed=args.seed, n_jobs=args.n_jobs)
+    cfg = collect_options().build(args)
     if args.policy == "engineered":
         from .control.controller_trials import collect_controller
 
@@ -125,72 +203,39 @@ def _decode(args: argparse.Namespace) -> int:
     return 0
 
 
+class _LazyParser(argparse.ArgumentParser):
+    """A subcommand's parser that adds its options (``populate(parser)``) only when it parses or shows
+    its help: the options of ``vpush train`` come from the configuration dataclasses, whose modules
+    load the simulator, and ``vpush --help`` or ``vpush fit`` need not."""
+
+    def __init__(self, *args, populate=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.populate = populate
+
+    def _complete(self) -> None:
+        populate, self.populate = self.populate, None
+        if populate is not None:
+            populate(self)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._complete()
+        return super().parse_known_args(args, namespace)
+
+    def format_help(self) -> str:
+        self._complete()
+        return super().format_help()
+
+    def format_usage(self) -> str:
+        self._complete()
+        return super().format_usage()
+
+
 def parser() -> argparse.ArgumentParser:
     """The argument parser (every option documents its unit)."""
     ap = argparse.ArgumentParser(prog="vpush", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="cmd", required=True)
+    sub = ap.add_subparsers(dest="cmd", required=True, parser_class=_LazyParser)
 
-    t = sub.add_parser("train", help="train the TRPO push-recovery policy")
-    t.add_argument("--out", type=Path, default=Path("data/policy"), help="checkpoint folder")
-    t.add_argument("--timesteps", type=int, default=1_500_000, help="total policy steps (25 Hz)")
-    t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--n-envs", type=int, default=1, help="environments (processes when > 1)")
-    t.add_argument("--n-steps", type=int, default=2048, help="policy steps per env per TRPO update")
-    t.add_argument("--gamma", type=float, default=0.99, help="discount per policy step (the authors' lab: 0.95)")
-    t.add_argument("--gae-lambda", type=float, default=0.95, help="GAE lambda")
-    t.add_argument("--log-std-init", type=float, default=-3.0,
-                   help="initial log std of the Gaussian policy (action units; 1 unit = 0.5 rad)")
-    t.add_argument("--start-impulse", type=float, default=20.0, help="first curriculum level (N s)")
-    t.add_argument("--promote-rate", type=float, default=0.8,
-                   help="survival rate over the curriculum window that raises the level")
-    t.add_argument("--feet-gate", type=float, default=None,
-                   help="ask for still feet only while the CoM is slower than about this (m/s)")
-    t.add_argument("--w-dcm", type=float, default=None,
-                   help="weight of the capture-point-over-the-feet reward term (0 or unset: off)")
-    t.add_argument("--reference-states", default=None,
-                   help="a .npz of `vpush reference-states`: start some episodes mid-recovery (RSI)")
-    t.add_argument("--reference-prob", type=float, default=0.3,
-                   help="share of episodes started from --reference-states")
-    t.add_argument("--w-feet", type=float, default=None,
-                   help="weight of the still-feet reward term (default 0.15; 0: off, as in the paper)")
-    t.add_argument("--c-flight", type=float, default=None,
-                   help="penalty per policy step with both feet off the ground (default 0: off, as in the paper)")
-    t.add_argument("--w-smooth", type=float, default=None,
-                   help="weight of the slowly-changing-joint-target reward term (default 0: off, as in the paper)")
-    t.add_argument("--k-rate", type=float, default=None,
-                   help="quadratic penalty per rad^2 of joint-target change per policy step (default 0: off, as in the paper)")
-    t.add_argument("--k-rise", type=float, default=None,
-                   help="quadratic penalty per (m/s)^2 of upward CoM velocity per policy step (default 0: off, as in the paper)")
-    t.add_argument("--max-flight-s", type=float, default=None,
-                   help="end an episode as failed once both feet are off the ground longer than this (s; default: off)")
-    t.add_argument("--drop-prob", type=float, default=None,
-                   help="share of episodes started in the air, at rest, without a push (default: 0, as in the paper)")
-    t.add_argument("--drop-max-m", type=float, default=None,
-                   help="drop starts fall from U(0, this] m above the ground (default 0.55, the drop of Sec. II-C)")
-    t.add_argument("--action-filter-hz", type=float, default=None,
-                   help="low-pass the joint targets at the policy rate with this cut-off (Hz; default: off, as in the paper)")
-    t.add_argument("--log-std-joints", default=None,
-                   help="comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11")
-    t.add_argument("--push-min-fraction", type=float, default=None,
-                   help="draw impulses from [fraction x level, level] (default: [0, level])")
-    t.add_argument("--push-directions", default=None,
-                   help="comma list of force directions (deg, 0 = forward, 90 = left); default: all around")
-    t.add_argument("--push-spread", type=float, default=30.0, help="spread around each --push-directions entry (deg)")
-    t.add_argument("--push-links", default=None, help="comma list of links pushed, equally likely (default: pelvis 0.7, torso 0.3, as in the paper)")
-    t.add_argument("--init-from", type=Path, default=None,
-                   help="policy folder whose weights and normaliser start a new run")
-    t.add_argument("--sense-hz", type=float, default=100.0, help="observation sampling rate (Hz)")
-    t.add_argument("--episode-s", type=float, default=5.0, help="episode length (s)")
-    t.add_argument("--checkpoint-every", type=int, default=50_000, help="policy steps between checkpoints")
-    t.add_argument("--max-hours", type=float, default=None, help="stop (and checkpoint) after this wall time (h)")
-    t.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
-    t.add_argument("--obs-noise", dest="obs_noise_std", type=float, default=None,
-                   help="std of Gaussian noise on each raw observation channel in training (its units; default 0)")
-    t.add_argument("--use-sde", action="store_true",
-                   help="state-dependent exploration (gSDE): noise that is a function of the state, not white")
-    t.add_argument("--sde-sample-freq", type=int, default=-1,
-                   help="with --use-sde: redraw the exploration matrix every this many steps (-1: once per rollout)")
-    t.add_argument("--purpose", default=None, help="why this run is made (recorded in the run registry, run.json)")
+    t = sub.add_parser("train", help="train the TRPO push-recovery policy", populate=_train_parser)
     t.set_defaults(func=_train)
 
     e = sub.add_parser("evaluate", help="max impulse withstood, shin push, drop landing")
@@ -212,17 +257,18 @@ def parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_evaluate)
 
     for name, helptext in (("collect", "collect push trials as Parquet"), ("decode", "collect, fit and report")):
-        c = sub.add_parser(name, help=helptext)
+        c = sub.add_parser(name, help=helptext, populate=_collect_parser if name == "collect" else None)
         c.add_argument("policy", nargs="?", default=None,
                        help="policy folder, SB3 model .zip, 'pd', or module:callable (obs -> action)"
                        + ("; 'engineered' for the MJMPC + QP controller" if name == "collect" else ""))
         c.add_argument("--out", type=Path, required=(name == "decode"), default=Path("data/trials"),
                        help="output folder")
-        c.add_argument("--n-trials", type=int, default=2000, help="number of pushes")
-        c.add_argument("--impulse-min", type=float, default=0.0, help="smallest impulse (N s)")
-        c.add_argument("--impulse-max", type=float, default=210.0, help="largest impulse (N s)")
-        c.add_argument("--seed", type=int, default=0)
-        c.add_argument("--n-jobs", type=int, default=-1, help="local worker processes (-1: all cores)")
+        if name == "decode":  # DecodeConfig's options (vpush_lib.decode)
+            c.add_argument("--n-trials", type=int, default=2000, help="number of pushes")
+            c.add_argument("--impulse-min", type=float, default=0.0, help="smallest impulse (N s)")
+            c.add_argument("--impulse-max", type=float, default=210.0, help="largest impulse (N s)")
+            c.add_argument("--seed", type=int, default=0)
+            c.add_argument("--n-jobs", type=int, default=-1, help="local worker processes (-1: all cores)")
         c.add_argument("--scheduler", default=None, help="Dask scheduler address (instead of local joblib)")
         if name == "decode":
             c.add_argument("--k", type=int, default=5, help="folds of the cross-validation")

@@ -108,19 +108,24 @@ class RewardConfig:
     alpha_com_vel: float = 5.0
     w_grf: float = 0.1
     alpha_grf: float = 5.0
-    w_feet: float = 0.15
+    w_feet: float = field(default=0.15, metadata={"help": "weight of the still-feet reward term (0: off, as in the paper)"})
     alpha_feet: float = 50.0
     c_foot: float = 0.1
     c_body: float = 1.0
     k_power: float = 1e-5
-    feet_gate_mps: float | None = None
-    w_dcm: float = 0.0
+    feet_gate_mps: float | None = field(default=None, metadata={
+        "help": "ask for still feet only while the CoM is slower than about this (m/s; unset: always)", "flag": "feet-gate"})
+    w_dcm: float = field(default=0.0, metadata={"help": "weight of the capture-point-over-the-feet reward term (0: off)"})
     alpha_dcm: float = 10.0
-    c_flight: float = 0.0
-    w_smooth: float = 0.0
+    c_flight: float = field(default=0.0, metadata={
+        "help": "penalty per policy step with both feet off the ground (0: off, as in the paper)"})
+    w_smooth: float = field(default=0.0, metadata={
+        "help": "weight of the slowly-changing-joint-target reward term (0: off, as in the paper)"})
     alpha_smooth: float = 200.0
-    k_rate: float = 0.0
-    k_rise: float = 0.0
+    k_rate: float = field(default=0.0, metadata={
+        "help": "quadratic penalty per rad^2 of joint-target change per policy step (0: off, as in the paper)"})
+    k_rise: float = field(default=0.0, metadata={
+        "help": "quadratic penalty per (m/s)^2 of upward CoM velocity per policy step (0: off, as in the paper)"})
 
 
 def _default_kp() -> np.ndarray:
@@ -182,7 +187,7 @@ class EnvConfig:
 
     sim_hz: float = 500.0
     policy_hz: float = 25.0
-    sense_hz: float = 500.0
+    sense_hz: float = field(default=500.0, metadata={"help": "observation sampling rate (Hz)"})
     kd_ankle_stance: tuple[float, float] = (75.0, 30.0)
     target_ramp: float = 1.0
     stance_force_n: float = 50.0
@@ -191,8 +196,9 @@ class EnvConfig:
     kd: np.ndarray = field(default_factory=_default_kd)
     action_scale: float | np.ndarray = 0.5
     filter_hz: float | None = 10.0
-    obs_noise_std: float = 0.0
-    episode_s: float = 6.0
+    obs_noise_std: float = field(default=0.0, metadata={
+        "help": "std of Gaussian noise on each raw observation channel in training (its units)", "flag": "obs-noise"})
+    episode_s: float = field(default=6.0, metadata={"help": "episode length (s)"})
     pushes: list[Push] | RandomPushSchedule | None = None
     drop_height_m: float = 0.0
     friction: float = 1.0
@@ -200,12 +206,17 @@ class EnvConfig:
     fall_height_m: float = 0.65
     reward: RewardConfig = field(default_factory=RewardConfig)
     valkyrie_dir: str | None = None
-    reference_states: str | None = None
-    reference_prob: float = 0.0
-    action_filter_hz: float | None = None
-    max_flight_s: float | None = None
-    drop_prob: float = 0.0
-    drop_max_m: float = 0.55
+    reference_states: str | None = field(default=None, metadata={
+        "help": "a .npz of `vpush reference-states`: start some episodes mid-recovery (RSI)"})
+    reference_prob: float = field(default=0.0, metadata={"help": "share of episodes started from --reference-states"})
+    action_filter_hz: float | None = field(default=None, metadata={
+        "help": "low-pass the joint targets at the policy rate with this cut-off (Hz; unset: off, as in the paper)"})
+    max_flight_s: float | None = field(default=None, metadata={
+        "help": "end an episode as failed once both feet are off the ground longer than this (s; unset: off)"})
+    drop_prob: float = field(default=0.0, metadata={
+        "help": "share of episodes started in the air, at rest, without a push (0: none, as in the paper)"})
+    drop_max_m: float = field(default=0.55, metadata={
+        "help": "drop starts fall from U(0, this] m above the ground (0.55: the drop of Sec. II-C)"})
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first bad parameter and its allowed range."""

@@ -53,35 +53,43 @@ RUN_FILE = "run.json"
 class TrainConfig:
     """Parameters of one training run (SI units; impulses in N s)."""
 
-    timesteps: int = 1_500_000
-    seed: int = 0
-    n_envs: int = 1
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
+    timesteps: int = field(default=1_500_000, metadata={"help": "total policy steps (25 Hz)"})
+    seed: int = field(default=0, metadata={"help": "random seed (environments, pushes, network initialisation)"})
+    n_envs: int = field(default=1, metadata={"help": "environments (processes when > 1)"})
+    gamma: float = field(default=0.99, metadata={"help": "discount per policy step (the authors' lab: 0.95)"})
+    gae_lambda: float = field(default=0.95, metadata={"help": "GAE lambda"})
     target_kl: float = 0.01
-    n_steps: int = 2048
+    n_steps: int = field(default=2048, metadata={"help": "policy steps per env per TRPO update"})
     batch_size: int = 256
     critic_lr: float = 1e-3
     net_arch: tuple[int, ...] = (100, 50, 25)
-    log_std_init: float = -3.0  # std 0.05 -> 0.025 rad of white target noise; 0.07 rad topples it
+    log_std_init: float = field(default=-3.0, metadata={
+        "help": "initial log std of the Gaussian policy (action units; 1 unit = 0.5 rad)"})  # std 0.05 -> 0.025 rad of white target noise; 0.07 rad topples it
     # per-joint overrides of log_std_init (torso, then hip roll, hip pitch, knee, ankle pitch, ankle
     # roll of each leg): hip-pitch and knee noise explores steps, ankle noise only tips the feet
-    log_std_joints: tuple[float, ...] | None = None
-    start_impulse_ns: float = 20.0
+    log_std_joints: tuple[float, ...] | None = field(default=None, metadata={
+        "help": "comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11"})
+    start_impulse_ns: float = field(default=20.0, metadata={"help": "first curriculum level (N s)",
+                                                            "flag": "start-impulse"})
     level_step_ns: float = 10.0
     max_impulse_ns: float = 250.0
     window: int = 64
-    promote_rate: float = 0.8
+    promote_rate: float = field(default=0.8, metadata={
+        "help": "survival rate over the curriculum window that raises the level"})
     demote_rate: float = 0.4
-    checkpoint_every: int = 50_000
-    max_hours: float | None = None
+    checkpoint_every: int = field(default=50_000, metadata={"help": "policy steps between checkpoints"})
+    max_hours: float | None = field(default=None, metadata={
+        "help": "stop (and checkpoint) after this wall time (h; unset: no limit)"})
     env: dict[str, Any] = field(default_factory=lambda: {"sense_hz": 100.0, "episode_s": 5.0,
                                                          "ground_truth": False})
     reward: dict[str, Any] = field(default_factory=dict)  # RewardConfig fields that differ from its defaults
     pushes: dict[str, Any] = field(default_factory=dict)  # RandomPushSchedule fields besides max_impulse_ns
-    init_from: str | None = None  # a policy folder whose actor, critic and normaliser start this run
-    use_sde: bool = False  # generalised state-dependent exploration (sb3's gSDE) instead of white noise
-    sde_sample_freq: int = -1  # redraw the gSDE matrix every this many steps (-1: once per rollout)
+    init_from: str | None = field(default=None, metadata={
+        "help": "policy folder whose weights and normaliser start a new run"})
+    use_sde: bool = field(default=False, metadata={
+        "help": "state-dependent exploration (gSDE): noise that is a function of the state, not white"})
+    sde_sample_freq: int = field(default=-1, metadata={
+        "help": "with --use-sde: redraw the exploration matrix every this many steps (-1: once per rollout)"})
 
     def validate(self) -> None:
         """Raise :class:`~vpush_lib.errors.ParameterError` (a ``ValueError``) naming the first bad parameter and its range."""

@@ -9,7 +9,7 @@ side). :data:`DIRECTIONS` names the force's direction, :data:`PUSHED_FROM` where
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -98,10 +98,16 @@ class RandomPushSchedule:
     p_push: float = 0.85
     time_range_s: tuple[float, float] = (0.4, 1.2)
     duration_s: float = 0.1
-    link_weights: dict[str, float] | None = None
-    min_fraction: float = 0.0
-    direction_centres_deg: tuple[float, ...] = ()
-    direction_spread_deg: float = 30.0
+    link_weights: dict[str, float] | None = field(default=None, metadata={
+        "help": "comma list of links pushed, link or link=weight, equally likely when no weight is given "
+                "(unset: pelvis 0.7, torso 0.3, as in the paper)", "flag": "push-links"})
+    min_fraction: float = field(default=0.0, metadata={
+        "help": "draw impulses from [fraction x level, level] (0: [0, level])", "flag": "push-min-fraction"})
+    direction_centres_deg: tuple[float, ...] = field(default=(), metadata={
+        "help": "comma list of force directions (deg, 0 = forward, 90 = left); none: all around",
+        "flag": "push-directions"})
+    direction_spread_deg: float = field(default=30.0, metadata={
+        "help": "spread around each --push-directions entry (deg)", "flag": "push-spread"})
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_fraction <= 1.0:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -61,9 +61,10 @@ class CollectConfig:
         activations_every: keep actor activations on every k-th trial (0: none) to bound the file size.
     """
 
-    n_trials: int = 2000
-    impulse_range_ns: tuple[float, float] = (0.0, 210.0)
-    seed: int = 0
+    n_trials: int = field(default=2000, metadata={"help": "number of pushes"})
+    impulse_range_ns: tuple[float, float] = field(default=(0.0, 210.0), metadata={
+        "help": ("smallest impulse (N s)", "largest impulse (N s)"), "flag": ("impulse-min", "impulse-max")})
+    seed: int = field(default=0, metadata={"help": "random seed of the push draws"})
     sagittal_fraction: float = 0.7
     pelvis_fraction: float = 0.8
     push_time_s: float = 0.3
@@ -71,7 +72,7 @@ class CollectConfig:
     duration_s: float = 3.5
     grid: int = 44
     chunk_size: int = 25
-    n_jobs: int = -1
+    n_jobs: int = field(default=-1, metadata={"help": "local worker processes (-1: all cores)"})
     activations_every: int = 8
 
     def validate(self) -> None:
