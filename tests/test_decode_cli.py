@@ -30,7 +30,7 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy):
     per = trials.groupby("trial_id")[["impulse_ns"]].first()
     assert len(per) == SMALL["n_trials"] and per["impulse_ns"].between(*SMALL["impulse_range_ns"]).all()
     lib = fitting.fit_dataset(trials, k=3, seed=0)
-    table = json.loads((decoded_policy / "table_ii.json").read_text())["table"]
+    table = json.loads((decoded_policy / "table_ii_a0_fitted.json").read_text())["table"]  # the old fit
     for axis in ("x", "z"):
         for s, v in lib["table"][axis].items():
             got = table[axis][s]
@@ -44,7 +44,7 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy):
     assert "Mean R^2" in (decoded_policy / "report.md").read_text()
     from vpush_lib.decoding import decoder
 
-    new = json.loads((decoded_policy / "decoder_table_ii.json").read_text())
+    new = json.loads((decoded_policy / "table_ii.json").read_text())  # Table II: the decoder
     for name in decoder.RESULT_FILES:  # the decoder's files, in the schema of data/results/
         assert (decoded_policy / name).is_file(), name
     assert set(new) >= {"paper", "paper_model", "oracle_x_f", "n_trials"} and new["n_trials"] == SMALL["n_trials"]

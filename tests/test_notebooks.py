@@ -132,6 +132,11 @@ def test_no_notebook_writes_results(name):
     assert not bad, f"{name} writes results in a cell: {bad[0][:300]}"
 
 
+#: Result files registered before the shipped data/results/ holds them: the next `vpush results --settings
+#: full` writes them (fig10.json: issue 19). Empty this once they are committed; the test fails if one is shipped.
+NOT_YET_SHIPPED = {"fig10.json"}
+
+
 def test_every_result_file_has_its_library_function():
     from vpush_lib.paths import RESULT_CHAPTERS, RESULT_STEPS
     from vpush_lib.report import results
@@ -140,14 +145,16 @@ def test_every_result_file_has_its_library_function():
     assert all(results.RESULTS[f].__name__ == RESULT_STEPS[f] for f in results.RESULTS)
     assert set(results.ORDER) == {f.__name__ for f in results.RESULTS.values()}
     shipped = {p.name for p in (ROOT / "data" / "results").glob("*.json")}
-    assert set(results.RESULTS) <= shipped
+    assert set(results.RESULTS) - NOT_YET_SHIPPED <= shipped
+    assert not NOT_YET_SHIPPED & shipped, "shipped now: remove it from NOT_YET_SHIPPED"
+    assert not {"decoder_table_ii.json", "decoder_validation.json"} & shipped  # renamed: table_ii, controller_decoding
 
 
 def test_missing_input_stops_the_chapter_naming_file_and_command(tmp_path, valkyrie_dir):
     """Chapter V on an empty results folder: the error names table_ii.json and `make book`."""
     import papermill as pm
 
-    from vpush_lib.paths import RESULT_CHAPTERS
+    from vpush_lib.paths import RESULT_CHAPTERS, RESULT_STEPS
 
     with pytest.raises(pm.PapermillExecutionError) as err:
         pm.execute_notebook(str(ROOT / "notebooks" / "09_discussion.ipynb"), str(tmp_path / "09.ipynb"),
@@ -155,7 +162,7 @@ def test_missing_input_stops_the_chapter_naming_file_and_command(tmp_path, valky
                             kernel_name="python3", progress_bar=False)
     assert err.value.ename == "MissingInputError"
     assert "table_ii.json" in err.value.evalue and "make book" in err.value.evalue
-    assert "vpush results --only table_ii" in err.value.evalue
+    assert f"vpush results --only {RESULT_STEPS['table_ii.json']}" in err.value.evalue
     assert RESULT_CHAPTERS["table_ii.json"] in err.value.evalue
 
 

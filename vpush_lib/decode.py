@@ -4,9 +4,12 @@ Record the policy's behaviour under pushes (or read recorded trials), fit the MJ
 trial, cross-validate R^2 per strategy and axis (Table II style), and write a report. The output
 folder appears only when everything succeeded (it is built beside the target and renamed).
 
-Output folder: ``trials.parquet``, ``fits.parquet``, ``cv.parquet``, ``t_f_model.json``,
-``table_ii.json``, ``fig9.html/.png``, ``fig10.html/.png``, ``strategy_mix.html/.png``,
-``report.md``, ``report.html``, ``provenance.json``, and for a policy's rollouts
+Output folder: the decoder's files in the schema of ``data/results/``
+(:data:`vpush_lib.decoding.decoder.RESULT_FILES`: ``table_ii.json``, Table II of the paper's model,
+cross-validated; ``tf_models.json``, ``feasibility.json``, ``fig10.json``); the old fit's
+``table_ii_a0_fitted.json`` (start acceleration fitted to each held-out trial: not cross-validated),
+``fits.parquet``, ``cv.parquet``, ``t_f_model.json``, ``trials.parquet``, ``fig9.html/.png``,
+``fig10.html/.png``, ``strategy_mix.html/.png``, ``report.md``, ``report.html``, ``provenance.json``, and for a policy's rollouts
 ``gait.json`` (:func:`vpush_lib.decoding.gait.summarize`: touchdowns, hops and fast motion against R^2).
 """
 
@@ -195,7 +198,7 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
     lines = ["# Decoding report", "", f"Source: {json.dumps(source)}", "",
              f"Trials: {trial.shape[0]}, surviving and fitted: {fits.trial_id.nunique()}, k = {cfg.k}, seed = {cfg.seed}",
              "", "## Mean R^2, the old fit (start acceleration fitted to each trial, x_f its recorded rest: "
-             "not cross-validated; the decoder's Table II is in decoder_table_ii.json)", "",
+             "not cross-validated, table_ii_a0_fitted.json; Table II, the decoder's, is in table_ii.json)", "",
              "| axis | " + " | ".join((*STRATEGIES, "total")) + " |", "|---" * (len(STRATEGIES) + 2) + "|"]
     for ax in ("X", "Z"):
         cells = [f"{table.loc[ax, (s, 'mean')]:.3f} (n={int(table.loc[ax, (s, 'n')])})"

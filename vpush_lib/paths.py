@@ -35,18 +35,19 @@ RESULT_CHAPTERS = {
     "capturability.json": "01_train",
     "tsne.json": "03_tsne",
     "table_ii.json": "05_fit_tables",
-    "decoder_table_ii.json": "05_fit_tables",
     "tf_models.json": "05_fit_tables",
-    "feasibility.json": "06_feasibility",
     "controller_decoding.json": "05_fit_tables",
-    "decoder_validation.json": "05_fit_tables",
+    "table_ii_a0_fitted.json": "05_fit_tables",
     "z_gait.json": "05_fit_tables",
+    "feasibility.json": "06_feasibility",
+    "fig10.json": "06_feasibility",
     "wbc_eval.json": "07_wbc",
     "table_iii.json": "08_human",
 }
-# The step of `vpush results --only STEP` that writes each result file (vpush_lib.report.results.RESULTS).
-RESULT_STEPS = {name: {"decoder_table_ii.json": "decoder_tables", "tf_models.json": "decoder_tables",
-                       "feasibility.json": "decoder_tables"}.get(name, name[:-5]) for name in RESULT_CHAPTERS}
+# The step of `vpush results --only STEP` that writes each result file (vpush_lib.report.results.RESULTS):
+# the decoder's four files come from one step.
+RESULT_STEPS = {name: "decoder_tables" if name in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
+                else name[:-5] for name in RESULT_CHAPTERS}
 TRAIN_FILES = ("model.zip", "vecnormalize.pkl", "provenance.json", "train_state.json", "training_log.csv")
 
 

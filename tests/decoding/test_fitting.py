@@ -86,7 +86,7 @@ def test_cv_rejects_bad_k(synth):
 def test_fit_dataset_writes_results(synth, tmp_path):
     df, _ = synth
     fitting.fit_dataset(df, k=3, out_dir=tmp_path)
-    for name in ("fits.parquet", "cv.parquet", "table_ii.json"):
+    for name in ("fits.parquet", "cv.parquet", "table_ii_a0_fitted.json"):
         assert (tmp_path / name).is_file()
     assert len(pd.read_parquet(tmp_path / "fits.parquet")) == 48
 

@@ -34,14 +34,17 @@ def test_readme_rows_quote_their_files():
         assert " / ".join(f"{ev[d][who]:.0f}" for d in report.FORCE_ORDER) in row
     wbc = json.loads((ROOT / report.WBC_EVAL).read_text())["max_impulse_ns"]
     assert " / ".join(f"{wbc[d]:.0f}" for d in report.FORCE_ORDER) in rows[report.WBC_EVAL]
-    t2 = json.loads((ROOT / report.TABLE_II).read_text())
-    assert f"{t2['ours']['total']['X']:.2f} / {t2['ours']['total']['Z']:.2f}" in rows[report.TABLE_II]
-    assert f"{t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}" in rows[report.TABLE_II]
-    val = json.loads((ROOT / report.DECODER_VALIDATION).read_text())
+    t2 = json.loads((ROOT / report.TABLE_II).read_text())  # the decoder's Table II
+    tot = t2["paper_model"]
+    for col in ("cross_validated", "null_constant_t_f"):
+        assert f"{tot['x']['total'][col]['mean']:.2f} / {tot['z']['total'][col]['mean']:.2f}" in rows[report.TABLE_II]
+    assert f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}" in rows[report.TABLE_II]
+    assert report.TABLE_II_A0_FITTED not in rows  # the old fit's leaky table is no headline
+    val = json.loads((ROOT / report.CONTROLLER_DECODING).read_text())
     for rung in ("rung_a", "rung_b"):
         tot = val[rung]["table"]
         cv = f"{tot['x']['total']['cross_validated']['mean']:.2f} / {tot['z']['total']['cross_validated']['mean']:.2f}"
-        assert cv in rows[report.DECODER_VALIDATION], rung
+        assert cv in rows[report.CONTROLLER_DECODING], rung
     cap = json.loads((ROOT / report.CAPTURABILITY).read_text())["bounds"]["step optimiser's limits"]
     assert f"{cap['forward']['2']:.0f} / {cap['backward']['2']:.0f}" in rows[report.CAPTURABILITY]
 

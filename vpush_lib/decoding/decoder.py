@@ -761,7 +761,7 @@ def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
 PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
                   "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
 #: The files :func:`write_results` writes (the same in ``data/results/`` and in a ``vpush decode`` folder).
-RESULT_FILES = ("decoder_table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
+RESULT_FILES = ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
 
 
 def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
@@ -787,7 +787,7 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
             results[name], errors[name] = None, str(exc)
     meta = {"k": k, "decoders": {n: asdict(P) for n, P in variants.items()}}
     first = next((r for r in results.values() if r is not None), None)
-    write_json(out / "decoder_table_ii.json", provenance(
+    write_json(out / "table_ii.json", provenance(
         meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()),
         n_survived_decoded=0 if first is None else len(first["trials"]),
         noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
@@ -842,7 +842,7 @@ def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
 def write_validation(controller_df: pd.DataFrame, path, controller_params: DecoderParams, k: int = 5,
                      seed: int = 0, source: str = "", n_synthetic: int = 60, controller_t_f_s: float | None = None,
                      sole_half_m: tuple[float, float] | None = None) -> dict:
-    """The decoder's validation ladder as JSON with provenance (``decoder_validation.json``):
+    """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
       (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`, seed 1, 0.1 mm noise), decoded, with

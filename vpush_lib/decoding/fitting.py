@@ -368,7 +368,7 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
         for name, frame in (("fits", fits), ("cv", cv)):
             with atomic_path(out / f"{name}.parquet") as tmp:
                 frame.to_parquet(tmp)
-        write_json(out / "table_ii.json", provenance({"k": k, "kind": kind, "accel": accel, "horizon": horizon}, seed=seed, table=result["table"],
+        write_json(out / "table_ii_a0_fitted.json", provenance({"k": k, "kind": kind, "accel": accel, "horizon": horizon}, seed=seed, table=result["table"],
                                                      noise_floor_m=floor, excluded_below_floor=excluded,
                                                      models={a: None if m is None else
                                                              {"kind": m.kind, "coef": m.coef, "knot": m.knot}

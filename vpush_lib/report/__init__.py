@@ -14,7 +14,7 @@ _NAMES = {
     "episode_snapshots": ".snapshots", "strategy_trials": ".snapshots",
     "check_params": ".notebook",
     "FORCE_ORDER": ".readme", "EVALUATION": ".readme", "WBC_EVAL": ".readme", "CAPTURABILITY": ".readme",
-    "TABLE_II": ".readme", "CONTROLLER_DECODING": ".readme", "DECODER_VALIDATION": ".readme",
+    "TABLE_II": ".readme", "CONTROLLER_DECODING": ".readme", "TABLE_II_A0_FITTED": ".readme",
     "impulses": ".readme", "headline_numbers": ".readme", "numbers_block": ".readme",
     "current_block": ".readme", "update_readme": ".readme", "compare_max_impulse": ".readme",
     "main": ".readme",

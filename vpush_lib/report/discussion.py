@@ -11,7 +11,7 @@ from pathlib import Path
 from ..paths import load_result as load
 from ..paths import resolve
 
-__all__ = ["reproduced_table", "decoder_findings", "differences", "runs_line", "table_iv", "EARLY_RUNS"]
+__all__ = ["reproduced_table", "departure", "decoder_findings", "differences", "runs_line", "table_iv", "EARLY_RUNS"]
 
 EARLY_RUNS = ("a", "b", "e", "f", "g", "j_1050k")  # chapter II's runs; the chapter Training experiments has all
 
@@ -49,7 +49,7 @@ def reproduced_table(policy_dir="data/policy", results_dir="data/results"):
 
     policy_dir, results_dir = _dirs(policy_dir, results_dir)
     ev = load(Path(policy_dir) / "evaluation.json")
-    t2 = load(Path(results_dir) / "table_ii.json")
+    t2 = load(Path(results_dir) / "table_ii.json")  # Table II: the decoder
     t3 = load(Path(results_dir) / "table_iii.json")
     wbc = load(Path(results_dir) / "wbc_eval.json")
     prov = load(Path(policy_dir) / "provenance.json")
@@ -64,8 +64,10 @@ def reproduced_table(policy_dir="data/policy", results_dir="data/results"):
         rows.append(("108 N s shin push", "survives, 3 steps", f"survived={ev['policy']['shin_push_108ns']['survived']}, steps={ev['policy']['shin_push_108ns']['steps']}"))
         rows.append(("0.55 m drop", "survives", f"survived={ev['policy']['drop_0p55m']['survived']}"))
     if t2:
-        for ax in ("X", "Z"):
-            rows.append((f"Table II total, {ax}", f"{t2['paper']['total'][ax]:.2f}", f"{t2['ours']['total'][ax]:.2f}"))
+        for ax in ("x", "z"):
+            tot = t2["paper_model"][ax]["total"]
+            rows.append((f"Table II total, {ax.upper()} (cross-validated; one constant t_f)", f"{t2['paper'][ax]['total']:.2f}",
+                         f"{tot['cross_validated']['mean']:.2f}; {tot['null_constant_t_f']['mean']:.2f}"))
     if t3:
         for ax in ("X", "Z"):
             rows.append((f"Table III total, {ax} (surrogate humans)", f"{t3['paper']['total'][ax]:.2f}", f"{t3['ours']['total'][ax]:.2f}"))
@@ -74,32 +76,54 @@ def reproduced_table(policy_dir="data/policy", results_dir="data/results"):
     return pd.DataFrame(rows, columns=["quantity", "paper", "ours"]).set_index("quantity")
 
 
+def departure(t2: dict) -> str:
+    """One sentence: where the policy departs from minimum jerk and by how much, per axis, from the
+    decoder's Table II (``table_ii.json``): in-sample (t_f fitted to the trial: the model's ceiling),
+    cross-validated (t_f from the law) and the one-t_f null, beside the paper's."""
+    pm = t2["paper_model"]
+
+    def cols(a):
+        tot = pm[a]["total"]
+        return {c: tot[c]["mean"] for c in ("in_sample", "cross_validated", "null_constant_t_f")}
+
+    c = {a: cols(a) for a in ("x", "z")}
+    per = "; ".join(f"{a.upper()} in-sample {c[a]['in_sample']:.2f}, cross-validated {c[a]['cross_validated']:.2f}, "
+                    f"one constant t_f {c[a]['null_constant_t_f']:.2f} (the paper: {t2['paper'][a]['total']:.2f})"
+                    for a in ("x", "z"))
+    worst = min(("x", "z"), key=lambda a: c[a]["in_sample"])
+    gap = {a: c[a]["cross_validated"] - t2["paper"][a]["total"] for a in ("x", "z")}
+    law = {a: c[a]["cross_validated"] - c[a]["null_constant_t_f"] for a in ("x", "z")}
+    return (f"Mean R^2 of the paper's closed-loop MJMPC on the policy's {t2['n_survived_decoded']} surviving pushes: {per}. "
+            f"Even with t_f fitted to each trial the model misses most in {worst.upper()} (in-sample "
+            f"{c[worst]['in_sample']:.2f}); cross-validated it differs from the paper's by "
+            f"{gap['x']:+.2f} in X and {gap['z']:+.2f} in Z, and Fig. 9's law of t_f gains "
+            f"{law['x']:+.2f} / {law['z']:+.2f} (X / Z) over one constant t_f.")
+
+
 def decoder_findings(results_dir="data/results") -> str:
-    """What the decoder shows about the policy, as Markdown bullets read from its files."""
+    """What the decoder shows about the policy, as Markdown bullets read from its files
+    (``table_ii.json``, ``controller_decoding.json``, ``feasibility.json``, ``table_ii_a0_fitted.json``)."""
     results_dir = Path(resolve(results_dir))
+    old = load(results_dir / "table_ii_a0_fitted.json")
+    val = load(results_dir / "controller_decoding.json")
     t2 = load(results_dir / "table_ii.json")
-    val = load(Path(results_dir) / "decoder_validation.json")
-    dt2 = load(Path(results_dir) / "decoder_table_ii.json")
-    feas = load(Path(results_dir) / "feasibility.json")["paper_model"]
+    feas = load(results_dir / "feasibility.json")["paper_model"]
 
     def r2s(table, col):
         return " / ".join(f"{table[a]['total'][col]['mean']:.2f}" for a in ("x", "z"))
 
-    pm = dt2["paper_model"]
     lines = [
         f"* **The decoder recovers a controller whose answer it knows**: on closed-loop synthetic trials its "
         f"cross-validated R^2 is {r2s(val['rung_a']['table'], 'cross_validated')} (X / Z; one constant t_f: "
         f"{r2s(val['rung_a']['table'], 'null_constant_t_f')}).",
-        f"* **It does not yet recover the engineered controller** (rung b): cross-validated "
-        f"{r2s(val['rung_b']['table'], 'cross_validated')}, in-sample {r2s(val['rung_b']['table'], 'in_sample')}; "
-        "its stepping trials and its height lose the most (`rung_b_diagnosis`). Until it does, a low R^2 of the policy "
+        f"* **On the engineered controller** (rung b): cross-validated "
+        f"{r2s(val['rung_b']['table'], 'cross_validated')}, in-sample {r2s(val['rung_b']['table'], 'in_sample')}"
+        + _loss_split_clause(val) + ". Where the decoder loses R^2 on a known MJMPC, a low R^2 of the policy "
         "cannot be laid on the policy alone.",
-        f"* **The policy departs from the paper's model** on its {dt2['n_survived_decoded']} surviving pushes: "
-        f"cross-validated {r2s(pm, 'cross_validated')} against one constant t_f {r2s(pm, 'null_constant_t_f')} and the "
-        f"paper's {dt2['paper']['x']['total']:.2f} / {dt2['paper']['z']['total']:.2f}. Given each trial's own recorded "
-        f"rest as x_f (oracle, not cross-validated) the held-out R^2 is {r2s(dt2['oracle_x_f'], 'held_out_t_f_oracle_x_f')}: "
-        "where the policy steps to is what the step optimiser does not predict. The old Table II "
-        f"({t2['ours']['total']['X']:.2f} in X) needed the start "
+        f"* **Where the policy departs from minimum jerk.** {departure(t2)} Given each trial's own recorded "
+        f"rest as x_f (oracle, not cross-validated) the held-out R^2 is {r2s(t2['oracle_x_f'], 'held_out_t_f_oracle_x_f')}: "
+        "what the oracle gains is where the policy steps to, which the step optimiser does not predict. The old table "
+        f"({old['ours']['total']['X']:.2f} / {old['ours']['total']['Z']:.2f}, `table_ii_a0_fitted.json`) needed the start "
         "acceleration fitted to each held-out trial.",
         f"* **Feasibility**: {feas['mjmpc']['total'].get('share_feasible', float('nan')):.0%} of the decoded plans and "
         f"{feas['policy']['total'].get('share_feasible', float('nan')):.0%} of the policy's recorded motions stay within "
@@ -110,18 +134,34 @@ def decoder_findings(results_dir="data/results") -> str:
     return "\n".join(lines)
 
 
+def _loss_split_clause(val: dict) -> str:
+    """'; at the controller's own t_f ...' from ``rung_b_diagnosis.loss_split`` when the file has it."""
+    split = val.get("rung_b_diagnosis", {}).get("loss_split")
+    if not split:
+        return ""
+    g = split["groups"]
+
+    def med(name):
+        v = g[name]["x"]["r2_at_controller_t_f"]["median"]
+        return "-" if v is None else f"{v:.2f}"
+
+    return (f"; at the controller's own t_f ({split['controller_t_f_s']:.2f} s) the median X R^2 is {med('cop_off_bound')} "
+            f"over the {g['cop_off_bound']['x']['n']} trials whose CoP stayed inside the soles and {med('cop_at_bound')} "
+            f"over the {g['cop_at_bound']['x']['n']} whose CoP reached their edge (`loss_split`)")
+
+
 def differences(policy_dir="data/policy", results_dir="data/results") -> str:
     """Where and why the study differs from the paper, as Markdown bullets read from the result files."""
     policy_dir, results_dir = _dirs(policy_dir, results_dir)
     ev = load(policy_dir / "evaluation.json")
     t2 = load(results_dir / "table_ii.json")
+    old = load(results_dir / "table_ii_a0_fitted.json")  # the old fit: run r's decodings are in its schema
     state = load(Path(policy_dir) / "train_state.json")
     parent = state.get("init_from") or {}
     parent_state = load(Path(parent["folder"]) / "train_state.json") if parent.get("folder") else None
     lineage_h = (state.get("wall_s", 0.0) + (parent_state or {}).get("wall_s", 0.0)) / 3600
     others = [runs_line(f) for f in (resolve("data/runs") / n for n in EARLY_RUNS) if (f / "evaluation.json").is_file()]
     tsne = load(Path(results_dir) / "tsne.json")
-    ctl = load(Path(results_dir) / "controller_decoding.json")
     zg = load(Path(results_dir) / "z_gait.json")
     capb = load(Path(results_dir) / "capturability.json")
     text = []
@@ -159,20 +199,17 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
                 f"{150 - side:.0f} N s, would have to come from the hip strategy, which the model leaves out. Fore and aft, two steps allow "
                 f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f} N s (force forward / backward): 210 N s is a matter of "
                 "training there, not of the body (chapter II, `data/results/capturability.json`).")
-    if t2 and ctl:
-        s = ctl["summary"]
+    if t2 and old:
+        pm = {a: t2["paper_model"][a]["total"] for a in ("x", "z")}
         text.append(
-            f"* **Table II.** Cross-validated, X {t2['ours']['total']['X']:.2f} and Z {t2['ours']['total']['Z']:.2f} "
-            f"(the paper: {t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}); in-sample, with $t_f$ fitted to each trial, "
-            f"X {t2['in_sample']['total']['X']:.2f} and Z {t2['in_sample']['total']['Z']:.2f}. "
-            "Our $x_f$ is where the policy brought the CoM to rest (the paper takes it from its step optimiser), and $t_f$ is "
-            "predicted from the peak displacement by the Fig. 9 model. The start acceleration is estimated by least squares with "
-            "$t_f$: read off one 25 Hz sample it holds the ankle's sharp reaction at the end of the push, and the fit collapses "
-            "(chapter III-B shows all three estimates). Trials within the policy's unpushed sway are left out. "
-            f"**The positive control**, the same fitting on {ctl['params']['n_trials']} push trials of the engineered controller "
-            f"(an MJMPC by construction), reaches cross-validated X {s['CV']['X']:.2f} and Z {s['CV']['Z']:.2f}, in-sample X "
-            f"{s['in-sample']['X']:.2f}: predicting $t_f$ from the displacement costs R^2 on a true MJMPC too, and fitting the "
-            "controller's own receding-horizon family instead does not close that gap (chapter III-B).")
+            f"* **Table II.** Decoded with the paper's closed-loop model ($x_f$ from the step optimiser, $t_f$ its only "
+            f"parameter, predicted by Fig. 9's law fitted on the other folds), cross-validated X "
+            f"{pm['x']['cross_validated']['mean']:.2f} and Z {pm['z']['cross_validated']['mean']:.2f} (the paper: "
+            f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}; `table_ii.json`, chapter III-B). "
+            f"The old fit reported X {old['ours']['total']['X']:.2f} and Z {old['ours']['total']['Z']:.2f} "
+            "(`table_ii_a0_fitted.json`): its start acceleration was fitted to each held-out trial and its $x_f$ was "
+            "that trial's own recorded rest, so its \"cross-validation\" read the trial it scored; it is kept as the "
+            "documented negative. Trials within the policy's unpushed sway are left out of both.")
         if zg:
             nums = {k: {q: float("nan") if v is None else v for q, v in row.items()} for k, row in zg["summary"].items()}
             pz, px, cz = nums["policy_Z"], nums["policy_X"], nums.get("engineered controller_Z")
@@ -192,13 +229,13 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
                 + " (chapter III-B, `data/results/z_gait.json`).")
     rise = load("data/runs/r/decode_2000_table_ii.json")
     rise_ev = load("data/runs/r/evaluation.json")
-    if rise and rise_ev and t2:
+    if rise and rise_ev and old:
         rt = rise["table"]
         text.append(
             f"* **What raised Z.** Charging a rising CoM, `k_rise max(v_z, 0)^2` per policy step (not in the paper), "
             f"trained 1.1 h from the shipped policy with `k_rise` 3 (run r), reaches X {rt['x']['total']:.2f} and Z "
-            f"{rt['z']['total']:.2f} on its own 2000 pushes, against the shipped policy's {t2['ours']['total']['X']:.2f} and "
-            f"{t2['ours']['total']['Z']:.2f}. It withstands {runs_line(resolve('data/runs/r')).split(' ', 1)[1]}, so it is not shipped "
+            f"{rt['z']['total']:.2f} on its own 2000 pushes (the old fit), against the shipped policy's {old['ours']['total']['X']:.2f} and "
+            f"{old['ours']['total']['Z']:.2f}. It withstands {runs_line(resolve('data/runs/r')).split(' ', 1)[1]}, so it is not shipped "
             "(`data/runs/r/`, chapter III-B)."
             + "".join(f" {txt}" for txt in [_lever_line()] if txt))
     if tsne:

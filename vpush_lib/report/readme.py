@@ -19,8 +19,8 @@ from typing import Any
 
 from ..paths import ROOT, load_result
 
-__all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "CONTROLLER_DECODING",
-           "DECODER_VALIDATION", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",
+__all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED",
+           "CONTROLLER_DECODING", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",
            "compare_max_impulse", "main"]
 
 FORCE_ORDER = ("forward", "left", "backward", "right")
@@ -33,8 +33,8 @@ EVALUATION = "data/policy/evaluation.json"
 WBC_EVAL = "data/results/wbc_eval.json"
 CAPTURABILITY = "data/results/capturability.json"
 TABLE_II = "data/results/table_ii.json"
+TABLE_II_A0_FITTED = "data/results/table_ii_a0_fitted.json"
 CONTROLLER_DECODING = "data/results/controller_decoding.json"
-DECODER_VALIDATION = "data/results/decoder_validation.json"
 
 
 def impulses(by_direction: dict[str, float]) -> str:
@@ -48,21 +48,23 @@ def _load(root: str | os.PathLike, rel: str) -> Any:
 
 
 def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
-    """The six headline numbers of the study, each ``{"what", "ours", "paper", "file"}`` (``file``
+    """The headline numbers of the study, each ``{"what", "ours", "paper", "file"}`` (``file``
     relative to ``root``), read from the result files under ``root``: max impulse of the learned
     policy, the PD baseline and the engineered controller (N s, force forward / left / backward /
-    right), the linear inverted pendulum's bound, the old Table II, and the new decoder's validation
-    (cross-validated R^2 beside the constant-t_f null, ``decoder_validation.json``).
+    right), the linear inverted pendulum's bound, Table II (the decoder, cross-validated, beside the
+    constant-t_f null, ``table_ii.json``) and the decoder's validation (``controller_decoding.json``).
+    The old a0-fitted table (``table_ii_a0_fitted.json``, :data:`TABLE_II_A0_FITTED`) is the documented
+    negative of chapter III-B and not a headline.
     A missing file raises :class:`vpush_lib.paths.MissingInputError` naming it."""
     ev, wbc = _load(root, EVALUATION), _load(root, WBC_EVAL)
-    cap, t2, val = _load(root, CAPTURABILITY), _load(root, TABLE_II), _load(root, DECODER_VALIDATION)
+    cap, t2, val = _load(root, CAPTURABILITY), _load(root, TABLE_II), _load(root, CONTROLLER_DECODING)
     mi = ev["max_impulse_ns"]
     lim = cap["bounds"]["step optimiser's limits"]
     n_last = str(cap["params"]["n_steps"][-1])  # the most steps computed (the side bound saturates)
     side = min(lim[d][n_last] for d in ("left", "right"))
     sep = cap["models"]["step optimiser's limits"]["separation_max_m"]
-    def cv_null(rung: str) -> str:
-        tot = {a: val[rung]["table"][a]["total"] for a in ("x", "z")}
+    def cv_null(table: dict) -> str:
+        tot = {a: table[a]["total"] for a in ("x", "z")}
         cv = " / ".join(f"{tot[a]['cross_validated']['mean']:.2f}" for a in ("x", "z"))
         null = " / ".join(f"{tot[a]['null_constant_t_f']['mean']:.2f}" for a in ("x", "z"))
         return f"{cv} ({null})"
@@ -77,11 +79,12 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
         {"what": f"inverted-pendulum bound (N s): forward / backward, 2 steps; sides, feet <= {sep:.2f} m apart",
          "ours": f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f}; {side:.0f}", "paper": "n/a",
          "file": CAPTURABILITY},
-        {"what": "Table II R^2 X / Z, old fit (leaks: start acceleration fitted to the held-out trial)",
-         "ours": f"{t2['ours']['total']['X']:.2f} / {t2['ours']['total']['Z']:.2f}",
-         "paper": f"{t2['paper']['total']['X']:.2f} / {t2['paper']['total']['Z']:.2f}", "file": TABLE_II},
-        {"what": "new decoder, CV R^2 X / Z (null: one t_f): synthetic closed loop; engineered controller",
-         "ours": f"{cv_null('rung_a')}; {cv_null('rung_b')}", "paper": "n/a", "file": DECODER_VALIDATION},
+        {"what": "Table II, the decoder: cross-validated R^2 X / Z (null: one t_f)",
+         "ours": cv_null(t2["paper_model"]),
+         "paper": f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}", "file": TABLE_II},
+        {"what": "the decoder's validation, CV R^2 X / Z (null: one t_f): synthetic closed loop; engineered controller",
+         "ours": f"{cv_null(val['rung_a']['table'])}; {cv_null(val['rung_b']['table'])}", "paper": "n/a",
+         "file": CONTROLLER_DECODING},
     ]
 
 

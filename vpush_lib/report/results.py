@@ -22,8 +22,8 @@ from typing import Callable
 from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
 
 __all__ = ["Settings", "SETTINGS", "RESULTS", "ORDER", "settings_for", "policy_trials", "controller_trials_path",
-           "wbc_eval", "capturability", "tsne", "table_ii", "decoder_tables", "controller_decoding",
-           "decoder_validation", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
+           "wbc_eval", "capturability", "tsne", "decoder_tables", "controller_decoding",
+           "table_ii_a0_fitted", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "result_line", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
 
 
@@ -174,9 +174,13 @@ def tsne(s: Settings) -> Path:
         neighbour_purity_k10=emb.purity, embedding=relative(emb_path)))
 
 
-def table_ii(s: Settings) -> Path:
-    """``table_ii.json``: the old fit's Table II (mean, std, trials per cell), its in-sample ceiling,
-    the noise floor, and R^2 by the start-acceleration estimate and the horizon; the paper's beside."""
+def table_ii_a0_fitted(s: Settings) -> Path:
+    """``table_ii_a0_fitted.json``: the old fit's Table II (mean, std, trials per cell), its in-sample
+    ceiling, the noise floor, and R^2 by the start-acceleration estimate and the horizon; the paper's
+    beside. Kept as the documented negative: its "cross-validation" fits the held-out trial's start
+    acceleration and plans to that trial's own recorded rest, so it reads the trial it scores
+    (``tests/decoding/test_decoder.py::test_a0_fitted_cross_validation_leaks``). Table II is
+    :func:`decoder_tables` (``table_ii.json``)."""
     import pandas as pd
 
     from ..decoding import fitting
@@ -207,7 +211,7 @@ def table_ii(s: Settings) -> Path:
     for accel in fitting.ACCEL_MODES:
         add(accel, res if accel == res["accel"] else _fit(path, s, accel=accel))
     add("fit, receding", _fit(path, s, horizon="receding"))
-    return write_json(s.results / "table_ii.json", provenance(
+    return write_json(s.results / "table_ii_a0_fitted.json", provenance(
         {"k": s.k, "trials": relative(path)}, seed=s.seed, ours=ours.to_dict(), std=std.to_dict(), n=n.to_dict(),
         in_sample=insample.rename(index=str.upper).to_dict(), noise_floor_m=res["noise_floor_m"],
         excluded_below_floor=res["excluded_below_floor"], accel=res["accel"], accel_modes=modes,
@@ -215,8 +219,9 @@ def table_ii(s: Settings) -> Path:
 
 
 def decoder_tables(s: Settings) -> Path:
-    """``decoder_table_ii.json`` (with ``tf_models.json`` and ``feasibility.json``, which the same
-    decoding writes): :func:`vpush_lib.decoding.decoder.write_results` on the policy's trials."""
+    """``table_ii.json``, Table II (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json``,
+    which the same decoding writes): :func:`vpush_lib.decoding.decoder.write_results` on the policy's
+    trials, the paper's closed-loop MJMPC with ``t_f`` its only parameter, cross-validated."""
     from ..decoding import decoder
     from ..envs.push_env import ValkyriePushEnv
     from ..trials.rollouts import read_trials
@@ -227,51 +232,18 @@ def decoder_tables(s: Settings) -> Path:
     env.close()
     decoder.write_results(read_trials(path), s.results, {"trials": relative(path)}, k=s.k, seed=s.seed,
                           n_jobs=-1, z_nominal_m=z_nominal, progress=False)
-    return s.results / "decoder_table_ii.json"
+    return s.results / "table_ii.json"
 
 
 def controller_decoding(s: Settings) -> Path | None:
-    """``controller_decoding.json``: the old fit on the engineered controller's own trials (the
-    positive control), beside the policy's CV R^2; ``None`` (nothing written) when
+    """``controller_decoding.json``: the decoder's validation ladder (rung a: a known closed loop;
+    rung b: the engineered controller's own trials, decoded with the model it implements, and
+    ``rung_b_diagnosis.loss_split``: its R^2 at the controller's own ``t_f`` split by whether the CoP
+    reached the soles' edge), by :func:`vpush_lib.decoding.decoder.write_validation`; ``None`` when
     ``s.controller_trials`` is 0."""
-    import pandas as pd
-
-    from ..decoding import fitting
-    from ..provenance import provenance, write_json
-
-    if s.controller_trials <= 0:
-        return None
-    res = _fit(policy_trials(s), s)
-    cpath = controller_trials_path(s)
-    ck = _controller_k(s)
-    cres = fitting.cached_fit(cpath, cache_dir=CACHE, k=ck, seed=s.seed)
-    crec = fitting.cached_fit(cpath, cache_dir=CACHE, k=ck, seed=s.seed, horizon="receding")
-    ckept, ccv = fitting.used(cres["fits"]), cres["cv"]
-    axes = ("x", "z")
-    ctab = pd.DataFrame({"CV": {ax.upper(): cres["table"][ax]["total"] for ax in axes},
-                         "CV median": {ax.upper(): ccv.loc[ccv.axis == ax, "r2"].median() for ax in axes},
-                         "in-sample": {ax.upper(): ckept.loc[ckept.axis == ax, "r2_fit"].mean() for ax in axes},
-                         "trials": {ax.upper(): int((ckept.axis == ax).sum()) for ax in axes},
-                         "CV, receding fit": {ax.upper(): crec["table"][ax]["total"] for ax in axes},
-                         "policy CV": {ax.upper(): res["table"][ax]["total"] for ax in axes},
-                         "policy CV median": {ax.upper(): res["cv"].loc[res["cv"].axis == ax, "r2"].median()
-                                              for ax in axes}})
-    return write_json(s.results / "controller_decoding.json", provenance(
-        {"k": s.k, "trials": relative(cpath), "n_trials": s.controller_trials,
-         "impulse_max_ns": s.controller_impulse_max},
-        seed=s.seed, table=cres["table"], summary=ctab.to_dict(),
-        in_sample={ax: float(ckept.loc[ckept.axis == ax, "r2_fit"].mean()) for ax in axes},
-        t_f_median={ax: float(ckept.loc[ckept.axis == ax, "t_f"].median()) for ax in axes},
-        receding_t_f_median={ax: float(fitting.used(crec["fits"]).query("axis == @ax")["t_f"].median()) for ax in axes},
-        noise_floor_m=cres["noise_floor_m"], excluded_below_floor=cres["excluded_below_floor"]))
-
-
-def decoder_validation(s: Settings) -> Path | None:
-    """``decoder_validation.json``: the decoder's validation ladder (rung a: a known closed loop;
-    rung b: the engineered controller, decoded with the model it implements), by
-    :func:`vpush_lib.decoding.decoder.write_validation`; ``None`` when ``s.controller_trials`` is 0."""
     from ..control.controller import EngineeredController
     from ..control.controller_trials import decoder_params
+    from ..control.wbc import WBCParams
     from ..decoding import decoder
     from ..envs.push_env import ValkyriePushEnv
     from ..trials.rollouts import read_trials
@@ -281,13 +253,16 @@ def decoder_validation(s: Settings) -> Path | None:
     cpath = controller_trials_path(s)
     env = ValkyriePushEnv(sense_hz=100.0)
     try:
-        cparams = decoder_params(EngineeredController(env))
+        ctl = EngineeredController(env)
+        cparams, t_f = decoder_params(ctl), float(ctl.cp.t_f)
     finally:
         env.close()
-    out = s.results / "decoder_validation.json"
+    wp = WBCParams()
+    out = s.results / "controller_decoding.json"
     decoder.write_validation(read_trials(cpath), out, cparams, k=_controller_k(s), seed=s.seed,
                              source=f"engineered controller, {s.controller_trials} trials over "
-                                    f"0-{s.controller_impulse_max:.0f} N s ({relative(cpath)})")
+                                    f"0-{s.controller_impulse_max:.0f} N s ({relative(cpath)})",
+                             controller_t_f_s=t_f, sole_half_m=(wp.half_length, wp.half_width))
     return out
 
 
@@ -393,23 +368,23 @@ def largest_height_excursions(trial_path, fit: dict, view, n: int = 4) -> list[d
     return panels
 
 
-#: Each result file and the function that writes it (the decoder's three files come from one call).
+#: Each result file and the function that writes it (the decoder's four files come from one call).
 RESULTS: dict[str, Callable[[Settings], Path | None]] = {
     "wbc_eval.json": wbc_eval,
     "capturability.json": capturability,
     "tsne.json": tsne,
-    "table_ii.json": table_ii,
-    "decoder_table_ii.json": decoder_tables,
+    "table_ii.json": decoder_tables,
     "tf_models.json": decoder_tables,
     "feasibility.json": decoder_tables,
+    "fig10.json": decoder_tables,
     "controller_decoding.json": controller_decoding,
-    "decoder_validation.json": decoder_validation,
+    "table_ii_a0_fitted.json": table_ii_a0_fitted,
     "z_gait.json": z_gait,
     "table_iii.json": table_iii,
 }
 #: The steps of :func:`build_all`, in dependency order (capturability reads wbc_eval.json).
-ORDER = ("wbc_eval", "capturability", "tsne", "table_ii", "decoder_tables", "controller_decoding",
-         "decoder_validation", "z_gait", "table_iii")
+ORDER = ("wbc_eval", "capturability", "tsne", "decoder_tables", "controller_decoding", "table_ii_a0_fitted",
+         "z_gait", "table_iii")
 
 
 def build_all(settings: str | Settings = "full", only: list[str] | None = None, log: Callable[[str], None] | None = print
@@ -482,15 +457,18 @@ def result_line(chapter: str, results_dir="data/results", policy_dir="data/polic
         return (f"**Result.** Silhouette of the strategy labels {t['silhouette_embedding']:.2f} in the embedding, "
                 f"{t['silhouette_activations']:.2f} in the activations; neighbour lift {pur} (`tsne.json`).")
     if chapter == "04_mjmpc":
-        t = get("table_ii.json")["in_sample"]["total"]
-        return (f"**Result.** With $t_f$ fitted to each trial, the MJMPC follows the policy's CoM with mean R^2 "
-                f"X {t['X']:.2f} / Z {t['Z']:.2f} (in-sample, `table_ii.json`).")
+        t = get("table_ii.json")["paper_model"]
+        ins = {a: t[a]["total"]["in_sample"]["mean"] for a in ("x", "z")}
+        return (f"**Result.** With $t_f$ fitted to each trial (in-sample, its only parameter), the paper's closed-loop "
+                f"MJMPC follows the policy's CoM with mean R^2 X {ins['x']:.2f} / Z {ins['z']:.2f} (`table_ii.json`).")
     if chapter == "05_fit_tables":
-        t = get("decoder_table_ii.json")
-        cv = {a: t["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
-        return (f"**Result.** Decoded with the paper's model, cross-validated R^2 X {cv['x']:.2f} / Z {cv['z']:.2f} "
-                f"against the paper's {t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f} "
-                f"(`decoder_table_ii.json`).")
+        t = get("table_ii.json")
+        pm = t["paper_model"]
+        cv = {a: pm[a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
+        null = {a: pm[a]["total"]["null_constant_t_f"]["mean"] for a in ("x", "z")}
+        return (f"**Result.** Table II: decoded with the paper's model, cross-validated R^2 X {cv['x']:.2f} / "
+                f"Z {cv['z']:.2f} (one constant t_f: {null['x']:.2f} / {null['z']:.2f}) against the paper's "
+                f"{t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f} (`table_ii.json`).")
     if chapter == "06_feasibility":
         f = get("feasibility.json")["paper_model"]
         return (f"**Result.** {f['mjmpc']['total'].get('share_feasible', float('nan')):.0%} of the decoded plans and "
@@ -507,7 +485,7 @@ def result_line(chapter: str, results_dir="data/results", policy_dir="data/polic
                 f"Z {t['ours']['total']['Z']:.2f}, the paper's {t['paper']['total']['X']:.2f} / "
                 f"{t['paper']['total']['Z']:.2f} (`table_iii.json`).")
     if chapter == "09_discussion":
-        t, w = get("decoder_table_ii.json"), get("wbc_eval.json")
+        t, w = get("table_ii.json"), get("wbc_eval.json")
         ev = load_result(Path(resolve(policy_dir)) / "evaluation.json")
         pol = {d: v["policy"] for d, v in ev["max_impulse_ns"].items()}
         cv = {a: t["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
