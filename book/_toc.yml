@@ -3,7 +3,7 @@ root: intro
 parts:
   - caption: Protocol
     chapters:
-      - file: protocol
+      - file: chapters/00_protocol
   - caption: The study
     chapters:
       - file: chapters/01_train

@@ -1,0 +1,221 @@
+"""The protocol page: the paper against the authors' lab and this study, row by row.
+
+This study's values are read from their sources: what the shipped policy was trained with from its
+``provenance.json`` and ``train_state.json`` (and :func:`vpush_lib.learning.registry.protocol_summary`),
+everything else from the configuration dataclasses' defaults (:class:`~vpush_lib.learning.trpo.TrainConfig`,
+:class:`~vpush_lib.envs.push_env.EnvConfig`, :class:`~vpush_lib.envs.push_env.RewardConfig`). The
+paper's and the lab's values are quoted in :data:`REFERENCE` with their section:
+``/work/shared/paper/yuan2020_decoding_motor_skills.md`` (Yuan et al. 2020) and
+``/work/shared/paper/lab_protocol.md`` (the lab's public code; its practice, not the paper's exact run).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..paths import ROOT
+
+__all__ = ["REFERENCE", "COLUMNS", "protocol_table", "protocol_result"]
+
+NOT_STATED = "not stated"
+#: Row -> (paper's value, lab's value, where each is stated; the reason when this study differs). The
+#: paper is Yuan et al. 2020 (Sec. ...), the lab is lab_protocol.md (its section heading).
+REFERENCE: dict[str, tuple[str, str, str, str]] = {
+    "physics rate": (NOT_STATED, "1000 Hz", "lab: Simulation and control",
+                     "one physics step per PD tick, so no torque is held over two steps"),
+    "PD rate": ("500 Hz", "500 Hz", "paper: Sec. II-B; lab: Simulation and control", ""),
+    "policy rate": ("25 Hz", "25 Hz", "paper: Sec. II-B; lab: Simulation and control", ""),
+    "target between actions": (NOT_STATED, "cubic with zero end velocities over the 40 ms", "lab: Action",
+                               "a step every 40 ms makes the feet bounce; linear instead of cubic for simplicity"),
+    "PD gains Kp (N m/rad)": (NOT_STATED, "torso 3000; hip roll 1500, hip pitch 2000, knee 2000, ankle pitch 2000, "
+                              "ankle roll 1000", "lab: Simulation and control (training gains)",
+                              "with explicit torques at 500 Hz the lab's damping is unstable (next row)"),
+    "PD gains Kd (N m s/rad)": (NOT_STATED, "torso 300; hip roll 150, hip pitch 180, knee 120, ankle pitch 120, "
+                                "ankle roll 100", "lab: Simulation and control (training gains)",
+                                "the lab's gains fall unpushed at 500 Hz here (lab_protocol.md, last table); "
+                                "higher swing damping makes the stance bounce"),
+    "action": ("11 target joint angles", "absolute targets, [-1, 1] rescaled to the joint bounds",
+               "paper: Sec. II-B; lab: Action",
+               "offsets around the nominal pose: a = 0 holds the standing robot, so exploration starts there"),
+    "observation entries": ("47", "51", "paper: Sec. II-B; lab: Observation", ""),
+    "sensing rate": ("500 Hz", "500 Hz", "paper: Sec. II-B; lab: Observation",
+                     "speed (about twice as fast); tests/envs/test_sensing.py: slow channels agree within "
+                     "0.2 std, fast ones (joint velocities, contact forces) alias"),
+    "observation filter": ("first-order Butterworth, 10 Hz", "first-order Butterworth, 10 Hz",
+                           "paper: Sec. II-B; lab: Observation", ""),
+    "observation normalisation": (NOT_STATED, "none", "lab: Observation",
+                                  "SB3 practice (VecNormalize); it makes the policy fragile to noise on "
+                                  "nearly constant channels"),
+    "observation noise in training": (NOT_STATED, "none", "lab: Observation", ""),
+    "reward: torso pose (w, alpha)": ("RBF term", "1 each (torso, pelvis pitch and roll), alpha 4.68",
+                                      "paper: Sec. II-A, eq. (4); lab: Reward", "weights not in the paper"),
+    "reward: CoM position (w, alpha)": ("RBF term", "xy 2, alpha 19.51; z 3, alpha 113.84",
+                                        "paper: Sec. II-A, eq. (4); lab: Reward", "one term for xy and z"),
+    "reward: CoM velocity (w, alpha)": ("RBF term", "xy 2, alpha 0.57 (capture-point target); z 1, alpha 3.69",
+                                        "paper: Sec. II-A, eq. (4); lab: Reward",
+                                        "target 0, the paper's 'close to the nominal values'"),
+    "reward: GRF (w, alpha)": ("RBF term, equal distribution", "each foot to m g / 2: 1 each, alpha 2e-5",
+                               "paper: Sec. II-A, eq. (4); lab: Reward", "weights not in the paper"),
+    "reward: contact (c_foot, c_body)": ("constant penalty", "-1 with no foot down, -10 on a fall",
+                                         "paper: Sec. II-A, eq. (4); lab: Reward", ""),
+    "reward: power (k_power)": ("proportional penalty", "computed, not added", "paper: Sec. II-A, eq. (4); lab: Reward",
+                                ""),
+    "reward: still feet (w_feet, feet_gate_mps)": ("-", "-", "not in the paper nor the lab",
+                                                   "without it policies shuffle; the gate frees a pushed robot to step"),
+    "reward: capture point (w_dcm)": ("-", "(the CoM-velocity target)", "lab: Reward",
+                                      "rewards moving the support under the DCM"),
+    "algorithm": ("TRPO", "TRPO", "paper: Sec. II-A; lab: TRPO settings", ""),
+    "network": ("actor and critic (Fig. 4)", "[100, 50, 25] ReLU", "paper: Sec. II-A; lab: TRPO settings", ""),
+    "gamma, GAE lambda": (NOT_STATED, "0.95, 0.95", "lab: TRPO settings", ""),
+    "KL limit": (NOT_STATED, "0.003", "lab: TRPO settings", "SB3's default"),
+    "steps per update": (NOT_STATED, ">= 4096", "lab: TRPO settings", ""),
+    "critic (learning rate, batch)": (NOT_STATED, "Adam 3e-4, batch 128", "lab: TRPO settings",
+                                      "SB3 practice, batch doubled"),
+    "initial exploration log std": (NOT_STATED, "log 2", "lab: TRPO settings",
+                                    "the action is scaled by 0.5 rad: log std -2 is about 0.07 rad of target noise"),
+    "training time": ("6-8 h (i7 6700K + Titan X)", "-", "paper: Sec. II-C", "the study's compute budget, a 2-core CPU"),
+    "training push links": ("pelvis, torso (ref. [5]; Fig. 5's shin push untrained)", "pelvis",
+                            "paper: Sec. II-C; lab: Episodes, falls and pushes",
+                            "the shin and thigh stay out, so the shin push tests generalisation"),
+    "training push curriculum": (NOT_STATED, "none: N(0, 300 N) for 40 ms at 1, 6, 11 s",
+                                 "lab: Episodes, falls and pushes", "a curriculum instead of a fixed distribution"),
+    "controller-derived starts": ("none", "none", "paper: Sec. II-A (DRL from scratch); lab: Episodes",
+                                  "the shipped policy's stepping was seeded by the engineered controller's states, "
+                                  "a circularity when the decoder finds MJMPC in it"),
+    "drop starts in training": ("none", "none", "paper: Sec. II-C (the drop is a test); lab: Episodes", ""),
+    "episode length": (NOT_STATED, "16 s", "lab: Episodes, falls and pushes",
+                       "one push per episode; shorter episodes give more pushes per hour"),
+    "fall height (pelvis)": (NOT_STATED, "0.3 m", "lab: Episodes, falls and pushes",
+                             "a pelvis far below its standing height ends an episode that cannot recover"),
+}
+#: The table's columns.
+COLUMNS = ["item", "paper", "lab", "this study", "source", "cited", "deviation", "reason"]
+
+
+def _leg(values, digits="g") -> str:
+    v = [format(float(x), digits) for x in np.asarray(values, dtype=float)]
+    return (f"torso {v[0]}; hip roll {v[1]}, hip pitch {v[2]}, knee {v[3]}, ankle pitch {v[4]}, "
+            f"ankle roll {v[5]}")
+
+
+def _training(policy_dir: Path) -> dict:
+    """The shipped policy's training record: its ``provenance.json`` params and env, the parent it
+    started from (``train_state.json`` ``init_from``), steps and hours of both."""
+    from ..learning.registry import protocol_summary
+
+    prov = json.loads((policy_dir / "provenance.json").read_text())
+    state_file = policy_dir / "train_state.json"
+    state = json.loads(state_file.read_text()) if state_file.is_file() else {}
+    parent = (state.get("init_from") or {}).get("folder") if isinstance(state.get("init_from"), dict) else None
+    runs = [("the policy", prov)]
+    if parent is not None:
+        folder = Path(parent) if Path(parent).is_absolute() else ROOT / parent
+        if (folder / "provenance.json").is_file():
+            runs.append((parent, json.loads((folder / "provenance.json").read_text())))
+    summary = protocol_summary(policy_dir)
+    return {"params": prov.get("params", {}), "env": prov.get("params", {}).get("env", {}) or {},
+            "state": state, "summary": summary, "runs": runs,
+            "timesteps": sum(int(p.get("total_timesteps") or 0) for _, p in runs),
+            "hours": sum(float(p.get("wall_time_s") or 0.0) for _, p in runs) / 3600.0}
+
+
+def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFrame:
+    """One row per item of :data:`REFERENCE`: the paper's, the lab's and this study's value, the file
+    or field this study's value is read from, the citation of the other two, whether this study
+    deviates (from the paper where it states the item, else from the lab) and why."""
+    from ..envs.push_env import OBS_DIM, EnvConfig, RewardConfig
+    from ..learning.trpo import TrainConfig
+    from ..sim.pushes import TRAINING_LINKS
+
+    policy_dir = Path(policy_dir) if Path(policy_dir).is_absolute() else ROOT / policy_dir
+    run = _training(policy_dir)
+    p, env_run = run["params"], run["env"]
+    env = EnvConfig(**{k: v for k, v in env_run.items() if k in EnvConfig.__dataclass_fields__})
+    reward = RewardConfig(**(p.get("reward") or {}))
+    t = TrainConfig()
+    prov = f"{policy_dir.relative_to(ROOT) if policy_dir.is_relative_to(ROOT) else policy_dir}/provenance.json"
+    links = run["summary"]["push_links"]
+    weights = (p.get("pushes") or {}).get("link_weights") or TRAINING_LINKS
+    # row -> (this study's value, its source, deviates?)
+    ours = {
+        "physics rate": (f"{env.sim_hz:g} Hz", "EnvConfig.sim_hz", env.sim_hz != 1000.0),
+        "PD rate": (f"{env.sim_hz:g} Hz, one torque per physics step", "EnvConfig.sim_hz", env.sim_hz != 500.0),
+        "policy rate": (f"{env.policy_hz:g} Hz", "EnvConfig.policy_hz", env.policy_hz != 25.0),
+        "target between actions": (f"linear ramp over {env.target_ramp:g} of the 40 ms", "EnvConfig.target_ramp", True),
+        "PD gains Kp (N m/rad)": (_leg(env.kp), "EnvConfig.kp", True),
+        "PD gains Kd (N m s/rad)": (_leg(env.kd) + f"; ankles {env.kd_ankle_stance[0]:g} / {env.kd_ankle_stance[1]:g} "
+                                    f"while the sole carries > {env.stance_force_n:g} N",
+                                    "EnvConfig.kd, kd_ankle_stance, stance_force_n", True),
+        "action": (f"11 offsets around the nominal pose, q* = q_nominal + {float(np.mean(env.action_scale)):g} a",
+                   "EnvConfig.action_scale", True),
+        "observation entries": (f"{OBS_DIM}", "envs.push_env.OBS_DIM", OBS_DIM != 47),
+        "sensing rate": (f"{env.sense_hz:g} Hz", f"{prov} params.env.sense_hz", env.sense_hz != 500.0),
+        "observation filter": (f"first-order Butterworth, {env.filter_hz:g} Hz" if env.filter_hz else "none",
+                               "EnvConfig.filter_hz", env.filter_hz != 10.0),
+        "observation normalisation": ("running mean and std per channel (VecNormalize)", "learning.trpo", True),
+        "observation noise in training": (f"std {env.obs_noise_std:g}", f"{prov} params.env.obs_noise_std",
+                                          env.obs_noise_std != 0.0),
+        "reward: torso pose (w, alpha)": (f"{reward.w_pose:g}, {reward.alpha_pose:g}", "RewardConfig", True),
+        "reward: CoM position (w, alpha)": (f"{reward.w_com_pos:g}, {reward.alpha_com_pos:g}", "RewardConfig", True),
+        "reward: CoM velocity (w, alpha)": (f"{reward.w_com_vel:g}, {reward.alpha_com_vel:g}", "RewardConfig", True),
+        "reward: GRF (w, alpha)": (f"{reward.w_grf:g}, {reward.alpha_grf:g}", "RewardConfig", True),
+        "reward: contact (c_foot, c_body)": (f"{reward.c_foot:g} per foot off, {reward.c_body:g}", "RewardConfig",
+                                             False),
+        "reward: power (k_power)": (f"{reward.k_power:g} per W", "RewardConfig", False),
+        "reward: still feet (w_feet, feet_gate_mps)": (
+            f"{reward.w_feet:g}, gate {'off' if reward.feet_gate_mps is None else f'{reward.feet_gate_mps:g} m/s'}",
+            f"RewardConfig, {prov} params.reward", reward.w_feet != 0.0),
+        "reward: capture point (w_dcm)": (f"{reward.w_dcm:g}", f"{prov} params.reward.w_dcm", reward.w_dcm != 0.0),
+        "algorithm": ("TRPO (sb3-contrib)", "learning.trpo", False),
+        "network": (str(list(p.get("net_arch", t.net_arch))) + " ReLU", f"{prov} params.net_arch",
+                    tuple(p.get("net_arch", t.net_arch)) != (100, 50, 25)),
+        "gamma, GAE lambda": (f"{p.get('gamma', t.gamma):g}, {p.get('gae_lambda', t.gae_lambda):g}",
+                              f"{prov} params.gamma, gae_lambda",
+                              (p.get("gamma", t.gamma), p.get("gae_lambda", t.gae_lambda)) != (0.95, 0.95)),
+        "KL limit": (f"{p.get('target_kl', t.target_kl):g}", f"{prov} params.target_kl",
+                     p.get("target_kl", t.target_kl) != 0.003),
+        "steps per update": (f"{p.get('n_steps', t.n_steps)}", f"{prov} params.n_steps",
+                             p.get("n_steps", t.n_steps) < 4096),
+        "critic (learning rate, batch)": (f"{p.get('critic_lr', t.critic_lr):g}, {p.get('batch_size', t.batch_size)}",
+                                          f"{prov} params.critic_lr, batch_size", True),
+        "initial exploration log std": (f"{p.get('log_std_init', t.log_std_init):g}", f"{prov} params.log_std_init",
+                                        True),
+        "training time": (f"{run['hours']:.2f} h, {run['timesteps']:,} policy steps ("
+                          + " + ".join(f"{name} {float(r.get('wall_time_s') or 0) / 3600:.2f} h" for name, r in run["runs"])
+                          + ")", f"{prov} wall_time_s, total_timesteps; train_state.json init_from", True),
+        "training push links": (", ".join(f"{k} {v:g}" for k, v in weights.items()) if links is not None
+                                else "not recorded (the default of its code revision may push the legs too)",
+                                f"{prov} params.pushes.link_weights, else sim.pushes.TRAINING_LINKS",
+                                links is None or set(links) != {"pelvis", "torso"}),
+        "training push curriculum": (f"U(0, level), level from {p.get('start_impulse_ns', t.start_impulse_ns):g} N s, "
+                                     f"promoted at {p.get('promote_rate', t.promote_rate):g} survival, ended at "
+                                     f"{run['state'].get('level_ns', float('nan')):g} N s",
+                                     f"{prov} params.start_impulse_ns, promote_rate; train_state.json level_ns", True),
+        "controller-derived starts": (
+            f"{float(env_run.get('reference_prob', 0.0)):.0%} of episodes from {env_run.get('reference_states')}"
+            if run["summary"]["controller_derived_starts"] else "none",
+            f"{prov} params.env.reference_states, reference_prob", run["summary"]["controller_derived_starts"]),
+        "drop starts in training": (f"{env.drop_prob:.0%} of episodes" if run["summary"]["drop_starts"] else "none",
+                                    f"{prov} params.env.drop_prob", run["summary"]["drop_starts"]),
+        "episode length": (f"{env.episode_s:g} s", f"{prov} params.env.episode_s", env.episode_s != 16.0),
+        "fall height (pelvis)": (f"{env.fall_height_m:g} m", "EnvConfig.fall_height_m", env.fall_height_m != 0.3),
+    }
+    if set(ours) != set(REFERENCE):
+        raise KeyError(f"protocol rows without both sides: {sorted(set(ours) ^ set(REFERENCE))}")
+    rows = []
+    for item, (paper, lab, cited, reason) in REFERENCE.items():
+        value, source, deviates = ours[item]
+        rows.append({"item": item, "paper": paper, "lab": lab, "this study": value, "source": source, "cited": cited,
+                     "deviation": bool(deviates), "reason": reason if deviates else ""})
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def protocol_result(table: pd.DataFrame) -> str:
+    """The chapter's one-line result."""
+    n, m = len(table), int(table["deviation"].sum())
+    return f"{n} rows, {m} deviations from the paper (or, where it states nothing, from the lab), each with its reason."
