@@ -33,6 +33,7 @@ CACHE = ROOT / "data" / "cache"
 # book/build.py runs it before it executes the chapters, which only read them.
 RESULT_CHAPTERS = {
     "capturability.json": "01_train",
+    "fig1.json": "01_train",
     "tsne.json": "03_tsne",
     "table_ii.json": "05_fit_tables",
     "tf_models.json": "05_fit_tables",

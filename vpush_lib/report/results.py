@@ -22,7 +22,7 @@ from typing import Callable
 from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
 
 __all__ = ["Settings", "SETTINGS", "RESULTS", "ORDER", "settings_for", "policy_trials", "controller_trials_path",
-           "wbc_eval", "capturability", "tsne", "decoder_tables", "controller_decoding",
+           "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
            "table_ii_a0_fitted", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "result_line", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
 
@@ -218,6 +218,19 @@ def table_ii_a0_fitted(s: Settings) -> Path:
         paper=paper.to_dict()))
 
 
+def fig1(s: Settings) -> Path:
+    """``fig1.json``: Fig. 1's trials, one survived trial per strategy label of the policy's trial
+    set, the median impulse of its label (:func:`vpush_lib.report.snapshots.fig1_trials`); chapter
+    II replays and renders them."""
+    from ..provenance import provenance, write_json
+    from ..trials.rollouts import read_trials
+    from .snapshots import fig1_trials
+
+    path = policy_trials(s)
+    return write_json(s.results / "fig1.json", provenance({"trials": relative(path)}, seed=s.seed,
+                                                          trials=fig1_trials(read_trials(path))))
+
+
 def decoder_tables(s: Settings) -> Path:
     """``table_ii.json``, Table II (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json``,
     which the same decoding writes): :func:`vpush_lib.decoding.decoder.write_results` on the policy's
@@ -373,6 +386,7 @@ RESULTS: dict[str, Callable[[Settings], Path | None]] = {
     "wbc_eval.json": wbc_eval,
     "capturability.json": capturability,
     "tsne.json": tsne,
+    "fig1.json": fig1,
     "table_ii.json": decoder_tables,
     "tf_models.json": decoder_tables,
     "feasibility.json": decoder_tables,
@@ -383,7 +397,7 @@ RESULTS: dict[str, Callable[[Settings], Path | None]] = {
     "table_iii.json": table_iii,
 }
 #: The steps of :func:`build_all`, in dependency order (capturability reads wbc_eval.json).
-ORDER = ("wbc_eval", "capturability", "tsne", "decoder_tables", "controller_decoding", "table_ii_a0_fitted",
+ORDER = ("wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding", "table_ii_a0_fitted",
          "z_gait", "table_iii")
 
 

@@ -61,7 +61,7 @@ def strategy_trials(trials: pd.DataFrame, labels: pd.Series) -> dict[str, dict]:
 
 
 def fig1_trials(df: pd.DataFrame) -> dict[str, dict]:
-    """:func:`strategy_trials` of a trial table with its own labels (thresholds :func:`calibrate`\ d on
-    it, as Table II labels them): Fig. 1's one trial per strategy, replayable with
+    """:func:`strategy_trials` of a trial table with its own labels (thresholds calibrated on it by
+    :func:`vpush_lib.trials.strategies.calibrate`, as Table II labels them): Fig. 1's one trial per strategy, replayable with
     ``episode_snapshots(policy, {impulse_ns, direction_deg, link}, push_time_s=..., seed=trial_id)``."""
     return strategy_trials(df, label_trials(df, calibrate(df)))
