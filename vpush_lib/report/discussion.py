@@ -13,7 +13,7 @@ from ..paths import resolve
 
 __all__ = ["reproduced_table", "departure", "decoder_findings", "differences", "runs_line", "table_iv", "EARLY_RUNS"]
 
-EARLY_RUNS = ("a", "b", "e", "f", "g", "j_1050k")  # chapter II's runs; the chapter Training experiments has all
+EARLY_RUNS = ("a", "b", "e", "f", "g", "j_1050k", "j_shipped", "protocol_g_s101_1h75", "protocol_g_s101")  # chapter II's runs; the chapter Training experiments has all
 
 
 def _dirs(policy_dir, results_dir):
@@ -168,19 +168,32 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
     if ev:
         mi = ev["max_impulse_ns"]
         ratio = {k: mi[k]["policy"] / mi[k]["pd_baseline"] for k in mi}
+        prov = load(Path(policy_dir) / "provenance.json") or {}
+        proto = prov.get("protocol")
+        best = max(mi, key=lambda k: mi[k]["policy"])
+        if proto:
+            budget = (f"{proto['total_timesteps'] / 1e6:.2f} M steps in {proto['total_training_h']:.2f} h on one CPU core "
+                      f"over {len(proto['chain'])} runs (its protocol: pushes on the {' and '.join(proto['push_links'])} "
+                      f"only, {'some' if proto['controller_derived_starts'] else 'no'} episode started from the engineered "
+                      f"controller's states, {'some' if proto['drop_starts'] else 'no'} drop start; observation noise of std "
+                      f"{max(c['obs_noise_std'] for c in proto['chain']):g} per raw channel in the last run; `provenance.json`, key "
+                      "`protocol`)")
+        else:
+            budget = (f"{state.get('timesteps', 0) / 1e6:.2f} M steps in {state.get('wall_s', 0) / 3600:.2f} h on one CPU core"
+                      + (f", starting from `{parent['folder']}` ({parent.get('timesteps', 0) / 1e6:.2f} M steps, "
+                         f"{lineage_h:.2f} h in all)" if parent_state else ""))
         text.append(
-            f"* **Training budget and stepping.** The paper trained 6-8 hours on a GPU desktop; the shipped policy trained "
-            f"{state.get('timesteps', 0) / 1e6:.2f} M steps in {state.get('wall_s', 0) / 3600:.2f} h on one CPU core"
-            + (f", starting from `{parent['folder']}` ({parent.get('timesteps', 0) / 1e6:.2f} M steps, {lineage_h:.2f} h in all)"
-               if parent_state else "")
+            "* **Training budget and stepping.** The paper trained 6-8 hours on a GPU desktop; the shipped policy trained "
+            + budget
             + f", with a 100 Hz sensor rate (the paper samples at 500 Hz). It withstands {runs_line(policy_dir).split(' ', 1)[1]}; "
             f"against the PD baseline that is {' / '.join(f'{ratio[k]:.1f}x' for k in ('forward', 'left', 'backward', 'right'))} "
-            "(force forward, left, backward, right): it steps, pushed backward (from the front) most of all, but pushed forward (from behind) it stays far from the paper's 210 N s. "
+            f"(force forward, left, backward, right): most with the force {best} ({mi[best]['policy']:.0f} N s, the paper's "
+            f"trials reach 210 N s). "
             "What made it step: exploration noise of about 0.07 rad from the start (`--log-std-init -2`; earlier runs used "
             "0.025 rad, because 0.07 rad fells a policy that never met it, `bench/results/exploration_noise.json`), "
             "a still-feet term that applies only while the CoM is slow (`--feet-gate 0.3`), a reward for the capture point over "
-            "the feet (`--w-dcm 0.3`), a curriculum promoted at 60 % survival, and, in its second part, 30 % of the episodes "
-            "started mid-recovery from the engineered controller's stepping states (`--reference-states`). "
+            "the feet (`--w-dcm 0.3`) and a curriculum promoted at 60 % survival (the training chapter and `run.json` name the "
+            "runs and their starts). "
             "The other runs, evaluated the same way: " + "; ".join(others) + ".")
         if capb:
             b, meas = capb["bounds"], capb["measured"]

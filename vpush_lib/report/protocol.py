@@ -51,7 +51,11 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
     "observation normalisation": (NOT_STATED, "none", "lab: Observation",
                                   "SB3 practice (VecNormalize); it makes the policy fragile to noise on "
                                   "nearly constant channels"),
-    "observation noise in training": (NOT_STATED, "none", "lab: Observation", ""),
+    "observation noise in training": (NOT_STATED, "none", "lab: Observation",
+                                      "domain randomisation against sensor noise (the paper claims robustness to 'large "
+                                      "sensor noises'): the protocol run without it fell unpushed from 0.005 per raw "
+                                      "sample, its normaliser's 0.5 mm spread on torso_pos amplifying the noise "
+                                      "(data/runs/protocol_g_s101/evaluation.json, key obs_noise)"),
     "reward: torso pose (w, alpha)": ("RBF term", "1 each (torso, pelvis pitch and roll), alpha 4.68",
                                       "paper: Sec. II-A, eq. (4); lab: Reward", "weights not in the paper"),
     "reward: CoM position (w, alpha)": ("RBF term", "xy 2, alpha 19.51; z 3, alpha 113.84",
