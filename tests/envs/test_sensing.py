@@ -46,7 +46,9 @@ ankle and knee joint velocities: the explicit 500 Hz PD chatters near the 250 Hz
 frequency, e.g. 231-250 Hz in the policy's ankle velocity), and contact forces jump at touch-downs.
 So the tolerance holds for the slow channels only:
 
-* slow channels: max 0.3 std (measured 0.20): 100 Hz sensing matches 500 Hz there;
+* slow channels: max 0.3 std (measured 0.20 on the policy shipped before the protocol campaign):
+  100 Hz sensing matched 500 Hz there. On the shipped protocol policy it does not: slow channels max
+  0.48 std (the pelvis's lateral velocity), rms 0.026, 99 % 0.13 (its test is a strict xfail that says so);
 * joint positions: max 1.5 std and rms 0.1 std (measured 1.01, 0.07);
 * fast channels: rms 0.5 std (measured 0.35), max 5 std (measured 3.71); this is NOT a match, and
   the test pins it (max above 1 std): a policy trained on 100 Hz observations sees aliased joint
@@ -185,6 +187,11 @@ def test_pd_recording_slow_channels_match(pd_recordings):
     _check(errors(pd_recordings), slow_max=0.3, jp_max=1.5, fast_max=5.0)
 
 
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: the shipped protocol policy (protocol_g_s101_noise_803k, a dithering stepper: median 12 touch-downs "
+    "in 2 s, data/results/z_gait.json) puts fast content into the pelvis velocity; slow channels max 0.48 std "
+    "(pelvis_lin_vel[1]; pelvis_lin_vel[2] 0.34) against the 0.3 tolerance, rms 0.026, 99 % 0.13: 100 Hz sensing no "
+    "longer matches 500 Hz on it (issue 20: sense at 500 Hz in training). Strict: passing again must be noticed"))
 def test_policy_recording_slow_channels_match(valkyrie_dir):
     policy_dir = ROOT / "data" / "policy"
     if not (policy_dir / "model.zip").is_file():

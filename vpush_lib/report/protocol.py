@@ -44,8 +44,10 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                "offsets around the nominal pose: a = 0 holds the standing robot, so exploration starts there"),
     "observation entries": ("47", "51", "paper: Sec. II-B; lab: Observation", ""),
     "sensing rate": ("500 Hz", "500 Hz", "paper: Sec. II-B; lab: Observation",
-                     "speed (about twice as fast); tests/envs/test_sensing.py: slow channels agree within "
-                     "0.2 std, fast ones (joint velocities, contact forces) alias"),
+                     "speed (about twice as fast); tests/envs/test_sensing.py: on the policy shipped before "
+                     "the protocol campaign slow channels agreed within 0.2 std and fast ones (joint velocities, "
+                     "contact forces) aliased; on the shipped protocol policy the pelvis velocity differs up to "
+                     "0.48 std (tolerance 0.3), so the next training should sense at 500 Hz"),
     "observation filter": ("first-order Butterworth, 10 Hz", "first-order Butterworth, 10 Hz",
                            "paper: Sec. II-B; lab: Observation", ""),
     "observation normalisation": (NOT_STATED, "none", "lab: Observation",
