@@ -1,4 +1,4 @@
-"""The options of ``vpush train`` and ``vpush collect`` come from the configuration dataclasses: one
+"""The options of ``vpush train``, ``vpush collect`` and ``vpush decode`` come from the configuration dataclasses: one
 option per field (or a reason why not), the defaults are the dataclasses', and a command line builds
 the configuration it names."""
 
@@ -8,12 +8,15 @@ import pytest
 
 from vpush_lib import cli
 from vpush_lib.cli_options import FieldOptions, comma_weights, field_flags
+from vpush_lib.decode import DecodeConfig
 from vpush_lib.envs.push_env import EnvConfig, RewardConfig
 from vpush_lib.learning.trpo import TrainConfig
 from vpush_lib.sim.pushes import RandomPushSchedule
 from vpush_lib.trials.rollouts import CollectConfig
 
-CLASSES = [TrainConfig, EnvConfig, RewardConfig, RandomPushSchedule, CollectConfig]
+CLASSES = [TrainConfig, EnvConfig, RewardConfig, RandomPushSchedule, CollectConfig, DecodeConfig]
+#: The command whose options come from each class (the others: ``vpush train``).
+COMMAND = {CollectConfig: "collect", DecodeConfig: "decode"}
 
 
 def _flags(command: str) -> list[str]:
@@ -30,11 +33,13 @@ def test_every_field_is_one_option_or_has_a_reason(cls):
     names = {f.name for f in dataclasses.fields(cls)}
     assert set(exposed) | set(hidden) == names and not set(exposed) & set(hidden)
     assert all(reason.strip() for reason in hidden.values())
-    command = "collect" if cls is CollectConfig else "train"
-    flags = _flags(command)
+    flags = _flags(COMMAND.get(cls, "train"))
     for name, fl in exposed.items():
         for flag in fl:
-            assert flags.count(f"--{flag}") == 1, (name, flag)
+            # a bool field that defaults to True is the option --no-<flag>
+            default = next(f.default for f in dataclasses.fields(cls) if f.name == name)
+            option = f"--no-{flag}" if default is True else f"--{flag}"
+            assert flags.count(option) == 1, (name, option)
 
 
 def test_a_field_without_a_decision_is_an_error():
@@ -52,11 +57,17 @@ def test_the_option_set_is_the_documented_one():
         "push-spread").split()}
     assert set(_flags("collect")) == {"--help", "--out", "--scheduler", "--n-trials", "--impulse-min",
                                       "--impulse-max", "--seed", "--n-jobs"}
+    # the flags vpush decode declared by hand before its options came from DecodeConfig
+    assert set(_flags("decode")) == {"--help", "--out", "--scheduler", "--trials", "--n-trials", "--impulse-min",
+                                     "--impulse-max", "--seed", "--n-jobs", "--k", "--env-id", "--no-max-impulse"}
 
 
 def test_parsing_the_defaults_gives_the_dataclass_defaults():
     assert cli.train_config(cli.parser().parse_args(["train"])) == TrainConfig()
     assert cli.collect_options().build(cli.parser().parse_args(["collect"])) == CollectConfig()
+    args = cli.parser().parse_args(["decode", "--out", "d"])
+    assert cli.decode_options().build(args) == DecodeConfig()
+    assert (args.policy, args.scheduler, args.trials) == (None, None, None)
 
 
 def test_a_training_command_line_builds_its_configs():
@@ -94,6 +105,16 @@ def test_companion_options_apply_only_with_their_leader():
 def test_collect_command_line():
     args = cli.parser().parse_args("collect pd --n-trials 6 --impulse-min 10 --impulse-max 40 --seed 3 --n-jobs 1".split())
     assert cli.collect_options().build(args) == CollectConfig(n_trials=6, impulse_range_ns=(10.0, 40.0), seed=3, n_jobs=1)
+
+
+def test_decode_command_line():
+    args = cli.parser().parse_args("decode pd --out d --n-trials 16 --impulse-min 10 --impulse-max 60 --seed 3 --k 3 "
+                                   "--n-jobs 1 --env-id other/Env-v0 --no-max-impulse --scheduler tcp://h:8786".split())
+    assert cli.decode_options().build(args) == DecodeConfig(n_trials=16, impulse_range_ns=(10.0, 60.0), seed=3, k=3,
+                                                            n_jobs=1, env_id="other/Env-v0", max_impulse=False)
+    assert (args.policy, str(args.out), args.scheduler, args.trials) == ("pd", "d", "tcp://h:8786", None)
+    args = cli.parser().parse_args(["decode", "--out", "d", "--impulse-max", "90"])
+    assert cli.decode_options().build(args).impulse_range_ns == (0.0, 90.0)
 
 
 def test_comma_weights():

@@ -12,14 +12,14 @@ from pathlib import Path
 
 from .cli_options import FieldOptions
 
-__all__ = ["NOT_OPTIONS", "REFERENCE_PROB", "argv_is_cli", "collect_options", "main", "parser", "train_config",
-           "train_options"]
+__all__ = ["NOT_OPTIONS", "REFERENCE_PROB", "argv_is_cli", "collect_options", "decode_options", "main", "parser",
+           "train_config", "train_options"]
 
 
 # Each command imports its stage inside its function: ``vpush --help`` and ``import vpush_lib.cli`` load
 # no simulator, torch or plotly (0.2 s), and a test may replace a stage's function (``trpo.train``).
 
-#: Why each configuration field that ``vpush train`` and ``vpush collect`` do not expose is not an option
+#: Why each configuration field that ``vpush train``, ``vpush collect`` and ``vpush decode`` do not expose is not an option
 #: (the others carry their help text and flag on the field: :mod:`vpush_lib.cli_options`).
 NOT_OPTIONS = {
     "TrainConfig": {
@@ -67,6 +67,11 @@ NOT_OPTIONS = {
         "duration_s": "the trial design of Sec. III-A, fixed so that datasets compare",
         "grid": "the trial design of Sec. III-A, fixed so that datasets compare",
         "chunk_size": "a scheduling detail", "activations_every": "bounds the file size; fixed",
+    },
+    "DecodeConfig": {
+        "sagittal_fraction": "the trial design of Sec. III-A, fixed so that decodings compare",
+        "pelvis_fraction": "the trial design of Sec. III-A, fixed so that decodings compare",
+        "duration_s": "the trial design of Sec. III-A, fixed so that decodings compare",
     },
 }
 #: ``--reference-prob`` without a value: the share of episodes started from ``--reference-states``.
@@ -137,6 +142,17 @@ def _collect_parser(c: argparse.ArgumentParser) -> None:
     collect_options().add_to(c)
 
 
+def decode_options() -> FieldOptions:
+    """The :class:`~vpush_lib.decode.DecodeConfig` options of ``vpush decode``."""
+    from .decode import DecodeConfig
+
+    return FieldOptions(DecodeConfig, NOT_OPTIONS["DecodeConfig"])
+
+
+def _decode_parser(c: argparse.ArgumentParser) -> None:
+    decode_options().add_to(c)
+
+
 def argv_is_cli() -> bool:
     """Whether ``sys.argv`` is this command line (and not, say, pytest's)."""
     return len(sys.argv) > 1 and sys.argv[1] == "train"
@@ -193,12 +209,9 @@ def _reference_states(args: argparse.Namespace) -> int:
 
 
 def _decode(args: argparse.Namespace) -> int:
-    from .decode import DecodeConfig, decode
+    from .decode import decode
 
-    cfg = DecodeConfig(n_trials=args.n_trials, impulse_range_ns=(args.impulse_min, args.impulse_max),
-                       seed=args.seed, k=args.k, n_jobs=args.n_jobs, env_id=args.env_id,
-                       max_impulse=not args.no_max_impulse)
-    decode(args.policy, args.out, cfg, scheduler=args.scheduler, trials=args.trials)
+    decode(args.policy, args.out, decode_options().build(args), scheduler=args.scheduler, trials=args.trials)
     print(args.out)
     return 0
 
@@ -257,25 +270,16 @@ def parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_evaluate)
 
     for name, helptext in (("collect", "collect push trials as Parquet"), ("decode", "collect, fit and report")):
-        c = sub.add_parser(name, help=helptext, populate=_collect_parser if name == "collect" else None)
+        c = sub.add_parser(name, help=helptext, populate=_collect_parser if name == "collect" else _decode_parser)
         c.add_argument("policy", nargs="?", default=None,
                        help="policy folder, SB3 model .zip, 'pd', or module:callable (obs -> action)"
                        + ("; 'engineered' for the MJMPC + QP controller" if name == "collect" else ""))
         c.add_argument("--out", type=Path, required=(name == "decode"), default=Path("data/trials"),
                        help="output folder")
-        if name == "decode":  # DecodeConfig's options (vpush_lib.decode)
-            c.add_argument("--n-trials", type=int, default=2000, help="number of pushes")
-            c.add_argument("--impulse-min", type=float, default=0.0, help="smallest impulse (N s)")
-            c.add_argument("--impulse-max", type=float, default=210.0, help="largest impulse (N s)")
-            c.add_argument("--seed", type=int, default=0)
-            c.add_argument("--n-jobs", type=int, default=-1, help="local worker processes (-1: all cores)")
         c.add_argument("--scheduler", default=None, help="Dask scheduler address (instead of local joblib)")
-        if name == "decode":
-            c.add_argument("--k", type=int, default=5, help="folds of the cross-validation")
-            c.add_argument("--env-id", default="vpush/ValkyriePush-v0", help="gymnasium environment id")
+        if name == "decode":  # DecodeConfig's options come from its fields (decode_options)
             c.add_argument("--trials", type=Path, default=None,
                            help="folder of recorded trials (human loader formats) instead of a policy")
-            c.add_argument("--no-max-impulse", action="store_true", help="skip the max-impulse bisection")
         c.set_defaults(func=_collect if name == "collect" else _decode)
 
     f = sub.add_parser("fit", help="fit t_f per trial and cross-validate R^2 (Table II)")

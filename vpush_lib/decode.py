@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -36,17 +36,22 @@ __all__ = ["DecodeConfig", "decode"]
 
 @dataclass
 class DecodeConfig:
-    """Settings of one decoding run (impulses in N s)."""
+    """Settings of one decoding run (impulses in N s).
 
-    n_trials: int = 2000
-    impulse_range_ns: tuple[float, float] = (0.0, 210.0)
-    seed: int = 0
-    k: int = 5
-    n_jobs: int = -1
-    env_id: str = ENV_ID
+    A field with a ``"help"`` is an option of ``vpush decode`` (:mod:`vpush_lib.cli_options`); the
+    others are listed, with their reason, in :data:`vpush_lib.cli.NOT_OPTIONS`.
+    """
+
+    n_trials: int = field(default=2000, metadata={"help": "number of pushes"})
+    impulse_range_ns: tuple[float, float] = field(default=(0.0, 210.0), metadata={
+        "help": ("smallest impulse (N s)", "largest impulse (N s)"), "flag": ("impulse-min", "impulse-max")})
+    seed: int = field(default=0, metadata={"help": "random seed of the push draws and the folds"})
+    k: int = field(default=5, metadata={"help": "folds of the cross-validation"})
+    n_jobs: int = field(default=-1, metadata={"help": "local worker processes (-1: all cores)"})
+    env_id: str = field(default=ENV_ID, metadata={"help": "gymnasium environment id"})
     sagittal_fraction: float = 0.7
     pelvis_fraction: float = 0.8
-    max_impulse: bool = True
+    max_impulse: bool = field(default=True, metadata={"help": "skip the max-impulse bisection"})
     duration_s: float = 3.5
 
     def validate(self) -> None:
