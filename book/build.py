@@ -92,8 +92,13 @@ def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = F
     return out
 
 
+#: Lines a library prints from C at import (pybullet's banner): not the chapter's output.
+BANNERS = ("pybullet build time:",)
+
+
 def hide_injected_parameters(path: Path) -> None:
-    """Tag papermill's injected-parameters cell ``remove-cell``: the reader sees no parameter code."""
+    """Tag papermill's injected-parameters cell ``remove-cell``: the reader sees no parameter code;
+    drop :data:`BANNERS` lines from stream outputs (and a stream left empty by that)."""
     nb = json.loads(Path(path).read_text())
     changed = False
     for c in nb["cells"]:
@@ -101,6 +106,19 @@ def hide_injected_parameters(path: Path) -> None:
         if "injected-parameters" in tags and "remove-cell" not in tags:
             c["metadata"]["tags"] = [*tags, "remove-cell"]
             changed = True
+        outs = []
+        for o in c.get("outputs", []):
+            if o.get("output_type") == "stream":
+                text = o["text"] if isinstance(o["text"], str) else "".join(o["text"])
+                kept = "".join(ln for ln in text.splitlines(keepends=True) if not ln.startswith(BANNERS))
+                if kept != text:
+                    changed = True
+                    if not kept:
+                        continue
+                    o = {**o, "text": kept}
+            outs.append(o)
+        if "outputs" in c:
+            c["outputs"] = outs
     if changed:
         Path(path).write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n")
 

@@ -233,6 +233,7 @@ def test_built_pages_show_no_code_of_parameters_nor_warnings_and_draw_the_diagra
         assert not re.search(r"\w*Warning\b", src), f"{n}: a warning in the page"
         assert "check_params" not in src, f"{n}: the parameter check is visible"
         assert "injected-parameters" not in src, f"{n}: papermill's parameters are shown"
+        assert "pybullet build time" not in src, f"{n}: pybullet's import banner is shown"
     for fig, n in DIAGRAMS.items():
         src = (html / "chapters" / f"{n}.html").read_text()
         assert fig in src and re.search(r'<(svg|object|img)[^>]*(graphviz|svg)', src), f"{n}: {fig} is not drawn"
