@@ -1,0 +1,71 @@
+"""The decoder scores the CoM the trial table records: ground truth sampled every policy period
+(25 Hz) without an anti-alias filter. Does that decimation alias?
+
+One 500 Hz recording of the absolute CoM per push (the shipped policy acting at 25 Hz on its
+100 Hz-filtered observation, as in ``tests/envs/test_sensing.py``; pelvis pushes of 40 and 80 N s,
+force forward, backward, left, at 0.5 s) is compared at the 25 Hz instants with itself low-passed
+below the 12.5 Hz Nyquist frequency by a zero-phase 8th-order Butterworth (scipy ``sosfiltfilt``,
+no lag): the difference is what decimation folds in. Its energy over the variance of the low-passed
+samples is what it costs an R^2 at most. Measured (pybullet 3.2.7, the policy shipped in session 10):
+x along the push <= 4e-6 of the variance (max 0.14 mm), height z <= 3.2e-3 (max 1.0 mm). Tolerance:
+1e-4 in x and 1e-2 in z, i.e. decimation moves no R^2 of the decoder by more than 0.0001 / 0.01;
+so the decoder reads the recorded ground truth as it is.
+"""
+
+import numpy as np
+import pytest
+from scipy.signal import butter, sosfiltfilt
+
+from tests.envs.test_sensing import PUSHES, ROOT, _raw_env
+from vpush_lib.envs.push_env import ButterworthFilter
+from vpush_lib.sim.pushes import Push
+
+
+def record_com(policy_dir) -> list[tuple[float, np.ndarray]]:
+    """``(direction_deg, n x 3 CoM at 500 Hz)`` per push of :data:`PUSHES`."""
+    from vpush_lib.learning import policies
+
+    pol = policies.load(str(policy_dir))
+    env = _raw_env(4.0)
+    out = []
+    try:
+        for j, d in PUSHES:
+            obs, info = env.reset(seed=0, options={"pushes": [Push(j, d, "pelvis", 0.5)]})
+            filt = ButterworthFilter(10.0, 100.0, 47)
+            filt.reset(np.asarray(obs, dtype=float))
+            rows, a_prev, y = [info["com"]], np.zeros(11), np.asarray(obs, dtype=float)
+            terminated = False
+            for _ in range(int(3.5 * 25)):
+                a = np.clip(pol(y), -1.0, 1.0)
+                for k in range(20):
+                    obs, _, terminated, _, info = env.step(a_prev + (k + 1) / 20 * (a - a_prev))
+                    rows.append(info["com"])
+                    if len(rows) % 5 == 1:  # the 100 Hz sensing instants
+                        y = filt(np.asarray(obs, dtype=float))
+                    if terminated:
+                        break
+                if terminated:
+                    break
+                a_prev = a
+            out.append((d, np.asarray(rows, dtype=float)))
+    finally:
+        env.close()
+    return out
+
+
+def test_recorded_com_does_not_alias_at_the_policy_rate(valkyrie_dir):
+    policy_dir = ROOT / "data" / "policy"
+    if not (policy_dir / "model.zip").is_file():
+        pytest.skip("no shipped policy in data/policy")
+    sos = butter(8, 12.5, fs=500.0, output="sos")
+    share = {"x": [], "z": []}
+    for d, com in record_com(policy_dir):
+        u = np.array([np.cos(np.radians(d)), np.sin(np.radians(d))])
+        for axis, s in (("x", (com[:, :2] - com[0, :2]) @ u), ("z", com[:, 2])):
+            low = sosfiltfilt(sos, s)
+            idx = np.arange(20, len(s) - 40, 20)  # the policy instants, clear of the filter's edges
+            folded = s[idx] - low[idx]
+            share[axis].append(np.sum(folded ** 2) / np.sum((low[idx] - low[idx].mean()) ** 2))
+    assert len(share["x"]) == len(PUSHES)
+    assert max(share["x"]) <= 1e-4 and max(share["z"]) <= 1e-2, share
+    assert max(share["z"]) > max(share["x"])  # the height, with its touch-downs, carries the faster content
