@@ -99,9 +99,10 @@ def record_pd() -> list[np.ndarray]:
     return recs
 
 
-def record_policy(policy_dir: Path) -> list[np.ndarray]:
+def record_policy(policy_dir: Path, com: bool = False) -> list[np.ndarray]:
     """The same with the policy of ``policy_dir`` acting at 25 Hz on the 100 Hz-filtered observation
-    (its training input), its action ramped linearly over the 20 physics steps; pushes at 0.5 s."""
+    (its training input), its action ramped linearly over the 20 physics steps; pushes at 0.5 s.
+    With ``com``, the ground-truth CoM (n x 3, ``info["com"]``) at each row instead of the readings."""
     from vpush_lib.learning import policies
 
     pol = policies.load(str(policy_dir))
@@ -109,16 +110,16 @@ def record_policy(policy_dir: Path) -> list[np.ndarray]:
     recs = []
     try:
         for j, d in PUSHES:
-            obs, _ = env.reset(seed=0, options={"pushes": [Push(j, d, "pelvis", 0.5)]})
+            obs, info = env.reset(seed=0, options={"pushes": [Push(j, d, "pelvis", 0.5)]})
             filt = ButterworthFilter(10.0, 100.0, 47)
             filt.reset(np.asarray(obs, dtype=float))
-            rows, a_prev, y = [obs], np.zeros(11), np.asarray(obs, dtype=float)
+            rows, a_prev, y = [info["com"] if com else obs], np.zeros(11), np.asarray(obs, dtype=float)
             terminated = False
             for _ in range(int(3.5 * 25)):
                 a = np.clip(pol(y), -1.0, 1.0)
                 for k in range(20):
-                    obs, _, terminated, _, _ = env.step(a_prev + (k + 1) / 20 * (a - a_prev))
-                    rows.append(obs)
+                    obs, _, terminated, _, info = env.step(a_prev + (k + 1) / 20 * (a - a_prev))
+                    rows.append(info["com"] if com else obs)
                     if len(rows) % 5 == 1:  # rows 5, 10, ...: the 100 Hz sensing instants
                         y = filt(np.asarray(obs, dtype=float))
                     if terminated:

@@ -16,41 +16,7 @@ import numpy as np
 import pytest
 from scipy.signal import butter, sosfiltfilt
 
-from tests.envs.test_sensing import PUSHES, ROOT, _raw_env
-from vpush_lib.envs.push_env import ButterworthFilter
-from vpush_lib.sim.pushes import Push
-
-
-def record_com(policy_dir) -> list[tuple[float, np.ndarray]]:
-    """``(direction_deg, n x 3 CoM at 500 Hz)`` per push of :data:`PUSHES`."""
-    from vpush_lib.learning import policies
-
-    pol = policies.load(str(policy_dir))
-    env = _raw_env(4.0)
-    out = []
-    try:
-        for j, d in PUSHES:
-            obs, info = env.reset(seed=0, options={"pushes": [Push(j, d, "pelvis", 0.5)]})
-            filt = ButterworthFilter(10.0, 100.0, 47)
-            filt.reset(np.asarray(obs, dtype=float))
-            rows, a_prev, y = [info["com"]], np.zeros(11), np.asarray(obs, dtype=float)
-            terminated = False
-            for _ in range(int(3.5 * 25)):
-                a = np.clip(pol(y), -1.0, 1.0)
-                for k in range(20):
-                    obs, _, terminated, _, info = env.step(a_prev + (k + 1) / 20 * (a - a_prev))
-                    rows.append(info["com"])
-                    if len(rows) % 5 == 1:  # the 100 Hz sensing instants
-                        y = filt(np.asarray(obs, dtype=float))
-                    if terminated:
-                        break
-                if terminated:
-                    break
-                a_prev = a
-            out.append((d, np.asarray(rows, dtype=float)))
-    finally:
-        env.close()
-    return out
+from tests.envs.test_sensing import PUSHES, ROOT, record_policy
 
 
 def test_recorded_com_does_not_alias_at_the_policy_rate(valkyrie_dir):
@@ -59,7 +25,7 @@ def test_recorded_com_does_not_alias_at_the_policy_rate(valkyrie_dir):
         pytest.skip("no shipped policy in data/policy")
     sos = butter(8, 12.5, fs=500.0, output="sos")
     share = {"x": [], "z": []}
-    for d, com in record_com(policy_dir):
+    for (_, d), com in zip(PUSHES, record_policy(policy_dir, com=True)):
         u = np.array([np.cos(np.radians(d)), np.sin(np.radians(d))])
         for axis, s in (("x", (com[:, :2] - com[0, :2]) @ u), ("z", com[:, 2])):
             low = sosfiltfilt(sos, s)
