@@ -298,3 +298,73 @@ def test_tf_models_carry_fig9s_points_and_plot(synthetic):
     fig = plots.fig9_models(laws, "start_displacement")
     names = {tr.name for tr in fig.data}
     assert {"piecewise fit", "quadratic fit"} <= names
+
+
+@pytest.fixture(scope="module")
+def measured():
+    """Rung (a) decoded with the defaults: the measured start after the push."""
+    df, truth = closed_loop_trials(60, seed=1)
+    return truth, decoder.decode_frame(df, k=5)
+
+
+def test_rung_a_from_the_measured_start_over_decidable_trials(measured):
+    """Rung (a) from the default measured start: over the trials whose step decision the record
+    resolves (DCM at least ``decision_resolution_m`` from the threshold during the push), the
+    cross-validated R^2 is >= 0.98 in x and z and the t_f law comes back within 5 %; the few left
+    out are counted, and the total that scores them too stays in the table."""
+    truth, res = measured
+    tab = res["table"]
+    for axis in ("x", "z"):
+        t = tab[axis]
+        assert t["total"]["cross_validated"]["mean"] >= 0.98, axis
+        assert t["total"]["n"] + t["below_noise_floor"] + t["below_decision_resolution"] == len(truth)
+    assert 0 < tab["x"]["below_decision_resolution"] <= 0.1 * len(truth)
+    assert tab["z"]["below_decision_resolution"] == 0  # the height's plan takes no step decision
+    assert tab["x"]["total_with_undecidable"]["n"] == tab["x"]["total"]["n"] + tab["x"]["below_decision_resolution"]
+    assert tab["x"]["total_with_undecidable"]["cross_validated"]["mean"] < tab["x"]["total"]["cross_validated"]["mean"]
+    # the law's abscissa here is the measured capture offset, not the push's J / (m omega): its
+    # t_f per kept trial is compared with that trial's true t_f over the middle 80 %. In z within
+    # 5 % (measured: 2 % at most). In x within 5 % in the median and 10 % at most (measured: 2.8 %
+    # and 9.5 %, 70 % of the trials within 5 %): the band just above the step threshold (d_x
+    # 0.14-0.16 m), where a step starts within a control period of the push's end, fits t_f up
+    # to 0.1 s long and pulls the law's lower end up. From the known push it is within 5 % (above).
+    t_true = truth.set_index("trial_id")
+    by_id = {tr.start.trial_id: tr for tr in res["trials"]}
+    for axis in ("x", "z"):
+        ids = res["fits"].loc[res["fits"]["kept"] & (res["fits"]["axis"] == axis), "trial_id"]
+        d = t_true.loc[ids, "d_x" if axis == "x" else "d_z"]
+        mid = d[(d >= d.quantile(0.1)) & (d <= d.quantile(0.9))].index
+        pred = np.array([res["law"][axis].predict(decoder.start_displacement(by_id[i].start, axis)) for i in mid])
+        true = t_true.loc[mid, f"t_f_{axis}"].to_numpy()
+        rel = np.abs(pred.ravel() - true) / true
+        if axis == "z":
+            assert rel.max() <= 0.05, (axis, rel.max())
+        else:
+            assert np.median(rel) <= 0.05 and rel.max() <= 0.10, (axis, np.median(rel), rel.max())
+
+
+def test_undecidable_trials_neither_train_nor_enter_the_table(measured):
+    """An undecidable trial is scored when held out (for ``total_with_undecidable``) but is never in
+    a training fold's law, in Fig. 9's law, or in the cv rows the figures read."""
+    _, res = measured
+    fits = res["fits"]
+    bad = set(fits.loc[~fits["decidable"], "trial_id"])
+    assert bad and not (bad & set(res["cv"].loc[res["cv"]["axis"] == "x", "trial_id"]))
+    assert set(fits.loc[fits["kept"], "trial_id"]) >= set(res["cv"]["trial_id"])
+    kept_x = fits[fits["kept"] & (fits["axis"] == "x")]
+    assert not (bad & set(kept_x["trial_id"]))
+
+
+def test_decision_resolution_is_above_the_reconstruction_error():
+    """The DCM that push_window rebuilds between 25 Hz samples (the known push's force added, the
+    rest of the acceleration constant between samples) is within decision_resolution_m of the 50 Hz
+    truth of the synthetic closed loop at every control instant of every push window."""
+    err = decoder.dcm_reconstruction_error(60, seed=1)
+    assert err["n"] > 100
+    assert err["median"] < 0.5e-3
+    assert err["max"] < decoder.DecoderParams().decision_resolution_m, err
+
+
+def test_decision_resolution_is_checked():
+    with pytest.raises(decoder.ParameterError, match="decision_resolution_m"):
+        decoder.DecoderParams(decision_resolution_m=-1.0)

@@ -59,6 +59,7 @@ from .step_optimizer import GRAVITY, StepParams, plan_step
 from .synthetic import closed_loop_trials
 
 __all__ = ["loss_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
+           "dcm_reconstruction_error",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
            "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation"]
@@ -90,6 +91,15 @@ class DecoderParams:
     ``z_nominal_m``: the nominal pose's CoM height (``ValkyriePushEnv.nominal_com_height``; the
     engineered controller's target), or with ``None`` the trial's mean height over the 0.2 s
     before the push (the policy has no height target of its own).
+
+    ``decision_resolution_m``: with ``x_start="measured"``, a trial whose DCM passes the step
+    threshold closer than this during the push (:func:`decision_margin`) is *undecidable* in x: the
+    25 Hz record cannot say whether, or at which 50 Hz instant, the step optimiser began a step. It
+    is left out of the fit and the t_f law like a trial under the noise floor, and counted
+    (``below_decision_resolution``). 2 mm is above the largest error of the DCM that
+    :func:`push_window` rebuilds between samples of the synthetic closed loop
+    (:func:`dcm_reconstruction_error`, in ``controller_decoding.json``; a test keeps it below).
+    0 keeps every trial.
     """
 
     control_dt: float = 0.02
@@ -100,6 +110,7 @@ class DecoderParams:
     mass_kg: float = VALKYRIE_MASS
     z_nominal_m: float | None = None
     x_f_source: str = "step_optimiser"
+    decision_resolution_m: float = 2e-3
 
     def __post_init__(self) -> None:
         if self.x_f_source not in X_F_SOURCES:
@@ -113,6 +124,9 @@ class DecoderParams:
             raise ParameterError(f"DecoderParams.t_f_grid={self.t_f_grid}: allowed 3 control_dt <= lo < hi, step > 0")
         if not self.z_bounds[0] < self.z_bounds[1]:
             raise ParameterError(f"DecoderParams.z_bounds={self.z_bounds}: lower must be < upper (m)")
+        if not (0.0 <= self.decision_resolution_m <= 0.05):
+            raise ParameterError(f"DecoderParams.decision_resolution_m={self.decision_resolution_m} m out of range: "
+                                 "allowed [0, 0.05] m")
 
 
 @dataclass
@@ -227,8 +241,12 @@ def _ratio(start: TrialStart, params: DecoderParams) -> int:
 
 def push_window(start: TrialStart, params: DecoderParams = DecoderParams()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(t, c, v)``: the recorded horizontal CoM (m) and velocity (m/s) every ``control_dt`` from
-    the last pre-push sample to before the start sample, between samples with the constant
-    acceleration that joins their velocities (the velocity linear, the position quadratic). Empty
+    the last pre-push sample to before the start sample. Between two samples the acceleration is
+    the known push's, ``J / (m T)`` along ``u`` while it acts (``push_time_s`` for ``push_duration_s``:
+    the trial's known input), plus the constant that joins the samples' velocities: the velocity
+    piecewise linear, the position its integral. Without the push term, a push that begins between
+    two 25 Hz samples would be spread over both, and the DCM ``c + v / omega`` at its onset would be
+    off by up to 3 cm on the synthetic closed loop (:func:`dcm_reconstruction_error` measures it). Empty
     when the trial carries no push window (``TrialStart.push_t``)."""
     if start.push_t is None or len(start.push_t) == 0:
         return np.zeros(0), np.zeros((0, 2)), np.zeros((0, 2))
@@ -237,17 +255,31 @@ def push_window(start: TrialStart, params: DecoderParams = DecoderParams()) -> t
     h = params.control_dt
     grid = ts[0] + h * np.arange(int(round((ts[-1] - ts[0]) / h)))
     k = np.clip(np.searchsorted(ts, grid + 1e-9) - 1, 0, len(ts) - 2)
-    tau, span = (grid - ts[k])[:, None], (ts[k + 1] - ts[k])[:, None]
-    acc = (vs[k + 1] - vs[k]) / span
-    return grid, cs[k] + vs[k] * tau + acc * tau * tau / 2, vs[k] + acc * tau
+    t_on, t_off = start.push_time_s, start.push_time_s + start.push_duration_s
+    f = (start.impulse_ns / start.push_duration_s / params.mass_kg if start.push_duration_s > 0 else 0.0) * start.u
+
+    def dv(a, b):  # the push's velocity gain over [a, b] (m/s per unit of f)
+        return np.clip(np.minimum(b, t_off) - np.maximum(a, t_on), 0.0, None)
+
+    def dx(a, b):  # its position gain over [a, b] from rest at a: int_a^b (push time in [a, s]) ds
+        lo, hi = np.clip(a, t_on, t_off), np.clip(b, t_on, t_off)  # the push's part of [a, b]
+        return (hi - lo) * (b - hi) + (hi - lo) ** 2 / 2
+
+    t0, t1 = ts[k], ts[k + 1]
+    tau, span = (grid - t0)[:, None], (t1 - t0)[:, None]
+    acc = (vs[k + 1] - vs[k] - np.outer(dv(t0, t1), f)) / span  # the rest of the acceleration, constant
+    c = cs[k] + vs[k] * tau + acc * tau * tau / 2 + np.outer(dx(t0, grid), f)
+    v = vs[k] + acc * tau + np.outer(dv(t0, grid), f)
+    return grid, c, v
 
 
 def decision_margin(start: TrialStart, params: DecoderParams = DecoderParams()) -> float:
     """How near the step optimiser's threshold :func:`push_step` decides (m): the least distance of
     the DCM ``c + v / omega`` from the edge of the shrunk support of the pre-push soles over the
     push window, up to the first sample where it leaves it (``inf`` without a window). Below the
-    interpolation's error (about a millimetre in the synthetic trials) the 25 Hz recording does not
-    say at which 50 Hz instant the step began, and a step begun 20 ms later lands elsewhere."""
+    reconstruction's error (:func:`dcm_reconstruction_error`; :attr:`DecoderParams.decision_resolution_m`)
+    the 25 Hz recording does not say at which 50 Hz instant the step began, and a step begun 20 ms
+    later lands elsewhere."""
     sp = params.step
     left, right = start.feet_pre
     half = np.array([sp.foot_half_length - sp.margin, sp.foot_half_width - sp.margin])
@@ -261,6 +293,35 @@ def decision_margin(start: TrialStart, params: DecoderParams = DecoderParams()) 
         if not inside:
             break
     return best
+
+
+def dcm_reconstruction_error(n_trials: int = 60, seed: int = 1, noise_m: float = 1e-4,
+                             params: DecoderParams = DecoderParams()) -> dict:
+    """How well :func:`push_window` rebuilds the DCM between 25 Hz samples: the closed loop of
+    :func:`vpush_lib.decoding.synthetic.closed_loop_trials` recorded at ``control_dt`` without
+    noise is the truth; every other sample of it, with ``noise_m`` (m) on the positions, is the
+    record. Returns ``{"max": , "p99": , "median": , "n": }``: the error (m, largest over x and y)
+    of ``c + v / omega`` at the control instants of the push windows, the basis of
+    :attr:`DecoderParams.decision_resolution_m`."""
+    fine, _ = closed_loop_trials(n_trials, seed=seed, dt=params.control_dt, noise_m=0.0)
+    ratio = int(round(0.04 / params.control_dt))
+    k = np.rint(fine["t"].to_numpy() / params.control_dt).astype(int)
+    coarse = fine[k % ratio == 0].copy()
+    rng = np.random.default_rng(seed)
+    for col in ("com_x", "com_y", "com_z"):
+        coarse[col] = coarse[col] + rng.normal(0.0, noise_m, len(coarse))
+    omega = params.step.omega
+    errs = []
+    by_id = {tid: g.set_index(np.rint(g["t"].to_numpy() / params.control_dt).astype(int))
+             for tid, g in fine.groupby("trial_id")}
+    for tr in trials_from_frame(coarse):
+        g = by_id[tr.start.trial_id]
+        for t, c, v in zip(*push_window(tr.start, params)):
+            row = g.loc[int(round(t / params.control_dt))]
+            true = np.array([row["com_x"], row["com_y"]]) + np.array([row["com_vx"], row["com_vy"]]) / omega
+            errs.append(float(np.max(np.abs(c + v / omega - true))))
+    e = np.asarray(errs)
+    return {"max": float(e.max()), "p99": float(np.percentile(e, 99)), "median": float(np.median(e)), "n": int(e.size)}
 
 
 def push_step(start: TrialStart, params: DecoderParams = DecoderParams()):
@@ -488,16 +549,21 @@ def _fit_rows(trials: list[Trial], params: DecoderParams) -> list[dict]:
         for axis in AXES:
             y = tr.y(axis)
             t_f, score = fit_t_f(tr, axis, params)
+            decidable = True
+            if axis == "x" and params.x_start == "measured" and params.x_f_source == "step_optimiser":
+                decidable = decision_margin(tr.start, params) >= params.decision_resolution_m
             rows.append(dict(trial_id=tr.start.trial_id, axis=axis, t_f=t_f, r2_in_sample=score,
                              start_displacement=start_displacement(tr.start, axis, params),
-                             peak_displacement=float(np.max(np.abs(y - y[0])))))
+                             peak_displacement=float(np.max(np.abs(y - y[0]))), decidable=bool(decidable)))
     return rows
 
 
 def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams = DecoderParams(),
                    progress: bool = False, n_jobs: int = 1, chunk: int = 50) -> pd.DataFrame:
     """One row per (trial, axis): in-sample ``t_f`` and R^2, the start displacement (the law's
-    abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, noise floor flag.
+    abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, the noise floor
+    flag ``above_floor``, ``decidable`` (:attr:`DecoderParams.decision_resolution_m`) and ``kept``
+    (both: the rows that are fitted, cross-validated and enter the t_f law).
     ``n_jobs > 1`` fits chunks of ``chunk`` trials on local processes (joblib); -1: all cores."""
     from tqdm.auto import tqdm
 
@@ -522,6 +588,7 @@ def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams 
     out = pd.DataFrame(rows)
     out["strategy"] = [labels.get(int(t), "ankle") for t in out["trial_id"]]
     out["above_floor"] = out["peak_displacement"] >= out["axis"].map(floor)
+    out["kept"] = out["above_floor"] & out["decidable"]
     out.attrs["noise_floor_m"] = floor
     return out
 
@@ -529,21 +596,23 @@ def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams 
 def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: int = 0,
                    params: DecoderParams = DecoderParams()) -> tuple[pd.DataFrame, dict[str, list[TfModel]]]:
     """k-fold CV over trials above the noise floor. Per held-out (trial, axis): ``t_f_cv`` from the
-    piecewise law fitted on the other folds over :func:`start_displacement` and its ``r2_cv``;
-    ``t_f_null`` (the other folds' median ``t_f``) and ``r2_null``. Returns the rows and each fold's law."""
+    piecewise law fitted on the other folds' kept rows (``fits["kept"]``) over
+    :func:`start_displacement` and its ``r2_cv``; ``t_f_null`` (the other folds' median ``t_f``) and
+    ``r2_null``; ``decidable``: undecidable held-out rows are scored too, for the total that
+    includes them, but never train a law. Returns the rows and each fold's law."""
     if k < 2:
         raise ParameterError(f"k must be >= 2 folds, got {k}")
-    kept = fits[fits["above_floor"]]
+    scored = fits[fits["above_floor"]]  # held out and scored; only kept rows train
     by_id = {tr.start.trial_id: tr for tr in trials}
-    ids = np.array(sorted(kept["trial_id"].unique()))
+    ids = np.array(sorted(scored["trial_id"].unique()))
     if len(ids) < k:
         raise ValueError(f"k={k} folds need at least {k} trials above the noise floor, got {len(ids)}")
     rows, laws = [], {a: [] for a in AXES}
     for fold, (tr_idx, te_idx) in enumerate(KFold(k, shuffle=True, random_state=seed).split(ids)):
         train_ids, test_ids = set(ids[tr_idx]), set(ids[te_idx])
         for axis in AXES:
-            f_ax = kept[kept["axis"] == axis]
-            train = f_ax[f_ax["trial_id"].isin(train_ids)]
+            f_ax = scored[scored["axis"] == axis]
+            train = f_ax[f_ax["trial_id"].isin(train_ids) & f_ax["kept"]]
             if len(train) < 3:
                 continue
             law = fit_tf_model(train["start_displacement"].to_numpy(), train["t_f"].to_numpy(), "piecewise")
@@ -556,6 +625,7 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
                     * params.control_dt
                 y, rest = tr.y(axis), _rest(tr, axis, params)
                 rows.append(dict(fold=fold, trial_id=tr.start.trial_id, axis=axis, strategy=row["strategy"],
+                                 decidable=bool(row["decidable"]),
                                  t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params, rest)),
                                  t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params, rest)),
                                  r2_in_sample=float(row["r2_in_sample"])))
@@ -564,15 +634,18 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
 
 def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = DecoderParams()) -> dict:
     """Table II: per axis and strategy (and total), mean, std and n of the in-sample, the
-    cross-validated and the null R^2, and per axis the trials the noise floor left out. With
+    cross-validated and the null R^2 over the decidable rows of ``cv``; per axis the trials the
+    noise floor left out, those above it left out as undecidable (``below_decision_resolution``),
+    and ``total_with_undecidable``: the total with them scored too. With
     ``x_f_source="oracle"`` the held-out column is named ``held_out_t_f_oracle_x_f``: its t_f is
     predicted, its x_f is the held-out trial's own rest, so it is not cross-validated."""
     out = {}
     for axis in AXES:
-        c = cv[cv["axis"] == axis]
+        c_all = cv[cv["axis"] == axis]
+        c = c_all[c_all["decidable"]] if "decidable" in c_all else c_all
         row = {}
-        for s in (*STRATEGIES, "total"):
-            sel = c if s == "total" else c[c["strategy"] == s]
+        for s in (*STRATEGIES, "total", "total_with_undecidable"):
+            sel = c_all if s == "total_with_undecidable" else c if s == "total" else c[c["strategy"] == s]
             row[s] = {"n": int(len(sel))}
             held_out = "cross_validated" if params.x_f_source == "step_optimiser" else "held_out_t_f_oracle_x_f"
             for col, name in (("r2_in_sample", "in_sample"), ("r2_cv", held_out), ("r2_null", "null_constant_t_f")):
@@ -581,6 +654,7 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
                                 "std": float(v.std(ddof=0)) if len(v) else None}
         f_ax = fits[fits["axis"] == axis]
         row["below_noise_floor"] = int((~f_ax["above_floor"]).sum())
+        row["below_decision_resolution"] = int((f_ax["above_floor"] & ~f_ax["decidable"]).sum())
         out[axis] = row
     return out
 
@@ -593,12 +667,14 @@ def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderPar
     if not trials:
         raise ValueError("no surviving trial long enough to decode")
     fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs)
-    cv, laws = cross_validate(trials, fits, k, seed, params)
-    kept = fits[fits["above_floor"]]
+    cv_all, laws = cross_validate(trials, fits, k, seed, params)
+    cv = cv_all[cv_all["decidable"]].reset_index(drop=True) if len(cv_all) else cv_all
+    kept = fits[fits["kept"]]
     law = {a: fit_tf_model(kept.loc[kept.axis == a, "start_displacement"].to_numpy(),
                            kept.loc[kept.axis == a, "t_f"].to_numpy()) if (kept.axis == a).sum() >= 3 else None
            for a in AXES}
-    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "table": table_ii(cv, fits, params),
+    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law,
+            "table": table_ii(cv_all, fits, params),
             "noise_floor_m": fits.attrs.get("noise_floor_m", {})}
 
 
@@ -732,7 +808,7 @@ def tf_models(res: dict, k: int = 5, seed: int = 0) -> dict:
     axis the per-trial ``t_f`` (s) with both abscissae (m), strategy and ``above_floor`` (Fig. 9's
     scatter)."""
     allfits = res["fits"]
-    fits = allfits[allfits["above_floor"]]
+    fits = allfits[allfits["kept"]]
     out: dict = {"points": {a: {c: [v.item() if hasattr(v, "item") else v for v in allfits.loc[allfits["axis"] == a, c]]
                                 for c in ("trial_id", "t_f", "start_displacement", "peak_displacement", "strategy",
                                           "above_floor")} for a in AXES}}
@@ -818,7 +894,7 @@ def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
     from .gait import cop_at_bound
 
     sat = cop_at_bound(df, *sole_half_m, tol_m=tol_m).set_index("trial_id")["cop_at_bound_share"]
-    fits = res["fits"][res["fits"]["above_floor"]]
+    fits = res["fits"][res["fits"]["kept"]]
     by_id = {t.start.trial_id: t for t in res["trials"]}
     out: dict = {"tol_m": tol_m, "sole_half_m": list(sole_half_m), "controller_t_f_s": t_f_s, "groups": {}}
     for name, at in (("cop_off_bound", False), ("cop_at_bound", True)):
@@ -873,7 +949,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
         if score < 0.99:
             missed.append({"trial_id": tr.start.trial_id, "r2_at_true_t_f": score,
                            "decision_margin_m": decision_margin(tr.start)})
-    kept = res_b["fits"][res_b["fits"]["above_floor"]]
+    kept = res_b["fits"][res_b["fits"]["kept"]]
     z_target = controller_params.z_nominal_m
     z_rest = {t.start.trial_id: float(np.mean(t.z[-5:])) - (t.start.z_f if z_target is None else z_target)
               for t in res_b["trials"]}
@@ -893,7 +969,9 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
                      rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
                                        "through a known push, 0.1 mm noise", "table": res_a["table"],
-                             "missed_at_true_t_f": missed},
+                             "missed_at_true_t_f": missed,
+                             "decision_resolution_m": DecoderParams().decision_resolution_m,
+                             "dcm_reconstruction_error_m": dcm_reconstruction_error(n_synthetic, seed=1)},
                      rung_a_x_start_push={"table": res_ap["table"]},
                      rung_b={"source": source, "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
                      rung_b_x_start_push={"table": res_bp["table"]},

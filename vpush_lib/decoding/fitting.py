@@ -144,7 +144,10 @@ def noise_floor(df: pd.DataFrame, quiet_ns: float = 5.0, quantile: float = 0.95,
 
 
 def used(fits: pd.DataFrame) -> pd.DataFrame:
-    """The per-trial fits that enter Fig. 9 and Table II (those above the noise floor)."""
+    """The per-trial fits that enter Fig. 9 and Table II: those above the noise floor (and, for the
+    decoder's fits, decidable: ``kept``)."""
+    if "kept" in fits.columns:
+        return fits[fits["kept"]]
     return fits[fits["above_floor"]] if "above_floor" in fits.columns else fits
 
 
