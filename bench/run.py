@@ -235,6 +235,11 @@ def bench_mjmpc() -> None:
 
 
 def bench_wbc() -> None:
+    """One whole-body QP tick (pinocchio terms, compiled assembly, DAQP, check) against the pinocchio
+    terms alone, in the same run: 3 rounds of 500 ticks, each round's ratio of medians; with the
+    tick's parts (assembly without the terms, DAQP alone) for where the time goes."""
+    import daqp
+
     from vpush_lib.control.controller import EngineeredController
     from vpush_lib.control.wbc import Reference
     from vpush_lib.envs.push_env import ValkyriePushEnv
@@ -244,13 +249,27 @@ def bench_wbc() -> None:
     env.reset(seed=0)
     ctl.reset()
     s = ctl.read_state()
-    ref = Reference(com=ctl.wbc.com_of(s))
-    times = timeit(lambda: ctl.wbc.solve(s, ref), 500)
-    terms = timeit(lambda: ctl.wbc.terms(s), 500)
+    w = ctl.wbc
+    ref = Reference(com=w.com_of(s))
+    w.solve(s, ref)  # compile (numba) and warm up
+    rounds = []
+    for _ in range(3):
+        times = timeit(lambda: w.solve(s, ref), 500)
+        terms = timeit(lambda: w.terms(s), 500)
+        rounds.append((float(np.median(times)), float(np.median(terms)), float(np.percentile(times, 95))))
+    t = w.terms(s)
+    build = timeit(lambda: w.build(s, ref, t), 500)
+    H, f, A, lo, hi, _ = w.build(s, ref, t)
+    sense = w.sense
+    qp = timeit(lambda: daqp.solve(H, f, A, hi, lo, sense), 500)
     env.close()
-    _write("wbc.json", {"tick_median_s": float(np.median(times)), "tick_p95_s": float(np.percentile(times, 95)),
-                        "pinocchio_terms_median_s": float(np.median(terms)), "model_dof": int(ctl.wbc.nv),
-                        "ratio_tick_to_terms": float(np.median(times) / np.median(terms)),
+    ratios = sorted(tk / tm for tk, tm, _ in rounds)
+    mid = sorted(rounds, key=lambda r: r[0] / r[1])[1]
+    _write("wbc.json", {"tick_median_s": mid[0], "tick_p95_s": mid[2], "pinocchio_terms_median_s": mid[1],
+                        "assembly_without_terms_median_s": float(np.median(build)),
+                        "daqp_median_s": float(np.median(qp)), "model_dof": int(w.nv),
+                        "ratio_tick_to_terms": ratios[1], "ratio_tick_to_terms_runs": ratios,
+                        "assembly": "numba (vpush_lib.control.wbc_kernels)",
                         "target_median_s": 70e-6, "target_ratio_tick_to_terms": 3.0})
 
 

@@ -205,3 +205,77 @@ def test_posture_rows_do_not_pull_at_rest_off_the_nominal_joints(wbc):
     pull = com_acc(stiff, bend)
     assert pull[2] > 0  # up, towards the nominal (straighter) legs
     assert np.linalg.norm(com_acc(wbc, bend)) < 0.25 * np.linalg.norm(pull)
+
+
+def numpy_qp(wbc, s, ref):
+    """Eqs. (6)-(7) written out in numpy from the pinocchio terms: the weighted stack ``W qdd ~ r``,
+    ``H = W^T W + eps I``, ``f = -W^T r``, the rows ``[M, -J_c^T]`` with their bounds and the rotated
+    cones; the reference the compiled assembly must equal."""
+    p, nv, n_x = wbc.p, wbc.nv, wbc.n_x
+    t = wbc.terms(s)
+    q_nom = np.zeros(nv - 6)
+    q_nom[wbc.v_idx - 6] = wbc.q_nominal
+    rows, rhs = [], []
+
+    def task(J, drift, a_des, w):
+        rows.append(w * J)
+        rhs.append(w * (a_des - drift))
+
+    task(np.eye(nv)[6:], np.zeros(nv - 6), p.kp_posture * (q_nom - s.q[7:]) - p.kd_posture * s.v[6:], p.w_posture)
+    task(t["J_com"], t["com_drift"], ref.com_acc + p.kp_com * (ref.com - t["com"]) + p.kd_com * (ref.com_vel - t["com_vel"]),
+         p.w_com)
+    for foot in ref.contacts:
+        task(t[foot][0], t[foot][1], np.zeros(6), p.w_contact)
+    if ref.swing is not None:
+        J, drift, M = t[ref.swing]
+        vel = t["sole_vel"][ref.swing]
+        a_lin = ref.swing_acc + p.kp_swing * (ref.swing_pos - M.translation) + p.kd_swing * (ref.swing_vel - vel[:3])
+        task(J, drift, np.concatenate([a_lin, -p.kp_swing * pin.log3(M.rotation) - p.kd_swing * vel[3:]]), p.w_swing)
+    J, drift, M = t["torso"]
+    task(J[3:], drift[3:], -p.kp_torso * pin.log3(M.rotation) - p.kd_torso * t["torso_vel"], p.w_torso)
+    W, r = np.vstack(rows), np.concatenate(rhs)
+    H = p.eps * np.eye(n_x)
+    H[:nv, :nv] += W.T @ W
+    f = np.zeros(n_x)
+    f[:nv] = -W.T @ r
+    A = np.zeros((nv + 2 * 17, n_x))
+    A[:nv, :nv] = t["M"]
+    A[:nv, nv:nv + 6], A[:nv, nv + 6:] = -t[FEET[0]][0].T, -t[FEET[1]][0].T
+    for i, foot in enumerate(FEET):
+        if foot in ref.contacts:
+            Rt = t[foot][2].rotation.T
+            A[nv + 17 * i:nv + 17 * (i + 1), nv + 6 * i:nv + 6 * i + 6] = wbc._cone_fz @ np.kron(np.eye(2), Rt)
+    return H, f, A
+
+
+@pytest.mark.parametrize("support", ["double", "left"])
+def test_compiled_assembly_equals_the_numpy_equations(wbc, rng, support):
+    """The compiled assembly (vpush_lib.control.wbc_kernels) builds the same H, f and A as eqs.
+    (6)-(7) written in numpy, to rounding, in double support and with the right foot swinging."""
+    for _ in range(3):
+        s = random_state(wbc, rng)
+        com = wbc.com_of(s)
+        kw = {} if support == "double" else dict(
+            contacts=("leftFoot",), swing="rightFoot", swing_pos=rng.normal(0, 0.1, 3), swing_vel=rng.normal(0, 0.1, 3),
+            swing_acc=rng.normal(0, 0.1, 3))
+        ref = Reference(com=com + rng.normal(0, 0.02, 3), com_vel=rng.normal(0, 0.1, 3), com_acc=rng.normal(0, 0.5, 3),
+                        **kw)
+        H, f, A, lo, hi, _ = wbc.build(s, ref)
+        H0, f0, A0 = numpy_qp(wbc, s, ref)
+        for got, want in ((H, H0), (f, f0), (A, A0)):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9 * max(1.0, np.abs(want).max()))
+        h = wbc.terms(s)["h"]
+        np.testing.assert_allclose(lo[wbc.n_x:wbc.n_x + 6], -h[:6], rtol=1e-13)
+
+
+def test_compiled_log3_is_pinocchios(rng):
+    """wbc_kernels.log3 equals pinocchio.log3 from near 0 to near pi."""
+    from vpush_lib.control.wbc_kernels import log3
+
+    out = np.zeros(3)
+    for angle in (0.0, 1e-7, 1e-5, 1e-3, 0.3, 1.5, 3.0, np.pi - 1e-4, np.pi - 1e-6):
+        for _ in range(5):
+            axis = rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            R = pin.exp3(angle * axis)
+            np.testing.assert_allclose(log3(R, out), pin.log3(R), atol=1e-7, err_msg=str(angle))

@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from ..sim.limits import actuated_limits
 from ..sim.robot import ACTUATED_JOINTS, SOLE_OFFSET, LockedModel, load_pinocchio, nominal_joint_vector
+from .wbc_kernels import GAINS, assemble, finish, layout
 
 __all__ = ["FEET", "WBCInfeasible", "WBCParams", "State", "Reference", "WholeBodyController"]
 
@@ -150,25 +151,24 @@ class WholeBodyController:
         self._cone_lb = np.concatenate([np.zeros(len(self._cone)), [self.p.f_min]])
         nc = len(self._cone_fz)
         n_rows = nv + 2 * nc
-        self._A = np.zeros((n_rows, self.n_x))
-        self._lo = np.zeros(self.n_x + n_rows)
-        self._hi = np.zeros(self.n_x + n_rows)
-        self._z = np.zeros(self.n_x + n_rows)
+        ws_at, n_ws, cs_at, n_cs = layout(nv, nc)
+        self._ws, self._cs = np.zeros(n_ws), np.zeros(n_cs)
+        for name, (o, shape) in ws_at.items():  # views of the flat workspace the compiled assembly fills
+            setattr(self, "_" + name, self._ws[o:o + int(np.prod(shape))].reshape(shape))
+        consts = {"cone_fz": self._cone_fz, "q_nom": self._q_nom_pin, "tau_max": self._tau_max_pin,
+                  "g": np.array([getattr(self.p, g) for g in GAINS], dtype=float)}
+        for name, (o, shape) in cs_at.items():
+            self._cs[o:o + int(np.prod(shape))] = np.asarray(consts[name], dtype=float).ravel()
         self._sense = np.zeros(self.n_x + n_rows, dtype=np.int32)
         self._sense[self.n_x:self.n_x + 6] = 5  # equality rows
-        self._H = np.zeros((self.n_x, self.n_x))
-        self._H_eps = self.p.eps * np.eye(self.n_x)
-        self._f = np.zeros(self.n_x)
         # the weighted task stack W qdd ~ r: posture (fixed rows), CoM, contacts, swing, torso
         n_post = nv - 6
-        self._W = np.zeros((n_post + 3 + 12 + 6 + 3, nv))
         self._W[np.arange(n_post), 6 + np.arange(n_post)] = self.p.w_posture
-        self._r = np.zeros(len(self._W))
-        self._Rb = np.zeros((6, 6))
         self._zero_v = np.zeros(nv)
         self._frames = [*self.sole_ids.items(), ("torso", self.torso_id)]
-        self._tmp = np.zeros(self.n_x + n_rows)
         self._bounds_for = None  # the contact set the contact-dependent bounds in _lo, _hi were set for
+        self._zero3 = np.zeros(3)
+        self._no_swing = (self._zero3, self._zero3, self._zero3, self._zero3, np.eye(3), np.zeros(6))
         n_x = self.n_x
         self._hi[n_x + nv:] = 1e9  # the cone rows' upper bounds never change
 
@@ -223,73 +223,45 @@ class WholeBodyController:
         cone and ``f_z >= f_min``). All are buffers reused by the next call.
 
         Tasks act on ``qdd`` alone: with the weighted stack ``W qdd ~ r`` (rows ``w_i J_i`` and
-        ``w_i (a_i,des - Jdot_i qdot)``), ``H_qq = W^T W + eps I`` and ``f_q = -W^T r``."""
-        p, nv = self.p, self.nv
+        ``w_i (a_i,des - Jdot_i qdot)``), ``H_qq = W^T W + eps I`` and ``f_q = -W^T r``. The
+        posture rows ask ``qdd_j = K_p (q_nom - q) - K_d qdot``; the CoM row the reference
+        acceleration plus PD feedback; the contact feet zero acceleration; the swing sole its
+        reference plus PD (orientation: to flat, ``-log3 R``); the torso upright. The filling is
+        compiled (:func:`.wbc_kernels.assemble`); only the contact-set-dependent bounds are set
+        here, when the contact set changes."""
         t = t or self.terms(s)
-        W, r = self._W, self._r
-        # posture: qdd_j = K_p (q_nom - q) - K_d qdot on the actuated joints (rows fixed in W)
-        k = nv - 6
-        r[:k] = p.w_posture * (p.kp_posture * (self._q_nom_pin - s.q[7:]) - p.kd_posture * s.v[6:])
-
-        def task(J, drift, a_des, w):
-            nonlocal k
-            n = len(drift)
-            np.multiply(J, w, out=W[k:k + n])
-            np.subtract(a_des, drift, out=r[k:k + n])
-            r[k:k + n] *= w
-            k += n
-
-        task(t["J_com"], t["com_drift"],
-             ref.com_acc + p.kp_com * (ref.com - t["com"]) + p.kd_com * (ref.com_vel - t["com_vel"]), p.w_com)
-        for foot in ref.contacts:
-            J, drift, _ = t[foot]
-            task(J, drift, 0.0, p.w_contact)
-        if ref.swing is not None:
-            J, drift, M = t[ref.swing]
-            vel = t["sole_vel"][ref.swing]
-            a_lin = (ref.swing_acc if ref.swing_acc is not None else 0) + p.kp_swing * (ref.swing_pos - M.translation) \
-                + p.kd_swing * ((ref.swing_vel if ref.swing_vel is not None else 0) - vel[:3])
-            a_ang = p.kp_swing * (-pin.log3(M.rotation)) - p.kd_swing * vel[3:]
-            task(J, drift, np.concatenate([a_lin, a_ang]), p.w_swing)
-        J, drift, M = t["torso"]
-        task(J[3:], drift[3:], p.kp_torso * (-pin.log3(M.rotation)) - p.kd_torso * t["torso_vel"], p.w_torso)
-        Wk = W[:k]
-        H, f = self._H, self._f
-        np.copyto(H, self._H_eps)
-        H[:nv, :nv] += Wk.T @ Wk
-        np.matmul(r[:k], Wk, out=f[:nv])
-        f[:nv] *= -1.0
-        # (7): [M, -J_c^T] x = S tau - h; floating-base rows = -h, actuated rows within Table I
-        A, lo, hi, n_x = self._A, self._lo, self._hi, self.n_x
-        h = t["h"]
-        A[:nv, :nv] = t["M"]
-        np.negative(t[FEET[0]][0].T, out=A[:nv, nv:nv + 6])
-        np.negative(t[FEET[1]][0].T, out=A[:nv, nv + 6:nv + 12])
+        nv, n_x = self.nv, self.n_x
+        lo, hi, A = self._lo, self._hi, self._A
         contacts = tuple(ref.contacts)
-        bounds_set = self._bounds_for == contacts  # simple bounds and cone lower bounds depend on the contacts only
-        if not bounds_set:
+        if self._bounds_for != contacts:  # simple bounds and cone lower bounds depend on the contacts only
             lo[:n_x], hi[:n_x] = -1e9, 1e9
-        np.negative(h[:6], out=lo[n_x:n_x + 6])
-        hi[n_x:n_x + 6] = lo[n_x:n_x + 6]
-        np.subtract(-self._tau_max_pin, h[6:], out=lo[n_x + 6:n_x + nv])
-        np.subtract(self._tau_max_pin, h[6:], out=hi[n_x + 6:n_x + nv])
-        nc = len(self._cone_fz)
-        Rb = self._Rb
-        for i, foot in enumerate(FEET):
-            r0, c0 = nv + i * nc, nv + 6 * i
-            if foot in contacts:
-                Rt = t[foot][2].rotation.T  # world -> sole
-                Rb[:3, :3] = Rt
-                Rb[3:, 3:] = Rt
-                np.matmul(self._cone_fz, Rb, out=A[r0:r0 + nc, c0:c0 + 6])
-                if not bounds_set:
+            nc = len(self._cone_fz)
+            for i, foot in enumerate(FEET):
+                r0, c0 = nv + i * nc, nv + 6 * i
+                if foot in contacts:
                     lo[n_x + r0:n_x + r0 + nc] = self._cone_lb
-            elif not bounds_set:
-                A[r0:r0 + nc, c0:c0 + 6] = 0.0
-                lo[n_x + r0:n_x + r0 + nc] = -1e9  # an empty row; the swing wrench is zero
-                lo[c0:c0 + 6] = hi[c0:c0 + 6] = 0.0
-        self._bounds_for = contacts
-        return H, f, A, lo, hi, t
+                else:
+                    A[r0:r0 + nc, c0:c0 + 6] = 0.0
+                    lo[n_x + r0:n_x + r0 + nc] = -1e9  # an empty row; the swing wrench is zero
+                    lo[c0:c0 + 6] = hi[c0:c0 + 6] = 0.0
+            self._bounds_for = contacts
+        J_l, d_l, M_l = t[FEET[0]]
+        J_r, d_r, M_r = t[FEET[1]]
+        J_t, d_t, M_t = t["torso"]
+        if ref.swing is not None:
+            sw = FEET.index(ref.swing)
+            M_s = t[ref.swing][2]
+            z3 = self._zero3
+            sw_args = (ref.swing_pos, z3 if ref.swing_vel is None else ref.swing_vel,
+                       z3 if ref.swing_acc is None else ref.swing_acc, M_s.translation, M_s.rotation,
+                       t["sole_vel"][ref.swing])
+        else:
+            sw, sw_args = -1, self._no_swing
+        self._k = assemble(self._ws, self._cs, s.q, s.v, ref.com, ref.com_vel, ref.com_acc,
+                           t["J_com"], t["com_drift"], t["com"], t["com_vel"], t["M"], t["h"],
+                           J_l, d_l, M_l.rotation, J_r, d_r, M_r.rotation, J_t, d_t, M_t.rotation, t["torso_vel"],
+                           FEET[0] in contacts, FEET[1] in contacts, sw, *sw_args)
+        return self._H, self._f, A, lo, hi, t
 
     def solve(self, s: State, ref: Reference) -> dict:
         """One tick: returns ``{"qdd", "tau", "wrench": {foot: 6-vector}, "terms"}``."""
@@ -297,23 +269,21 @@ class WholeBodyController:
         x, _, flag, _ = daqp.solve(H, f, A, hi, lo, self._sense)
         if flag < 1:
             raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
-        z, n_x, nv = self._z, self.n_x, self.nv
-        z[:n_x] = x  # [x; A x], checked against [lo, hi]
-        np.dot(A, x, out=z[n_x:])
-        tmp = self._tmp
-        np.subtract(lo, z, out=tmp)
-        viol = float(tmp.max())
-        np.subtract(z, hi, out=tmp)
-        viol = max(viol, float(tmp.max()))
+        nv = self.nv
+        viol, tau = finish(self._ws, self._cs, x, t["h"], self._act)  # [x; A x] against [lo, hi]; eq. (7)'s tau
         if viol > self.tolerance:
             raise WBCInfeasible(f"whole-body QP returned a point that violates its constraints by {viol:.3g} "
                                 f"(DAQP exit flag {flag}): no feasible torques for these tasks")
-        x = z[:n_x].copy()
-        tau = (z[n_x + 6:n_x + nv] + t["h"][6:])[self._act]  # the actuated rows of (7), ACTUATED_JOINTS order
         out = {"qdd": x[:nv], "tau": tau, "terms": t,
                "wrench": {foot: x[nv + 6 * i: nv + 6 * i + 6] for i, foot in enumerate(FEET)}, "x": x}
         self.last = out
         return out
+
+    @property
+    def sense(self) -> np.ndarray:
+        """DAQP's constraint types of :meth:`build`'s rows (5: the floating-base equalities, 0: the
+        rest), for solving its QP elsewhere (a copy)."""
+        return self._sense.copy()
 
     def safe_torques(self, s: State) -> np.ndarray:
         """Fallback when the QP fails: gravity compensation plus the posture PD, within Table I."""
