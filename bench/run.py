@@ -287,6 +287,46 @@ def bench_collect() -> None:
                             "file_mb": path.stat().st_size / 1e6, "target_wall_s": 600})
 
 
+_COLLECT_SNIPPET = """
+import json, sys, time, tempfile
+from vpush_lib.{module} import CollectConfig, collect
+cfg = CollectConfig(n_trials={n}, n_jobs=1)
+with tempfile.TemporaryDirectory() as d:
+    t = time.perf_counter()
+    collect({policy!r}, cfg, out_dir=d, progress=False, use_cache=False)
+    print(json.dumps({{"wall_s": time.perf_counter() - t}}))
+"""
+
+
+def bench_collect_compare() -> None:
+    """Collection before and after the speed work, on the same machine in the same run: the same
+    policy (run j, shipped then; ``data/runs/j_shipped`` now) and the same ``n`` trials on one
+    process each, the old code first, then the new, twice (ABAB). The old code is a worktree at
+    ``VPUSH_BENCH_OLD_TREE`` (default ``../runs/wt_old``; made by ``git worktree add --detach PATH
+    8b55d25``, the revision that recorded the trace before the speed-ups); ``VPUSH_BENCH_COLLECT_TRIALS``
+    (default 200) trials each."""
+    import subprocess
+
+    old = Path(os.environ.get("VPUSH_BENCH_OLD_TREE", ROOT.parent / "runs" / "wt_old")).resolve()
+    n = int(os.environ.get("VPUSH_BENCH_COLLECT_TRIALS", "200"))
+    if not (old / "vpush_lib").is_dir():
+        raise SystemExit(f"VPUSH_BENCH_OLD_TREE={old} holds no vpush_lib: make the worktree first (docstring)")
+    rev = subprocess.run(["git", "-C", str(old), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    runs = {"old": [], "new": []}
+    for _ in range(2):
+        for name, tree, module, policy in (("old", old, "rollouts", str(old / "data" / "policy")),
+                                           ("new", ROOT, "trials.rollouts", str(ROOT / "data" / "runs" / "j_shipped"))):
+            env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
+            code = _COLLECT_SNIPPET.format(module=module, n=n, policy=policy)
+            out = subprocess.run([sys.executable, "-c", code], cwd=tree, env=env, capture_output=True, text=True,
+                                 check=True).stdout.strip().splitlines()[-1]
+            runs[name].append(json.loads(out)["wall_s"])
+    best = {k: min(v) for k, v in runs.items()}
+    _write("collect_compare.json", {"n_trials": n, "processes": 1, "old_revision": rev, "policy": "run j",
+                                    "wall_s_runs": runs, "trials_per_s": {k: n / v for k, v in best.items()},
+                                    "speedup_new_over_old": best["old"] / best["new"]})
+
+
 def bench_decode() -> None:
     """The decoder (:func:`vpush_lib.decoding.decoder.decode_frame`, the paper's model, t_f the only open
     parameter) on the shipped policy's 2000 trials (collected first if absent), all local cores;
