@@ -216,8 +216,8 @@ def test_vectorised_plans_equal_the_plain_loop(synthetic):
     _, truth, res = synthetic
     grid = [0.3, 0.6, 0.9, 1.4]
     for tr in [t for t in res["trials"] if truth.set_index("trial_id").loc[t.start.trial_id, "n_steps"] > 0][:4]:
-        for params in (PUSH, decoder.DecoderParams()):  # the known push, and the measured start
-            many = decoder.plan_x_many(tr.start, grid, params)
+        for params in (PUSH, decoder.DecoderParams(), decoder.DecoderParams(cop_half_m=(0.05, 0.03))):
+            many = decoder.plan_x_many(tr.start, grid, params)  # known push, measured start, a bounded CoP
             for row, t_f in zip(many, grid):
                 np.testing.assert_allclose(row, decoder.plan_x(tr.start, t_f, params), atol=1e-12)
 
@@ -368,3 +368,18 @@ def test_decision_resolution_is_above_the_reconstruction_error():
 def test_decision_resolution_is_checked():
     with pytest.raises(decoder.ParameterError, match="decision_resolution_m"):
         decoder.DecoderParams(decision_resolution_m=-1.0)
+
+
+def test_a_bounded_cop_limits_the_point_mass_deceleration(synthetic):
+    """cop_half_m: a support so wide that the ground can always push leaves the plan unchanged; a
+    narrow one bounds the deceleration omega^2 (x - p), so the pushed CoM runs further before it
+    returns; the rectangle is checked."""
+    _, _, res = synthetic
+    big = max(res["trials"], key=lambda t: t.start.impulse_ns)
+    s = big.start
+    free = decoder.plan_x(s, 0.6)
+    np.testing.assert_allclose(decoder.plan_x(s, 0.6, decoder.DecoderParams(cop_half_m=(5.0, 5.0))), free, atol=1e-12)
+    tight = decoder.plan_x(s, 0.6, decoder.DecoderParams(cop_half_m=(0.01, 0.01)))
+    assert np.max(tight) > np.max(free) + 0.01
+    with pytest.raises(decoder.ParameterError, match="cop_half_m"):
+        decoder.DecoderParams(cop_half_m=(0.0, 0.1))

@@ -109,13 +109,15 @@ def decoder_params(ctl: EngineeredController, **overrides):
     """The :class:`vpush_lib.decoding.decoder.DecoderParams` of the model the engineered controller
     implements: its plan period (``control_dt = plan_dt``), height bounds, step optimiser and height
     target (``z_nominal_m = ctl.z_target``, m: the starting CoM height less ``crouch_m``; measured
-    at a reset of ``ctl``'s environment when ``ctl`` has not been reset). ``overrides`` go to
+    at a reset of ``ctl``'s environment when ``ctl`` has not been reset) and the CoP rectangle its QP
+    allows around each sole (``cop_half_m``). ``overrides`` go to
     ``DecoderParams`` (e.g. ``x_start``)."""
 
     if not hasattr(ctl, "z_target"):
         ctl.env.reset(seed=0)
         ctl.reset()
-    kw = dict(control_dt=ctl.cp.plan_dt, z_bounds=tuple(ctl.cp.z_bounds), step=ctl.sp, z_nominal_m=float(ctl.z_target))
+    kw = dict(control_dt=ctl.cp.plan_dt, z_bounds=tuple(ctl.cp.z_bounds), step=ctl.sp, z_nominal_m=float(ctl.z_target),
+              cop_half_m=(float(ctl.wbc.p.half_length), float(ctl.wbc.p.half_width)))
     kw.update(overrides)
     return DecoderParams(**kw)
 

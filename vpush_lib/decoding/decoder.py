@@ -100,6 +100,13 @@ class DecoderParams:
     :func:`push_window` rebuilds between samples of the synthetic closed loop
     (:func:`dcm_reconstruction_error`, in ``controller_decoding.json``; a test keeps it below).
     0 keeps every trial.
+
+    ``cop_half_m`` (m; ``None``: unbounded, the paper's point mass): half length and half width of
+    the rectangle around each sole centre that the centre of pressure must stay in. The point mass
+    is then an inverted pendulum on its support: after each control step its horizontal
+    acceleration is clipped to ``omega^2 (x - p)`` with ``p`` in the support (both soles' box, or
+    the stance sole during a swing), what the ground can push. The engineered controller's QP
+    bounds its CoP so (``WBCParams.half_length``, ``half_width``), and its decoding uses them.
     """
 
     control_dt: float = 0.02
@@ -111,6 +118,7 @@ class DecoderParams:
     z_nominal_m: float | None = None
     x_f_source: str = "step_optimiser"
     decision_resolution_m: float = 2e-3
+    cop_half_m: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.x_f_source not in X_F_SOURCES:
@@ -124,6 +132,8 @@ class DecoderParams:
             raise ParameterError(f"DecoderParams.t_f_grid={self.t_f_grid}: allowed 3 control_dt <= lo < hi, step > 0")
         if not self.z_bounds[0] < self.z_bounds[1]:
             raise ParameterError(f"DecoderParams.z_bounds={self.z_bounds}: lower must be < upper (m)")
+        if self.cop_half_m is not None and not all(0.0 < float(c) <= 5.0 for c in self.cop_half_m):
+            raise ParameterError(f"DecoderParams.cop_half_m={self.cop_half_m} m: allowed None or two values in (0, 5] m")
         if not (0.0 <= self.decision_resolution_m <= 0.05):
             raise ParameterError(f"DecoderParams.decision_resolution_m={self.decision_resolution_m} m out of range: "
                                  "allowed [0, 0.05] m")
@@ -362,6 +372,8 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
         f_acc = np.zeros(2)
     lead = int(round((start.t_start - t0) / h))
     push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
+    cop_half = None if params.cop_half_m is None else np.asarray(params.cop_half_m, dtype=float)
+    w2 = params.step.omega ** 2
     swing = None  # (foot, touch-down time, location)
     x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
     if params.x_start == "measured":
@@ -387,6 +399,11 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
                 x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
         jerk = k_f * x_f - S @ k
         S = S @ A.T + np.outer(jerk, B)
+        if params.cop_half_m is not None:  # the ground pushes only within the support (the stance sole in a swing)
+            stance = (feet["left"], feet["right"]) if swing is None else \
+                (feet["right"],) if swing[0] == "left" else (feet["left"],)
+            lo_, hi_ = np.min(stance, axis=0) - cop_half, np.max(stance, axis=0) + cop_half
+            S[:, 2] = np.clip(S[:, 2], w2 * (S[:, 0] - hi_), w2 * (S[:, 0] - lo_))
         if push_on <= t < push_off:  # the push's acceleration over this control step
             S[:, 0] += f_acc * h * h / 2
             S[:, 1] += f_acc * h
@@ -435,6 +452,8 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
     out = np.empty((m, start.n))
     piv = np.empty((m, start.n))
     rows = np.arange(m)
+    cop_half = None if params.cop_half_m is None else np.asarray(params.cop_half_m, dtype=float)
+    w2 = sp_.omega ** 2
     last = lead + (start.n - 1) * ratio
     for i in range(last + 1):
         if i >= lead and (i - lead) % ratio == 0:
@@ -466,6 +485,12 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
                 x_f[j] = feet[j].mean(axis=0) + start.offset
         jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
         S = S @ A.T + jerk[:, :, None] * B
+        if cop_half is not None:  # as plan_x: the CoP within the support, the stance sole in a swing
+            free = np.isinf(landing)[:, None]
+            stance = feet[rows, 1 - swing_foot]
+            lo_ = np.where(free, feet.min(axis=1), stance) - cop_half
+            hi_ = np.where(free, feet.max(axis=1), stance) + cop_half
+            S[:, :, 2] = np.clip(S[:, :, 2], w2 * (S[:, :, 0] - hi_), w2 * (S[:, :, 0] - lo_))
         if push_on <= t < push_off:
             S[:, :, 0] += f_acc * h * h / 2
             S[:, :, 1] += f_acc * h

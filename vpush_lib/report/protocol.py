@@ -75,6 +75,10 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                                                    "without it policies shuffle; the gate frees a pushed robot to step"),
     "reward: capture point (w_dcm)": ("-", "(the CoM-velocity target)", "lab: Reward",
                                       "rewards moving the support under the DCM"),
+    "reward: flight (c_flight)": ("-", "-", "not in the paper nor the lab",
+                                  "a charge per policy step with both feet off the ground: the protocol policy "
+                                  "hopped (a flight of 2 or more samples) in 54 % of its trials against the target "
+                                  "of 20 % (issue 20)"),
     "algorithm": ("TRPO", "TRPO", "paper: Sec. II-A; lab: TRPO settings", ""),
     "network": ("actor and critic (Fig. 4)", "[100, 50, 25] ReLU", "paper: Sec. II-A; lab: TRPO settings", ""),
     "gamma, GAE lambda": (NOT_STATED, "0.95, 0.95", "lab: TRPO settings", ""),
@@ -177,6 +181,8 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
             f"{reward.w_feet:g}, gate {'off' if reward.feet_gate_mps is None else f'{reward.feet_gate_mps:g} m/s'}",
             f"RewardConfig, {prov} params.reward", reward.w_feet != 0.0),
         "reward: capture point (w_dcm)": (f"{reward.w_dcm:g}", f"{prov} params.reward.w_dcm", reward.w_dcm != 0.0),
+        "reward: flight (c_flight)": (f"{reward.c_flight:g} per policy step", f"{prov} params.reward.c_flight",
+                                      reward.c_flight != 0.0),
         "algorithm": ("TRPO (sb3-contrib)", "learning.trpo", False),
         "network": (str(list(p.get("net_arch", t.net_arch))) + " ReLU", f"{prov} params.net_arch",
                     tuple(p.get("net_arch", t.net_arch)) != (100, 50, 25)),
