@@ -56,3 +56,20 @@ def test_ship_archives_the_old_policy_and_records_the_protocol(tmp_path):
     assert (tmp_path / "archive" / "model.zip").read_text() == "old" and (policy / "model.zip").read_text() == "model.zip"
     prov = json.loads((policy / "provenance.json").read_text())
     assert prov["protocol"] == summary and prov["total_timesteps"] == 5  # the record itself unchanged
+
+
+def test_a_parent_copied_under_another_name_is_found_through_the_run_record(tmp_path, monkeypatch):
+    """A child trained from a copy of its parent (init_from names a folder that is gone) is followed
+    to the parent its run.json names, as the registry keeps it (``data/runs/<id>``)."""
+    from vpush_lib.learning import registry
+
+    monkeypatch.setattr(registry, "ROOT", tmp_path)
+    _prov(tmp_path / "data" / "runs" / "parent", PROTOCOL_LINKS_REVISION, 3_000_000, 7200.0)
+    _prov(tmp_path / "child", PROTOCOL_LINKS_REVISION, 1_000_000, 3600.0, init_from="/gone/copy_of_parent")
+    import pytest
+
+    with pytest.raises(FileNotFoundError, match="copy_of_parent"):
+        protocol_summary(tmp_path / "child")
+    (tmp_path / "child" / "run.json").write_text(json.dumps({"parent": "data/runs/parent"}))
+    s = protocol_summary(tmp_path / "child")
+    assert s["total_timesteps"] == 4_000_000 and s["chain"][1]["folder"].endswith("parent")

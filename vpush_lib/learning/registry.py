@@ -127,10 +127,16 @@ def _default_links(prov: dict) -> dict | None:
 
 def _run_folder(spec: str | None, near: Path) -> Path | None:
     """A run's parent folder as recorded (``init_from``), else the registry's copy of it:
-    ``data/runs/<name>`` for a parent trained outside the repository (``/work/runs/<name>``)."""
+    ``data/runs/<name>`` for a parent trained outside the repository (``/work/runs/<name>``), else
+    the ``parent`` of the run's own ``run.json`` (a copy of the parent taken under another name)."""
     if not spec:
         return None
-    for cand in (Path(spec), near / spec, ROOT / spec, ROOT / "data" / "runs" / Path(spec).name):
+    cands = [Path(spec), near / spec, ROOT / spec, ROOT / "data" / "runs" / Path(spec).name]
+    if (near / "run.json").is_file():
+        parent = json.loads((near / "run.json").read_text()).get("parent")
+        if parent:
+            cands.append(ROOT / parent)
+    for cand in cands:
         if (cand / "provenance.json").is_file():
             return cand
     raise FileNotFoundError(f"init_from={spec!r}: no provenance.json there nor in data/runs/{Path(spec).name}")
