@@ -161,6 +161,8 @@ class WholeBodyController:
             self._cs[o:o + int(np.prod(shape))] = np.asarray(consts[name], dtype=float).ravel()
         self._sense = np.zeros(self.n_x + n_rows, dtype=np.int32)
         self._sense[self.n_x:self.n_x + 6] = 5  # equality rows
+        self._lo_rows, self._hi_rows = self._lo[self.n_x:], self._hi[self.n_x:]  # views: the rows of A only
+        self._sense_rows = self._sense[self.n_x:]
         # the weighted task stack W qdd ~ r: posture (fixed rows), CoM, contacts, swing, torso
         n_post = nv - 6
         self._W[np.arange(n_post), 6 + np.arange(n_post)] = self.p.w_posture
@@ -266,7 +268,10 @@ class WholeBodyController:
     def solve(self, s: State, ref: Reference) -> dict:
         """One tick: returns ``{"qdd", "tau", "wrench": {foot: 6-vector}, "terms"}``."""
         H, f, A, lo, hi, t = self.build(s, ref)
-        x, _, flag, _ = daqp.solve(H, f, A, hi, lo, self._sense)
+        if len(ref.contacts) == len(FEET):  # no simple bound can bind (all +-1e9): DAQP gets the rows alone
+            x, _, flag, _ = daqp.solve(H, f, A, self._hi_rows, self._lo_rows, self._sense_rows)
+        else:  # a swing foot's wrench is held at zero by its simple bounds
+            x, _, flag, _ = daqp.solve(H, f, A, hi, lo, self._sense)
         if flag < 1:
             raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
         nv = self.nv
@@ -275,7 +280,7 @@ class WholeBodyController:
             raise WBCInfeasible(f"whole-body QP returned a point that violates its constraints by {viol:.3g} "
                                 f"(DAQP exit flag {flag}): no feasible torques for these tasks")
         out = {"qdd": x[:nv], "tau": tau, "terms": t,
-               "wrench": {foot: x[nv + 6 * i: nv + 6 * i + 6] for i, foot in enumerate(FEET)}, "x": x}
+               "wrench": {FEET[0]: x[nv:nv + 6], FEET[1]: x[nv + 6:nv + 12]}, "x": x}
         self.last = out
         return out
 
