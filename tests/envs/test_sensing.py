@@ -56,6 +56,7 @@ So the tolerance holds for the slow channels only:
   is acceptable for the slow channels, and for the fast ones only as a different (noisier) sensor.
 """
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -99,19 +100,29 @@ def record_pd() -> list[np.ndarray]:
     return recs
 
 
+def policy_sense_hz(policy_dir: Path) -> float:
+    """The sensing rate the policy of ``policy_dir`` was trained with: its provenance's
+    ``env_config.sense_hz`` (100 Hz where unrecorded, the older default)."""
+    prov = json.loads((policy_dir / "provenance.json").read_text())
+    return float(prov.get("env_config", {}).get("sense_hz", 100.0))
+
+
 def record_policy(policy_dir: Path, com: bool = False) -> list[np.ndarray]:
-    """The same with the policy of ``policy_dir`` acting at 25 Hz on the 100 Hz-filtered observation
-    (its training input), its action ramped linearly over the 20 physics steps; pushes at 0.5 s.
-    With ``com``, the ground-truth CoM (n x 3, ``info["com"]``) at each row instead of the readings."""
+    """The same with the policy of ``policy_dir`` acting at 25 Hz on the observation filtered at
+    its own sensing rate (its training input: 100 Hz, every 5th row, or 500 Hz, every row), its
+    action ramped linearly over the 20 physics steps; pushes at 0.5 s. With ``com``, the
+    ground-truth CoM (n x 3, ``info["com"]``) at each row instead of the readings."""
     from vpush_lib.learning import policies
 
     pol = policies.load(str(policy_dir))
+    fs = policy_sense_hz(policy_dir)
+    every = int(round(500.0 / fs))
     env = _raw_env(4.0)
     recs = []
     try:
         for j, d in PUSHES:
             obs, info = env.reset(seed=0, options={"pushes": [Push(j, d, "pelvis", 0.5)]})
-            filt = ButterworthFilter(10.0, 100.0, 47)
+            filt = ButterworthFilter(10.0, fs, 47)
             filt.reset(np.asarray(obs, dtype=float))
             rows, a_prev, y = [info["com"] if com else obs], np.zeros(11), np.asarray(obs, dtype=float)
             terminated = False
@@ -120,7 +131,7 @@ def record_policy(policy_dir: Path, com: bool = False) -> list[np.ndarray]:
                 for k in range(20):
                     obs, _, terminated, _, info = env.step(a_prev + (k + 1) / 20 * (a - a_prev))
                     rows.append(info["com"] if com else obs)
-                    if len(rows) % 5 == 1:  # rows 5, 10, ...: the 100 Hz sensing instants
+                    if (len(rows) - 1) % every == 0:  # rows 5, 10, ... (100 Hz) or every row (500 Hz)
                         y = filt(np.asarray(obs, dtype=float))
                     if terminated:
                         break
@@ -188,15 +199,36 @@ def test_pd_recording_slow_channels_match(pd_recordings):
     _check(errors(pd_recordings), slow_max=0.3, jp_max=1.5, fast_max=5.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured: the shipped protocol policy (protocol_g_s101_noise_803k, a dithering stepper: median 12 touch-downs "
-    "in 2 s, data/results/z_gait.json) puts fast content into the pelvis velocity; slow channels max 0.48 std "
-    "(pelvis_lin_vel[1]; pelvis_lin_vel[2] 0.34) against the 0.3 tolerance, rms 0.026, 99 % 0.13: 100 Hz sensing no "
-    "longer matches 500 Hz on it (issue 20: sense at 500 Hz in training). Strict: passing again must be noticed"))
-def test_policy_recording_slow_channels_match(valkyrie_dir):
-    policy_dir = ROOT / "data" / "policy"
-    if not (policy_dir / "model.zip").is_file():
-        pytest.skip("no shipped policy in data/policy")
-    recs = record_policy(policy_dir)
-    assert sum(len(r) == 1741 for r in recs) >= 4  # it stands most of these pushes (stepping)
-    _check(errors(recs), slow_max=0.3, jp_max=1.5, fast_max=5.0)
+SHIPPED = ROOT / "data" / "policy"
+SHIPPED_HZ = policy_sense_hz(SHIPPED) if (SHIPPED / "model.zip").is_file() else None
+
+
+def test_the_shipped_policy_is_sensed_as_it_was_trained(valkyrie_dir):
+    """Evaluation and collection sense the shipped policy at its training rate (its provenance);
+    at the paper's 500 Hz every physics step is a sensing instant."""
+    from vpush_lib.learning import policies
+
+    assert SHIPPED_HZ in (100.0, 500.0), "no shipped policy in data/policy, or an unknown rate"
+    assert policies.eval_env_kwargs(policies.load(str(SHIPPED)))["sense_hz"] == SHIPPED_HZ
+    env = ValkyriePushEnv(sense_hz=SHIPPED_HZ)
+    try:
+        assert sum(env._sense_at) == int(SHIPPED_HZ / 25.0)
+    finally:
+        env.close()
+
+
+@pytest.mark.xfail(SHIPPED_HZ == 100.0, strict=True, reason=(
+    "measured on protocol_g_s101_noise_803k (sensed at 100 Hz): a dithering stepper "
+    "puts fast content into the pelvis velocity; slow channels max 0.48 std (pelvis_lin_vel[1]) against the 0.3 "
+    "tolerance: 100 Hz sensing does not match 500 Hz on it. Strict: passing again must be noticed"))
+def test_policy_recording_slow_channels_match_or_the_policy_senses_at_500hz(valkyrie_dir):
+    """A policy sensed at 100 Hz must see, on the slow channels of its own recording, what 500 Hz
+    sensing gives (the tolerance of the PD recording); a policy sensed at the paper's 500 Hz needs
+    no such excuse, and its recording is checked for what the comparison needs (it stands most
+    pushes, every channel finite)."""
+    recs = record_policy(SHIPPED)
+    e = errors(recs)
+    assert np.isfinite(e).all() and sum(len(r) == 1741 for r in recs) >= 4  # it stands most of these pushes
+    if SHIPPED_HZ == 500.0:
+        return
+    _check(e, slow_max=0.3, jp_max=1.5, fast_max=5.0)
