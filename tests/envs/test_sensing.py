@@ -47,8 +47,10 @@ frequency, e.g. 231-250 Hz in the policy's ankle velocity), and contact forces j
 So the tolerance holds for the slow channels only:
 
 * slow channels: max 0.3 std (measured 0.20 on the policy shipped before the protocol campaign):
-  100 Hz sensing matched 500 Hz there. On the shipped protocol policy it does not: slow channels max
-  0.48 std (the pelvis's lateral velocity), rms 0.026, 99 % 0.13 (its test is a strict xfail that says so);
+  100 Hz sensing matched 500 Hz there. On the protocol policy shipped until session 11
+  (protocol_g_s101_noise_803k, sensed at 100 Hz) it does not: slow channels max 0.48 std (the pelvis's
+  lateral velocity), rms 0.026, 99 % 0.13. The policy shipped since senses at the paper's 500 Hz, so
+  the 100 Hz check is required only of a policy sensed at 100 Hz (a strict xfail there);
 * joint positions: max 1.5 std and rms 0.1 std (measured 1.01, 0.07);
 * fast channels: rms 0.5 std (measured 0.35), max 5 std (measured 3.71); this is NOT a match, and
   the test pins it (max above 1 std): a policy trained on 100 Hz observations sees aliased joint
