@@ -56,3 +56,21 @@ def test_calibration_ignores_the_policys_own_sway():
     assert th.com_vz == pytest.approx(0.12)
     labels = label_trials(df, th)
     assert labels[12] == "toe" and labels[13] == "ankle" and labels[10] == "ankle"
+
+
+def test_calibration_ignores_feet_that_wander_unpushed():
+    """A policy whose feet drift 10 cm when nobody pushes it: the step needs 1.5 times that drift, so
+    its unpushed and small-push trials are not steps, and a 40 cm step still is."""
+    def drifting(tid, reach, impulse):
+        d = pd.DataFrame(_trial(tid, foot_v=0.5, n=20))
+        d["left_foot_x"] = [reach * max(0, min(k, 13) - 8) / 5 for k in range(20)]
+        d["impulse_ns"] = impulse
+        return d
+
+    df = pd.concat([drifting(20, 0.10, 0.0), drifting(21, 0.10, 0.0), drifting(22, 0.15, 30.0),
+                    drifting(23, 0.40, 100.0)], ignore_index=True)
+    th = calibrate(df)
+    assert th.step_displacement == pytest.approx(1.5 * 0.10, rel=0.02)
+    labels = label_trials(df, th)
+    assert labels[20] != "step" and labels[22] != "step" and labels[23] == "step"
+    assert label_trials(df)[22] == "step"  # uncalibrated, the 15 cm wander is a step

@@ -170,6 +170,7 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
         ratio = {k: mi[k]["policy"] / mi[k]["pd_baseline"] for k in mi}
         prov = load(Path(policy_dir) / "provenance.json") or {}
         proto = prov.get("protocol")
+        hz = float((prov.get("env_config") or {}).get("sense_hz", 100.0))
         best = max(mi, key=lambda k: mi[k]["policy"])
         if proto:
             budget = (f"{proto['total_timesteps'] / 1e6:.2f} M steps in {proto['total_training_h']:.2f} h on one CPU core "
@@ -185,7 +186,8 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
         text.append(
             "* **Training budget and stepping.** The paper trained 6-8 hours on a GPU desktop; the shipped policy trained "
             + budget
-            + f", with a 100 Hz sensor rate (the paper samples at 500 Hz). It withstands {runs_line(policy_dir).split(' ', 1)[1]}; "
+            + f", sensed at {hz:g} Hz{' as in the paper' if hz == 500.0 else ' (the paper samples at 500 Hz)'}. "
+            f"It withstands {runs_line(policy_dir).split(' ', 1)[1]}; "
             f"against the PD baseline that is {' / '.join(f'{ratio[k]:.1f}x' for k in ('forward', 'left', 'backward', 'right'))} "
             f"(force forward, left, backward, right): most with the force {best} ({mi[best]['policy']:.0f} N s, the paper's "
             f"trials reach 210 N s). "

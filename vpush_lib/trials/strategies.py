@@ -9,7 +9,8 @@ A time step is labelled, in this order of precedence,
 * ``ankle`` otherwise.
 
 A trial takes the label of highest precedence held for at least ``min_steps`` time steps.
-:func:`calibrate` raises the thresholds above a policy's own unpushed motion.
+:func:`calibrate` raises the thresholds (hip, toe, and the step's displacement) above a policy's own
+unpushed motion.
 """
 
 from __future__ import annotations
@@ -66,15 +67,20 @@ def _foot_displacement(df: pd.DataFrame) -> np.ndarray:
 
 def calibrate(df: pd.DataFrame, quiet_ns: float = 5.0, quantile: float = 0.99, margin: float = 1.5,
               base: Thresholds = Thresholds()) -> Thresholds:
-    """Hip and toe thresholds above the policy's own unpushed behaviour: ``margin`` times the
-    ``quantile`` of each signal over surviving trials with impulse <= ``quiet_ns`` (after the push
-    time), never below ``base``. A policy that sways when nobody pushes it would otherwise be labelled
-    as toe-lifting all the time (steps are told apart by the foot's displacement instead)."""
-    quiet = df[(df["impulse_ns"] <= quiet_ns) & df["survived"].astype(bool) & (df["t"] >= df["push_time_s"])]
+    """Thresholds above the policy's own unpushed behaviour: ``margin`` times the ``quantile`` of
+    each signal over surviving trials with impulse <= ``quiet_ns`` (after the push time), never below
+    ``base``. A policy that sways when nobody pushes it would otherwise be labelled as toe-lifting
+    all the time, and one whose feet wander when nobody pushes it (a shuffle of several cm) as
+    stepping in every trial: the hip and toe thresholds, and the step's foot displacement, rise
+    above what the policy does unpushed (a step is still told apart by the foot's displacement)."""
+    quiet_rows = (df["impulse_ns"] <= quiet_ns) & df["survived"].astype(bool) & (df["t"] >= df["push_time_s"])
+    quiet = df[quiet_rows]
     if len(quiet) < 10:
         return base
     _, hip, toe = (np.quantile(x, quantile) for x in _signals(quiet))
-    return Thresholds(foot_speed=base.foot_speed, step_displacement=base.step_displacement,
+    drift = np.quantile(_foot_displacement(df)[quiet_rows.to_numpy()], quantile)
+    return Thresholds(foot_speed=base.foot_speed,
+                      step_displacement=max(base.step_displacement, margin * float(drift)),
                       angular_momentum=max(base.angular_momentum, margin * float(hip)),
                       com_vz=max(base.com_vz, margin * float(toe)), min_steps=base.min_steps)
 
