@@ -281,6 +281,9 @@ def test_loss_split_puts_every_decoded_trial_in_one_group(synthetic):
             assert sum(n) == int((kept["axis"] == axis).sum())
             if all_off:
                 assert n[1] == 0
+        by = split["x_by_strategy_and_push_sign"]  # every kept x trial once, by strategy and push sign
+        assert sum(c["n"] for s in by.values() for c in s.values()) == int((kept["axis"] == "x").sum())
+        assert set(by) <= {"ankle", "hip", "toe", "step"} and all(set(s) <= {"forward", "backward"} for s in by.values())
 
 
 def test_tf_models_carry_fig9s_points_and_plot(synthetic):

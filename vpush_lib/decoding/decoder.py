@@ -915,7 +915,9 @@ def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
 
     Per group (``"cop_off_bound"``, ``"cop_at_bound"``) and axis: ``n``, the median and mean R^2
     of the decoded model at ``t_f_s`` (nothing fitted), the median in-sample R^2 and ``t_f`` (s);
-    also the share of trials at the bound per strategy."""
+    also the share of trials at the bound per strategy, and ``x_by_strategy_and_push_sign``: per
+    strategy and push sign along x (``forward``: a force along +x), ``n``, the median R^2 at
+    ``t_f_s`` and the median of the model's peak displacement less the recorded one (m)."""
     from .gait import cop_at_bound
 
     sat = cop_at_bound(df, *sole_half_m, tol_m=tol_m).set_index("trial_id")["cop_at_bound_share"]
@@ -937,6 +939,21 @@ def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
     fx = fits[(fits["axis"] == "x") & fits["trial_id"].isin(sat.index)]
     out["share_at_bound_by_strategy"] = {s: float((sat.loc[grp["trial_id"]] > 0).mean())
                                          for s, grp in fx.groupby("strategy")}
+    # x at the controller's t_f by strategy and by the push's sign along x (forward: a force along +x),
+    # with the model's peak displacement less the recorded one (m): where the model over- or undershoots
+    fx = fits[fits["axis"] == "x"]
+    by = {}
+    for (strategy, fwd), grp in fx.groupby([fx["strategy"], fx["trial_id"].map(lambda i: bool(by_id[i].start.u[0] > 0))]):
+        r_true, over = [], []
+        for i in grp["trial_id"]:
+            tr = by_id[i]
+            y_hat = plan(tr.start, "x", t_f_s, params)
+            r_true.append(r2(tr.x, y_hat))
+            over.append(float(np.max(y_hat) - np.max(tr.x)))
+        by.setdefault(str(strategy), {})["forward" if fwd else "backward"] = {
+            "n": len(r_true), "r2_at_controller_t_f_median": float(np.median(r_true)),
+            "peak_model_minus_recorded_m_median": float(np.median(over))}
+    out["x_by_strategy_and_push_sign"] = by
     return out
 
 
