@@ -327,23 +327,13 @@ def test_rung_a_from_the_measured_start_over_decidable_trials(measured):
     assert tab["x"]["total_with_undecidable"]["cross_validated"]["mean"] < tab["x"]["total"]["cross_validated"]["mean"]
     # the law's abscissa here is the measured capture offset, not the push's J / (m omega): its
     # t_f per kept trial is compared with that trial's true t_f over the middle 80 %. In z within
-    # 5 % (measured: 2 % at most). In x within 5 % in the median and 10 % at most (measured: 2.8 %
-    # and 9.5 %, 70 % of the trials within 5 %): the band just above the step threshold (d_x
+    # 5 %. In x within 5 % in the median and 10 % at most (the measured values are
+    # controller_decoding.json's rung_a.t_f_law_relative_error): the band just above the step threshold (d_x
     # 0.14-0.16 m), where a step starts within a control period of the push's end, fits t_f up
     # to 0.1 s long and pulls the law's lower end up. From the known push it is within 5 % (above).
-    t_true = truth.set_index("trial_id")
-    by_id = {tr.start.trial_id: tr for tr in res["trials"]}
-    for axis in ("x", "z"):
-        ids = res["fits"].loc[res["fits"]["kept"] & (res["fits"]["axis"] == axis), "trial_id"]
-        d = t_true.loc[ids, "d_x" if axis == "x" else "d_z"]
-        mid = d[(d >= d.quantile(0.1)) & (d <= d.quantile(0.9))].index
-        pred = np.array([res["law"][axis].predict(decoder.start_displacement(by_id[i].start, axis)) for i in mid])
-        true = t_true.loc[mid, f"t_f_{axis}"].to_numpy()
-        rel = np.abs(pred.ravel() - true) / true
-        if axis == "z":
-            assert rel.max() <= 0.05, (axis, rel.max())
-        else:
-            assert np.median(rel) <= 0.05 and rel.max() <= 0.10, (axis, np.median(rel), rel.max())
+    err = decoder.law_recovery(res, truth)
+    assert err["z"]["max"] <= 0.05, err
+    assert err["x"]["median"] <= 0.05 and err["x"]["max"] <= 0.10, err
 
 
 def test_undecidable_trials_neither_train_nor_enter_the_table(measured):
@@ -386,3 +376,12 @@ def test_a_bounded_cop_limits_the_point_mass_deceleration(synthetic):
     assert np.max(tight) > np.max(free) + 0.01
     with pytest.raises(decoder.ParameterError, match="cop_half_m"):
         decoder.DecoderParams(cop_half_m=(0.0, 0.1))
+
+
+def test_law_recovery_from_the_known_push_is_within_5_percent(synthetic):
+    """law_recovery() (written to controller_decoding.json) agrees with the direct check above:
+    from the known push, every kept trial in the middle 80 % gets its true t_f within 5 %."""
+    _, truth, res = synthetic
+    err = decoder.law_recovery(res, truth)
+    for axis in ("x", "z"):
+        assert err[axis]["n"] > 20 and err[axis]["max"] <= 0.05 and err[axis]["share_within_5pct"] == 1.0, err

@@ -104,3 +104,12 @@ def test_compare_max_impulse_groups_by_outcome():
     assert report.compare_max_impulse({"left": 2.0}, {"left": 3.0}, "PD") == "less than PD to the left (2 against 3 N s)"
     assert report.compare_max_impulse({"forward": 1.0, "left": 2.0}, {"forward": 1.0, "left": 3.0}, "PD") == \
         "as much as PD forward (1 against 1 N s); less to the left (2 against 3 N s)"
+
+
+def test_table_ii_records_its_strategy_labels():
+    """table_ii.json carries the label thresholds (calibrate) and the label count over all its trials."""
+    t2 = json.loads((ROOT / "data" / "results" / "table_ii.json").read_text())
+    labels = t2["strategy_labels"]
+    assert sum(labels["trials"].values()) == t2["n_trials"]
+    assert set(labels["trials"]) <= {"ankle", "hip", "toe", "step"}
+    assert labels["thresholds"]["step_displacement"] >= 0.08

@@ -62,7 +62,7 @@ __all__ = ["loss_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderPar
            "dcm_reconstruction_error",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
-           "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation"]
+           "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation", "law_recovery"]
 
 
 #: Where the horizontal model starts (:class:`DecoderParams`).
@@ -698,7 +698,7 @@ def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderPar
     law = {a: fit_tf_model(kept.loc[kept.axis == a, "start_displacement"].to_numpy(),
                            kept.loc[kept.axis == a, "t_f"].to_numpy()) if (kept.axis == a).sum() >= 3 else None
            for a in AXES}
-    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law,
+    return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "params": params,
             "table": table_ii(cv_all, fits, params),
             "noise_floor_m": fits.attrs.get("noise_floor_m", {})}
 
@@ -869,7 +869,8 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
                   z_nominal_m: float | None = None, progress: bool = False) -> dict:
     """Decode ``df`` with the paper's model (cross-validated) and with the oracle ``x_f`` (named so),
     and write :data:`RESULT_FILES` into ``out_dir`` with provenance: Table II (in-sample,
-    cross-validated, null and the paper's, per strategy, with the noise floor's drops), Fig. 9's
+    cross-validated, null and the paper's, per strategy, with the noise floor's drops, and the label
+    thresholds of :func:`calibrate` with the label count over all trials), Fig. 9's
     ``t_f`` laws (:func:`tf_models`) and the inverted pendulum's feasibility (:func:`feasibility`)
     of the paper's model. Returns ``{"paper_model": result, "oracle_x_f": result}``."""
     from dataclasses import asdict
@@ -888,8 +889,10 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
             results[name], errors[name] = None, str(exc)
     meta = {"k": k, "decoders": {n: asdict(P) for n, P in variants.items()}}
     first = next((r for r in results.values() if r is not None), None)
+    th = calibrate(df)
+    labels = {"thresholds": asdict(th), "trials": {s: int(n) for s, n in label_trials(df, th).value_counts().items()}}
     write_json(out / "table_ii.json", provenance(
-        meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()),
+        meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()), strategy_labels=labels,
         n_survived_decoded=0 if first is None else len(first["trials"]),
         noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
         **{name: None if res is None else res["table"] for name, res in results.items()}))
@@ -924,12 +927,19 @@ def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
     fits = res["fits"][res["fits"]["kept"]]
     by_id = {t.start.trial_id: t for t in res["trials"]}
     out: dict = {"tol_m": tol_m, "sole_half_m": list(sole_half_m), "controller_t_f_s": t_f_s, "groups": {}}
+    planned: dict = {}  # (trial, axis) -> the decoded plan at t_f_s, made once
+
+    def at_t_f(i, axis):
+        if (i, axis) not in planned:
+            planned[i, axis] = plan(by_id[i].start, axis, t_f_s, params)
+        return planned[i, axis]
+
     for name, at in (("cop_off_bound", False), ("cop_at_bound", True)):
         g = {}
         for axis in AXES:
             f = fits[(fits["axis"] == axis) & fits["trial_id"].isin(sat.index)]
             f = f[(sat.loc[f["trial_id"]].to_numpy() > 0) == at]
-            r_true = [r2(by_id[i].y(axis), plan(by_id[i].start, axis, t_f_s, params)) for i in f["trial_id"]]
+            r_true = [r2(by_id[i].y(axis), at_t_f(i, axis)) for i in f["trial_id"]]
             g[axis] = {"n": int(len(f)),
                        "r2_at_controller_t_f": {"median": float(np.median(r_true)) if r_true else None,
                                                 "mean": float(np.mean(r_true)) if r_true else None},
@@ -946,14 +956,35 @@ def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
     for (strategy, fwd), grp in fx.groupby([fx["strategy"], fx["trial_id"].map(lambda i: bool(by_id[i].start.u[0] > 0))]):
         r_true, over = [], []
         for i in grp["trial_id"]:
-            tr = by_id[i]
-            y_hat = plan(tr.start, "x", t_f_s, params)
+            tr, y_hat = by_id[i], at_t_f(i, "x")
             r_true.append(r2(tr.x, y_hat))
             over.append(float(np.max(y_hat) - np.max(tr.x)))
         by.setdefault(str(strategy), {})["forward" if fwd else "backward"] = {
             "n": len(r_true), "r2_at_controller_t_f_median": float(np.median(r_true)),
             "peak_model_minus_recorded_m_median": float(np.median(over))}
     out["x_by_strategy_and_push_sign"] = by
+    return out
+
+
+def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] = (0.1, 0.9)) -> dict:
+    """How well a decoding of :func:`vpush_lib.decoding.synthetic.closed_loop_trials` recovers the
+    known ``t_f`` law: per axis, over the kept trials whose true abscissa (``d_x``, ``d_z``) lies in
+    the ``quantiles`` range, ``|law(start displacement) - true t_f| / true t_f`` (the law fitted on all
+    kept trials, :func:`decode_frame`'s ``law``): ``{"median", "max", "share_within_5pct", "n"}``."""
+    t_true = truth.set_index("trial_id")
+    by_id = {tr.start.trial_id: tr for tr in res["trials"]}
+    params = res.get("params", DecoderParams())
+    out = {}
+    for axis in AXES:
+        ids = res["fits"].loc[res["fits"]["kept"] & (res["fits"]["axis"] == axis), "trial_id"]
+        d = t_true.loc[ids, "d_x" if axis == "x" else "d_z"]
+        mid = d[(d >= d.quantile(quantiles[0])) & (d <= d.quantile(quantiles[1]))].index
+        pred = np.array([float(np.ravel(res["law"][axis].predict(start_displacement(by_id[i].start, axis, params)))[0])
+                         for i in mid])
+        true = t_true.loc[mid, f"t_f_{axis}"].to_numpy()
+        rel = np.abs(pred - true) / true
+        out[axis] = {"median": float(np.median(rel)), "max": float(rel.max()),
+                     "share_within_5pct": float(np.mean(rel <= 0.05)), "n": int(len(rel))}
     return out
 
 
@@ -1011,10 +1042,10 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
                      rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
                                        "through a known push, 0.1 mm noise", "table": res_a["table"],
-                             "missed_at_true_t_f": missed,
+                             "missed_at_true_t_f": missed, "t_f_law_relative_error": law_recovery(res_a, truth),
                              "decision_resolution_m": DecoderParams().decision_resolution_m,
                              "dcm_reconstruction_error_m": dcm_reconstruction_error(n_synthetic, seed=1)},
-                     rung_a_x_start_push={"table": res_ap["table"]},
+                     rung_a_x_start_push={"table": res_ap["table"], "t_f_law_relative_error": law_recovery(res_ap, truth)},
                      rung_b={"source": source, "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
                      rung_b_x_start_push={"table": res_bp["table"]},
                      rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis)
