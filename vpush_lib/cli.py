@@ -51,6 +51,7 @@ NOT_OPTIONS = {
         **{f"{kind}_{term}": "reward (4)'s terms, fixed so that runs compare"
            for kind in ("w", "alpha") for term in ("pose", "com_pos", "com_vel", "grf")},
         "alpha_feet": "RBF width, fixed", "alpha_dcm": "RBF width, fixed", "alpha_smooth": "RBF width, fixed",
+        "alpha_stance": "RBF width, fixed",
         "c_foot": "reward (4)'s contact term, fixed", "c_body": "reward (4)'s contact term, fixed",
         "k_power": "reward (4)'s power term, fixed",
     },

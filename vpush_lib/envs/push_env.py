@@ -94,6 +94,13 @@ class RewardConfig:
     exp-shaped ``w_smooth``, whose slope vanishes once the change exceeds ``1 / sqrt(alpha_smooth)``,
     its gradient grows with the change.
 
+    ``w_stance`` (not in the paper; 0 leaves it out) rewards the start's stance while the CoM is
+    slow, gated like the still feet: with ``d`` the right sole less the left in the pelvis' heading
+    frame and ``d0`` the same at the start, ``w_stance (s exp(-alpha_stance |d - d0|^2) + 1 - s)``
+    (``s = 1`` without ``feet_gate_mps``). Unpushed, the 500 Hz policies widen and stagger their feet
+    by about 10 cm in the first half second (a quiet stance that travels); a pushed robot may step
+    freely and is asked back to its stance once slow.
+
     ``k_rise`` (not in the paper; 0 leaves it out) penalises a rising CoM,
     ``r_rise = -k_rise max(v_z, 0)^2`` (per (m/s)^2, per policy step): the policies of this study
     jump after large pushes (chapter III-B), and a jump starts with the CoM pushed upwards. A
@@ -126,6 +133,9 @@ class RewardConfig:
         "help": "quadratic penalty per rad^2 of joint-target change per policy step (0: off, as in the paper)"})
     k_rise: float = field(default=0.0, metadata={
         "help": "quadratic penalty per (m/s)^2 of upward CoM velocity per policy step (0: off, as in the paper)"})
+    w_stance: float = field(default=0.0, metadata={
+        "help": "weight of the start's-stance reward term while the CoM is slow (0: off, as in the paper)"})
+    alpha_stance: float = 50.0
 
 
 def _default_kp() -> np.ndarray:
@@ -152,6 +162,8 @@ class EnvConfig:
         action_scale: rad per unit action (per joint or scalar).
         filter_hz: Butterworth cut-off (Hz); ``None`` disables the filter.
         obs_noise_std: std of Gaussian noise on each raw observation channel.
+        obs_noise_max: (not in the paper; ``None``: off) each episode draws its noise std uniformly
+            from ``[obs_noise_std, obs_noise_max]`` (domain randomisation of the sensor noise).
         episode_s: truncation time (s). pushes: scripted pushes (a list of :class:`Push`) or a
         :class:`RandomPushSchedule`; ``None`` means no push. drop_height_m: start this far above
         the ground (the 0.55 m drop landing of Sec. II-C). friction: lateral friction of feet and ground.
@@ -198,6 +210,8 @@ class EnvConfig:
     filter_hz: float | None = 10.0
     obs_noise_std: float = field(default=0.0, metadata={
         "help": "std of Gaussian noise on each raw observation channel in training (its units)", "flag": "obs-noise"})
+    obs_noise_max: float | None = field(default=None, metadata={
+        "help": "draw each training episode's noise std from [--obs-noise, this] (unset: fixed)"})
     episode_s: float = field(default=6.0, metadata={"help": "episode length (s)"})
     pushes: list[Push] | RandomPushSchedule | None = None
     drop_height_m: float = 0.0
@@ -235,6 +249,8 @@ class EnvConfig:
             ("solver_iterations", isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 500,
              "an integer in [1, 500]"),
             ("obs_noise_std", self.obs_noise_std >= 0.0, ">= 0"),
+            ("obs_noise_max", self.obs_noise_max is None
+             or (math.isfinite(self.obs_noise_max) and self.obs_noise_max >= self.obs_noise_std), "None or >= obs_noise_std"),
             ("filter_hz", self.filter_hz is None or 0.0 < self.filter_hz < self.sense_hz / 2, "(0, sense_hz/2) Hz"),
             ("reference_prob", 0.0 <= self.reference_prob <= 1.0, "[0, 1]"),
             ("action_filter_hz", self.action_filter_hz is None
@@ -252,7 +268,8 @@ class EnvConfig:
             if not ok:
                 raise ParameterError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
         gate = self.reward.feet_gate_mps
-        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth", "k_rate", "k_rise"):
+        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth", "k_rate", "k_rise",
+                     "w_stance", "alpha_stance"):
             w = getattr(self.reward, name)
             if not (math.isfinite(w) and w >= 0.0):
                 raise ParameterError(f"RewardConfig.{name}={w!r} is out of range: allowed >= 0")
@@ -412,6 +429,9 @@ class ValkyriePushEnv(gym.Env):
         self._reset_kd = self._kd_now.copy()
         self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
         self._omega = math.sqrt(GRAVITY / self.nominal_com_height)  # LIPM eigenfrequency (1/s)
+        soles = self._measure()["soles"]
+        self._stance0 = (float(soles[1][0] - soles[0][0]), float(soles[1][1] - soles[0][1]))  # right - left (m)
+        self._noise_std = self.config.obs_noise_std
 
     def _set_pose(self, q: np.ndarray, base_pos) -> None:
         self.sim.set_pose(q, base_pos)
@@ -494,15 +514,15 @@ class ValkyriePushEnv(gym.Env):
         return self.sim.measure(self._st)
 
     def _filtered(self, raw: np.ndarray) -> np.ndarray:
-        if self.config.obs_noise_std > 0:
-            raw = raw + self.np_random.normal(0.0, self.config.obs_noise_std, raw.shape)
+        if self._noise_std > 0:
+            raw = raw + self.np_random.normal(0.0, self._noise_std, raw.shape)
         return self.filter(raw) if self.filter is not None else raw.copy()
 
     def _filtered_rows(self, rows: np.ndarray) -> np.ndarray:
         """The observation after the sensing instants ``rows`` (n x 47, in order; overwritten):
         noise per row, then the filter over all rows; the same numbers as :meth:`_filtered` row by row."""
-        if self.config.obs_noise_std > 0:
-            rows += self.np_random.normal(0.0, self.config.obs_noise_std, rows.shape)
+        if self._noise_std > 0:
+            rows += self.np_random.normal(0.0, self._noise_std, rows.shape)
         return self.filter.run(rows) if self.filter is not None else rows[-1].copy()
 
     def angular_momentum(self, m: dict[str, Any]) -> np.ndarray:
@@ -517,6 +537,8 @@ class ValkyriePushEnv(gym.Env):
         self.t = 0.0
         self.q_target = self.q_nominal.copy()
         self._touched_down, self._flight_s = False, 0.0
+        if self.config.obs_noise_max is not None:  # drawn only when set: other streams stay as they were
+            self._noise_std = float(self.np_random.uniform(self.config.obs_noise_std, self.config.obs_noise_max))
         pushes = options.get("pushes", self.config.pushes)
         self.drop_start = False
         self.reference_start = bool(self._references is not None and "pushes" not in options
@@ -679,9 +701,20 @@ class ValkyriePushEnv(gym.Env):
             terms["rate"] = -rc.k_rate * dq2
         if rc.k_rise:
             terms["rise"] = -rc.k_rise * max(vz, 0.0) ** 2
+        if rc.w_stance:
+            terms["stance"] = rc.w_stance * self._stance_kept(m, rx - lx, ry - ly, vx * vx + vy * vy)
         if rc.c_flight:
             terms["flight"] = -rc.c_flight * float(f_l < 1.0 and f_r < 1.0)
         return float(sum(terms.values())), terms
+
+    def _stance_kept(self, m: dict[str, Any], dx: float, dy: float, v_xy2: float) -> float:
+        """The start's-stance factor in [0, 1]: ``exp(-alpha_stance |d - d0|^2)`` in the pelvis'
+        heading frame, gated by the CoM speed like :meth:`_feet_still`."""
+        x, y, z, w = self._st[8]
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        ex, ey = c * dx + s_ * dy - self._stance0[0], -s_ * dx + c * dy - self._stance0[1]
+        return self._feet_still(math.exp(-self.config.reward.alpha_stance * (ex * ex + ey * ey)), v_xy2)
 
     def _feet_still(self, still: float, v_xy2: float) -> float:
         """The still-feet factor in [0, 1], gated by the CoM speed when ``feet_gate_mps`` is set."""
@@ -730,7 +763,7 @@ class ValkyriePushEnv(gym.Env):
     #: What an episode changes besides the physics and the random generator (see :meth:`get_state`).
     EPISODE_ATTRS: tuple[str, ...] = ("t", "q_target", "_pushes", "_touched_down", "_flight_s", "_obs", "_last",
                                       "_st", "_qqd_list", "_kd_now", "_kd_list", "_raw", "reference_start",
-                                      "drop_start")
+                                      "drop_start", "_noise_std")
 
     def get_state(self) -> dict[str, Any]:
         """A picklable snapshot of the whole environment mid-episode: Bullet's world (positions,
