@@ -51,9 +51,9 @@ def test_the_option_set_is_the_documented_one():
     train = set(_flags("train"))
     assert train == {f"--{n}" for n in (
         "help out resume purpose timesteps seed n-envs gamma gae-lambda n-steps log-std-init log-std-joints "
-        "start-impulse promote-rate checkpoint-every max-hours init-from use-sde sde-sample-freq sense-hz obs-noise "
+        "start-impulse promote-rate checkpoint-every max-hours init-from use-sde sde-sample-freq sense-hz obs-noise obs-noise-max "
         "episode-s reference-states reference-prob action-filter-hz max-flight-s drop-prob drop-max-m w-feet "
-        "feet-gate w-dcm c-flight w-smooth k-rate k-rise push-links push-min-fraction push-directions "
+        "feet-gate w-dcm c-flight w-smooth k-rate k-rise w-stance push-links push-min-fraction push-directions "
         "push-spread").split()}
     assert set(_flags("collect")) == {"--help", "--out", "--scheduler", "--n-trials", "--impulse-min",
                                       "--impulse-max", "--seed", "--n-jobs"}

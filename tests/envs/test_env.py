@@ -526,3 +526,51 @@ def test_env_reproduces_the_recorded_trace(valkyrie_dir):
         for key in ("obs0", "obs", "reward", "done") + INFO_KEYS:
             k = f"{name}_{key}"
             np.testing.assert_allclose(got[k], ref[k], rtol=0, atol=1e-9, err_msg=k)
+
+
+def test_stance_term_by_hand(env_factory):
+    """w_stance exp(-alpha_stance |d - d0|^2), d the right sole less the left in the pelvis' heading
+    frame: the start's stance scores w_stance, the same stance turned 90 deg with the pelvis too, and a
+    stance 0.1 m wider w_stance e^-0.5 (alpha 50); the CoM-speed gate frees a fast robot."""
+    from vpush_lib.envs.push_env import RewardConfig
+
+    env = env_factory(sense_hz=100.0, reward=RewardConfig(w_stance=0.2))
+    env.reset(seed=0)
+    dx0, dy0 = env._stance0
+    assert dx0 == pytest.approx(0.0, abs=1e-3) and -0.3 < dy0 < -0.25  # feet side by side, ~0.28 m apart
+    assert env._stance_kept({}, dx0, dy0, 0.0) == pytest.approx(1.0)
+    assert env._stance_kept({}, dx0, dy0 - 0.1, 0.0) == pytest.approx(np.exp(-50 * 0.01))
+    env._st = list(env._st)
+    env._st[8] = (0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4))  # pelvis yawed +90 deg
+    assert env._stance_kept({}, -dy0, dx0, 0.0) == pytest.approx(1.0)  # the start's stance, turned with it
+    assert env._stance_kept({}, dx0, dy0, 0.0) < 1e-3  # the world-frame start stance is now 0.39 m off
+    gated = env_factory(sense_hz=100.0, reward=RewardConfig(w_stance=0.2, feet_gate_mps=0.3))
+    gated.reset(seed=0)
+    assert gated._stance_kept({}, dx0, dy0 - 0.1, 1.0) == pytest.approx(1.0, abs=1e-4)  # 1 m/s: free
+    env.reset(seed=0)
+    terms = env.step(np.zeros(11))[4]["reward_terms"]
+    assert 0.0 < terms["stance"] <= 0.2
+    plain = env_factory(sense_hz=100.0)
+    plain.reset(seed=0)
+    assert "stance" not in plain.step(np.zeros(11))[4]["reward_terms"]  # w_stance = 0 leaves it out
+    with pytest.raises(ValueError, match=r"w_stance=-1.0 is out of range: allowed >= 0"):
+        env_factory(reward=RewardConfig(w_stance=-1.0))
+
+
+def test_noise_range_is_drawn_per_episode(env_factory):
+    """obs_noise_max: each reset draws the episode's noise std from U(obs_noise_std, obs_noise_max);
+    without it the std is obs_noise_std and reset draws nothing more (the streams stay as they were)."""
+    ranged = env_factory(sense_hz=100.0, obs_noise_std=0.02, obs_noise_max=0.2)
+    stds = []
+    for s in range(6):
+        ranged.reset(seed=s)
+        stds.append(ranged._noise_std)
+    assert all(0.02 <= v <= 0.2 for v in stds) and len(set(stds)) == 6
+    fixed = env_factory(sense_hz=100.0, obs_noise_std=0.02)
+    fixed.reset(seed=3)
+    assert fixed._noise_std == 0.02
+    state_before = fixed.np_random.bit_generator.state
+    fixed.reset()
+    assert fixed.np_random.bit_generator.state == state_before  # no draw for the noise when it is fixed
+    with pytest.raises(ValueError, match=r"obs_noise_max=0.01 is out of range: allowed None or >= obs_noise_std"):
+        env_factory(obs_noise_std=0.02, obs_noise_max=0.01)

@@ -79,6 +79,10 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                                   "a charge per policy step with both feet off the ground: the protocol policy "
                                   "hopped (a flight of 2 or more samples) in 54 % of its trials against the target "
                                   "of 20 % (issue 20)"),
+    "reward: start's stance (w_stance)": ("-", "-", "not in the paper nor the lab",
+                                          "the start's stance while the CoM is slow: unpushed, the 500 Hz policy "
+                                          "widened and staggered its feet by about 10 cm in its first 0.5 s, all of "
+                                          "its quiet-stance travel (issue 20)"),
     "algorithm": ("TRPO", "TRPO", "paper: Sec. II-A; lab: TRPO settings", ""),
     "network": ("actor and critic (Fig. 4)", "[100, 50, 25] ReLU", "paper: Sec. II-A; lab: TRPO settings", ""),
     "gamma, GAE lambda": (NOT_STATED, "0.95, 0.95", "lab: TRPO settings", ""),
@@ -168,8 +172,10 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
         "observation filter": (f"first-order Butterworth, {env.filter_hz:g} Hz" if env.filter_hz else "none",
                                "EnvConfig.filter_hz", env.filter_hz != 10.0),
         "observation normalisation": ("running mean and std per channel (VecNormalize)", "learning.trpo", True),
-        "observation noise in training": (f"std {env.obs_noise_std:g}", f"{prov} params.env.obs_noise_std",
-                                          env.obs_noise_std != 0.0),
+        "observation noise in training": (
+            f"std {env.obs_noise_std:g}" if env.obs_noise_max is None
+            else f"std drawn per episode from U({env.obs_noise_std:g}, {env.obs_noise_max:g})",
+            f"{prov} params.env.obs_noise_std, obs_noise_max", env.obs_noise_std != 0.0 or env.obs_noise_max is not None),
         "reward: torso pose (w, alpha)": (f"{reward.w_pose:g}, {reward.alpha_pose:g}", "RewardConfig", True),
         "reward: CoM position (w, alpha)": (f"{reward.w_com_pos:g}, {reward.alpha_com_pos:g}", "RewardConfig", True),
         "reward: CoM velocity (w, alpha)": (f"{reward.w_com_vel:g}, {reward.alpha_com_vel:g}", "RewardConfig", True),
@@ -183,6 +189,8 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
         "reward: capture point (w_dcm)": (f"{reward.w_dcm:g}", f"{prov} params.reward.w_dcm", reward.w_dcm != 0.0),
         "reward: flight (c_flight)": (f"{reward.c_flight:g} per policy step", f"{prov} params.reward.c_flight",
                                       reward.c_flight != 0.0),
+        "reward: start's stance (w_stance)": (f"{reward.w_stance:g}, gated like the still feet",
+                                              f"{prov} params.reward.w_stance", reward.w_stance != 0.0),
         "algorithm": ("TRPO (sb3-contrib)", "learning.trpo", False),
         "network": (str(list(p.get("net_arch", t.net_arch))) + " ReLU", f"{prov} params.net_arch",
                     tuple(p.get("net_arch", t.net_arch)) != (100, 50, 25)),
