@@ -279,3 +279,36 @@ def test_compiled_log3_is_pinocchios(rng):
             axis /= np.linalg.norm(axis)
             R = pin.exp3(angle * axis)
             np.testing.assert_allclose(log3(R, out), pin.log3(R), atol=1e-7, err_msg=str(angle))
+
+
+@pytest.mark.parametrize("contacts", [FEET, ("leftFoot",)])
+def test_working_set_of_rows_gives_the_full_qps_answer(wbc, rng, contacts):
+    """The lazy working set (the equalities and the rows that bound the last optimum, grown by the
+    rows its optimum violates) returns the optimum of the QP with every row, tick after tick, on
+    states whose references are large enough that cone rows bind and the set changes."""
+    lazy, full = _with(wbc), _with(wbc)
+    full.lazy_rows = False
+    sizes, bound = set(), 0
+    for _ in range(12):
+        s = random_state(wbc, rng)
+        swing = None if len(contacts) == 2 else "rightFoot"
+        ref = Reference(com=wbc.com_of(s) + rng.normal(0, 0.05, 3), com_acc=rng.normal(0, 3.0, 3),
+                        contacts=contacts, swing=swing,
+                        swing_pos=None if swing is None else wbc.com_of(s) * [1, 1, 0] + [0.1, -0.14, 0.05])
+        before = len(lazy.working_rows)
+        out_l, out_f = lazy.solve(s, ref), full.solve(s, ref)
+        H, f, A, lo, hi, _ = full.build(s, ref)
+        for out in (out_l, out_f):  # both within DAQP's primal tolerance of every bound
+            z = np.concatenate([out["x"], A @ out["x"]])
+            assert max((lo - z).max(), (z - hi).max()) < 1e-6
+        cost = [0.5 * o["x"] @ H @ o["x"] + f @ o["x"] for o in (out_l, out_f)]
+        assert cost[0] == pytest.approx(cost[1], rel=1e-11, abs=1e-8)  # the same optimum ...
+        # ... to the QP's conditioning: eps = 1e-6 on the wrenches leaves directions where 1e-5 N moves
+        # the cost by 1e-10 (forces of 1e3 N)
+        np.testing.assert_allclose(out_l["x"], out_f["x"], rtol=0, atol=1e-5)
+        np.testing.assert_allclose(out_l["tau"], out_f["tau"], rtol=0, atol=1e-5)
+        check_solution(wbc, s, ref, out_l)
+        sizes.add((before, len(lazy.working_rows)))
+        bound += len(lazy.working_rows) > 6
+    assert bound > 0 and len(sizes) > 1  # rows beyond the equalities bound, and the set changed
+    assert set(range(6)) <= set(lazy.working_rows.tolist()) and len(lazy.working_rows) < lazy._A.shape[0]

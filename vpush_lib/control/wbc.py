@@ -35,7 +35,7 @@ import pinocchio as pin
 
 from ..sim.limits import actuated_limits
 from ..sim.robot import ACTUATED_JOINTS, SOLE_OFFSET, LockedModel, load_pinocchio, nominal_joint_vector
-from .wbc_kernels import GAINS, assemble, finish, layout
+from .wbc_kernels import GAINS, assemble, finish, gather, grow, hold, kkt, layout
 
 __all__ = ["FEET", "WBCInfeasible", "WBCParams", "State", "Reference", "WholeBodyController"]
 
@@ -131,6 +131,9 @@ class WholeBodyController:
         self.last: dict | None = None
         self._setup()
         self.tolerance = 1e-6  # largest constraint violation accepted from the solver
+        self.lazy_rows = True  # solve on a working set of rows (:meth:`solve`); False: every row each tick
+        self.lazy_tolerance = 1e-9  # a row of the full QP violated by more than this joins the working set
+        self.dual_tolerance = 1e-9  # a held row whose multiplier is wrong by more than this (relative) leaves it
 
     def _setup(self) -> None:
         """Preallocate the QP of :meth:`build` (its sparsity pattern does not change).
@@ -163,6 +166,14 @@ class WholeBodyController:
         self._sense[self.n_x:self.n_x + 6] = 5  # equality rows
         self._lo_rows, self._hi_rows = self._lo[self.n_x:], self._hi[self.n_x:]  # views: the rows of A only
         self._sense_rows = self._sense[self.n_x:]
+        # the working set of rows of :meth:`solve` and its buffers (rows of A first, then the simple bounds)
+        self._mask = np.zeros(n_rows, dtype=np.bool_)
+        self._mask[:6] = True  # the floating-base equalities
+        self._side = np.zeros(n_rows, dtype=np.int64)  # the bound each row of the set binds (-1 lo, +1 hi, 0 both)
+        self._x, self._lam = np.zeros(self.n_x), np.zeros(n_rows)
+        self._A_sub = np.zeros((n_rows, self.n_x))
+        self._lo_sub, self._hi_sub = np.zeros(self.n_x + n_rows), np.zeros(self.n_x + n_rows)
+        self._sense_sub = np.zeros(self.n_x + n_rows, dtype=np.int32)
         # the weighted task stack W qdd ~ r: posture (fixed rows), CoM, contacts, swing, torso
         n_post = nv - 6
         self._W[np.arange(n_post), 6 + np.arange(n_post)] = self.p.w_posture
@@ -266,16 +277,63 @@ class WholeBodyController:
         return self._H, self._f, A, lo, hi, t
 
     def solve(self, s: State, ref: Reference) -> dict:
-        """One tick: returns ``{"qdd", "tau", "wrench": {foot: 6-vector}, "terms"}``."""
+        """One tick: returns ``{"qdd", "tau", "wrench": {foot: 6-vector}, "terms"}``.
+
+        Most rows of (7)'s inequalities are slack at the optimum, and from one 2 ms tick to the next
+        the rows that bind rarely change. So the QP is first solved as the small KKT system of a
+        working set (:func:`.wbc_kernels.kkt`): the 6 equalities, the swing foot's zero wrench and
+        the rows that bound the last tick's optimum, each held at its bound; a held row whose
+        multiplier has the wrong sign leaves the set. Its point is checked against every row
+        (:func:`.wbc_kernels.finish`); the rows it violates by more than :attr:`lazy_tolerance` join
+        the set and it is solved again. A point with multipliers of the right sign that satisfies
+        every row meets the KKT conditions of the full QP, which is strictly convex: it is the full
+        QP's optimum. Where this does not settle (dependent rows, a cycle), DAQP solves the QP on the
+        working set, grown the same way, and its binding rows start the next tick. ``lazy_rows =
+        False`` hands DAQP every row each tick; a test compares the two."""
         H, f, A, lo, hi, t = self.build(s, ref)
-        if len(ref.contacts) == len(FEET):  # no simple bound can bind (all +-1e9): DAQP gets the rows alone
-            x, _, flag, _ = daqp.solve(H, f, A, self._hi_rows, self._lo_rows, self._sense_rows)
-        else:  # a swing foot's wrench is held at zero by its simple bounds
-            x, _, flag, _ = daqp.solve(H, f, A, hi, lo, self._sense)
-        if flag < 1:
-            raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
-        nv = self.nv
-        viol, tau = finish(self._ws, self._cs, x, t["h"], self._act)  # [x; A x] against [lo, hi]; eq. (7)'s tau
+        n_x, nv = self.n_x, self.nv
+        n_contacts = len(ref.contacts)
+        double = n_contacts == len(FEET)  # then no simple bound can bind: DAQP gets the rows alone
+        mask, side = self._mask, self._side
+        lazy = self.lazy_rows
+        solved = False
+        if lazy and n_contacts > 0:  # the small KKT system of the working set, grown by what it breaks
+            swing = -1 if double else 1 - FEET.index(ref.contacts[0])
+            x = self._x
+            for _ in range(8):  # dropping and adding rows could cycle: DAQP settles what 8 rounds do not
+                if not kkt(self._ws, self._cs, nv, mask, side, swing, x, self._lam, self.dual_tolerance, 8):
+                    break
+                viol, tau = finish(self._ws, self._cs, x, t["h"], self._act)
+                if viol <= self.lazy_tolerance or grow(self._ws, self._cs, nv, mask, side, self.lazy_tolerance) == 0:
+                    solved = True
+                    break
+            x = x.copy() if solved else x
+        while not solved:
+            if lazy:
+                n_simple = 0 if double else n_x
+                k = gather(self._ws, self._cs, nv, mask, n_simple, self._sense, self._A_sub, self._lo_sub,
+                           self._hi_sub, self._sense_sub)
+                m = n_simple + k
+                x, _, flag, info = daqp.solve(H, f, self._A_sub[:k], self._hi_sub[:m], self._lo_sub[:m],
+                                              self._sense_sub[:m])
+            elif double:
+                x, _, flag, info = daqp.solve(H, f, A, self._hi_rows, self._lo_rows, self._sense_rows)
+            else:  # a swing foot's wrench is held at zero by its simple bounds
+                x, _, flag, info = daqp.solve(H, f, A, hi, lo, self._sense)
+            if flag < 1:
+                if lazy:  # a feasible QP has a feasible relaxation: report on the full one
+                    lazy = False
+                    continue
+                raise WBCInfeasible(f"whole-body QP infeasible (DAQP exit flag {flag})")
+            viol, tau = finish(self._ws, self._cs, x, t["h"], self._act)  # [x; A x] against [lo, hi]; eq. (7)'s tau
+            if not lazy or viol <= self.lazy_tolerance or grow(self._ws, self._cs, nv, mask, side,
+                                                                 self.lazy_tolerance) == 0:
+                if lazy:  # the next tick starts from the equalities and the rows that bound this optimum
+                    hold(mask, side, info["lam"], n_simple, 6)
+                else:
+                    mask[:] = False
+                    mask[:6] = True
+                break
         if viol > self.tolerance:
             raise WBCInfeasible(f"whole-body QP returned a point that violates its constraints by {viol:.3g} "
                                 f"(DAQP exit flag {flag}): no feasible torques for these tasks")
@@ -283,6 +341,11 @@ class WholeBodyController:
                "wrench": {FEET[0]: x[nv:nv + 6], FEET[1]: x[nv + 6:nv + 12]}, "x": x}
         self.last = out
         return out
+
+    @property
+    def working_rows(self) -> np.ndarray:
+        """The rows of :meth:`build`'s ``A`` the next tick starts from (indices, a copy)."""
+        return np.flatnonzero(self._mask)
 
     @property
     def sense(self) -> np.ndarray:

@@ -7,7 +7,10 @@ each contact foot's wrench cone rotated into the world-aligned frame, in place. 
 to rounding (tests/control/test_wbc.py compares it with the numpy expressions). :func:`finish` is
 the solver check ``max(lo - [x; A x], [x; A x] - hi)`` and the torques of eq. (7). The buffers live
 in one flat workspace (:func:`layout`). :func:`log3` is ``pinocchio.log3`` (rotation -> axis x
-angle, rad) for the orientation tasks.
+angle, rad) for the orientation tasks. :func:`gather`, :func:`grow` and :func:`hold` keep the
+working set of rows that :meth:`.wbc.WholeBodyController.solve` hands DAQP; :func:`kkt` solves the
+QP with that set held at its bounds (the small KKT system), which DAQP then only has to confirm
+when it fails.
 
 Compiled on first use and cached next to the module (``cache=True``).
 """
@@ -19,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["GAINS", "layout", "assemble", "finish", "log3"]
+__all__ = ["GAINS", "layout", "assemble", "finish", "log3", "gather", "grow", "hold", "kkt"]
 
 #: The order of the scalar gains and weights in :func:`assemble`'s ``g`` (``WBCParams`` names).
 GAINS = ("w_posture", "kp_posture", "kd_posture", "w_com", "kp_com", "kd_com", "w_contact", "w_swing",
@@ -234,3 +237,193 @@ def finish(ws, cs, x, h, act):
     for i in range(act.shape[0]):
         tau[i] = z[n_x + 6 + act[i]] + h[6 + act[i]]
     return worst, tau
+
+
+@njit(cache=True)
+def gather(ws, cs, nv, mask, n_simple, sense, A_s, lo_s, hi_s, sense_s):
+    """Copy into ``A_s``, ``lo_s``, ``hi_s``, ``sense_s`` DAQP's problem on the rows of ``A`` where
+    ``mask`` is true: the first ``n_simple`` entries of the bounds and ``sense`` are the simple
+    bounds on ``x`` (0 or ``n_x``), then one entry per kept row. Returns the number of rows kept."""
+    _, _, _, _, A, lo, hi, _, _, _, _, _ = _views(ws, cs, nv)
+    n_x = A.shape[1]
+    for i in range(n_simple):
+        lo_s[i], hi_s[i], sense_s[i] = lo[i], hi[i], sense[i]
+    k = 0
+    for i in range(A.shape[0]):
+        if mask[i]:
+            for j in range(n_x):
+                A_s[k, j] = A[i, j]
+            lo_s[n_simple + k], hi_s[n_simple + k], sense_s[n_simple + k] = lo[n_x + i], hi[n_x + i], sense[n_x + i]
+            k += 1
+    return k
+
+
+@njit(cache=True)
+def grow(ws, cs, nv, mask, side, tol):
+    """After :func:`finish`: add to ``mask`` every row of ``A`` that ``z = [x; A x]`` violates by more
+    than ``tol``, with ``side`` the bound it broke (-1 lower, +1 upper, 0 an equality); returns how
+    many were added (rows already in ``mask`` do not count)."""
+    _, _, _, _, A, lo, hi, z, _, _, _, _ = _views(ws, cs, nv)
+    n_x = A.shape[1]
+    added = 0
+    for i in range(A.shape[0]):
+        if mask[i]:
+            continue
+        below, above = lo[n_x + i] - z[n_x + i] > tol, z[n_x + i] - hi[n_x + i] > tol
+        if below or above:
+            mask[i] = True
+            side[i] = 0 if lo[n_x + i] == hi[n_x + i] else (-1 if below else 1)
+            added += 1
+    return added
+
+
+@njit(cache=True)
+def hold(mask, side, lam, n_simple, n_eq):
+    """The next working set: of the rows in ``mask`` (``lam``: DAQP's multipliers, the simple bounds'
+    ``n_simple`` first, then one per kept row in order), keep the first ``n_eq`` (the equalities) and
+    those whose multiplier is not zero (the rows that bound the optimum), with ``side`` the bound
+    each binds (DAQP's sign: -1 lower, +1 upper)."""
+    k = n_simple
+    for i in range(mask.shape[0]):
+        if mask[i]:
+            if i < n_eq:
+                side[i] = 0
+            else:
+                mask[i] = lam[k] != 0.0
+                side[i] = 1 if lam[k] > 0.0 else -1
+            k += 1
+
+
+@njit(cache=True)
+def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
+    """The optimum of the QP of :func:`assemble` with the rows of ``A`` in ``mask`` held at the bound
+    ``side`` names (0: ``lo = hi``; -1: ``lo``; +1: ``hi``) and, when ``swing >= 0``, that foot's
+    wrench at zero (its simple bounds), the other rows ignored:
+
+        H x + f + A_W^T lam = 0,  A_W x = b_W   =>   lam = -(A_W H^-1 A_W^T)^-1 (b_W + A_W H^-1 f)
+
+    by the Cholesky factors of ``H`` and of the Schur complement. A held inequality whose multiplier
+    has the wrong sign (below ``-dual_tol`` times the largest) leaves ``mask`` and the system is solved
+    again, at most ``max_drops`` times. Fills ``x`` and ``lam`` (per row of ``A``, 0 outside the set);
+    returns 1 when every held inequality's multiplier has its sign (then ``x`` is the QP's optimum if
+    it also satisfies the rows left out: :func:`finish`, :func:`grow`), 0 when the set is dependent or
+    does not settle (the caller falls back to DAQP)."""
+    _, _, H, f, A, lo, hi, _, _, _, _, _ = _views(ws, cs, nv)
+    n_x, n_rows = H.shape[0], A.shape[0]
+    L = np.zeros((n_x, n_x))
+    for j in range(n_x):  # H = L L^T
+        d = H[j, j]
+        for p in range(j):
+            d -= L[j, p] * L[j, p]
+        if d <= 0.0:
+            return 0
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n_x):
+            v = H[i, j]
+            for p in range(j):
+                v -= L[i, p] * L[j, p]
+            L[i, j] = v / d
+    g = np.empty(n_x)  # L^-1 f
+    for i in range(n_x):
+        v = f[i]
+        for p in range(i):
+            v -= L[i, p] * g[p]
+        g[i] = v / L[i, i]
+    n_sw = 6 if swing >= 0 else 0
+    k_max = n_rows + n_sw
+    Y = np.empty((k_max, n_x))  # row j: L^-1 a_j
+    b = np.empty(k_max)
+    rows = np.empty(k_max, dtype=np.int64)  # the row of A, or -1 - (variable) for a swing bound
+    S = np.empty((k_max, k_max))
+    mu = np.empty(k_max)
+    for _ in range(max_drops + 1):
+        k = 0
+        for i in range(n_rows):
+            if mask[i]:
+                rows[k] = i
+                b[k] = hi[n_x + i] if side[i] > 0 else lo[n_x + i]
+                for c in range(n_x):
+                    v = A[i, c]
+                    for p in range(c):
+                        v -= L[c, p] * Y[k, p]
+                    Y[k, c] = v / L[c, c]
+                k += 1
+        for j in range(n_sw):
+            var = nv + 6 * swing + j
+            rows[k] = -1 - var
+            b[k] = 0.0
+            for c in range(n_x):
+                v = 1.0 if c == var else 0.0
+                for p in range(c):
+                    v -= L[c, p] * Y[k, p]
+                Y[k, c] = v / L[c, c]
+            k += 1
+        for i in range(k):  # S = Y Y^T and rhs = b + Y g, then S = R R^T in place
+            v = b[i]
+            for c in range(n_x):
+                v += Y[i, c] * g[c]
+            mu[i] = v
+            for j in range(i + 1):
+                v = 0.0
+                for c in range(n_x):
+                    v += Y[i, c] * Y[j, c]
+                S[i, j] = v
+        for j in range(k):
+            d = S[j, j]
+            for p in range(j):
+                d -= S[j, p] * S[j, p]
+            if d <= 1e-12 * (1.0 + abs(S[j, j])):
+                return 0  # dependent rows: leave it to DAQP
+            d = math.sqrt(d)
+            S[j, j] = d
+            for i in range(j + 1, k):
+                v = S[i, j]
+                for p in range(j):
+                    v -= S[i, p] * S[j, p]
+                S[i, j] = v / d
+        for i in range(k):  # mu = -S^-1 rhs
+            v = mu[i]
+            for p in range(i):
+                v -= S[i, p] * mu[p]
+            mu[i] = v / S[i, i]
+        for i in range(k - 1, -1, -1):
+            v = mu[i]
+            for p in range(i + 1, k):
+                v -= S[p, i] * mu[p]
+            mu[i] = v / S[i, i]
+        for i in range(k):
+            mu[i] = -mu[i]
+        big, worst, at = 0.0, 0.0, -1
+        for i in range(k):
+            if abs(mu[i]) > big:
+                big = abs(mu[i])
+        for i in range(k):
+            r = rows[i]
+            if r >= 0 and side[r] != 0 and side[r] * mu[i] < worst:
+                worst, at = side[r] * mu[i], r
+        if at >= 0 and worst < -dual_tol * big:
+            mask[at] = False
+            continue
+        w = np.empty(n_x)  # x = -L^-T (g + Y^T mu)
+        for c in range(n_x):
+            v = g[c]
+            for i in range(k):
+                v += Y[i, c] * mu[i]
+            w[c] = v
+        for c in range(n_x - 1, -1, -1):  # L^T w' = w in place, then x = -w'
+            v = w[c]
+            for p in range(c + 1, n_x):
+                v -= L[p, c] * w[p]
+            w[c] = v / L[c, c]
+        for c in range(n_x):
+            x[c] = -w[c]
+        for j in range(n_sw):  # held at zero: exactly, not to the rounding of the Schur complement
+            x[nv + 6 * swing + j] = 0.0
+        for i in range(n_rows):
+            lam[i] = 0.0
+        for i in range(k):
+            if rows[i] >= 0:
+                lam[rows[i]] = mu[i]
+        return 1
+    return 0
