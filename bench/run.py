@@ -235,14 +235,22 @@ def bench_mjmpc() -> None:
 
 
 def bench_wbc() -> None:
-    """One whole-body QP tick (pinocchio terms, compiled assembly, DAQP, check) against the pinocchio
-    terms alone, in the same run: 3 rounds of 500 ticks, each round's ratio of medians; with the
-    tick's parts (assembly without the terms, DAQP alone) for where the time goes."""
+    """One whole-body QP tick (pinocchio terms, compiled assembly, the working set's KKT solve or
+    DAQP, check) against the pinocchio terms alone, in the same run: 3 rounds of 500 ticks on one
+    standing state, each round's ratio of medians, with the tick's parts (assembly without the
+    terms, DAQP alone on every row). Then the same over the 1500 ticks of a pushed episode of the
+    engineered controller (80 N s forward, a step), replayed: the tick with the working set, the
+    tick with every row handed to DAQP (``lazy_rows = False``), and the terms, each round's ratios,
+    with the share of ticks that needed DAQP."""
+    import copy
+
     import daqp
 
+    from vpush_lib.control import wbc as wbc_module
     from vpush_lib.control.controller import EngineeredController
     from vpush_lib.control.wbc import Reference
     from vpush_lib.envs.push_env import ValkyriePushEnv
+    from vpush_lib.sim.pushes import Push
 
     env = ValkyriePushEnv(sense_hz=100.0)
     ctl = EngineeredController(env)
@@ -262,13 +270,64 @@ def bench_wbc() -> None:
     H, f, A, lo, hi, _ = w.build(s, ref, t)
     sense = w.sense
     qp = timeit(lambda: daqp.solve(H, f, A, hi, lo, sense), 500)
+    # a pushed episode, replayed tick by tick
+    ticks = []
+    solve = w.solve
+    w.solve = lambda s_, r_: (ticks.append((copy.deepcopy(s_), copy.deepcopy(r_))), solve(s_, r_))[1]
+    for _ in ctl.episode([Push(80.0, 0.0, "pelvis", 0.5)], 3.0, seed=0):
+        pass
+    steps = int(ctl.steps)
+    del w.solve
     env.close()
+    calls = [0]
+
+    def counted(*a, **k):
+        calls[0] += 1
+        return daqp.solve(*a, **k)
+
+    def replay(lazy: bool) -> np.ndarray:
+        w.lazy_rows = lazy
+        out = np.empty(len(ticks))
+        for i, (s_, r_) in enumerate(ticks):
+            t0 = time.perf_counter()
+            w.solve(s_, r_)
+            out[i] = time.perf_counter() - t0
+        return out
+
+    def replay_terms() -> np.ndarray:
+        out = np.empty(len(ticks))
+        for i, (s_, _) in enumerate(ticks):
+            t0 = time.perf_counter()
+            w.terms(s_)
+            out[i] = time.perf_counter() - t0
+        return out
+
+    replay(True)
+    episode = []
+    for _ in range(3):
+        lazy, full, terms_e = np.median(replay(True)), np.median(replay(False)), np.median(replay_terms())
+        episode.append((lazy / terms_e, full / terms_e, lazy, full, terms_e))
+    wbc_module.daqp = type("counting", (), {"solve": staticmethod(counted)})
+    try:
+        replay(True)
+    finally:
+        wbc_module.daqp = daqp
+    w.lazy_rows = True
     ratios = sorted(tk / tm for tk, tm, _ in rounds)
     mid = sorted(rounds, key=lambda r: r[0] / r[1])[1]
+    e_mid = sorted(episode)[1]
     _write("wbc.json", {"tick_median_s": mid[0], "tick_p95_s": mid[2], "pinocchio_terms_median_s": mid[1],
                         "assembly_without_terms_median_s": float(np.median(build)),
-                        "daqp_median_s": float(np.median(qp)), "model_dof": int(w.nv),
+                        "daqp_every_row_median_s": float(np.median(qp)), "model_dof": int(w.nv),
                         "ratio_tick_to_terms": ratios[1], "ratio_tick_to_terms_runs": ratios,
+                        "pushed_episode": {
+                            "push": "80 N s forward at the pelvis, 3 s", "ticks": len(ticks), "steps": steps,
+                            "ratio_tick_to_terms": e_mid[0], "ratio_tick_every_row_to_daqp_to_terms": e_mid[1],
+                            "tick_median_s": e_mid[2], "tick_every_row_to_daqp_median_s": e_mid[3],
+                            "pinocchio_terms_median_s": e_mid[4],
+                            "ratio_tick_to_terms_runs": sorted(e[0] for e in episode),
+                            "share_of_ticks_calling_daqp": calls[0] / len(ticks)},
+                        "solver": "the working set's KKT system (wbc_kernels.kkt), DAQP where it does not settle",
                         "assembly": "numba (vpush_lib.control.wbc_kernels)",
                         "target_median_s": 70e-6, "target_ratio_tick_to_terms": 3.0})
 

@@ -21,7 +21,9 @@ Tasks: CoM acceleration (the MJMPC reference plus PD feedback), swing-foot accel
 orientation, posture, and the contact feet's zero acceleration ``J_c qdd + Jdot_c qdot = 0``.
 The contact accelerations are a task of high weight, not an equality: with hip yaw locked the two
 feet's yaw rows are linearly dependent, and a hard double-support equality would be rank-deficient.
-The dense QP is solved by DAQP; an infeasible QP raises :class:`WBCInfeasible` and
+Each tick solves the dense QP as the small KKT system of a working set of rows (those that bound
+the last tick's optimum), checked against every row, and by DAQP where that does not settle
+(:meth:`WholeBodyController.solve`); an infeasible QP raises :class:`WBCInfeasible` and
 :meth:`WholeBodyController.safe_torques` gives the fallback (gravity compensation plus posture PD).
 """
 
