@@ -58,3 +58,29 @@ def test_decoder_params_are_the_controllers(valkyrie_dir):
         assert abs(r["log"][-1, 3] - p.z_nominal_m) < 0.1 * ctl.cp.crouch_m
     finally:
         env.close()
+
+
+def test_loss_sources_replays_the_trials_beside_the_controllers_plan(tmp_path, valkyrie_dir):
+    """loss_sources(): the picked trials run again exactly (the recorded CoM comes back), the QP
+    tracks its own re-planned reference (R^2 near 1), and each variant of the decoded model is scored."""
+    from vpush_lib.control.controller_trials import loss_sources
+    from vpush_lib.decoding.decoder import decode_frame
+
+    cfg = CollectConfig(n_trials=8, impulse_range_ns=(20.0, 80.0), grid=8, chunk_size=8, n_jobs=1, duration_s=2.5)
+    df = read_trials(collect_controller(cfg, out_dir=tmp_path, progress=False))
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)
+    try:
+        ctl = EngineeredController(env)
+        params, t_f = decoder_params(ctl), float(ctl.cp.t_f)
+    finally:
+        env.close()
+    res = decode_frame(df, k=2, seed=0, params=params)
+    out = loss_sources(res, df, params, t_f, per_strategy=8)
+    kept = res["fits"][(res["fits"]["axis"] == "x") & res["fits"]["kept"]]
+    assert sorted(out["trial_ids"]) == sorted(int(i) for i in kept["trial_id"])  # at most 8 per strategy: all of them here
+    assert out["replay_max_error_m"] < 1e-6  # the file holds float32: 6e-8 m at 1 m
+    for axis in ("x", "z"):
+        med = out["median_r2"][axis]["all"]
+        assert med["reference"] > 0.99
+        assert {"decoded", "decoded_from_reference_start", "start_acceleration_error_mps2"} <= set(med)
+    assert "decoded_zero_start_acceleration" in out["median_r2"]["z"]["all"]

@@ -242,12 +242,15 @@ def test_write_validation_records_both_rungs(tmp_path):
     """The ladder's file: rung (a) decoded from its own synthetic set, rung (b) from the trials given
     (here closed-loop trials stand in for the controller's), and the diagnosis."""
     df, _ = closed_loop_trials(12, seed=3)
-    rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12)
+    seen = []
+    rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
+                                   diagnose=lambda res: seen.append(len(res["trials"])) or {"n": len(res["trials"])})
     on_disk = __import__("json").loads((tmp_path / "v.json").read_text())
     assert on_disk["rung_b"]["n_survived_decoded"] == rec["rung_b"]["n_survived_decoded"] == 12
     for rung in ("rung_a", "rung_b", "rung_b_x_start_end"):
         assert set(on_disk[rung]["table"]) == {"x", "z"}
     assert on_disk["rung_b_diagnosis"]["z_rest_minus_target_m_median"]["no_step"] is not None
+    assert seen == [12] and on_disk["rung_b_diagnosis"]["loss_sources"] == {"n": 12}  # diagnose() on rung b's decoding
 
 
 def test_fig10_curves_are_each_strategys_median_held_out_trial(synthetic):

@@ -14,7 +14,7 @@ _NAMES = {
     "evaluate_controller": ".controller",
     "run_controller_trial": ".controller_trials", "run_controller_chunk": ".controller_trials",
     "collect_controller": ".controller_trials", "decoder_params": ".controller_trials",
-    "reference_trial": ".controller_trials", "RecordConfig": ".controller_trials",
+    "reference_trial": ".controller_trials", "loss_sources": ".controller_trials", "RecordConfig": ".controller_trials",
     "record_reference_states": ".controller_trials",
     "GRAVITY": ".capturability", "DIRECTIONS": ".capturability", "CaptureModel": ".capturability",
     "max_impulse_ns": ".capturability", "bounds_table": ".capturability", "from_env": ".capturability",

@@ -91,6 +91,7 @@ class EngineeredController:
 
     # ---------------------------------------------------------------- episode
     def reset(self) -> None:
+        self.wbc.reset()  # the QP's working set: each episode from the same start
         s = self.read_state()
         t = self.wbc.terms(s)
         self.com0 = t["com"].copy()

@@ -36,7 +36,7 @@ from ..trials.rollouts import (
 from .controller import ControllerParams, EngineeredController
 
 __all__ = ["run_controller_trial", "run_controller_chunk", "collect_controller", "decoder_params",
-           "reference_trial", "RecordConfig", "record_reference_states"]
+           "reference_trial", "loss_sources", "RecordConfig", "record_reference_states"]
 
 
 def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, duration_s: float) -> dict:
@@ -84,7 +84,7 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
     pdict = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()}
     c = asdict(cfg)
     c.pop("n_jobs")
-    key = params_hash({"controller": pdict, "cfg": c, "schema": 2})  # 2: the QP tracks plan_state (ab57caf)
+    key = params_hash({"controller": pdict, "cfg": c, "schema": 3})  # 2: the QP tracks plan_state (ab57caf); 3: its working-set KKT solve
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
     if use_cache and out.is_file():
         return out
@@ -136,6 +136,90 @@ def reference_trial(ctl: EngineeredController, push: Push, duration_s: float, se
                          ref_z=ref[2], x_f_x=float(x_f[0]), x_f_y=float(x_f[1]), swinging=ctl.swing is not None,
                          steps=ctl.steps, fell=fell))
     return pd.DataFrame(rows)
+
+
+def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: float, per_strategy: int = 10,
+                 seed: int = 0, progress: bool = False) -> dict:
+    """Where the decoding of the engineered controller loses R^2 (issue 19's rung b), measured on
+    up to ``per_strategy`` trials of each strategy of ``res`` (:func:`vpush_lib.decoding.decoder.decode_frame`
+    of the controller's trials ``df`` with ``params``), each run again with the controller's own
+    plan beside it (the runs are deterministic: the recorded CoM comes back to the file's float32). Per trial and
+    axis (x along the push, z), R^2 against the recorded CoM of:
+
+    * ``reference``: the MJMPC reference the QP tracks at each sample (QP tracking error);
+    * ``decoded``: the decoder's closed loop at the controller's own ``t_f_s`` (nothing fitted);
+    * ``decoded_from_reference_start``: the same, started from the controller's reference state
+      (position, velocity, acceleration) at the start sample instead of the 25 Hz record: the
+      difference is the error of the measured start, its finite-difference acceleration above all;
+    * z only, ``decoded_zero_start_acceleration``: started with zero vertical acceleration.
+
+    Also the start acceleration's error (recorded less reference, m/s^2, along the axis). The
+    reference is re-planned from the measured state every ``plan_dt``, so it stays near the CoM by
+    construction; what the point mass cannot foresee after the start (the swing leg, the
+    touchdown's impact) is what neither variant recovers. Returns medians per strategy and axis,
+    overall, and the trial ids."""
+    import dataclasses
+
+    from tqdm.auto import tqdm
+
+    from ..decoding.decoder import plan
+    from ..decoding.fitting import r2
+
+    fits = res["fits"]
+    kept = fits[(fits["axis"] == "x") & fits["kept"]]
+    by_id = {t.start.trial_id: t for t in res["trials"]}
+    rng = np.random.default_rng(seed)
+    ids = []
+    for _, g in kept.groupby("strategy", sort=True):
+        ids += sorted(int(i) for i in rng.choice(g["trial_id"].to_numpy(), size=min(per_strategy, len(g)), replace=False))
+    meta = df.groupby("trial_id").first()
+    strategy = kept.set_index("trial_id")["strategy"]
+    rows = []
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)
+    try:
+        ctl = EngineeredController(env, ControllerParams())
+        for i in tqdm(ids, desc="rung (b) loss sources", disable=not progress):
+            m, tr = meta.loc[i], by_id[i]
+            st = tr.start
+            push = Push(float(m["impulse_ns"]), float(m["direction_deg"]), str(m["link"]), float(m["push_time_s"]))
+            ts, ref, com = [], [], []
+            for t, mm, _ in ctl.episode([push], float(df.loc[df["trial_id"] == i, "t"].max()) + 1e-6, seed=i):
+                ts.append(t)
+                ref.append(ctl.plan_state(t - env.dt))  # (position, velocity, acceleration) x (x, y, z)
+                com.append(mm["com"].copy())
+            ts, ref, com = np.array(ts), np.array(ref), np.array(com)
+            rows_at = np.clip(np.searchsorted(ts, st.t_start + st.dt * np.arange(st.n) - 1e-6), 0, len(ts) - 1)
+            ref0 = ref[rows_at[0]]
+            st_ref = dataclasses.replace(st, c0=ref0[0, :2].copy(), v0=ref0[1, :2].copy(), a0=ref0[2, :2].copy(),
+                                         s0_z=ref0[:, 2].copy())
+            st_zero = dataclasses.replace(st, s0_z=np.array([st.s0_z[0], st.s0_z[1], 0.0]))
+            replayed = np.concatenate([(com[rows_at, :2] - st.origin) @ st.u, com[rows_at, 2]])
+            recorded = np.concatenate([tr.x, tr.z])
+            for axis in ("x", "z"):
+                y = tr.y(axis)
+                y_ref = (ref[rows_at, 0, :2] - st.origin) @ st.u if axis == "x" else ref[rows_at, 0, 2]
+                a_err = float((st.a0 - ref0[2, :2]) @ st.u) if axis == "x" else float(st.s0_z[2] - ref0[2, 2])
+                row = {"trial_id": i, "strategy": str(strategy.loc[i]), "axis": axis, "reference": r2(y, y_ref),
+                       "decoded": r2(y, plan(st, axis, t_f_s, params)),
+                       "decoded_from_reference_start": r2(y, plan(st_ref, axis, t_f_s, params)),
+                       "start_acceleration_error_mps2": a_err,
+                       "replay_max_error_m": float(np.max(np.abs(replayed - recorded)))}
+                if axis == "z":
+                    row["decoded_zero_start_acceleration"] = r2(y, plan(st_zero, axis, t_f_s, params))
+                rows.append(row)
+    finally:
+        env.close()
+    table = pd.DataFrame(rows)
+    cols = ["reference", "decoded", "decoded_from_reference_start", "decoded_zero_start_acceleration",
+            "start_acceleration_error_mps2"]
+
+    def medians(frame):
+        return {c: float(frame[c].median()) for c in cols if c in frame and frame[c].notna().any()}
+
+    return {"t_f_s": t_f_s, "per_strategy": per_strategy, "trial_ids": ids,
+            "replay_max_error_m": float(table["replay_max_error_m"].max()),
+            "median_r2": {axis: {"all": medians(g), **{s_: medians(gs) for s_, gs in g.groupby("strategy")},
+                                 "n": int(len(g))} for axis, g in table.groupby("axis")}}
 
 
 # ---------------------------------------------------------------- reference states (RSI)

@@ -344,6 +344,13 @@ class WholeBodyController:
         self.last = out
         return out
 
+    def reset(self) -> None:
+        """Forget the working set (back to the equalities): an episode's ticks then do not depend
+        on what ran before it, to the last bit."""
+        self._mask[:] = False
+        self._mask[:6] = True
+        self._side[:] = 0
+
     @property
     def working_rows(self) -> np.ndarray:
         """The rows of :meth:`build`'s ``A`` the next tick starts from (indices, a copy)."""

@@ -990,7 +990,7 @@ def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] 
 
 def write_validation(controller_df: pd.DataFrame, path, controller_params: DecoderParams, k: int = 5,
                      seed: int = 0, source: str = "", n_synthetic: int = 60, controller_t_f_s: float | None = None,
-                     sole_half_m: tuple[float, float] | None = None) -> dict:
+                     sole_half_m: tuple[float, float] | None = None, diagnose=None) -> dict:
     """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
@@ -1004,7 +1004,9 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       parameters), median in-sample R^2 per strategy and axis, and the median rest height against
       the target (m) of the trials with and without a step (a foot faster than 0.5 m/s);
       with ``sole_half_m`` (the QP's CoP rectangle, m) and ``controller_t_f_s`` (the controller's
-      own ``t_f``), ``loss_split``: where the loss sits (:func:`loss_split`).
+      own ``t_f``), ``loss_split``: where the loss sits (:func:`loss_split`); with ``diagnose`` (a
+      function of rung b's decoding, e.g. :func:`vpush_lib.control.controller_trials.loss_sources`,
+      which runs the controller again beside its own plan), ``loss_sources``: its answer.
     Returns the record."""
     import dataclasses
 
@@ -1039,6 +1041,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
             if set(z_rest) - stepped else None}}
     if sole_half_m is not None and controller_t_f_s is not None:
         diagnosis["loss_split"] = loss_split(res_b, controller_df, controller_params, controller_t_f_s, sole_half_m)
+    if diagnose is not None:
+        diagnosis["loss_sources"] = diagnose(res_b)
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
                      rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
                                        "through a known push, 0.1 mm noise", "table": res_a["table"],

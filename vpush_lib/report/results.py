@@ -44,6 +44,7 @@ class Settings:
     k: int = 5                      # folds of Table II (chapter 05)
     controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
     controller_impulse_max: float = 100.0
+    loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
@@ -58,7 +59,8 @@ SETTINGS = {
     "full": Settings(),
     "small": Settings(name="small", n_trials=24, out_dir="data/cache/trials_small",
                       results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
-                      controller_trials=8, controller_impulse_max=60.0, human_trials=20, human_k=3, wbc=False),
+                      controller_trials=8, controller_impulse_max=60.0, loss_sources_per_strategy=1, human_trials=20,
+                      human_k=3, wbc=False),
 }
 N_STEPS = (0, 1, 2, 4, 50)
 #: Table III of the paper (60 real human trials), mean R^2.
@@ -255,7 +257,7 @@ def controller_decoding(s: Settings) -> Path | None:
     reached the soles' edge), by :func:`vpush_lib.decoding.decoder.write_validation`; ``None`` when
     ``s.controller_trials`` is 0."""
     from ..control.controller import EngineeredController
-    from ..control.controller_trials import decoder_params
+    from ..control.controller_trials import decoder_params, loss_sources
     from ..control.wbc import WBCParams
     from ..decoding import decoder
     from ..envs.push_env import ValkyriePushEnv
@@ -272,10 +274,13 @@ def controller_decoding(s: Settings) -> Path | None:
         env.close()
     wp = WBCParams()
     out = s.results / "controller_decoding.json"
-    decoder.write_validation(read_trials(cpath), out, cparams, k=_controller_k(s), seed=s.seed,
+    cdf = read_trials(cpath)
+    decoder.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed,
                              source=f"engineered controller, {s.controller_trials} trials over "
                                     f"0-{s.controller_impulse_max:.0f} N s ({relative(cpath)})",
-                             controller_t_f_s=t_f, sole_half_m=(wp.half_length, wp.half_width))
+                             controller_t_f_s=t_f, sole_half_m=(wp.half_length, wp.half_width),
+                             diagnose=lambda res: loss_sources(res, cdf, cparams, t_f, per_strategy=s.loss_sources_per_strategy,
+                                                               seed=s.seed))
     return out
 
 
