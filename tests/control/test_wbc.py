@@ -312,3 +312,17 @@ def test_working_set_of_rows_gives_the_full_qps_answer(wbc, rng, contacts):
         bound += len(lazy.working_rows) > 6
     assert bound > 0 and len(sizes) > 1  # rows beyond the equalities bound, and the set changed
     assert set(range(6)) <= set(lazy.working_rows.tolist()) and len(lazy.working_rows) < lazy._A.shape[0]
+
+
+def test_a_working_set_held_at_the_wrong_bound_still_gives_the_full_qps_answer(wbc, rng):
+    """A cone row held at its upper bound (1e9: no wrench reaches it) cannot fool the tick: the
+    check against every row catches the point, and DAQP answers, as with every row."""
+    lazy, full = _with(wbc), _with(wbc)
+    full.lazy_rows = False
+    s = random_state(wbc, rng)
+    ref = Reference(com=wbc.com_of(s), com_acc=rng.normal(0, 1.0, 3))
+    row = 6 + 11 + 3  # a cone row of the left foot (after the equalities and the torque limits)
+    lazy._mask[row], lazy._side[row] = True, 1
+    out_l, out_f = lazy.solve(s, ref), full.solve(s, ref)
+    np.testing.assert_allclose(out_l["tau"], out_f["tau"], rtol=0, atol=1e-5)
+    check_solution(wbc, s, ref, out_l)

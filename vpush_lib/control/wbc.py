@@ -307,9 +307,9 @@ class WholeBodyController:
                     break
                 viol, tau = finish(self._ws, self._cs, x, t["h"], self._act)
                 if viol <= self.lazy_tolerance or grow(self._ws, self._cs, nv, mask, side, self.lazy_tolerance) == 0:
-                    solved = True
+                    solved = viol <= self.tolerance  # else a held row is off its bound: DAQP decides
                     break
-            x = x.copy() if solved else x
+            x, flag = (x.copy() if solved else x), 1
         while not solved:
             if lazy:
                 n_simple = 0 if double else n_x
@@ -331,7 +331,7 @@ class WholeBodyController:
             if not lazy or viol <= self.lazy_tolerance or grow(self._ws, self._cs, nv, mask, side,
                                                                  self.lazy_tolerance) == 0:
                 if lazy:  # the next tick starts from the equalities and the rows that bound this optimum
-                    hold(mask, side, info["lam"], n_simple, 6)
+                    hold(self._ws, self._cs, nv, mask, side, info["lam"], n_simple, 6)
                 else:
                     mask[:] = False
                     mask[:6] = True

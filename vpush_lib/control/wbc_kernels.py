@@ -278,11 +278,13 @@ def grow(ws, cs, nv, mask, side, tol):
 
 
 @njit(cache=True)
-def hold(mask, side, lam, n_simple, n_eq):
-    """The next working set: of the rows in ``mask`` (``lam``: DAQP's multipliers, the simple bounds'
-    ``n_simple`` first, then one per kept row in order), keep the first ``n_eq`` (the equalities) and
-    those whose multiplier is not zero (the rows that bound the optimum), with ``side`` the bound
-    each binds (DAQP's sign: -1 lower, +1 upper)."""
+def hold(ws, cs, nv, mask, side, lam, n_simple, n_eq):
+    """The next working set, after :func:`finish`: of the rows in ``mask`` (``lam``: DAQP's
+    multipliers, the simple bounds' ``n_simple`` first, then one per kept row in order), keep the
+    first ``n_eq`` (the equalities) and those whose multiplier is not zero (the rows that bound the
+    optimum), with ``side`` the bound each lies nearer to at the optimum (-1 lower, +1 upper)."""
+    _, _, _, _, A, lo, hi, z, _, _, _, _ = _views(ws, cs, nv)
+    n_x = A.shape[1]
     k = n_simple
     for i in range(mask.shape[0]):
         if mask[i]:
@@ -290,7 +292,7 @@ def hold(mask, side, lam, n_simple, n_eq):
                 side[i] = 0
             else:
                 mask[i] = lam[k] != 0.0
-                side[i] = 1 if lam[k] > 0.0 else -1
+                side[i] = -1 if abs(z[n_x + i] - lo[n_x + i]) <= abs(hi[n_x + i] - z[n_x + i]) else 1
             k += 1
 
 
