@@ -5,7 +5,8 @@
 * mjmpc.json: median solve time of the CVXPY reference and of the fast path (horizon 50), and of
   the step optimiser.
 * wbc.json: median and p95 time of one whole-body controller tick (pinocchio terms + QP assembly
-  + solve) on the locked model.
+  + solve) on the locked model, on one standing state and over a pushed episode replayed, with
+  the working set and with every row handed to DAQP.
 * collect.json: trials/s of the collection with all local cores (written by bench/collect.py).
 * exploration_noise.json: the unpushed robot under white PD-target noise (PD hold).
 * policy_noise.json: the shipped policy under its own Gaussian exploration, per log-std profile.

@@ -39,9 +39,11 @@ __all__ = ["run_controller_trial", "run_controller_chunk", "collect_controller",
            "reference_trial", "loss_sources", "RecordConfig", "record_reference_states"]
 
 
-def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, duration_s: float) -> dict:
+def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, duration_s: float,
+                         plan_log: list | None = None) -> dict:
     """One trial of ``ctl`` on its environment; returns ``{"rows", "acts", "trial"}`` like
-    :func:`vpush_lib.trials.rollouts.run_trial`."""
+    :func:`vpush_lib.trials.rollouts.run_trial`. With ``plan_log``, each row's reference (the
+    controller's plan state the QP tracks then, :meth:`EngineeredController.plan_state`) is appended to it."""
     env = ctl.env
     rows = []
     v_last = None
@@ -53,6 +55,8 @@ def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, d
         v_last = v.copy()
         env.t = t
         rows.append(step_row(env.info(m, acc, 0.0), nan_action))
+        if plan_log is not None:
+            plan_log.append(ctl.plan_state(t - env.dt))
         if fell:
             status, fell_at = "fell", float(t)
     trial = dict(trial_id=trial_id, impulse_ns=push.impulse_ns, direction_deg=push.direction_deg, link=push.link,
@@ -153,7 +157,11 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
       difference is the error of the measured start, its finite-difference acceleration above all;
     * z only, ``decoded_zero_start_acceleration``: started with zero vertical acceleration.
 
-    Also the start acceleration's error (recorded less reference, m/s^2, along the axis). The
+    Each trial is scored on its rerun, which the reference belongs to; ``replay_max_error_m`` is how
+    far a rerun's CoM came from the file's (m, float32 rounding when the trial runs after the same
+    trials as in the collection; more where it runs after others: the environment's reset does not
+    restore all that PyBullet carries from one episode to the next, not traced further). Also the start acceleration's error (recorded less
+    reference, m/s^2, along the axis). The
     reference is re-planned from the measured state every ``plan_dt``, so it stays near the CoM by
     construction; what the point mass cannot foresee after the start (the swing leg, the
     touchdown's impact) is what neither variant recovers. Returns medians per strategy and axis,
@@ -162,7 +170,7 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
 
     from tqdm.auto import tqdm
 
-    from ..decoding.decoder import plan
+    from ..decoding.decoder import plan, trials_from_frame
     from ..decoding.fitting import r2
 
     fits = res["fits"]
@@ -174,7 +182,7 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
         ids += sorted(int(i) for i in rng.choice(g["trial_id"].to_numpy(), size=min(per_strategy, len(g)), replace=False))
     meta = df.groupby("trial_id").first()
     strategy = kept.set_index("trial_id")["strategy"]
-    rows = []
+    rows, fell_on_rerun = [], []
     env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)
     try:
         ctl = EngineeredController(env, ControllerParams())
@@ -182,19 +190,24 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
             m, tr = meta.loc[i], by_id[i]
             st = tr.start
             push = Push(float(m["impulse_ns"]), float(m["direction_deg"]), str(m["link"]), float(m["push_time_s"]))
-            ts, ref, com = [], [], []
-            for t, mm, _ in ctl.episode([push], float(df.loc[df["trial_id"] == i, "t"].max()) + 1e-6, seed=i):
-                ts.append(t)
-                ref.append(ctl.plan_state(t - env.dt))  # (position, velocity, acceleration) x (x, y, z)
-                com.append(mm["com"].copy())
-            ts, ref, com = np.array(ts), np.array(ref), np.array(com)
+            ref: list = []
+            rerun = trial_frame(run_controller_trial(ctl, push, i, float(df.loc[df["trial_id"] == i, "t"].max()) + 1e-6,
+                                                     plan_log=ref), 0)
+            ref = np.array(ref)  # (rows, (position, velocity, acceleration), (x, y, z))
+            again = trials_from_frame(rerun)
+            if not again:  # the rerun fell (see replay_max_error_m): counted, not scored
+                fell_on_rerun.append(i)
+                continue
+            replay_error = max(float(np.max(np.abs(again[0].x - tr.x))) if len(again[0].x) == len(tr.x) else np.inf,
+                               float(np.max(np.abs(again[0].z - tr.z))) if len(again[0].z) == len(tr.z) else np.inf)
+            tr = again[0]  # everything below on the rerun, which the reference belongs to
+            st = tr.start
+            ts = rerun["t"].to_numpy()
             rows_at = np.clip(np.searchsorted(ts, st.t_start + st.dt * np.arange(st.n) - 1e-6), 0, len(ts) - 1)
             ref0 = ref[rows_at[0]]
             st_ref = dataclasses.replace(st, c0=ref0[0, :2].copy(), v0=ref0[1, :2].copy(), a0=ref0[2, :2].copy(),
                                          s0_z=ref0[:, 2].copy())
             st_zero = dataclasses.replace(st, s0_z=np.array([st.s0_z[0], st.s0_z[1], 0.0]))
-            replayed = np.concatenate([(com[rows_at, :2] - st.origin) @ st.u, com[rows_at, 2]])
-            recorded = np.concatenate([tr.x, tr.z])
             for axis in ("x", "z"):
                 y = tr.y(axis)
                 y_ref = (ref[rows_at, 0, :2] - st.origin) @ st.u if axis == "x" else ref[rows_at, 0, 2]
@@ -202,8 +215,7 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
                 row = {"trial_id": i, "strategy": str(strategy.loc[i]), "axis": axis, "reference": r2(y, y_ref),
                        "decoded": r2(y, plan(st, axis, t_f_s, params)),
                        "decoded_from_reference_start": r2(y, plan(st_ref, axis, t_f_s, params)),
-                       "start_acceleration_error_mps2": a_err,
-                       "replay_max_error_m": float(np.max(np.abs(replayed - recorded)))}
+                       "start_acceleration_error_mps2": a_err, "replay_max_error_m": replay_error}
                 if axis == "z":
                     row["decoded_zero_start_acceleration"] = r2(y, plan(st_zero, axis, t_f_s, params))
                 rows.append(row)
@@ -216,7 +228,7 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
     def medians(frame):
         return {c: float(frame[c].median()) for c in cols if c in frame and frame[c].notna().any()}
 
-    return {"t_f_s": t_f_s, "per_strategy": per_strategy, "trial_ids": ids,
+    return {"t_f_s": t_f_s, "per_strategy": per_strategy, "trial_ids": ids, "fell_on_rerun": fell_on_rerun,
             "replay_max_error_m": float(table["replay_max_error_m"].max()),
             "median_r2": {axis: {"all": medians(g), **{s_: medians(gs) for s_, gs in g.groupby("strategy")},
                                  "n": int(len(g))} for axis, g in table.groupby("axis")}}
