@@ -23,6 +23,7 @@ def test_values_are_read_from_the_provenance(tmp_path):
     prov["params"]["env"] = {"sense_hz": 250.0, "episode_s": 7.0, "obs_noise_std": 0.02, "drop_prob": 0.1}
     prov["params"]["pushes"] = {"link_weights": {"pelvis": 1.0}}
     prov["params"]["reward"] = {"w_dcm": 0.5}
+    prov["params"]["init_from"] = None  # a run of its own: the chain is this folder
     (folder / "provenance.json").write_text(json.dumps(prov))
     state = json.loads((folder / "train_state.json").read_text())
     state.pop("init_from", None)

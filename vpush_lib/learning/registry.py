@@ -125,12 +125,13 @@ def _default_links(prov: dict) -> dict | None:
     return dict(TRAINING_LINKS)
 
 
-def _run_folder(spec: str | None, near: Path) -> Path | None:
+def run_folder(spec: str | None, near: str | os.PathLike) -> Path | None:
     """A run's parent folder as recorded (``init_from``), else the registry's copy of it:
     ``data/runs/<name>`` for a parent trained outside the repository (``/work/runs/<name>``), else
     the ``parent`` of the run's own ``run.json`` (a copy of the parent taken under another name)."""
     if not spec:
         return None
+    near = Path(near)
     cands = [Path(spec), near / spec, ROOT / spec, ROOT / "data" / "runs" / Path(spec).name]
     if (near / "run.json").is_file():
         parent = json.loads((near / "run.json").read_text()).get("parent")
@@ -165,7 +166,7 @@ def protocol_summary(folder: str | os.PathLike) -> dict:
                       "drop_prob": float(env.get("drop_prob", 0.0) or 0.0),
                       "obs_noise_std": float(env.get("obs_noise_std", 0.0) or 0.0),
                       "init_from": params.get("init_from")})
-        folder = _run_folder(params.get("init_from"), folder)
+        folder = run_folder(params.get("init_from"), folder)
     return {"chain": chain,
             "push_links": None if any(c["push_links"] is None for c in chain)
             else sorted({k for c in chain for k in c["push_links"]}),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..learning.registry import protocol_summary, run_folder
 from ..paths import load_result as load
 from ..paths import resolve
 
@@ -158,7 +159,8 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
     old = load(results_dir / "table_ii_a0_fitted.json")  # the old fit: run r's decodings are in its schema
     state = load(Path(policy_dir) / "train_state.json")
     parent = state.get("init_from") or {}
-    parent_state = load(Path(parent["folder"]) / "train_state.json") if parent.get("folder") else None
+    parent_dir = run_folder(parent.get("folder"), policy_dir)  # as recorded, else the registry's copy
+    parent_state = load(parent_dir / "train_state.json") if parent_dir is not None else None
     lineage_h = (state.get("wall_s", 0.0) + (parent_state or {}).get("wall_s", 0.0)) / 3600
     others = [runs_line(f) for f in (resolve("data/runs") / n for n in EARLY_RUNS) if (f / "evaluation.json").is_file()]
     tsne = load(Path(results_dir) / "tsne.json")
@@ -273,15 +275,14 @@ def table_iv(policy_dir="data/policy", wbc_eval="data/results/wbc_eval.json") ->
 
     ev4 = load(resolve(policy_dir) / "evaluation.json")
     wbc4 = load(resolve(wbc_eval))
-    state4 = load(resolve(policy_dir) / "train_state.json")
-    parent4 = (state4.get("init_from") or {}).get("folder")
-    hours4 = (state4["wall_s"] + (load(resolve(parent4) / "train_state.json")["wall_s"] if parent4 else 0.0)) / 3600
+    chain4 = protocol_summary(resolve(policy_dir))
+    hours4, n_runs4 = chain4["total_training_h"], len(chain4["chain"])  # its whole chain of runs
     pd4 = {d: v["pd_baseline"] for d, v in ev4["max_impulse_ns"].items()}
     robustness = ("the engineered controller withstands " + compare_max_impulse(wbc4["max_impulse_ns"], pd4, "the PD baseline")
                   + f" (`{relative(resolve(wbc_eval))}`, `{relative(resolve(policy_dir) / 'evaluation.json')}`)")
     emergence = (f"the shipped policy trained {hours4:.2f} h on one CPU core"
-                 + (f", counting the run it started from (`{parent4}`)" if parent4 else "")
-                 + f" (`{relative(resolve(policy_dir) / 'train_state.json')}`)")
+                 + (f", counting the {n_runs4 - 1} runs it descends from" if n_runs4 > 1 else "")
+                 + f" (`{relative(resolve(policy_dir) / 'provenance.json')}`, each run's `init_from`)")
     rows = [  # attribute: Control, DRL, Humans, Control + DRL, Control + Human, this study
         ("Optimality", "optimal", "sub-optimal", "near-optimal", "optimal", "optimal", "the MJMPC is optimal for its model"),
         ("Robustness", "high", "low", "high", "high", "high", robustness),

@@ -118,20 +118,18 @@ def _leg(values, digits="g") -> str:
 
 
 def _training(policy_dir: Path) -> dict:
-    """The shipped policy's training record: its ``provenance.json`` params and env, the parent it
-    started from (``train_state.json`` ``init_from``), steps and hours of both."""
+    """The shipped policy's training record: its ``provenance.json`` params and env, the chain of
+    runs it descends from (``init_from``, :func:`~vpush_lib.learning.registry.protocol_summary`),
+    steps and hours of each."""
     from ..learning.registry import protocol_summary
 
     prov = json.loads((policy_dir / "provenance.json").read_text())
     state_file = policy_dir / "train_state.json"
     state = json.loads(state_file.read_text()) if state_file.is_file() else {}
-    parent = (state.get("init_from") or {}).get("folder") if isinstance(state.get("init_from"), dict) else None
-    runs = [("the policy", prov)]
-    if parent is not None:
-        folder = Path(parent) if Path(parent).is_absolute() else ROOT / parent
-        if (folder / "provenance.json").is_file():
-            runs.append((parent, json.loads((folder / "provenance.json").read_text())))
-    summary = protocol_summary(policy_dir)
+    summary = protocol_summary(policy_dir)  # the whole chain of runs, parents found as recorded or in the registry
+    runs = [("the policy", prov)] + [
+        (Path(c["folder"]).name, json.loads((Path(c["folder"]) / "provenance.json").read_text()))
+        for c in summary["chain"][1:]]
     return {"params": prov.get("params", {}), "env": prov.get("params", {}).get("env", {}) or {},
             "state": state, "summary": summary, "runs": runs,
             "timesteps": sum(int(p.get("total_timesteps") or 0) for _, p in runs),
