@@ -297,6 +297,36 @@ def hold(ws, cs, nv, mask, side, lam, n_simple, n_eq):
 
 
 @njit(cache=True)
+def _cholesky(M, n, rel_tol):
+    """``M[:n, :n] = L L^T`` in place: its lower triangle becomes ``L`` (the upper is not read).
+    False when a pivot is not above ``rel_tol (1 + |M_jj|)``: not positive definite enough."""
+    for j in range(n):
+        d = M[j, j]
+        for p in range(j):
+            d -= M[j, p] * M[j, p]
+        if d <= rel_tol * (1.0 + abs(M[j, j])):
+            return False
+        d = math.sqrt(d)
+        M[j, j] = d
+        for i in range(j + 1, n):
+            v = M[i, j]
+            for p in range(j):
+                v -= M[i, p] * M[j, p]
+            M[i, j] = v / d
+    return True
+
+
+@njit(cache=True)
+def _forward(L, n, v):
+    """``v[:n] = L^-1 v[:n]`` in place, ``L`` lower triangular (:func:`_cholesky`)."""
+    for i in range(n):
+        w = v[i]
+        for p in range(i):
+            w -= L[i, p] * v[p]
+        v[i] = w / L[i, i]
+
+
+@njit(cache=True)
 def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
     """The optimum of the QP of :func:`assemble` with the rows of ``A`` in ``mask`` held at the bound
     ``side`` names (0: ``lo = hi``; -1: ``lo``; +1: ``hi``) and, when ``swing >= 0``, that foot's
@@ -312,26 +342,11 @@ def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
     does not settle (the caller falls back to DAQP)."""
     _, _, H, f, A, lo, hi, _, _, _, _, _ = _views(ws, cs, nv)
     n_x, n_rows = H.shape[0], A.shape[0]
-    L = np.zeros((n_x, n_x))
-    for j in range(n_x):  # H = L L^T
-        d = H[j, j]
-        for p in range(j):
-            d -= L[j, p] * L[j, p]
-        if d <= 0.0:
-            return 0
-        d = math.sqrt(d)
-        L[j, j] = d
-        for i in range(j + 1, n_x):
-            v = H[i, j]
-            for p in range(j):
-                v -= L[i, p] * L[j, p]
-            L[i, j] = v / d
-    g = np.empty(n_x)  # L^-1 f
-    for i in range(n_x):
-        v = f[i]
-        for p in range(i):
-            v -= L[i, p] * g[p]
-        g[i] = v / L[i, i]
+    L = H.copy()
+    if not _cholesky(L, n_x, 0.0):  # H = L L^T
+        return 0
+    g = f.copy()
+    _forward(L, n_x, g)  # L^-1 f
     n_sw = 6 if swing >= 0 else 0
     k_max = n_rows + n_sw
     Y = np.empty((k_max, n_x))  # row j: L^-1 a_j
@@ -345,21 +360,16 @@ def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
             if mask[i]:
                 rows[k] = i
                 b[k] = hi[n_x + i] if side[i] > 0 else lo[n_x + i]
-                for c in range(n_x):
-                    v = A[i, c]
-                    for p in range(c):
-                        v -= L[c, p] * Y[k, p]
-                    Y[k, c] = v / L[c, c]
+                Y[k, :] = A[i, :]
+                _forward(L, n_x, Y[k])
                 k += 1
         for j in range(n_sw):
             var = nv + 6 * swing + j
             rows[k] = -1 - var
             b[k] = 0.0
-            for c in range(n_x):
-                v = 1.0 if c == var else 0.0
-                for p in range(c):
-                    v -= L[c, p] * Y[k, p]
-                Y[k, c] = v / L[c, c]
+            Y[k, :] = 0.0
+            Y[k, var] = 1.0
+            _forward(L, n_x, Y[k])
             k += 1
         for i in range(k):  # S = Y Y^T and rhs = b + Y g, then S = R R^T in place
             v = b[i]
@@ -371,24 +381,9 @@ def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
                 for c in range(n_x):
                     v += Y[i, c] * Y[j, c]
                 S[i, j] = v
-        for j in range(k):
-            d = S[j, j]
-            for p in range(j):
-                d -= S[j, p] * S[j, p]
-            if d <= 1e-12 * (1.0 + abs(S[j, j])):
-                return 0  # dependent rows: leave it to DAQP
-            d = math.sqrt(d)
-            S[j, j] = d
-            for i in range(j + 1, k):
-                v = S[i, j]
-                for p in range(j):
-                    v -= S[i, p] * S[j, p]
-                S[i, j] = v / d
-        for i in range(k):  # mu = -S^-1 rhs
-            v = mu[i]
-            for p in range(i):
-                v -= S[i, p] * mu[p]
-            mu[i] = v / S[i, i]
+        if not _cholesky(S, k, 1e-12):
+            return 0  # dependent rows: leave it to DAQP
+        _forward(S, k, mu)  # mu = -S^-1 rhs
         for i in range(k - 1, -1, -1):
             v = mu[i]
             for p in range(i + 1, k):
