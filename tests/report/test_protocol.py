@@ -38,3 +38,23 @@ def test_values_are_read_from_the_provenance(tmp_path):
     assert t["training time"].startswith(f"{hours:.2f} h, {prov['total_timesteps']:,} policy steps")
     dev = protocol_table(folder).set_index("item")["deviation"]
     assert not dev["KL limit"] and dev["steps per update"] and dev["sensing rate"]
+
+
+def test_policy_targets_read_the_evaluation(tmp_path):
+    """policy_targets(): one row per target of issue 20 that its files allow, each met exactly when
+    the measured value says so (here a quiet stance moved to travel 4 cm, then 6 cm)."""
+    from vpush_lib.report.protocol import policy_targets
+
+    folder = tmp_path / "p"
+    folder.mkdir()
+    ev = json.loads((ROOT / "data" / "policy" / "evaluation.json").read_text())
+    for travel, met in ((0.04, True), (0.06, False)):
+        ev["policy"]["quiet_stance_10s"]["travel_m"] = {"left_foot": 0.01, "right_foot": travel, "pelvis": 0.02}
+        (folder / "evaluation.json").write_text(json.dumps(ev))
+        t = policy_targets(folder, ROOT / "data" / "results").set_index("target")
+        assert bool(t.loc["quiet stance, 10 s: feet and pelvis each travel < 5 cm", "met"]) is met
+    assert len(t) == 10 and set(t["file"]) == {"evaluation.json", "z_gait.json", "table_ii.json"}
+    mi = ev["max_impulse_ns"]["forward"]
+    assert bool(t.loc["max impulse forward >= 150 N s and >= 2x the PD hold", "met"]) is (
+        mi["policy"] >= 150 and mi["policy"] >= 2 * mi["pd_baseline"])
+    assert len(policy_targets(folder, tmp_path / "none")) == 8  # without the result files: the evaluation's rows

@@ -237,3 +237,61 @@ def protocol_result(table: pd.DataFrame) -> str:
     """The chapter's one-line result."""
     n, m = len(table), int(table["deviation"].sum())
     return f"{n} rows, {m} deviations from the paper (or, where it states nothing, from the lab), each with its reason."
+
+
+def policy_targets(policy_dir: str | os.PathLike = "data/policy", results_dir: str | os.PathLike = "data/results"
+                   ) -> pd.DataFrame:
+    """Issue 20's acceptance targets for the shipped policy, each beside its measured value and
+    whether it is met, read from ``evaluation.json`` (max impulse, shin push, drop, quiet stance,
+    observation-noise sweep), ``z_gait.json`` (the share of survived trials with a hop of 2 or more
+    samples, both feet off) and ``table_ii.json`` (the strategy labels' counts) of ``results_dir``.
+    A file that is missing leaves its rows out."""
+    from ..paths import resolve
+
+    policy_dir, results_dir = resolve(policy_dir), resolve(results_dir)
+
+    def read(path):
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    ev, zg, t2 = (read(policy_dir / "evaluation.json"), read(results_dir / "z_gait.json"),
+                  read(results_dir / "table_ii.json"))
+    rows = []
+
+    def add(target, measured, met, source):
+        rows.append({"target": target, "measured": measured, "met": bool(met), "file": source})
+
+    ev_file = "evaluation.json"
+    if ev:
+        mi = ev["max_impulse_ns"]
+        for d in ("forward", "backward"):
+            p, b = mi[d]["policy"], mi[d]["pd_baseline"]
+            add(f"max impulse {d} >= 150 N s and >= 2x the PD hold", f"{p:g} N s (PD {b:g})", p >= 150 and p >= 2 * b,
+                ev_file)
+        for d in ("left", "right"):
+            add(f"max impulse {d} >= 90 N s", f"{mi[d]['policy']:g} N s", mi[d]["policy"] >= 90, ev_file)
+        pol = ev["policy"]
+        shin = pol["shin_push_108ns"]
+        add("the untrained 108 N s shin push survived with >= 1 step",
+            f"{'survived' if shin['survived'] else 'fell'}, {shin['steps']} steps", shin["survived"] and shin["steps"] >= 1,
+            ev_file)
+        add("the 0.55 m drop survived", "survived" if pol["drop_0p55m"]["survived"] else "fell",
+            pol["drop_0p55m"]["survived"], ev_file)
+        qs = pol["quiet_stance_10s"]["travel_m"]
+        add("quiet stance, 10 s: feet and pelvis each travel < 5 cm",
+            ", ".join(f"{k.replace('_', ' ')} {100 * v:.1f} cm" for k, v in qs.items()),
+            pol["quiet_stance_10s"]["survived"] and max(qs.values()) < 0.05, ev_file)
+        on = ev.get("obs_noise")
+        if on:
+            rate = on["survival_rate"]["stance"]
+            fails = [f"{lv:g}" for lv, p, b in zip(on["levels"], rate["policy"], rate["pd_baseline"]) if b == 1.0 and p < 1.0]
+            add("stands unpushed at every observation-noise level the PD hold stands",
+                "falls at " + ", ".join(fails) if fails else "stands at every level", on["stands_where_pd_does"], ev_file)
+    if zg:
+        share = zg["summary"]["policy_X"]["trials with a hop of 2+ samples"]
+        add("a flight (both feet off, 2+ samples) in <= 20 % of survived trials", f"{100 * share:.0f} %", share <= 0.20,
+            "z_gait.json")
+    if t2 and "strategy_labels" in t2:
+        counts = t2["strategy_labels"]["trials"]
+        add("all four strategy labels occur", ", ".join(f"{k} {v}" for k, v in counts.items()),
+            all(counts.get(s, 0) > 0 for s in ("ankle", "hip", "toe", "step")), "table_ii.json")
+    return pd.DataFrame(rows, columns=["target", "measured", "met", "file"])
