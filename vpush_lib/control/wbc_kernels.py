@@ -327,6 +327,16 @@ def _forward(L, n, v):
 
 
 @njit(cache=True)
+def _backward(L, n, v):
+    """``v[:n] = L^-T v[:n]`` in place, ``L`` lower triangular (:func:`_cholesky`)."""
+    for i in range(n - 1, -1, -1):
+        w = v[i]
+        for p in range(i + 1, n):
+            w -= L[p, i] * v[p]
+        v[i] = w / L[i, i]
+
+
+@njit(cache=True)
 def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
     """The optimum of the QP of :func:`assemble` with the rows of ``A`` in ``mask`` held at the bound
     ``side`` names (0: ``lo = hi``; -1: ``lo``; +1: ``hi``) and, when ``swing >= 0``, that foot's
@@ -384,11 +394,7 @@ def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
         if not _cholesky(S, k, 1e-12):
             return 0  # dependent rows: leave it to DAQP
         _forward(S, k, mu)  # mu = -S^-1 rhs
-        for i in range(k - 1, -1, -1):
-            v = mu[i]
-            for p in range(i + 1, k):
-                v -= S[p, i] * mu[p]
-            mu[i] = v / S[i, i]
+        _backward(S, k, mu)
         for i in range(k):
             mu[i] = -mu[i]
         big, worst, at = 0.0, 0.0, -1
@@ -408,11 +414,7 @@ def kkt(ws, cs, nv, mask, side, swing, x, lam, dual_tol, max_drops):
             for i in range(k):
                 v += Y[i, c] * mu[i]
             w[c] = v
-        for c in range(n_x - 1, -1, -1):  # L^T w' = w in place, then x = -w'
-            v = w[c]
-            for p in range(c + 1, n_x):
-                v -= L[p, c] * w[p]
-            w[c] = v / L[c, c]
+        _backward(L, n_x, w)  # L^T w' = w in place, then x = -w'
         for c in range(n_x):
             x[c] = -w[c]
         for j in range(n_sw):  # held at zero: exactly, not to the rounding of the Schur complement
