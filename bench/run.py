@@ -49,52 +49,73 @@ def bench_env() -> None:
 
     "Raw" is measured two ways in the same run: ``stepSimulation`` timed inside the environment's
     own steps (the same contacts and torques: the honest denominator), and a bare loop of
-    ``stepSimulation`` on the same model with no torques (the robot sags; fewer contacts)."""
+    ``stepSimulation`` on the same model with no torques (the robot sags; fewer contacts).
+
+    Each setting runs twice in the same run: with the compiled PD loop (``sim/_fastpd.c``; its
+    ``stepSimulation`` calls are timed in C, around the server call alone) and with the
+    interpreted one (``sim.compiled = False``; timed around pybullet's Python call)."""
     import pybullet as p
 
     from vpush_lib.envs.push_env import ValkyriePushEnv
+    from vpush_lib.sim import world
 
-    res = {}
-    for name, kw in (("training_100hz", dict(sense_hz=100.0, ground_truth=False)),
-                     ("paper_500hz", dict(sense_hz=500.0, ground_truth=False)),
-                     ("analysis_100hz_ground_truth", dict(sense_hz=100.0, ground_truth=True))):
-        env = ValkyriePushEnv(episode_s=600.0, **kw)
-        env.reset(seed=0)
+    fast = world._compiled_module()
+
+    def measure(env, n: int = 200, reps: int = 3) -> dict:
         real_step, spent = p.stepSimulation, [0.0]
 
         def timed(*a, **k):
             t0 = time.perf_counter()
-            out = real_step(*a, **k)  # noqa: B023 - called within this iteration
-            spent[0] += time.perf_counter() - t0  # noqa: B023 - called within this iteration
+            out = real_step(*a, **k)
+            spent[0] += time.perf_counter() - t0
             return out
 
-        n, reps = 200, 3  # the median over 3 runs of 200 policy steps (the other core is often busy)
-        runs = []
+        runs = []  # the median over 3 runs of 200 policy steps (the other core is often busy)
         p.stepSimulation = timed
         try:
             for _ in range(reps):
                 spent[0] = 0.0
+                if fast is not None:
+                    fast.step_time(True)
                 t = time.perf_counter()
                 for _ in range(n):
                     env.step(np.zeros(11))
-                runs.append((time.perf_counter() - t, spent[0]))
+                wall = time.perf_counter() - t
+                runs.append((wall, spent[0] + (fast.step_time(True) if fast is not None else 0.0)))
         finally:
             p.stepSimulation = real_step
         ratios = [s_ / w_ for w_, s_ in runs]
-        wall, spent[0] = runs[int(np.argsort(ratios)[reps // 2])]
+        wall, stepping = runs[int(np.argsort(ratios)[reps // 2])]
         policy_steps = n / wall
         physics = policy_steps * env.substeps
-        in_env_raw = n * env.substeps / spent[0]
+        in_env_raw = n * env.substeps / stepping
+        return {"policy_steps_per_s": policy_steps, "env_physics_steps_per_s": physics,
+                "raw_stepSimulation_in_env_per_s": in_env_raw, "ratio_to_raw": physics / in_env_raw,
+                "ratio_to_raw_runs": sorted(ratios)}
+
+    res = {"compiled_available": fast is not None}
+    for name, kw in (("training_100hz", dict(sense_hz=100.0, ground_truth=False)),
+                     ("paper_500hz", dict(sense_hz=500.0, ground_truth=False)),
+                     ("analysis_100hz_ground_truth", dict(sense_hz=100.0, ground_truth=True))):
+        env = ValkyriePushEnv(episode_s=600.0, **kw)
+        compiled = env.sim.compiled
+        env.reset(seed=0)
+        row = measure(env)
+        env.sim.compiled = False
+        env.reset(seed=0)
+        row["interpreted"] = measure(env)
+        env.sim.compiled = compiled
+        row["compiled"] = compiled
+        row["speedup_over_interpreted"] = row["policy_steps_per_s"] / row["interpreted"]["policy_steps_per_s"]
         env.reset(seed=0)
         m = 5000
         t = time.perf_counter()
         for _ in range(m):
             p.stepSimulation(physicsClientId=env.client)
         bare = m / (time.perf_counter() - t)
-        res[name] = {"policy_steps_per_s": policy_steps, "env_physics_steps_per_s": physics,
-                     "raw_stepSimulation_in_env_per_s": in_env_raw, "raw_stepSimulation_bare_per_s": bare,
-                     "ratio_to_raw": physics / in_env_raw, "ratio_to_bare_raw": physics / bare,
-                     "solver_iterations": env.config.solver_iterations, "ratio_to_raw_runs": sorted(ratios)}
+        row.update(raw_stepSimulation_bare_per_s=bare, ratio_to_bare_raw=row["env_physics_steps_per_s"] / bare,
+                   solver_iterations=env.config.solver_iterations)
+        res[name] = row
         env.close()
     res["targets"] = {"policy_steps_per_s": 350, "ratio_to_raw": {"training_100hz": 0.80, "paper_500hz": 0.65}}
     _write("env.json", res)

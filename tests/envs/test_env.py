@@ -511,14 +511,22 @@ def test_local_frame_is_unchanged_by_a_yaw_of_the_whole_robot(env_factory):
         np.testing.assert_allclose(after[sl[name]], before[sl[name]], rtol=0, atol=1e-7, err_msg=name)
 
 
-def test_env_reproduces_the_recorded_trace(valkyrie_dir):
+def test_env_reproduces_the_recorded_trace(valkyrie_dir, monkeypatch):
     """The environment's trajectories are unchanged by its speed-ups: 250 policy steps of random
     actions with a push and resets (tests/data/make_env_trace.py, recorded before issue 22's
     optimisations), at sense_hz 100 and 500, reproduce observations, rewards and the info ground
-    truth to 1e-9."""
+    truth to 1e-9; where it is built, the compiled PD loop ran all but the pushed steps."""
     from pathlib import Path
 
     from tests.data.make_env_trace import CASES, INFO_KEYS, run
+    from vpush_lib.sim import world
+
+    calls = []
+    compiled = world.compiled_available()
+    if compiled:
+        run_pd_compiled = world.ValkyrieSim.run_pd_compiled
+        monkeypatch.setattr(world.ValkyrieSim, "run_pd_compiled",
+                            lambda self, *a: calls.append(1) or run_pd_compiled(self, *a))
 
     ref = np.load(Path(__file__).resolve().parents[1] / "data" / "env_trace.npz")
     for name in CASES:
@@ -526,6 +534,8 @@ def test_env_reproduces_the_recorded_trace(valkyrie_dir):
         for key in ("obs0", "obs", "reward", "done") + INFO_KEYS:
             k = f"{name}_{key}"
             np.testing.assert_allclose(got[k], ref[k], rtol=0, atol=1e-9, err_msg=k)
+    if compiled:  # 2 x 250 policy steps, of which a few push steps per episode run interpreted
+        assert 400 < len(calls) < 500
 
 
 def test_stance_term_by_hand(env_factory):

@@ -362,6 +362,7 @@ class ValkyriePushEnv(gym.Env):
                     kd[[ia, ib]] = self._kd_stance[[ia, ib]]
             self._kd_table.append((kd.tolist(), kd))
         self._kd_list = self._kd_now.tolist()
+        self._kd_rule = ([x for kd_i, _ in self._kd_table for x in kd_i], cfg.stance_force_n)
         self.action_scale = np.broadcast_to(np.asarray(cfg.action_scale, dtype=float), (11,)).copy()
         _, _, _, self.tau_max = actuated_limits()
         self._tau_max_list = self.tau_max.tolist()
@@ -378,6 +379,7 @@ class ValkyriePushEnv(gym.Env):
         self._ramps = np.array([min(1.0, (k + 1) / rs) if rs else 1.0 for k in range(self.substeps)])[:, None]
         self._sense_at = [(k + 1) % self.sense_every == 0 for k in range(self.substeps)]
         self._rows = np.empty((sum(self._sense_at), OBS_DIM))  # the raw readings of one policy step
+        self._forces = np.empty((len(self._rows), 2))  # their normal forces (N), left and right
         f_a = cfg.action_filter_hz
         self.action_beta = 1.0 if f_a is None else 1.0 - math.exp(-2.0 * math.pi * f_a / cfg.policy_hz)
         self.filter = ButterworthFilter(cfg.filter_hz, cfg.sense_hz, OBS_DIM) if cfg.filter_hz else None
@@ -605,33 +607,25 @@ class ValkyriePushEnv(gym.Env):
         dt = self.dt
         # the PD reference of each substep: it ramps linearly from the last target to the new one
         # over ``target_ramp`` of the policy period (same arithmetic as ``prev + ramp * delta``)
-        refs = (q_prev + self._ramps * (self.q_target - q_prev)).tolist()
-        grabs, rows = [], self._rows
-        track = self._track_ground
-        flight_clock, update_kd = self._advance_flight_clock, self._update_kd
-
-        def on_sense(g):
-            nonlocal longest_flight
-            grabs.append(g)
-            f = flight_clock(g[5:7])
-            if f > longest_flight:
-                longest_flight = f
-            return update_kd(g)
-
-        def on_step(g):  # the ground force of the latest readings (the rows are made as they come)
-            nonlocal ground_impulse
-            if g is not None:
-                rows[len(grabs) - 1] = self._row(g)
-            ground_impulse = ground_impulse + self.sim.ground_force(self._st[14]) * dt
-
-        energy, self.t, _ = self.sim.run_pd(refs, self._kp_list, self._kd_list, self._tau_max_list, self._qqd_list,
-                                            self._sense_at, on_sense, self._pushes, self.t,
-                                            on_step if track else None)
-        rows = self._rows
-        if not track:
-            row = self._row
-            for i, g in enumerate(grabs):
-                rows[i] = row(g)
+        refs = q_prev + self._ramps * (self.q_target - q_prev)
+        rows, track, sim = self._rows, self._track_ground, self.sim
+        if sim.compiled and not track and self._sense_at[-1] and not self._push_within(self.t):
+            # the same steps in compiled code: the rows and normal forces of every sensing step
+            energy, g = sim.run_pd_compiled(refs, self._kp_list, self._kd_list, self._tau_max_list, self._kd_rule,
+                                            self._qqd_list, self._sense_at, rows, self._forces)
+            flight_clock = self._advance_flight_clock
+            for fn in self._forces.tolist():
+                f = flight_clock(fn)
+                if f > longest_flight:
+                    longest_flight = f
+            self._update_kd(g)
+            self._st = sim.readings(g)
+            t = self.t
+            for _ in range(self.substeps):
+                t += dt
+            self.t = t
+        else:
+            energy, longest_flight, ground_impulse = self._run_pd_interpreted(refs, track)
         self._raw = rows[-1].copy()
         self._obs = self._filtered_rows(rows)
         energy *= self.dt
@@ -657,6 +651,49 @@ class ValkyriePushEnv(gym.Env):
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = -1.0
         return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32), float(reward), terminated, truncated, info
+
+    def _run_pd_interpreted(self, refs: np.ndarray, track: bool) -> tuple[float, float, np.ndarray]:
+        """One policy step of the PD in Python (:meth:`ValkyrieSim.run_pd`), the pushes applied; fills
+        ``self._rows``. Returns ``(sum of |tau qdot| over the steps, the longest flight (s), the
+        ground impulse (N s, when ``track``))``."""
+        grabs, rows, dt = [], self._rows, self.dt
+        flight_clock, update_kd = self._advance_flight_clock, self._update_kd
+        longest_flight, ground_impulse = 0.0, np.zeros(3)
+
+        def on_sense(g):
+            nonlocal longest_flight
+            grabs.append(g)
+            f = flight_clock(g[5:7])
+            if f > longest_flight:
+                longest_flight = f
+            return update_kd(g)
+
+        def on_step(g):  # the ground force of the latest readings (the rows are made as they come)
+            nonlocal ground_impulse
+            if g is not None:
+                rows[len(grabs) - 1] = self._row(g)
+            ground_impulse = ground_impulse + self.sim.ground_force(self._st[14]) * dt
+
+        energy, self.t, _ = self.sim.run_pd(refs, self._kp_list, self._kd_list, self._tau_max_list, self._qqd_list,
+                                            self._sense_at, on_sense, self._pushes, self.t,
+                                            on_step if track else None)
+        if not track:
+            row = self._row
+            for i, g in enumerate(grabs):
+                rows[i] = row(g)
+        return energy, longest_flight, ground_impulse
+
+    def _push_within(self, t: float) -> bool:
+        """Whether a push acts at any physics step of the policy step that starts at ``t`` (s)."""
+        if not self._pushes:
+            return False
+        dt = self.dt
+        for _ in range(self.substeps):
+            for push in self._pushes:
+                if push.active(t):
+                    return True
+            t += dt
+        return False
 
     def _advance_flight_clock(self, normal_force) -> float:
         """Advance the flight clock by one sensing period: the time (s) both feet have been unloaded

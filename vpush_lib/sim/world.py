@@ -14,7 +14,9 @@ and adds spaces, observation layout, filter, resets and reward; the engineered c
 the same object directly. SI units, world frame; PyBullet's base is the pelvis *inertial* frame.
 
 The hot paths are scalar Python on PyBullet's tuples: numpy's per-call overhead on 3-vectors and
-11-vectors costs more than the arithmetic.
+11-vectors costs more than the arithmetic. The hottest, the PD and sensing between two policy
+steps, also runs compiled (:attr:`ValkyrieSim.compiled`, the pybullet plugin ``_fastpd.c``), with
+the same server requests in the same order, hence the same trajectories to the bit.
 """
 
 from __future__ import annotations
@@ -32,11 +34,37 @@ import pybullet as p
 from .pushes import Push
 from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model
 
-__all__ = ["GRAVITY", "ValkyrieSim", "render_rgb"]
+__all__ = ["GRAVITY", "ValkyrieSim", "compiled_available", "render_rgb"]
 
 GRAVITY = 9.81
 _QI = (0.0, 0.0, 0.0, 1.0)
 _qdot = itemgetter(1)  # a joint state's velocity
+
+
+def _compiled_module():
+    """The compiled PD (``vpush_lib.sim._fastpd``) bound to the loaded pybullet, or None where it
+    was not built (``pip install -e .`` builds it; it is optional) or pybullet's C API differs;
+    ``VPUSH_INTERPRETED_PD=1`` also turns it off."""
+    global _FASTPD
+    if _FASTPD is None:
+        _FASTPD = False
+        if os.environ.get("VPUSH_INTERPRETED_PD", "") not in ("", "0"):
+            return None
+        try:
+            from . import _fastpd
+            _fastpd.bind(p.__file__, p.getAPIVersion())
+            _FASTPD = _fastpd
+        except ImportError:
+            pass
+    return _FASTPD or None
+
+
+_FASTPD = None
+
+
+def compiled_available() -> bool:
+    """Whether the compiled PD loop can run here (built, and pybullet's C API is the one it states)."""
+    return _compiled_module() is not None
 
 
 @contextlib.contextmanager
@@ -120,6 +148,27 @@ class ValkyrieSim:
         self.mass_fraction = (self.masses / self.mass).tolist()
         self.inertia_diag = np.array([dyn[2]] + [p.getDynamicsInfo(self.robot, i, physicsClientId=c)[2]
                                                  for i in range(self.n_links)])
+        self.u_index = [p.getJointInfo(self.robot, j, physicsClientId=c)[4] for j in self.joint_ids]
+        self._slot = self._load_compiled()
+        #: Whether :meth:`run_pd_compiled` may run (the compiled PD is loaded); set False to keep
+        #: the interpreted loop (the trajectories are the same).
+        self.compiled = self._slot is not None
+
+    def _load_compiled(self) -> int | None:
+        """Load the compiled PD (a pybullet plugin) into this world; its slot, or None."""
+        mod = _compiled_module()
+        if mod is None:
+            return None
+        with _quiet_stdout():
+            plugin = p.loadPlugin(mod.__file__, "_vpush", physicsClientId=self.client)
+        if plugin < 0:
+            return None
+        slot = mod.claim()
+        pos, orn = self.inertial_to_urdf
+        mod.configure(slot, self.robot, self.plane, self.joint_ids, self.u_index, self.all_links, self.left_id,
+                      self.right_id, self.torso_id, self.mass_fraction, pos, orn, self.sole_offset,
+                      1.0 / (self.mass * GRAVITY))
+        return slot
 
     # ------------------------------------------------------------------ poses and states
     def set_pose(self, q, base_pos) -> None:
@@ -323,7 +372,10 @@ class ValkyrieSim:
 
     def body_contact(self) -> bool:
         """Whether a link other than the feet touches the ground now (its AABB below ``body_contact_z``)."""
-        aabb, c, rob, z = p.getAABB, self.client, self.robot, self.body_contact_z
+        z = self.body_contact_z
+        if self.compiled:  # one request for every link
+            return min(_FASTPD.aabb_bottoms(self._slot, self.body_links)) < z
+        aabb, c, rob = p.getAABB, self.client, self.robot
         for link in self.body_links:
             if aabb(rob, link, physicsClientId=c)[0][2] < z:
                 return True
@@ -375,6 +427,8 @@ class ValkyrieSim:
         the time t after the steps, the last joint states)``.
 
         Scalar Python: 11 joints are cheaper than numpy's per-call overhead."""
+        if isinstance(refs, np.ndarray):
+            refs = refs.tolist()
         c, rob, ids = self.client, self.robot, self.joint_ids
         dt = self.dt
         set_motors, torque_mode = p.setJointMotorControlArray, p.TORQUE_CONTROL
@@ -401,6 +455,21 @@ class ValkyrieSim:
             if on_step is not None:
                 on_step(g)
         return power, t, js
+
+    def run_pd_compiled(self, refs: np.ndarray, kp, kd, tau_max, kd_rule, js, sense_at, rows: np.ndarray,
+                        forces: np.ndarray) -> tuple[float, tuple]:
+        """:meth:`run_pd` in compiled code (needs :attr:`compiled`), for steps with no push acting:
+        the same torques, the same physics steps, the same readings, to the bit.
+
+        ``refs`` is an n x 11 float64 array. The damping follows ``kd_rule = (table, stance_force_n)``:
+        after each sensing step it is row ``(f_left > stance_force_n) + 2 (f_right > stance_force_n)``
+        of ``table`` (4 x 11 floats, flat). At the i-th sensing step ``rows[i]`` gets the 47 raw
+        observation values of :class:`~vpush_lib.envs.push_env.ValkyriePushEnv` (``_row``'s layout and
+        arithmetic) and ``forces[i]`` the feet's normal forces (N). Returns ``(sum over steps of
+        sum_j |tau_j qdot_j|, the readings of :meth:`grab` at the last sensing step)``."""
+        table, thr = kd_rule
+        power, _, last = _FASTPD.run(self._slot, refs, kp, kd, tau_max, table, thr, js, sense_at, rows, forces)
+        return power, last
 
     # ------------------------------------------------------------------ output
     def render(self, target, width: int = 320, height: int = 320, yaw: float = 50.0) -> np.ndarray:
