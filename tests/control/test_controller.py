@@ -35,6 +35,50 @@ def test_steps_for_a_push_beyond_the_ankle_strategy(ctl):
     assert np.linalg.norm(r["log"][-1, 4:6]) < 0.15  # the CoM came to rest
 
 
+def _qp_against_the_robot(ctl, push: Push, duration_s: float) -> np.ndarray:
+    """Per tick after the push, |the CoM acceleration the simulator gave - the one the QP solved
+    for| (m/s^2; x, y, z), the realised one from the next tick's CoM velocity."""
+    solve, log = ctl.wbc.solve, []
+
+    def logged(s, ref):
+        out = solve(s, ref)
+        t = out["terms"]
+        log.append((t["com_vel"].copy(), t["J_com"] @ out["qdd"] + t["com_drift"]))
+        return out
+
+    ctl.wbc.solve = logged
+    try:
+        r = ctl.run([push], duration_s)
+    finally:
+        del ctl.wbc.solve
+    assert r["survived"]
+    v, a_qp = np.array([a for a, _ in log]), np.array([b for _, b in log])
+    err = np.abs((v[1:] - v[:-1]) / ctl.env.dt - a_qp[:-1])
+    return err[int((push.time_s + push.duration_s + 0.05) / ctl.env.dt):]
+
+
+def test_the_robot_moves_as_its_qp_says(ctl):
+    """A 75 N s push at 45 deg puts the CoP on the sole's corner, and the QP leans on the torso
+    pitch and the knees. With the joint limits in the QP (acceleration bounds that keep q + qdot T
+    + qdd T^2 / 2 within the URDF's limits, T = limit_horizon) the simulator realises the CoM
+    acceleration the QP solved for (measured p95 0.002 / 0.004 / 0.006 m/s^2 in x, y, z); without
+    them the QP drove the torso pitch into its stop, PyBullet's limit held it, and the robot did
+    not move as solved (p95 0.10 / 0.02 / 0.22 m/s^2): the height rose while the QP lowered it,
+    and the MJMPC's replanning from the measured state hid it (issue 19's rung b)."""
+    push = Push(75.0, 45.0, "pelvis", 0.3)
+    with_limits = np.percentile(_qp_against_the_robot(ctl, push, 1.8), 95, axis=0)
+    assert np.all(with_limits < 0.03), with_limits
+    p = ctl.wbc.p
+    horizon, p.limit_horizon = p.limit_horizon, 0.0
+    ctl.wbc._setup()
+    try:
+        without = np.percentile(_qp_against_the_robot(ctl, push, 1.8), 95, axis=0)
+    finally:
+        p.limit_horizon = horizon
+        ctl.wbc._setup()
+    assert without[2] > 5 * with_limits[2] and without[2] > 0.05, without
+
+
 def test_height_returns_to_its_target_after_a_step(ctl):
     """After a recovery step the CoM rests at the MJMPC's height target (the nominal height less
     ``crouch_m``): the stance a step leaves can reach it, and the QP's posture rows no longer pull

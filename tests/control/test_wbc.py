@@ -200,7 +200,9 @@ def test_posture_rows_do_not_pull_at_rest_off_the_nominal_joints(wbc):
         return d.acom[0].copy()
 
     assert wbc.p.kp_posture == 0.0
-    stiff = _with(wbc, kp_posture=50.0)
+    alike = wbc.p.w_com  # the CoM rows weighted alike, as when this was measured
+    wbc = _with(wbc, w_com_z=alike)
+    stiff = _with(wbc, kp_posture=50.0, w_com_z=alike)
     assert np.allclose(com_acc(stiff, 0.0), com_acc(wbc, 0.0))  # on the nominal joints the stiffness asks nothing
     pull = com_acc(stiff, bend)
     assert pull[2] > 0  # up, towards the nominal (straighter) legs
@@ -222,8 +224,9 @@ def numpy_qp(wbc, s, ref):
         rhs.append(w * (a_des - drift))
 
     task(np.eye(nv)[6:], np.zeros(nv - 6), p.kp_posture * (q_nom - s.q[7:]) - p.kd_posture * s.v[6:], p.w_posture)
-    task(t["J_com"], t["com_drift"], ref.com_acc + p.kp_com * (ref.com - t["com"]) + p.kd_com * (ref.com_vel - t["com_vel"]),
-         p.w_com)
+    a_com = ref.com_acc + p.kp_com * (ref.com - t["com"]) + p.kd_com * (ref.com_vel - t["com_vel"])
+    task(t["J_com"][:2], t["com_drift"][:2], a_com[:2], p.w_com)
+    task(t["J_com"][2:], t["com_drift"][2:], a_com[2:], p.w_com_z)
     for foot in ref.contacts:
         task(t[foot][0], t[foot][1], np.zeros(6), p.w_contact)
     if ref.swing is not None:
@@ -238,8 +241,9 @@ def numpy_qp(wbc, s, ref):
     H[:nv, :nv] += W.T @ W
     f = np.zeros(n_x)
     f[:nv] = -W.T @ r
-    A = np.zeros((nv + 2 * 17, n_x))
+    A = np.zeros((nv + 2 * 17 + nv - 6, n_x))
     A[:nv, :nv] = t["M"]
+    A[nv + 2 * 17:, 6:nv] = np.eye(nv - 6)  # the joint limits, on qdd
     A[:nv, nv:nv + 6], A[:nv, nv + 6:] = -t[FEET[0]][0].T, -t[FEET[1]][0].T
     for i, foot in enumerate(FEET):
         if foot in ref.contacts:
@@ -251,7 +255,8 @@ def numpy_qp(wbc, s, ref):
 @pytest.mark.parametrize("support", ["double", "left"])
 def test_compiled_assembly_equals_the_numpy_equations(wbc, rng, support):
     """The compiled assembly (vpush_lib.control.wbc_kernels) builds the same H, f and A as eqs.
-    (6)-(7) written in numpy, to rounding, in double support and with the right foot swinging."""
+    (6)-(7) written in numpy, to rounding, in double support and with the right foot swinging; the
+    joint-limit rows bound qdd by q + qdot T + qdd T^2 / 2 within the URDF's limits."""
     for _ in range(3):
         s = random_state(wbc, rng)
         com = wbc.com_of(s)
@@ -266,6 +271,12 @@ def test_compiled_assembly_equals_the_numpy_equations(wbc, rng, support):
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9 * max(1.0, np.abs(want).max()))
         h = wbc.terms(s)["h"]
         np.testing.assert_allclose(lo[wbc.n_x:wbc.n_x + 6], -h[:6], rtol=1e-13)
+        T, cap, n_post = wbc.p.limit_horizon, wbc.p.limit_acc, wbc.nv - 6
+        drift = s.q[7:] + s.v[6:] * T
+        q_lo, q_hi = np.zeros(n_post), np.zeros(n_post)
+        q_lo[wbc.v_idx - 6], q_hi[wbc.v_idx - 6] = wbc.q_lower, wbc.q_upper
+        np.testing.assert_allclose(lo[-n_post:], np.clip(2 * (q_lo - drift) / T ** 2, -cap, cap), rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(hi[-n_post:], np.clip(2 * (q_hi - drift) / T ** 2, -cap, cap), rtol=1e-12, atol=1e-9)
 
 
 def test_compiled_log3_is_pinocchios(rng):
@@ -302,9 +313,10 @@ def test_working_set_of_rows_gives_the_full_qps_answer(wbc, rng, contacts):
             z = np.concatenate([out["x"], A @ out["x"]])
             assert max((lo - z).max(), (z - hi).max()) < 1e-6
         cost = [0.5 * o["x"] @ H @ o["x"] + f @ o["x"] for o in (out_l, out_f)]
-        assert cost[0] == pytest.approx(cost[1], rel=1e-11, abs=1e-8)  # the same optimum ...
+        assert cost[0] == pytest.approx(cost[1], rel=1e-9, abs=1e-8)  # the same optimum ...
         # ... to the QP's conditioning: eps = 1e-6 on the wrenches leaves directions where 1e-5 N moves
-        # the cost by 1e-10 (forces of 1e3 N)
+        # the cost by 1e-10 (forces of 1e3 N), and DAQP's 1e-6 primal tolerance on rows whose multipliers
+        # reach 1e2 (the height row's weight w_com_z = 100) moves it by 1e-4 of 5e5
         np.testing.assert_allclose(out_l["x"], out_f["x"], rtol=0, atol=1e-5)
         np.testing.assert_allclose(out_l["tau"], out_f["tau"], rtol=0, atol=1e-5)
         check_solution(wbc, s, ref, out_l)

@@ -68,6 +68,9 @@ class WBCParams:
     half_width: float = 0.07    # Y (m)
     f_min: float = 10.0         # N, unilateral margin
     w_com: float = 10.0
+    w_com_z: float = 100.0      # the height row of the CoM task (w_com: the horizontal rows; below)
+    limit_horizon: float = 0.05  # s; the joint limits hold over this horizon at constant acceleration (0: off)
+    limit_acc: float = 1000.0    # rad/s^2; the joint-limit acceleration bounds are clipped to +- this
     w_contact: float = 100.0
     w_swing: float = 10.0
     w_torso: float = 3.0
@@ -127,6 +130,9 @@ class WholeBodyController:
         self.q_idx = np.array([m.idx_qs[m.getJointId(j)] for j in ACTUATED_JOINTS])
         self.q_nominal = nominal_joint_vector()
         _, _, _, self.tau_max = actuated_limits()
+        # the URDF's joint position limits (rad), which the simulator enforces
+        self.q_lower = np.asarray(m.lowerPositionLimit)[self.q_idx].copy()
+        self.q_upper = np.asarray(m.upperPositionLimit)[self.q_idx].copy()
         self.S = np.zeros((self.nv, 11))
         self.S[self.v_idx, np.arange(11)] = 1.0
         self._cone = self._wrench_cone()
@@ -155,13 +161,16 @@ class WholeBodyController:
         self._cone_fz = np.vstack([self._cone, [0, 0, 1, 0, 0, 0]])
         self._cone_lb = np.concatenate([np.zeros(len(self._cone)), [self.p.f_min]])
         nc = len(self._cone_fz)
-        n_rows = nv + 2 * nc
+        n_post = nv - 6
+        n_rows = nv + 2 * nc + n_post  # (7)'s 6 equalities, 11 torque limits, 2 cones, 11 joint limits
         ws_at, n_ws, cs_at, n_cs = layout(nv, nc)
         self._ws, self._cs = np.zeros(n_ws), np.zeros(n_cs)
         for name, (o, shape) in ws_at.items():  # views of the flat workspace the compiled assembly fills
             setattr(self, "_" + name, self._ws[o:o + int(np.prod(shape))].reshape(shape))
+        lo_pin, hi_pin = np.zeros(n_post), np.zeros(n_post)
+        lo_pin[self._act], hi_pin[self._act] = self.q_lower, self.q_upper
         consts = {"cone_fz": self._cone_fz, "q_nom": self._q_nom_pin, "tau_max": self._tau_max_pin,
-                  "g": np.array([getattr(self.p, g) for g in GAINS], dtype=float)}
+                  "q_lo": lo_pin, "q_hi": hi_pin, "g": np.array([getattr(self.p, g) for g in GAINS], dtype=float)}
         for name, (o, shape) in cs_at.items():
             self._cs[o:o + int(np.prod(shape))] = np.asarray(consts[name], dtype=float).ravel()
         self._sense = np.zeros(self.n_x + n_rows, dtype=np.int32)
@@ -186,6 +195,8 @@ class WholeBodyController:
         self._no_swing = (self._zero3, self._zero3, self._zero3, self._zero3, np.eye(3), np.zeros(6))
         n_x = self.n_x
         self._hi[n_x + nv:] = 1e9  # the cone rows' upper bounds never change
+        for j in range(n_post):  # the joint-limit rows: qdd_j (their bounds move with q, qdot)
+            self._A[nv + 2 * nc + j, 6 + j] = 1.0
 
     # ---------------------------------------------------------------- constraints
     def _wrench_cone(self) -> np.ndarray:

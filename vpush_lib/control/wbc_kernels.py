@@ -26,7 +26,7 @@ __all__ = ["GAINS", "layout", "assemble", "finish", "log3", "gather", "grow", "h
 
 #: The order of the scalar gains and weights in :func:`assemble`'s ``g`` (``WBCParams`` names).
 GAINS = ("w_posture", "kp_posture", "kd_posture", "w_com", "kp_com", "kd_com", "w_contact", "w_swing",
-         "kp_swing", "kd_swing", "w_torso", "kp_torso", "kd_torso", "eps")
+         "kp_swing", "kd_swing", "w_torso", "kp_torso", "kd_torso", "eps", "w_com_z", "limit_horizon", "limit_acc")
 
 
 @njit(cache=True)
@@ -75,14 +75,15 @@ def layout(nv: int, nc: int) -> tuple[dict[str, tuple[int, tuple[int, ...]]], in
     shape)``, for ``nv`` velocities and ``nc`` cone rows per foot. One flat array each, because a
     compiled call costs about 0.1 us per array argument."""
     n_post, n_x = nv - 6, nv + 12
-    n_w, n_rows = n_post + 24, nv + 2 * nc
+    n_w, n_rows = n_post + 24, nv + 2 * nc + n_post
     ws, cs, o = {}, {}, 0
     for name, shape in (("W", (n_w, nv)), ("r", (n_w,)), ("H", (n_x, n_x)), ("f", (n_x,)), ("A", (n_rows, n_x)),
                         ("lo", (n_x + n_rows,)), ("hi", (n_x + n_rows,)), ("z", (n_x + n_rows,))):
         ws[name] = (o, shape)
         o += int(np.prod(shape))
     n_ws, o = o, 0
-    for name, shape in (("cone_fz", (nc, 6)), ("q_nom", (n_post,)), ("tau_max", (n_post,)), ("g", (len(GAINS),))):
+    for name, shape in (("cone_fz", (nc, 6)), ("q_nom", (n_post,)), ("tau_max", (n_post,)), ("q_lo", (n_post,)),
+                        ("q_hi", (n_post,)), ("g", (len(GAINS),))):
         cs[name] = (o, shape)
         o += int(np.prod(shape))
     return ws, n_ws, cs, o
@@ -92,9 +93,9 @@ def layout(nv: int, nc: int) -> tuple[dict[str, tuple[int, tuple[int, ...]]], in
 def _views(ws, cs, nv):
     """The buffers of :func:`layout` as views of ``ws`` and ``cs`` (same order, same offsets)."""
     n_post, n_x = nv - 6, nv + 12
-    n_g = 14
-    nc = (cs.shape[0] - 2 * n_post - n_g) // 6
-    n_w, n_rows = n_post + 24, nv + 2 * nc
+    n_g = 17
+    nc = (cs.shape[0] - 4 * n_post - n_g) // 6
+    n_w, n_rows = n_post + 24, nv + 2 * nc + n_post
     o = 0
     W = ws[o:o + n_w * nv].reshape((n_w, nv))
     o += n_w * nv
@@ -114,8 +115,17 @@ def _views(ws, cs, nv):
     cone_fz = cs[0:nc * 6].reshape((nc, 6))
     q_nom = cs[nc * 6:nc * 6 + n_post]
     tau_max = cs[nc * 6 + n_post:nc * 6 + 2 * n_post]
-    g = cs[nc * 6 + 2 * n_post:nc * 6 + 2 * n_post + n_g]
+    g = cs[nc * 6 + 4 * n_post:nc * 6 + 4 * n_post + n_g]
     return W, r, H, f, A, lo, hi, z, cone_fz, q_nom, tau_max, g
+
+
+@njit(cache=True)
+def _limits(cs, nv):
+    """The joint position limits ``(q_lo, q_hi)`` (rad, pinocchio's joint order) of :func:`layout`'s ``cs``."""
+    n_post = nv - 6
+    nc = (cs.shape[0] - 4 * n_post - 17) // 6
+    o = nc * 6 + 2 * n_post
+    return cs[o:o + n_post], cs[o + n_post:o + 2 * n_post]
 
 
 @njit(cache=True)
@@ -144,7 +154,8 @@ def assemble(ws, cs, q, v, com_ref, com_vel_ref, com_acc_ref, J_com, com_drift, 
     a = np.empty(6)
     for i in range(3):
         a[i] = com_acc_ref[i] + g[4] * (com_ref[i] - com[i]) + g[5] * (com_vel_ref[i] - com_vel[i])
-    k = _task(W, r, k, J_com, 0, 3, com_drift, a, g[3], nv)
+    k = _task(W, r, k, J_com, 0, 2, com_drift, a, g[3], nv)  # horizontal CoM, w_com
+    k = _task(W, r, k, J_com, 2, 1, com_drift, a[2:3], g[14], nv)  # height, w_com_z
     zero = np.zeros(6)
     if contact_l:
         k = _task(W, r, k, J_l, 0, 6, d_l, zero, g[6], nv)
@@ -193,6 +204,18 @@ def assemble(ws, cs, q, v, com_ref, com_vel_ref, com_acc_ref, J_com, com_drift, 
     for j in range(n_post):
         lo[n_x + 6 + j] = -tau_max[j] - h[6 + j]
         hi[n_x + 6 + j] = tau_max[j] - h[6 + j]
+    # the joint limits as acceleration bounds (rows e_j^T x after the cones; set in WholeBodyController):
+    # q + qdot T + qdd T^2 / 2 within [q_lo, q_hi] over the horizon T, the bounds clipped to +-limit_acc
+    q_lo, q_hi = _limits(cs, nv)
+    T, cap = g[15], g[16]
+    r_lim = n_x + A.shape[0] - n_post
+    for j in range(n_post):
+        if T > 0.0:
+            drift = q[7 + j] + v[6 + j] * T
+            lo[r_lim + j] = min(max(2.0 * (q_lo[j] - drift) / (T * T), -cap), cap)
+            hi[r_lim + j] = min(max(2.0 * (q_hi[j] - drift) / (T * T), -cap), cap)
+        else:  # limit_horizon 0: no joint limits (the QP before them)
+            lo[r_lim + j], hi[r_lim + j] = -1e9, 1e9
     # the contact feet's cones: C [R^T 0; 0 R^T] (world -> sole)
     nc = cone_fz.shape[0]
     for foot in range(2):
