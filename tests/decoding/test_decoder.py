@@ -367,9 +367,9 @@ def test_decision_resolution_is_checked():
 
 
 def test_a_bounded_cop_limits_the_point_mass_deceleration(synthetic):
-    """cop_half_m: a support so wide that the ground can always push leaves the plan unchanged; a
-    narrow one bounds the deceleration omega^2 (x - p), so the pushed CoM runs further before it
-    returns; the rectangle is checked."""
+    """cop_half_m: a support so wide that the ground can always push leaves the plan unchanged; a narrow
+    one bounds the deceleration omega^2 (x - p), so the pushed CoM runs further before it returns;
+    the rectangle is checked."""
     _, _, res = synthetic
     big = max(res["trials"], key=lambda t: t.start.impulse_ns)
     s = big.start
@@ -379,6 +379,29 @@ def test_a_bounded_cop_limits_the_point_mass_deceleration(synthetic):
     assert np.max(tight) > np.max(free) + 0.01
     with pytest.raises(decoder.ParameterError, match="cop_half_m"):
         decoder.DecoderParams(cop_half_m=(0.0, 0.1))
+
+
+def test_the_bounded_step_clips_the_com_not_the_plan():
+    """_saturated_step: unclipped it is the triple integrator's exact step; where the
+    support binds, the CoM's acceleration stays within omega^2 (x - hi) .. omega^2 (x - lo) at every
+    500 Hz substep, while the plan's acceleration (what the controller re-plans from) follows the
+    jerk unclipped, as the engineered controller's a_prev does."""
+    from vpush_lib.decoding import mjmpc
+
+    h, w2 = 0.02, 9.5
+    A, B = mjmpc.dynamics(h)
+    S = np.array([[0.05, 0.3, -0.5], [0.0, -0.1, 0.2]])
+    jerk = np.array([-4.0, 2.0])
+    far = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
+    np.testing.assert_allclose(decoder._saturated_step(S, jerk, h, w2, *far), S @ A.T + np.outer(jerk, B), atol=1e-14)
+    lo, hi = np.array([-0.2, -0.5]), np.array([0.07, 0.5])  # x: the CoP at most 2 cm ahead of the CoM
+    out = decoder._saturated_step(S, jerk, h, w2, lo, hi)
+    assert out[0, 2] == pytest.approx(S[0, 2] + jerk[0] * h)  # the plan's acceleration, unclipped
+    # the plan asks -0.5 .. -0.58 m/s^2; the ground gives at most omega^2 (x - hi) = -0.19 (x = 0.05 m, rising)
+    dv = out[0, 1] - S[0, 1]
+    assert w2 * (S[0, 0] - hi[0]) * h - 1e-12 <= dv < 0.0
+    assert dv > (S[0, 2] + jerk[0] * h / 2) * h + 1e-3  # decelerated less than planned
+    np.testing.assert_allclose(out[1], (S @ A.T + np.outer(jerk, B))[1], atol=1e-14)  # y: unbounded here
 
 
 def test_law_recovery_from_the_known_push_is_within_5_percent(synthetic):

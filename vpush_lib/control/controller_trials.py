@@ -34,6 +34,7 @@ from ..trials.rollouts import (
     write_parquet,
 )
 from .controller import ControllerParams, EngineeredController
+from .wbc import WBCParams
 
 __all__ = ["run_controller_trial", "run_controller_chunk", "collect_controller", "decoder_params",
            "reference_trial", "loss_sources", "RecordConfig", "record_reference_states"]
@@ -88,7 +89,9 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
     pdict = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()}
     c = asdict(cfg)
     c.pop("n_jobs")
-    key = params_hash({"controller": pdict, "cfg": c, "schema": 3})  # 2: the QP tracks plan_state (ab57caf); 3: its working-set KKT solve
+    # the QP's own parameters too (joint limits, weights); schema 2: the QP tracks plan_state (ab57caf);
+    # 3: its working-set KKT solve; 4: its joint-limit rows and the height row's weight (f61d755)
+    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 4})
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
     if use_cache and out.is_file():
         return out

@@ -103,9 +103,10 @@ class DecoderParams:
 
     ``cop_half_m`` (m; ``None``: unbounded, the paper's point mass): half length and half width of
     the rectangle around each sole centre that the centre of pressure must stay in. The point mass
-    is then an inverted pendulum on its support: after each control step its horizontal
+    is then an inverted pendulum on its support: at the QP's rate (:data:`QP_DT`) its horizontal
     acceleration is clipped to ``omega^2 (x - p)`` with ``p`` in the support (both soles' box, or
-    the stance sole during a swing), what the ground can push. The engineered controller's QP
+    the stance sole during a swing), what the ground can push, while the plan's own acceleration
+    carries on into the next re-plan (:func:`_saturated_step`). The engineered controller's QP
     bounds its CoP so (``WBCParams.half_length``, ``half_width``), and its decoding uses them.
     """
 
@@ -352,6 +353,32 @@ def push_step(start: TrialStart, params: DecoderParams = DecoderParams()):
     return None, x_f
 
 
+#: s; the rate at which :func:`_saturated_step` applies the support's limit: the whole-body QP's (500 Hz)
+QP_DT = 0.002
+
+
+def _saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, lo: np.ndarray,
+                    hi: np.ndarray) -> np.ndarray:
+    """One control period ``h`` of the point mass whose ground reaction stays in the support, as the
+    engineered controller runs it: the plan's acceleration ``a`` follows the MJMPC's ``jerk``, and
+    every :data:`QP_DT` the CoM gets it clipped to what a CoP ``p`` in ``[lo, hi]`` allows,
+    ``omega^2 (x - hi) <= x'' <= omega^2 (x - lo)`` (``w2 = omega^2``, 1/s^2; the linear inverted
+    pendulum). ``S[..., (position, velocity, acceleration)]`` holds the CoM's position and velocity
+    and the plan's acceleration, which the next re-plan starts from (the controller's ``a_prev``: the
+    plan's, not the clipped one). Unclipped, it is the exact step of the triple integrator."""
+    n = max(1, int(round(h / QP_DT)))
+    d = h / n
+    x, v, a = S[..., 0].copy(), S[..., 1].copy(), S[..., 2].copy()
+    for _ in range(n):
+        a_mid = a + jerk * (d / 2)
+        a_r = np.clip(a_mid, w2 * (x - hi), w2 * (x - lo))
+        # unclipped: the triple integrator's exact step; clipped: the bound held over the substep
+        x += v * d + np.where(a_r == a_mid, a * (d * d / 2) + jerk * (d ** 3 / 6), a_r * (d * d / 2))
+        v += a_r * d
+        a += jerk * d
+    return np.stack([x, v, a], axis=-1)
+
+
 def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
     """The decoded horizontal CoM at the trial's samples, as displacement along the push (m)."""
     h = params.control_dt
@@ -398,12 +425,13 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
             else:
                 x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
         jerk = k_f * x_f - S @ k
-        S = S @ A.T + np.outer(jerk, B)
-        if params.cop_half_m is not None:  # the ground pushes only within the support (the stance sole in a swing)
+        if cop_half is None:
+            S = S @ A.T + np.outer(jerk, B)
+        else:  # the ground pushes only within the support (the stance sole in a swing)
             stance = (feet["left"], feet["right"]) if swing is None else \
                 (feet["right"],) if swing[0] == "left" else (feet["left"],)
             lo_, hi_ = np.min(stance, axis=0) - cop_half, np.max(stance, axis=0) + cop_half
-            S[:, 2] = np.clip(S[:, 2], w2 * (S[:, 0] - hi_), w2 * (S[:, 0] - lo_))
+            S = _saturated_step(S, jerk, h, w2, lo_, hi_)
         if push_on <= t < push_off:  # the push's acceleration over this control step
             S[:, 0] += f_acc * h * h / 2
             S[:, 1] += f_acc * h
@@ -484,13 +512,14 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
             else:
                 x_f[j] = feet[j].mean(axis=0) + start.offset
         jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
-        S = S @ A.T + jerk[:, :, None] * B
-        if cop_half is not None:  # as plan_x: the CoP within the support, the stance sole in a swing
+        if cop_half is None:
+            S = S @ A.T + jerk[:, :, None] * B
+        else:  # as plan_x: the CoP within the support, the stance sole in a swing
             free = np.isinf(landing)[:, None]
             stance = feet[rows, 1 - swing_foot]
             lo_ = np.where(free, feet.min(axis=1), stance) - cop_half
             hi_ = np.where(free, feet.max(axis=1), stance) + cop_half
-            S[:, :, 2] = np.clip(S[:, :, 2], w2 * (S[:, :, 0] - hi_), w2 * (S[:, :, 0] - lo_))
+            S = _saturated_step(S, jerk, h, w2, lo_, hi_)
         if push_on <= t < push_off:
             S[:, :, 0] += f_acc * h * h / 2
             S[:, :, 1] += f_acc * h
