@@ -20,9 +20,9 @@ export MPLBACKEND := Agg
 venv: $(STAMP)
 
 # Exact versions from requirements.lock (Linux x86-64, Python 3.11; torch is the CPU build), then the
-# project itself without resolving again (which also compiles vpush_lib/sim/_fastpd.c, the PD loop);
+# project itself without resolving again (which also compiles vpush_lib/sim/pdloop.c, the PD loop);
 # pyproject.toml keeps the ranges for library users.
-$(STAMP): requirements.lock pyproject.toml setup.py vpush_lib/sim/_fastpd.c
+$(STAMP): requirements.lock pyproject.toml setup.py vpush_lib/sim/pdloop.c
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -r requirements.lock

@@ -51,7 +51,7 @@ def bench_env() -> None:
     own steps (the same contacts and torques: the honest denominator), and a bare loop of
     ``stepSimulation`` on the same model with no torques (the robot sags; fewer contacts).
 
-    Each setting runs twice in the same run: with the compiled PD loop (``sim/_fastpd.c``; its
+    Each setting runs twice in the same run: with the compiled PD loop (``sim/pdloop.c``; its
     ``stepSimulation`` calls are timed in C, around the server call alone) and with the
     interpreted one (``sim.compiled = False``; timed around pybullet's Python call)."""
     import pybullet as p
@@ -59,7 +59,7 @@ def bench_env() -> None:
     from vpush_lib.envs.push_env import ValkyriePushEnv
     from vpush_lib.sim import world
 
-    fast = world._compiled_module()
+    fast = world.compiled_module()
 
     def measure(env, n: int = 200, reps: int = 3) -> dict:
         real_step, spent = p.stepSimulation, [0.0]

@@ -1,4 +1,4 @@
-"""The compiled PD loop (vpush_lib/sim/_fastpd.c): built here, and the same trajectories as the
+"""The compiled PD loop (vpush_lib/sim/pdloop.c): built here, and the same trajectories as the
 interpreted one to the bit."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def test_compiled_pd_is_built_and_bound_here():
     (VPUSH_INTERPRETED_PD=1 turns it off on purpose)."""
     if INTERPRETED:
         pytest.skip("VPUSH_INTERPRETED_PD is set: the interpreted loop is asked for")
-    assert world.compiled_available(), "vpush_lib/sim/_fastpd.c was not built or does not bind to pybullet"
+    assert world.compiled_available(), "vpush_lib/sim/pdloop.c was not built or does not bind to pybullet"
 
 
 def _episode(env, compiled: bool, n: int = 60):
@@ -84,7 +84,7 @@ def test_body_contact_from_one_request_matches_getaabb(valkyrie_dir):
                                               physicsClientId=sim.client)
             p.performCollisionDetection(physicsClientId=sim.client)
             ref = [p.getAABB(sim.robot, link, physicsClientId=sim.client)[0][2] for link in sim.body_links]
-            assert list(world._FASTPD.aabb_bottoms(sim._slot, sim.body_links)) == ref
+            assert list(world.compiled_module().aabb_bottoms(sim.slot, sim.body_links)) == ref
             fast = sim.body_contact()
             sim.compiled = False
             assert sim.body_contact() == fast == (height < 0.5)
@@ -128,11 +128,11 @@ def test_closing_a_world_frees_its_slot(valkyrie_dir):
     if not world.compiled_available():
         pytest.skip("the compiled PD is not available here")
     first = ValkyrieSim(str(valkyrie_dir))
-    slot = first._slot
+    slot = first.slot
     second = ValkyrieSim(str(valkyrie_dir))
-    assert second._slot != slot and second.compiled
+    assert second.slot != slot and second.compiled
     first.close()
     third = ValkyrieSim(str(valkyrie_dir))
-    assert third._slot == slot and third.compiled
+    assert third.slot == slot and third.compiled
     second.close()
     third.close()

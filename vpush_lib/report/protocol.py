@@ -106,6 +106,11 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                        "one push per episode; shorter episodes give more pushes per hour"),
     "fall height (pelvis)": (NOT_STATED, "0.3 m", "lab: Episodes, falls and pushes",
                              "a pelvis far below its standing height ends an episode that cannot recover"),
+    "whole-body QP constraints": ("eq. (7): the equations of motion; per contact |f_x|, |f_y| <= mu f_z, f_z > 0, "
+                                  "the CoP in the sole, the yaw torque's bounds", "-", "paper: Sec. III-C, eqs. (6)-(7)",
+                                  "PyBullet enforces the URDF's joint limits: without them in the QP it drove the "
+                                  "torso pitch and the knees into their stops, and the robot did not move as solved "
+                                  "(tests/control/test_controller.py::test_the_robot_moves_as_its_qp_says)"),
 }
 #: The table's columns.
 COLUMNS = ["item", "paper", "lab", "this study", "source", "cited", "deviation", "reason"]
@@ -140,6 +145,7 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     """One row per item of :data:`REFERENCE`: the paper's, the lab's and this study's value, the file
     or field this study's value is read from, the citation of the other two, whether this study
     deviates (from the paper where it states the item, else from the lab) and why."""
+    from ..control.wbc import WBCParams
     from ..envs.push_env import OBS_DIM, EnvConfig, RewardConfig
     from ..learning.trpo import TrainConfig
     from ..sim.pushes import TRAINING_LINKS
@@ -150,6 +156,7 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     env = EnvConfig(**{k: v for k, v in env_run.items() if k in EnvConfig.__dataclass_fields__})
     reward = RewardConfig(**(p.get("reward") or {}))
     t = TrainConfig()
+    wbc = WBCParams()
     prov = f"{policy_dir.relative_to(ROOT) if policy_dir.is_relative_to(ROOT) else policy_dir}/provenance.json"
     links = run["summary"]["push_links"]
     weights = (p.get("pushes") or {}).get("link_weights") or TRAINING_LINKS
@@ -222,6 +229,11 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
                                     f"{prov} params.env.drop_prob", run["summary"]["drop_starts"]),
         "episode length": (f"{env.episode_s:g} s", f"{prov} params.env.episode_s", env.episode_s != 16.0),
         "fall height (pelvis)": (f"{env.fall_height_m:g} m", "EnvConfig.fall_height_m", env.fall_height_m != 0.3),
+        "whole-body QP constraints": (
+            f"eq. (7)'s, f_z >= {wbc.f_min:g} N, the CoP {wbc.half_length:g} x {wbc.half_width:g} m about the sole "
+            "centre, Table I torques"
+            + (f", the URDF's joint limits over {wbc.limit_horizon:g} s" if wbc.limit_horizon > 0 else ""),
+            "control.wbc.WBCParams", True),
     }
     if set(ours) != set(REFERENCE):
         raise KeyError(f"protocol rows without both sides: {sorted(set(ours) ^ set(REFERENCE))}")

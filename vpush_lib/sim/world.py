@@ -15,7 +15,7 @@ the same object directly. SI units, world frame; PyBullet's base is the pelvis *
 
 The hot paths are scalar Python on PyBullet's tuples: numpy's per-call overhead on 3-vectors and
 11-vectors costs more than the arithmetic. The hottest, the PD and sensing between two policy
-steps, also runs compiled (:attr:`ValkyrieSim.compiled`, the pybullet plugin ``_fastpd.c``), with
+steps, also runs compiled (:attr:`ValkyrieSim.compiled`, the pybullet plugin ``pdloop.c``), with
 the same server requests in the same order, hence the same trajectories to the bit.
 """
 
@@ -34,15 +34,15 @@ import pybullet as p
 from .pushes import Push
 from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model
 
-__all__ = ["GRAVITY", "ValkyrieSim", "compiled_available", "render_rgb"]
+__all__ = ["GRAVITY", "ValkyrieSim", "compiled_available", "compiled_module", "render_rgb"]
 
 GRAVITY = 9.81
 _QI = (0.0, 0.0, 0.0, 1.0)
 _qdot = itemgetter(1)  # a joint state's velocity
 
 
-def _compiled_module():
-    """The compiled PD (``vpush_lib.sim._fastpd``) bound to the loaded pybullet, or None where it
+def compiled_module():
+    """The compiled PD (``vpush_lib.sim.pdloop``) bound to the loaded pybullet, or None where it
     was not built (``pip install -e .`` builds it; it is optional) or pybullet's C API differs;
     ``VPUSH_INTERPRETED_PD=1`` also turns it off."""
     global _FASTPD
@@ -51,9 +51,9 @@ def _compiled_module():
         if os.environ.get("VPUSH_INTERPRETED_PD", "") not in ("", "0"):
             return None
         try:
-            from . import _fastpd
-            _fastpd.bind(p.__file__, p.getAPIVersion())
-            _FASTPD = _fastpd
+            from . import pdloop
+            pdloop.bind(p.__file__, p.getAPIVersion())
+            _FASTPD = pdloop
         except ImportError:
             pass
     return _FASTPD or None
@@ -64,7 +64,7 @@ _FASTPD = None
 
 def compiled_available() -> bool:
     """Whether the compiled PD loop can run here (built, and pybullet's C API is the one it states)."""
-    return _compiled_module() is not None
+    return compiled_module() is not None
 
 
 @contextlib.contextmanager
@@ -154,9 +154,14 @@ class ValkyrieSim:
         #: the interpreted loop (the trajectories are the same).
         self.compiled = self._slot is not None
 
+    @property
+    def slot(self) -> int | None:
+        """The compiled PD's slot for this world (:mod:`vpush_lib.sim.pdloop`), or None where it is not loaded."""
+        return self._slot
+
     def _load_compiled(self) -> int | None:
         """Load the compiled PD (a pybullet plugin) into this world; its slot, or None."""
-        mod = _compiled_module()
+        mod = compiled_module()
         if mod is None:
             return None
         with _quiet_stdout():

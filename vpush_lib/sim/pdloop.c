@@ -1,4 +1,4 @@
-/* vpush_lib.sim._fastpd: the 500 Hz explicit torque PD and its sensing, in compiled code.
+/* vpush_lib.sim.pdloop: the 500 Hz explicit torque PD and its sensing, in compiled code.
  *
  * One policy step of ValkyrieSim.run_pd without the Python interpreter between physics steps:
  *
@@ -166,7 +166,7 @@ static PyObject *bind(PyObject *self, PyObject *args) {
 
 static Client slot_client(int slot) {
     if (!bound) {
-        PyErr_SetString(PyExc_RuntimeError, "_fastpd.bind() has not run");
+        PyErr_SetString(PyExc_RuntimeError, "pdloop.bind() has not run");
         return NULL;
     }
     if (slot < 0 || slot >= MAX_SLOTS || slots[slot] == NULL) {
@@ -705,8 +705,8 @@ static PyMethodDef methods[] = {
     {"run", run, METH_VARARGS, "run(...) -> (power, kd, readings): one policy step of the torque PD (see the source)."},
     {NULL, NULL, 0, NULL}};
 
-static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_fastpd",
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "pdloop",
                                     "The 500 Hz torque PD and its sensing in compiled code (a pybullet plugin).", -1,
                                     methods};
 
-PyMODINIT_FUNC PyInit__fastpd(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit_pdloop(void) { return PyModule_Create(&module); }
