@@ -112,6 +112,9 @@ def test_compiled_run_rejects_bad_buffers(valkyrie_dir):
         with pytest.raises(ValueError, match="kd_table"):
             sim.run_pd_compiled(np.zeros((3, 11)), gains, gains, gains, (gains, 50.0), js, [True] * 3,
                                 np.empty((3, 47)), np.empty((3, 2)))
+        with pytest.raises(ValueError, match="rows must be a C-contiguous float64"):
+            sim.run_pd_compiled(np.zeros((3, 11)), gains, gains, gains, (table, 50.0), js, [True] * 3,
+                                np.empty((3, 47), dtype=np.float32), np.empty((3, 2)))
         with pytest.raises(ValueError, match="sense_at"):
             sim.run_pd_compiled(np.zeros((3, 11)), gains, gains, gains, (table, 50.0), js, [True] * 2,
                                 np.empty((3, 47)), np.empty((3, 2)))

@@ -473,6 +473,11 @@ class ValkyrieSim:
         arithmetic) and ``forces[i]`` the feet's normal forces (N). Returns ``(sum over steps of
         sum_j |tau_j qdot_j|, the readings of :meth:`grab` at the last sensing step)``."""
         table, thr = kd_rule
+        if refs.dtype != np.float64 or not refs.flags.c_contiguous:
+            refs = np.ascontiguousarray(refs, dtype=np.float64)
+        for name, buf in (("rows", rows), ("forces", forces)):
+            if buf.dtype != np.float64 or not buf.flags.c_contiguous:
+                raise ValueError(f"{name} must be a C-contiguous float64 array, got {buf.dtype}")
         power, _, last = _FASTPD.run(self._slot, refs, kp, kd, tau_max, table, thr, js, sense_at, rows, forces)
         return power, last
 
