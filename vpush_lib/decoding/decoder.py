@@ -103,10 +103,13 @@ class DecoderParams:
 
     ``cop_half_m`` (m; ``None``: unbounded, the paper's point mass): half length and half width of
     the rectangle around each sole centre that the centre of pressure must stay in. The point mass
-    is then an inverted pendulum on its support: at the QP's rate (:data:`QP_DT`) its horizontal
-    acceleration is clipped to ``omega^2 (x - p)`` with ``p`` in the support (both soles' box, or
-    the stance sole during a swing), what the ground can push, while the plan's own acceleration
-    carries on into the next re-plan (:func:`_saturated_step`). The engineered controller's QP
+    is then an inverted pendulum on its support in double support: at the QP's rate (:data:`QP_DT`)
+    its horizontal acceleration is clipped to ``omega^2 (x - p)`` with ``p`` in both soles' box,
+    what the ground can push, while the plan's own acceleration carries on into the next re-plan
+    (:func:`_saturated_step`). During a swing it is left free: the swinging leg and the torso
+    change the angular momentum, which a point mass does not have, and bounded by the stance sole
+    two of the engineered controller's recoveries from a step ran away in the model (R^2 of -4e4
+    and -7e4 on CoM paths the robot held within 0.3 m). The engineered controller's QP
     bounds its CoP so (``WBCParams.half_length``, ``half_width``), and its decoding uses them.
     """
 
@@ -425,12 +428,11 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
             else:
                 x_f = 0.5 * (feet["left"] + feet["right"]) + start.offset
         jerk = k_f * x_f - S @ k
-        if cop_half is None:
+        if cop_half is None or swing is not None:
             S = S @ A.T + np.outer(jerk, B)
-        else:  # the ground pushes only within the support (the stance sole in a swing)
-            stance = (feet["left"], feet["right"]) if swing is None else \
-                (feet["right"],) if swing[0] == "left" else (feet["left"],)
-            lo_, hi_ = np.min(stance, axis=0) - cop_half, np.max(stance, axis=0) + cop_half
+        else:  # in double support the ground pushes only within both soles' box
+            lo_ = np.minimum(feet["left"], feet["right"]) - cop_half
+            hi_ = np.maximum(feet["left"], feet["right"]) + cop_half
             S = _saturated_step(S, jerk, h, w2, lo_, hi_)
         if push_on <= t < push_off:  # the push's acceleration over this control step
             S[:, 0] += f_acc * h * h / 2
@@ -512,14 +514,13 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
             else:
                 x_f[j] = feet[j].mean(axis=0) + start.offset
         jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
-        if cop_half is None:
-            S = S @ A.T + jerk[:, :, None] * B
-        else:  # as plan_x: the CoP within the support, the stance sole in a swing
-            free = np.isinf(landing)[:, None]
-            stance = feet[rows, 1 - swing_foot]
-            lo_ = np.where(free, feet.min(axis=1), stance) - cop_half
-            hi_ = np.where(free, feet.max(axis=1), stance) + cop_half
-            S = _saturated_step(S, jerk, h, w2, lo_, hi_)
+        nxt = S @ A.T + jerk[:, :, None] * B
+        if cop_half is not None:  # as plan_x: bounded by both soles' box in double support, free in a swing
+            free = np.isinf(landing)
+            if free.any():
+                nxt[free] = _saturated_step(S[free], jerk[free], h, w2, feet[free].min(axis=1) - cop_half,
+                                            feet[free].max(axis=1) + cop_half)
+        S = nxt
         if push_on <= t < push_off:
             S[:, :, 0] += f_acc * h * h / 2
             S[:, :, 1] += f_acc * h
