@@ -82,9 +82,10 @@ def test_a_lock_with_another_version_is_reported(tmp_path):
 
 
 def test_make_and_conda_install_from_the_lock():
-    """The Makefile's stamp depends on the lock and installs it, then the project without deps;
-    environment.yml installs the same lock."""
+    """The Makefile's stamp depends on the lock (and the project's build: pyproject.toml, setup.py and
+    the compiled PD's source) and installs it, then the project without deps; environment.yml
+    installs the same lock."""
     make = (ROOT / "Makefile").read_text()
-    assert re.search(r"^\$\(STAMP\): requirements\.lock pyproject\.toml$", make, re.M)
+    assert re.search(r"^\$\(STAMP\): requirements\.lock pyproject\.toml setup\.py vpush_lib/sim/pdloop\.c$", make, re.M)
     assert "pip install -q -r requirements.lock" in make and "pip install -q --no-deps -e ." in make
     assert re.search(r"^\s+- -r requirements\.lock\b", (ROOT / "environment.yml").read_text(), re.M)

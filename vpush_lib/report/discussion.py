@@ -110,8 +110,9 @@ def decoder_findings(results_dir="data/results") -> str:
     t2 = load(results_dir / "table_ii.json")
     feas = load(results_dir / "feasibility.json")["paper_model"]
 
-    def r2s(table, col):
-        return " / ".join(f"{table[a]['total'][col]['mean']:.2f}" for a in ("x", "z"))
+    def r2s(table, col):  # "-" where no trial is above the noise floor
+        means = [table[a]["total"][col]["mean"] for a in ("x", "z")]
+        return " / ".join("-" if m is None else f"{m:.2f}" for m in means)
 
     lines = [
         f"* **The decoder recovers a controller whose answer it knows**: on closed-loop synthetic trials its "
