@@ -79,6 +79,40 @@ def test_the_robot_moves_as_its_qp_says(ctl):
     assert without[2] > 5 * with_limits[2] and without[2] > 0.05, without
 
 
+def _largest_swing_tilt_deg(ctl, push: Push, duration_s: float) -> float:
+    """The largest tilt (deg) of the swinging sole from flat, over a run with ``push``."""
+    solve, tilts = ctl.wbc.solve, []
+
+    def logged(s, ref):
+        out = solve(s, ref)
+        if ref.swing is not None:
+            R = out["terms"][ref.swing][2].rotation
+            tilts.append(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
+        return out
+
+    ctl.wbc.solve = logged
+    try:
+        r = ctl.run([push], duration_s)
+    finally:
+        del ctl.wbc.solve
+    assert r["survived"] and r["steps"] >= 1 and tilts
+    return max(tilts)
+
+
+def test_a_swinging_foot_stays_flat(ctl):
+    """The QP's dynamics hold the URDF's joint damping that PyBullet applies (0.1-0.3 N m s/rad):
+    a swinging foot is light enough for it to matter. With it the swing sole stays flat (measured
+    0.25 deg at most over a 60 N s step); without it the foot did not turn as the QP solved, tilted
+    by 2.8 deg, landed on one contact point, and the impact lifted the CoM (issue 19's rung b)."""
+    push = Push(60.0, 0.0, "pelvis", 0.3)
+    assert _largest_swing_tilt_deg(ctl, push, 0.8) < 0.6
+    ctl.wbc._damped = False
+    try:
+        assert _largest_swing_tilt_deg(ctl, push, 0.8) > 2.0
+    finally:
+        ctl.wbc._damped = True
+
+
 def test_height_returns_to_its_target_after_a_step(ctl):
     """After a recovery step the CoM rests at the MJMPC's height target (the nominal height less
     ``crouch_m``): the stance a step leaves can reach it, and the QP's posture rows no longer pull

@@ -39,10 +39,11 @@ def fresh_terms(wbc, s):
 
 
 def check_solution(wbc, s, ref, out):
-    # the equations of motion (7) by inverse dynamics on fresh data: rnea(q, v, qdd) = M qdd + h must
-    # equal S tau + sum_c J_c^T lambda_c; terms of magnitude 1e3 N m, so 1e-6 is rounding
+    # the equations of motion (7) by inverse dynamics on fresh data: rnea(q, v, qdd) + D v = M qdd + h
+    # (D the URDF's joint damping, which the simulator applies) must equal S tau + sum_c J_c^T lambda_c;
+    # terms of magnitude 1e3 N m, so 1e-6 is rounding
     S, J, R = fresh_terms(wbc, s)
-    tau_id = pin.rnea(wbc.model, wbc.model.createData(), s.q, s.v, out["qdd"])
+    tau_id = pin.rnea(wbc.model, wbc.model.createData(), s.q, s.v, out["qdd"]) + np.asarray(wbc.model.damping) * s.v
     applied = S @ out["tau"] + sum(J[foot].T @ out["wrench"][foot] for foot in FEET)
     assert np.abs(tau_id - applied).max() < 1e-6
     assert np.all(np.abs(out["tau"]) <= wbc.tau_max + 1e-6)

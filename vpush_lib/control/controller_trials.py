@@ -90,8 +90,9 @@ def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_
     c = asdict(cfg)
     c.pop("n_jobs")
     # the QP's own parameters too (joint limits, weights); schema 2: the QP tracks plan_state (ab57caf);
-    # 3: its working-set KKT solve; 4: its joint-limit rows and the height row's weight (f61d755)
-    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 4})
+    # 3: its working-set KKT solve; 4: its joint-limit rows and the height row's weight (f61d755);
+    # 5: the URDF's joint damping in its dynamics
+    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 5})
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
     if use_cache and out.is_file():
         return out

@@ -136,6 +136,8 @@ class WholeBodyController:
         self.S = np.zeros((self.nv, 11))
         self.S[self.v_idx, np.arange(11)] = 1.0
         self._cone = self._wrench_cone()
+        self._damping = np.asarray(m.damping, dtype=float).copy()  # N m s/rad per velocity, 0 on the base
+        self._damped = bool(np.any(self._damping))
         self.last: dict | None = None
         self._setup()
         self.tolerance = 1e-6  # largest constraint violation accepted from the solver
@@ -220,13 +222,17 @@ class WholeBodyController:
     def terms(self, s: State) -> dict:
         """Pinocchio terms: M, h, CoM Jacobian and drift, frame Jacobians and drifts (world-aligned).
 
-        ``computeAllTerms`` gives M, h = C qdot + g, the joint Jacobians and the CoM; a forward
-        pass with ``qdd = 0`` gives the drifts ``Jdot qdot`` (frames and CoM). Arrays ``M``, ``h``,
+        ``computeAllTerms`` gives M, h = C qdot + g (plus ``D qdot``, the URDF's joint damping,
+        which PyBullet applies: without it a swinging foot, light enough for 0.1-0.3 N m s/rad to
+        matter, tilted by 3 deg over a step and landed on its edge), the joint Jacobians and the CoM; a forward
+        pass with ``qdd = 0`` gives the drifts ``Jdot qdot`` (frames and CoM). Arrays ``M``,
         ``com``, ``com_vel``, ``J_com``, ``com_drift`` are views into pinocchio's data, valid until
         the next call. Per frame: ``(J (6 x nv), Jdot qdot (6), placement)``, motion as [linear; angular]."""
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, s.q, s.v)
-        out = {"M": d.M, "h": d.nle, "com": d.com[0], "com_vel": d.vcom[0], "J_com": d.Jcom}
+        # h also holds the URDF's joint damping, which the simulator applies (-D qdot at each joint)
+        h = d.nle + self._damping * s.v if self._damped else d.nle
+        out = {"M": d.M, "h": h, "com": d.com[0], "com_vel": d.vcom[0], "J_com": d.Jcom}
         pin.forwardKinematics(m, d, s.q, s.v, self._zero_v)
         pin.centerOfMass(m, d, pin.KinematicLevel.ACCELERATION, False)
         pin.updateFramePlacements(m, d)
