@@ -108,9 +108,10 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                              "a pelvis far below its standing height ends an episode that cannot recover"),
     "whole-body QP constraints": ("eq. (7): the equations of motion; per contact |f_x|, |f_y| <= mu f_z, f_z > 0, "
                                   "the CoP in the sole, the yaw torque's bounds", "-", "paper: Sec. III-C, eqs. (6)-(7)",
-                                  "PyBullet enforces the URDF's joint limits: without them in the QP it drove the "
-                                  "torso pitch and the knees into their stops, and the robot did not move as solved "
-                                  "(tests/control/test_controller.py::test_the_robot_moves_as_its_qp_says)"),
+                                  "PyBullet enforces the URDF's joint limits and applies its joint damping: without "
+                                  "the limits the QP drove the torso pitch and the knees into their stops, without "
+                                  "the damping a swinging foot tilted and landed on its edge, and the robot did not "
+                                  "move as solved (tests/control/test_controller.py)"),
 }
 #: The table's columns.
 COLUMNS = ["item", "paper", "lab", "this study", "source", "cited", "deviation", "reason"]
@@ -230,8 +231,8 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
         "episode length": (f"{env.episode_s:g} s", f"{prov} params.env.episode_s", env.episode_s != 16.0),
         "fall height (pelvis)": (f"{env.fall_height_m:g} m", "EnvConfig.fall_height_m", env.fall_height_m != 0.3),
         "whole-body QP constraints": (
-            f"eq. (7)'s, f_z >= {wbc.f_min:g} N, the CoP {wbc.half_length:g} x {wbc.half_width:g} m about the sole "
-            "centre, Table I torques"
+            f"eq. (7)'s with the URDF's joint damping, f_z >= {wbc.f_min:g} N, the CoP {wbc.half_length:g} x "
+            f"{wbc.half_width:g} m about the sole centre, Table I torques"
             + (f", the URDF's joint limits over {wbc.limit_horizon:g} s" if wbc.limit_horizon > 0 else ""),
             "control.wbc.WBCParams", True),
     }
