@@ -35,23 +35,32 @@ def test_steps_for_a_push_beyond_the_ankle_strategy(ctl):
     assert np.linalg.norm(r["log"][-1, 4:6]) < 0.15  # the CoM came to rest
 
 
+def _run_watching_the_qp(ctl, push: Push, duration_s: float, watch) -> dict:
+    """``ctl.run([push], duration_s)`` with ``watch(s, ref, out)`` called after each tick's QP."""
+    solve = ctl.wbc.solve
+
+    def watched(s, ref):
+        out = solve(s, ref)
+        watch(s, ref, out)
+        return out
+
+    ctl.wbc.solve = watched
+    try:
+        return ctl.run([push], duration_s)
+    finally:
+        del ctl.wbc.solve
+
+
 def _qp_against_the_robot(ctl, push: Push, duration_s: float) -> np.ndarray:
     """Per tick after the push, |the CoM acceleration the simulator gave - the one the QP solved
     for| (m/s^2; x, y, z), the realised one from the next tick's CoM velocity."""
-    solve, log = ctl.wbc.solve, []
+    log = []
 
-    def logged(s, ref):
-        out = solve(s, ref)
+    def watch(s, ref, out):
         t = out["terms"]
         log.append((t["com_vel"].copy(), t["J_com"] @ out["qdd"] + t["com_drift"]))
-        return out
 
-    ctl.wbc.solve = logged
-    try:
-        r = ctl.run([push], duration_s)
-    finally:
-        del ctl.wbc.solve
-    assert r["survived"]
+    assert _run_watching_the_qp(ctl, push, duration_s, watch)["survived"]
     v, a_qp = np.array([a for a, _ in log]), np.array([b for _, b in log])
     err = np.abs((v[1:] - v[:-1]) / ctl.env.dt - a_qp[:-1])
     return err[int((push.time_s + push.duration_s + 0.05) / ctl.env.dt):]
@@ -81,20 +90,14 @@ def test_the_robot_moves_as_its_qp_says(ctl):
 
 def _largest_swing_tilt_deg(ctl, push: Push, duration_s: float) -> float:
     """The largest tilt (deg) of the swinging sole from flat, over a run with ``push``."""
-    solve, tilts = ctl.wbc.solve, []
+    tilts = []
 
-    def logged(s, ref):
-        out = solve(s, ref)
+    def watch(s, ref, out):
         if ref.swing is not None:
             R = out["terms"][ref.swing][2].rotation
             tilts.append(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
-        return out
 
-    ctl.wbc.solve = logged
-    try:
-        r = ctl.run([push], duration_s)
-    finally:
-        del ctl.wbc.solve
+    r = _run_watching_the_qp(ctl, push, duration_s, watch)
     assert r["survived"] and r["steps"] >= 1 and tilts
     return max(tilts)
 

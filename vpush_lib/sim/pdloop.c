@@ -479,6 +479,17 @@ static int fill_ints(PyObject *seq, int *out, Py_ssize_t n, const char *name) {
 
 static World worlds[MAX_SLOTS];
 
+/* The world of a slot that configure() has set up, else NULL with the error set. */
+static World *configured_world(int slot) {
+    if (slot_client(slot) == NULL)
+        return NULL;
+    if (worlds[slot].c != slots[slot]) {
+        PyErr_Format(PyExc_RuntimeError, "slot %d is not configured", slot);
+        return NULL;
+    }
+    return &worlds[slot];
+}
+
 /* configure(slot, body, plane, joints, u_index, links, left, right, torso, mass_fraction, to_urdf_pos,
  *           to_urdf_orn, sole, inv_weight): the world of a slot, fixed for its life.
  * joints: the 11 actuated joint indices; u_index: their velocity indices (getJointInfo's uIndex);
@@ -537,13 +548,9 @@ static PyObject *run(PyObject *self, PyObject *args) {
         return NULL;
     PyObject *result = NULL, *last = NULL, *sense = NULL;
     double kp[NJ], kd[NJ], table[4 * NJ], tau_max[NJ], tau[NJ];
-    if (slot_client(slot) == NULL)
+    World *w = configured_world(slot);
+    if (w == NULL)
         goto done;
-    World *w = &worlds[slot];
-    if (w->c != slots[slot]) {
-        PyErr_Format(PyExc_RuntimeError, "slot %d is not configured", slot);
-        goto done;
-    }
     Py_ssize_t n = refs.len / (Py_ssize_t)(NJ * sizeof(double));
     if (refs.len != n * (Py_ssize_t)(NJ * sizeof(double)) || n == 0) {
         PyErr_SetString(PyExc_ValueError, "refs must be a C-contiguous float64 buffer of n >= 1 rows of 11");
@@ -657,13 +664,9 @@ static PyObject *aabb_bottoms(PyObject *self, PyObject *args) {
     PyObject *links;
     if (!PyArg_ParseTuple(args, "iO", &slot, &links))
         return NULL;
-    if (slot_client(slot) == NULL)
+    World *w = configured_world(slot);
+    if (w == NULL)
         return NULL;
-    World *w = &worlds[slot];
-    if (w->c != slots[slot]) {
-        PyErr_Format(PyExc_RuntimeError, "slot %d is not configured", slot);
-        return NULL;
-    }
     int ids[MAX_LINKS];
     Py_ssize_t n = PySequence_Size(links);
     if (n < 0 || !fill_ints(links, ids, n, "links"))
