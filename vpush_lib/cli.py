@@ -181,11 +181,11 @@ def _collect(args: argparse.Namespace) -> int:
 
     cfg = collect_options().build(args)
     if args.policy == "engineered":
-        from .control.controller_trials import collect_controller
+        from .control.controller_trials import collect_controller, settled
 
         if args.scheduler is not None:
             raise ValueError("--scheduler: the engineered controller's trials run on local processes only")
-        path = collect_controller(cfg, out_dir=args.out)
+        path = collect_controller(settled(cfg), out_dir=args.out)  # pushed once its crouch is at rest
     else:
         path = collect(args.policy, cfg, out_dir=args.out, scheduler=args.scheduler)
     print(path)

@@ -1,5 +1,7 @@
 """The engineered controller (step optimiser + MJMPC + QP) balances the simulated Valkyrie."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -116,17 +118,30 @@ def test_a_swinging_foot_stays_flat(ctl):
         ctl.wbc._damped = True
 
 
-def test_height_returns_to_its_target_after_a_step(ctl):
-    """After a recovery step the CoM rests at the MJMPC's height target (the nominal height less
-    ``crouch_m``): the stance a step leaves can reach it, and the QP's posture rows no longer pull
-    towards the nominal joints (``WBCParams.kp_posture = 0``). Measured: 0.03-0.5 mm off after 3 s
-    for 60-80 N s steps forward and back; the controller before rested 10-15 mm low, more than a
-    third of the crouch. A tenth of the crouch is asserted."""
-    for push in (Push(75.0, 0.0, "pelvis", 0.3), Push(65.0, 180.0, "pelvis", 0.3)):
-        r = ctl.run([push], 3.3)
+def _rest_after(ctl, push: Push, after_s: float = 3.0) -> tuple[dict, np.ndarray]:
+    """Run ``push`` and ``after_s`` more; returns the run and the CoM's rest error (x, y, z; m)
+    against the MJMPC's targets (``ctl.x_f``, ``ctl.z_target``)."""
+    r = ctl.run([push], push.time_s + after_s)
+    return r, r["log"][-1, 1:4] - np.array([*ctl.x_f, ctl.z_target])
+
+
+def test_a_step_leaves_the_com_at_its_target(ctl):
+    """After a recovery step the CoM rests at the MJMPC's targets: the height target (the nominal
+    height less ``crouch_m``) and the step optimiser's ``x_f``. With ``crouch_m`` = 0.06 m the
+    stance a step leaves can reach both (measured: within 0.1 mm after 3 s, 60-90 N s steps
+    forward and back), and the QP's posture rows no longer pull towards the nominal joints
+    (``WBCParams.kp_posture = 0``). With 0.03 m, after the 89 N s forward step the rear knee rested
+    straight and the torso pitch at its stop, and the CoM stayed 25 mm ahead of and 16 mm beside
+    ``x_f``: that is asserted too. The controller before that rested 10-15 mm low."""
+    t = ctl.cp.settle_s
+    for push in (Push(89.0, 0.0, "pelvis", t), Push(65.0, 180.0, "pelvis", t)):
+        r, err = _rest_after(ctl, push)
         assert r["survived"] and r["steps"] >= 1
-        assert abs(r["log"][-1, 3] - ctl.z_target) < 0.1 * ctl.cp.crouch_m
+        assert abs(err[2]) < 0.05 * ctl.cp.crouch_m and np.abs(err[:2]).max() < 2e-3
         assert ctl.z_target == pytest.approx(ctl.com0[2] - ctl.cp.crouch_m)
+    shallow = EngineeredController(ctl.env, dataclasses.replace(ctl.cp, crouch_m=0.03))
+    r, err = _rest_after(shallow, Push(89.0, 0.0, "pelvis", t))
+    assert r["survived"] and r["steps"] >= 1 and np.abs(err[:2]).max() > 0.01
 
 
 def test_the_reference_is_the_plan_at_the_instant(ctl):
@@ -152,7 +167,8 @@ def test_the_decoder_recovers_the_controller_t_f_where_it_tracks(ctl, push):
     from vpush_lib.decoding import decoder
     from vpush_lib.trials.rollouts import trial_frame
 
-    frame = trial_frame(run_controller_trial(ctl, push, 0, 3.0), 0)
+    push = dataclasses.replace(push, time_s=ctl.cp.settle_s)  # the protocol of the controller's trials
+    frame = trial_frame(run_controller_trial(ctl, push, 0, push.time_s + 2.7), 0)
     (trial,) = decoder.trials_from_frame(frame)
     t_f, r2 = decoder.fit_t_f(trial, "x", decoder_params(ctl))
     assert abs(t_f - ctl.cp.t_f) <= 0.05 * ctl.cp.t_f

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from vpush_lib.control.controller import EngineeredController
-from vpush_lib.control.controller_trials import collect_controller, decoder_params
+from vpush_lib.control.controller import ControllerParams, EngineeredController
+from vpush_lib.control.controller_trials import collect_controller, decoder_params, settled
+from vpush_lib.errors import ParameterError
 from vpush_lib.decoding import fitting
 from vpush_lib.envs.push_env import ValkyriePushEnv
 from vpush_lib.trials.rollouts import SCHEMA, CollectConfig, read_provenance, read_trials
@@ -12,7 +13,8 @@ from vpush_lib.trials.rollouts import SCHEMA, CollectConfig, read_provenance, re
 
 @pytest.fixture(scope="module")
 def trials(tmp_path_factory, valkyrie_dir):
-    cfg = CollectConfig(n_trials=4, impulse_range_ns=(0.0, 60.0), grid=4, chunk_size=4, n_jobs=1, duration_s=2.5)
+    cfg = settled(CollectConfig(n_trials=4, impulse_range_ns=(0.0, 60.0), grid=4, chunk_size=4, n_jobs=1,
+                                duration_s=2.5))
     out = tmp_path_factory.mktemp("ctrl")
     return collect_controller(cfg, out_dir=out, progress=False), cfg, out
 
@@ -27,6 +29,17 @@ def test_schema_and_outcomes(trials):
     assert np.allclose(np.diff(df[df.trial_id == 0]["t"]), 0.04)  # 25 Hz rows
     prov = read_provenance(path)
     assert prov["policy"] == "engineered controller" and prov["controller"]["t_f"] > 0
+
+
+def test_pushes_wait_for_the_crouch_to_settle(trials, tmp_path):
+    """The controller's trials push once its crouch is at rest: ``settled`` moves the push to
+    ``ControllerParams.settle_s`` and keeps the window after it; an earlier push is refused and
+    writes nothing."""
+    _, cfg, _ = trials
+    assert cfg.push_time_s == ControllerParams().settle_s and cfg.duration_s - cfg.push_time_s == pytest.approx(2.2)
+    with pytest.raises(ParameterError, match="push_time_s"):
+        collect_controller(CollectConfig(n_trials=1, n_jobs=1), out_dir=tmp_path, progress=False)
+    assert not any(tmp_path.iterdir())
 
 
 def test_cached_by_configuration(trials):
@@ -66,7 +79,8 @@ def test_loss_sources_replays_the_trials_beside_the_controllers_plan(tmp_path, v
     from vpush_lib.control.controller_trials import loss_sources
     from vpush_lib.decoding.decoder import decode_frame
 
-    cfg = CollectConfig(n_trials=8, impulse_range_ns=(20.0, 80.0), grid=8, chunk_size=8, n_jobs=1, duration_s=2.5)
+    cfg = settled(CollectConfig(n_trials=8, impulse_range_ns=(20.0, 80.0), grid=8, chunk_size=8, n_jobs=1,
+                                duration_s=2.5))
     df = read_trials(collect_controller(cfg, out_dir=tmp_path, progress=False))
     env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)
     try:

@@ -13,16 +13,21 @@ Contacts switch at touch-down (the swing foot's sole reports a normal force afte
 An infeasible QP falls back to :meth:`WholeBodyController.safe_torques`.
 
 The height target is ``z_target = com0_z - crouch_m``, below the CoM height of the nominal pose
-the episode starts in (``com0_z``). Reason: the nominal legs are nearly straight (about 16 mm of
-extension before the CoM can rise no further with flat soles and an upright torso), and a
-recovery step widens the stance, which lowers the highest CoM the legs reach with hip yaw locked:
-after a 60 N s forward step the nominal height lies about 17 mm beyond reach (inverse kinematics
-on the final stance), so the old controller rested 10-15 mm low however its QP was weighted and
-its receding plan, re-planned from the low measurement, never arrived. ``crouch_m = 0.03`` m
-keeps the target reachable after every step of the step optimiser seen in the scan of
-``tests/control/test_controller.py``. The crouch is one eq. (5) plan from the rest at the start to the rest at
-``z_target`` in ``crouch_s`` (what a shrinking horizon gives when tracked), before the trials'
-pushes (0.3 s); from ``crouch_s`` on the receding plan holds the height.
+the episode starts in (``com0_z``). Reason: the nominal legs are nearly straight, and the paper's
+whole-body controller assumes a gait "not performed with stretched knees" (Sec. III-C). With the
+whole-body QP's joint limits, a stretched knee or a torso pitch at its stop leaves the QP no joint
+to move the CoM with: both feet in contact and hip yaw locked, the 11 joints have 5 degrees of
+freedom left for 3 of CoM and 2 of torso attitude. With ``crouch_m`` = 0.03 m, after an 89 N s
+forward step the rear knee rested straight and the torso pitch at its lower stop, the QP realised
+none of the 0.5 m/s^2 its CoM task asked, and the CoM rested 25 mm ahead of and 16 mm beside its
+target for good (``tests/control/test_controller.py::test_a_step_leaves_the_com_at_its_target``);
+at 0.06 m it rests on target, and the step trials' height moves half as much. 0.09 m fell at that
+push. The crouch is one eq. (5) plan from the rest at the start to the rest at ``z_target`` in
+``crouch_s`` (what a shrinking horizon gives when tracked); from ``crouch_s`` on the receding plan
+holds the height. The crouch moves the CoM horizontally too (4 mm at 0.24 s), which the receding
+plan returns to its target by about 1 s: the controller's trials push at ``settle_s`` (1.2 s,
+within 0.01 mm of the target), so that the pre-push pose the decoder starts from is its rest
+(``vpush_lib.control.controller_trials.settled``).
 """
 
 from __future__ import annotations
@@ -54,8 +59,9 @@ class ControllerParams:
     plan_every: int = 10
     step_height: float = 0.07
     z_bounds: tuple[float, float] = (0.85, 1.2)
-    crouch_m: float = 0.03  # m; the height target lies this far below the starting (nominal) CoM height
-    crouch_s: float = 0.24  # s; the crouch from the nominal pose, an eq. (5) plan ending here (before 0.3 s pushes)
+    crouch_m: float = 0.06  # m; the height target lies this far below the starting (nominal) CoM height
+    crouch_s: float = 0.24  # s; the crouch from the nominal pose, an eq. (5) plan ending here
+    settle_s: float = 1.2  # s; the CoM is at rest on its target from here: the trials' pushes start here
     adapt_steps: bool = False  # re-solve the step location during the swing (Khadiv et al. 2016)
 
 
@@ -267,7 +273,8 @@ def max_impulse(ctl: EngineeredController, direction_deg: float, tol_ns: float =
 
 
 def evaluate_controller(tol_ns: float = 5.0, out: str | None = None, progress: bool = True) -> dict:
-    """Max impulse in the four directions and the 108 N s shin push, for the engineered controller."""
+    """Max impulse in the four directions and the 108 N s shin push, for the engineered controller,
+    each push at ``ControllerParams.settle_s``."""
     from tqdm.auto import tqdm
 
 
@@ -277,7 +284,8 @@ def evaluate_controller(tol_ns: float = 5.0, out: str | None = None, progress: b
         result = {"max_impulse_ns": {}}
         for name, deg in tqdm(DIRECTIONS.items(), desc="engineered max impulse", disable=not progress):
             result["max_impulse_ns"][name] = max_impulse(ctl, deg, tol_ns)
-        shin = ctl.run([Push(108.0, 180.0, "leftKneePitchLink", 0.3)], 4.0)
+        t_push = ctl.cp.settle_s
+        shin = ctl.run([Push(108.0, 180.0, "leftKneePitchLink", t_push)], t_push + 3.7)
         result["shin_push_108ns"] = {"survived": shin["survived"], "steps": shin["steps"]}
     finally:
         env.close()

@@ -10,6 +10,7 @@ controller runs at 500 Hz; a row is written every policy period), the action col
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -20,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ..decoding.decoder import DecoderParams
+from ..errors import ParameterError
 from ..envs import reference_states
 from ..envs.push_env import ValkyriePushEnv
 from ..provenance import atomic_path, params_hash, provenance
@@ -36,7 +38,7 @@ from ..trials.rollouts import (
 from .controller import ControllerParams, EngineeredController
 from .wbc import WBCParams
 
-__all__ = ["run_controller_trial", "run_controller_chunk", "collect_controller", "decoder_params",
+__all__ = ["run_controller_trial", "run_controller_chunk", "collect_controller", "settled", "decoder_params",
            "reference_trial", "loss_sources", "RecordConfig", "record_reference_states"]
 
 
@@ -77,22 +79,39 @@ def run_controller_chunk(params: dict, pushes: list[Push], first_id: int, durati
     return pd.concat(frames, ignore_index=True)
 
 
-def collect_controller(cfg: CollectConfig = CollectConfig(n_trials=200, impulse_range_ns=(0.0, 100.0)),
-                       params: ControllerParams | None = None, out_dir: str | os.PathLike = "data/trials",
-                       progress: bool = True, use_cache: bool = True) -> Path:
+def settled(cfg: CollectConfig, params: ControllerParams | None = None) -> CollectConfig:
+    """``cfg`` with its pushes at the controller's ``settle_s`` at the earliest, the trial lengthened
+    by the same shift (the window after the push unchanged). The controller crouches from the
+    nominal pose first; pushed before its CoM is at rest, the pre-push pose that the decoder takes
+    for the controller's rest is off by up to 4 mm (:class:`~vpush_lib.control.controller.ControllerParams`)."""
+    params = params or ControllerParams()
+    shift = max(0.0, params.settle_s - cfg.push_time_s)
+    return dataclasses.replace(cfg, push_time_s=cfg.push_time_s + shift, duration_s=cfg.duration_s + shift)
+
+
+def collect_controller(cfg: CollectConfig | None = None, params: ControllerParams | None = None,
+                       out_dir: str | os.PathLike = "data/trials", progress: bool = True,
+                       use_cache: bool = True) -> Path:
     """Trials of the engineered controller into ``out_dir/controller_trials_<hash>.parquet``
-    (joblib over ``cfg.n_jobs`` local processes; cached by the configuration's hash)."""
+    (joblib over ``cfg.n_jobs`` local processes; cached by the configuration's hash). The pushes
+    start at ``params.settle_s`` or later (:func:`settled` makes such a configuration); default:
+    200 trials over 0-100 N s."""
     from tqdm.auto import tqdm
 
-    cfg.validate()
     params = params or ControllerParams()
+    cfg = settled(CollectConfig(n_trials=200, impulse_range_ns=(0.0, 100.0)), params) if cfg is None else cfg
+    cfg.validate()
+    if cfg.push_time_s < params.settle_s - 1e-9:
+        raise ParameterError(f"CollectConfig.push_time_s={cfg.push_time_s} s: the engineered controller's pushes "
+                             f"start once its crouch is at rest, allowed >= ControllerParams.settle_s="
+                             f"{params.settle_s} s (controller_trials.settled(cfg) shifts them)")
     pdict = {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(params).items()}
     c = asdict(cfg)
     c.pop("n_jobs")
     # the QP's own parameters too (joint limits, weights); schema 2: the QP tracks plan_state (ab57caf);
     # 3: its working-set KKT solve; 4: its joint-limit rows and the height row's weight (f61d755);
-    # 5: the URDF's joint damping in its dynamics
-    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 5})
+    # 5: the URDF's joint damping in its dynamics; 6: the 6 cm crouch, pushed at settle_s
+    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 6})
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
     if use_cache and out.is_file():
         return out

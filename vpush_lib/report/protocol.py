@@ -106,6 +106,13 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                        "one push per episode; shorter episodes give more pushes per hour"),
     "fall height (pelvis)": (NOT_STATED, "0.3 m", "lab: Episodes, falls and pushes",
                              "a pelvis far below its standing height ends an episode that cannot recover"),
+    "engineered controller's stance": ("a gait not performed with stretched knees (Sec. III-C)", "-",
+                                       "paper: Sec. III-C",
+                                       "the nominal pose's legs are nearly straight: after a forward step the rear knee "
+                                       "rested straight and the torso pitch at its stop, the QP had no joint left to "
+                                       "move the CoM with, and it rested off its target for good "
+                                       "(tests/control/test_controller.py); its trials push once the crouch is at "
+                                       "rest, so that the pre-push pose the decoder starts from is its rest"),
     "whole-body QP constraints": ("eq. (7): the equations of motion; per contact |f_x|, |f_y| <= mu f_z, f_z > 0, "
                                   "the CoP in the sole, the yaw torque's bounds", "-", "paper: Sec. III-C, eqs. (6)-(7)",
                                   "PyBullet enforces the URDF's joint limits and applies its joint damping: without "
@@ -146,10 +153,12 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     """One row per item of :data:`REFERENCE`: the paper's, the lab's and this study's value, the file
     or field this study's value is read from, the citation of the other two, whether this study
     deviates (from the paper where it states the item, else from the lab) and why."""
+    from ..control.controller import ControllerParams
     from ..control.wbc import WBCParams
     from ..envs.push_env import OBS_DIM, EnvConfig, RewardConfig
     from ..learning.trpo import TrainConfig
     from ..sim.pushes import TRAINING_LINKS
+    from ..trials.rollouts import CollectConfig
 
     policy_dir = Path(policy_dir) if Path(policy_dir).is_absolute() else ROOT / policy_dir
     run = _training(policy_dir)
@@ -157,7 +166,7 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     env = EnvConfig(**{k: v for k, v in env_run.items() if k in EnvConfig.__dataclass_fields__})
     reward = RewardConfig(**(p.get("reward") or {}))
     t = TrainConfig()
-    wbc = WBCParams()
+    wbc, ctl = WBCParams(), ControllerParams()
     prov = f"{policy_dir.relative_to(ROOT) if policy_dir.is_relative_to(ROOT) else policy_dir}/provenance.json"
     links = run["summary"]["push_links"]
     weights = (p.get("pushes") or {}).get("link_weights") or TRAINING_LINKS
@@ -230,6 +239,10 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
                                     f"{prov} params.env.drop_prob", run["summary"]["drop_starts"]),
         "episode length": (f"{env.episode_s:g} s", f"{prov} params.env.episode_s", env.episode_s != 16.0),
         "fall height (pelvis)": (f"{env.fall_height_m:g} m", "EnvConfig.fall_height_m", env.fall_height_m != 0.3),
+        "engineered controller's stance": (
+            f"CoM {ctl.crouch_m:g} m below the nominal pose's; its trials pushed at {ctl.settle_s:g} s, "
+            f"the policy's at {CollectConfig().push_time_s:g} s",
+            "control.controller.ControllerParams crouch_m, settle_s", True),
         "whole-body QP constraints": (
             f"eq. (7)'s with the URDF's joint damping, f_z >= {wbc.f_min:g} N, the CoP {wbc.half_length:g} x "
             f"{wbc.half_width:g} m about the sole centre, Table I torques"

@@ -87,11 +87,11 @@ def policy_trials(s: Settings) -> Path:
 
 def controller_trials_path(s: Settings) -> Path:
     """The engineered controller's push trials of the positive control (chapter III-B)."""
-    from ..control.controller_trials import collect_controller
+    from ..control.controller_trials import collect_controller, settled
     from ..trials.rollouts import CollectConfig
 
-    cfg = CollectConfig(n_trials=s.controller_trials, impulse_range_ns=(0.0, s.controller_impulse_max), seed=s.seed,
-                        grid=min(44, s.controller_trials))
+    cfg = settled(CollectConfig(n_trials=s.controller_trials, impulse_range_ns=(0.0, s.controller_impulse_max),
+                                seed=s.seed, grid=min(44, s.controller_trials)))
     return collect_controller(cfg, out_dir=resolve(s.out_dir), progress=False)
 
 
