@@ -98,3 +98,9 @@ def test_loss_sources_replays_the_trials_beside_the_controllers_plan(tmp_path, v
         assert med["reference"] > 0.99
         assert {"decoded", "decoded_from_reference_start", "start_acceleration_error_mps2"} <= set(med)
     assert "decoded_zero_start_acceleration" in out["median_r2"]["z"]["all"]
+    from vpush_lib.decoding.decoder import touchdown_split
+
+    split = touchdown_split(res, df, params, t_f, "z")  # the pushes forward and back that step
+    n_kept = int((res["fits"]["kept"] & (res["fits"]["axis"] == "z")).sum())
+    assert 1 <= split["n"] <= n_kept and 0.0 <= split["error_share_from_first_touchdown_median"] <= 1.0
+    assert split["velocity_jump_at_touchdown_mps_median"] is not None

@@ -382,26 +382,51 @@ def test_a_bounded_cop_limits_the_point_mass_deceleration(synthetic):
 
 
 def test_the_bounded_step_clips_the_com_not_the_plan():
-    """_saturated_step: unclipped it is the triple integrator's exact step; where the
-    support binds, the CoM's acceleration stays within omega^2 (x - hi) .. omega^2 (x - lo) at every
-    500 Hz substep, while the plan's acceleration (what the controller re-plans from) follows the
-    jerk unclipped, as the engineered controller's a_prev does."""
+    """_saturated_step: inside the support it is the triple integrator's exact step; where the
+    support binds, the CoM's acceleration is omega^2 (x - p) with p the CoP in the support nearest
+    to the one the plan asks, at every 500 Hz substep, while the plan's acceleration (what the
+    controller re-plans from) follows the jerk unclipped, as the engineered controller's a_prev does."""
     from vpush_lib.decoding import mjmpc
 
     h, w2 = 0.02, 9.5
     A, B = mjmpc.dynamics(h)
     S = np.array([[0.05, 0.3, -0.5], [0.0, -0.1, 0.2]])
     jerk = np.array([-4.0, 2.0])
-    far = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
-    np.testing.assert_allclose(decoder._saturated_step(S, jerk, h, w2, *far), S @ A.T + np.outer(jerk, B), atol=1e-14)
-    lo, hi = np.array([-0.2, -0.5]), np.array([0.07, 0.5])  # x: the CoP at most 2 cm ahead of the CoM
-    out = decoder._saturated_step(S, jerk, h, w2, lo, hi)
+    wide = np.array([10.0, 10.0])
+    np.testing.assert_allclose(decoder._saturated_step(S, jerk, h, w2, np.zeros(2), np.zeros(2), wide),
+                               S @ A.T + np.outer(jerk, B), atol=1e-14)
+    # one box: x within [-0.2, 0.07] (the CoP at most 2 cm ahead of the CoM), y within +-0.5
+    c, half = np.array([-0.065, 0.0]), np.array([0.135, 0.5])
+    out = decoder._saturated_step(S, jerk, h, w2, c, c, half)
     assert out[0, 2] == pytest.approx(S[0, 2] + jerk[0] * h)  # the plan's acceleration, unclipped
-    # the plan asks -0.5 .. -0.58 m/s^2; the ground gives at most omega^2 (x - hi) = -0.19 (x = 0.05 m, rising)
+    # the plan asks -0.5 .. -0.58 m/s^2; the ground gives at most omega^2 (x - 0.07) = -0.19 (x = 0.05 m, rising)
     dv = out[0, 1] - S[0, 1]
-    assert w2 * (S[0, 0] - hi[0]) * h - 1e-12 <= dv < 0.0
+    assert w2 * (S[0, 0] - 0.07) * h - 1e-12 <= dv < 0.0
     assert dv > (S[0, 2] + jerk[0] * h / 2) * h + 1e-3  # decelerated less than planned
-    np.testing.assert_allclose(out[1], (S @ A.T + np.outer(jerk, B))[1], atol=1e-14)  # y: unbounded here
+    # y: the CoP the plan asks is inside along y, so y gets the plan's acceleration, held over each
+    # 2 ms substep once the point is clipped (its velocity exact, its position within jerk d^3 / 12)
+    np.testing.assert_allclose(out[1], (S @ A.T + np.outer(jerk, B))[1], atol=1e-6)
+
+
+def test_the_support_is_the_hull_of_both_soles():
+    """_in_support / _project_support: the double support is the convex hull of both soles' boxes,
+    not their bounding box (a diagonal stance leaves the box's far corners out; there the QP could
+    not push the CoM back and the robot rested off its target); the projection is the nearest
+    point of the hull, against a brute-force sweep of the box along the segment."""
+    half = np.array([0.12, 0.07])
+    ca, cb = np.array([0.0, 0.14]), np.array([0.25, -0.31])  # a long diagonal step
+    corner = np.array([0.3, 0.15])  # in the bounding box, out of the hull
+    assert not decoder._in_support(corner, ca, cb, half) and decoder._in_support(0.5 * (ca + cb), ca, cb, half)
+    assert decoder._in_support(ca + half, ca, cb, half) and decoder._in_support(cb - half, ca, cb, half)
+    rng = np.random.default_rng(0)
+    s = np.linspace(0.0, 1.0, 4001)
+    for _ in range(200):
+        ca, cb, p = rng.uniform(-0.3, 0.3, 2), rng.uniform(-0.3, 0.3, 2), rng.uniform(-0.8, 0.8, 2)
+        cs = ca + s[:, None] * (cb - ca)
+        pts = cs + np.clip(p - cs, -half, half)
+        d2 = np.sum((p - pts) ** 2, axis=1)
+        assert decoder._in_support(p, ca, cb, half) == (d2.min() == 0.0)
+        np.testing.assert_allclose(decoder._project_support(p[None], ca, cb, half)[0], pts[np.argmin(d2)], atol=2e-4)
 
 
 def test_law_recovery_from_the_known_push_is_within_5_percent(synthetic):

@@ -2,7 +2,7 @@
 (:mod:`.mjmpc`), the step optimiser (:mod:`.step_optimizer`), the paper's t_f fit, Fig. 9 and
 Table II (:mod:`.fitting`), t-SNE of Fig. 7 (:mod:`.tsne`), gait summaries (:mod:`.gait`), the
 study's decoder with its validation (:mod:`.decoder`), synthetic closed-loop trials
-(:mod:`.synthetic`) and the inverted-pendulum feasibility of Fig. 10 (:mod:`.feasibility`,
+(:mod:`.synthetic`), the support polygon of a double stance (:mod:`.support`, compiled) and the inverted-pendulum feasibility of Fig. 10 (:mod:`.feasibility`,
 Sec. III-C: it sits here, not in :mod:`vpush_lib.control`, because the decoder's validation
 checks every decoded reference with it). Floor 5. The names ``fit_t_f``, ``per_trial_fits``,
 ``cross_validate``, ``table_ii`` and ``PAPER_TABLE_II`` exist in both :mod:`.fitting` (the
@@ -35,8 +35,9 @@ _NAMES = {
     "Trial": ".decoder", "trials_from_frame": ".decoder", "start_displacement": ".decoder",
     "plan_x": ".decoder", "plan_x_many": ".decoder", "plan_z": ".decoder", "plan": ".decoder",
     "decode_frame": ".decoder", "write_decoding": ".decoder", "tf_models": ".decoder",
-    "RESULT_FILES": ".decoder", "fig10_curves": ".decoder", "loss_split": ".decoder", "write_results": ".decoder", "write_validation": ".decoder",
+    "RESULT_FILES": ".decoder", "fig10_curves": ".decoder", "loss_split": ".decoder", "touchdown_split": ".decoder", "write_results": ".decoder", "write_validation": ".decoder",
     "synthetic_trials": ".synthetic", "closed_loop_trials": ".synthetic",
+    "in_support": ".support", "project_support": ".support", "saturated_step": ".support",
 }
 __all__ = sorted(_NAMES)
 __getattr__, __dir__ = attach(__name__, _NAMES)

@@ -53,12 +53,12 @@ from ..errors import ParameterError
 from ..provenance import provenance, write_json
 from ..trials.strategies import STRATEGIES, calibrate, label_trials
 from . import feasibility as ip
-from . import mjmpc
+from . import mjmpc, support
 from .fitting import AXES, WINDOW_S, TfModel, fit_tf_model, noise_floor, r2
 from .step_optimizer import GRAVITY, StepParams, plan_step
 from .synthetic import closed_loop_trials
 
-__all__ = ["loss_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
+__all__ = ["loss_split", "touchdown_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
            "dcm_reconstruction_error",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
@@ -104,9 +104,11 @@ class DecoderParams:
     ``cop_half_m`` (m; ``None``: unbounded, the paper's point mass): half length and half width of
     the rectangle around each sole centre that the centre of pressure must stay in. The point mass
     is then an inverted pendulum on its support in double support: at the QP's rate (:data:`QP_DT`)
-    its horizontal acceleration is clipped to ``omega^2 (x - p)`` with ``p`` in both soles' box,
-    what the ground can push, while the plan's own acceleration carries on into the next re-plan
-    (:func:`_saturated_step`). During a swing it is left free: the swinging leg and the torso
+    its horizontal acceleration is ``omega^2 (x - p)`` with ``p`` the CoP nearest to the plan's
+    within the support, the convex hull of both soles' rectangles (what the ground can push; their
+    bounding box, used before, holds corners of a diagonal stance that no CoP reaches, where the
+    robot rested off its target and the model did not), while the plan's own acceleration carries
+    on into the next re-plan (:func:`_saturated_step`). During a swing it is left free: the swinging leg and the torso
     change the angular momentum, which a point mass does not have, and bounded by the stance sole
     two of the engineered controller's recoveries from a step ran away in the model (R^2 of -4e4
     and -7e4 on CoM paths the robot held within 0.3 m). The engineered controller's QP
@@ -360,26 +362,47 @@ def push_step(start: TrialStart, params: DecoderParams = DecoderParams()):
 QP_DT = 0.002
 
 
-def _saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, lo: np.ndarray,
-                    hi: np.ndarray) -> np.ndarray:
+def _in_support(p: np.ndarray, ca: np.ndarray, cb: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Whether each point ``p`` (..., 2) lies in the support of two equal axis-aligned soles, boxes
+    of half sizes ``half`` about the centres ``ca``, ``cb`` (..., 2): the convex hull of both boxes
+    (:func:`vpush_lib.decoding.support.in_support`)."""
+    p, ca, cb = np.broadcast_arrays(np.asarray(p, float), np.asarray(ca, float), np.asarray(cb, float))
+    out = np.array([support.in_support(*pk, *ak, *bk, half[0], half[1]) for pk, ak, bk in
+                    zip(p.reshape(-1, 2), ca.reshape(-1, 2), cb.reshape(-1, 2))], dtype=bool)
+    return out.reshape(p.shape[:-1])
+
+
+def _project_support(p: np.ndarray, ca: np.ndarray, cb: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """The point of the support of :func:`_in_support` nearest to each ``p`` (m;
+    :func:`vpush_lib.decoding.support.project_support`)."""
+    p, ca, cb = np.broadcast_arrays(np.asarray(p, float), np.asarray(ca, float), np.asarray(cb, float))
+    out = [support.project_support(*pk, *ak, *bk, half[0], half[1], support.GOLDEN_ITERS) for pk, ak, bk in
+           zip(p.reshape(-1, 2), ca.reshape(-1, 2), cb.reshape(-1, 2))]
+    return np.array(out, dtype=float).reshape(p.shape)
+
+
+def _saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, ca: np.ndarray,
+                    cb: np.ndarray, half: np.ndarray) -> np.ndarray:
     """One control period ``h`` of the point mass whose ground reaction stays in the support, as the
     engineered controller runs it: the plan's acceleration ``a`` follows the MJMPC's ``jerk``, and
-    every :data:`QP_DT` the CoM gets it clipped to what a CoP ``p`` in ``[lo, hi]`` allows,
-    ``omega^2 (x - hi) <= x'' <= omega^2 (x - lo)`` (``w2 = omega^2``, 1/s^2; the linear inverted
-    pendulum). ``S[..., (position, velocity, acceleration)]`` holds the CoM's position and velocity
-    and the plan's acceleration, which the next re-plan starts from (the controller's ``a_prev``: the
-    plan's, not the clipped one). Unclipped, it is the exact step of the triple integrator."""
+    every :data:`QP_DT` the CoM gets the acceleration ``omega^2 (x - p)`` of the centre of pressure
+    ``p`` nearest to the one the plan asks, ``x - a / omega^2``, within the support
+    (``w2 = omega^2``, 1/s^2; the linear inverted pendulum). The support is where the QP keeps the
+    CoP (``WBCParams.half_length``, ``half_width``): the convex hull of the two soles' boxes about
+    ``ca``, ``cb`` (:func:`_in_support`; ``ca = cb`` for one sole). ``S[..., axis (x, y),
+    (position, velocity, acceleration)]`` holds the CoM's position and velocity and the plan's
+    acceleration, which the next re-plan starts from (the controller's ``a_prev``: the plan's, not the
+    clipped one). Inside the support it is the exact step of the triple integrator; outside, the
+    ground's acceleration is held over the substep. Compiled: :func:`vpush_lib.decoding.support.saturated_step`."""
     n = max(1, int(round(h / QP_DT)))
-    d = h / n
-    x, v, a = S[..., 0].copy(), S[..., 1].copy(), S[..., 2].copy()
-    for _ in range(n):
-        a_mid = a + jerk * (d / 2)
-        a_r = np.clip(a_mid, w2 * (x - hi), w2 * (x - lo))
-        # unclipped: the triple integrator's exact step; clipped: the bound held over the substep
-        x += v * d + np.where(a_r == a_mid, a * (d * d / 2) + jerk * (d ** 3 / 6), a_r * (d * d / 2))
-        v += a_r * d
-        a += jerk * d
-    return np.stack([x, v, a], axis=-1)
+    out = np.array(S, dtype=float, copy=True)
+    rows = out.reshape(-1, 2, 3)
+    m = rows.shape[0]
+    support.saturated_step(rows, np.ascontiguousarray(np.broadcast_to(jerk, (*out.shape[:-2], 2)).reshape(m, 2), dtype=float),
+                           np.ascontiguousarray(np.broadcast_to(ca, (m, 2)), dtype=float),
+                           np.ascontiguousarray(np.broadcast_to(cb, (m, 2)), dtype=float),
+                           np.asarray(half, dtype=float), n, h / n, float(w2), support.GOLDEN_ITERS)
+    return rows.reshape(out.shape)
 
 
 def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
@@ -430,10 +453,8 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
         jerk = k_f * x_f - S @ k
         if cop_half is None or swing is not None:
             S = S @ A.T + np.outer(jerk, B)
-        else:  # in double support the ground pushes only within both soles' box
-            lo_ = np.minimum(feet["left"], feet["right"]) - cop_half
-            hi_ = np.maximum(feet["left"], feet["right"]) + cop_half
-            S = _saturated_step(S, jerk, h, w2, lo_, hi_)
+        else:  # in double support the ground pushes only within the hull of both soles
+            S = _saturated_step(S, jerk, h, w2, feet["left"], feet["right"], cop_half)
         if push_on <= t < push_off:  # the push's acceleration over this control step
             S[:, 0] += f_acc * h * h / 2
             S[:, 1] += f_acc * h
@@ -515,11 +536,10 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
                 x_f[j] = feet[j].mean(axis=0) + start.offset
         jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
         nxt = S @ A.T + jerk[:, :, None] * B
-        if cop_half is not None:  # as plan_x: bounded by both soles' box in double support, free in a swing
+        if cop_half is not None:  # as plan_x: bounded by both soles' hull in double support, free in a swing
             free = np.isinf(landing)
             if free.any():
-                nxt[free] = _saturated_step(S[free], jerk[free], h, w2, feet[free].min(axis=1) - cop_half,
-                                            feet[free].max(axis=1) + cop_half)
+                nxt[free] = _saturated_step(S[free], jerk[free], h, w2, feet[free, 0], feet[free, 1], cop_half)
         S = nxt
         if push_on <= t < push_off:
             S[:, :, 0] += f_acc * h * h / 2
@@ -996,6 +1016,46 @@ def loss_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float,
     return out
 
 
+def touchdown_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: float, axis: str = "z") -> dict:
+    """Where a decoding of the engineered controller loses R^2 in ``axis`` around a step's touchdown:
+    over the kept trials whose window holds a touchdown (a sole's contact flag rising, from the
+    trial table), the decoded model at the controller's own ``t_f_s`` (nothing fitted) scored over
+    the samples before the first touchdown and over the whole window, the share of its squared
+    error that falls from the first touchdown on, and the jump of the recorded CoM velocity along
+    ``axis`` across it (m/s: the sample after less the sample before; a point mass has no such
+    jump). Medians, and ``n``."""
+    fits = res["fits"]
+    kept = fits[(fits["axis"] == axis) & fits["kept"]]
+    by_id = {t.start.trial_id: t for t in res["trials"]}
+    col = "com_vz" if axis == "z" else None
+    before, whole, share, jump = [], [], [], []
+    for i in kept["trial_id"]:
+        tr = by_id[int(i)]
+        st = tr.start
+        g = df[df["trial_id"] == i].sort_values("t")
+        t = g["t"].to_numpy()
+        rows = np.clip(np.searchsorted(t, st.t_start + st.dt * np.arange(st.n) - 1e-6), 0, len(t) - 1)
+        contact = g[["contact_left", "contact_right"]].to_numpy()[rows] > 0.5
+        rising = np.flatnonzero(np.any(contact[1:] & ~contact[:-1], axis=1)) + 1
+        if len(rising) == 0:
+            continue
+        k = int(rising[0])
+        y, y_hat = tr.y(axis), plan(st, axis, t_f_s, params)
+        err = (y - y_hat) ** 2
+        whole.append(r2(y, y_hat))
+        share.append(float(err[k:].sum() / max(err.sum(), 1e-30)))
+        if k >= 5:
+            before.append(r2(y[:k], y_hat[:k]))
+        if col is not None and 1 <= k < len(rows) - 1:
+            v = g[col].to_numpy()[rows]
+            jump.append(float(v[k] - v[k - 1]))
+    med = lambda v: float(np.median(v)) if v else None  # noqa: E731
+    return {"axis": axis, "controller_t_f_s": t_f_s, "n": len(whole), "n_before_scored": len(before),
+            "r2_before_first_touchdown_median": med(before), "r2_whole_window_median": med(whole),
+            "error_share_from_first_touchdown_median": med(share),
+            "velocity_jump_at_touchdown_mps_median": med(jump)}
+
+
 def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] = (0.1, 0.9)) -> dict:
     """How well a decoding of :func:`vpush_lib.decoding.synthetic.closed_loop_trials` recovers the
     known ``t_f`` law: per axis, over the kept trials whose true abscissa (``d_x``, ``d_z``) lies in
@@ -1071,6 +1131,9 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
             if set(z_rest) - stepped else None}}
     if sole_half_m is not None and controller_t_f_s is not None:
         diagnosis["loss_split"] = loss_split(res_b, controller_df, controller_params, controller_t_f_s, sole_half_m)
+    if controller_t_f_s is not None:
+        diagnosis["touchdown_split"] = {a: touchdown_split(res_b, controller_df, controller_params, controller_t_f_s, a)
+                                        for a in AXES}
     if diagnose is not None:
         diagnosis["loss_sources"] = diagnose(res_b)
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
