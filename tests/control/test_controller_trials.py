@@ -5,9 +5,9 @@ import pytest
 
 from vpush_lib.control.controller import ControllerParams, EngineeredController
 from vpush_lib.control.controller_trials import collect_controller, decoder_params, settled
-from vpush_lib.errors import ParameterError
 from vpush_lib.decoding import fitting
 from vpush_lib.envs.push_env import ValkyriePushEnv
+from vpush_lib.errors import ParameterError
 from vpush_lib.trials.rollouts import SCHEMA, CollectConfig, read_provenance, read_trials
 
 

@@ -21,9 +21,9 @@ import numpy as np
 import pandas as pd
 
 from ..decoding.decoder import DecoderParams
-from ..errors import ParameterError
 from ..envs import reference_states
 from ..envs.push_env import ValkyriePushEnv
+from ..errors import ParameterError
 from ..provenance import atomic_path, params_hash, provenance
 from ..sim.pushes import Push
 from ..trials.rollouts import (
