@@ -409,15 +409,23 @@ def test_the_bounded_step_clips_the_com_not_the_plan():
 
 
 def test_the_support_is_the_hull_of_both_soles():
-    """_in_support / _project_support: the double support is the convex hull of both soles' boxes,
+    """support.in_support / project_support: the double support is the convex hull of both soles' boxes,
     not their bounding box (a diagonal stance leaves the box's far corners out; there the QP could
     not push the CoM back and the robot rested off its target); the projection is the nearest
     point of the hull, against a brute-force sweep of the box along the segment."""
+    from vpush_lib.decoding import support
+
+    def inside(p, a, b):
+        return support.in_support(*p, *a, *b, *half)
+
+    def nearest(p, a, b):
+        return np.array(support.project_support(*p, *a, *b, *half, support.GOLDEN_ITERS))
+
     half = np.array([0.12, 0.07])
     ca, cb = np.array([0.0, 0.14]), np.array([0.25, -0.31])  # a long diagonal step
     corner = np.array([0.3, 0.15])  # in the bounding box, out of the hull
-    assert not decoder._in_support(corner, ca, cb, half) and decoder._in_support(0.5 * (ca + cb), ca, cb, half)
-    assert decoder._in_support(ca + half, ca, cb, half) and decoder._in_support(cb - half, ca, cb, half)
+    assert not inside(corner, ca, cb) and inside(0.5 * (ca + cb), ca, cb)
+    assert inside(ca + half, ca, cb) and inside(cb - half, ca, cb)
     rng = np.random.default_rng(0)
     s = np.linspace(0.0, 1.0, 4001)
     for _ in range(200):
@@ -425,8 +433,8 @@ def test_the_support_is_the_hull_of_both_soles():
         cs = ca + s[:, None] * (cb - ca)
         pts = cs + np.clip(p - cs, -half, half)
         d2 = np.sum((p - pts) ** 2, axis=1)
-        assert decoder._in_support(p, ca, cb, half) == (d2.min() == 0.0)
-        np.testing.assert_allclose(decoder._project_support(p[None], ca, cb, half)[0], pts[np.argmin(d2)], atol=2e-4)
+        assert inside(p, ca, cb) == (d2.min() == 0.0)
+        np.testing.assert_allclose(nearest(p, ca, cb), pts[np.argmin(d2)], atol=2e-4)
 
 
 def test_law_recovery_from_the_known_push_is_within_5_percent(synthetic):

@@ -362,25 +362,6 @@ def push_step(start: TrialStart, params: DecoderParams = DecoderParams()):
 QP_DT = 0.002
 
 
-def _in_support(p: np.ndarray, ca: np.ndarray, cb: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """Whether each point ``p`` (..., 2) lies in the support of two equal axis-aligned soles, boxes
-    of half sizes ``half`` about the centres ``ca``, ``cb`` (..., 2): the convex hull of both boxes
-    (:func:`vpush_lib.decoding.support.in_support`)."""
-    p, ca, cb = np.broadcast_arrays(np.asarray(p, float), np.asarray(ca, float), np.asarray(cb, float))
-    out = np.array([support.in_support(*pk, *ak, *bk, half[0], half[1]) for pk, ak, bk in
-                    zip(p.reshape(-1, 2), ca.reshape(-1, 2), cb.reshape(-1, 2))], dtype=bool)
-    return out.reshape(p.shape[:-1])
-
-
-def _project_support(p: np.ndarray, ca: np.ndarray, cb: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """The point of the support of :func:`_in_support` nearest to each ``p`` (m;
-    :func:`vpush_lib.decoding.support.project_support`)."""
-    p, ca, cb = np.broadcast_arrays(np.asarray(p, float), np.asarray(ca, float), np.asarray(cb, float))
-    out = [support.project_support(*pk, *ak, *bk, half[0], half[1], support.GOLDEN_ITERS) for pk, ak, bk in
-           zip(p.reshape(-1, 2), ca.reshape(-1, 2), cb.reshape(-1, 2))]
-    return np.array(out, dtype=float).reshape(p.shape)
-
-
 def _saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, ca: np.ndarray,
                     cb: np.ndarray, half: np.ndarray) -> np.ndarray:
     """One control period ``h`` of the point mass whose ground reaction stays in the support, as the
@@ -389,7 +370,7 @@ def _saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, ca: np
     ``p`` nearest to the one the plan asks, ``x - a / omega^2``, within the support
     (``w2 = omega^2``, 1/s^2; the linear inverted pendulum). The support is where the QP keeps the
     CoP (``WBCParams.half_length``, ``half_width``): the convex hull of the two soles' boxes about
-    ``ca``, ``cb`` (:func:`_in_support`; ``ca = cb`` for one sole). ``S[..., axis (x, y),
+    ``ca``, ``cb`` (:func:`vpush_lib.decoding.support.in_support`; ``ca = cb`` for one sole). ``S[..., axis (x, y),
     (position, velocity, acceleration)]`` holds the CoM's position and velocity and the plan's
     acceleration, which the next re-plan starts from (the controller's ``a_prev``: the plan's, not the
     clipped one). Inside the support it is the exact step of the triple integrator; outside, the
@@ -1028,11 +1009,12 @@ def touchdown_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: f
     kept = fits[(fits["axis"] == axis) & fits["kept"]]
     by_id = {t.start.trial_id: t for t in res["trials"]}
     col = "com_vz" if axis == "z" else None
+    tables = {int(i): g.sort_values("t") for i, g in df[df["trial_id"].isin(kept["trial_id"])].groupby("trial_id")}
     before, whole, share, jump = [], [], [], []
     for i in kept["trial_id"]:
         tr = by_id[int(i)]
         st = tr.start
-        g = df[df["trial_id"] == i].sort_values("t")
+        g = tables[int(i)]
         t = g["t"].to_numpy()
         rows = np.clip(np.searchsorted(t, st.t_start + st.dt * np.arange(st.n) - 1e-6), 0, len(t) - 1)
         contact = g[["contact_left", "contact_right"]].to_numpy()[rows] > 0.5
