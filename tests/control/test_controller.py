@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from vpush_lib.control.controller import EngineeredController
+from vpush_lib.control.controller import EngineeredController, swing_path
 from vpush_lib.envs.push_env import ValkyriePushEnv
 from vpush_lib.sim.pushes import Push
 
@@ -107,15 +107,63 @@ def _largest_swing_tilt_deg(ctl, push: Push, duration_s: float) -> float:
 def test_a_swinging_foot_stays_flat(ctl):
     """The QP's dynamics hold the URDF's joint damping that PyBullet applies (0.1-0.3 N m s/rad):
     a swinging foot is light enough for it to matter. With it the swing sole stays flat (measured
-    0.25 deg at most over a 60 N s step); without it the foot did not turn as the QP solved, tilted
-    by 2.8 deg, landed on one contact point, and the impact lifted the CoM (issue 19's rung b)."""
+    0.04 deg at most over a 60 N s step); without it the foot does not turn as the QP solves: with
+    the swing gains of 400 / 40 it tilted by 2.8 deg, landed on one contact point, and the impact
+    lifted the CoM (issue 19's rung b); with 1600 / 80 it still tilts by 1.2 deg."""
     push = Push(60.0, 0.0, "pelvis", 0.3)
-    assert _largest_swing_tilt_deg(ctl, push, 0.8) < 0.6
+    damped = _largest_swing_tilt_deg(ctl, push, 0.8)
+    assert damped < 0.3
     ctl.wbc._damped = False
     try:
-        assert _largest_swing_tilt_deg(ctl, push, 0.8) > 2.0
+        assert _largest_swing_tilt_deg(ctl, push, 0.8) > 10 * damped
     finally:
         ctl.wbc._damped = True
+
+
+def test_the_swing_path_lifts_and_lands_at_the_landing_speed():
+    """:func:`swing_path`: from the start at zero velocity to the target, its apex at ``step_height``
+    plus at most ``4/27 land_speed T`` (the approach term's largest), meeting the ground at ``tau = 1`` descending at
+    ``land_speed`` and going on at that speed; velocity and acceleration are the derivatives of
+    the position (central differences)."""
+    start, target, T, h, v = np.array([0.1, -0.1, 0.0]), np.array([0.35, -0.05, 0.0]), 0.3, 0.07, 0.03
+    path = [swing_path(tau, T, start, target, h, v) for tau in np.linspace(0.0, 1.0, 3001)]
+    pos0, vel0, acc0 = path[0]
+    np.testing.assert_allclose(pos0, start, atol=1e-15)
+    np.testing.assert_allclose([*vel0, *acc0[:2]], 0.0, atol=1e-12)
+    assert acc0[2] == pytest.approx(2 * v / T)  # the lift starts at zero acceleration, the approach term does not
+    pos1, vel1, acc1 = path[-1]
+    np.testing.assert_allclose(pos1, target, atol=1e-12)
+    np.testing.assert_allclose(vel1, [0.0, 0.0, -v], atol=1e-12)
+    apex = max(p[0][2] for p in path)
+    assert h < apex < h + 4 / 27 * v * T
+    later = swing_path(1.2, T, start, target, h, v)
+    np.testing.assert_allclose(later[0], target - [0.0, 0.0, v * 0.2 * T], atol=1e-12)
+    np.testing.assert_allclose(later[1], [0.0, 0.0, -v], atol=1e-12)
+    dt = 1e-6
+    for tau in (0.2, 0.5, 0.9):
+        lo, mid, hi = (swing_path(tau + k * dt / T, T, start, target, h, v) for k in (-1, 0, 1))
+        np.testing.assert_allclose((hi[0] - lo[0]) / (2 * dt), mid[1], atol=1e-6)
+        np.testing.assert_allclose((hi[1] - lo[1]) / (2 * dt), mid[2], atol=1e-4)
+
+
+def test_a_step_lands_without_kicking_the_com(ctl):
+    """At touch-down the CoM's vertical velocity changes by less than 12 mm/s (from the tick before to
+    8 ms after; measured 3-8 mm/s). The former landing path (zero velocity at ``tau = 1`` only,
+    swing gains 400 / 40) met the ground at 0.16-0.22 m/s and kicked the CoM up by about 20 mm/s at
+    every touch-down, the loss of rung (b) in z (issue 19)."""
+    t = ctl.cp.settle_s
+    for push in (Push(52.4, 180.0, "pelvis", t), Push(85.0, 0.0, "pelvis", t)):
+        vz, swinging = [], []
+
+        def watch(s, ref, out, vz=vz, swinging=swinging):
+            vz.append(float(out["terms"]["com_vel"][2]))
+            swinging.append(ref.swing is not None)
+
+        r = _run_watching_the_qp(ctl, push, t + 1.0, watch)
+        downs = [i for i in range(1, len(vz)) if swinging[i - 1] and not swinging[i]]
+        assert r["survived"] and r["steps"] >= 1 and downs
+        jumps = [vz[min(i + 4, len(vz) - 1)] - vz[i - 1] for i in downs]
+        assert max(np.abs(jumps)) < 0.012, jumps
 
 
 def _rest_after(ctl, push: Push, after_s: float = 3.0) -> tuple[dict, np.ndarray]:

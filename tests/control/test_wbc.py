@@ -157,9 +157,9 @@ def test_com_acceleration_tracks_the_reference_on_a_feasible_state(wbc, rng):
 
 def test_swing_foot_acceleration_tracks_the_reference_on_a_feasible_state(wbc, rng):
     """Single support on the left foot, flat stance at rest, the CoM task off (w_com = 0: with the CoM
-    0.1 m beside the stance sole it could not be held) and the posture weight 1e-3: the right sole's
+    0.1 m beside the stance sole it could not be held) the posture weight 1e-3 and the swing stiffness 400 /s^2: the right sole's
     linear acceleration (fresh data) is ``swing_acc + K_p (swing_pos - p)`` (at rest) to 1 %."""
-    c = _with(wbc, w_posture=1e-3, w_com=0.0)
+    c = _with(wbc, w_posture=1e-3, w_com=0.0, kp_swing=400.0)  # within the torques at these offsets
     s = flat_stance(c)
     d0 = c.model.createData()
     pin.framesForwardKinematics(c.model, d0, s.q)

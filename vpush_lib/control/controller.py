@@ -6,10 +6,11 @@ Per 500 Hz tick on the same PyBullet model as the learned policy:
   polygon and, in double support, may start a step (swing foot, location, duration); the MJMPC
   (eq. 5) plans the CoM from its measured state to rest at ``x_f`` (the support centre, or the
   middle of the new double support) within ``t_f`` (receding horizon), for x, y and z;
-* the whole-body QP (eqs. 6-7) tracks the planned CoM state, the swing foot's minimum-jerk path
-  (apex ``step_height``), an upright torso and the nominal posture; its torques go to the robot.
+* the whole-body QP (eqs. 6-7) tracks the planned CoM state, the swing foot's path
+  (:func:`swing_path`: apex ``step_height``, landing at ``land_speed``), an upright torso and the nominal posture; its torques go to the robot.
 
-Contacts switch at touch-down (the swing foot's sole reports a normal force after half the step).
+Contacts switch at touch-down (the swing foot's sole reports a normal force after half the step,
+which it reaches descending at ``land_speed``: :func:`swing_path`).
 An infeasible QP falls back to :meth:`WholeBodyController.safe_torques`.
 
 The height target is ``z_target = com0_z - crouch_m``, below the CoM height of the nominal pose
@@ -46,7 +47,7 @@ from ..provenance import provenance, write_json
 from ..sim.pushes import DIRECTIONS, Push
 from .wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyController
 
-__all__ = ["ControllerParams", "EngineeredController", "max_impulse", "evaluate_controller"]
+__all__ = ["ControllerParams", "EngineeredController", "swing_path", "max_impulse", "evaluate_controller"]
 
 
 @dataclass
@@ -57,12 +58,59 @@ class ControllerParams:
     # 90/80/70/80 N s fwd/left/back/right, against 65/75/70/75 with 0.9 (a slower return steps laterally and falls)
     plan_dt: float = 0.02
     plan_every: int = 10
-    step_height: float = 0.07
+    step_height: float = 0.07  # m; the swing sole's apex above its start (:func:`swing_path`)
+    land_speed: float = 0.03  # m/s; the swing sole's descent at touch-down (:func:`swing_path`)
     z_bounds: tuple[float, float] = (0.85, 1.2)
     crouch_m: float = 0.06  # m; the height target lies this far below the starting (nominal) CoM height
     crouch_s: float = 0.24  # s; the crouch from the nominal pose, an eq. (5) plan ending here
     settle_s: float = 1.2  # s; the CoM is at rest on its target from here: the trials' pushes start here
     adapt_steps: bool = False  # re-solve the step location during the swing (Khadiv et al. 2016)
+
+
+#: ``1 / max tau^3 (1 - tau)^3`` (at tau = 1/2): the lift term of :func:`swing_path` peaks at ``step_height``
+_LIFT_SCALE = 64.0
+
+
+def swing_path(tau: float, T: float, start: np.ndarray, target: np.ndarray, step_height: float,
+               land_speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The swing sole's reference at phase ``tau = (t - t_0) / T``: position (m), velocity (m/s),
+    acceleration (m/s^2), each a 3-vector.
+
+    Horizontally a minimum-jerk move ``start + s(tau) (target - start)``, ``s = 10 tau^3 - 15 tau^4 +
+    6 tau^5``. Vertically, above the start height::
+
+        z(tau) = h c tau^3 (1 - tau)^3 + v T tau^2 (1 - tau),   c = 64,  h = step_height,  v = land_speed
+
+    The lift term rises to ``h`` at ``tau = 1/2`` and leaves and returns with zero velocity and
+    acceleration; the approach term leaves ``tau = 0`` at rest and meets the ground at ``tau = 1``
+    descending at ``v``. Past ``tau = 1`` the sole keeps descending at ``v`` until the contact is
+    detected.
+
+    Why: the landing foot's vertical speed at contact, through the leg's operational-space inertia,
+    is an impulse on the whole robot. The former path ``16 h tau^2 (1 - tau)^2`` reaches the ground
+    with zero velocity only at ``tau = 1`` exactly; with the sole 0.3 mm below its reference the
+    contact came at ``tau`` = 0.975 at 0.16-0.22 m/s, and the CoM's vertical velocity jumped by
+    about 20 mm/s at every touchdown (``rung_b_diagnosis.touchdown_split`` of
+    ``data/results/controller_decoding.json`` before this path), a disturbance no point-mass MJMPC
+    holds. The lift's timing trades x against z: an apex at ``tau`` = 3/7 (``tau^3 (1 - tau)^4``) or
+    1/3 fitted the step trials' x worse, one at 4/7 their z (21 pushes of 55-85 N s decoded at the
+    controller's ``t_f``, exploratory); the symmetric lift kept x where the former path had it.
+    """
+    u = 1.0 - min(max(tau, 0.0), 1.0)
+    x = 1.0 - u
+    s = 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
+    ds = (30 * x ** 2 - 60 * x ** 3 + 30 * x ** 4) / T
+    dds = (60 * x - 180 * x ** 2 + 120 * x ** 3) / T ** 2
+    d = np.asarray(target, dtype=float) - np.asarray(start, dtype=float)
+    pos, vel, acc = start + s * d, ds * d, dds * d
+    hc, v = step_height * _LIFT_SCALE, land_speed
+    pos[2] += hc * x ** 3 * u ** 3 + v * T * x ** 2 * u
+    vel[2] += hc * (3 * x ** 2 * u ** 3 - 3 * x ** 3 * u ** 2) / T + v * (2 * x - 3 * x ** 2)
+    acc[2] += hc * (6 * x * u ** 3 - 18 * x ** 2 * u ** 2 + 6 * x ** 3 * u) / T ** 2 + v * (2 - 6 * x) / T
+    if tau > 1.0:  # the approach goes on through the ground plane until the contact is detected
+        pos[2] -= v * (tau - 1.0) * T
+        vel[2], acc[2] = -v, 0.0
+    return pos, vel, acc
 
 
 class EngineeredController:
@@ -182,20 +230,8 @@ class EngineeredController:
 
     def _swing_reference(self, t_now: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         sw = self.swing
-        tau = float(np.clip((t_now - sw["t0"]) / sw["T"], 0.0, 1.0))
-        T = sw["T"]
-        s = 10 * tau ** 3 - 15 * tau ** 4 + 6 * tau ** 5
-        ds = (30 * tau ** 2 - 60 * tau ** 3 + 30 * tau ** 4) / T
-        dds = (60 * tau - 180 * tau ** 2 + 120 * tau ** 3) / T ** 2
-        d = sw["target"] - sw["start"]
-        pos = sw["start"] + s * d
-        vel = ds * d
-        acc = dds * d
-        h = self.cp.step_height
-        pos[2] += h * 16 * tau ** 2 * (1 - tau) ** 2
-        vel[2] += h * 16 * (2 * tau - 6 * tau ** 2 + 4 * tau ** 3) / T
-        acc[2] += h * 16 * (2 - 12 * tau + 12 * tau ** 2) / T ** 2
-        return pos, vel, acc
+        return swing_path((t_now - sw["t0"]) / sw["T"], sw["T"], sw["start"], sw["target"], self.cp.step_height,
+                          self.cp.land_speed)
 
     def tick(self, t_now: float) -> np.ndarray:
         """Torques for this 500 Hz tick."""

@@ -110,8 +110,9 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
     c.pop("n_jobs")
     # the QP's own parameters too (joint limits, weights); schema 2: the QP tracks plan_state (ab57caf);
     # 3: its working-set KKT solve; 4: its joint-limit rows and the height row's weight (f61d755);
-    # 5: the URDF's joint damping in its dynamics; 6: the 6 cm crouch, pushed at settle_s
-    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 6})
+    # 5: the URDF's joint damping in its dynamics; 6: the 6 cm crouch, pushed at settle_s; 7: the swing
+    # sole lands at land_speed (swing_path, its first lift tau^2 (1 - tau)^4); 8: its symmetric lift
+    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 8})
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
     if use_cache and out.is_file():
         return out

@@ -82,8 +82,8 @@ class WBCParams:
     kd_torso: float = 20.0
     kp_posture: float = 0.0     # 1/s^2; 0: the posture rows damp the joints and bias no state at rest (below)
     kd_posture: float = 10.0
-    kp_swing: float = 400.0
-    kd_swing: float = 40.0
+    kp_swing: float = 1600.0    # 1/s^2; with 400 / 40 the landing sole ran 0.3 mm below and 20 mm/s faster
+    kd_swing: float = 80.0      # 1/s than its reference, and met the ground early and fast (controller.swing_path)
 
 
 @dataclass

@@ -113,6 +113,11 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                                        "move the CoM with, and it rested off its target for good "
                                        "(tests/control/test_controller.py); its trials push once the crouch is at "
                                        "rest, so that the pre-push pose the decoder starts from is its rest"),
+    "engineered controller's landing": (NOT_STATED, "-", "paper: Sec. III-C",
+                                        "the swing sole meets the ground descending at land_speed, tracked with "
+                                        "stiffer swing gains: a path with zero velocity only at its end met the ground "
+                                        "early and fast, and the impact kicked the CoM up at every touch-down, a "
+                                        "disturbance no point-mass MJMPC holds (tests/control/test_controller.py)"),
     "whole-body QP constraints": ("eq. (7): the equations of motion; per contact |f_x|, |f_y| <= mu f_z, f_z > 0, "
                                   "the CoP in the sole, the yaw torque's bounds", "-", "paper: Sec. III-C, eqs. (6)-(7)",
                                   "PyBullet enforces the URDF's joint limits and applies its joint damping: without "
@@ -243,6 +248,10 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
             f"CoM {ctl.crouch_m:g} m below the nominal pose's; its trials pushed at {ctl.settle_s:g} s, "
             f"the policy's at {CollectConfig().push_time_s:g} s",
             "control.controller.ControllerParams crouch_m, settle_s", True),
+        "engineered controller's landing": (
+            f"the swing sole lands descending at {ctl.land_speed:g} m/s; swing gains {wbc.kp_swing:g} / "
+            f"{wbc.kd_swing:g}", "control.controller.ControllerParams land_speed, control.wbc.WBCParams kp_swing, kd_swing",
+            True),
         "whole-body QP constraints": (
             f"eq. (7)'s with the URDF's joint damping, f_z >= {wbc.f_min:g} N, the CoP {wbc.half_length:g} x "
             f"{wbc.half_width:g} m about the sole centre, Table I torques"
