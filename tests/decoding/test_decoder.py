@@ -4,6 +4,7 @@ rung (a) of its validation, and cross-validation that cannot leak."""
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy.integrate import solve_ivp
 
@@ -444,3 +445,32 @@ def test_law_recovery_from_the_known_push_is_within_5_percent(synthetic):
     err = decoder.law_recovery(res, truth)
     for axis in ("x", "z"):
         assert err[axis]["n"] > 20 and err[axis]["max"] <= 0.05 and err[axis]["share_within_5pct"] == 1.0, err
+
+
+def _stance_table(trial_id: int, slide_m: float, lift_m: float = 0.0) -> pd.DataFrame:
+    """A 25 Hz trial table of two standing soles; the left one slides ``slide_m`` along x in its
+    second half while standing, or (``lift_m``) steps that far at ``lift_m`` height (a swing)."""
+    t = np.arange(50) * 0.04
+    x = np.where(t > 1.0, np.minimum((t - 1.0) / 0.4, 1.0) * slide_m, 0.0)
+    z = np.where((t > 1.0) & (t < 1.4), lift_m, 0.0)
+    return pd.DataFrame({"trial_id": trial_id, "t": t, "left_foot_x": x, "left_foot_y": 0.1, "left_foot_z": z,
+                         "right_foot_x": 0.0, "right_foot_y": -0.1, "right_foot_z": 0.0,
+                         "contact_left": 1.0, "contact_right": 1.0})
+
+
+def test_a_sliding_sole_is_told_from_a_step():
+    """:func:`decoder.sole_travel` sums a standing sole's horizontal travel: a sole that slides 3 cm
+    travels 3 cm, one that steps 3 cm through the air (its contact flag left on, as a 25 Hz record
+    can) travels nothing, one that stands travels nothing; :func:`decoder.slip_split` puts the slid
+    trial, and only it, in its ``slid`` group with its own R^2."""
+    df = pd.concat([_stance_table(0, 0.03), _stance_table(1, 0.03, lift_m=0.05), _stance_table(2, 0.0)])
+    travel = decoder.sole_travel(df)
+    assert travel[0] == pytest.approx(0.03, abs=1e-9)
+    assert travel[1] < 1e-9 and travel[2] == 0.0
+    cv = pd.DataFrame({"trial_id": [0, 1, 2] * 2, "axis": ["x"] * 3 + ["z"] * 3, "decidable": True,
+                       "r2_cv": [-2.0, 0.9, 0.95, 0.5, 0.99, 0.98]})
+    split = decoder.slip_split({"cv": cv}, df)
+    assert split["x"]["slid"]["n"] == 1 and split["x"]["slid"]["trials"][0]["trial_id"] == 0
+    assert split["x"]["slid"]["cross_validated_mean"] == pytest.approx(-2.0)
+    assert split["x"]["held"]["n"] == 2 and split["x"]["held"]["cross_validated_mean"] == pytest.approx(0.925)
+    assert split["z"]["slid"]["cross_validated_mean"] == pytest.approx(0.5)

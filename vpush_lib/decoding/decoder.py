@@ -58,7 +58,7 @@ from .fitting import AXES, WINDOW_S, TfModel, fit_tf_model, noise_floor, r2
 from .step_optimizer import GRAVITY, StepParams, plan_step
 from .synthetic import closed_loop_trials
 
-__all__ = ["loss_split", "touchdown_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
+__all__ = ["loss_split", "touchdown_split", "sole_travel", "slip_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
            "dcm_reconstruction_error",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
@@ -1038,6 +1038,47 @@ def touchdown_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: f
             "velocity_jump_at_touchdown_mps_median": med(jump)}
 
 
+def sole_travel(df: pd.DataFrame, ground_m: float = 0.002) -> dict[int, float]:
+    """Per trial of a trial table, the largest horizontal travel (m) of a sole while it stands: summed
+    over consecutive samples that both find it in contact and less than ``ground_m`` above the
+    ground, the larger of the two feet. A sole that stands still travels nothing; one that slides
+    on the ground travels as far as it slides."""
+    travel = {}
+    for i, g in df.groupby("trial_id"):
+        g = g.sort_values("t")
+        worst = 0.0
+        for foot in ("left", "right"):
+            xy = g[[f"{foot}_foot_x", f"{foot}_foot_y"]].to_numpy()
+            on = (g[f"contact_{foot}"].to_numpy() > 0.5) & (g[f"{foot}_foot_z"].to_numpy() < ground_m)
+            both = on[1:] & on[:-1]
+            worst = max(worst, float(np.linalg.norm(np.diff(xy, axis=0), axis=1)[both].sum()))
+        travel[int(i)] = worst
+    return travel
+
+
+def slip_split(res: dict, df: pd.DataFrame, slip_m: float = 0.01, ground_m: float = 0.002) -> dict:
+    """A decoding's cross-validated R^2 split by whether a foot slid (:func:`sole_travel` above
+    ``slip_m``). The engineered controller's QP, like the decoder's point mass, holds its standing
+    soles fixed: a trial in which one slid on the ground is one that neither models. Per axis, over
+    the rows of the table's total (decidable, kept): ``n`` and the mean cross-validated R^2 of the
+    ``slid`` and the ``held`` trials, and the slid trials' ids with their travel (m). A diagnosis of
+    where the loss sits: the rung's score is the table's total, slid trials included."""
+    travel = sole_travel(df, ground_m)
+    cv = res["cv"]
+    out = {"slip_m": slip_m, "ground_m": ground_m}
+    for axis in AXES:
+        c = cv[cv["axis"] == axis]
+        c = c[c["decidable"]] if "decidable" in c else c
+        slid = c["trial_id"].map(travel).fillna(0.0).to_numpy() > slip_m
+        group = {}
+        for name, sel in (("slid", c[slid]), ("held", c[~slid])):
+            group[name] = {"n": int(len(sel)), "cross_validated_mean": float(sel["r2_cv"].mean()) if len(sel) else None}
+        group["slid"]["trials"] = [{"trial_id": int(i), "travel_m": travel[int(i)], "r2_cv": float(r)}
+                                   for i, r in zip(c.loc[slid, "trial_id"], c.loc[slid, "r2_cv"])]
+        out[axis] = group
+    return out
+
+
 def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] = (0.1, 0.9)) -> dict:
     """How well a decoding of :func:`vpush_lib.decoding.synthetic.closed_loop_trials` recovers the
     known ``t_f`` law: per axis, over the kept trials whose true abscissa (``d_x``, ``d_z``) lies in
@@ -1076,7 +1117,9 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       parameters), median in-sample R^2 per strategy and axis, and the median rest height against
       the target (m) of the trials with and without a step (a foot faster than 0.5 m/s);
       with ``sole_half_m`` (the QP's CoP rectangle, m) and ``controller_t_f_s`` (the controller's
-      own ``t_f``), ``loss_split``: where the loss sits (:func:`loss_split`); with ``diagnose`` (a
+      own ``t_f``), ``loss_split``: where the loss sits (:func:`loss_split`), and with the latter
+      ``touchdown_split`` (:func:`touchdown_split`); ``slip_split``: the score of the trials in which a
+      standing sole slid against the rest (:func:`slip_split`); with ``diagnose`` (a
       function of rung b's decoding, e.g. :func:`vpush_lib.control.controller_trials.loss_sources`,
       which runs the controller again beside its own plan), ``loss_sources``: its answer.
     Returns the record."""
@@ -1116,6 +1159,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     if controller_t_f_s is not None:
         diagnosis["touchdown_split"] = {a: touchdown_split(res_b, controller_df, controller_params, controller_t_f_s, a)
                                         for a in AXES}
+    diagnosis["slip_split"] = slip_split(res_b, controller_df)
     if diagnose is not None:
         diagnosis["loss_sources"] = diagnose(res_b)
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
