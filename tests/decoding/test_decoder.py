@@ -474,3 +474,15 @@ def test_a_sliding_sole_is_told_from_a_step():
     assert split["x"]["slid"]["cross_validated_mean"] == pytest.approx(-2.0)
     assert split["x"]["held"]["n"] == 2 and split["x"]["held"]["cross_validated_mean"] == pytest.approx(0.925)
     assert split["z"]["slid"]["cross_validated_mean"] == pytest.approx(0.5)
+
+
+def test_the_score_is_split_by_the_pushed_link():
+    """:func:`decoder.link_split` groups the table's rows (decidable ones) by the link each push
+    struck, with their mean cross-validated and null R^2."""
+    df = pd.DataFrame({"trial_id": [0, 0, 1, 2, 3], "link": ["pelvis", "pelvis", "pelvis", "leftKneePitchLink", "torso"]})
+    cv = pd.DataFrame({"trial_id": [0, 1, 2, 3], "axis": "x", "decidable": [True, True, True, False],
+                       "r2_cv": [0.9, 1.0, -3.0, 0.5], "r2_null": [0.8, 0.9, -4.0, 0.4]})
+    split = decoder.link_split({"cv": cv}, df)["x"]
+    assert set(split) == {"pelvis", "leftKneePitchLink"}  # the undecidable torso push is not a row of the total
+    assert split["pelvis"]["n"] == 2 and split["pelvis"]["cross_validated_mean"] == pytest.approx(0.95)
+    assert split["leftKneePitchLink"]["null_constant_t_f_mean"] == pytest.approx(-4.0)

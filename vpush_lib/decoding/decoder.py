@@ -58,7 +58,7 @@ from .fitting import AXES, WINDOW_S, TfModel, fit_tf_model, noise_floor, r2
 from .step_optimizer import GRAVITY, StepParams, plan_step
 from .synthetic import closed_loop_trials
 
-__all__ = ["loss_split", "touchdown_split", "sole_travel", "slip_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
+__all__ = ["loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
            "dcm_reconstruction_error",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
@@ -1079,6 +1079,26 @@ def slip_split(res: dict, df: pd.DataFrame, slip_m: float = 0.01, ground_m: floa
     return out
 
 
+def link_split(res: dict, df: pd.DataFrame) -> dict:
+    """A decoding's cross-validated and null R^2 by the link each trial's push struck (the trial
+    table's ``link``): per axis and link, over the rows of the table's total (decidable, kept),
+    ``n`` and the means. The decoded point mass starts from the CoM's state at the end of the push,
+    as if the push had struck the CoM; a push on a thigh or a shin acts through a leg (it bends the
+    knee, it can slide the sole), which no point mass holds. A diagnosis of where the loss sits:
+    the rung's score is the table's total, every link included."""
+    link = df.drop_duplicates("trial_id").set_index("trial_id")["link"]
+    cv = res["cv"]
+    out = {}
+    for axis in AXES:
+        c = cv[cv["axis"] == axis]
+        c = c[c["decidable"]] if "decidable" in c else c
+        c = c.assign(link=c["trial_id"].map(link))
+        out[axis] = {str(name): {"n": int(len(g)), "cross_validated_mean": float(g["r2_cv"].mean()),
+                                 "null_constant_t_f_mean": float(g["r2_null"].mean())}
+                     for name, g in c.groupby("link")}
+    return out
+
+
 def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] = (0.1, 0.9)) -> dict:
     """How well a decoding of :func:`vpush_lib.decoding.synthetic.closed_loop_trials` recovers the
     known ``t_f`` law: per axis, over the kept trials whose true abscissa (``d_x``, ``d_z``) lies in
@@ -1119,7 +1139,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       with ``sole_half_m`` (the QP's CoP rectangle, m) and ``controller_t_f_s`` (the controller's
       own ``t_f``), ``loss_split``: where the loss sits (:func:`loss_split`), and with the latter
       ``touchdown_split`` (:func:`touchdown_split`); ``slip_split``: the score of the trials in which a
-      standing sole slid against the rest (:func:`slip_split`); with ``diagnose`` (a
+      standing sole slid against the rest (:func:`slip_split`); ``link_split``: the score by the pushed
+      link (:func:`link_split`); with ``diagnose`` (a
       function of rung b's decoding, e.g. :func:`vpush_lib.control.controller_trials.loss_sources`,
       which runs the controller again beside its own plan), ``loss_sources``: its answer.
     Returns the record."""
@@ -1160,6 +1181,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
         diagnosis["touchdown_split"] = {a: touchdown_split(res_b, controller_df, controller_params, controller_t_f_s, a)
                                         for a in AXES}
     diagnosis["slip_split"] = slip_split(res_b, controller_df)
+    diagnosis["link_split"] = link_split(res_b, controller_df)
     if diagnose is not None:
         diagnosis["loss_sources"] = diagnose(res_b)
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
