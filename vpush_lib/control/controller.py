@@ -96,8 +96,8 @@ def swing_path(tau: float, T: float, start: np.ndarray, target: np.ndarray, step
     1/3 fitted the step trials' x worse, one at 4/7 their z (21 pushes of 55-85 N s decoded at the
     controller's ``t_f``, exploratory); the symmetric lift kept x where the former path had it.
     """
-    u = 1.0 - min(max(tau, 0.0), 1.0)
-    x = 1.0 - u
+    x = min(max(tau, 0.0), 1.0)  # the phase, held at 1 past the step's end
+    u = 1.0 - x
     s = 10 * x ** 3 - 15 * x ** 4 + 6 * x ** 5
     ds = (30 * x ** 2 - 60 * x ** 3 + 30 * x ** 4) / T
     dds = (60 * x - 180 * x ** 2 + 120 * x ** 3) / T ** 2

@@ -1038,6 +1038,12 @@ def touchdown_split(res: dict, df: pd.DataFrame, params: DecoderParams, t_f_s: f
             "velocity_jump_at_touchdown_mps_median": med(jump)}
 
 
+def _total_rows(cv: pd.DataFrame, axis: str) -> pd.DataFrame:
+    """The rows of ``cv`` that the table's total scores along ``axis``: the decidable ones."""
+    c = cv[cv["axis"] == axis]
+    return c[c["decidable"]] if "decidable" in c else c
+
+
 def sole_travel(df: pd.DataFrame, ground_m: float = 0.002) -> dict[int, float]:
     """Per trial of a trial table, the largest horizontal travel (m) of a sole while it stands: summed
     over consecutive samples that both find it in contact and less than ``ground_m`` above the
@@ -1067,8 +1073,7 @@ def slip_split(res: dict, df: pd.DataFrame, slip_m: float = 0.01, ground_m: floa
     cv = res["cv"]
     out = {"slip_m": slip_m, "ground_m": ground_m}
     for axis in AXES:
-        c = cv[cv["axis"] == axis]
-        c = c[c["decidable"]] if "decidable" in c else c
+        c = _total_rows(cv, axis)
         slid = c["trial_id"].map(travel).fillna(0.0).to_numpy() > slip_m
         group = {}
         for name, sel in (("slid", c[slid]), ("held", c[~slid])):
@@ -1090,8 +1095,7 @@ def link_split(res: dict, df: pd.DataFrame) -> dict:
     cv = res["cv"]
     out = {}
     for axis in AXES:
-        c = cv[cv["axis"] == axis]
-        c = c[c["decidable"]] if "decidable" in c else c
+        c = _total_rows(cv, axis)
         c = c.assign(link=c["trial_id"].map(link))
         out[axis] = {str(name): {"n": int(len(g)), "cross_validated_mean": float(g["r2_cv"].mean()),
                                  "null_constant_t_f_mean": float(g["r2_null"].mean())}
