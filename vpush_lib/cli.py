@@ -62,7 +62,7 @@ NOT_OPTIONS = {
     },
     "CollectConfig": {
         "sagittal_fraction": "the trial design of Sec. III-A, fixed so that datasets compare",
-        "pelvis_fraction": "the trial design of Sec. III-A, fixed so that datasets compare",
+        "pelvis_fraction": "pushes close to the CoM (Sec. IV-A), fixed so that datasets compare",
         "push_time_s": "the trial design of Sec. III-A, fixed so that datasets compare",
         "push_duration_s": "the trial design of Sec. III-A, fixed so that datasets compare",
         "duration_s": "the trial design of Sec. III-A, fixed so that datasets compare",
@@ -71,7 +71,7 @@ NOT_OPTIONS = {
     },
     "DecodeConfig": {
         "sagittal_fraction": "the trial design of Sec. III-A, fixed so that decodings compare",
-        "pelvis_fraction": "the trial design of Sec. III-A, fixed so that decodings compare",
+        "pelvis_fraction": "pushes close to the CoM (Sec. IV-A), fixed so that decodings compare",
         "duration_s": "the trial design of Sec. III-A, fixed so that decodings compare",
     },
 }

@@ -50,7 +50,7 @@ class DecodeConfig:
     n_jobs: int = field(default=-1, metadata={"help": "local worker processes (-1: all cores)"})
     env_id: str = field(default=ENV_ID, metadata={"help": "gymnasium environment id"})
     sagittal_fraction: float = 0.7
-    pelvis_fraction: float = 0.8
+    pelvis_fraction: float = 1.0  # pushes at the pelvis, close to the CoM (Sec. IV-A; CollectConfig)
     max_impulse: bool = field(default=True, metadata={"help": "skip the max-impulse bisection"})
     duration_s: float = 3.5
 

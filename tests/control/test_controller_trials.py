@@ -1,6 +1,7 @@
 """Trials of the engineered controller: the rollouts schema, and the MJMPC fits its own CoM."""
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from vpush_lib.control.controller import ControllerParams, EngineeredController
@@ -104,3 +105,21 @@ def test_loss_sources_replays_the_trials_beside_the_controllers_plan(tmp_path, v
     n_kept = int((res["fits"]["kept"] & (res["fits"]["axis"] == "z")).sum())
     assert 1 <= split["n"] <= n_kept and 0.0 <= split["error_share_from_first_touchdown_median"] <= 1.0
     assert split["velocity_jump_at_touchdown_mps_median"] is not None
+
+
+def test_a_shin_push_leaves_the_plan_that_a_pelvis_push_keeps(valkyrie_dir):
+    """:func:`tracking_innovation`: after a push on the pelvis the robot's CoM moves in double support
+    as the MJMPC planned it (the point mass the decoder runs); after the same push on the shin the
+    bent leg takes the CoM off its plan at every re-plan, vertically above all, for as long as the
+    leg recovers. That is why the decoder is validated on pelvis pushes and the shin's are reported
+    beside them."""
+    from vpush_lib.control.controller_trials import tracking_innovation
+
+    t_push = ControllerParams().settle_s
+    meta = pd.DataFrame({"trial_id": [0, 1], "impulse_ns": 71.5, "direction_deg": 0.0,
+                         "link": ["pelvis", "rightKneePitchLink"], "push_time_s": t_push, "survived": True})
+    out = tracking_innovation(meta, per_link=1, window_s=0.5)
+    pelvis, shin = out["by_link"]["pelvis"], out["by_link"]["rightKneePitchLink"]
+    assert out["trial_ids"] == {"pelvis": [0], "rightKneePitchLink": [1]}
+    key = "rms_double_support_vertical_mps_median"
+    assert shin[key] > 0.005 and shin[key] > 10 * pelvis[key], (shin, pelvis)

@@ -252,6 +252,21 @@ def test_write_validation_records_both_rungs(tmp_path):
         assert set(on_disk[rung]["table"]) == {"x", "z"}
     assert on_disk["rung_b_diagnosis"]["z_rest_minus_target_m_median"]["no_step"] is not None
     assert seen == [12] and on_disk["rung_b_diagnosis"]["loss_sources"] == {"n": 12}  # diagnose() on rung b's decoding
+    assert "rung_b_off_com" not in on_disk  # only with a set pushed off the CoM
+
+
+def test_write_validation_decodes_the_off_com_set_beside_rung_b(tmp_path):
+    """With ``off_com_df``, the ladder's file has ``rung_b_off_com``: that set decoded with rung b's
+    law (its held-out column named for it), split by link, with the caller's tracking measure."""
+    df, _ = closed_loop_trials(12, seed=3)
+    off, _ = closed_loop_trials(6, seed=5)
+    off = off.assign(link="torso")
+    rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
+                                   off_com_df=off, off_com_source="six torso pushes", off_com_tracking={"t": 1})
+    o = rec["rung_b_off_com"]
+    assert o["source"] == "six torso pushes" and o["n_survived_decoded"] == 6 and o["tracking"] == {"t": 1}
+    assert decoder.OTHER_SET_LAW in o["table"]["x"]["total"] and "cross_validated" not in o["table"]["x"]["total"]
+    assert set(o["link_split"]["x"]) == {"torso"} and f"{decoder.OTHER_SET_LAW}_mean" in o["link_split"]["x"]["torso"]
 
 
 def test_fig10_curves_are_each_strategys_median_held_out_trial(synthetic):
@@ -486,3 +501,34 @@ def test_the_score_is_split_by_the_pushed_link():
     assert set(split) == {"pelvis", "leftKneePitchLink"}  # the undecidable torso push is not a row of the total
     assert split["pelvis"]["n"] == 2 and split["pelvis"]["cross_validated_mean"] == pytest.approx(0.95)
     assert split["leftKneePitchLink"]["null_constant_t_f_mean"] == pytest.approx(-4.0)
+
+
+def test_another_set_is_decoded_with_the_first_sets_law_alone(synthetic):
+    """:func:`decoder.decode_other_set`: trials apart from the decoded set get ``t_f`` from its law
+    fitted on all its trials, at their own start displacement, and the null its median ``t_f``;
+    scrambling their recordings moves only their scores. The column says it is a law from another
+    set, not a k-fold; on trials of the same closed loop that law holds (R^2 >= 0.98)."""
+    _, _, res = synthetic
+    other, _ = closed_loop_trials(12, seed=4)
+    out = decoder.decode_other_set(res, other)
+    for axis in ("x", "z"):
+        row = out["table"][axis]["total"]
+        assert decoder.OTHER_SET_LAW in row and "cross_validated" not in row
+        assert row[decoder.OTHER_SET_LAW]["mean"] >= 0.98, axis
+    cv = out["cv"]
+    by_id = {t.start.trial_id: t for t in out["trials"]}
+    kept = res["fits"][res["fits"]["kept"]]
+    for _, r in cv.iterrows():
+        d = decoder.start_displacement(by_id[r["trial_id"]].start, r["axis"], res["params"])
+        expect = round(float(res["law"][r["axis"]].predict(d)) / 0.02) * 0.02
+        assert r["t_f_cv"] == pytest.approx(expect)
+        assert r["t_f_null"] == pytest.approx(float(np.median(kept.loc[kept["axis"] == r["axis"], "t_f"])))
+    rng = np.random.default_rng(0)
+    shuffled = other.copy()
+    late = shuffled["t"] > 1.0  # after every start sample
+    shuffled.loc[late, "com_x"] = rng.permutation(shuffled.loc[late, "com_x"].to_numpy())
+    again = decoder.decode_other_set(res, shuffled)["cv"]  # the noise floor reads the recording: common rows
+    both = cv.merge(again, on=["trial_id", "axis"], suffixes=("", "_scrambled"))
+    assert len(both) >= 0.8 * len(cv) and (both["t_f_cv"] == both["t_f_cv_scrambled"]).all()
+    x = both[both["axis"] == "x"]
+    assert not np.allclose(x["r2_cv"], x["r2_cv_scrambled"])

@@ -68,3 +68,17 @@ def test_callable_policy_and_failures_recorded(tmp_path, valkyrie_dir):
                    out_dir=tmp_path, progress=False)
     df = read_trials(path)
     assert df.groupby("trial_id")["status"].first().str.startswith("policy_error").all()
+
+
+def test_the_trials_push_the_pelvis_and_the_off_com_set_pushes_elsewhere():
+    """The study's trials push close to the CoM (Sec. IV-A), on the pelvis, where the decoded point
+    mass is struck; the off-CoM set that is decoded beside them (``report.results``) pushes the
+    torso, thighs and shins only, with impulses over the same range."""
+    from vpush_lib.report.results import SETTINGS
+
+    cfg = CollectConfig(n_trials=300)
+    assert {p.link for p in rollouts.trial_pushes(cfg)} == {"pelvis"}
+    off = rollouts.trial_pushes(cfg.off_com(SETTINGS["full"].off_com_trials))
+    assert len(off) == SETTINGS["full"].off_com_trials and "pelvis" not in {p.link for p in off}
+    assert {p.link for p in off} == set(rollouts.PUSH_LINKS) - {"pelvis"}
+    assert 0.0 <= min(p.impulse_ns for p in off) and max(p.impulse_ns for p in off) <= cfg.impulse_range_ns[1]

@@ -163,6 +163,11 @@ class EngineeredController:
         self.fallbacks = 0
         self.ticks = 0
         self.steps = 0
+        #: per re-plan after the first of a plan: ``(t, com - planned com, com velocity - planned
+        #: velocity, swinging)`` (s, m, m/s): the measured CoM against the last plan's state at that
+        #: instant. A point mass that moves as planned leaves zeros; QP tracking error and what the
+        #: plan's point mass does not hold (a leg's motion after a push on it) leave the rest.
+        self.innovations: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
 
     def _support_target(self) -> np.ndarray:
         """Rest point of the CoM: the middle of the contact soles plus the nominal stance's offset."""
@@ -171,6 +176,9 @@ class EngineeredController:
 
     def _replan(self, t_now: float, com: np.ndarray, com_vel: np.ndarray) -> None:
         cp = self.cp
+        if self.plan is not None:  # what the last plan did not foresee (see ``innovations``)
+            ref = self.plan_state(t_now)
+            self.innovations.append((t_now, com - ref[0], com_vel - ref[1], self.swing is not None))
         if self.swing is not None and cp.adapt_steps and t_now - self.swing["t0"] < 0.6 * self.swing["T"]:
             # step adaptation (Khadiv et al. 2016): re-solve the location for the swinging foot
             stance = self.contacts[0]

@@ -39,7 +39,7 @@ from .controller import ControllerParams, EngineeredController
 from .wbc import WBCParams
 
 __all__ = ["run_controller_trial", "run_controller_chunk", "collect_controller", "settled", "decoder_params",
-           "reference_trial", "loss_sources", "RecordConfig", "record_reference_states"]
+           "reference_trial", "loss_sources", "tracking_innovation", "RecordConfig", "record_reference_states"]
 
 
 def run_controller_trial(ctl: EngineeredController, push: Push, trial_id: int, duration_s: float,
@@ -256,6 +256,54 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
             "replay_max_error_m": float(table["replay_max_error_m"].max()),
             "median_r2": {axis: {"all": medians(g), **{s_: medians(gs) for s_, gs in g.groupby("strategy")},
                                  "n": int(len(g))} for axis, g in table.groupby("axis")}}
+
+
+def tracking_innovation(df: pd.DataFrame, per_link: int = 6, window_s: float = 1.0, min_impulse_ns: float = 40.0,
+                        seed: int = 0, progress: bool = False) -> dict:
+    """How far the engineered controller's CoM leaves its own plan after a push, by the pushed link:
+    up to ``per_link`` surviving trials of ``df`` per link, pushed with at least ``min_impulse_ns``,
+    are run again and, at each re-plan over ``window_s`` after the push has ended, the measured CoM
+    velocity is compared with the last plan's at that instant
+    (:attr:`EngineeredController.innovations`). A point mass that moves as planned leaves zero:
+    the MJMPC's own model then holds, and the decoder, which runs that model, can recover it. Per
+    link: ``n`` and the median over trials of the RMS innovation (m/s, per 20 ms re-plan) along the
+    push and vertically, in double support and during a swing (single support: the CoP on one sole
+    bounds what the QP realises), under ``by_link``; the trial ids under ``trial_ids``."""
+    from tqdm.auto import tqdm
+
+    meta = df.groupby("trial_id").first()
+    pool = meta[meta["survived"].astype(bool) & (meta["impulse_ns"] >= min_impulse_ns)]
+    rng = np.random.default_rng(seed)
+    ids = {str(link): sorted(int(i) for i in rng.choice(g.index.to_numpy(), size=min(per_link, len(g)), replace=False))
+           for link, g in pool.groupby("link", sort=True)}
+    env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)
+    out: dict = {"window_s": window_s, "min_impulse_ns": min_impulse_ns, "trial_ids": ids, "by_link": {}}
+    try:
+        ctl = EngineeredController(env, ControllerParams())
+        for link, chosen in tqdm(ids.items(), desc="tracking innovation", disable=not progress):
+            per_trial = []
+            for i in chosen:
+                m = meta.loc[i]
+                push = Push(float(m["impulse_ns"]), float(m["direction_deg"]), link, float(m["push_time_s"]))
+                t_end = push.time_s + push.duration_s
+                ctl.run([push], t_end + window_s)
+                a = np.radians(push.direction_deg)
+                u = np.array([np.cos(a), np.sin(a), 0.0])
+                rms = {}
+                for phase, swinging in (("double_support", False), ("swing", True)):
+                    dv = np.array([[float(v @ u), float(v[2])] for t, _, v, sw in ctl.innovations
+                                   if t_end < t <= t_end + window_s and sw == swinging]).reshape(-1, 2)
+                    rms[phase] = np.sqrt(np.mean(dv ** 2, axis=0)) if len(dv) else None
+                per_trial.append(rms)
+            summary = {"n": len(chosen)}
+            for phase in ("double_support", "swing"):
+                for j, axis in enumerate(("along_push", "vertical")):
+                    vals = [r[phase][j] for r in per_trial if r[phase] is not None]
+                    summary[f"rms_{phase}_{axis}_mps_median"] = float(np.median(vals)) if vals else None
+            out["by_link"][link] = summary
+    finally:
+        env.close()
+    return out
 
 
 # ---------------------------------------------------------------- reference states (RSI)

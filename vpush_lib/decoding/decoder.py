@@ -42,6 +42,7 @@ held-out column is named for what it is (:func:`table_ii`). Validation: :func:`w
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -61,7 +62,7 @@ from .synthetic import closed_loop_trials
 __all__ = ["loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
            "dcm_reconstruction_error",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
-           "cross_validate", "table_ii", "decode_frame", "write_decoding", "feasibility", "tf_models",
+           "cross_validate", "table_ii", "decode_frame", "decode_other_set", "OTHER_SET_LAW", "write_decoding", "feasibility", "tf_models",
            "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation", "law_recovery"]
 
 
@@ -615,17 +616,21 @@ def _fit_rows(trials: list[Trial], params: DecoderParams) -> list[dict]:
 
 
 def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams = DecoderParams(),
-                   progress: bool = False, n_jobs: int = 1, chunk: int = 50) -> pd.DataFrame:
+                   progress: bool = False, n_jobs: int = 1, chunk: int = 50, thresholds=None,
+                   floor: dict[str, float] | None = None) -> pd.DataFrame:
     """One row per (trial, axis): in-sample ``t_f`` and R^2, the start displacement (the law's
     abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, the noise floor
     flag ``above_floor``, ``decidable`` (:attr:`DecoderParams.decision_resolution_m`) and ``kept``
     (both: the rows that are fitted, cross-validated and enter the t_f law).
+    The strategy thresholds and the noise floor are calibrated on ``df``'s unpushed trials unless
+    given (``thresholds``: :class:`vpush_lib.trials.strategies.Thresholds`; ``floor``: m per axis);
+    both are in the result's ``attrs``.
     ``n_jobs > 1`` fits chunks of ``chunk`` trials on local processes (joblib); -1: all cores."""
     from tqdm.auto import tqdm
 
-    th = calibrate(df)
+    th = calibrate(df) if thresholds is None else thresholds
     labels = label_trials(df, th)
-    floor = noise_floor(df)
+    floor = noise_floor(df) if floor is None else dict(floor)
     chunks = [trials[i:i + chunk] for i in range(0, len(trials), chunk)]
     bar = tqdm(total=len(trials), desc="decode t_f", unit="trial", disable=not progress)
     rows = []
@@ -646,6 +651,7 @@ def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams 
     out["above_floor"] = out["peak_displacement"] >= out["axis"].map(floor)
     out["kept"] = out["above_floor"] & out["decidable"]
     out.attrs["noise_floor_m"] = floor
+    out.attrs["thresholds"] = th
     return out
 
 
@@ -676,26 +682,41 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
             laws[axis].append(law)
             t_null = float(np.median(train["t_f"]))
             for _, row in f_ax[f_ax["trial_id"].isin(test_ids)].iterrows():
-                tr = by_id[int(row["trial_id"])]
-                t_cv = round(float(law.predict(start_displacement(tr.start, axis, params))) / params.control_dt) \
-                    * params.control_dt
-                y, rest = tr.y(axis), _rest(tr, axis, params)
-                rows.append(dict(fold=fold, trial_id=tr.start.trial_id, axis=axis, strategy=row["strategy"],
-                                 decidable=bool(row["decidable"]),
-                                 t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params, rest)),
-                                 t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params, rest)),
-                                 r2_in_sample=float(row["r2_in_sample"])))
+                rows.append(dict(fold=fold, **_held_out_row(by_id[int(row["trial_id"])], axis, row, law, t_null,
+                                                            params)))
     return pd.DataFrame(rows), laws
 
 
-def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = DecoderParams()) -> dict:
+def _held_out_row(tr: Trial, axis: str, row, law: TfModel, t_null: float, params: DecoderParams) -> dict:
+    """A held-out trial's scores: ``t_f_cv`` from ``law`` at its start displacement (rounded to
+    ``control_dt``) and its ``r2_cv``, the constant ``t_null`` and its ``r2_null``, beside its
+    in-sample R^2 (``row``: its :func:`per_trial_fits` row). Neither ``law`` nor ``t_null`` may come
+    from this trial."""
+    t_cv = round(float(law.predict(start_displacement(tr.start, axis, params))) / params.control_dt) * params.control_dt
+    y, rest = tr.y(axis), _rest(tr, axis, params)
+    return dict(trial_id=tr.start.trial_id, axis=axis, strategy=row["strategy"], decidable=bool(row["decidable"]),
+                t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params, rest)),
+                t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params, rest)),
+                r2_in_sample=float(row["r2_in_sample"]))
+
+
+#: The held-out column of a decoding of another set's trials (:func:`decode_other_set`): ``t_f`` from
+#: the law fitted on all of the other set, nothing fitted to these trials, and no k-fold.
+OTHER_SET_LAW = "other_set_law"
+
+
+def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = DecoderParams(),
+             held_out: str | None = None) -> dict:
     """Table II: per axis and strategy (and total), mean, std and n of the in-sample, the
     cross-validated and the null R^2 over the decidable rows of ``cv``; per axis the trials the
     noise floor left out, those above it left out as undecidable (``below_decision_resolution``),
     and ``total_with_undecidable``: the total with them scored too. With
     ``x_f_source="oracle"`` the held-out column is named ``held_out_t_f_oracle_x_f``: its t_f is
-    predicted, its x_f is the held-out trial's own rest, so it is not cross-validated."""
+    predicted, its x_f is the held-out trial's own rest, so it is not cross-validated. ``held_out``
+    names that column otherwise (:data:`OTHER_SET_LAW`)."""
     out = {}
+    if held_out is None:
+        held_out = "cross_validated" if params.x_f_source == "step_optimiser" else "held_out_t_f_oracle_x_f"
     for axis in AXES:
         c_all = cv[cv["axis"] == axis]
         c = c_all[c_all["decidable"]] if "decidable" in c_all else c_all
@@ -703,7 +724,6 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
         for s in (*STRATEGIES, "total", "total_with_undecidable"):
             sel = c_all if s == "total_with_undecidable" else c if s == "total" else c[c["strategy"] == s]
             row[s] = {"n": int(len(sel))}
-            held_out = "cross_validated" if params.x_f_source == "step_optimiser" else "held_out_t_f_oracle_x_f"
             for col, name in (("r2_in_sample", "in_sample"), ("r2_cv", held_out), ("r2_null", "null_constant_t_f")):
                 v = sel[col]
                 row[s][name] = {"mean": float(v.mean()) if len(v) else None,
@@ -730,8 +750,39 @@ def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderPar
                            kept.loc[kept.axis == a, "t_f"].to_numpy()) if (kept.axis == a).sum() >= 3 else None
            for a in AXES}
     return {"trials": trials, "fits": fits, "cv": cv, "fold_laws": laws, "law": law, "params": params,
-            "table": table_ii(cv_all, fits, params),
-            "noise_floor_m": fits.attrs.get("noise_floor_m", {})}
+            "table": table_ii(cv_all, fits, params), "held_out": "cross_validated",
+            "noise_floor_m": fits.attrs.get("noise_floor_m", {}), "thresholds": fits.attrs.get("thresholds")}
+
+
+def decode_other_set(res: dict, df: pd.DataFrame, n_jobs: int = 1) -> dict:
+    """The trials of ``df``, a set apart from the one :func:`decode_frame` decoded into ``res``,
+    decoded with what ``res`` learnt and nothing else: its parameters, strategy thresholds and
+    noise floor, ``t_f`` from its law fitted on all its kept trials (``res["law"]``, Fig. 9), and
+    for the null its median in-sample ``t_f`` per axis. Nothing is fitted to ``df``'s trials; their
+    in-sample fits are reported beside, as in Table II. For a set of pushes the law was not fitted
+    on (e.g. off the CoM, :func:`vpush_lib.trials.rollouts.trial_pushes` with ``pelvis_fraction`` 0):
+    whether the decoded controller holds there. The held-out column is :data:`OTHER_SET_LAW` (a
+    law from another set, not a k-fold). Returns ``{"trials", "fits", "cv", "table", "held_out"}``."""
+    params = res["params"]
+    trials = trials_from_frame(df)
+    if not trials:
+        raise ValueError("no surviving trial long enough to decode")
+    fits = per_trial_fits(trials, df, params, n_jobs=n_jobs, thresholds=res.get("thresholds"),
+                          floor=res["noise_floor_m"] or None)
+    by_id = {tr.start.trial_id: tr for tr in trials}
+    kept = res["fits"][res["fits"]["kept"]]
+    rows = []
+    for axis in AXES:
+        if res["law"][axis] is None:
+            continue
+        law = dataclasses.replace(res["law"][axis], t_range=(params.t_f_grid[0], params.t_f_grid[1]))  # as each fold's
+        t_null = float(np.median(kept.loc[kept["axis"] == axis, "t_f"]))
+        f_ax = fits[(fits["axis"] == axis) & fits["above_floor"]]
+        rows += [_held_out_row(by_id[int(row["trial_id"])], axis, row, law, t_null, params) for _, row in f_ax.iterrows()]
+    cv_all = pd.DataFrame(rows)
+    cv = cv_all[cv_all["decidable"]].reset_index(drop=True) if len(cv_all) else cv_all
+    return {"trials": trials, "fits": fits, "cv": cv, "held_out": OTHER_SET_LAW,
+            "table": table_ii(cv_all, fits, params, held_out=OTHER_SET_LAW)}
 
 
 def write_decoding(res: dict, path, source: str, k: int = 5, seed: int = 0,
@@ -897,16 +948,19 @@ RESULT_FILES = ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.js
 
 
 def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
-                  z_nominal_m: float | None = None, progress: bool = False) -> dict:
+                  z_nominal_m: float | None = None, progress: bool = False, off_com_df: pd.DataFrame | None = None,
+                  off_com_source: str = "") -> dict:
     """Decode ``df`` with the paper's model (cross-validated) and with the oracle ``x_f`` (named so),
     and write :data:`RESULT_FILES` into ``out_dir`` with provenance: Table II (in-sample,
     cross-validated, null and the paper's, per strategy, with the noise floor's drops, and the label
     thresholds of :func:`calibrate` with the label count over all trials), Fig. 9's
     ``t_f`` laws (:func:`tf_models`) and the inverted pendulum's feasibility (:func:`feasibility`)
-    of the paper's model. Returns ``{"paper_model": result, "oracle_x_f": result}``."""
+    of the paper's model. With ``off_com_df`` (trials pushed off the CoM: torso, thighs, shins),
+    Table II's ``paper_model_off_com``: those decoded with the paper model's law and nothing fitted
+    to them (:func:`decode_other_set`), with :func:`link_split`. Returns ``{"paper_model": result,
+    "oracle_x_f": result}`` (and ``"paper_model_off_com"``)."""
     from dataclasses import asdict
     from pathlib import Path
-
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -922,14 +976,22 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     first = next((r for r in results.values() if r is not None), None)
     th = calibrate(df)
     labels = {"thresholds": asdict(th), "trials": {s: int(n) for s, n in label_trials(df, th).value_counts().items()}}
+    pm = results["paper_model"]
+    off_com = {}
+    if off_com_df is not None and pm is not None:
+        res_o = results["paper_model_off_com"] = decode_other_set(pm, off_com_df, n_jobs=n_jobs)
+        off_com = {"paper_model_off_com": {
+            "source": off_com_source, "n_trials": int(off_com_df["trial_id"].nunique()),
+            "n_survived_decoded": len(res_o["trials"]), "table": res_o["table"],
+            "link_split": link_split(res_o, off_com_df)}}
     write_json(out / "table_ii.json", provenance(
         meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()), strategy_labels=labels,
         n_survived_decoded=0 if first is None else len(first["trials"]),
         noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
-        **{name: None if res is None else res["table"] for name, res in results.items()}))
+        **{name: None if res is None else res["table"] for name, res in results.items() if name in variants},
+        **off_com))
     write_json(out / "tf_models.json", provenance(meta, seed=seed, **source, errors=errors, **{
-        name: None if res is None else tf_models(res, k, seed) for name, res in results.items()}))
-    pm = results["paper_model"]
+        name: None if res is None else tf_models(res, k, seed) for name, res in results.items() if name in variants}))
     write_json(out / "feasibility.json", provenance(meta, seed=seed, **source, errors=errors,
                                                     paper_model=None if pm is None else
                                                     feasibility(pm, variants["paper_model"])))
@@ -1067,18 +1129,20 @@ def slip_split(res: dict, df: pd.DataFrame, slip_m: float = 0.01, ground_m: floa
     ``slip_m``). The engineered controller's QP, like the decoder's point mass, holds its standing
     soles fixed: a trial in which one slid on the ground is one that neither models. Per axis, over
     the rows of the table's total (decidable, kept): ``n`` and the mean cross-validated R^2 of the
-    ``slid`` and the ``held`` trials, and the slid trials' ids with their travel (m). A diagnosis of
-    where the loss sits: the rung's score is the table's total, slid trials included."""
+    ``slid`` and the ``held`` trials, and the slid trials' ids with their travel (m), keys named for
+    ``res["held_out"]``. A diagnosis of where the loss sits: the rung's score is the table's total,
+    slid trials included."""
     travel = sole_travel(df, ground_m)
     cv = res["cv"]
+    held_out = res.get("held_out", "cross_validated")
     out = {"slip_m": slip_m, "ground_m": ground_m}
     for axis in AXES:
         c = _total_rows(cv, axis)
         slid = c["trial_id"].map(travel).fillna(0.0).to_numpy() > slip_m
         group = {}
         for name, sel in (("slid", c[slid]), ("held", c[~slid])):
-            group[name] = {"n": int(len(sel)), "cross_validated_mean": float(sel["r2_cv"].mean()) if len(sel) else None}
-        group["slid"]["trials"] = [{"trial_id": int(i), "travel_m": travel[int(i)], "r2_cv": float(r)}
+            group[name] = {"n": int(len(sel)), f"{held_out}_mean": float(sel["r2_cv"].mean()) if len(sel) else None}
+        group["slid"]["trials"] = [{"trial_id": int(i), "travel_m": travel[int(i)], held_out: float(r)}
                                    for i, r in zip(c.loc[slid, "trial_id"], c.loc[slid, "r2_cv"])]
         out[axis] = group
     return out
@@ -1087,17 +1151,17 @@ def slip_split(res: dict, df: pd.DataFrame, slip_m: float = 0.01, ground_m: floa
 def link_split(res: dict, df: pd.DataFrame) -> dict:
     """A decoding's cross-validated and null R^2 by the link each trial's push struck (the trial
     table's ``link``): per axis and link, over the rows of the table's total (decidable, kept),
-    ``n`` and the means. The decoded point mass starts from the CoM's state at the end of the push,
-    as if the push had struck the CoM; a push on a thigh or a shin acts through a leg (it bends the
-    knee, it can slide the sole), which no point mass holds. A diagnosis of where the loss sits:
-    the rung's score is the table's total, every link included."""
+    ``n`` and the means (keys named for ``res["held_out"]``). The decoded point mass starts from the
+    CoM's state at the end of the push, as if the push had struck the CoM; a push on a thigh or a
+    shin acts through a leg (it bends the knee, it can slide the sole), which no point mass holds."""
     link = df.drop_duplicates("trial_id").set_index("trial_id")["link"]
     cv = res["cv"]
+    held_out = f"{res.get('held_out', 'cross_validated')}_mean"
     out = {}
     for axis in AXES:
         c = _total_rows(cv, axis)
         c = c.assign(link=c["trial_id"].map(link))
-        out[axis] = {str(name): {"n": int(len(g)), "cross_validated_mean": float(g["r2_cv"].mean()),
+        out[axis] = {str(name): {"n": int(len(g)), held_out: float(g["r2_cv"].mean()),
                                  "null_constant_t_f_mean": float(g["r2_null"].mean())}
                      for name, g in c.groupby("link")}
     return out
@@ -1127,7 +1191,9 @@ def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] 
 
 def write_validation(controller_df: pd.DataFrame, path, controller_params: DecoderParams, k: int = 5,
                      seed: int = 0, source: str = "", n_synthetic: int = 60, controller_t_f_s: float | None = None,
-                     sole_half_m: tuple[float, float] | None = None, diagnose=None) -> dict:
+                     sole_half_m: tuple[float, float] | None = None, diagnose=None,
+                     off_com_df: pd.DataFrame | None = None, off_com_source: str = "",
+                     off_com_tracking: dict | None = None) -> dict:
     """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
@@ -1143,14 +1209,17 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       with ``sole_half_m`` (the QP's CoP rectangle, m) and ``controller_t_f_s`` (the controller's
       own ``t_f``), ``loss_split``: where the loss sits (:func:`loss_split`), and with the latter
       ``touchdown_split`` (:func:`touchdown_split`); ``slip_split``: the score of the trials in which a
-      standing sole slid against the rest (:func:`slip_split`); ``link_split``: the score by the pushed
-      link (:func:`link_split`); with ``diagnose`` (a
+      standing sole slid against the rest (:func:`slip_split`); with ``diagnose`` (a
       function of rung b's decoding, e.g. :func:`vpush_lib.control.controller_trials.loss_sources`,
-      which runs the controller again beside its own plan), ``loss_sources``: its answer.
+      which runs the controller again beside its own plan), ``loss_sources``: its answer;
+    * with ``off_com_df`` (the same controller's trials pushed off the CoM: torso, thighs, shins),
+      ``rung_b_off_com``: those decoded with rung b's law and nothing fitted to them
+      (:func:`decode_other_set`), its table and :func:`link_split`, and ``off_com_tracking`` (the
+      caller's measure of how far the robot leaves its own plan after such pushes, e.g.
+      :func:`vpush_lib.control.controller_trials.tracking_innovation`). Rung (b) is the pushes the
+      model is for, on the pelvis (Sec. IV-A: the study's test pushes act close to the CoM); these
+      are where it is not, reported beside it.
     Returns the record."""
-    import dataclasses
-
-
     syn, truth = closed_loop_trials(n_synthetic, seed=1)
     res_a = decode_frame(syn, k=k, seed=seed)
     res_ap = decode_frame(syn, k=k, seed=seed, params=DecoderParams(x_start="push"))
@@ -1185,9 +1254,14 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
         diagnosis["touchdown_split"] = {a: touchdown_split(res_b, controller_df, controller_params, controller_t_f_s, a)
                                         for a in AXES}
     diagnosis["slip_split"] = slip_split(res_b, controller_df)
-    diagnosis["link_split"] = link_split(res_b, controller_df)
     if diagnose is not None:
         diagnosis["loss_sources"] = diagnose(res_b)
+    extra = {}
+    if off_com_df is not None:
+        res_o = decode_other_set(res_b, off_com_df)
+        extra["rung_b_off_com"] = {"source": off_com_source, "n_survived_decoded": len(res_o["trials"]),
+                                   "table": res_o["table"], "link_split": link_split(res_o, off_com_df),
+                                   "slip_split": slip_split(res_o, off_com_df), "tracking": off_com_tracking}
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
                      rung_a={"source": f"closed_loop_trials({n_synthetic}, seed=1): the paper's closed loop from rest "
                                        "through a known push, 0.1 mm noise", "table": res_a["table"],
@@ -1197,6 +1271,6 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      rung_a_x_start_push={"table": res_ap["table"], "t_f_law_relative_error": law_recovery(res_ap, truth)},
                      rung_b={"source": source, "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
                      rung_b_x_start_push={"table": res_bp["table"]},
-                     rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis)
+                     rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis, **extra)
     write_json(path, rec)
     return rec

@@ -118,10 +118,14 @@ def decoder_findings(results_dir="data/results") -> str:
         f"* **The decoder recovers a controller whose answer it knows**: on closed-loop synthetic trials its "
         f"cross-validated R^2 is {r2s(val['rung_a']['table'], 'cross_validated')} (X / Z; one constant t_f: "
         f"{r2s(val['rung_a']['table'], 'null_constant_t_f')}).",
-        f"* **On the engineered controller** (rung b): cross-validated "
+        f"* **On the engineered controller** (rung b, pelvis pushes): cross-validated "
         f"{r2s(val['rung_b']['table'], 'cross_validated')}, in-sample {r2s(val['rung_b']['table'], 'in_sample')}"
-        + _loss_split_clause(val) + ". Where the decoder loses R^2 on a known MJMPC, a low R^2 of the policy "
-        "cannot be laid on the policy alone.",
+        + _loss_split_clause(val) + (
+            ". The decoder recovers a known MJMPC behind a QP on these pushes (the issue's bar: 0.90 on both axes), so "
+            "where the policy scores lower on the same kind of push, the shortfall is the policy's"
+            if _holds(val["rung_b"]["table"]) else
+            ". Where the decoder loses R^2 on a known MJMPC, a low R^2 of the policy cannot be laid on the policy alone")
+        + "." + _off_com_clause(val, t2, r2s),
         f"* **Where the policy departs from minimum jerk.** {departure(t2)} Given each trial's own recorded "
         f"rest as x_f (oracle, not cross-validated) the held-out R^2 is {r2s(t2['oracle_x_f'], 'held_out_t_f_oracle_x_f')}: "
         "what the oracle gains is where the policy steps to, which the step optimiser does not predict. The old table "
@@ -134,6 +138,28 @@ def decoder_findings(results_dir="data/results") -> str:
         "'well below the limits' holds for the plans only as far as this share says.",
     ]
     return "\n".join(lines)
+
+
+RUNG_B_BAR = 0.90  # issue 19's acceptance: rung (b) cross-validated R^2 on both axes
+
+
+def _holds(table: dict) -> bool:
+    means = [table[a]["total"]["cross_validated"]["mean"] for a in ("x", "z")]
+    return all(m is not None and m >= RUNG_B_BAR for m in means)
+
+
+def _off_com_clause(val: dict, t2: dict, r2s) -> str:
+    """' Off the CoM ...': the pushes on the torso, thighs and shins decoded with the pelvis trials' law,
+    for the controller (``controller_decoding.json``) and the policy (``table_ii.json``), when the files have them."""
+    parts = []
+    if val.get("rung_b_off_com"):
+        parts.append(f"the controller {r2s(val['rung_b_off_com']['table'], 'other_set_law')}")
+    if t2.get("paper_model_off_com"):
+        parts.append(f"the policy {r2s(t2['paper_model_off_com']['table'], 'other_set_law')}")
+    if not parts:
+        return ""
+    return (" Pushed off the CoM (torso, thighs, shins), where the point mass struck at its CoM is not the model, the "
+            f"pelvis trials' law scores {' and '.join(parts)} (X / Z, nothing fitted to those trials).")
 
 
 def _loss_split_clause(val: dict) -> str:

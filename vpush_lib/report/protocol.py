@@ -98,6 +98,10 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                             "the shin and thigh stay out, so the shin push tests generalisation"),
     "training push curriculum": (NOT_STATED, "none: N(0, 300 N) for 40 ms at 1, 6, 11 s",
                                  "lab: Episodes, falls and pushes", "a curriculum instead of a fixed distribution"),
+    "trial push links": ("close to the CoM (Sec. IV-A: the human trials' pushes, 'analogous to those applied to "
+                         "robots during DRL testing')", "pelvis (its training pushes; no test set is recorded)",
+                         "paper: Sec. IV-A; lab: Episodes, falls and pushes",
+                         "pushes on the torso, thighs and shins as well: the decoded point mass is struck at its CoM"),
     "controller-derived starts": ("none", "none", "paper: Sec. II-A (DRL from scratch); lab: Episodes",
                                   "the shipped policy's stepping was seeded by the engineered controller's states, "
                                   "a circularity when the decoder finds MJMPC in it"),
@@ -164,7 +168,9 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     from ..learning.trpo import TrainConfig
     from ..sim.pushes import TRAINING_LINKS
     from ..trials.rollouts import CollectConfig
+    from .results import SETTINGS
 
+    trial, settings = CollectConfig(), SETTINGS["full"]
     policy_dir = Path(policy_dir) if Path(policy_dir).is_absolute() else ROOT / policy_dir
     run = _training(policy_dir)
     p, env_run = run["params"], run["env"]
@@ -236,6 +242,12 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
                                      f"promoted at {p.get('promote_rate', t.promote_rate):g} survival, ended at "
                                      f"{run['state'].get('level_ns', float('nan')):g} N s",
                                      f"{prov} params.start_impulse_ns, promote_rate; train_state.json level_ns", True),
+        "trial push links": (
+            f"pelvis in {trial.pelvis_fraction:.0%} of the trials, else torso, thighs, shins; beside them, "
+            f"{settings.off_com_trials} (policy) and {settings.controller_off_com_trials} (engineered controller) pushes "
+            "off the CoM, decoded with the pelvis trials' t_f law (chapter III-B)",
+            "trials.rollouts.CollectConfig.pelvis_fraction; report.results.Settings off_com_trials, "
+            "controller_off_com_trials", trial.pelvis_fraction != 1.0),
         "controller-derived starts": (
             f"{float(env_run.get('reference_prob', 0.0)):.0%} of episodes from {env_run.get('reference_states')}"
             if run["summary"]["controller_derived_starts"] else "none",

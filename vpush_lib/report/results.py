@@ -42,8 +42,11 @@ class Settings:
     max_points: int = 6000          # t-SNE (chapter 03)
     perplexity: float = 30.0
     k: int = 5                      # folds of Table II (chapter 05)
+    off_com_trials: int = 200       # the policy pushed off the CoM (torso, thighs, shins; 0: none), beside Table II
     controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
     controller_impulse_max: float = 100.0
+    controller_off_com_trials: int = 60  # the controller pushed off the CoM, beside rung (b)
+    tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
@@ -59,7 +62,8 @@ SETTINGS = {
     "full": Settings(),
     "small": Settings(name="small", n_trials=24, out_dir="data/cache/trials_small",
                       results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
-                      controller_trials=8, controller_impulse_max=60.0, loss_sources_per_strategy=1, human_trials=20,
+                      off_com_trials=6, controller_trials=8, controller_impulse_max=60.0, controller_off_com_trials=4,
+                      tracking_per_link=1, loss_sources_per_strategy=1, human_trials=20,
                       human_k=3, wbc=False),
 }
 N_STEPS = (0, 1, 2, 4, 50)
@@ -77,21 +81,28 @@ def settings_for(settings: str | Settings | None = None, **overrides) -> Setting
     return dataclasses.replace(s, **overrides) if overrides else s
 
 
-def policy_trials(s: Settings) -> Path:
-    """The policy's trials of chapter III-A (collected once, reused from ``s.out_dir``)."""
+def policy_trials(s: Settings, off_com: bool = False) -> Path:
+    """The policy's trials of chapter III-A (collected once, reused from ``s.out_dir``): pushes on
+    the pelvis (``CollectConfig``'s default), or with ``off_com`` the ``s.off_com_trials`` pushes off
+    the CoM that chapter III-B decodes beside them."""
     from ..trials.rollouts import CollectConfig, collect
 
     cfg = CollectConfig(n_trials=s.n_trials, impulse_range_ns=(s.impulse_min, s.impulse_max), seed=s.seed)
+    if off_com:
+        cfg = cfg.off_com(s.off_com_trials)
     return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
 
 
-def controller_trials_path(s: Settings) -> Path:
-    """The engineered controller's push trials of the positive control (chapter III-B)."""
+def controller_trials_path(s: Settings, off_com: bool = False) -> Path:
+    """The engineered controller's push trials of the positive control (chapter III-B), on the
+    pelvis, or with ``off_com`` the ``s.controller_off_com_trials`` pushes off the CoM beside them."""
     from ..control.controller_trials import collect_controller, settled
     from ..trials.rollouts import CollectConfig
 
     cfg = settled(CollectConfig(n_trials=s.controller_trials, impulse_range_ns=(0.0, s.controller_impulse_max),
                                 seed=s.seed, grid=min(44, s.controller_trials)))
+    if off_com:
+        cfg = cfg.off_com(s.controller_off_com_trials)
     return collect_controller(cfg, out_dir=resolve(s.out_dir), progress=False)
 
 
@@ -242,11 +253,14 @@ def decoder_tables(s: Settings) -> Path:
     from ..trials.rollouts import read_trials
 
     path = policy_trials(s)
+    off = policy_trials(s, off_com=True) if s.off_com_trials > 0 else None
     env = ValkyriePushEnv(sense_hz=100.0)
     z_nominal = float(env.nominal_com_height)  # the paper's z_f: the nominal pose's CoM height
     env.close()
     decoder.write_results(read_trials(path), s.results, {"trials": relative(path)}, k=s.k, seed=s.seed,
-                          n_jobs=-1, z_nominal_m=z_nominal, progress=False)
+                          n_jobs=-1, z_nominal_m=z_nominal, progress=False,
+                          off_com_df=None if off is None else read_trials(off),
+                          off_com_source="" if off is None else f"{s.off_com_trials} pushes off the CoM ({relative(off)})")
     return s.results / "table_ii.json"
 
 
@@ -257,7 +271,7 @@ def controller_decoding(s: Settings) -> Path | None:
     reached the soles' edge), by :func:`vpush_lib.decoding.decoder.write_validation`; ``None`` when
     ``s.controller_trials`` is 0."""
     from ..control.controller import EngineeredController
-    from ..control.controller_trials import decoder_params, loss_sources
+    from ..control.controller_trials import decoder_params, loss_sources, tracking_innovation
     from ..control.wbc import WBCParams
     from ..decoding import decoder
     from ..envs.push_env import ValkyriePushEnv
@@ -275,12 +289,24 @@ def controller_decoding(s: Settings) -> Path | None:
     wp = WBCParams()
     out = s.results / "controller_decoding.json"
     cdf = read_trials(cpath)
+    off = {}
+    if s.controller_off_com_trials > 0:
+        opath = controller_trials_path(s, off_com=True)
+        odf = read_trials(opath)
+        tracking = {}
+        for frame in (cdf, odf):  # the pelvis's, then each other link's
+            part = tracking_innovation(frame, per_link=s.tracking_per_link, seed=s.seed)
+            tracking = {**part, "trial_ids": {**tracking.get("trial_ids", {}), **part["trial_ids"]},
+                        "by_link": {**tracking.get("by_link", {}), **part["by_link"]}}
+        off = dict(off_com_df=odf, off_com_tracking=tracking,
+                   off_com_source=f"engineered controller, {s.controller_off_com_trials} pushes off the CoM over "
+                                  f"0-{s.controller_impulse_max:.0f} N s ({relative(opath)})")
     decoder.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed,
                              source=f"engineered controller, {s.controller_trials} trials over "
                                     f"0-{s.controller_impulse_max:.0f} N s ({relative(cpath)})",
                              controller_t_f_s=t_f, sole_half_m=(wp.half_length, wp.half_width),
                              diagnose=lambda res: loss_sources(res, cdf, cparams, t_f, per_strategy=s.loss_sources_per_strategy,
-                                                               seed=s.seed))
+                                                               seed=s.seed), **off)
     return out
 
 

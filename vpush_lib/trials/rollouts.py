@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -55,7 +55,10 @@ class CollectConfig:
     Attributes:
         n_trials: number of pushes (>= 1). impulse_range_ns: uniform impulse draw (N s, within [0, 1000]).
         sagittal_fraction: share of pushes straight forward or backward (the rest: any direction).
-        pelvis_fraction: share of pushes on the pelvis (the rest: torso, thighs, shins).
+        pelvis_fraction: share of pushes on the pelvis (the rest: torso, thighs, shins). 1 by default:
+            the study's test pushes act close to the CoM (Sec. IV-A: the human pushes were
+            "analogous to those applied to robots during DRL testing"), where the decoded point
+            mass is struck; 0 gives the off-CoM set decoded beside them (``report.results``).
         push_time_s: push start; push_duration_s: its length; duration_s: trial length (s).
         grid: the first trials sweep a regular grid of impulses (forward/backward) before random draws.
         activations_every: keep actor activations on every k-th trial (0: none) to bound the file size.
@@ -66,7 +69,7 @@ class CollectConfig:
         "help": ("smallest impulse (N s)", "largest impulse (N s)"), "flag": ("impulse-min", "impulse-max")})
     seed: int = field(default=0, metadata={"help": "random seed of the push draws"})
     sagittal_fraction: float = 0.7
-    pelvis_fraction: float = 0.8
+    pelvis_fraction: float = 1.0
     push_time_s: float = 0.3
     push_duration_s: float = 0.1
     duration_s: float = 3.5
@@ -74,6 +77,12 @@ class CollectConfig:
     chunk_size: int = 25
     n_jobs: int = field(default=-1, metadata={"help": "local worker processes (-1: all cores)"})
     activations_every: int = 8
+
+    def off_com(self, n_trials: int) -> "CollectConfig":
+        """The set pushed off the CoM that is decoded beside these trials: ``n_trials`` pushes, each
+        on the torso, a thigh or a shin (``pelvis_fraction`` 0, no pelvis grid), over the same
+        impulses, drawn with the next seed."""
+        return replace(self, n_trials=n_trials, pelvis_fraction=0.0, grid=0, seed=self.seed + 1)
 
     def validate(self) -> None:
         lo, hi = self.impulse_range_ns
