@@ -73,7 +73,7 @@ def test_valkyrie_model_from_the_environment(env_factory):
     limits = cap.from_env(env)
     reach = cap.from_env(env, kinematic_reach=True)
     assert limits.mass_kg == pytest.approx(env.mass) and limits.com_height_m == pytest.approx(env.nominal_com_height)
-    soles = env._measure()["soles"]
+    soles = env.measure()["soles"]
     assert limits.stance_width_m == pytest.approx(abs(soles[0][1] - soles[1][1]))
     assert reach.separation_max_m > limits.separation_max_m > limits.stance_width_m
     assert np.isfinite(cap.max_impulse_ns(reach, "left", 4))

@@ -21,8 +21,8 @@ def test_state_mapping_matches_pybullet(ctl):
     ctl.env.reset(seed=0)
     s = ctl.read_state()
     com = ctl.wbc.com_of(s)
-    ctl.env._sense()
-    np.testing.assert_allclose(com, ctl.env._s["com_pv"][:3], atol=1e-6)
+    ctl.env.sense()
+    np.testing.assert_allclose(com, ctl.env.measure()["com"], atol=1e-6)
 
 
 def test_stands_and_absorbs_an_ankle_size_push(ctl):
@@ -81,12 +81,12 @@ def test_the_robot_moves_as_its_qp_says(ctl):
     assert np.all(with_limits < 0.03), with_limits
     p = ctl.wbc.p
     horizon, p.limit_horizon = p.limit_horizon, 0.0
-    ctl.wbc._setup()
+    ctl.wbc.rebuild()
     try:
         without = np.percentile(_qp_against_the_robot(ctl, push, 1.8), 95, axis=0)
     finally:
         p.limit_horizon = horizon
-        ctl.wbc._setup()
+        ctl.wbc.rebuild()
     assert without[2] > 5 * with_limits[2] and without[2] > 0.05, without
 
 
@@ -113,11 +113,11 @@ def test_a_swinging_foot_stays_flat(ctl):
     push = Push(60.0, 0.0, "pelvis", 0.3)
     damped = _largest_swing_tilt_deg(ctl, push, 0.8)
     assert damped < 0.3
-    ctl.wbc._damped = False
+    ctl.wbc.joint_damping = False
     try:
         assert _largest_swing_tilt_deg(ctl, push, 0.8) > 10 * damped
     finally:
-        ctl.wbc._damped = True
+        ctl.wbc.joint_damping = True
 
 
 def test_the_swing_path_lifts_and_lands_at_the_landing_speed():

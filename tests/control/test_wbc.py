@@ -81,7 +81,7 @@ def _with(wbc, **params):
     c.__dict__.update(wbc.__dict__)
     c.p = WBCParams(**params)
     c._cone = c._wrench_cone()
-    c._setup()
+    c.rebuild()
     return c
 
 
@@ -125,7 +125,7 @@ def test_infeasible_is_reported(wbc, rng):
     tight.__dict__.update(wbc.__dict__)
     tight.p = WBCParams(half_length=-0.01)  # an empty CoP region: no wrench can satisfy the cone
     tight._cone = tight._wrench_cone()
-    tight._setup()
+    tight.rebuild()
     with pytest.raises(WBCInfeasible):
         tight.solve(s, Reference(com=wbc.com_of(s)))
     assert np.all(np.abs(wbc.safe_torques(s)) <= wbc.tau_max)

@@ -398,7 +398,7 @@ def test_a_bounded_cop_limits_the_point_mass_deceleration(synthetic):
 
 
 def test_the_bounded_step_clips_the_com_not_the_plan():
-    """_saturated_step: inside the support it is the triple integrator's exact step; where the
+    """saturated_step: inside the support it is the triple integrator's exact step; where the
     support binds, the CoM's acceleration is omega^2 (x - p) with p the CoP in the support nearest
     to the one the plan asks, at every 500 Hz substep, while the plan's acceleration (what the
     controller re-plans from) follows the jerk unclipped, as the engineered controller's a_prev does."""
@@ -409,11 +409,11 @@ def test_the_bounded_step_clips_the_com_not_the_plan():
     S = np.array([[0.05, 0.3, -0.5], [0.0, -0.1, 0.2]])
     jerk = np.array([-4.0, 2.0])
     wide = np.array([10.0, 10.0])
-    np.testing.assert_allclose(decoder._saturated_step(S, jerk, h, w2, np.zeros(2), np.zeros(2), wide),
+    np.testing.assert_allclose(decoder.saturated_step(S, jerk, h, w2, np.zeros(2), np.zeros(2), wide),
                                S @ A.T + np.outer(jerk, B), atol=1e-14)
     # one box: x within [-0.2, 0.07] (the CoP at most 2 cm ahead of the CoM), y within +-0.5
     c, half = np.array([-0.065, 0.0]), np.array([0.135, 0.5])
-    out = decoder._saturated_step(S, jerk, h, w2, c, c, half)
+    out = decoder.saturated_step(S, jerk, h, w2, c, c, half)
     assert out[0, 2] == pytest.approx(S[0, 2] + jerk[0] * h)  # the plan's acceleration, unclipped
     # the plan asks -0.5 .. -0.58 m/s^2; the ground gives at most omega^2 (x - 0.07) = -0.19 (x = 0.05 m, rising)
     dv = out[0, 1] - S[0, 1]

@@ -338,7 +338,7 @@ def test_rise_term_charges_a_rising_com_only(env_factory):
     rc = RewardConfig(k_rise=4.0)
     env = env_factory(sense_hz=100.0, reward=rc)
     env.reset(seed=0)
-    m = env._measure()
+    m = env.measure()
     m["com_vel"] = np.array([0.3, 0.0, 0.5])  # rising at 0.5 m/s
     assert env._reward(m, 0.0)[1]["rise"] == pytest.approx(-rc.k_rise * 0.25)
     m["com_vel"] = np.array([0.3, 0.0, -0.5])  # lowering costs nothing

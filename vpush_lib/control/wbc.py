@@ -137,13 +137,20 @@ class WholeBodyController:
         self.S[self.v_idx, np.arange(11)] = 1.0
         self._cone = self._wrench_cone()
         self._damping = np.asarray(m.damping, dtype=float).copy()  # N m s/rad per velocity, 0 on the base
-        self._damped = bool(np.any(self._damping))
+        #: whether the QP's dynamics hold the URDF's joint damping, which PyBullet applies and
+        #: pinocchio's ``nle`` leaves out (a test contrasts it with False)
+        self.joint_damping = bool(np.any(self._damping))
         self.last: dict | None = None
         self._setup()
         self.tolerance = 1e-6  # largest constraint violation accepted from the solver
         self.lazy_rows = True  # solve on a working set of rows (:meth:`solve`); False: every row each tick
         self.lazy_tolerance = 1e-9  # a row of the full QP violated by more than this joins the working set
         self.dual_tolerance = 1e-9  # a held row whose multiplier is wrong by more than this (relative) leaves it
+
+    def rebuild(self) -> None:
+        """Re-read the parameters ``p`` after they changed: the QP's rows are laid out from them
+        once (:meth:`_setup`), e.g. the joint-limit rows from ``p.limit_horizon``."""
+        self._setup()
 
     def _setup(self) -> None:
         """Preallocate the QP of :meth:`build` (its sparsity pattern does not change).
@@ -231,7 +238,7 @@ class WholeBodyController:
         m, d = self.model, self.data
         pin.computeAllTerms(m, d, s.q, s.v)
         # h also holds the URDF's joint damping, which the simulator applies (-D qdot at each joint)
-        h = d.nle + self._damping * s.v if self._damped else d.nle
+        h = d.nle + self._damping * s.v if self.joint_damping else d.nle
         out = {"M": d.M, "h": h, "com": d.com[0], "com_vel": d.vcom[0], "J_com": d.Jcom}
         pin.forwardKinematics(m, d, s.q, s.v, self._zero_v)
         pin.centerOfMass(m, d, pin.KinematicLevel.ACCELERATION, False)

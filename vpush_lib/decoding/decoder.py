@@ -60,7 +60,7 @@ from .step_optimizer import GRAVITY, StepParams, plan_step
 from .synthetic import closed_loop_trials
 
 __all__ = ["loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
-           "dcm_reconstruction_error",
+           "dcm_reconstruction_error", "saturated_step",
            "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "decode_other_set", "OTHER_SET_LAW", "write_decoding", "feasibility", "tf_models",
            "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation", "law_recovery"]
@@ -109,7 +109,7 @@ class DecoderParams:
     within the support, the convex hull of both soles' rectangles (what the ground can push; their
     bounding box, used before, holds corners of a diagonal stance that no CoP reaches, where the
     robot rested off its target and the model did not), while the plan's own acceleration carries
-    on into the next re-plan (:func:`_saturated_step`). During a swing it is left free: the swinging leg and the torso
+    on into the next re-plan (:func:`saturated_step`). During a swing it is left free: the swinging leg and the torso
     change the angular momentum, which a point mass does not have, and bounded by the stance sole
     two of the engineered controller's recoveries from a step ran away in the model (R^2 of -4e4
     and -7e4 on CoM paths the robot held within 0.3 m). The engineered controller's QP
@@ -359,11 +359,11 @@ def push_step(start: TrialStart, params: DecoderParams = DecoderParams()):
     return None, x_f
 
 
-#: s; the rate at which :func:`_saturated_step` applies the support's limit: the whole-body QP's (500 Hz)
+#: s; the rate at which :func:`saturated_step` applies the support's limit: the whole-body QP's (500 Hz)
 QP_DT = 0.002
 
 
-def _saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, ca: np.ndarray,
+def saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, ca: np.ndarray,
                     cb: np.ndarray, half: np.ndarray) -> np.ndarray:
     """One control period ``h`` of the point mass whose ground reaction stays in the support, as the
     engineered controller runs it: the plan's acceleration ``a`` follows the MJMPC's ``jerk``, and
@@ -436,7 +436,7 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
         if cop_half is None or swing is not None:
             S = S @ A.T + np.outer(jerk, B)
         else:  # in double support the ground pushes only within the hull of both soles
-            S = _saturated_step(S, jerk, h, w2, feet["left"], feet["right"], cop_half)
+            S = saturated_step(S, jerk, h, w2, feet["left"], feet["right"], cop_half)
         if push_on <= t < push_off:  # the push's acceleration over this control step
             S[:, 0] += f_acc * h * h / 2
             S[:, 1] += f_acc * h
@@ -521,7 +521,7 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
         if cop_half is not None:  # as plan_x: bounded by both soles' hull in double support, free in a swing
             free = np.isinf(landing)
             if free.any():
-                nxt[free] = _saturated_step(S[free], jerk[free], h, w2, feet[free, 0], feet[free, 1], cop_half)
+                nxt[free] = saturated_step(S[free], jerk[free], h, w2, feet[free, 0], feet[free, 1], cop_half)
         S = nxt
         if push_on <= t < push_off:
             S[:, :, 0] += f_acc * h * h / 2
@@ -687,6 +687,9 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
     return pd.DataFrame(rows), laws
 
 
+_HELD_OUT_COLUMNS = ("trial_id", "axis", "strategy", "decidable", "t_f_cv", "r2_cv", "t_f_null", "r2_null", "r2_in_sample")
+
+
 def _held_out_row(tr: Trial, axis: str, row, law: TfModel, t_null: float, params: DecoderParams) -> dict:
     """A held-out trial's scores: ``t_f_cv`` from ``law`` at its start displacement (rounded to
     ``control_dt``) and its ``r2_cv``, the constant ``t_null`` and its ``r2_null``, beside its
@@ -779,8 +782,9 @@ def decode_other_set(res: dict, df: pd.DataFrame, n_jobs: int = 1) -> dict:
         t_null = float(np.median(kept.loc[kept["axis"] == axis, "t_f"]))
         f_ax = fits[(fits["axis"] == axis) & fits["above_floor"]]
         rows += [_held_out_row(by_id[int(row["trial_id"])], axis, row, law, t_null, params) for _, row in f_ax.iterrows()]
-    cv_all = pd.DataFrame(rows)
-    cv = cv_all[cv_all["decidable"]].reset_index(drop=True) if len(cv_all) else cv_all
+    # no row: no axis had a law or a trial to score; the dtype keeps an empty mask a mask
+    cv_all = pd.DataFrame(rows, columns=list(_HELD_OUT_COLUMNS)).astype({"decidable": bool})
+    cv = cv_all[cv_all["decidable"]].reset_index(drop=True)
     return {"trials": trials, "fits": fits, "cv": cv, "held_out": OTHER_SET_LAW,
             "table": table_ii(cv_all, fits, params, held_out=OTHER_SET_LAW)}
 

@@ -14,7 +14,7 @@ two corners of the rectangles' bounding box outside that hull.
 * :func:`saturated_step`: one control period of the linear inverted pendulum on that support, at
   the whole-body QP's rate: the CoM gets ``omega^2 (x - p)``, ``p`` the CoP in the support nearest
   to the one the plan's acceleration asks, ``x - a / omega^2``; the plan's acceleration follows its
-  jerk unclipped (:func:`vpush_lib.decoding.decoder._saturated_step` documents the model).
+  jerk unclipped (:func:`vpush_lib.decoding.decoder.saturated_step` documents the model).
 
 Compiled on first use and cached next to the module (``cache=True``).
 """
