@@ -247,7 +247,7 @@ def test_write_validation_records_both_rungs(tmp_path):
     rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
                                    diagnose=lambda res: seen.append(len(res["trials"])) or {"n": len(res["trials"])})
     on_disk = __import__("json").loads((tmp_path / "v.json").read_text())
-    assert on_disk["rung_b"]["n_survived_decoded"] == rec["rung_b"]["n_survived_decoded"] == 12
+    assert on_disk["rung_b"]["n_survived_decoded"] == rec["rung_b"]["n_survived_decoded"] == on_disk["rung_b"]["n_trials"] == 12
     for rung in ("rung_a", "rung_b", "rung_b_x_start_end"):
         assert set(on_disk[rung]["table"]) == {"x", "z"}
     assert on_disk["rung_b_diagnosis"]["z_rest_minus_target_m_median"]["no_step"] is not None

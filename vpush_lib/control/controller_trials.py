@@ -266,8 +266,8 @@ def tracking_innovation(df: pd.DataFrame, per_link: int = 6, window_s: float = 1
     velocity is compared with the last plan's at that instant
     (:attr:`EngineeredController.innovations`). A point mass that moves as planned leaves zero:
     the MJMPC's own model then holds, and the decoder, which runs that model, can recover it. Per
-    link: ``n`` and the median over trials of the RMS innovation (m/s, per 20 ms re-plan) along the
-    push and vertically, in double support and during a swing (single support: the CoP on one sole
+    link: ``n`` and the median and the largest over trials of the RMS innovation (m/s, per 20 ms
+    re-plan) along the push and vertically, in double support and during a swing (single support: the CoP on one sole
     bounds what the QP realises), under ``by_link``; the trial ids under ``trial_ids``."""
     from tqdm.auto import tqdm
 
@@ -300,6 +300,7 @@ def tracking_innovation(df: pd.DataFrame, per_link: int = 6, window_s: float = 1
                 for j, axis in enumerate(("along_push", "vertical")):
                     vals = [r[phase][j] for r in per_trial if r[phase] is not None]
                     summary[f"rms_{phase}_{axis}_mps_median"] = float(np.median(vals)) if vals else None
+                    summary[f"rms_{phase}_{axis}_mps_max"] = float(np.max(vals)) if vals else None
             out["by_link"][link] = summary
     finally:
         env.close()

@@ -1263,7 +1263,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     extra = {}
     if off_com_df is not None:
         res_o = decode_other_set(res_b, off_com_df)
-        extra["rung_b_off_com"] = {"source": off_com_source, "n_survived_decoded": len(res_o["trials"]),
+        extra["rung_b_off_com"] = {"source": off_com_source, "n_trials": int(off_com_df["trial_id"].nunique()),
+                                   "n_survived_decoded": len(res_o["trials"]),
                                    "table": res_o["table"], "link_split": link_split(res_o, off_com_df),
                                    "slip_split": slip_split(res_o, off_com_df), "tracking": off_com_tracking}
     rec = provenance({"k": k, "decoder": dataclasses.asdict(controller_params)}, seed=seed,
@@ -1273,7 +1274,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                              "decision_resolution_m": DecoderParams().decision_resolution_m,
                              "dcm_reconstruction_error_m": dcm_reconstruction_error(n_synthetic, seed=1)},
                      rung_a_x_start_push={"table": res_ap["table"], "t_f_law_relative_error": law_recovery(res_ap, truth)},
-                     rung_b={"source": source, "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
+                     rung_b={"source": source, "n_trials": int(controller_df["trial_id"].nunique()),
+                             "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
                      rung_b_x_start_push={"table": res_bp["table"]},
                      rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis, **extra)
     write_json(path, rec)
