@@ -710,7 +710,7 @@ OTHER_SET_LAW = "other_set_law"
 
 def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = DecoderParams(),
              held_out: str | None = None) -> dict:
-    """Table II: per axis and strategy (and total), mean, std and n of the in-sample, the
+    """Table II: per axis and strategy (and total), mean, std, median and n of the in-sample, the
     cross-validated and the null R^2 over the decidable rows of ``cv``; per axis the trials the
     noise floor left out, those above it left out as undecidable (``below_decision_resolution``),
     and ``total_with_undecidable``: the total with them scored too. With
@@ -730,7 +730,9 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
             for col, name in (("r2_in_sample", "in_sample"), ("r2_cv", held_out), ("r2_null", "null_constant_t_f")):
                 v = sel[col]
                 row[s][name] = {"mean": float(v.mean()) if len(v) else None,
-                                "std": float(v.std(ddof=0)) if len(v) else None}
+                                "std": float(v.std(ddof=0)) if len(v) else None,
+                                "median": float(v.median()) if len(v) else None}  # R^2 has no floor: a few
+                # trials far below zero move the mean, not the median
         f_ax = fits[fits["axis"] == axis]
         row["below_noise_floor"] = int((~f_ax["above_floor"]).sum())
         row["below_decision_resolution"] = int((f_ax["above_floor"] & ~f_ax["decidable"]).sum())
