@@ -82,8 +82,8 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
         {"what": "Table II, the decoder: cross-validated R^2 X / Z (null: one t_f)",
          "ours": cv_null(t2["paper_model"]),
          "paper": f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}", "file": TABLE_II},
-        {"what": "the decoder's validation, CV R^2 X / Z (null: one t_f): synthetic closed loop; engineered "
-                 "controller, pelvis pushes",
+        {"what": "the decoder's validation, CV R^2 X / Z (null: one t_f): synthetic MJMPC; engineered "
+                 "controller (pelvis)",
          "ours": f"{cv_null(val['rung_a']['table'])}; {cv_null(val['rung_b']['table'])}", "paper": "n/a",
          "file": CONTROLLER_DECODING},
     ]
