@@ -94,6 +94,28 @@ def test_receding_closed_form_equals_the_re_solved_closed_loop():
         mjmpc.receding_trajectory(s0, 0.05, 0.0, 0.04, 10)
 
 
+def test_the_position_bounded_receding_loop_takes_the_jerks_of_a_re_solve_every_step():
+    """closed_loop(horizon="receding") with bounds on the position only takes the closed form where
+    the unbounded plan keeps the bounds and solves the QP elsewhere: the same states as re-solving
+    eq. (5) at every step, on states whose plans overshoot the bound (the QP steps) and that do not."""
+    rng = np.random.default_rng(3)
+    bounds = mjmpc.Bounds(x=(0.85, 1.2))
+    dt, steps, qp_steps = 0.02, 100, 0
+    A, B = mjmpc.dynamics(dt)
+    for _ in range(12):
+        s0 = np.array([rng.uniform(1.0, 1.15), rng.uniform(-0.3, 0.6), rng.uniform(-2.0, 2.0)])
+        t_f = float(rng.choice([0.3, 0.8, 1.6, 2.4]))
+        fast = mjmpc.closed_loop(s0, 1.05, t_f, dt, steps * dt, bounds, horizon="receding")
+        s, slow = s0.copy(), [s0.copy()]
+        for _ in range(steps):
+            sol = mjmpc.solve(s, 1.05, t_f, dt, bounds)
+            qp_steps += sol.active_set is not None and bool(np.any(sol.active_set))
+            s = A @ s + B * sol.u[0]
+            slow.append(s)
+        np.testing.assert_allclose(fast, np.array(slow), atol=1e-9)
+    assert qp_steps > 0  # some plans bind
+
+
 def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):
     """The small-KKT active-set path (warm from the last active set, or refined from the rows the free
     optimum breaks) and its DAQP fallback give CVXPY's solution to 1e-6 on random bounded problems

@@ -448,6 +448,9 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
     s = _check_state("initial state s0", s0, bounds)
     out[0] = s
     every = max(1, int(round(control_dt / dt)))
+    if (horizon == "receding" and every == 1 and n_tf >= 3 and bounds.active
+            and bounds.v == bounds.a == bounds.j == (-INF, INF)):
+        return _receding_position_bounded(s, x_f, n_tf, dt, m, bounds)
     u_plan: np.ndarray | None = None
     j = 0
     for k in range(m):
@@ -464,6 +467,44 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
         s = A @ s + B * u
         out[k + 1] = s
     return out
+
+
+def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bounds: Bounds) -> np.ndarray:
+    """:func:`closed_loop` re-solved every step with its plan ``n`` steps ahead and bounds on the
+    position only: where the unbounded plan from the current state keeps them (its positions are
+    linear in the state, :func:`_receding_position_maps`) its first jerk is the optimum, in closed
+    form as in :func:`solve`; elsewhere :func:`solve` finds the bounded one. The same jerks as
+    re-solving every step (``tests/decoding/test_mjmpc.py``), at a fraction of the cost where the
+    bounds are mostly idle (the decoded height of a hopping policy)."""
+    A, B = dynamics(dt)
+    K, Phi_N, L_s, L_f = _receding_position_maps(n, dt)
+    lo, hi = bounds.x[0] - 1e-9, bounds.x[1] + 1e-9  # _within's tolerance
+    sf = np.array([x_f, 0.0, 0.0])
+    out = np.zeros((m + 1, 3))
+    out[0] = s
+    for k in range(m):
+        pos = L_s @ s + L_f * x_f
+        if pos.min() >= lo and pos.max() <= hi:
+            u = (K @ (sf - Phi_N @ s))[0]
+        else:
+            u = solve(s, x_f, n * dt, dt, bounds).u[0]
+        s = A @ s + B * u
+        out[k + 1] = s
+    return out
+
+
+@lru_cache(maxsize=256)
+def _receding_position_maps(n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(K, Phi_N, L_s, L_f)``: the minimum-norm gain, the terminal rows of ``Phi`` and the unbounded
+    plan's positions ``L_s s + L_f x_f`` (N) from state ``s`` to rest at ``x_f`` in ``N`` steps."""
+    Phi, Gamma = condensed(n, dt)
+    K = _min_norm_gain(n, dt)
+    GK = Gamma @ K
+    L_s = (Phi - GK @ Phi[-3:])[0::3].copy()
+    L_f = GK[0::3, 0].copy()
+    for a in (L_s, L_f):
+        a.setflags(write=False)
+    return K, Phi[-3:].copy(), L_s, L_f
 
 
 def trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int, bounds: Bounds = UNBOUNDED) -> np.ndarray:
