@@ -221,6 +221,19 @@ def test_vectorised_plans_equal_the_plain_loop(synthetic):
             many = decoder.plan_x_many(tr.start, grid, params)  # known push, measured start, a bounded CoP
             for row, t_f in zip(many, grid):
                 np.testing.assert_allclose(row, decoder.plan_x(tr.start, t_f, params), atol=1e-12)
+            np.testing.assert_array_equal(decoder.plan_many(tr.start, "x", grid, params), many)
+            for row, t_f in zip(decoder.plan_many(tr.start, "z", grid, params), grid):
+                np.testing.assert_array_equal(row, decoder.plan_z(tr.start, t_f, params))
+
+
+def test_held_out_trials_scored_on_two_processes_are_scored_as_on_one(synthetic):
+    """cross_validate(n_jobs=2) scores the held-out trials in chunks on two processes: the same rows,
+    in the same order, as on one."""
+    _, _, res = synthetic
+    one, _ = decoder.cross_validate(res["trials"], res["fits"], 5, 0, PUSH, n_jobs=1)
+    two, _ = decoder.cross_validate(res["trials"], res["fits"], 5, 0, PUSH, n_jobs=2)
+    assert len(one) >= 40  # enough rows to be chunked
+    pd.testing.assert_frame_equal(one, two)
 
 
 def test_feasibility_and_tf_models_of_a_decoding(synthetic):

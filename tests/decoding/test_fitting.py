@@ -163,3 +163,22 @@ def test_bad_horizon_is_named(synth):
         fitting.per_trial_fits(df, horizon="fixed")
     with pytest.raises(ValueError, match="bounds"):
         fitting.simulate(_receding_segment(), 0.6, bounds=mjmpc.Bounds(j=(-10.0, 10.0)), horizon="receding")
+
+
+def test_r2_is_sklearns_r2_score():
+    """fitting.r2 (numpy, no input validation) gives sklearn's r2_score on random, perfect, constant
+    and exactly-met constant series, and names bad shapes."""
+    from sklearn.metrics import r2_score
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        y = rng.normal(size=int(rng.integers(2, 80)))
+        y_hat = y + rng.normal(scale=float(rng.uniform(0.01, 3.0)), size=len(y))
+        assert fitting.r2(y, y_hat) == pytest.approx(r2_score(y, y_hat), rel=1e-12, abs=1e-12)
+    y = rng.normal(size=20)
+    assert fitting.r2(y, y) == r2_score(y, y) == 1.0
+    flat = np.full(10, 0.25)  # a mean met exactly
+    assert fitting.r2(flat, flat) == r2_score(flat, flat) == 1.0
+    assert fitting.r2(flat, flat + 0.1) == r2_score(flat, flat + 0.1) == 0.0
+    with pytest.raises(ValueError, match="shapes"):
+        fitting.r2(np.zeros(5), np.zeros(4))

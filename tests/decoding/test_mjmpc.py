@@ -94,26 +94,63 @@ def test_receding_closed_form_equals_the_re_solved_closed_loop():
         mjmpc.receding_trajectory(s0, 0.05, 0.0, 0.04, 10)
 
 
-def test_the_position_bounded_receding_loop_takes_the_jerks_of_a_re_solve_every_step():
-    """closed_loop(horizon="receding") with bounds on the position only takes the closed form where
-    the unbounded plan keeps the bounds and solves the QP elsewhere: the same states as re-solving
-    eq. (5) at every step, on states whose plans overshoot the bound (the QP steps) and that do not."""
+def _exact_first_jerk(s, x_f, n, dt, bounds):
+    """Eq. (5) with position bounds, solved by DAQP cold with a 1e-12 primal tolerance (its default,
+    1e-6, lets a plan cross the bound by ~1e-7 and bind a neighbouring step): the reference."""
+    import daqp
+
+    Phi, Gamma = mjmpc.condensed(n, dt)
+    L, F = Gamma[0::3][:-1], Phi[0::3][:-1] @ s  # positions s_1..s_{N-1}; s_N is the terminal state
+    d = np.array([x_f, 0.0, 0.0]) - Phi[-3:] @ s
+    A = np.vstack([L, Gamma[-3:]])
+    lo = np.concatenate([bounds.x[0] - F, d])
+    hi = np.concatenate([bounds.x[1] - F, d])
+    sense = np.zeros(len(lo), dtype=np.int32)
+    sense[-3:] = 5  # equalities
+    u, _, flag, _ = daqp.solve(np.eye(n) * dt, np.zeros(n), A, hi, lo, sense, primal_tol=1e-12)
+    assert flag >= 1
+    return float(u[0])
+
+
+def test_the_position_bounded_receding_loop_takes_the_exact_jerks_of_a_re_solve_every_step(monkeypatch):
+    """closed_loop(horizon="receding") with bounds on the position only: the states of re-solving eq. (5)
+    exactly at every step (to 1e-9 m), on states whose plans overshoot the bound over many steps (the
+    decoded height of a hopping policy: the QP steps), and that do not. The active-set steps converge
+    alone: the general solver (with DAQP) is never called."""
     rng = np.random.default_rng(3)
     bounds = mjmpc.Bounds(x=(0.85, 1.2))
     dt, steps, qp_steps = 0.02, 100, 0
     A, B = mjmpc.dynamics(dt)
-    for _ in range(12):
-        s0 = np.array([rng.uniform(1.0, 1.15), rng.uniform(-0.3, 0.6), rng.uniform(-2.0, 2.0)])
-        t_f = float(rng.choice([0.3, 0.8, 1.6, 2.4]))
+    general = {"calls": 0}
+    real_solve = mjmpc.solve
+
+    def counting(*a, **k):
+        general["calls"] += 1
+        return real_solve(*a, **k)
+
+    monkeypatch.setattr(mjmpc, "solve", counting)
+    for case in range(18):
+        if case >= 16:  # two starts of the shipped policy's height after a push (trials 644, 764, rounded)
+            s0, t_f = [np.array([1.0918, 0.3107, 4.6539]), np.array([1.092, 0.2823, 3.5157])][case - 16], [1.5, 2.0][case - 16]
+        elif case % 2:  # starts high and rising, long horizons: runs of the free plan above 1.2 m
+            s0 = np.array([rng.uniform(1.1, 1.18), rng.uniform(0.2, 0.6), rng.uniform(-2.0, 2.0)])
+            t_f = float(rng.choice([1.6, 2.0, 2.4]))
+        else:
+            s0 = np.array([rng.uniform(1.0, 1.15), rng.uniform(-0.3, 0.6), rng.uniform(-2.0, 2.0)])
+            t_f = float(rng.choice([0.3, 0.8, 1.6, 2.4]))
+        n = mjmpc.horizon_steps(t_f, dt)
         fast = mjmpc.closed_loop(s0, 1.05, t_f, dt, steps * dt, bounds, horizon="receding")
-        s, slow = s0.copy(), [s0.copy()]
+        s, exact = s0.copy(), [s0.copy()]
         for _ in range(steps):
-            sol = mjmpc.solve(s, 1.05, t_f, dt, bounds)
-            qp_steps += sol.active_set is not None and bool(np.any(sol.active_set))
-            s = A @ s + B * sol.u[0]
-            slow.append(s)
-        np.testing.assert_allclose(fast, np.array(slow), atol=1e-9)
-    assert qp_steps > 0  # some plans bind
+            free = real_solve(s, 1.05, t_f, dt)  # unbounded: the closed form
+            binds = free.s[:, 0].max() > 1.2 + 1e-9 or free.s[:, 0].min() < 0.85 - 1e-9
+            qp_steps += binds
+            u = _exact_first_jerk(s, 1.05, n, dt, bounds) if binds else free.u[0]
+            s = A @ s + B * u
+            exact.append(s)
+        np.testing.assert_allclose(fast, np.array(exact), atol=1e-9)
+    assert qp_steps > 100  # many plans bind
+    assert general["calls"] == 0
 
 
 def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):

@@ -33,7 +33,7 @@ _NAMES = {
     "Wrench": ".feasibility", "required_wrench": ".feasibility",
     "X_STARTS": ".decoder", "X_F_SOURCES": ".decoder", "DecoderParams": ".decoder", "TrialStart": ".decoder",
     "Trial": ".decoder", "trials_from_frame": ".decoder", "start_displacement": ".decoder",
-    "plan_x": ".decoder", "plan_x_many": ".decoder", "plan_z": ".decoder", "plan": ".decoder",
+    "plan_x": ".decoder", "plan_x_many": ".decoder", "plan_z": ".decoder", "plan": ".decoder", "plan_many": ".decoder",
     "decode_frame": ".decoder", "write_decoding": ".decoder", "tf_models": ".decoder",
     "RESULT_FILES": ".decoder", "fig10_curves": ".decoder", "loss_split": ".decoder", "touchdown_split": ".decoder", "write_results": ".decoder", "write_validation": ".decoder",
     "synthetic_trials": ".synthetic", "closed_loop_trials": ".synthetic",

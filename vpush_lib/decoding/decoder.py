@@ -61,7 +61,7 @@ from .synthetic import closed_loop_trials
 
 __all__ = ["loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams", "TrialStart", "Trial", "trials_from_frame", "push_window", "push_step", "decision_margin",
            "dcm_reconstruction_error", "saturated_step",
-           "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "fit_t_f", "per_trial_fits",
+           "start_displacement", "plan_x", "plan_x_many", "plan_z", "plan", "plan_many", "fit_t_f", "per_trial_fits",
            "cross_validate", "table_ii", "decode_frame", "decode_other_set", "OTHER_SET_LAW", "write_decoding", "feasibility", "tf_models",
            "PAPER_TABLE_II", "RESULT_FILES", "fig10_curves", "write_results", "write_validation", "law_recovery"]
 
@@ -195,42 +195,59 @@ class Trial:
         return self.x if axis == "x" else self.z
 
 
+_FRAME_COLUMNS = ("t", "com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "com_ax", "com_ay", "com_az",
+                  "left_foot_x", "left_foot_y", "right_foot_x", "right_foot_y", "cop_x", "cop_y")
+
+
 def trials_from_frame(df: pd.DataFrame, push_duration_s: float = 0.1, window_s: float = WINDOW_S) -> list[Trial]:
     """The surviving trials of a trial table (:data:`vpush_lib.trials.rollouts.SCHEMA`), from the first
-    sample a full period after the push on, ``window_s`` long (the window of :func:`fitting.segments`)."""
+    sample a full period after the push on, ``window_s`` long (the window of :func:`fitting.segments`).
+    The table is sorted by trial and time once, and each trial is a slice of its columns."""
+    if df.empty:
+        return []
+    d = df.sort_values(["trial_id", "t"], kind="stable")
+    tid = d["trial_id"].to_numpy()
+    cuts = np.flatnonzero(tid[1:] != tid[:-1]) + 1
+    starts, ends = np.concatenate([[0], cuts]), np.concatenate([cuts, [len(d)]])
+    col = {c: d[c].to_numpy(dtype=float) for c in _FRAME_COLUMNS}
+    survived = d["survived"].to_numpy()
+    push_time, direction, impulse = (d[c].to_numpy(dtype=float) for c in ("push_time_s", "direction_deg", "impulse_ns"))
     out = []
-    for tid, g in df.groupby("trial_id", sort=True):
-        g = g.sort_values("t")
-        if not bool(g["survived"].iloc[0]) or len(g) < 10:
+    for a, b in zip(starts, ends):
+        if not bool(survived[a]) or b - a < 10:
             continue
-        t = g["t"].to_numpy()
+        t = col["t"][a:b]
         dt = float(np.median(np.diff(t)))
-        t_push = float(g["push_time_s"].iloc[0])
-        pre = g[t <= t_push + 1e-9]
-        post = g[(t >= t_push + push_duration_s + dt - 1e-9) & (t <= t_push + push_duration_s + dt + window_s + 1e-9)]
+        t_push = float(push_time[a])
+        pre = np.flatnonzero(t <= t_push + 1e-9)
+        post = np.flatnonzero((t >= t_push + push_duration_s + dt - 1e-9)
+                              & (t <= t_push + push_duration_s + dt + window_s + 1e-9))
         if len(post) < 8 or len(pre) < 1:
             continue
-        a = math.radians(float(g["direction_deg"].iloc[0]))
-        u = np.array([math.cos(a), math.sin(a)])
-        p0, s = pre.iloc[-1], post.iloc[0]
-        quiet = pre[pre["t"] >= float(p0["t"]) - 0.2 - 1e-9]  # the last 0.2 s before the push: its mean
-        origin = quiet[["com_x", "com_y"]].to_numpy(dtype=float).mean(axis=0)  # is the pre-push pose
-        feet0 = quiet[["left_foot_x", "left_foot_y", "right_foot_x", "right_foot_y"]].to_numpy(dtype=float).mean(axis=0)
+        c = {k: v[a:b] for k, v in col.items()}
+        ang = math.radians(float(direction[a]))
+        u = np.array([math.cos(ang), math.sin(ang)])
+        p0, s = pre[-1], post[0]
+        quiet = pre[t[pre] >= t[p0] - 0.2 - 1e-9]  # the last 0.2 s before the push: its mean is the pre-push pose
+        origin = np.column_stack([c["com_x"][quiet], c["com_y"][quiet]]).mean(axis=0)
+        feet0 = np.column_stack([c[k][quiet] for k in ("left_foot_x", "left_foot_y", "right_foot_x",
+                                                        "right_foot_y")]).mean(axis=0)
         mid0 = 0.5 * (feet0[:2] + feet0[2:])
         start = TrialStart(
-            trial_id=int(tid), c0=np.array([s["com_x"], s["com_y"]]), v0=np.array([s["com_vx"], s["com_vy"]]),
-            a0=np.array([s["com_ax"], s["com_ay"]]), s0_z=np.array([s["com_z"], s["com_vz"], s["com_az"]]),
-            u=u, origin=origin, z_f=float(quiet["com_z"].mean()), left=np.array([s["left_foot_x"], s["left_foot_y"]]),
-            right=np.array([s["right_foot_x"], s["right_foot_y"]]), offset=origin - mid0, dt=dt, n=len(post),
-            t_pre=float(p0["t"]), push_time_s=t_push, push_duration_s=push_duration_s,
-            impulse_ns=float(g["impulse_ns"].iloc[0]), t_start=float(s["t"]), feet_pre=(feet0[:2], feet0[2:]))
-        during = g[(t >= float(p0["t"]) - 1e-9) & (t < float(s["t"]) - 1e-9)]  # the last pre-push sample on
-        start.push_t = during["t"].to_numpy(dtype=float)
-        start.push_c = during[["com_x", "com_y"]].to_numpy(dtype=float)
-        start.push_v = during[["com_vx", "com_vy"]].to_numpy(dtype=float)
-        xy = post[["com_x", "com_y"]].to_numpy()
-        cop = (post[["cop_x", "cop_y"]].to_numpy(dtype=float) - origin) @ u
-        out.append(Trial(start, (xy - origin) @ u, post["com_z"].to_numpy(dtype=float), cop))
+            trial_id=int(tid[a]), c0=np.array([c["com_x"][s], c["com_y"][s]]),
+            v0=np.array([c["com_vx"][s], c["com_vy"][s]]), a0=np.array([c["com_ax"][s], c["com_ay"][s]]),
+            s0_z=np.array([c["com_z"][s], c["com_vz"][s], c["com_az"][s]]), u=u, origin=origin,
+            z_f=float(c["com_z"][quiet].mean()), left=np.array([c["left_foot_x"][s], c["left_foot_y"][s]]),
+            right=np.array([c["right_foot_x"][s], c["right_foot_y"][s]]), offset=origin - mid0, dt=dt, n=len(post),
+            t_pre=float(t[p0]), push_time_s=t_push, push_duration_s=push_duration_s, impulse_ns=float(impulse[a]),
+            t_start=float(t[s]), feet_pre=(feet0[:2], feet0[2:]))
+        during = np.flatnonzero((t >= t[p0] - 1e-9) & (t < t[s] - 1e-9))  # the last pre-push sample on
+        start.push_t = t[during].copy()
+        start.push_c = np.column_stack([c["com_x"][during], c["com_y"][during]])
+        start.push_v = np.column_stack([c["com_vx"][during], c["com_vy"][during]])
+        xy = np.column_stack([c["com_x"][post], c["com_y"][post]])
+        cop = (np.column_stack([c["cop_x"][post], c["cop_y"][post]]) - origin) @ u
+        out.append(Trial(start, (xy - origin) @ u, c["com_z"][post].copy(), cop))
     return out
 
 
@@ -565,6 +582,16 @@ def plan(start: TrialStart, axis: str, t_f: float, params: DecoderParams = Decod
     return plan_x(start, t_f, params) if axis == "x" else plan_z(start, t_f, params)
 
 
+def plan_many(start: TrialStart, axis: str, t_fs, params: DecoderParams = DecoderParams(),
+              rest: float | None = None) -> np.ndarray:
+    """:func:`plan` for several ``t_f`` (rows of the result, len(t_fs) x n): the horizontal plans from the
+    step optimiser at once (:func:`plan_x_many`), the others one by one."""
+    t_fs = [float(t) for t in np.atleast_1d(np.asarray(t_fs, dtype=float))]
+    if axis == "x" and params.x_f_source == "step_optimiser":
+        return plan_x_many(start, t_fs, params)
+    return np.stack([plan(start, axis, t_f, params, rest) for t_f in t_fs])
+
+
 def _rest(trial: "Trial", axis: str, params: DecoderParams) -> float | None:
     """The recorded rest (mean of the last 0.2 s) in oracle mode, else ``None``."""
     if params.x_f_source != "oracle":
@@ -581,22 +608,28 @@ def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) ->
     lo, hi, st = params.t_f_grid
     h = params.control_dt
 
+    plans: dict[float, tuple[float, np.ndarray | None]] = {}  # t_f: (SSE, plan); each t_f planned once
+
     def sse(t_fs) -> np.ndarray:
+        todo = [float(t) for t in t_fs if float(t) not in plans]
         if axis == "x" and params.x_f_source == "step_optimiser":
-            return np.sum((plan_x_many(trial.start, t_fs, params) - y) ** 2, axis=1)
-        out = []
-        for t_f in t_fs:
-            try:
-                out.append(float(np.sum((plan(trial.start, axis, t_f, params, rest) - y) ** 2)))
-            except mjmpc.MJMPCInfeasible:
-                out.append(math.inf)
-        return np.array(out)
+            rows = plan_x_many(trial.start, todo, params) if todo else ()
+            plans.update((t_f, (float(np.sum((row - y) ** 2)), row)) for t_f, row in zip(todo, rows))
+        else:
+            for t_f in todo:
+                try:
+                    row = plan(trial.start, axis, t_f, params, rest)
+                    plans[t_f] = (float(np.sum((row - y) ** 2)), row)
+                except mjmpc.MJMPCInfeasible:
+                    plans[t_f] = (math.inf, None)
+        return np.array([plans[float(t)][0] for t in t_fs])
 
     grid = np.round(np.arange(lo, hi + 1e-9, st) / h) * h
     best = float(grid[int(np.argmin(sse(grid)))])
     fine = np.round(np.arange(max(lo, best - st + h), best + st - h / 2, h) / h) * h
     best = float(fine[int(np.argmin(sse(fine)))]) if len(fine) else best
-    return best, r2(y, plan(trial.start, axis, best, params, rest))
+    row = plans[best][1]
+    return best, r2(y, plan(trial.start, axis, best, params, rest) if row is None else row)
 
 
 def _fit_rows(trials: list[Trial], params: DecoderParams) -> list[dict]:
@@ -656,12 +689,14 @@ def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams 
 
 
 def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: int = 0,
-                   params: DecoderParams = DecoderParams()) -> tuple[pd.DataFrame, dict[str, list[TfModel]]]:
+                   params: DecoderParams = DecoderParams(),
+                   n_jobs: int = 1) -> tuple[pd.DataFrame, dict[str, list[TfModel]]]:
     """k-fold CV over trials above the noise floor. Per held-out (trial, axis): ``t_f_cv`` from the
     piecewise law fitted on the other folds' kept rows (``fits["kept"]``) over
     :func:`start_displacement` and its ``r2_cv``; ``t_f_null`` (the other folds' median ``t_f``) and
     ``r2_null``; ``decidable``: undecidable held-out rows are scored too, for the total that
-    includes them, but never train a law. Returns the rows and each fold's law."""
+    includes them, but never train a law. Returns the rows and each fold's law. ``n_jobs``: processes
+    that score the held-out trials (:func:`per_trial_fits`'s)."""
     if k < 2:
         raise ParameterError(f"k must be >= 2 folds, got {k}")
     scored = fits[fits["above_floor"]]  # held out and scored; only kept rows train
@@ -669,7 +704,7 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
     ids = np.array(sorted(scored["trial_id"].unique()))
     if len(ids) < k:
         raise ValueError(f"k={k} folds need at least {k} trials above the noise floor, got {len(ids)}")
-    rows, laws = [], {a: [] for a in AXES}
+    tasks, laws = [], {a: [] for a in AXES}
     for fold, (tr_idx, te_idx) in enumerate(KFold(k, shuffle=True, random_state=seed).split(ids)):
         train_ids, test_ids = set(ids[tr_idx]), set(ids[te_idx])
         for axis in AXES:
@@ -681,10 +716,9 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
             law.t_range = (params.t_f_grid[0], params.t_f_grid[1])
             laws[axis].append(law)
             t_null = float(np.median(train["t_f"]))
-            for _, row in f_ax[f_ax["trial_id"].isin(test_ids)].iterrows():
-                rows.append(dict(fold=fold, **_held_out_row(by_id[int(row["trial_id"])], axis, row, law, t_null,
-                                                            params)))
-    return pd.DataFrame(rows), laws
+            tasks += [({"fold": fold}, by_id[int(row["trial_id"])], axis, row, law, t_null)
+                      for row in f_ax[f_ax["trial_id"].isin(test_ids)].to_dict("records")]
+    return pd.DataFrame(_held_out_rows(tasks, params, n_jobs)), laws
 
 
 _HELD_OUT_COLUMNS = ("trial_id", "axis", "strategy", "decidable", "t_f_cv", "r2_cv", "t_f_null", "r2_null", "r2_in_sample")
@@ -696,11 +730,30 @@ def _held_out_row(tr: Trial, axis: str, row, law: TfModel, t_null: float, params
     in-sample R^2 (``row``: its :func:`per_trial_fits` row). Neither ``law`` nor ``t_null`` may come
     from this trial."""
     t_cv = round(float(law.predict(start_displacement(tr.start, axis, params))) / params.control_dt) * params.control_dt
-    y, rest = tr.y(axis), _rest(tr, axis, params)
+    y = tr.y(axis)
+    y_cv, y_null = plan_many(tr.start, axis, [t_cv, t_null], params, _rest(tr, axis, params))
     return dict(trial_id=tr.start.trial_id, axis=axis, strategy=row["strategy"], decidable=bool(row["decidable"]),
-                t_f_cv=t_cv, r2_cv=r2(y, plan(tr.start, axis, t_cv, params, rest)),
-                t_f_null=t_null, r2_null=r2(y, plan(tr.start, axis, t_null, params, rest)),
+                t_f_cv=t_cv, r2_cv=r2(y, y_cv), t_f_null=t_null, r2_null=r2(y, y_null),
                 r2_in_sample=float(row["r2_in_sample"]))
+
+
+def _held_out_rows(tasks: list[tuple], params: DecoderParams, n_jobs: int = 1) -> list[dict]:
+    """:func:`_held_out_row` of each ``(extra, trial, axis, row, law, t_null)`` task, ``extra`` (a dict)
+    prepended to its row, in order; ``n_jobs > 1`` (-1: all cores) scores them in about four chunks per
+    local process (joblib)."""
+    if n_jobs == 1 or len(tasks) < 40:
+        return _score_held_out(tasks, params)
+    from joblib import Parallel, delayed, effective_n_jobs
+
+    size = max(20, math.ceil(len(tasks) / (4 * effective_n_jobs(n_jobs))))
+    parts = [tasks[i:i + size] for i in range(0, len(tasks), size)]
+    done = Parallel(n_jobs=n_jobs, backend="loky")(delayed(_score_held_out)(part, params) for part in parts)
+    return [r for rows in done for r in rows]
+
+
+def _score_held_out(tasks: list[tuple], params: DecoderParams) -> list[dict]:
+    return [dict(**extra, **_held_out_row(tr, axis, row, law, t_null, params))
+            for extra, tr, axis, row, law, t_null in tasks]
 
 
 #: The held-out column of a decoding of another set's trials (:func:`decode_other_set`): ``t_f`` from
@@ -748,7 +801,7 @@ def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderPar
     if not trials:
         raise ValueError("no surviving trial long enough to decode")
     fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs)
-    cv_all, laws = cross_validate(trials, fits, k, seed, params)
+    cv_all, laws = cross_validate(trials, fits, k, seed, params, n_jobs)
     cv = cv_all[cv_all["decidable"]].reset_index(drop=True) if len(cv_all) else cv_all
     kept = fits[fits["kept"]]
     law = {a: fit_tf_model(kept.loc[kept.axis == a, "start_displacement"].to_numpy(),
@@ -776,14 +829,15 @@ def decode_other_set(res: dict, df: pd.DataFrame, n_jobs: int = 1) -> dict:
                           floor=res["noise_floor_m"] or None)
     by_id = {tr.start.trial_id: tr for tr in trials}
     kept = res["fits"][res["fits"]["kept"]]
-    rows = []
+    tasks = []
     for axis in AXES:
         if res["law"][axis] is None:
             continue
         law = dataclasses.replace(res["law"][axis], t_range=(params.t_f_grid[0], params.t_f_grid[1]))  # as each fold's
         t_null = float(np.median(kept.loc[kept["axis"] == axis, "t_f"]))
         f_ax = fits[(fits["axis"] == axis) & fits["above_floor"]]
-        rows += [_held_out_row(by_id[int(row["trial_id"])], axis, row, law, t_null, params) for _, row in f_ax.iterrows()]
+        tasks += [({}, by_id[int(row["trial_id"])], axis, row, law, t_null) for row in f_ax.to_dict("records")]
+    rows = _held_out_rows(tasks, params, n_jobs)
     # no row: no axis had a law or a trial to score; the dtype keeps an empty mask a mask
     cv_all = pd.DataFrame(rows, columns=list(_HELD_OUT_COLUMNS)).astype({"decidable": bool})
     cv = cv_all[cv_all["decidable"]].reset_index(drop=True)

@@ -34,6 +34,7 @@ compares the MJMPC trajectory with the recording; mean and standard deviation pe
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,7 +42,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from sklearn.metrics import r2_score
 from sklearn.model_selection import KFold
 
 from ..provenance import atomic_path, file_sha256, load_pickle, params_hash, provenance, write_json
@@ -226,8 +226,20 @@ def fit_t_f(seg: Segment, t_range: tuple[float, float] = (0.12, 4.0),
 
 
 def r2(y: np.ndarray, y_hat: np.ndarray) -> float:
-    """Coefficient of determination of ``y_hat`` for ``y`` (sklearn)."""
-    return float(r2_score(y, y_hat))
+    """Coefficient of determination of ``y_hat`` for ``y``, ``1 - sum (y - y_hat)^2 / sum (y - mean y)^2``:
+    ``sklearn.metrics.r2_score`` of one output (1 for a constant ``y`` met exactly, 0 for one missed;
+    tested against it) without its input validation, which cost more than the sum (the decoder
+    scores each trial's plans many times)."""
+    y, y_hat = np.asarray(y, dtype=float), np.asarray(y_hat, dtype=float)
+    if y.ndim != 1 or y.shape != y_hat.shape or len(y) < 2:
+        raise ValueError(f"r2 needs two 1-D arrays of one length >= 2, got shapes {y.shape} and {y_hat.shape}")
+    res = float(((y - y_hat) ** 2).sum())
+    tot = float(((y - y.mean()) ** 2).sum())
+    if not (math.isfinite(res) and math.isfinite(tot)):
+        raise ValueError("r2: y and y_hat must be finite")
+    if tot == 0.0:
+        return 1.0 if res == 0.0 else 0.0
+    return 1.0 - res / tot
 
 
 # ---------------------------------------------------------------- Fig. 9 models

@@ -471,26 +471,155 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
 
 def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bounds: Bounds) -> np.ndarray:
     """:func:`closed_loop` re-solved every step with its plan ``n`` steps ahead and bounds on the
-    position only: where the unbounded plan from the current state keeps them (its positions are
-    linear in the state, :func:`_receding_position_maps`) its first jerk is the optimum, in closed
-    form as in :func:`solve`; elsewhere :func:`solve` finds the bounded one. The same jerks as
-    re-solving every step (``tests/decoding/test_mjmpc.py``), at a fraction of the cost where the
-    bounds are mostly idle (the decoded height of a hopping policy)."""
+    position only. Where the unbounded plan from the current state keeps them (its positions are
+    linear in the state, :func:`_receding_position_maps`) its first jerk is the optimum, and the closed
+    loop is the linear map of :func:`receding_trajectory`: it is run :data:`_AHEAD` steps at a time,
+    up to the first state whose plan breaks a bound. There :class:`_PositionBoundedQP` finds the
+    bounded optimum, from the last step's binding rows shifted by one step (the plan moved on by one),
+    and :func:`solve`, cold, where its steps fail. The optimum is unique, so the states are those of
+    re-solving eq. (5) exactly at every step (``tests/decoding/test_mjmpc.py``), and none depends on an
+    earlier call."""
     A, B = dynamics(dt)
     K, Phi_N, L_s, L_f = _receding_position_maps(n, dt)
-    lo, hi = bounds.x[0] - 1e-9, bounds.x[1] + 1e-9  # _within's tolerance
+    qp = _position_bounded(n, dt)
+    lo, hi = bounds.x[0] - _PositionBoundedQP.tol, bounds.x[1] + _PositionBoundedQP.tol  # _within's tolerance
     sf = np.array([x_f, 0.0, 0.0])
     out = np.zeros((m + 1, 3))
     out[0] = s
-    for k in range(m):
-        pos = L_s @ s + L_f * x_f
-        if pos.min() >= lo and pos.max() <= hi:
-            u = (K @ (sf - Phi_N @ s))[0]
+    guess = None  # the last step's binding rows (plan steps) and whether each is the upper bound
+    k = 0
+    while k < m:
+        if guess is None:  # the unbounded closed loop, _AHEAD steps at once, up to a state whose plan breaks a bound
+            powers, rest = _receding_maps(n, dt, _AHEAD + 1)
+            j_max = min(_AHEAD, m - k)
+            ahead = powers[:j_max + 1] @ s + rest[:j_max + 1] * x_f
+            plans = ahead[:j_max] @ L_s.T + L_f * x_f  # each state's plan positions (j_max x N)
+            breaks = (plans.min(axis=1) < lo) | (plans.max(axis=1) > hi)
+            j = int(np.argmax(breaks)) if breaks.any() else j_max
+            out[k + 1:k + j + 1] = ahead[1:j + 1]
+            k, s = k + j, ahead[j]
+            if j == j_max:
+                continue
+            pos = plans[j]
         else:
-            u = solve(s, x_f, n * dt, dt, bounds).u[0]
+            pos = L_s @ s + L_f * x_f
+            if pos.min() >= lo and pos.max() <= hi:
+                guess = None
+                continue
+            keep = guess[0] >= 1
+            guess = (guess[0][keep] - 1, guess[1][keep])
+        got = qp.first_jerk(s, sf, bounds.x, pos, guess)
+        if got is None:
+            u, guess = solve(s, x_f, n * dt, dt, bounds, warm=False).u[0], None
+        else:
+            u, guess = got[0], got[1:]
         s = A @ s + B * u
-        out[k + 1] = s
+        k += 1
+        out[k] = s
     return out
+
+
+#: Steps of the unbounded closed loop that :func:`_receding_position_bounded` runs at once.
+_AHEAD = 32
+
+
+def _violated_peaks(p: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The most violating row of each run of consecutive rows of ``p`` above ``hi`` or below ``lo``
+    (sorted rows, and whether each is above)."""
+    rows, upper = [], []
+    for above, excess in ((True, p - hi), (False, lo - p)):
+        r = np.flatnonzero(excess > 0)
+        if len(r):
+            for run in np.split(r, np.flatnonzero(np.diff(r) > 1) + 1):
+                rows.append(int(run[np.argmax(excess[run])]))
+                upper.append(above)
+    order = np.argsort(rows, kind="stable")
+    return np.asarray(rows, dtype=np.intp)[order], np.asarray(upper, dtype=bool)[order]
+
+
+class _PositionBoundedQP:
+    """Eq. (5) over ``N`` steps with bounds on the position alone: ``min 1/2 dt |u|^2`` subject to
+    ``lo <= p = L u + F s0 <= hi`` (``L``, ``F``: the position rows of ``Gamma``, ``Phi``) and the
+    terminal state ``T u = s_f - Phi_N s0``.
+
+    A guessed active set ``I`` (rows held at the bound they bind) gives the KKT point of
+    ``C = [L_I; T]``: ``u = C^T y`` with ``C C^T y = b``; it is the optimum (strictly convex) when
+    every ``p`` keeps its bounds and the multipliers have the right signs (``y <= 0`` at an upper
+    bound, ``>= 0`` at a lower one). Otherwise a primal-dual step: drop the row whose multiplier is
+    most wrong, or, if none is, add the worst row of each run of violated rows. Adding a whole run at
+    once would make ``C C^T`` all but singular: consecutive positions of a triple integrator are
+    nearly dependent, and the optimum binds one or two of them. Per set, only ``u_0`` (the row of
+    ``C^T Q`` for the first jerk), the positions and the multipliers are needed; they are cached."""
+
+    tol = 1e-9
+    iterations = 30
+
+    def __init__(self, n: int, dt: float):
+        Phi, Gamma = condensed(n, dt)
+        self.n = n
+        self.L = np.ascontiguousarray(Gamma[0::3])
+        self.F = np.ascontiguousarray(Phi[0::3])
+        self.T = np.ascontiguousarray(Gamma[-3:])
+        self.Phi_N = np.ascontiguousarray(Phi[-3:])
+        self.sets: dict[bytes, tuple | None] = {}
+
+    def factor(self, rows: np.ndarray):
+        """``(row of C^T Q for u_0, L C^T Q, the multiplier rows of Q, F_I)`` of the set, or ``None``
+        when its rows are (nearly) dependent."""
+        key = rows.tobytes()
+        got = self.sets.get(key, False)
+        if got is not False:
+            return got
+        C = np.vstack([self.L[rows], self.T])
+        G = C @ C.T
+        try:
+            Q = np.linalg.inv(G)
+        except np.linalg.LinAlgError:
+            Q = None
+        if Q is None or not np.all(np.isfinite(Q)) or np.abs(G @ Q - np.eye(len(G))).max() > 1e-8:
+            got = None
+        else:
+            P = C.T @ Q
+            got = (P[0].copy(), self.L @ P, Q[:len(rows)].copy(), self.F[rows].copy())
+        if len(self.sets) < 4096:
+            self.sets[key] = got
+        return got
+
+    def first_jerk(self, s0: np.ndarray, sf: np.ndarray, x_bounds: tuple[float, float], p_free: np.ndarray,
+                   guess: tuple[np.ndarray, np.ndarray] | None):
+        """``(u_0, rows, upper)`` of the bounded optimum from ``s0``, or ``None`` if the active-set steps
+        fail. ``p_free``: the unbounded plan's positions; ``guess``: a starting active set."""
+        x_lo, x_hi = x_bounds
+        lo, hi = x_lo - self.tol, x_hi + self.tol
+        rows, upper = guess if guess is not None else _violated_peaks(p_free, lo, hi)
+        p_s0 = self.F @ s0
+        term = sf - self.Phi_N @ s0
+        for _ in range(self.iterations):
+            if len(rows) + 3 > self.n:
+                return None
+            fac = self.factor(rows)
+            if fac is None:
+                return None
+            u0_row, LP, Qm, F_I = fac
+            rhs = np.concatenate([np.where(upper, x_hi, x_lo) - F_I @ s0, term])
+            p = LP @ rhs + p_s0
+            wrong = (Qm @ rhs) * np.where(upper, 1.0, -1.0)
+            if len(rows) and wrong.max() > 1e-12:
+                keep = np.arange(len(rows)) != int(np.argmax(wrong))
+                rows, upper = rows[keep], upper[keep]
+            elif p.max() > hi or p.min() < lo:
+                add, add_upper = _violated_peaks(p, lo, hi)
+                rows, upper = np.concatenate([rows, add]), np.concatenate([upper, add_upper])
+                order = np.argsort(rows, kind="stable")
+                rows, upper = rows[order], upper[order]
+            else:
+                return float(u0_row @ rhs), rows, upper
+        return None
+
+
+@lru_cache(maxsize=128)
+def _position_bounded(n: int, dt: float) -> _PositionBoundedQP:
+    return _PositionBoundedQP(n, dt)
 
 
 @lru_cache(maxsize=256)
