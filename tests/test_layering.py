@@ -153,3 +153,26 @@ def test_package_names_resolve(package):
     mod = importlib.import_module("vpush_lib" + (f".{package}" if package else ""))
     missing = [n for n in mod.__all__ if not hasattr(mod, n)]
     assert not missing, f"vpush_lib.{package}.__all__ names nothing for {missing}"
+
+
+#: The private names tests may reach, each a seam a white-box test needs: (test file, attribute, why).
+PRIVATE_SEAMS = {
+    ("tests/test_cli.py", "_actions"): "argparse keeps its subparsers there",
+    ("tests/decoding/test_mjmpc.py", "_solve_qp"): "counts the DAQP fallback of solve()",
+    ("tests/decoding/test_mjmpc.py", "_bounded"): "plants a wrong active-set guess in solve()'s warm start",
+    ("tests/control/test_wbc.py", "_mask"): "plants a wrong working set in the QP tick",
+    ("tests/control/test_wbc.py", "_side"): "plants a wrong working set in the QP tick",
+}
+
+
+def test_tests_reach_no_private_name_but_the_listed_seams():
+    """Tests use the library's public names; the few white-box seams are listed above, with a reason."""
+    root = Path(__file__).resolve().parent
+    found = set()
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root.parent).as_posix()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
+                found.add((rel, node.attr))
+    assert found - set(PRIVATE_SEAMS) == set(), f"private reach-ins: {sorted(found - set(PRIVATE_SEAMS))}"
+    assert set(PRIVATE_SEAMS) - found == set(), f"seams no test uses any more: {sorted(set(PRIVATE_SEAMS) - found)}"

@@ -29,7 +29,7 @@ if ENV_ID not in registry:
 
 #: The public API and where each name lives (imported on first use).
 _NAMES = {
-    "ValkyriePushEnv": ".envs.push_env", "EnvConfig": ".envs.push_env", "RewardConfig": ".envs.push_env",
+    "ValkyriePushEnv": ".envs.push_env", "EnvConfig": ".envs.push_env", "RewardConfig": ".envs.rewards",
     "make_env": ".envs.push_env", "Push": ".sim.pushes",
     "TrainConfig": ".learning.trpo", "train": ".learning.trpo",
     "Policy": ".learning.policies", "load_policy": ".learning.policies:load",

@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from vpush_lib.control.wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyController
+from vpush_lib.control.wbc import FEET, Reference, State, WBCInfeasible, WholeBodyController
 from vpush_lib.sim import robot
 
 
@@ -76,15 +76,6 @@ def flat_stance(wbc):
     return State(q, np.zeros(wbc.model.nv))
 
 
-def _with(wbc, **params):
-    c = WholeBodyController.__new__(WholeBodyController)
-    c.__dict__.update(wbc.__dict__)
-    c.p = WBCParams(**params)
-    c._cone = c._wrench_cone()
-    c.rebuild()
-    return c
-
-
 def test_random_states_satisfy_dynamics_and_contacts(wbc, rng):
     for _ in range(10):
         s = random_state(wbc, rng)
@@ -121,11 +112,7 @@ def test_double_support_is_well_posed(wbc, rng):
 
 def test_infeasible_is_reported(wbc, rng):
     s = random_state(wbc, rng)
-    tight = WholeBodyController.__new__(WholeBodyController)
-    tight.__dict__.update(wbc.__dict__)
-    tight.p = WBCParams(half_length=-0.01)  # an empty CoP region: no wrench can satisfy the cone
-    tight._cone = tight._wrench_cone()
-    tight.rebuild()
+    tight = wbc.with_params(half_length=-0.01)  # an empty CoP region: no wrench can satisfy the cone
     with pytest.raises(WBCInfeasible):
         tight.solve(s, Reference(com=wbc.com_of(s)))
     assert np.all(np.abs(wbc.safe_torques(s)) <= wbc.tau_max)
@@ -137,7 +124,7 @@ def test_com_acceleration_tracks_the_reference_on_a_feasible_state(wbc, rng):
     With the posture weight 1e-3 instead of 0.3 the posture pulls the consistent CoM task off by
     O((w_posture / w_com)^2) = 1e-8; what remains is the regulariser eps |x|^2 acting on the ~660 N
     contact forces (eps lambda ~ 7e-4 against w_com^2 = 100): 0.1 % of the reference measured, 1 % asserted."""
-    c = _with(wbc, w_posture=1e-3)
+    c = wbc.with_params(w_posture=1e-3)
     s = flat_stance(c)
     com = c.com_of(s)
     for _ in range(3):
@@ -159,7 +146,7 @@ def test_swing_foot_acceleration_tracks_the_reference_on_a_feasible_state(wbc, r
     """Single support on the left foot, flat stance at rest, the CoM task off (w_com = 0: with the CoM
     0.1 m beside the stance sole it could not be held) the posture weight 1e-3 and the swing stiffness 400 /s^2: the right sole's
     linear acceleration (fresh data) is ``swing_acc + K_p (swing_pos - p)`` (at rest) to 1 %."""
-    c = _with(wbc, w_posture=1e-3, w_com=0.0, kp_swing=400.0)  # within the torques at these offsets
+    c = wbc.with_params(w_posture=1e-3, w_com=0.0, kp_swing=400.0)  # within the torques at these offsets
     s = flat_stance(c)
     d0 = c.model.createData()
     pin.framesForwardKinematics(c.model, d0, s.q)
@@ -202,8 +189,8 @@ def test_posture_rows_do_not_pull_at_rest_off_the_nominal_joints(wbc):
 
     assert wbc.p.kp_posture == 0.0
     alike = wbc.p.w_com  # the CoM rows weighted alike, as when this was measured
-    wbc = _with(wbc, w_com_z=alike)
-    stiff = _with(wbc, kp_posture=50.0, w_com_z=alike)
+    wbc = wbc.with_params(w_com_z=alike)
+    stiff = wbc.with_params(kp_posture=50.0, w_com_z=alike)
     assert np.allclose(com_acc(stiff, 0.0), com_acc(wbc, 0.0))  # on the nominal joints the stiffness asks nothing
     pull = com_acc(stiff, bend)
     assert pull[2] > 0  # up, towards the nominal (straighter) legs
@@ -249,7 +236,7 @@ def numpy_qp(wbc, s, ref):
     for i, foot in enumerate(FEET):
         if foot in ref.contacts:
             Rt = t[foot][2].rotation.T
-            A[nv + 17 * i:nv + 17 * (i + 1), nv + 6 * i:nv + 6 * i + 6] = wbc._cone_fz @ np.kron(np.eye(2), Rt)
+            A[nv + 17 * i:nv + 17 * (i + 1), nv + 6 * i:nv + 6 * i + 6] = wbc.wrench_cone[0] @ np.kron(np.eye(2), Rt)
     return H, f, A
 
 
@@ -298,7 +285,7 @@ def test_working_set_of_rows_gives_the_full_qps_answer(wbc, rng, contacts):
     """The lazy working set (the equalities and the rows that bound the last optimum, grown by the
     rows its optimum violates) returns the optimum of the QP with every row, tick after tick, on
     states whose references are large enough that cone rows bind and the set changes."""
-    lazy, full = _with(wbc), _with(wbc)
+    lazy, full = wbc.with_params(), wbc.with_params()
     full.lazy_rows = False
     sizes, bound = set(), 0
     for _ in range(12):
@@ -324,13 +311,13 @@ def test_working_set_of_rows_gives_the_full_qps_answer(wbc, rng, contacts):
         sizes.add((before, len(lazy.working_rows)))
         bound += len(lazy.working_rows) > 6
     assert bound > 0 and len(sizes) > 1  # rows beyond the equalities bound, and the set changed
-    assert set(range(6)) <= set(lazy.working_rows.tolist()) and len(lazy.working_rows) < lazy._A.shape[0]
+    assert set(range(6)) <= set(lazy.working_rows.tolist()) and len(lazy.working_rows) < A.shape[0]
 
 
 def test_a_working_set_held_at_the_wrong_bound_still_gives_the_full_qps_answer(wbc, rng):
     """A cone row held at its upper bound (1e9: no wrench reaches it) cannot fool the tick: the
     check against every row catches the point, and DAQP answers, as with every row."""
-    lazy, full = _with(wbc), _with(wbc)
+    lazy, full = wbc.with_params(), wbc.with_params()
     full.lazy_rows = False
     s = random_state(wbc, rng)
     ref = Reference(com=wbc.com_of(s), com_acc=rng.normal(0, 1.0, 3))

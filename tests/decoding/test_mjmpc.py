@@ -186,7 +186,8 @@ def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):
             continue
         u_scale = max(1.0, float(np.abs(slow.u).max()))  # jerks of 15 m/s^3 on a chattering plateau: 1e-6 relative
         free = mjmpc.solve(s0, x_f, n * dt, dt)
-        binding += not mjmpc._within(free.s[1:], free.u, b)
+        binding += not (np.all((b.lower() - 1e-9 <= free.s) & (free.s <= b.upper() + 1e-9))
+                        and np.all((b.j[0] - 1e-9 <= free.u) & (free.u <= b.j[1] + 1e-9)))
         for warm in (True, False, True):
             fast = mjmpc.solve(s0, x_f, n * dt, dt, b, warm=warm)
             np.testing.assert_allclose(fast.s, slow.s, rtol=0, atol=1e-6)

@@ -62,7 +62,7 @@ def test_zero_action_stands_still(env_factory):
 def test_push_changes_momentum_by_the_impulse(env_factory):
     impulse = 60.0
     env = env_factory(pushes=[Push(impulse, 0.0, "pelvis", time_s=0.2, duration_s=0.02)], sense_hz=500.0)
-    env._track_ground = True  # integrate the ground force too
+    env.track_ground = True  # integrate the ground force too
     _, info = env.reset(seed=0)
     p_before = None
     ground = np.zeros(3)
@@ -122,7 +122,7 @@ def test_drop_starts_fall_from_a_drawn_height_without_a_push(env_factory):
     heights = []
     for seed in range(6):
         _, info = env.reset(seed=seed)
-        assert info["drop_start"] and not info["contact"].any() and env._pushes == []
+        assert info["drop_start"] and not info["contact"].any() and env.pushes == ()
         heights.append(info["pelvis"][2] - standing["pelvis"][2])
     assert 0.0 < min(heights) and max(heights) <= 0.4 + 1e-6 and np.ptp(heights) > 0.05
     _, info = env.reset(seed=0, options={"pushes": []})
@@ -205,7 +205,8 @@ def test_reward_terms_by_hand(env_factory):
     r_i = w_i exp(-alpha_i e_i^2) with the RewardConfig defaults (w, alpha) = pose (0.2, 20),
     com_pos (0.2, 50), com_vel (0.2, 5), grf (0.1, 5), feet (0.15, 50); c_foot 0.1, c_body 1,
     k_power 1e-5; and here w_dcm 0.3 (alpha 10), c_flight 0.5, w_smooth 0.2 (alpha 200), k_rate 2, k_rise 4."""
-    from vpush_lib.envs.push_env import GRAVITY, RewardConfig
+    from vpush_lib.envs.push_env import GRAVITY
+    from vpush_lib.envs.rewards import RewardConfig
 
     rc = RewardConfig(w_dcm=0.3, c_flight=0.5, w_smooth=0.2, k_rate=2.0, k_rise=4.0)
     env = env_factory(sense_hz=100.0, reward=rc)
@@ -235,7 +236,7 @@ def test_reward_terms_by_hand(env_factory):
         "rise": -4.0 * 0.4 ** 2,               # -0.64
         "flight": 0.0,                         # the left foot carries 0.2 m g
     }
-    r, terms = env._reward(m, 1000.0, 0.005)
+    r, terms = env.reward(m, 1000.0, 0.005)
     assert set(terms) == set(expected)
     for k, v in expected.items():
         assert terms[k] == pytest.approx(v, rel=1e-12, abs=1e-15), k
@@ -243,7 +244,7 @@ def test_reward_terms_by_hand(env_factory):
     # both feet off, equal forces, no body contact, lowering: grf at its maximum 0.1, two feet off,
     # the flight charge, no rise charge
     m.update(normal_force=np.array([0.5, 0.5]), body_contact=False, com_vel=np.array([0.3, 0.0, -0.4]))
-    _, terms = env._reward(m, 0.0, 0.0)
+    _, terms = env.reward(m, 0.0, 0.0)
     assert terms["grf"] == pytest.approx(0.1, rel=1e-12) and terms["contact"] == pytest.approx(-0.2)
     assert terms["flight"] == -0.5 and terms["rise"] == 0.0 and terms["power"] == 0.0
     assert terms["smooth"] == 0.2 and terms["rate"] == 0.0
@@ -263,19 +264,19 @@ def test_info_ground_truth(env_factory):
 
 
 def test_feet_gate_frees_the_feet_of_a_fast_com(env_factory):
-    from vpush_lib.envs.push_env import RewardConfig
+    from vpush_lib.envs.rewards import RewardConfig
 
-    plain = env_factory(sense_hz=100.0)
     gated = env_factory(sense_hz=100.0, reward=RewardConfig(feet_gate_mps=0.3))
-    assert plain._feet_still(0.2, 1.0) == 0.2  # no gate: the plain still-feet factor
-    assert gated._feet_still(0.2, 0.0) == pytest.approx(0.2)  # CoM at rest: feet asked to be still
-    assert gated._feet_still(0.2, 1.0) == pytest.approx(1.0, abs=1e-4)  # 1 m/s: stepping costs nothing
-    lo, mid = gated._feet_still(0.2, 0.01), gated._feet_still(0.2, 0.09)
-    assert 0.2 < lo < mid < 1.0  # monotone in the CoM speed
+    gated.reset(seed=0)
+    m = gated.measure()
+    m["sole_vel"] = np.full((2, 3), 0.1)  # feet moving: the plain term charges them
+    m["com_vel"] = np.array([1.0, 0.0, 0.0])
+    assert gated.reward(m, 0.0)[1]["feet"] == pytest.approx(0.15, abs=1e-4)  # the env applies the gate
 
 
 def test_bad_feet_gate_is_named(valkyrie_dir):
-    from vpush_lib.envs.push_env import RewardConfig, ValkyriePushEnv
+    from vpush_lib.envs.push_env import ValkyriePushEnv
+    from vpush_lib.envs.rewards import RewardConfig
 
     with pytest.raises(ValueError, match="feet_gate_mps"):
         ValkyriePushEnv(reward=RewardConfig(feet_gate_mps=0.0))
@@ -284,7 +285,7 @@ def test_bad_feet_gate_is_named(valkyrie_dir):
 
 
 def test_flight_term_charges_only_while_both_feet_are_off(env_factory):
-    from vpush_lib.envs.push_env import RewardConfig
+    from vpush_lib.envs.rewards import RewardConfig
 
     rc = RewardConfig(c_flight=0.5)
     falling = env_factory(sense_hz=100.0, reward=rc, drop_height_m=0.55)
@@ -301,7 +302,7 @@ def test_flight_term_charges_only_while_both_feet_are_off(env_factory):
 
 
 def test_smooth_term_is_full_for_a_held_target_and_drops_for_a_jump(env_factory):
-    from vpush_lib.envs.push_env import RewardConfig
+    from vpush_lib.envs.rewards import RewardConfig
 
     rc = RewardConfig(w_smooth=0.2)
     env = env_factory(sense_hz=100.0, reward=rc)
@@ -319,7 +320,7 @@ def test_smooth_term_is_full_for_a_held_target_and_drops_for_a_jump(env_factory)
 
 
 def test_rate_term_is_quadratic_in_the_target_change(env_factory):
-    from vpush_lib.envs.push_env import RewardConfig
+    from vpush_lib.envs.rewards import RewardConfig
 
     rc = RewardConfig(k_rate=2.0)
     env = env_factory(sense_hz=100.0, reward=rc)
@@ -333,16 +334,16 @@ def test_rate_term_is_quadratic_in_the_target_change(env_factory):
 
 
 def test_rise_term_charges_a_rising_com_only(env_factory):
-    from vpush_lib.envs.push_env import RewardConfig
+    from vpush_lib.envs.rewards import RewardConfig
 
     rc = RewardConfig(k_rise=4.0)
     env = env_factory(sense_hz=100.0, reward=rc)
     env.reset(seed=0)
     m = env.measure()
     m["com_vel"] = np.array([0.3, 0.0, 0.5])  # rising at 0.5 m/s
-    assert env._reward(m, 0.0)[1]["rise"] == pytest.approx(-rc.k_rise * 0.25)
+    assert env.reward(m, 0.0)[1]["rise"] == pytest.approx(-rc.k_rise * 0.25)
     m["com_vel"] = np.array([0.3, 0.0, -0.5])  # lowering costs nothing
-    assert env._reward(m, 0.0)[1]["rise"] == 0.0
+    assert env.reward(m, 0.0)[1]["rise"] == 0.0
     falling = env_factory(sense_hz=100.0, reward=rc, drop_height_m=0.55)
     falling.reset(seed=0)
     assert falling.step(np.zeros(11))[4]["reward_terms"]["rise"] == 0.0  # free fall: v_z < 0
@@ -388,7 +389,7 @@ def test_action_filter_moves_the_target_a_fraction_of_the_way(env_factory):
 
 
 def test_dcm_term_drops_when_a_push_throws_the_capture_point_out(env_factory):
-    from vpush_lib.envs.push_env import RewardConfig
+    from vpush_lib.envs.rewards import RewardConfig
 
     rc = RewardConfig(w_dcm=0.3)
     env = env_factory(sense_hz=100.0, reward=rc, pushes=[Push(80.0, 0.0, "pelvis", 0.1)])
@@ -398,7 +399,7 @@ def test_dcm_term_drops_when_a_push_throws_the_capture_point_out(env_factory):
     assert at_rest == pytest.approx(rc.w_dcm, rel=0.05)  # capture point over the feet
     for _ in range(4):  # through the end of the push at 0.2 s
         _, _, _, _, info = env.step(np.zeros(11))
-    xi = info["com"][0] + info["com_vel"][0] / env._omega
+    xi = info["com"][0] + info["com_vel"][0] / env.nominal.omega
     mid = 0.5 * (info["left_foot"][0] + info["right_foot"][0])
     assert xi - mid > 0.1  # the push moved the capture point ahead of the feet
     assert info["reward_terms"]["dcm"] < 0.8 * at_rest
@@ -469,7 +470,7 @@ def test_sensed_links_are_current_after_a_step(env_factory):
     env.reset(seed=0)
     for _ in range(4):  # 0.3 m/s after the push
         env.step(np.zeros(11))
-    sensed = env._st[2]  # the link states of the last _sense
+    sensed = env.readings[2]  # the link states of the last sensing
     current = p.getLinkStates(env.robot, env.sim.all_links, computeForwardKinematics=1, physicsClientId=env.client)
     lag = max(np.abs(np.subtract(a[0], b[0])).max() for a, b in zip(sensed, current))
     assert lag < 1e-12, lag
@@ -487,9 +488,9 @@ def test_local_frame_is_unchanged_by_a_yaw_of_the_whole_robot(env_factory):
         env.step(np.zeros(11))
     c, rob = env.client, env.robot
     _refresh_link_states(env)  # see test_sensed_links_are_current_after_a_step
-    before = env._sense().copy()
-    com_before = np.array(env._s["com_pv"][:3])
-    pelvis = np.array(env._s["ppos"])
+    before = env.sense().copy()
+    com_before = env.measure()["com"]
+    pelvis = env.measure()["pelvis_pos"]
     yaw = 1.1  # rad
     Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0.0], [np.sin(yaw), np.cos(yaw), 0.0], [0.0, 0.0, 1.0]])
     bpos, born = p.getBasePositionAndOrientation(rob, physicsClientId=c)
@@ -500,9 +501,10 @@ def test_local_frame_is_unchanged_by_a_yaw_of_the_whole_robot(env_factory):
     p.resetBasePositionAndOrientation(rob, new_pos.tolist(), new_orn, physicsClientId=c)
     p.resetBaseVelocity(rob, (Rz @ bvel).tolist(), (Rz @ bomg).tolist(), physicsClientId=c)
     _refresh_link_states(env)
-    after = env._sense().copy()
-    assert np.linalg.norm(np.array(env._s["com_pv"][:2]) - com_before[:2]) > 0.01  # the world view moved
-    np.testing.assert_allclose(np.array(env._s["com_pv"][:3]) - pelvis, Rz @ (com_before - pelvis), rtol=0, atol=1e-7)
+    after = env.sense().copy()
+    com_after = env.measure()["com"]
+    assert np.linalg.norm(com_after[:2] - com_before[:2]) > 0.01  # the world view moved
+    np.testing.assert_allclose(com_after - pelvis, Rz @ (com_before - pelvis), rtol=0, atol=1e-7)
     sl = obs_slices()
     for name in ("joint_pos", "joint_vel", "pelvis_lin_vel", "pelvis_ang_vel", "pelvis_roll_pitch", "com_vel",
                  "com_pos", "contact_force", "torso_pos", "left_foot_pos", "right_foot_pos"):
@@ -542,21 +544,23 @@ def test_stance_term_by_hand(env_factory):
     """w_stance exp(-alpha_stance |d - d0|^2), d the right sole less the left in the pelvis' heading
     frame: the start's stance scores w_stance, the same stance turned 90 deg with the pelvis too, and a
     stance 0.1 m wider w_stance e^-0.5 (alpha 50); the CoM-speed gate frees a fast robot."""
-    from vpush_lib.envs.push_env import RewardConfig
+    from vpush_lib.envs.rewards import RewardConfig
 
     env = env_factory(sense_hz=100.0, reward=RewardConfig(w_stance=0.2))
     env.reset(seed=0)
-    dx0, dy0 = env._stance0
+    from vpush_lib.envs.rewards import stance_kept
+
+    dx0, dy0 = env.nominal.stance0
     assert dx0 == pytest.approx(0.0, abs=1e-3) and -0.3 < dy0 < -0.25  # feet side by side, ~0.28 m apart
-    assert env._stance_kept({}, dx0, dy0, 0.0) == pytest.approx(1.0)
-    assert env._stance_kept({}, dx0, dy0 - 0.1, 0.0) == pytest.approx(np.exp(-50 * 0.01))
-    env._st = list(env._st)
-    env._st[8] = (0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4))  # pelvis yawed +90 deg
-    assert env._stance_kept({}, -dy0, dx0, 0.0) == pytest.approx(1.0)  # the start's stance, turned with it
-    assert env._stance_kept({}, dx0, dy0, 0.0) < 1e-3  # the world-frame start stance is now 0.39 m off
-    gated = env_factory(sense_hz=100.0, reward=RewardConfig(w_stance=0.2, feet_gate_mps=0.3))
-    gated.reset(seed=0)
-    assert gated._stance_kept({}, dx0, dy0 - 0.1, 1.0) == pytest.approx(1.0, abs=1e-4)  # 1 m/s: free
+
+    def kept(dx, dy, yaw=0.0, v_xy2=0.0, gate=None):
+        return stance_kept(dx, dy, yaw, v_xy2, (dx0, dy0), 50.0, gate)
+
+    assert kept(dx0, dy0) == pytest.approx(1.0)
+    assert kept(dx0, dy0 - 0.1) == pytest.approx(np.exp(-50 * 0.01))
+    assert kept(-dy0, dx0, yaw=np.pi / 2) == pytest.approx(1.0)  # the start's stance, turned with the pelvis
+    assert kept(dx0, dy0, yaw=np.pi / 2) < 1e-3  # the world-frame start stance is now 0.39 m off
+    assert kept(dx0, dy0 - 0.1, v_xy2=1.0, gate=0.3) == pytest.approx(1.0, abs=1e-4)  # 1 m/s: free
     env.reset(seed=0)
     terms = env.step(np.zeros(11))[4]["reward_terms"]
     assert 0.0 < terms["stance"] <= 0.2
@@ -574,11 +578,11 @@ def test_noise_range_is_drawn_per_episode(env_factory):
     stds = []
     for s in range(6):
         ranged.reset(seed=s)
-        stds.append(ranged._noise_std)
+        stds.append(ranged.noise_std)
     assert all(0.02 <= v <= 0.2 for v in stds) and len(set(stds)) == 6
     fixed = env_factory(sense_hz=100.0, obs_noise_std=0.02)
     fixed.reset(seed=3)
-    assert fixed._noise_std == 0.02
+    assert fixed.noise_std == 0.02
     state_before = fixed.np_random.bit_generator.state
     fixed.reset()
     assert fixed.np_random.bit_generator.state == state_before  # no draw for the noise when it is fixed

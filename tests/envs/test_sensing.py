@@ -174,7 +174,7 @@ def test_100hz_subsampling_lands_on_the_environments_sensing_instants(valkyrie_d
     # of each policy step; row i of a recording is the reading after physics step i
     env = ValkyriePushEnv(sense_hz=100.0)
     try:
-        assert [k + 1 for k, s in enumerate(env._sense_at) if s] == [5, 10, 15, 20]
+        assert env.sensing_substeps == (5, 10, 15, 20)
     finally:
         env.close()
     # the filters: the 500 Hz one is the lab's y = 0.0592 (x_k + x_{k-1}) + 0.8816 y_{k-1}
@@ -214,7 +214,7 @@ def test_the_shipped_policy_is_sensed_as_it_was_trained(valkyrie_dir):
     assert policies.eval_env_kwargs(policies.load(str(SHIPPED)))["sense_hz"] == SHIPPED_HZ
     env = ValkyriePushEnv(sense_hz=SHIPPED_HZ)
     try:
-        assert sum(env._sense_at) == int(SHIPPED_HZ / 25.0)
+        assert len(env.sensing_substeps) == int(SHIPPED_HZ / 25.0)
     finally:
         env.close()
 

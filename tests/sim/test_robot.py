@@ -53,7 +53,7 @@ def urdf_mass(locked) -> float:
     locking and merging), read by XML parsing; 135.8995945 kg for the staged valkyrie_sim.urdf."""
     import xml.etree.ElementTree as ET
 
-    root = ET.fromstring(robot._read_urdf_text(locked.source_urdf))
+    root = ET.fromstring(robot.read_urdf_text(locked.source_urdf))
     masses = [float(m.get("value")) for link in root.findall("link") for m in link.iter("mass")]
     assert len(masses) == len(root.findall("link"))  # every link has an inertial (README, modification 3)
     return float(sum(masses))
@@ -152,7 +152,7 @@ def test_table1_matches_urdf(locked):
     src = locked.source_urdf.read_text()
     import xml.etree.ElementTree as ET
 
-    root = ET.fromstring(robot._read_urdf_text(locked.source_urdf))
+    root = ET.fromstring(robot.read_urdf_text(locked.source_urdf))
     for joint in root.findall("joint"):
         name = joint.get("name")
         limit = joint.find("limit")

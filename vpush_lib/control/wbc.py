@@ -29,7 +29,8 @@ the last tick's optimum), checked against every row, and by DAQP where that does
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import copy
+from dataclasses import dataclass, field, replace
 
 import daqp
 import numpy as np
@@ -135,7 +136,6 @@ class WholeBodyController:
         self.q_upper = np.asarray(m.upperPositionLimit)[self.q_idx].copy()
         self.S = np.zeros((self.nv, 11))
         self.S[self.v_idx, np.arange(11)] = 1.0
-        self._cone = self._wrench_cone()
         self._damping = np.asarray(m.damping, dtype=float).copy()  # N m s/rad per velocity, 0 on the base
         #: whether the QP's dynamics hold the URDF's joint damping, which PyBullet applies and
         #: pinocchio's ``nle`` leaves out (a test contrasts it with False)
@@ -149,8 +149,25 @@ class WholeBodyController:
 
     def rebuild(self) -> None:
         """Re-read the parameters ``p`` after they changed: the QP's rows are laid out from them
-        once (:meth:`_setup`), e.g. the joint-limit rows from ``p.limit_horizon``."""
+        once (:meth:`_setup`), e.g. the wrench cone from ``p.mu``, ``half_length``, ``half_width``."""
         self._setup()
+
+    def with_params(self, **changes) -> WholeBodyController:
+        """A controller of the same model with the :class:`WBCParams` fields ``changes`` (the pinocchio
+        model shared, its data and the QP its own)."""
+        c = copy.copy(self)
+        c.p = replace(self.p, **changes)
+        c.data = c.model.createData()
+        c.last = None
+        c.rebuild()
+        return c
+
+    @property
+    def wrench_cone(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(C, lb)``: the rows ``C w >= lb`` on one sole's wrench ``w = (f, tau)`` in the sole frame
+        (N, N m): the friction pyramid, the CoP rectangle and the yaw torque (:meth:`_wrench_cone`),
+        then ``f_z >= f_min``."""
+        return self._cone_fz.copy(), self._cone_lb.copy()
 
     def _setup(self) -> None:
         """Preallocate the QP of :meth:`build` (its sparsity pattern does not change).
@@ -167,6 +184,7 @@ class WholeBodyController:
         self._tau_max_pin = np.zeros(nv - 6)
         self._tau_max_pin[self._act] = self.tau_max
         self.n_x = nv + 12
+        self._cone = self._wrench_cone()
         self._cone_fz = np.vstack([self._cone, [0, 0, 1, 0, 0, 0]])
         self._cone_lb = np.concatenate([np.zeros(len(self._cone)), [self.p.f_min]])
         nc = len(self._cone_fz)

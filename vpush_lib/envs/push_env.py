@@ -7,8 +7,8 @@
 * Observation: the 47 values of :data:`OBS_LAYOUT`, sampled at 500 Hz and filtered per channel by a
   first-order Butterworth low-pass (10 Hz cut-off), optionally with Gaussian sensor noise.
   "Local" means the yaw-aligned frame at the pelvis: rotated by the pelvis yaw, origin at the pelvis.
-* Reward (4): ``r = r_pose + r_CoM pos + r_CoM vel + r_GRF + r_contact + r_power`` (+ ``r_feet``,
-  see :class:`RewardConfig`).
+* Reward (4): ``r = r_pose + r_CoM pos + r_CoM vel + r_GRF + r_contact + r_power`` and the study's
+  added terms, in :mod:`.rewards` (:class:`~.rewards.RewardConfig`).
 * ``info`` carries world-frame ground truth: ``com``, ``com_vel``, ``com_acc``, ``cop``, feet sole
   positions and velocities, centroidal angular momentum, contact flags and forces.
 """
@@ -31,6 +31,8 @@ from ..sim.pushes import PUSH_LINKS, Push, RandomPushSchedule
 from ..sim.robot import nominal_joint_vector
 from ..sim.world import GRAVITY, ValkyrieSim, render_rgb
 from . import reference_states
+from .rewards import Nominal, RewardConfig
+from .rewards import reward as reward_4
 
 OBS_BOUND = 1000.0  # |observation| cap; reached only by a numerical blow-up
 
@@ -59,83 +61,6 @@ def obs_slices() -> dict[str, slice]:
         out[name] = slice(i, i + n)
         i += n
     return out
-
-
-@dataclass
-class RewardConfig:
-    """Weights ``w_*`` and RBF widths ``alpha_*`` of reward (4), ``r_i = w_i exp(-alpha_i e_i^2)``.
-
-    Errors: torso roll/pitch (rad); CoM horizontal offset from the mid-sole point and CoM height
-    offset from nominal (m); CoM velocity (m/s); left-right normal force difference over body weight.
-    ``r_contact`` subtracts ``c_foot`` per foot off the ground and ``c_body`` for an upper-body
-    contact; ``r_power = -k_power sum |tau qdot|`` (W). ``r_feet`` (not in the paper) rewards still
-    feet, ``w_feet exp(-alpha_feet sum |v_foot|^2)``: without it policies learn to shuffle.
-
-    ``feet_gate_mps`` (not in the paper; ``None`` keeps the plain term) asks for still feet only
-    while the CoM is slow: with ``s = exp(-(|v_com,xy| / feet_gate_mps)^2)`` the term becomes
-    ``w_feet (s exp(-alpha_feet sum |v_foot|^2) + 1 - s)``, so a pushed robot that steps loses
-    nothing for it while an unpushed one is still asked to stand still.
-
-    ``w_dcm`` (not in the paper; 0 leaves it out) rewards a divergent component of motion (capture
-    point) ``xi = c_xy + v_xy / omega``, ``omega = sqrt(g / z_nominal)``, over the mid-sole point:
-    ``w_dcm exp(-alpha_dcm |xi - p_mid|^2)``. A push that throws ``xi`` out of the feet can only be
-    undone by moving the support under it, and the swing foot earns reward on its way there.
-
-    ``c_flight`` (not in the paper; 0 leaves it out) is subtracted while both feet are off the
-    ground (normal force < 1 N on each): a hop. The policies of this study hop between steps
-    (chapter III-B counts them).
-
-    ``w_smooth`` (not in the paper; 0 leaves it out) rewards a slowly changing joint target,
-    ``w_smooth exp(-alpha_smooth sum |q_target - q_target_prev|^2)`` (rad^2, per policy step),
-    against a policy that dithers its targets at 25 Hz (chapter III-B measures the dither).
-
-    ``k_rate`` (not in the paper; 0 leaves it out) penalises the same change quadratically,
-    ``r_rate = -k_rate sum |q_target - q_target_prev|^2`` (per rad^2, per policy step). Unlike the
-    exp-shaped ``w_smooth``, whose slope vanishes once the change exceeds ``1 / sqrt(alpha_smooth)``,
-    its gradient grows with the change.
-
-    ``w_stance`` (not in the paper; 0 leaves it out) rewards the start's stance while the CoM is
-    slow, gated like the still feet: with ``d`` the right sole less the left in the pelvis' heading
-    frame and ``d0`` the same at the start, ``w_stance (s exp(-alpha_stance |d - d0|^2) + 1 - s)``
-    (``s = 1`` without ``feet_gate_mps``). Unpushed, the 500 Hz policies widen and stagger their feet
-    by about 10 cm in the first half second (a quiet stance that travels); a pushed robot may step
-    freely and is asked back to its stance once slow.
-
-    ``k_rise`` (not in the paper; 0 leaves it out) penalises a rising CoM,
-    ``r_rise = -k_rise max(v_z, 0)^2`` (per (m/s)^2, per policy step): the policies of this study
-    jump after large pushes (chapter III-B), and a jump starts with the CoM pushed upwards. A
-    lowering CoM (a step, a landing) costs nothing, and a slow return to the nominal height little.
-    """
-
-    w_pose: float = 0.2
-    alpha_pose: float = 20.0
-    w_com_pos: float = 0.2
-    alpha_com_pos: float = 50.0
-    w_com_vel: float = 0.2
-    alpha_com_vel: float = 5.0
-    w_grf: float = 0.1
-    alpha_grf: float = 5.0
-    w_feet: float = field(default=0.15, metadata={"help": "weight of the still-feet reward term (0: off, as in the paper)"})
-    alpha_feet: float = 50.0
-    c_foot: float = 0.1
-    c_body: float = 1.0
-    k_power: float = 1e-5
-    feet_gate_mps: float | None = field(default=None, metadata={
-        "help": "ask for still feet only while the CoM is slower than about this (m/s; unset: always)", "flag": "feet-gate"})
-    w_dcm: float = field(default=0.0, metadata={"help": "weight of the capture-point-over-the-feet reward term (0: off)"})
-    alpha_dcm: float = 10.0
-    c_flight: float = field(default=0.0, metadata={
-        "help": "penalty per policy step with both feet off the ground (0: off, as in the paper)"})
-    w_smooth: float = field(default=0.0, metadata={
-        "help": "weight of the slowly-changing-joint-target reward term (0: off, as in the paper)"})
-    alpha_smooth: float = 200.0
-    k_rate: float = field(default=0.0, metadata={
-        "help": "quadratic penalty per rad^2 of joint-target change per policy step (0: off, as in the paper)"})
-    k_rise: float = field(default=0.0, metadata={
-        "help": "quadratic penalty per (m/s)^2 of upward CoM velocity per policy step (0: off, as in the paper)"})
-    w_stance: float = field(default=0.0, metadata={
-        "help": "weight of the start's-stance reward term while the CoM is slow (0: off, as in the paper)"})
-    alpha_stance: float = 50.0
 
 
 def _default_kp() -> np.ndarray:
@@ -267,14 +192,7 @@ class EnvConfig:
         for name, ok, allowed in checks:
             if not ok:
                 raise ParameterError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
-        gate = self.reward.feet_gate_mps
-        for name in ("w_dcm", "w_feet", "c_flight", "w_smooth", "alpha_smooth", "k_rate", "k_rise",
-                     "w_stance", "alpha_stance"):
-            w = getattr(self.reward, name)
-            if not (math.isfinite(w) and w >= 0.0):
-                raise ParameterError(f"RewardConfig.{name}={w!r} is out of range: allowed >= 0")
-        if gate is not None and not (math.isfinite(gate) and gate > 0.0):
-            raise ParameterError(f"RewardConfig.feet_gate_mps={gate!r} is out of range: allowed None or > 0 m/s")
+        self.reward.validate()
         for name in ("kp", "kd"):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.shape != (11,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
@@ -414,7 +332,7 @@ class ValkyriePushEnv(gym.Env):
     def _build_world(self) -> None:
         """The start state: the nominal pose standing on the ground (``drop_height_m`` above it)."""
         sim = self.sim
-        self._track_ground = False  # integrate the ground force per substep (tests of the impulse)
+        self.track_ground = False
         self._inv_weight = 1.0 / (sim.mass * GRAVITY)
         self._raw = np.zeros(OBS_DIM)
         # Stand the nominal pose with the soles on the ground.
@@ -430,9 +348,11 @@ class ValkyriePushEnv(gym.Env):
         self._reset_st = self._st
         self._reset_kd = self._kd_now.copy()
         self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
-        self._omega = math.sqrt(GRAVITY / self.nominal_com_height)  # LIPM eigenfrequency (1/s)
         soles = self._measure()["soles"]
-        self._stance0 = (float(soles[1][0] - soles[0][0]), float(soles[1][1] - soles[0][1]))  # right - left (m)
+        #: What reward (4) compares the robot with (:class:`~.rewards.Nominal`).
+        self.nominal = Nominal(com_height=self.nominal_com_height, weight_n=self.mass * GRAVITY,
+                               omega=math.sqrt(GRAVITY / self.nominal_com_height),  # LIPM eigenfrequency (1/s)
+                               stance0=(float(soles[1][0] - soles[0][0]), float(soles[1][1] - soles[0][1])))
         self._noise_std = self.config.obs_noise_std
 
     def _set_pose(self, q: np.ndarray, base_pos) -> None:
@@ -608,7 +528,7 @@ class ValkyriePushEnv(gym.Env):
         # the PD reference of each substep: it ramps linearly from the last target to the new one
         # over ``target_ramp`` of the policy period (same arithmetic as ``prev + ramp * delta``)
         refs = q_prev + self._ramps * (self.q_target - q_prev)
-        rows, track, sim = self._rows, self._track_ground, self.sim
+        rows, track, sim = self._rows, self.track_ground, self.sim
         if sim.compiled and not track and self._sense_at[-1] and not self._push_within(self.t):
             # the same steps in compiled code: the rows and normal forces of every sensing step
             energy, g = sim.run_pd_compiled(refs, self._kp_list, self._kd_list, self._tau_max_list, self._kd_rule,
@@ -636,7 +556,7 @@ class ValkyriePushEnv(gym.Env):
         power = energy / (self.substeps * self.dt)
         rc = self.config.reward
         dq2 = float(np.sum((self.q_target - q_prev) ** 2)) if rc.w_smooth or rc.k_rate else 0.0
-        reward, terms = self._reward(m, power, dq2)
+        reward, terms = self.reward(m, power, dq2)
         vx, vy, vz = self._st[1][3:]
         blown = not np.isfinite(obs).all() or max(abs(vx), abs(vy), abs(vz)) > 50.0
         fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
@@ -707,59 +627,11 @@ class ValkyriePushEnv(gym.Env):
     def _push_link(self, push: Push) -> None:
         self.sim.push_link(push)
 
-    def _reward(self, m: dict[str, Any], power: float, dq2: float = 0.0) -> tuple[float, dict[str, float]]:
-        """Reward (4) and its terms for measurement ``m``, mean power ``power`` (W) and the squared
-        change of the joint targets ``dq2`` (rad^2) this policy step."""
-        rc = self.config.reward
-        (lx, ly, _), (rx, ry, _) = m["soles"].tolist()
-        cx, cy, cz = m["com"].tolist()
-        e_pos2 = (cx - 0.5 * (lx + rx)) ** 2 + (cy - 0.5 * (ly + ry)) ** 2 + (cz - self.nominal_com_height) ** 2
-        vx, vy, vz = m["com_vel"].tolist()
-        f_l, f_r = m["normal_force"].tolist()
-        t_roll, t_pitch = m["torso_rp"]
-        feet_v2 = sum(v * v for v in m["sole_vel"].ravel().tolist())
-        exp = math.exp
-        terms = {
-            "pose": rc.w_pose * exp(-rc.alpha_pose * (t_roll ** 2 + t_pitch ** 2)),
-            "com_pos": rc.w_com_pos * exp(-rc.alpha_com_pos * e_pos2),
-            "com_vel": rc.w_com_vel * exp(-rc.alpha_com_vel * (vx * vx + vy * vy + vz * vz)),
-            "grf": rc.w_grf * exp(-rc.alpha_grf * ((f_l - f_r) / (self.mass * GRAVITY)) ** 2),
-            "feet": rc.w_feet * self._feet_still(exp(-rc.alpha_feet * feet_v2), vx * vx + vy * vy),
-            "contact": -rc.c_foot * ((f_l < 1.0) + (f_r < 1.0)) - rc.c_body * float(m["body_contact"]),
-            "power": -rc.k_power * power,
-        }
-        if rc.w_dcm:
-            w = self._omega
-            e_dcm2 = (cx + vx / w - 0.5 * (lx + rx)) ** 2 + (cy + vy / w - 0.5 * (ly + ry)) ** 2
-            terms["dcm"] = rc.w_dcm * exp(-rc.alpha_dcm * e_dcm2)
-        if rc.w_smooth:
-            terms["smooth"] = rc.w_smooth * exp(-rc.alpha_smooth * dq2)
-        if rc.k_rate:
-            terms["rate"] = -rc.k_rate * dq2
-        if rc.k_rise:
-            terms["rise"] = -rc.k_rise * max(vz, 0.0) ** 2
-        if rc.w_stance:
-            terms["stance"] = rc.w_stance * self._stance_kept(m, rx - lx, ry - ly, vx * vx + vy * vy)
-        if rc.c_flight:
-            terms["flight"] = -rc.c_flight * float(f_l < 1.0 and f_r < 1.0)
-        return float(sum(terms.values())), terms
-
-    def _stance_kept(self, m: dict[str, Any], dx: float, dy: float, v_xy2: float) -> float:
-        """The start's-stance factor in [0, 1]: ``exp(-alpha_stance |d - d0|^2)`` in the pelvis'
-        heading frame, gated by the CoM speed like :meth:`_feet_still`."""
-        x, y, z, w = self._st[8]
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        c, s_ = math.cos(yaw), math.sin(yaw)
-        ex, ey = c * dx + s_ * dy - self._stance0[0], -s_ * dx + c * dy - self._stance0[1]
-        return self._feet_still(math.exp(-self.config.reward.alpha_stance * (ex * ex + ey * ey)), v_xy2)
-
-    def _feet_still(self, still: float, v_xy2: float) -> float:
-        """The still-feet factor in [0, 1], gated by the CoM speed when ``feet_gate_mps`` is set."""
-        gate = self.config.reward.feet_gate_mps
-        if gate is None:
-            return still
-        s = math.exp(-v_xy2 / (gate * gate))
-        return s * still + 1.0 - s
+    def reward(self, m: dict[str, Any], power: float, dq2: float = 0.0) -> tuple[float, dict[str, float]]:
+        """Reward (4) and its terms (:func:`vpush_lib.envs.rewards.reward`) for the ground truth ``m``
+        (:meth:`measure`), the mean power ``power`` (W) and the squared change of the joint targets
+        ``dq2`` (rad^2) this policy step, with the pelvis heading of the last sensing instant."""
+        return reward_4(m, power, dq2, self.config.reward, self.nominal, self._st[8])
 
     def _info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
         return dict(
@@ -773,6 +645,33 @@ class ValkyriePushEnv(gym.Env):
             reference_start=self.reference_start,
             drop_start=self.drop_start,
         )
+
+    # ------------------------------------------------------------------ the episode, read-only
+    #: Integrate the ground's force at every physics step into ``info["ground_impulse"]`` (N s; else
+    #: zeros): the interpreted PD loop, slower; for checking that a push changes the momentum by its impulse.
+    track_ground: bool
+
+    @property
+    def pushes(self) -> tuple[Push, ...]:
+        """This episode's pushes, drawn or given at :meth:`reset` (none after a reference or drop start)."""
+        return tuple(self._pushes)
+
+    @property
+    def noise_std(self) -> float:
+        """This episode's observation noise std per raw channel (its units): ``obs_noise_std``, or drawn
+        from ``[obs_noise_std, obs_noise_max]`` at :meth:`reset`."""
+        return self._noise_std
+
+    @property
+    def sensing_substeps(self) -> tuple[int, ...]:
+        """The physics steps of one policy step (1-based) after which the state is sensed (``sense_hz``)."""
+        return tuple(k + 1 for k, s in enumerate(self._sense_at) if s)
+
+    @property
+    def readings(self) -> tuple:
+        """The readings of the last sensing instant, as :meth:`vpush_lib.sim.world.ValkyrieSim.readings`
+        returns them (world frame; index 2: the link states)."""
+        return self._st
 
     # ------------------------------------------------------------------ public simulator access
     # For code that drives the robot without env.step (the engineered controller, capturability):

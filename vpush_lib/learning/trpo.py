@@ -30,7 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from ..envs.push_env import EnvConfig, RewardConfig, ValkyriePushEnv
+from ..envs.push_env import EnvConfig, ValkyriePushEnv
+from ..envs.rewards import RewardConfig
 from ..errors import ParameterError, ResumeMismatchError
 from ..provenance import atomic_path, file_sha256, git_revision, load_pickle, provenance, to_jsonable, write_json
 from ..sim.pushes import RandomPushSchedule

@@ -3,7 +3,7 @@
 This study's values are read from their sources: what the shipped policy was trained with from its
 ``provenance.json`` and ``train_state.json`` (and :func:`vpush_lib.learning.registry.protocol_summary`),
 everything else from the configuration dataclasses' defaults (:class:`~vpush_lib.learning.trpo.TrainConfig`,
-:class:`~vpush_lib.envs.push_env.EnvConfig`, :class:`~vpush_lib.envs.push_env.RewardConfig`). The
+:class:`~vpush_lib.envs.push_env.EnvConfig`, :class:`~vpush_lib.envs.rewards.RewardConfig`). The
 paper's and the lab's values are quoted in :data:`REFERENCE` with their section:
 ``/work/shared/paper/yuan2020_decoding_motor_skills.md`` (Yuan et al. 2020) and
 ``/work/shared/paper/lab_protocol.md`` (the lab's public code; its practice, not the paper's exact run).
@@ -164,7 +164,8 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     deviates (from the paper where it states the item, else from the lab) and why."""
     from ..control.controller import ControllerParams
     from ..control.wbc import WBCParams
-    from ..envs.push_env import OBS_DIM, EnvConfig, RewardConfig
+    from ..envs.push_env import OBS_DIM, EnvConfig
+    from ..envs.rewards import RewardConfig
     from ..learning.trpo import TrainConfig
     from ..sim.pushes import TRAINING_LINKS
     from ..trials.rollouts import CollectConfig

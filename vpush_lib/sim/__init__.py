@@ -12,7 +12,7 @@ _NAMES = {
     "SOLE_OFFSET": ".robot", "SOLE_SIZE": ".robot", "FEET": ".robot", "RobotDescriptionNotFound": ".robot",
     "ValkyrieNotFoundError": ".robot", "LockedModel": ".robot", "find_valkyrie_dir": ".robot",
     "build_locked_urdf": ".robot", "merge_fixed_links": ".robot", "default_cache_dir": ".robot",
-    "locked_model": ".robot", "nominal_joint_vector": ".robot", "load_pinocchio": ".robot",
+    "locked_model": ".robot", "nominal_joint_vector": ".robot", "load_pinocchio": ".robot", "read_urdf_text": ".robot",
     "JointLimit": ".limits", "table1": ".limits", "joint_type": ".limits", "actuated_limits": ".limits",
     "DIRECTIONS": ".pushes", "PUSHED_FROM": ".pushes", "PUSH_LINKS": ".pushes", "TRAINING_LINKS": ".pushes",
     "Push": ".pushes", "RandomPushSchedule": ".pushes",

@@ -31,7 +31,7 @@ from ..errors import RobotDescriptionNotFound
 
 __all__ = ["ENV_VAR", "URDF_NAME", "ACTUATED_JOINTS", "NOMINAL_POSE", "SOLE_OFFSET", "SOLE_SIZE", "FEET",
            "RobotDescriptionNotFound", "ValkyrieNotFoundError", "LockedModel", "find_valkyrie_dir", "build_locked_urdf", "merge_fixed_links",
-           "default_cache_dir", "locked_model", "nominal_joint_vector", "load_pinocchio"]
+           "default_cache_dir", "locked_model", "nominal_joint_vector", "load_pinocchio", "read_urdf_text"]
 
 ENV_VAR = "VPUSH_VALKYRIE_DIR"
 URDF_NAME = "valkyrie_sim.urdf"
@@ -124,8 +124,8 @@ def find_valkyrie_dir(path: str | os.PathLike | None = None) -> Path:
     )
 
 
-def _read_urdf_text(urdf: Path) -> str:
-    """Read the URDF, removing the one unexpanded xacro call of the upstream files."""
+def read_urdf_text(urdf: Path) -> str:
+    """The text of a URDF file, less the one unexpanded xacro call of the upstream files (NASA-1.3)."""
     text = urdf.read_text()
     return re.sub(r"<xacro:[^>]*/>", "", text)
 
@@ -170,7 +170,7 @@ def build_locked_urdf(
     absolute paths, and the Gazebo/transmission tags are dropped.
     """
     lock_pose = {**NOMINAL_POSE, **(lock_pose or {})}
-    root = ET.fromstring(_read_urdf_text(source_urdf))
+    root = ET.fromstring(read_urdf_text(source_urdf))
     mesh_root = _mesh_root(source_urdf)
     for tag in ("gazebo", "transmission", "schedule_topic_creator_file"):
         for el in root.findall(tag):
