@@ -166,7 +166,8 @@ PRIVATE_SEAMS = {
 
 
 def test_tests_reach_no_private_name_but_the_listed_seams():
-    """Tests use the library's public names; the few white-box seams are listed above, with a reason."""
+    """Tests use the library's public names; the few white-box seams are listed above, with a reason
+    (an attribute, or a name handed as a string to setattr or monkeypatch)."""
     root = Path(__file__).resolve().parent
     found = set()
     for path in sorted(root.rglob("*.py")):
@@ -174,5 +175,8 @@ def test_tests_reach_no_private_name_but_the_listed_seams():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__"):
                 found.add((rel, node.attr))
+            if isinstance(node, ast.Call):  # a private name handed over as a string (setattr, monkeypatch)
+                found |= {(rel, a.value) for a in node.args if isinstance(a, ast.Constant) and isinstance(a.value, str)
+                          and a.value[:1] == "_" and a.value[1:2].isalpha() and a.value.isidentifier()}
     assert found - set(PRIVATE_SEAMS) == set(), f"private reach-ins: {sorted(found - set(PRIVATE_SEAMS))}"
     assert set(PRIVATE_SEAMS) - found == set(), f"seams no test uses any more: {sorted(set(PRIVATE_SEAMS) - found)}"

@@ -94,6 +94,18 @@ def test_receding_closed_form_equals_the_re_solved_closed_loop():
         mjmpc.receding_trajectory(s0, 0.05, 0.0, 0.04, 10)
 
 
+def _count_calls(monkeypatch, name: str) -> dict:
+    """Count the calls of ``mjmpc.<name>`` (still called) in the returned ``{"calls": n}``."""
+    calls, real = {"calls": 0}, getattr(mjmpc, name)
+
+    def counting(*a, **k):
+        calls["calls"] += 1
+        return real(*a, **k)
+
+    monkeypatch.setattr(mjmpc, name, counting)
+    return calls
+
+
 def _exact_first_jerk(s, x_f, n, dt, bounds):
     """Eq. (5) with position bounds, solved by DAQP cold with a 1e-12 primal tolerance (its default,
     1e-6, lets a plan cross the bound by ~1e-7 and bind a neighbouring step): the reference."""
@@ -121,14 +133,8 @@ def test_the_position_bounded_receding_loop_takes_the_exact_jerks_of_a_re_solve_
     bounds = mjmpc.Bounds(x=(0.85, 1.2))
     dt, steps, qp_steps = 0.02, 100, 0
     A, B = mjmpc.dynamics(dt)
-    general = {"calls": 0}
     real_solve = mjmpc.solve
-
-    def counting(*a, **k):
-        general["calls"] += 1
-        return real_solve(*a, **k)
-
-    monkeypatch.setattr(mjmpc, "solve", counting)
+    general = _count_calls(monkeypatch, "solve")
     for case in range(18):
         if case >= 16:  # two starts of the shipped policy's height after a push (trials 644, 764, rounded)
             s0, t_f = [np.array([1.0918, 0.3107, 4.6539]), np.array([1.092, 0.2823, 3.5157])][case - 16], [1.5, 2.0][case - 16]
@@ -159,14 +165,7 @@ def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):
     (velocity and position bounds just inside the free optimum, several horizons, solved in an
     interleaved order; cases with the jerk near its bound, all but infeasible, left out); most binding
     cases never reach DAQP."""
-    calls = {"daqp": 0}
-    daqp_path = mjmpc._solve_qp
-
-    def counting(*a, **k):
-        calls["daqp"] += 1
-        return daqp_path(*a, **k)
-
-    monkeypatch.setattr(mjmpc, "_solve_qp", counting)
+    calls = _count_calls(monkeypatch, "_solve_qp")
     rng = np.random.default_rng(22)
     refs, binding = {}, 0
     for _ in range(30):
@@ -192,7 +191,7 @@ def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):
             fast = mjmpc.solve(s0, x_f, n * dt, dt, b, warm=warm)
             np.testing.assert_allclose(fast.s, slow.s, rtol=0, atol=1e-6)
             np.testing.assert_allclose(fast.u, slow.u, rtol=0, atol=1e-6 * u_scale)
-    assert binding >= 10 and calls["daqp"] < 0.5 * 3 * binding  # 3 solves per case
+    assert binding >= 10 and calls["calls"] < 0.5 * 3 * binding  # 3 solves per case
 
 
 def test_a_wrong_active_set_guess_falls_back_to_the_optimum():

@@ -201,12 +201,8 @@ class _BoundedQP:
             return got
         rows = np.concatenate([idx, self.term])
         C = self.R[rows]
-        G = C @ C.T
-        try:
-            Q = np.linalg.inv(G)
-        except np.linalg.LinAlgError:
-            Q = None
-        if Q is None or not np.all(np.isfinite(Q)) or np.abs(G @ Q - np.eye(len(rows))).max() > 1e-8:
+        Q = _gram_inverse(C)
+        if Q is None:
             got = None  # rows (nearly) dependent: DAQP decides
         else:
             got = (idx, upper, C.T @ Q, Q, self.F[rows], np.where(upper, self.hi[idx], self.lo[idx]),
@@ -257,6 +253,19 @@ class _BoundedQP:
                 return None
             fac = self.factor(idx_new[order], upper_new[order])
         return None
+
+
+def _gram_inverse(C: np.ndarray) -> np.ndarray | None:
+    """``(C C^T)^-1`` of an active set's rows ``C``, or ``None`` where they are (nearly) dependent: no
+    inverse, or one that gives back the identity worse than 1e-8."""
+    G = C @ C.T
+    try:
+        Q = np.linalg.inv(G)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(Q)) or np.abs(G @ Q - np.eye(len(G))).max() > 1e-8:
+        return None
+    return Q
 
 
 @lru_cache(maxsize=64)
@@ -571,12 +580,8 @@ class _PositionBoundedQP:
         if got is not False:
             return got
         C = np.vstack([self.L[rows], self.T])
-        G = C @ C.T
-        try:
-            Q = np.linalg.inv(G)
-        except np.linalg.LinAlgError:
-            Q = None
-        if Q is None or not np.all(np.isfinite(Q)) or np.abs(G @ Q - np.eye(len(G))).max() > 1e-8:
+        Q = _gram_inverse(C)
+        if Q is None:
             got = None
         else:
             P = C.T @ Q
