@@ -28,7 +28,7 @@ counted but left out of Fig. 9 and Table II on that axis.
 Fig. 9: ``t_f`` against the peak CoM displacement, with a piecewise-linear and a quadratic model.
 Table II: k-fold cross-validation over trials; the model fitted on the training folds predicts
 ``t_f`` for each held-out trial from its displacement (its start acceleration is estimated for
-that ``t_f``, as above), and R^2 (``sklearn.metrics.r2_score``)
+that ``t_f``, as above), and R^2 (:func:`r2`, ``sklearn.metrics.r2_score``'s)
 compares the MJMPC trajectory with the recording; mean and standard deviation per strategy and axis.
 """
 

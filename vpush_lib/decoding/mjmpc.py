@@ -21,6 +21,9 @@ Two solvers return the same solution (tested to 1e-6):
 
 :func:`closed_loop` re-solves at every control step from the current state (MPC), with the plan's
 end time fixed (``horizon="shrinking"``, the default) or ``t_f`` ahead (``horizon="receding"``).
+Receding with bounds on the position alone (the decoded height), it runs the unbounded law in closed
+form up to each state whose plan would break a bound, and solves those steps exactly by a small
+active set (:class:`_PositionBoundedQP`): the decoder's fits evaluate thousands of such loops.
 """
 
 from __future__ import annotations
