@@ -545,3 +545,26 @@ def test_another_set_is_decoded_with_the_first_sets_law_alone(synthetic):
     assert len(both) >= 0.8 * len(cv) and (both["t_f_cv"] == both["t_f_cv_scrambled"]).all()
     x = both[both["axis"] == "x"]
     assert not np.allclose(x["r2_cv"], x["r2_cv_scrambled"])
+
+
+def test_the_t_f_search_keeps_its_range_and_counts_the_fits_at_its_end(synthetic):
+    """fit_t_f never leaves t_f_grid's [lo, hi]: with hi below the known t_f of the synthetic closed
+    loop (0.46-0.84 s in x), those trials fit hi exactly (the refinement around the coarse grid's best
+    point stops there), and Table II counts them as censored (in_sample_at_t_f_max)."""
+    df, truth, res = synthetic
+    t_true = truth.set_index("trial_id")["t_f_x"]
+    short = decoder.DecoderParams(x_start="push", t_f_grid=(0.12, 0.48, 0.08))  # the coarse grid ends at 0.44
+    slow = [tr for tr in res["trials"] if t_true.loc[tr.start.trial_id] >= 0.6][:3]
+    assert len(slow) == 3
+    for tr in slow:
+        assert decoder.fit_t_f(tr, "x", short)[0] == pytest.approx(0.48)  # not 0.50, 0.44 + 3 control steps
+    for tr in res["trials"][:6]:  # the full range: the fit within it, near the truth
+        t_f, _ = decoder.fit_t_f(tr, "x", PUSH)
+        assert PUSH.t_f_grid[0] <= t_f <= PUSH.t_f_grid[1]
+    fits = res["fits"]
+    assert res["table"]["x"]["in_sample_at_t_f_max"] == int((fits["kept"] & (fits["axis"] == "x")
+                                                             & (fits["t_f"] >= PUSH.t_f_grid[1] - 0.01)).sum()) == 0
+    censored = fits.assign(t_f=np.where(fits["t_f"] > 0.6, 0.48, fits["t_f"]))
+    tab = decoder.table_ii(res["cv"], censored, short)
+    assert tab["x"]["in_sample_at_t_f_max"] == int((censored["kept"] & (censored["axis"] == "x")
+                                                    & (censored["t_f"] >= 0.48 - 0.01)).sum()) > 0

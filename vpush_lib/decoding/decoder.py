@@ -602,7 +602,8 @@ def _rest(trial: "Trial", axis: str, params: DecoderParams) -> float | None:
 
 def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) -> tuple[float, float]:
     """In-sample least-squares ``t_f`` (s) of one axis: ``(t_f, R^2)``: the grid ``t_f_grid``, then
-    every ``control_dt`` within one grid step of its best point."""
+    every ``control_dt`` within one grid step of its best point, never outside ``[lo, hi]`` (the range
+    the cross-validated law is clipped to)."""
     y = trial.y(axis)
     rest = _rest(trial, axis, params)
     lo, hi, st = params.t_f_grid
@@ -626,7 +627,7 @@ def fit_t_f(trial: Trial, axis: str, params: DecoderParams = DecoderParams()) ->
 
     grid = np.round(np.arange(lo, hi + 1e-9, st) / h) * h
     best = float(grid[int(np.argmin(sse(grid)))])
-    fine = np.round(np.arange(max(lo, best - st + h), best + st - h / 2, h) / h) * h
+    fine = np.round(np.arange(max(lo, best - st + h), min(hi, best + st - h) + h / 2, h) / h) * h  # within [lo, hi]
     best = float(fine[int(np.argmin(sse(fine)))]) if len(fine) else best
     row = plans[best][1]
     return best, r2(y, plan(trial.start, axis, best, params, rest) if row is None else row)
@@ -766,7 +767,9 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
     """Table II: per axis and strategy (and total), mean, std, median and n of the in-sample, the
     cross-validated and the null R^2 over the decidable rows of ``cv``; per axis the trials the
     noise floor left out, those above it left out as undecidable (``below_decision_resolution``),
-    and ``total_with_undecidable``: the total with them scored too. With
+    the kept fits whose in-sample ``t_f`` is the search's upper end ``t_f_grid[1]``
+    (``in_sample_at_t_f_max``: censored, their least squares lie there or beyond), and
+    ``total_with_undecidable``: the total with them scored too. With
     ``x_f_source="oracle"`` the held-out column is named ``held_out_t_f_oracle_x_f``: its t_f is
     predicted, its x_f is the held-out trial's own rest, so it is not cross-validated. ``held_out``
     names that column otherwise (:data:`OTHER_SET_LAW`)."""
@@ -789,6 +792,9 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
         f_ax = fits[fits["axis"] == axis]
         row["below_noise_floor"] = int((~f_ax["above_floor"]).sum())
         row["below_decision_resolution"] = int((f_ax["above_floor"] & ~f_ax["decidable"]).sum())
+        # kept fits whose least squares lie at or beyond the search's end: their t_f is censored
+        at_max = f_ax["t_f"] >= params.t_f_grid[1] - params.control_dt / 2
+        row["in_sample_at_t_f_max"] = int((f_ax["kept"] & at_max).sum())
         out[axis] = row
     return out
 
