@@ -102,6 +102,7 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                          "robots during DRL testing')", "pelvis (its training pushes; no test set is recorded)",
                          "paper: Sec. IV-A; lab: Episodes, falls and pushes",
                          "pushes on the torso, thighs and shins as well: the decoded point mass is struck at its CoM"),
+    "decoded t_f search": ("least squares over t_f (no range stated)", "-", "paper: Sec. III-B1", ""),
     "controller-derived starts": ("none", "none", "paper: Sec. II-A (DRL from scratch); lab: Episodes",
                                   "the shipped policy's stepping was seeded by the engineered controller's states, "
                                   "a circularity when the decoder finds MJMPC in it"),
@@ -164,6 +165,7 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     deviates (from the paper where it states the item, else from the lab) and why."""
     from ..control.controller import ControllerParams
     from ..control.wbc import WBCParams
+    from ..decoding.decoder import DecoderParams
     from ..envs.push_env import OBS_DIM, EnvConfig
     from ..envs.rewards import RewardConfig
     from ..learning.trpo import TrainConfig
@@ -178,7 +180,7 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     env = EnvConfig(**{k: v for k, v in env_run.items() if k in EnvConfig.__dataclass_fields__})
     reward = RewardConfig(**(p.get("reward") or {}))
     t = TrainConfig()
-    wbc, ctl = WBCParams(), ControllerParams()
+    wbc, ctl, dec = WBCParams(), ControllerParams(), DecoderParams()
     prov = f"{policy_dir.relative_to(ROOT) if policy_dir.is_relative_to(ROOT) else policy_dir}/provenance.json"
     links = run["summary"]["push_links"]
     weights = (p.get("pushes") or {}).get("link_weights") or TRAINING_LINKS
@@ -249,6 +251,10 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
             "off the CoM, decoded with the pelvis trials' t_f law (chapter III-B)",
             "trials.rollouts.CollectConfig.pelvis_fraction; report.results.Settings off_com_trials, "
             "controller_off_com_trials", trial.pelvis_fraction != 1.0),
+        "decoded t_f search": (
+            f"{dec.t_f_grid[0]:g}-{dec.t_f_grid[1]:g} s, a {dec.t_f_grid[2]:g} s grid refined to {dec.control_dt:g} s "
+            f"around its best point; a fit at {dec.t_f_grid[1]:g} s is censored (table_ii.json counts them, "
+            "in_sample_at_t_f_max)", "decoding.decoder.DecoderParams.t_f_grid, control_dt", False),
         "controller-derived starts": (
             f"{float(env_run.get('reference_prob', 0.0)):.0%} of episodes from {env_run.get('reference_states')}"
             if run["summary"]["controller_derived_starts"] else "none",
