@@ -98,7 +98,21 @@ def departure(t2: dict) -> str:
             f"Even with t_f fitted to each trial the model misses most in {worst.upper()} (in-sample "
             f"{c[worst]['in_sample']:.2f}); cross-validated it differs from the paper's by "
             f"{gap['x']:+.2f} in X and {gap['z']:+.2f} in Z, and Fig. 9's law of t_f gains "
-            f"{law['x']:+.2f} / {law['z']:+.2f} (X / Z) over one constant t_f.")
+            f"{law['x']:+.2f} / {law['z']:+.2f} (X / Z) over one constant t_f.{_censored_clause(t2)}")
+
+
+def _censored_clause(t2: dict) -> str:
+    """Where fits sit at the end of the t_f search (``in_sample_at_t_f_max``): recoveries slower than
+    any plan searched. Empty when none does (or the file predates the count)."""
+    pm = t2["paper_model"]
+    at = {a: pm[a].get("in_sample_at_t_f_max", 0) for a in ("x", "z")}
+    if not any(at.values()):
+        return ""
+    t_max = t2["params"]["decoders"]["paper_model"]["t_f_grid"][1]
+    kept = {a: pm[a]["total"]["n"] for a in ("x", "z")}
+    parts = " and ".join(f"{at[a]} of the {kept[a]} fits in {a.upper()}" for a in ("x", "z") if at[a])
+    return (f" Many recoveries are slower than any plan searched: the least squares of {parts} lie at the "
+            f"search's end, t_f = {t_max:g} s, or beyond.")
 
 
 def decoder_findings(results_dir="data/results") -> str:
