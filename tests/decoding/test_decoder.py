@@ -227,9 +227,11 @@ def test_vectorised_plans_equal_the_plain_loop(synthetic):
 
 
 def test_held_out_trials_scored_on_two_processes_are_scored_as_on_one(synthetic):
-    """cross_validate(n_jobs=2) scores the held-out trials in chunks on two processes: the same rows,
-    in the same order, as on one."""
-    _, _, res = synthetic
+    """per_trial_fits(n_jobs=2) and cross_validate(n_jobs=2) fit and score in chunks on two processes:
+    the same rows, in the same order, as on one."""
+    df, _, res = synthetic
+    fits_two = decoder.per_trial_fits(res["trials"][:8], df, PUSH, n_jobs=2, chunk=3)
+    pd.testing.assert_frame_equal(fits_two, decoder.per_trial_fits(res["trials"][:8], df, PUSH, n_jobs=1, chunk=3))
     one, _ = decoder.cross_validate(res["trials"], res["fits"], 5, 0, PUSH, n_jobs=1)
     two, _ = decoder.cross_validate(res["trials"], res["fits"], 5, 0, PUSH, n_jobs=2)
     assert len(one) >= 40  # enough rows to be chunked

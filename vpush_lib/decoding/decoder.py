@@ -668,17 +668,9 @@ def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams 
     chunks = [trials[i:i + chunk] for i in range(0, len(trials), chunk)]
     bar = tqdm(total=len(trials), desc="decode t_f", unit="trial", disable=not progress)
     rows = []
-    if n_jobs == 1:
-        for ch in chunks:
-            rows += _fit_rows(ch, params)
-            bar.update(len(ch))
-    else:
-        from joblib import Parallel, delayed
-
-        par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
-        for ch, part in zip(chunks, par(delayed(_fit_rows)(ch, params) for ch in chunks)):
-            rows += part
-            bar.update(len(ch))
+    for ch, part in zip(chunks, _map_chunks(_fit_rows, chunks, params, n_jobs)):
+        rows += part
+        bar.update(len(ch))
     bar.close()
     out = pd.DataFrame(rows)
     out["strategy"] = [labels.get(int(t), "ankle") for t in out["trial_id"]]
@@ -744,12 +736,21 @@ def _held_out_rows(tasks: list[tuple], params: DecoderParams, n_jobs: int = 1) -
     local process (joblib)."""
     if n_jobs == 1 or len(tasks) < 40:
         return _score_held_out(tasks, params)
-    from joblib import Parallel, delayed, effective_n_jobs
+    from joblib import effective_n_jobs
 
     size = max(20, math.ceil(len(tasks) / (4 * effective_n_jobs(n_jobs))))
     parts = [tasks[i:i + size] for i in range(0, len(tasks), size)]
-    done = Parallel(n_jobs=n_jobs, backend="loky")(delayed(_score_held_out)(part, params) for part in parts)
-    return [r for rows in done for r in rows]
+    return [r for rows in _map_chunks(_score_held_out, parts, params, n_jobs) for r in rows]
+
+
+def _map_chunks(fn, chunks: list, params: DecoderParams, n_jobs: int):
+    """``fn(chunk, params)`` of each chunk, in order, as they finish: here (``n_jobs == 1``) or on local
+    processes (joblib, loky; -1: all cores)."""
+    if n_jobs == 1:
+        return (fn(ch, params) for ch in chunks)
+    from joblib import Parallel, delayed
+
+    return Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")(delayed(fn)(ch, params) for ch in chunks)
 
 
 def _score_held_out(tasks: list[tuple], params: DecoderParams) -> list[dict]:
