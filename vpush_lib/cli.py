@@ -34,6 +34,9 @@ NOT_OPTIONS = {
         "env": "set by the EnvConfig options",
         "reward": "set by the RewardConfig options",
         "pushes": "set by the RandomPushSchedule options",
+        "n_critic_updates": "fixed by the preset (vpush_lib.learning.presets)",
+        "cg_max_steps": "fixed by the preset (vpush_lib.learning.presets)",
+        "log_std_bounds": "fixed by the preset (vpush_lib.learning.presets)",
     },
     "EnvConfig": {
         "sim_hz": "the paper's 500 Hz PD rate", "policy_hz": "the paper's 25 Hz action rate",
@@ -103,6 +106,9 @@ def train_config(args: argparse.Namespace):
     from .learning.trpo import TrainConfig
 
     train, env, reward, pushes = (g.values(args) for g in train_options().values())
+    if train.get("preset") == "lab":  # the lab's settings, but for the run's length, seed and checkpoints
+        from .learning.presets import LAB_FREE, lab_train_config
+        return lab_train_config(**{k: v for k, v in train.items() if k in LAB_FREE})
     env = {**TrainConfig().env, **env}
     if env.get("reference_states") is None:  # --reference-prob applies to --reference-states only
         env.pop("reference_prob", None)

@@ -91,6 +91,12 @@ class TrainConfig:
         "help": "state-dependent exploration (gSDE): noise that is a function of the state, not white"})
     sde_sample_freq: int = field(default=-1, metadata={
         "help": "with --use-sde: redraw the exploration matrix every this many steps (-1: once per rollout)"})
+    preset: str = field(default="study", metadata={
+        "help": "the environment: 'study' (ValkyriePushEnv, reward (4) and the study's terms) or 'lab' (the lab's "
+                "own environment and TRPO settings, lab_protocol.md: see vpush_lib.learning.presets)", "choices": ("study", "lab")})
+    n_critic_updates: int = 10
+    cg_max_steps: int = 15
+    log_std_bounds: tuple[float, float] | None = None
 
     def validate(self) -> None:
         """Raise :class:`~vpush_lib.errors.ParameterError` (a ``ValueError``) naming the first bad parameter and its range."""
@@ -116,6 +122,14 @@ class TrainConfig:
         if self.log_std_joints is not None and len(self.log_std_joints) not in (6, 11):
             raise ParameterError(f"TrainConfig.log_std_joints has {len(self.log_std_joints)} values: allowed 6 "
                              "(torso + one leg, mirrored) or 11")
+        if self.preset not in PRESETS:
+            raise ParameterError(f"TrainConfig.preset={self.preset!r}: allowed {PRESETS}")
+        if self.preset == "lab":
+            if self.pushes or self.reward or self.use_sde or self.log_std_joints is not None:
+                raise ParameterError("TrainConfig.preset='lab' takes no pushes, reward, use_sde or log_std_joints: "
+                                     "the lab's pushes and reward are fields of LabConfig (TrainConfig.env)")
+            env_config_for_training(self).validate()
+            return
         bad = set(self.pushes) - (set(RandomPushSchedule.__dataclass_fields__) - {"max_impulse_ns"})
         if bad:
             raise ParameterError(f"TrainConfig.pushes has unknown fields {sorted(bad)}: allowed "
@@ -129,8 +143,17 @@ class TrainConfig:
         env_config_for_training(self).validate()
 
 
-def env_config_for_training(cfg: TrainConfig) -> EnvConfig:
-    """The environment the policy trains in: random pushes on the curriculum's current level."""
+#: The environments a run can train in (:attr:`TrainConfig.preset`).
+PRESETS = ("study", "lab")
+
+
+def env_config_for_training(cfg: TrainConfig):
+    """The environment the policy trains in: for the study, random pushes on the curriculum's current
+    level (an :class:`EnvConfig`); for the lab preset, a :class:`~vpush_lib.envs.lab.LabConfig`
+    with ``cfg.env``'s fields."""
+    if cfg.preset == "lab":
+        from ..envs.lab import LabConfig
+        return LabConfig(**{"ground_truth": False, **cfg.env})
     return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns, **cfg.pushes),
                      reward=RewardConfig(**cfg.reward), **cfg.env)
 
@@ -172,8 +195,13 @@ def make_vec_env(cfg: TrainConfig, level_ns: float, timesteps: int = 0):
     def factory(rank: int):
         def _make():
             env_cfg = env_config_for_training(cfg)
-            env_cfg.pushes.max_impulse_ns = level_ns
-            env = monitor(ValkyriePushEnv(env_cfg), info_keywords=("fell", "reference_start", "drop_start"))
+            if cfg.preset == "lab":
+                from ..envs.lab import LabPushEnv
+                inner = LabPushEnv(env_cfg)
+            else:
+                env_cfg.pushes.max_impulse_ns = level_ns
+                inner = ValkyriePushEnv(env_cfg)
+            env = monitor(inner, info_keywords=("fell", "reference_start", "drop_start"))
             env.reset(seed=env_seed(cfg, rank, timesteps))
             return env
         return _make
@@ -259,7 +287,7 @@ def _callback_class():
                     continue  # a start from a reference state or a drop: not a push of the curriculum's level
                 # a hop that ended the episode (EnvConfig.max_flight_s) fails the level like a fall
                 self.outcomes.append(not (info.get("fell", False) or info.get("hopped", False)))
-                if len(self.outcomes) == self.cfg.window:
+                if len(self.outcomes) == self.cfg.window and self.cfg.preset != "lab":  # the lab has no curriculum
                     rate = float(np.mean(self.outcomes))
                     step = self.cfg.level_step_ns
                     level = self.state["level_ns"]
@@ -344,7 +372,7 @@ def _truncate_log(path: Path, timesteps: int) -> None:
 
 #: Settings a resumed run must keep: they define the task and the return it optimises.
 RESUME_FIXED = ("gamma", "gae_lambda", "target_kl", "net_arch", "reward", "pushes", "env", "window",
-                "promote_rate", "demote_rate", "level_step_ns", "max_impulse_ns")
+                "promote_rate", "demote_rate", "level_step_ns", "max_impulse_ns", "preset", "log_std_bounds")
 
 
 def check_resume_config(cfg: TrainConfig, out: Path) -> None:
@@ -456,15 +484,21 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False, purpos
         (out / LOG_FILE).unlink(missing_ok=True)
         state = {"timesteps": 0, "level_ns": cfg.start_impulse_ns, "episodes": 0, "wall_s_before": 0.0,
                  "git_revisions": [{"at_timesteps": 0, "revision": git_revision()}]}
-        venv = VecNormalize(make_vec_env(cfg, cfg.start_impulse_ns), norm_obs=True, norm_reward=True,
+        # the lab scales its observation channels itself and normalises nothing (lab_protocol.md); the
+        # normaliser is kept, switched off, so that every policy folder has the same files
+        normalise = cfg.preset != "lab"
+        venv = VecNormalize(make_vec_env(cfg, cfg.start_impulse_ns), norm_obs=normalise, norm_reward=normalise,
                             gamma=cfg.gamma)
+        policy, policy_kwargs = "MlpPolicy", dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),
+                                                  activation_fn=torch.nn.ReLU, log_std_init=cfg.log_std_init)
+        if cfg.log_std_bounds is not None:
+            from .bounded_policy import BoundedLogStdPolicy
+            policy, policy_kwargs["log_std_bounds"] = BoundedLogStdPolicy, tuple(cfg.log_std_bounds)
         model = TRPO(
-            "MlpPolicy", venv, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, target_kl=cfg.target_kl,
+            policy, venv, gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, target_kl=cfg.target_kl,
             n_steps=cfg.n_steps, batch_size=cfg.batch_size, learning_rate=cfg.critic_lr, seed=cfg.seed,
-            use_sde=cfg.use_sde, sde_sample_freq=cfg.sde_sample_freq,
-            policy_kwargs=dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),
-                               activation_fn=torch.nn.ReLU, log_std_init=cfg.log_std_init),
-            device="cpu", verbose=0,
+            use_sde=cfg.use_sde, sde_sample_freq=cfg.sde_sample_freq, n_critic_updates=cfg.n_critic_updates,
+            cg_max_steps=cfg.cg_max_steps, policy_kwargs=policy_kwargs, device="cpu", verbose=0,
         )
         if cfg.init_from is not None:
             state["init_from"] = init_from_policy(model, venv, Path(cfg.init_from), cfg.log_std_init)
