@@ -15,9 +15,30 @@ ifeq ($(VPUSH_VALKYRIE_DIR),)
 endif
 export MPLBACKEND := Agg
 
-.PHONY: venv test book book-small bench train clean lab lock
+.PHONY: venv test book book-small bench train clean lab lock sysdeps sysdeps-book
 
 venv: $(STAMP)
+
+# Debian's packages the book and the tests need besides Python's: graphviz's `dot` draws the paper's
+# diagrams (the book), headless chromium opens the built pages (a test). Installed when missing and
+# the user is root (as in CI and containers); otherwise make stops before any work, naming them.
+define need_debian
+	@missing=""; \
+	for pair in $(1); do cmd=$${pair%%:*}; pkg=$${pair#*:}; command -v $$cmd >/dev/null 2>&1 || missing="$$missing $$pkg"; done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Debian's$$missing"; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null) \
+	      || { echo "make: could not install Debian's$$missing"; exit 1; }; \
+	  else echo "make: missing system packages:$$missing (install them: sudo apt-get install$$missing)"; exit 1; fi; \
+	fi
+endef
+
+sysdeps:
+	$(call need_debian,dot:graphviz chromium:chromium)
+
+sysdeps-book:
+	$(call need_debian,dot:graphviz)
 
 # Exact versions from requirements.lock (Linux x86-64, Python 3.11; torch is the CPU build), then the
 # project itself without resolving again (which also compiles vpush_lib/sim/pdloop.c, the PD loop);
@@ -30,14 +51,14 @@ $(STAMP): requirements.lock pyproject.toml setup.py vpush_lib/sim/pdloop.c
 	$(PY) -m ipykernel install --sys-prefix --name python3 >/dev/null
 	@touch $@
 
-test: $(STAMP)
+test: sysdeps $(STAMP)
 	$(VENV)/bin/ruff check vpush_lib tests bench book
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q --durations=15  # one OpenMP thread: t-SNE spin-waits 6x slower beside another process
 
-book: $(STAMP)
+book: sysdeps-book $(STAMP)
 	$(PY) book/build.py --settings full
 
-book-small: $(STAMP)
+book-small: sysdeps-book $(STAMP)
 	$(PY) book/build.py --settings small
 
 bench: $(STAMP)

@@ -1,6 +1,6 @@
 """The package's layering: no module reaches into another module's private names, the imports
 between its modules (those inside functions included) form no circle, and no module imports from
-a higher floor than its own (the floors of ``vpush_lib/__init__.py`` and /work/shared/design/layout.md)."""
+a higher floor than its own (the floors of ``vpush_lib/__init__.py`` and ../shared/design/layout.md)."""
 
 import ast
 import importlib

@@ -1,13 +1,13 @@
 """The book: every notebook runs with small parameters, the book builds, pages render offline.
 
-The notebooks execute into a temporary folder of this test session; one test renders the book from
-those fresh copies into another temporary folder (a notebook that failed leaves no copy, and the
-book test fails naming it), and one opens those pages in headless Chromium. Chapters give the same
-results whatever the working directory, and a missing input stops a chapter naming the file.
+The notebooks execute into a temporary folder of this test session, each once, through the session
+fixture ``run_chapter``; the fixture ``built_book`` renders the book from those fresh copies into
+another temporary folder (executing any chapter not yet run, so that every book test also runs on its
+own), and one test opens those pages in headless Chromium. Chapters give the same results whatever
+the working directory, and a missing input stops a chapter naming the file.
 """
 
 import importlib.util
-import os
 import re
 import shutil
 import subprocess
@@ -21,8 +21,6 @@ build = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(build)
 NAMES = [p.stem for p in sorted((ROOT / "notebooks").glob("*.ipynb"))]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-EXECUTED: dict[str, Path] = {}  # chapters executed without error in this test session
-BUILT: dict[str, Path] = {}  # "html": the book rendered in this test session
 
 
 @pytest.fixture(scope="session")
@@ -68,10 +66,43 @@ def test_every_chapter_is_in_the_toc():
 TEST_OVERRIDES = {"01_train": dict(timesteps=256, snapshots=False)}
 
 
+@pytest.fixture(scope="session")
+def run_chapter(valkyrie_dir, small_results, session_chapters):
+    """``run_chapter(name)``: the chapter executed on the small settings in this session, once (an
+    error is kept and raised again to every test that asks for the chapter)."""
+    done: dict[str, Path | BaseException] = {}
+
+    def run(name: str) -> Path:
+        if name not in done:
+            params = dict(build.SETTINGS["small"].get(name, {}), **TEST_OVERRIDES.get(name, {}))
+            try:
+                done[name] = build.execute(name, params, {}, "test", force=True, chapters=session_chapters)
+            except Exception as err:  # noqa: BLE001 - kept for the tests that need this chapter
+                done[name] = err
+        if isinstance(done[name], BaseException):
+            raise done[name]
+        return done[name]
+
+    return run
+
+
+@pytest.fixture(scope="session")
+def built_book(run_chapter, tmp_path_factory, session_chapters) -> Path:
+    """The book's HTML folder, rendered in this session from the chapters executed in it."""
+    failed = []
+    for n in NAMES:
+        try:
+            run_chapter(n)
+        except Exception as err:  # noqa: BLE001 - named below
+            failed.append(f"{n} ({type(err).__name__})")
+    assert not failed, f"notebooks that failed in this test session: {failed}"
+    book = build.book_copy(tmp_path_factory.mktemp("book") / "book", session_chapters)
+    return build.render(book).parent
+
+
 @pytest.mark.parametrize("name", NAMES)
-def test_notebook_runs_with_small_settings(name, valkyrie_dir, small_results, session_chapters):
-    params = dict(build.SETTINGS["small"].get(name, {}), **TEST_OVERRIDES.get(name, {}))
-    out = build.execute(name, params, {}, "test", force=True, chapters=session_chapters)
+def test_notebook_runs_with_small_settings(name, run_chapter):
+    out = run_chapter(name)
     import nbformat
 
     nb = nbformat.read(out, as_version=4)
@@ -79,7 +110,6 @@ def test_notebook_runs_with_small_settings(name, valkyrie_dir, small_results, se
     assert not errors
     assert not [t for t in _outputs(nb) if "TqdmWarning" in t], "tqdm fell back to text: is ipywidgets installed?"
     assert not [t for t in _outputs(nb) if "Warning" in t], "a warning in the outputs"
-    EXECUTED[name] = out
 
 
 @pytest.mark.parametrize("name, result", [("08_human", "table_iii.json"), ("09_discussion", None)])
@@ -206,28 +236,23 @@ def test_invalid_parameter_fails_in_first_cell(tmp_path, valkyrie_dir):
     assert "check_params" in err.value.source  # the validating cell right after the parameters
 
 
-def test_book_builds_from_executed_copies(tmp_path_factory, session_chapters):
+def test_book_builds_from_executed_copies(built_book):
     """The book renders from the chapters executed in this session (never an older copy on disk)."""
-    missing = [n for n in NAMES if n not in EXECUTED]
-    assert not missing, f"notebooks that failed or did not run in this test session: {missing}"
-    book = build.book_copy(tmp_path_factory.mktemp("book") / "book", session_chapters)
-    index = build.render(book)
-    assert index.is_file()
+    assert (built_book / "index.html").is_file()
     for n in NAMES:
-        assert (index.parent / "chapters" / f"{n}.html").is_file()
-    assert (index.parent / "_static" / "plotly.min.js").is_file()
-    BUILT["html"] = index.parent
+        page = built_book / "chapters" / f"{n}.html"
+        assert page.is_file()
+    assert (built_book / "_static" / "plotly.min.js").is_file()
 
 
 #: The paper's diagrams drawn with graphviz, and the chapter that shows each.
 DIAGRAMS = {"Fig. 4": "01_train", "Fig. 6": "05_fit_tables", "Fig. 8": "04_mjmpc", "Fig. 11": "07_wbc"}
 
 
-def test_built_pages_show_no_code_of_parameters_nor_warnings_and_draw_the_diagrams():
+def test_built_pages_show_no_code_of_parameters_nor_warnings_and_draw_the_diagrams(built_book):
     """What the reader sees: no warning in any cell output, no parameter check outside a hidden input
     (check_params cells are removed), and the four diagrams of the paper drawn (svg or graphviz img)."""
-    assert "html" in BUILT, "the book was not built in this test session (test_book_builds_from_executed_copies)"
-    html = BUILT["html"]
+    html = built_book
     for n in NAMES:
         src = (html / "chapters" / f"{n}.html").read_text()
         assert not re.search(r"\w*Warning\b", src), f"{n}: a warning in the page"
@@ -246,13 +271,10 @@ def _dom(page: Path, profile: Path) -> str:
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120).stdout
 
 
-def test_pages_draw_plots_and_math_in_chromium(tmp_path):
+def test_pages_draw_plots_and_math_in_chromium(tmp_path, built_book):
     if CHROMIUM is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("chromium is required in CI (.ci/run installs it)")
-        pytest.skip("chromium is not installed: `apt-get install chromium` to run this check")
-    assert "html" in BUILT, "the book was not built in this test session (test_book_builds_from_executed_copies)"
-    html = BUILT["html"]
+        pytest.fail("chromium is missing: `make test` installs Debian's chromium (as root), or `apt-get install chromium`")
+    html = built_book
     checked = 0
     for n in NAMES:
         page = html / "chapters" / f"{n}.html"

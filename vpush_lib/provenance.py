@@ -20,7 +20,7 @@ import numpy as np
 
 from .paths import installed_from_lock
 
-__all__ = ["git_revision", "versions", "provenance", "to_jsonable", "atomic_path", "write_json", "file_sha256",
+__all__ = ["git_revision", "cpu_model", "versions", "provenance", "to_jsonable", "atomic_path", "write_json", "file_sha256",
            "params_hash", "MOVED_MODULES", "load_pickle"]
 
 _PACKAGES = ("numpy", "pybullet", "gymnasium", "stable-baselines3", "sb3-contrib", "torch", "cvxpy",
@@ -86,6 +86,18 @@ def git_revision(root: str | os.PathLike | None = None) -> str:
         return "unknown"
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; else ``platform.processor()``): floating-point results
+    of chaotic rollouts may differ between CPUs (numba and BLAS pick kernels for the host)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
 def versions() -> dict[str, str]:
     """Installed versions of the libraries the results depend on."""
     out = {"python": platform.python_version()}
@@ -107,7 +119,7 @@ def provenance(params: dict[str, Any], seed: int | None = None, revision: str | 
         "git_revision": revision or git_revision(),
         "versions": versions(),
         "installed_from_lock": installed_from_lock(),
-        "machine": {"cores": os.cpu_count(), "platform": platform.platform()},
+        "machine": {"cores": os.cpu_count(), "platform": platform.platform(), "cpu": cpu_model()},
         "params": to_jsonable(params),
         **to_jsonable(extra),
     }

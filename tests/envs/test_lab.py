@@ -10,8 +10,19 @@ import pybullet as p
 import pytest
 
 from vpush_lib.envs import lab
-from vpush_lib.envs.lab import (LAB_GAINS, LAB_JOINT_BOUNDS, LAB_REWARD, LAB_TORQUE_LIMITS, LAB_VELOCITY_LIMITS,
-                                LabConfig, LabPushEnv, LabRewardConfig, ScalarKalman, cubic_targets, lab_reward)
+from vpush_lib.envs.lab import (
+    LAB_GAINS,
+    LAB_JOINT_BOUNDS,
+    LAB_REWARD,
+    LAB_TORQUE_LIMITS,
+    LAB_VELOCITY_LIMITS,
+    LabConfig,
+    LabPushEnv,
+    LabRewardConfig,
+    ScalarKalman,
+    cubic_targets,
+    lab_reward,
+)
 from vpush_lib.errors import ParameterError
 from vpush_lib.sim.pushes import Push
 

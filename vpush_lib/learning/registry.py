@@ -125,14 +125,22 @@ def _default_links(prov: dict) -> dict | None:
     return dict(TRAINING_LINKS)
 
 
+#: How records name a run trained outside the repository: ``run:<id>`` (``run:<id>@<steps>``: a checkpoint).
+RUN_PREFIX = "run:"
+
+
 def run_folder(spec: str | None, near: str | os.PathLike) -> Path | None:
     """A run's parent folder as recorded (``init_from``), else the registry's copy of it:
-    ``data/runs/<name>`` for a parent trained outside the repository (``/work/runs/<name>``), else
-    the ``parent`` of the run's own ``run.json`` (a copy of the parent taken under another name)."""
+    ``data/runs/<id>`` for a parent recorded by run id (``run:<id>``, or ``run:<id>@<steps>`` for a
+    checkpoint of it, a run trained outside the repository), else the ``parent`` of the run's own
+    ``run.json`` (a copy of the parent taken under another name)."""
     if not spec:
         return None
     near = Path(near)
-    cands = [Path(spec), near / spec, ROOT / spec, ROOT / "data" / "runs" / Path(spec).name]
+    if spec.startswith(RUN_PREFIX):
+        cands = [ROOT / "data" / "runs" / spec[len(RUN_PREFIX):].split("@")[0].split("/")[0]]
+    else:
+        cands = [Path(spec), near / spec, ROOT / spec, ROOT / "data" / "runs" / Path(spec).name]
     if (near / "run.json").is_file():
         parent = json.loads((near / "run.json").read_text()).get("parent")
         if parent:
@@ -141,6 +149,14 @@ def run_folder(spec: str | None, near: str | os.PathLike) -> Path | None:
         if (cand / "provenance.json").is_file():
             return cand
     raise FileNotFoundError(f"init_from={spec!r}: no provenance.json there nor in data/runs/{Path(spec).name}")
+
+
+def _repo_relative(folder: Path) -> str:
+    """``folder`` relative to the repository when inside it (records carry no machine path)."""
+    try:
+        return Path(folder).resolve().relative_to(ROOT.resolve()).as_posix()
+    except ValueError:
+        return RUN_PREFIX + Path(folder).name
 
 
 def protocol_summary(folder: str | os.PathLike) -> dict:
@@ -158,7 +174,7 @@ def protocol_summary(folder: str | os.PathLike) -> dict:
         params = prov.get("params", {})
         env = params.get("env", {}) or {}
         links = (params.get("pushes") or {}).get("link_weights") or _default_links(prov)
-        chain.append({"folder": str(folder), "timesteps": int(prov.get("total_timesteps") or 0),
+        chain.append({"folder": _repo_relative(folder), "timesteps": int(prov.get("total_timesteps") or 0),
                       "wall_h": float(prov.get("wall_time_s") or 0.0) / 3600.0,
                       "push_links": None if links is None else dict(links),
                       "reference_prob": float(env.get("reference_prob", 0.0) or 0.0),

@@ -5,8 +5,8 @@ This study's values are read from their sources: what the shipped policy was tra
 everything else from the configuration dataclasses' defaults (:class:`~vpush_lib.learning.trpo.TrainConfig`,
 :class:`~vpush_lib.envs.push_env.EnvConfig`, :class:`~vpush_lib.envs.rewards.RewardConfig`). The
 paper's and the lab's values are quoted in :data:`REFERENCE` with their section:
-``/work/shared/paper/yuan2020_decoding_motor_skills.md`` (Yuan et al. 2020) and
-``/work/shared/paper/lab_protocol.md`` (the lab's public code; its practice, not the paper's exact run).
+``../shared/paper/yuan2020_decoding_motor_skills.md`` (Yuan et al. 2020) and
+``../shared/paper/lab_protocol.md`` (the lab's public code; its practice, not the paper's exact run).
 """
 
 from __future__ import annotations
