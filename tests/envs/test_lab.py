@@ -135,8 +135,11 @@ def test_the_torque_path_is_the_motor_or_raw_torque_as_configured(valkyrie_dir, 
     try:
         e.reset(seed=0)
         calls.clear()
+        steps = []
+        real_step = e.sim.step
+        monkeypatch.setattr(e.sim, "step", lambda: (steps.append(1), real_step())[1])
         e.step(e.hold_action)
-        assert len(calls) == 20  # one motor command per PD tick, held for 2 physics steps
+        assert len(calls) == 20 and len(steps) == 40  # one motor command per PD tick, held for 2 physics steps
         (_, _, mode), kw = calls[0]
         assert mode == p.VELOCITY_CONTROL
         np.testing.assert_allclose(np.abs(kw["targetVelocities"]), np.where(np.array(kw["forces"]) > 0,
@@ -222,15 +225,15 @@ def test_the_reward_by_hand_away_from_the_nominal_pose(protocol):
     assert rows["pelvis pitch, pelvis roll"] == LAB_REWARD["pelvis_pitch"] == LAB_REWARD["pelvis_roll"]
     assert rows["each foot's vertical force"] == LAB_REWARD["force_left"] == LAB_REWARD["force_right"]
     assert sum(w for _, w in LAB_REWARD.values()) == 14
-    soles = np.array([[0.10, 0.15, 0.0], [-0.05, -0.13, 0.0]])
+    soles = np.array([[0.10, 0.15, 0.03], [-0.05, -0.13, 0.03]])  # on a 3 cm platform
     com, vel = np.array([0.08, 0.04, 1.00]), np.array([0.3, -0.2, 0.05])
     torso, pelvis = _quat(0.05, -0.1), _quat(-0.02, 0.08)
     h, mg = 1.05, 1333.0
-    # by hand: both feet touch, the centre is the soles' midpoint (0.025, 0.01, 0)
+    # by hand: both feet touch, the centre is the soles' midpoint (0.025, 0.01, 0.03)
     ex, ey = 0.08 - 0.025, 0.04 - 0.01
     w = math.sqrt(9.81 / h)
     terms = [2 * math.exp(-19.51 * (ex ** 2 + ey ** 2)),
-             3 * math.exp(-113.84 * (1.00 - 1.02 * h) ** 2),
+             3 * math.exp(-113.84 * ((1.00 - 0.03) - 1.02 * h) ** 2),
              2 * math.exp(-0.57 * ((0.3 + ex * w) ** 2 + (-0.2 + ey * w) ** 2)),
              1 * math.exp(-3.69 * 0.05 ** 2),
              math.exp(-4.68 * torso[1] ** 2), math.exp(-4.68 * torso[0] ** 2),

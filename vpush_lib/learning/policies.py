@@ -30,6 +30,8 @@ class Policy:
 
     name: str = "policy"
     digest: str = ""
+    #: the environment it was trained in (:data:`vpush_lib.learning.trpo.PRESETS`)
+    preset: str = "study"
     env_kwargs: dict[str, Any] = {}
     last_activations: np.ndarray | None = None
     n_activations: int = 0
@@ -100,7 +102,7 @@ class SB3Policy(Policy):
         torch.set_num_threads(1)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
-        if self.norm is None:
+        if self.norm is None or not getattr(self.norm, "norm_obs", True):  # the lab preset normalises nothing
             return obs
         rms = self.norm.obs_rms
         return np.clip((obs - rms.mean) / np.sqrt(rms.var + self.norm.epsilon), -self.norm.clip_obs,
@@ -123,8 +125,10 @@ def load(spec: str | os.PathLike | None) -> Policy:
         if not model.is_file():
             raise FileNotFoundError(f"policy folder {path} has no model.zip")
         prov = path / "provenance.json"
-        env_kwargs = json.loads(prov.read_text()).get("env_config", {}) if prov.is_file() else {}
-        return SB3Policy(model, path / "vecnormalize.pkl", env_kwargs)
+        record = json.loads(prov.read_text()) if prov.is_file() else {}
+        policy = SB3Policy(model, path / "vecnormalize.pkl", record.get("env_config", {}))
+        policy.preset = record.get("params", {}).get("preset", "study")
+        return policy
     if path.suffix == ".zip" or path.exists():
         if not path.is_file():
             raise FileNotFoundError(f"policy file {path} does not exist")

@@ -1,0 +1,235 @@
+"""How a policy balances, not only how much it survives: the quality block of ``evaluation.json``.
+
+The paper's policy stands still, recovers small pushes with the ankle and hip and steps only for
+large ones (Sec. II-C, Fig. 1). These measures tell a policy that does so from one that survives by
+stamping, on the environment's 25 Hz ``info`` (world frame, SI units):
+
+* **lift-offs**: a foot's normal force goes from > 1 N to <= 1 N (:func:`lift_offs`);
+* **sole travel**: the horizontal path length of both soles, summed (m); **pelvis travel** the same;
+* **flights**: runs of >= 2 samples (80 ms) with both feet unloaded (:func:`flights`);
+* **at rest** 3 s after a push: both feet loaded, horizontal CoM speed < 0.05 m/s and every sole
+  slower than 0.02 m/s (:func:`at_rest`);
+* **high-frequency share**: the share of the joint targets' power above 2 Hz, over the quiet stance
+  and the push trials, each target's mean removed (:func:`high_frequency_share`);
+* **left/right asymmetry** of the maximum impulse, ``|J_left - J_right| / max(J_left, J_right)``.
+
+:func:`quality` runs the quiet stance (10 s) and pelvis pushes of :data:`IMPULSES_NS` in the four
+directions of :data:`~vpush_lib.sim.pushes.DIRECTIONS`; :func:`targets` scores a quality block
+against issue 35's targets (:data:`TARGETS`), beside the PD hold's.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..provenance import provenance, write_json
+from ..sim.pushes import DIRECTIONS, Push
+
+__all__ = ["IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "trace", "lift_offs", "path_length",
+           "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env",
+           "add_quality"]
+
+#: The pelvis pushes of the quality block (N s): small, medium (about the PD hold's forward limit)
+#: and large (twice it).
+IMPULSES_NS: dict[str, float] = {"small": 30.0, "medium": 60.0, "large": 90.0}
+PUSH_TIME_S = 1.0  # s after the reset
+REST_AFTER_S = 3.0  # s after the push
+CONTACT_N = 1.0  # N: a loaded foot
+REST_COM_SPEED = 0.05  # m/s
+REST_SOLE_SPEED = 0.02  # m/s
+
+#: Issue 35's targets for a policy that balances like the paper's.
+TARGETS: dict[str, str] = {
+    "quiet_lift_offs": "no foot leaves the ground in 10 s unpushed",
+    "quiet_sole_travel_m": "soles move < 1 cm in 10 s unpushed",
+    "quiet_pelvis_travel_m": "pelvis moves < 3 cm in 10 s unpushed",
+    "no_step_where_pd_stands": "no lift-off for the pushes the PD hold survives",
+    "flight_share": "flights in <= 10 % of the push trials",
+    "at_rest_share": "at rest 3 s after every survived push",
+    "max_impulse_sagittal": "max impulse forward and backward >= 2 x the PD hold's",
+    "max_impulse_lateral": "max impulse left and right >= the PD hold's",
+}
+
+
+def trace(policy: Callable[[np.ndarray], np.ndarray], env, pushes: list[Push], duration_s: float,
+          seed: int = 0) -> dict[str, Any]:
+    """One episode at the policy rate: ``t`` (s), ``contact`` (n x 2, bool), ``soles`` (n x 2 x 3, m),
+    ``sole_speed`` (n x 2, m/s), ``pelvis`` (n x 3), ``com_vel`` (n x 3), ``q_target`` (n x 11, rad),
+    and ``fell``. Row 0 is the state after the reset."""
+    obs, info = env.reset(seed=seed, options={"pushes": pushes})
+    rows = [info]
+    fell = False
+    for _ in range(int(round(duration_s * env.config.policy_hz))):
+        obs, _, terminated, _, info = env.step(np.clip(np.nan_to_num(policy(obs)), -1.0, 1.0))
+        rows.append(info)
+        if terminated:
+            fell = True
+            break
+    return {"t": np.array([r["t"] for r in rows]),
+            "contact": np.array([np.asarray(r["contact_force"]) > CONTACT_N for r in rows]),
+            "soles": np.array([[r["left_foot"], r["right_foot"]] for r in rows]),
+            "sole_speed": np.array([[np.linalg.norm(r["left_foot_vel"]), np.linalg.norm(r["right_foot_vel"])]
+                                    for r in rows]),
+            "pelvis": np.array([r["pelvis"] for r in rows]), "com_vel": np.array([r["com_vel"] for r in rows]),
+            "q_target": np.array([r["q_target"] for r in rows]), "fell": fell}
+
+
+def lift_offs(contact: np.ndarray) -> int:
+    """The number of lift-offs in ``contact`` (n x 2 bool): loaded at one sample, unloaded at the next."""
+    c = np.asarray(contact, dtype=bool)
+    return int(np.sum(c[:-1] & ~c[1:]))
+
+
+def path_length(xyz: np.ndarray) -> float:
+    """The horizontal path length (m) of positions ``xyz`` (n x 3), summed over any middle axes."""
+    d = np.diff(np.asarray(xyz)[..., :2], axis=0)
+    return float(np.linalg.norm(d, axis=-1).sum())
+
+
+def flights(contact: np.ndarray, min_samples: int = 2) -> int:
+    """Runs of at least ``min_samples`` consecutive samples with both feet unloaded."""
+    off = ~np.asarray(contact, dtype=bool).any(axis=1)
+    runs, n = 0, 0
+    for o in off:
+        n = n + 1 if o else 0
+        if n == min_samples:
+            runs += 1
+    return runs
+
+
+def at_rest(tr: dict[str, Any], t_s: float) -> bool:
+    """Whether the robot of trace ``tr`` rests at time ``t_s`` (the module docstring's criterion)."""
+    i = int(np.argmin(np.abs(tr["t"] - t_s)))
+    if tr["fell"] or abs(tr["t"][i] - t_s) > 0.05:
+        return False
+    return bool(tr["contact"][i].all() and np.linalg.norm(tr["com_vel"][i][:2]) < REST_COM_SPEED
+                and tr["sole_speed"][i].max() < REST_SOLE_SPEED)
+
+
+def high_frequency_share(q_target: np.ndarray, rate_hz: float, cutoff_hz: float = 2.0) -> float:
+    """The share of the power of the joint targets (n x 11) above ``cutoff_hz``: each joint's mean
+    removed, the one-sided periodogram summed over joints; 0 for constant targets."""
+    x = np.asarray(q_target, dtype=float)
+    x = x - x.mean(axis=0)
+    power = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    f = np.fft.rfftfreq(len(x), 1.0 / rate_hz)
+    total = float(power[1:].sum())
+    return 0.0 if total <= 1e-20 else float(power[f > cutoff_hz].sum() / total)
+
+
+def asymmetry(max_impulse_ns: dict[str, float]) -> float:
+    """``|J_left - J_right| / max(J_left, J_right)`` of a max-impulse table (N s)."""
+    left, right = float(max_impulse_ns["left"]), float(max_impulse_ns["right"])
+    return 0.0 if max(left, right) <= 0 else abs(left - right) / max(left, right)
+
+
+def quality(policy: Callable[[np.ndarray], np.ndarray], env, impulses: dict[str, float] | None = None,
+            stance_s: float = 10.0, max_impulse_ns: dict[str, float] | None = None) -> dict[str, Any]:
+    """The quality block of one policy on ``env`` (the module docstring): the quiet stance, then a
+    pelvis push of each of ``impulses`` in each direction at :data:`PUSH_TIME_S`, watched until
+    :data:`REST_AFTER_S` after it. ``max_impulse_ns`` (the evaluation's) adds the asymmetry."""
+    impulses = IMPULSES_NS if impulses is None else impulses
+    rate = float(env.config.policy_hz)
+    quiet = trace(policy, env, [], stance_s)
+    out: dict[str, Any] = {
+        "quiet_stance": {"duration_s": stance_s, "survived": not quiet["fell"], "lift_offs": lift_offs(quiet["contact"]),
+                         "sole_travel_m": path_length(quiet["soles"]), "pelvis_travel_m": path_length(quiet["pelvis"]),
+                         "flights": flights(quiet["contact"])},
+        "pushes": {}, "impulses_ns": dict(impulses), "push_time_s": PUSH_TIME_S, "rest_after_s": REST_AFTER_S,
+    }
+    lab = getattr(env, "lab", None)
+    duration = lab.push_duration_s if lab is not None else 0.1  # each preset's own push length
+    targets_q = [quiet["q_target"]]
+    n_flight = n_trials = 0
+    for size, j in impulses.items():
+        for name, deg in DIRECTIONS.items():
+            tr = trace(policy, env, [Push(float(j), deg, "pelvis", PUSH_TIME_S, duration)], PUSH_TIME_S + REST_AFTER_S)
+            k = flights(tr["contact"])
+            out["pushes"][f"{size}_{name}"] = {
+                "impulse_ns": float(j), "direction": name, "survived": not tr["fell"],
+                "lift_offs": lift_offs(tr["contact"]), "sole_travel_m": path_length(tr["soles"]),
+                "flights": k, "at_rest": at_rest(tr, PUSH_TIME_S + REST_AFTER_S)}
+            n_trials += 1
+            n_flight += k > 0
+            targets_q.append(tr["q_target"])
+    out["flight_share"] = n_flight / n_trials if n_trials else 0.0
+    out["high_frequency_share"] = float(np.mean([high_frequency_share(q, rate) for q in targets_q if len(q) > 8]))
+    if max_impulse_ns is not None:
+        out["max_impulse_ns"] = dict(max_impulse_ns)
+        out["asymmetry"] = asymmetry(max_impulse_ns)
+    return out
+
+
+def targets(q: dict[str, Any], pd: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """Each of :data:`TARGETS` for the quality block ``q``, against the PD hold's block ``pd`` on the
+    same environment: ``{"value": ..., "met": bool, "target": text}``."""
+    quiet = q["quiet_stance"]
+    pd_stands = [k for k, v in pd["pushes"].items() if v["survived"] and v["lift_offs"] == 0]
+    stepped = [k for k in pd_stands if q["pushes"][k]["lift_offs"] > 0 or not q["pushes"][k]["survived"]]
+    survived = [v for v in q["pushes"].values() if v["survived"]]
+    rest = float(np.mean([v["at_rest"] for v in survived])) if survived else 0.0
+    out = {
+        "quiet_lift_offs": (quiet["lift_offs"], quiet["lift_offs"] == 0),
+        "quiet_sole_travel_m": (quiet["sole_travel_m"], quiet["sole_travel_m"] < 0.01),
+        "quiet_pelvis_travel_m": (quiet["pelvis_travel_m"], quiet["pelvis_travel_m"] < 0.03),
+        "no_step_where_pd_stands": (f"{len(pd_stands) - len(stepped)} of {len(pd_stands)}", not stepped),
+        "flight_share": (q["flight_share"], q["flight_share"] <= 0.10),
+        "at_rest_share": (rest, rest == 1.0),
+    }
+    if "max_impulse_ns" in q and "max_impulse_ns" in pd:
+        mi, pm = q["max_impulse_ns"], pd["max_impulse_ns"]
+        sag = min(mi["forward"] / max(pm["forward"], 1e-9), mi["backward"] / max(pm["backward"], 1e-9))
+        lat = min(mi["left"] / max(pm["left"], 1e-9), mi["right"] / max(pm["right"], 1e-9))
+        out["max_impulse_sagittal"] = (sag, sag >= 2.0)
+        out["max_impulse_lateral"] = (lat, lat >= 1.0)
+    return {k: {"value": v, "met": bool(ok), "target": TARGETS[k]} for k, (v, ok) in out.items()}
+
+
+def make_env(preset: str, **kw: Any):
+    """The evaluation environment of a preset: the study's :class:`ValkyriePushEnv` (``kw``: its
+    EnvConfig fields) or the lab's :class:`~vpush_lib.envs.lab.LabPushEnv` (no training pushes)."""
+    if preset == "lab":
+        from ..envs.lab import LabConfig, LabPushEnv
+        return LabPushEnv(LabConfig(pushes=[], episode_s=60.0))
+    if preset == "study":
+        from ..envs.push_env import ValkyriePushEnv
+        return ValkyriePushEnv(episode_s=60.0, **kw)
+    raise ParameterError(f"preset={preset!r}: allowed 'study' or 'lab'")
+
+
+def add_quality(policy: str | os.PathLike, out: str | os.PathLike | None = None) -> dict[str, Any]:
+    """Measure the quality block of ``policy`` (a policy folder) and of the PD hold on the policy's
+    own environment, and merge them into its ``evaluation.json`` as ``quality`` (``policy``,
+    ``pd_hold``, ``targets``, ``provenance``), leaving the file's other keys as they are."""
+    import json
+
+    from . import policies
+
+    path = Path(out) if out is not None else Path(policy) / "evaluation.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no evaluation file to add the quality block to (run vpush evaluate first)")
+    record = json.loads(path.read_text())
+    pol = policies.load(str(policy))
+    digest = record.get("policy", {}).get("policy_digest")
+    if digest is not None and digest != pol.digest:
+        raise ValueError(f"{path} evaluates policy digest {digest}, but {policy} has digest {pol.digest}")
+    env = make_env(pol.preset, **({k: v for k, v in policies.eval_env_kwargs(pol).items() if k != "ground_truth"}
+                                  if pol.preset == "study" else {}))
+    hold = getattr(env, "hold_action", np.zeros(11))
+    mi = record.get("max_impulse_ns", {})
+    try:
+        q_pol = quality(pol, env, max_impulse_ns={k: v["policy"] for k, v in mi.items()} or None)
+        q_pd = quality(lambda _obs: hold, env,
+                       max_impulse_ns={k: v["pd_baseline"] for k, v in mi.items() if "pd_baseline" in v} or None)
+    finally:
+        env.close()
+    block = {"preset": pol.preset, "policy": q_pol, "pd_hold": q_pd, "targets": targets(q_pol, q_pd),
+             "provenance": provenance({"policy": str(policy), "impulses_ns": IMPULSES_NS}, seed=0)}
+    record["quality"] = block
+    write_json(path, record)
+    return block
