@@ -167,8 +167,12 @@ def argv_is_cli() -> bool:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .learning.evaluate import add_obs_noise, evaluate_policy_folder
+    from .learning.evaluate import add_obs_noise, add_quality, evaluate_policy_folder
 
+    if args.quality_only:
+        block = add_quality(args.policy, out=args.out)
+        print(json.dumps({k: {"value": v["value"], "met": v["met"]} for k, v in block["targets"].items()}, indent=2))
+        return 0
     if args.noise_only:
         sweep = add_obs_noise(args.policy, out=args.out, noise_levels=args.noise_levels, seeds=args.seeds,
                               stance_s=args.noise_stance_s, diagnosis=args.noise_diagnosis)
@@ -271,6 +275,9 @@ def parser() -> argparse.ArgumentParser:
                         "none given: no sweep); default %(default)s")
     e.add_argument("--noise-only", action="store_true",
                    help="run only the noise sweep and merge it into the existing evaluation JSON")
+    e.add_argument("--quality-only", action="store_true",
+                   help="measure only how the policy balances (lift-offs, sole travel, flights, rest; key quality) "
+                        "and merge it into the existing evaluation JSON")
     e.add_argument("--noise-stance-s", type=float, default=10.0,
                    help="unpushed stance of the noise sweep (s); only with --noise-only")
     e.add_argument("--noise-diagnosis", action="store_true",

@@ -27,7 +27,7 @@ from . import policies
 
 __all__ = ["run_episode", "survives", "survival_curve", "max_impulse", "scan_max", "NOISE_LEVELS",
            "filtered_noise_gain", "obs_noise_sweep", "absorbed_up_to", "obs_noise_comparison", "noise_diagnosis",
-           "evaluate", "evaluate_policy_folder", "add_obs_noise"]
+           "eval_env", "evaluate", "evaluate_policy_folder", "quality_block", "add_obs_noise", "add_quality"]
 
 
 def run_episode(policy: policies.Policy, env: ValkyriePushEnv, pushes: list[Push], duration_s: float,
@@ -274,6 +274,16 @@ def noise_diagnosis(policy_spec: str | os.PathLike, seeds: int = 3, stance_s: fl
     return out
 
 
+def eval_env(policy: policies.Policy):
+    """The environment ``policy`` is evaluated in: its preset's (:func:`vpush_lib.learning.quality.make_env`)
+    with the observation settings it was trained with and ground truth on."""
+    from .quality import make_env
+
+    if policy.preset == "lab":
+        return make_env("lab")
+    return ValkyriePushEnv(episode_s=30.0, **policies.eval_env_kwargs(policy))
+
+
 def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: float = 5.0,
              directions: dict[str, float] | None = None, progress: bool = True) -> dict[str, Any]:
     """All evaluation numbers for one policy (``'pd'`` for the PD-hold baseline)."""
@@ -281,7 +291,7 @@ def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: floa
 
     policy = policies.load(None if policy_spec is None else str(policy_spec))
     kw = policies.eval_env_kwargs(policy)
-    env = ValkyriePushEnv(episode_s=30.0, **kw)
+    env = eval_env(policy)
     directions = directions or DIRECTIONS
     out: dict[str, Any] = {"policy": policy.name, "policy_digest": policy.digest, "max_impulse_ns": {}}
     try:
@@ -293,11 +303,14 @@ def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: floa
         out["quiet_stance_10s"] = run_episode(policy, env, [], 10.0)
         out["small_pushes"] = {f"{j}Ns_{int(d)}deg": run_episode(policy, env, [Push(float(j), d, "pelvis", 0.5)], 4.0)
                                for j in (20, 40) for d in (0.0, 180.0)}
-        drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=0.55, **kw)
-        try:
-            out["drop_0p55m"] = run_episode(policy, drop_env, [], 4.0)
-        finally:
-            drop_env.close()
+        if policy.preset == "study":
+            drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=0.55, **kw)
+            try:
+                out["drop_0p55m"] = run_episode(policy, drop_env, [], 4.0)
+            finally:
+                drop_env.close()
+        else:  # the lab's episodes start settled on the ground
+            out["drop_0p55m"] = None
     finally:
         env.close()
     return out
@@ -309,20 +322,42 @@ def evaluate_policy_folder(policy: str | os.PathLike, out: str | os.PathLike | N
     """Evaluate a policy and (optionally) the PD baseline; writes ``evaluation.json`` with provenance.
     ``noise_levels`` (empty or ``None``: skipped) adds the observation-noise sweep under ``obs_noise``
     (:func:`obs_noise_comparison`, same seeds)."""
+    preset = policies.load(str(policy)).preset
+    pd_spec = "lab-pd" if preset == "lab" else "pd"
     result = {"policy": evaluate(policy, seeds, tol_ns)}
     if baseline:
-        result["pd_baseline"] = evaluate("pd", seeds, tol_ns)
+        result["pd_baseline"] = evaluate(pd_spec, seeds, tol_ns)
     result["max_impulse_ns"] = {k: {"policy": result["policy"]["max_impulse_ns"][k],
                                     **({"pd_baseline": result["pd_baseline"]["max_impulse_ns"][k]} if baseline else {})}
                                 for k in result["policy"]["max_impulse_ns"]}
-    if noise_levels:
+    if noise_levels and preset == "study":
         result["obs_noise"] = obs_noise_comparison(policy, noise_levels, seeds, baseline=baseline)
+    if baseline:
+        result["quality"] = quality_block(policy, {k: v["policy"] for k, v in result["max_impulse_ns"].items()},
+                                          {k: v["pd_baseline"] for k, v in result["max_impulse_ns"].items()})
     if out is None and Path(str(policy)).is_dir():
         out = Path(policy) / "evaluation.json"
     if out is not None:
         write_json(out, provenance({"seeds": seeds, "tol_ns": tol_ns, "policy": str(policy),
                                     "noise_levels": list(noise_levels or [])}, seed=0, **result))
     return result
+
+
+def quality_block(policy: str | os.PathLike, max_impulse: dict[str, float] | None,
+                  pd_max_impulse: dict[str, float] | None) -> dict[str, Any]:
+    """The quality block of ``evaluation.json`` (:mod:`vpush_lib.learning.quality`): the policy and its
+    preset's PD hold on the policy's environment, and issue 35's targets."""
+    from . import quality
+
+    pol = policies.load(str(policy))
+    pd = policies.load("lab-pd" if pol.preset == "lab" else "pd")
+    env = eval_env(pol)
+    try:
+        q_pol = quality.quality(pol, env, max_impulse_ns=max_impulse)
+        q_pd = quality.quality(pd, env, max_impulse_ns=pd_max_impulse)
+    finally:
+        env.close()
+    return {"preset": pol.preset, "policy": q_pol, "pd_hold": q_pd, "targets": quality.targets(q_pol, q_pd)}
 
 
 def add_obs_noise(policy: str | os.PathLike, out: str | os.PathLike | None = None, noise_levels=NOISE_LEVELS,
@@ -353,3 +388,27 @@ def add_obs_noise(policy: str | os.PathLike, out: str | os.PathLike | None = Non
     record["obs_noise"] = sweep
     write_json(path, record)
     return sweep
+
+
+def add_quality(policy: str | os.PathLike, out: str | os.PathLike | None = None) -> dict[str, Any]:
+    """Measure :func:`quality_block` and merge it, as ``quality`` with its own provenance, into an
+    existing evaluation file (default ``<policy folder>/evaluation.json``), its other keys untouched."""
+    import json
+
+    path = Path(out) if out is not None else Path(policy) / "evaluation.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no evaluation file to add the quality block to (run vpush evaluate first)")
+    record = json.loads(path.read_text())
+    digest = record.get("policy", {}).get("policy_digest")
+    loaded = policies.load(str(policy))
+    if digest is not None and digest != loaded.digest:
+        raise ValueError(f"{path} evaluates policy digest {digest}, but {policy} has digest {loaded.digest}")
+    mi = record.get("max_impulse_ns", {})
+    block = quality_block(policy, {k: v["policy"] for k, v in mi.items()} or None,
+                          {k: v["pd_baseline"] for k, v in mi.items() if "pd_baseline" in v} or None)
+    from .quality import IMPULSES_NS
+
+    block["provenance"] = provenance({"policy": str(policy), "impulses_ns": IMPULSES_NS}, seed=0)
+    record["quality"] = block
+    write_json(path, record)
+    return block

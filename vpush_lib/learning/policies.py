@@ -4,6 +4,7 @@ Accepted specifications (:func:`load`):
 
 * a folder with ``model.zip`` + ``vecnormalize.pkl`` (what ``vpush train`` writes), or an SB3 ``.zip``;
 * ``"pd"``: the baseline that holds the nominal pose with the PD loop (action 0);
+* ``"lab-pd"``: the same on the lab preset (:class:`LabPDHold`);
 * ``"module:callable"``: any Python callable mapping the 47-observation to an 11-action.
 """
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..provenance import file_sha256
 
-__all__ = ["Policy", "PDHold", "CallablePolicy", "SB3Policy", "load", "eval_env_kwargs"]
+__all__ = ["Policy", "PDHold", "LabPDHold", "CallablePolicy", "SB3Policy", "load", "eval_env_kwargs"]
 
 
 class Policy:
@@ -48,6 +49,25 @@ class PDHold(Policy):
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         return np.zeros(11)
+
+
+class LabPDHold(Policy):
+    """The lab preset's PD hold: the action whose absolute targets are the nominal pose
+    (:attr:`vpush_lib.envs.lab.LabPushEnv.hold_action`; the lab's action 0 is mid-range, not the pose)."""
+
+    name = "lab-pd"
+    digest = "lab-pd-hold"
+    preset = "lab"
+
+    def __init__(self):
+        from ..envs.lab import LAB_JOINT_BOUNDS
+        from ..sim.robot import nominal_joint_vector
+
+        lo, hi = LAB_JOINT_BOUNDS
+        self.action = np.clip(2.0 * (nominal_joint_vector() - lo) / (hi - lo) - 1.0, -1.0, 1.0)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        return self.action.copy()
 
 
 class CallablePolicy(Policy):
@@ -119,6 +139,8 @@ def load(spec: str | os.PathLike | None) -> Policy:
     """Resolve a policy specification (see the module docstring)."""
     if spec is None or str(spec) == "pd":
         return PDHold()
+    if str(spec) == "lab-pd":
+        return LabPDHold()
     path = Path(spec)
     if path.is_dir():
         model = path / "model.zip"

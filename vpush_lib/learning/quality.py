@@ -20,19 +20,15 @@ against issue 35's targets (:data:`TARGETS`), beside the PD hold's.
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..provenance import provenance, write_json
 from ..sim.pushes import DIRECTIONS, Push
 
 __all__ = ["IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "trace", "lift_offs", "path_length",
-           "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env",
-           "add_quality"]
+           "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env"]
 
 #: The pelvis pushes of the quality block (N s): small, medium (about the PD hold's forward limit)
 #: and large (twice it).
@@ -200,36 +196,3 @@ def make_env(preset: str, **kw: Any):
         from ..envs.push_env import ValkyriePushEnv
         return ValkyriePushEnv(episode_s=60.0, **kw)
     raise ParameterError(f"preset={preset!r}: allowed 'study' or 'lab'")
-
-
-def add_quality(policy: str | os.PathLike, out: str | os.PathLike | None = None) -> dict[str, Any]:
-    """Measure the quality block of ``policy`` (a policy folder) and of the PD hold on the policy's
-    own environment, and merge them into its ``evaluation.json`` as ``quality`` (``policy``,
-    ``pd_hold``, ``targets``, ``provenance``), leaving the file's other keys as they are."""
-    import json
-
-    from . import policies
-
-    path = Path(out) if out is not None else Path(policy) / "evaluation.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no evaluation file to add the quality block to (run vpush evaluate first)")
-    record = json.loads(path.read_text())
-    pol = policies.load(str(policy))
-    digest = record.get("policy", {}).get("policy_digest")
-    if digest is not None and digest != pol.digest:
-        raise ValueError(f"{path} evaluates policy digest {digest}, but {policy} has digest {pol.digest}")
-    env = make_env(pol.preset, **({k: v for k, v in policies.eval_env_kwargs(pol).items() if k != "ground_truth"}
-                                  if pol.preset == "study" else {}))
-    hold = getattr(env, "hold_action", np.zeros(11))
-    mi = record.get("max_impulse_ns", {})
-    try:
-        q_pol = quality(pol, env, max_impulse_ns={k: v["policy"] for k, v in mi.items()} or None)
-        q_pd = quality(lambda _obs: hold, env,
-                       max_impulse_ns={k: v["pd_baseline"] for k, v in mi.items() if "pd_baseline" in v} or None)
-    finally:
-        env.close()
-    block = {"preset": pol.preset, "policy": q_pol, "pd_hold": q_pd, "targets": targets(q_pol, q_pd),
-             "provenance": provenance({"policy": str(policy), "impulses_ns": IMPULSES_NS}, seed=0)}
-    record["quality"] = block
-    write_json(path, record)
-    return block
