@@ -58,3 +58,16 @@ def test_policy_targets_read_the_evaluation(tmp_path):
     assert bool(t.loc["max impulse forward >= 150 N s and >= 2x the PD hold", "met"]) is (
         mi["policy"] >= 150 and mi["policy"] >= 2 * mi["pd_baseline"])
     assert len(policy_targets(folder, tmp_path / "none")) == 8  # without the result files: the evaluation's rows
+
+
+def test_the_lab_preset_column_covers_every_row_the_lab_states():
+    from vpush_lib.report.protocol import LAB_PRESET_DEVIATIONS
+
+    t = protocol_table(ROOT / "data" / "policy").set_index("item")
+    stated = t[(t["lab"] != "-") & ~t.index.str.startswith("engineered") & ~t.index.isin(
+        ["trial push links", "whole-body QP constraints", "training time"])]
+    assert (stated["lab preset"] != "-").all(), list(stated.index[stated["lab preset"] == "-"])
+    assert set(LAB_PRESET_DEVIATIONS) <= set(t.index)
+    assert all(t.loc[k, "lab preset's deviation from the lab"] for k in LAB_PRESET_DEVIATIONS)
+    assert t.loc["KL limit", "lab preset"] == t.loc["KL limit", "lab"] == "0.003"
+    assert t.loc["episode length", "lab preset"] == t.loc["episode length", "lab"] == "16 s"

@@ -20,7 +20,7 @@ import pandas as pd
 
 from ..paths import ROOT
 
-__all__ = ["REFERENCE", "COLUMNS", "protocol_table", "protocol_result"]
+__all__ = ["REFERENCE", "COLUMNS", "LAB_PRESET_DEVIATIONS", "protocol_table", "lab_preset_values", "protocol_result"]
 
 NOT_STATED = "not stated"
 #: Row -> (paper's value, lab's value, where each is stated; the reason when this study differs). The
@@ -39,6 +39,15 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                                 "ankle roll 100", "lab: Simulation and control (training gains)",
                                 "the lab's gains fall unpushed at 500 Hz here (lab_protocol.md, last table); "
                                 "higher swing damping makes the stance bounce"),
+    "torque application": (NOT_STATED, "a velocity motor, target sign(tau) v_max, force |tau|",
+                           "lab: Simulation and control", "explicit torque control: the same torques away from v_max"),
+    "joint-state estimate": (NOT_STATED, "scalar Kalman filters (q: Q 1e-6, R 1e-4; qdot: Q 1e-5, R 1e-3)",
+                             "lab: Simulation and control",
+                             "the PD reads the raw joint states; its gains are set for that (the lab's need the filters)"),
+    "default pose": (NOT_STATED, "straight legs and torso, base at 1.175 m", "lab: Simulation and control",
+                     "a crouch (hip -0.2, knee 0.4, ankle -0.23 rad): straight knees sit at their stop"),
+    "settling before the first action": (NOT_STATED, "1 s under position hold", "lab: Episodes, falls and pushes",
+                                         "the episode starts at rest in the nominal pose"),
     "action": ("11 target joint angles", "absolute targets, [-1, 1] rescaled to the joint bounds",
                "paper: Sec. II-B; lab: Action",
                "offsets around the nominal pose: a = 0 holds the standing robot, so exploration starts there"),
@@ -130,8 +139,24 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                                   "the damping a swinging foot tilted and landed on its edge, and the robot did not "
                                   "move as solved (tests/control/test_controller.py)"),
 }
-#: The table's columns.
-COLUMNS = ["item", "paper", "lab", "this study", "source", "cited", "deviation", "reason"]
+#: The table's columns: this study's own environment, then the lab preset (``vpush train --preset lab``).
+COLUMNS = ["item", "paper", "lab", "this study", "source", "cited", "deviation", "reason", "lab preset",
+           "lab preset's deviation from the lab"]
+
+#: Where the lab preset (:mod:`vpush_lib.envs.lab`, :mod:`vpush_lib.learning.presets`) departs from
+#: the lab, and why; rows not named here follow ``lab_protocol.md``.
+LAB_PRESET_DEVIATIONS: dict[str, str] = {
+    "default pose": "the study's crouch: the probe of lab_protocol.md's last table that reproduces the lab's PD hold "
+                    "used it, and it keeps both presets' trials comparable",
+    "settling before the first action": "the settling holds the pose with the lab's own PD and filters (not Bullet's "
+                                        "position control): the low level the policy then acts through",
+    "observation entries": "the paper's 47 entries (the decoder and Fig. 7 read that layout), scaled as the lab scales "
+                           "its channels: joint velocities / v_max, foot forces / 800 N",
+    "reward: torso pose (w, alpha)": "'upright (quaternion components)' read as the x and y components of the world "
+                                     "quaternion of the torso and of the pelvis",
+    "reward: contact (c_foot, c_body)": "the -1 is added at each PD tick with no foot loaded (> 1 N), the -10 to the "
+                                        "step that ends in a fall",
+}
 
 
 def _leg(values, digits="g") -> str:
@@ -277,14 +302,81 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
             + (f", the URDF's joint limits over {wbc.limit_horizon:g} s" if wbc.limit_horizon > 0 else ""),
             "control.wbc.WBCParams", True),
     }
+    ours.update({
+        "torque application": ("explicit torque control", "sim.world.ValkyrieSim.apply_torques", True),
+        "joint-state estimate": ("none: the raw joint states", "sim.world.ValkyrieSim.run_pd", True),
+        "default pose": ("hip pitch -0.2, knee 0.4, ankle pitch -0.23 rad, soles flat", "sim.robot.NOMINAL_POSE", True),
+        "settling before the first action": ("none: the first action acts at rest", "envs.push_env.ValkyriePushEnv.reset",
+                                             True),
+    })
     if set(ours) != set(REFERENCE):
         raise KeyError(f"protocol rows without both sides: {sorted(set(ours) ^ set(REFERENCE))}")
+    lab = lab_preset_values()
     rows = []
-    for item, (paper, lab, cited, reason) in REFERENCE.items():
+    for item, (paper, lab_value, cited, reason) in REFERENCE.items():
         value, source, deviates = ours[item]
-        rows.append({"item": item, "paper": paper, "lab": lab, "this study": value, "source": source, "cited": cited,
-                     "deviation": bool(deviates), "reason": reason if deviates else ""})
+        rows.append({"item": item, "paper": paper, "lab": lab_value, "this study": value, "source": source,
+                     "cited": cited, "deviation": bool(deviates), "reason": reason if deviates else "",
+                     "lab preset": lab.get(item, "-"), "lab preset's deviation from the lab":
+                     LAB_PRESET_DEVIATIONS.get(item, "")})
     return pd.DataFrame(rows, columns=COLUMNS)
+
+
+def lab_preset_values() -> dict[str, str]:
+    """The lab preset's value of each protocol row, read from :class:`~vpush_lib.envs.lab.LabConfig`,
+    :data:`~vpush_lib.envs.lab.LAB_REWARD` and :data:`~vpush_lib.learning.presets.LAB_TRPO`."""
+    import math
+
+    from ..envs.lab import LAB_REWARD, LabConfig
+    from ..learning.presets import LAB_TRPO
+
+    c, t, k = LabConfig(), LAB_TRPO, LabConfig().kalman
+    r = LAB_REWARD
+    lo, hi = c.joint_lower, c.joint_upper
+    return {
+        "physics rate": f"{c.sim_hz:g} Hz",
+        "PD rate": f"{c.pd_hz:g} Hz, each torque held {c.hold} physics steps",
+        "policy rate": f"{c.policy_hz:g} Hz",
+        "target between actions": f"cubic with zero end velocities over the 40 ms, {c.ticks} PD ticks",
+        "PD gains Kp (N m/rad)": _leg(c.kp),
+        "PD gains Kd (N m s/rad)": _leg(c.kd),
+        "torque application": "velocity motor, target sign(tau) v_max, force |tau|" if c.torque_mode == "velocity_motor"
+        else "explicit torque",
+        "joint-state estimate": f"scalar Kalman filters (q: Q {k.q_process:g}, R {k.q_measure:g}; qdot: Q "
+                                f"{k.qd_process:g}, R {k.qd_measure:g})",
+        "default pose": "the study's nominal pose",
+        "settling before the first action": f"{c.settle_s:g} s under the PD hold",
+        "action": f"absolute targets, [-1, 1] rescaled to the joint bounds (knee [{lo[3]:g}, {hi[3]:g}] rad, ...)",
+        "observation entries": "47",
+        "sensing rate": f"{c.pd_hz:g} Hz",
+        "observation filter": f"first-order Butterworth, {c.filter_hz:g} Hz",
+        "observation normalisation": "none (channels scaled as the lab's)",
+        "observation noise in training": "none",
+        "reward: torso pose (w, alpha)": f"1 each (torso, pelvis pitch and roll), alpha {r['torso_pitch'][0]:g}",
+        "reward: CoM position (w, alpha)": f"xy {r['com_xy'][1]:g}, alpha {r['com_xy'][0]:g}; z {r['com_z'][1]:g}, "
+                                           f"alpha {r['com_z'][0]:g}",
+        "reward: CoM velocity (w, alpha)": f"xy {r['com_vel_xy'][1]:g}, alpha {r['com_vel_xy'][0]:g} (capture-point "
+                                           f"target); z {r['com_vel_z'][1]:g}, alpha {r['com_vel_z'][0]:g}",
+        "reward: GRF (w, alpha)": f"each foot to m g / 2: 1 each, alpha {r['force_left'][0]:g}",
+        "reward: contact (c_foot, c_body)": f"{c.reward.no_contact:g} with no foot down, {c.reward.fall:g} on a fall",
+        "reward: power (k_power)": "not added",
+        "reward: still feet (w_feet, feet_gate_mps)": "-", "reward: capture point (w_dcm)": "(the CoM-velocity target)",
+        "reward: flight (c_flight)": "-", "reward: start's stance (w_stance)": "-",
+        "algorithm": "TRPO (sb3-contrib)",
+        "network": f"{list(t['net_arch'])} ReLU",
+        "gamma, GAE lambda": f"{t['gamma']:g}, {t['gae_lambda']:g}",
+        "KL limit": f"{t['target_kl']:g}",
+        "steps per update": f"{t['n_steps']}",
+        "critic (learning rate, batch)": f"Adam {t['critic_lr']:g}, batch {t['batch_size']}, {t['n_critic_updates']} epochs",
+        "initial exploration log std": f"log {math.exp(t['log_std_init']):g}, bounded to [log "
+                                       f"{math.exp(t['log_std_bounds'][0]):g}, log {math.exp(t['log_std_bounds'][1]):g}]",
+        "training push links": "pelvis",
+        "training push curriculum": f"none: |N(0, {c.push_force_std_n:g} N)| for {1000 * c.push_duration_s:g} ms at "
+                                    + ", ".join(f"{x:g}" for x in c.push_times_s) + " s",
+        "controller-derived starts": "none", "drop starts in training": "none",
+        "episode length": f"{c.episode_s:g} s",
+        "fall height (pelvis)": f"{c.fall_height_m:g} m (pelvis or CoM), or a link but the feet on the ground",
+    }
 
 
 def protocol_result(table: pd.DataFrame) -> str:

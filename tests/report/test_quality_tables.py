@@ -1,0 +1,40 @@
+"""vpush_lib.report.quality: chapter II's balance-quality tables from evaluation records."""
+
+from vpush_lib.learning.quality import TARGETS, targets
+from vpush_lib.report.quality import pushes_frame, targets_frame
+
+
+def _block(lift, fell_large=False):
+    pushes = {"small_forward": {"impulse_ns": 30.0, "direction": "forward", "survived": True, "lift_offs": lift,
+                                "sole_travel_m": 0.02 * lift, "at_rest": True},
+              "large_forward": {"impulse_ns": 90.0, "direction": "forward", "survived": not fell_large,
+                                "lift_offs": 2, "sole_travel_m": 0.3, "at_rest": False}}
+    return {"quiet_stance": {"lift_offs": lift, "sole_travel_m": 0.001 + lift * 0.05, "pelvis_travel_m": 0.01},
+            "pushes": pushes, "flight_share": 0.0, "high_frequency_share": 0.1,
+            "max_impulse_ns": {"forward": 50.0 + 50 * lift, "backward": 40.0, "left": 70.0, "right": 80.0}}
+
+
+def _evaluation(lift):
+    pol, pd = _block(lift), _block(0, fell_large=True)
+    return {"quality": {"policy": pol, "pd_hold": pd, "targets": targets(pol, pd)}}
+
+
+def test_the_targets_table_has_a_row_per_target_and_says_met_or_missed():
+    df = targets_frame({"a": _evaluation(0), "b": _evaluation(3)})
+    assert list(df.index) == list(TARGETS.values())
+    assert list(df.columns) == ["a", "a: PD hold", "b", "b: PD hold"]
+    row = df.loc[TARGETS["quiet_lift_offs"]]
+    assert row["a"] == "0 (met)" and row["b"] == "3 (missed)" and row["a: PD hold"] == "0"
+
+
+def test_the_pushes_table_reads_lift_offs_travel_rest_and_falls():
+    df = pushes_frame({"a": _evaluation(3)})
+    assert list(df.columns) == ["a", "a: PD hold"]
+    assert df.loc["30 N s forward", "a"] == "3 lift-offs, 6.0 cm, at rest"
+    assert df.loc["90 N s forward", "a: PD hold"] == "falls"
+    assert df.loc["unpushed, 10 s", "a"].startswith("3 lift-offs")
+
+
+def test_an_evaluation_without_a_quality_block_adds_no_column():
+    df = targets_frame({"a": _evaluation(0), "old": {"max_impulse_ns": {}}})
+    assert "old" not in df.columns

@@ -1,0 +1,63 @@
+"""Chapter II's quality tables: how each evaluated policy balances, beside its PD hold
+(``evaluation.json`` ``quality``, written by :func:`vpush_lib.learning.evaluate.quality_block`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pandas as pd
+
+__all__ = ["targets_frame", "pushes_frame"]
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def targets_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """One row per target of :data:`vpush_lib.learning.quality.TARGETS`; per evaluated policy
+    (``{name: evaluation record}``) its value, whether it meets the target, and its PD hold's value."""
+    from ..learning.quality import TARGETS, targets
+
+    rows = []
+    for key, text in TARGETS.items():
+        row = {"target": text}
+        for name, ev in evaluations.items():
+            q = ev.get("quality")
+            if q is None:
+                continue
+            t = q["targets"].get(key)
+            pd_t = targets(q["pd_hold"], q["pd_hold"]).get(key)
+            row[name] = "n/a" if t is None else f"{_fmt(t['value'])} ({'met' if t['met'] else 'missed'})"
+            row[f"{name}: PD hold"] = "n/a" if pd_t is None else _fmt(pd_t["value"])
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("target")
+
+
+def pushes_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """Quiet stance and each quality push: lift-offs, sole travel (m), and at rest 3 s later (or
+    fell), per evaluated policy and its PD hold."""
+    rows: dict[str, dict[str, str]] = {}
+    for name, ev in evaluations.items():
+        q = ev.get("quality")
+        if q is None:
+            continue
+        for who, block in ((name, q["policy"]), (f"{name}: PD hold", q["pd_hold"])):
+            s = block["quiet_stance"]
+            rows.setdefault("unpushed, 10 s", {})[who] = (f"{s['lift_offs']} lift-offs, {s['sole_travel_m'] * 100:.1f} cm"
+                                                          f" soles, {s['pelvis_travel_m'] * 100:.1f} cm pelvis")
+            for k, v in block["pushes"].items():
+                label = f"{v['impulse_ns']:.0f} N s {v['direction']}"
+                if not v["survived"]:
+                    rows.setdefault(label, {})[who] = "falls"
+                else:
+                    rest = "at rest" if v["at_rest"] else "moving"
+                    rows.setdefault(label, {})[who] = (f"{v['lift_offs']} lift-offs, {v['sole_travel_m'] * 100:.1f} cm, "
+                                                       f"{rest}")
+    return pd.DataFrame.from_dict(rows, orient="index")
