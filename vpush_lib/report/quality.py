@@ -52,7 +52,7 @@ def pushes_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
             s = block["quiet_stance"]
             rows.setdefault("unpushed, 10 s", {})[who] = (f"{s['lift_offs']} lift-offs, {s['sole_travel_m'] * 100:.1f} cm"
                                                           f" soles, {s['pelvis_travel_m'] * 100:.1f} cm pelvis")
-            for k, v in block["pushes"].items():
+            for v in block["pushes"].values():
                 label = f"{v['impulse_ns']:.0f} N s {v['direction']}"
                 if not v["survived"]:
                     rows.setdefault(label, {})[who] = "falls"
