@@ -1,7 +1,8 @@
 """`make bench`: throughput and solve-time benchmarks, written as JSON under bench/results/.
 
 * env.json: policy steps/s of the environment and raw stepSimulation steps/s of the same model,
-  measured in the same run (the ratio is the environment's overhead).
+  measured in the same run (the ratio is the environment's overhead); the lab preset too.
+* lab_hold.json: the lab preset's PD hold, standing and pushed, per torque path and joint-state filter.
 * mjmpc.json: median solve time of the CVXPY reference and of the fast path (horizon 50), and of
   the step optimiser.
 * wbc.json: median and p95 time of one whole-body controller tick (pinocchio terms + QP assembly
@@ -61,7 +62,7 @@ def bench_env() -> None:
 
     fast = world.compiled_module()
 
-    def measure(env, n: int = 200, reps: int = 3) -> dict:
+    def measure(env, n: int = 200, reps: int = 3, action=None) -> dict:
         real_step, spent = p.stepSimulation, [0.0]
 
         def timed(*a, **k):
@@ -78,8 +79,9 @@ def bench_env() -> None:
                 if fast is not None:
                     fast.step_time(True)
                 t = time.perf_counter()
+                act = np.zeros(11) if action is None else action
                 for _ in range(n):
-                    env.step(np.zeros(11))
+                    env.step(act)
                 wall = time.perf_counter() - t
                 runs.append((wall, spent[0] + (fast.step_time(True) if fast is not None else 0.0)))
         finally:
@@ -117,8 +119,67 @@ def bench_env() -> None:
                    solver_iterations=env.config.solver_iterations)
         res[name] = row
         env.close()
-    res["targets"] = {"policy_steps_per_s": 350, "ratio_to_raw": {"training_100hz": 0.80, "paper_500hz": 0.65}}
+    # the lab preset (vpush_lib.envs.lab): 1000 Hz physics, the PD at 500 Hz on Kalman estimates
+    # through a velocity motor, the reward at every PD tick; the PD hold's action
+    from vpush_lib.envs.lab import LabConfig, LabPushEnv
+
+    env = LabPushEnv(LabConfig(pushes=[], ground_truth=False, episode_s=600.0))
+    env.reset(seed=0)
+    row = measure(env, action=env.hold_action)
+    env.reset(seed=0)
+    m = 5000
+    t = time.perf_counter()
+    for _ in range(m):
+        p.stepSimulation(physicsClientId=env.client)
+    bare = m / (time.perf_counter() - t)
+    row.update(raw_stepSimulation_bare_per_s=bare, ratio_to_bare_raw=row["env_physics_steps_per_s"] / bare,
+               solver_iterations=env.lab.solver_iterations, compiled=False)
+    res["lab_preset"] = row
+    env.close()
+    res["targets"] = {"policy_steps_per_s": 350, "ratio_to_raw": {"training_100hz": 0.80, "paper_500hz": 0.65,
+                                                                  "lab_preset": 0.75}}
     _write("env.json", res)
+
+
+def bench_lab_hold() -> None:
+    """The lab preset's low level holding the nominal pose (``lab_protocol.md``'s last table): whether it
+    stands 10 s unpushed, and the largest pelvis push (40 ms, 10 N s grid, pushed 1 s after the
+    settled start, watched 3 s) it holds in each direction, for the velocity motor or raw torque,
+    with or without the Kalman filters."""
+    from vpush_lib.envs.lab import KalmanConfig, LabConfig, LabPushEnv
+    from vpush_lib.sim.pushes import DIRECTIONS, Push
+
+    res = {}
+    for name, mode, kalman in (("velocity_motor_kalman", "velocity_motor", True), ("torque_kalman", "torque", True),
+                               ("velocity_motor_raw", "velocity_motor", False), ("torque_raw", "torque", False)):
+        env = LabPushEnv(LabConfig(pushes=[], ground_truth=False, torque_mode=mode, episode_s=60.0,
+                                   kalman=KalmanConfig(enabled=kalman)))
+
+        def run(pushes, n):
+            _, info = env.reset(seed=0, options={"pushes": pushes})
+            s0 = np.r_[info["left_foot"], info["right_foot"]]
+            for _ in range(n):
+                _, _, term, _, info = env.step(env.hold_action)
+                if term:
+                    return False, None
+            return True, float(np.abs(np.r_[info["left_foot"], info["right_foot"]] - s0).max())
+
+        stands, sole_move = run([], 250)
+        row = {"stands_10s": stands, "sole_move_m": sole_move, "holds_ns": {}, "falls_at_ns": {}}
+        for d, deg in DIRECTIONS.items():
+            held, fell = 0.0, None
+            for j in range(10, 160, 10) if stands else ():
+                ok, _ = run([Push(float(j), deg, "pelvis", 1.0, 0.04)], 100)
+                if not ok:
+                    fell = float(j)
+                    break
+                held = float(j)
+            row["holds_ns"][d], row["falls_at_ns"][d] = held, fell
+        res[name] = row
+        env.close()
+    res["lab_protocol_probe"] = {"velocity_motor_kalman": {"holds_ns": {"forward": 60, "backward": 40, "left": 80,
+                                                                         "right": 80}}}
+    _write("lab_hold.json", res)
 
 
 def bench_noise() -> None:

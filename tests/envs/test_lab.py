@@ -301,7 +301,7 @@ def test_the_pd_hold_stands_unpushed_and_holds_the_lab_test_pushes(valkyrie_dir)
     """``lab_protocol.md``'s probe: with the Kalman filters, the lab's PD hold stands 10 s with the
     soles still, and holds pelvis pushes of 60 N s forward and 60 N s sideways (its own figure, 80,
     is out of reach here: 70 holds, 80 falls; ``bench/results/lab_hold.json``). Without the filters
-    the same hold falls under 60 N s forward."""
+    the same hold falls under 60 N s forward (here it falls unpushed too)."""
     e = LabPushEnv(LabConfig(pushes=[], ground_truth=False))
     try:
         _, info = e.reset(seed=0)
@@ -319,9 +319,8 @@ def test_the_pd_hold_stands_unpushed_and_holds_the_lab_test_pushes(valkyrie_dir)
         assert not holds(100.0, 0.0)
     finally:
         e.close()
-    raw = LabPushEnv(LabConfig(pushes=[], ground_truth=False))
+    raw = LabPushEnv(LabConfig(pushes=[], ground_truth=False, kalman=lab.KalmanConfig(enabled=False)))
     try:
-        raw.lab.kalman.enabled = False
         raw.reset(seed=0, options={"pushes": [Push(60.0, 0.0, "pelvis", 1.0, 0.04)]})
         assert any(raw.step(raw.hold_action)[2] for _ in range(75))
     finally:
