@@ -66,3 +66,52 @@ def test_load_pickle_reads_pickles_from_the_flat_layout():
     assert b"vpush_lib.pushes\n" in old
     assert load_pickle(io.BytesIO(old)) == push
     assert MOVED_MODULES["vpush_lib.env"] == "vpush_lib.envs.push_env"
+
+
+def test_the_code_digest_follows_the_sources(tmp_path):
+    from vpush_lib.provenance import code_digest
+
+    (tmp_path / "sim").mkdir()
+    (tmp_path / "sim" / "a.py").write_text("x = 1\n")
+    (tmp_path / "b.py").write_text("y = 2\n")
+    d0 = code_digest(("sim", "b.py"), root=tmp_path)
+    assert d0 == code_digest(("b.py", "sim"), root=tmp_path)
+    (tmp_path / "sim" / "notes.txt").write_text("not code")
+    assert code_digest(("sim", "b.py"), root=tmp_path) == d0
+    (tmp_path / "sim" / "a.py").write_text("x = 2\n")
+    assert code_digest(("sim", "b.py"), root=tmp_path) != d0
+    with pytest.raises(FileNotFoundError, match="nothing"):
+        code_digest(("nothing",), root=tmp_path)
+
+
+def test_every_cache_key_holds_the_code_that_made_it(monkeypatch):
+    from vpush_lib import provenance
+    from vpush_lib.trials import rollouts
+    from vpush_lib.trials.rollouts import CollectConfig
+
+    for parts in (provenance.TRIAL_CODE, provenance.CONTROLLER_CODE, provenance.FIT_CODE):
+        assert len(provenance.code_digest(parts)) == 16  # every named source exists
+    k0 = rollouts.cache_key("p", CollectConfig(), {})
+    monkeypatch.setattr(rollouts, "code_digest", lambda parts: "another tree")
+    assert rollouts.cache_key("p", CollectConfig(), {}) != k0
+
+
+def test_committed_results_come_from_a_clean_tree():
+    import json
+
+    from vpush_lib.paths import ROOT
+
+    files = sorted((ROOT / "data" / "results").glob("*.json"))
+    assert files
+    dirty = [f.name for f in files if json.loads(f.read_text()).get("git_revision", "").endswith("-dirty")]
+    assert not dirty, f"result files built from a modified tree: {dirty} (rebuild with vpush results on a clean tree)"
+
+
+def test_full_results_refuse_a_modified_tree(monkeypatch):
+    from vpush_lib import provenance
+    from vpush_lib.errors import ParameterError
+    from vpush_lib.report import results
+
+    monkeypatch.setattr(provenance, "git_revision", lambda root=None: "abc-dirty")
+    with pytest.raises(ParameterError, match="clean tree"):
+        results.build_all("full", only=["tf_models"], log=None)

@@ -20,7 +20,7 @@ import numpy as np
 
 from .paths import installed_from_lock
 
-__all__ = ["git_revision", "cpu_model", "versions", "provenance", "to_jsonable", "atomic_path", "write_json", "file_sha256",
+__all__ = ["TRIAL_CODE", "CONTROLLER_CODE", "FIT_CODE", "code_digest", "git_revision", "cpu_model", "versions", "provenance", "to_jsonable", "atomic_path", "write_json", "file_sha256",
            "params_hash", "MOVED_MODULES", "load_pickle"]
 
 _PACKAGES = ("numpy", "pybullet", "gymnasium", "stable-baselines3", "sb3-contrib", "torch", "cvxpy",
@@ -176,6 +176,35 @@ def file_sha256(path: str | os.PathLike) -> str:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             h.update(chunk)
     return h.hexdigest()
+
+
+#: The sources that shape a trial: the simulator (and its compiled PD), the environments, the policy
+#: wrapper and the trial loop. A cache of trials is keyed by their digest (:func:`code_digest`).
+TRIAL_CODE: tuple[str, ...] = ("sim", "envs", "learning/policies.py", "trials/rollouts.py", "data/table1.csv")
+#: The engineered controller's trials also depend on the controller and its QP.
+CONTROLLER_CODE: tuple[str, ...] = TRIAL_CODE + ("control",)
+#: A fit also depends on the decoding code.
+FIT_CODE: tuple[str, ...] = ("decoding",)
+
+
+def code_digest(parts: tuple[str, ...], root: str | os.PathLike | None = None) -> str:
+    """Short SHA-256 of the source files under ``parts`` (paths relative to the ``vpush_lib`` package,
+    folders taken whole: their ``.py``, ``.c`` and ``.csv`` files), names and bytes, in sorted order: a
+    cache keyed by it is rebuilt whenever the code that made it changes, not only its parameters."""
+    base = Path(root) if root is not None else Path(__file__).resolve().parent
+    files = []
+    for part in parts:
+        path = base / part
+        if path.is_dir():
+            files += [f for f in path.rglob("*") if f.suffix in (".py", ".c", ".csv") and f.is_file()]
+        elif path.is_file():
+            files.append(path)
+        else:
+            raise FileNotFoundError(f"code_digest: {part!r} is not under {base}")
+    h = hashlib.sha256()
+    for f in sorted(set(files)):
+        h.update(f.relative_to(base).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 def params_hash(obj: Any) -> str:

@@ -24,7 +24,7 @@ from ..decoding.decoder import DecoderParams
 from ..envs import reference_states
 from ..envs.push_env import ValkyriePushEnv
 from ..errors import ParameterError
-from ..provenance import atomic_path, params_hash, provenance
+from ..provenance import CONTROLLER_CODE, atomic_path, code_digest, params_hash, provenance
 from ..sim.pushes import Push
 from ..trials.rollouts import (
     STEP_COLUMNS,
@@ -112,7 +112,8 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
     # 3: its working-set KKT solve; 4: its joint-limit rows and the height row's weight (f61d755);
     # 5: the URDF's joint damping in its dynamics; 6: the 6 cm crouch, pushed at settle_s; 7: the swing
     # sole lands at land_speed (swing_path, its first lift tau^2 (1 - tau)^4); 8: its symmetric lift
-    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 8})
+    key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 8,
+                       "code": code_digest(CONTROLLER_CODE)})  # and the code that made them
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
     if use_cache and out.is_file():
         return out

@@ -44,7 +44,7 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import KFold
 
-from ..provenance import atomic_path, file_sha256, load_pickle, params_hash, provenance, write_json
+from ..provenance import FIT_CODE, atomic_path, code_digest, file_sha256, load_pickle, params_hash, provenance, write_json
 from ..trials.rollouts import read_trials
 from ..trials.strategies import STRATEGIES, calibrate, label_steps, label_trials
 from . import mjmpc
@@ -399,6 +399,7 @@ def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: s
 
 
     key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 5,
+                       "code": code_digest(FIT_CODE),
                        **({} if horizon == "shrinking" else {"horizon": horizon})})
     path = Path(cache_dir) / f"fit_{key}.pkl"
     if path.is_file():

@@ -52,6 +52,7 @@ class Settings:
     human_k: int = 5
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
     tol_ns: float = 5.0
+    clean_tree: bool = True         # refuse to write from a modified checkout (the committed results are the code's)
 
     @property
     def results(self) -> Path:
@@ -64,7 +65,7 @@ SETTINGS = {
                       results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
                       off_com_trials=6, controller_trials=8, controller_impulse_max=60.0, controller_off_com_trials=4,
                       tracking_per_link=1, loss_sources_per_strategy=1, human_trials=20,
-                      human_k=3, wbc=False),
+                      human_k=3, wbc=False, clean_tree=False),
 }
 N_STEPS = (0, 1, 2, 4, 50)
 #: Table III of the paper (60 real human trials), mean R^2.
@@ -439,6 +440,15 @@ def build_all(settings: str | Settings = "full", only: list[str] | None = None, 
     only where ``settings.wbc`` (the small settings keep ``data/results/wbc_eval.json``). Returns
     ``{step: written path or None}``."""
     s = settings_for(settings)
+    if s.clean_tree:
+        from ..provenance import git_revision
+
+        rev = git_revision()
+        if rev.endswith("-dirty"):
+            from ..errors import ParameterError
+
+            raise ParameterError(f"results with settings {s.name!r} are built from a clean tree only (clean_tree=True), "
+                                 f"and the checkout is {rev}: commit or stash the changes first (git status)")
     steps = list(ORDER)
     if only:
         names = set()

@@ -31,7 +31,7 @@ import pyarrow.parquet as pq
 from ..envs.push_env import ValkyriePushEnv
 from ..errors import ParameterError
 from ..learning import policies
-from ..provenance import atomic_path, params_hash, provenance
+from ..provenance import TRIAL_CODE, atomic_path, code_digest, params_hash, provenance
 from ..sim.pushes import PUSH_LINKS, Push
 
 __all__ = ["TRIAL_COLUMNS", "STEP_COLUMNS", "SCHEMA", "CollectConfig", "trial_pushes", "run_trial", "step_row",
@@ -194,10 +194,12 @@ def trial_frame(res: dict[str, Any], n_acts: int) -> pd.DataFrame:
 
 
 def cache_key(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]) -> str:
-    """Hash of everything the data depend on (not of how they are computed)."""
+    """Hash of everything the data depend on: the policy, the settings and the code that shapes a
+    trial (:func:`~vpush_lib.provenance.code_digest` of :data:`~vpush_lib.provenance.TRIAL_CODE`)."""
     c = asdict(cfg)
     c.pop("n_jobs")
-    return params_hash({"policy": policy_digest, "cfg": c, "env": env_kwargs, "schema": 1})
+    return params_hash({"policy": policy_digest, "cfg": c, "env": env_kwargs, "schema": 1,
+                        "code": code_digest(TRIAL_CODE)})
 
 
 def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectConfig(),
