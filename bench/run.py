@@ -155,7 +155,7 @@ def bench_lab_hold() -> None:
         env = LabPushEnv(LabConfig(pushes=[], ground_truth=False, torque_mode=mode, episode_s=60.0,
                                    kalman=KalmanConfig(enabled=kalman)))
 
-        def run(pushes, n):
+        def run(pushes, n, env=env):
             _, info = env.reset(seed=0, options={"pushes": pushes})
             s0 = np.r_[info["left_foot"], info["right_foot"]]
             for _ in range(n):
