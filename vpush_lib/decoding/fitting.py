@@ -44,7 +44,16 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import KFold
 
-from ..provenance import FIT_CODE, atomic_path, code_digest, file_sha256, load_pickle, params_hash, provenance, write_json
+from ..provenance import (
+    FIT_CODE,
+    atomic_path,
+    code_digest,
+    file_sha256,
+    load_pickle,
+    params_hash,
+    provenance,
+    write_json,
+)
 from ..trials.rollouts import read_trials
 from ..trials.strategies import STRATEGIES, calibrate, label_steps, label_trials
 from . import mjmpc
