@@ -132,6 +132,7 @@ def test_the_torque_path_is_the_motor_or_raw_torque_as_configured(valkyrie_dir, 
     real = p.setJointMotorControlArray
     monkeypatch.setattr(lab.p, "setJointMotorControlArray", lambda *a, **kw: (calls.append((a, kw)), real(*a, **kw))[1])
     e = LabPushEnv(LabConfig(pushes=[], ground_truth=False, settle_s=0.0))
+    e.sim.compiled = False  # the Python ticks; the compiled ones give the same doubles (test below)
     try:
         e.reset(seed=0)
         calls.clear()
@@ -181,6 +182,7 @@ def test_the_cubic_starts_and_ends_at_rest():
 
 def test_a_step_tracks_the_cubic_from_the_last_target(valkyrie_dir, monkeypatch):
     e = LabPushEnv(LabConfig(pushes=[], ground_truth=False, settle_s=0.0))
+    e.sim.compiled = False  # the Python ticks; the compiled ones give the same doubles (test below)
     try:
         e.reset(seed=0)
         seen = []
@@ -404,3 +406,34 @@ def test_vpush_train_preset_lab_gives_the_lab_config():
 
     args = parser().parse_args(["train", "--preset", "lab", "--timesteps", "5000", "--seed", "3"])
     assert train_config(args) == lab_train_config(timesteps=5000, seed=3)
+
+
+@pytest.mark.parametrize("mode, kalman", [("velocity_motor", True), ("torque", False)])
+def test_the_compiled_loop_gives_the_interpreted_loops_doubles(valkyrie_dir, mode, kalman):
+    """``sim/pdloop.c`` run_lab against the Python ticks: the same observations, rewards, power and
+    Kalman states to the bit, across a push (its step runs in Python) and random actions."""
+    runs = []
+    for compiled in (True, False):
+        e = LabPushEnv(LabConfig(pushes=[Push(40.0, 30.0, "pelvis", 0.2, 0.04)], ground_truth=False,
+                                 torque_mode=mode, kalman=lab.KalmanConfig(enabled=kalman)))
+        try:
+            assert e.sim.compiled, "the compiled PD is not built here (pip install -e . builds vpush_lib/sim/pdloop.c)"
+            e.sim.compiled = compiled
+            e.reset(seed=0)
+            rng = np.random.default_rng(1)
+            rec = []
+            for _ in range(12):
+                o, r, term, _, info = e.step(e.hold_action + rng.normal(0.0, 0.02, 11))
+                rec.append((o, r, info["power"], e.get_state()["python"]["_kf_q_state"][0], info["com"]))
+                if term:
+                    break
+            runs.append(rec)
+        finally:
+            e.close()
+    fast, slow = runs
+    assert len(fast) == len(slow) == 12
+    for (o1, r1, p1, k1, c1), (o2, r2, p2, k2, c2) in zip(fast, slow):
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(k1, k2)
+        np.testing.assert_array_equal(c1, c2)
+        assert r1 == r2 and p1 == p2

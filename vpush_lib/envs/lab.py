@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from operator import mul
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,7 @@ import pybullet as p
 from ..errors import ParameterError
 from ..sim.pushes import Push
 from ..sim.robot import ACTUATED_JOINTS
-from ..sim.world import GRAVITY
+from ..sim.world import GRAVITY, compiled_module
 from .push_env import OBS_DIM, EnvConfig, ValkyriePushEnv, obs_slices
 
 __all__ = ["LAB_GAINS", "LAB_TORQUE_LIMITS", "LAB_VELOCITY_LIMITS", "LAB_JOINT_BOUNDS", "LAB_REWARD",
@@ -332,6 +333,12 @@ class LabPushEnv(ValkyriePushEnv):
         scale[sl["joint_vel"]] = 1.0 / self.v_max
         scale[sl["contact_force"]] = self.mass * GRAVITY / lab.force_scale_n  # the base row is f / (m g)
         self.obs_scale = scale
+        # the compiled loop's arguments (sim/pdloop.c run_lab)
+        self._lists = [np.asarray(x, dtype=float).tolist() for x in (lab.kp, lab.kd, lab.tau_max, lab.v_max)]
+        k = lab.kalman
+        self._kalman_args = [k.q_process, k.q_measure, k.qd_process, k.qd_measure, 1.0 if k.enabled else 0.0]
+        self._kf_buf = np.zeros((4, 11))
+        self._extras = np.zeros((lab.ticks, 22))
         self._settle()
 
     # ------------------------------------------------------------------ low level
@@ -378,7 +385,7 @@ class LabPushEnv(ValkyriePushEnv):
             t += self.dt
         g = sim.grab()
         self._js = g[0]
-        power = float(np.abs(tau) @ np.abs(np.fromiter((s[1] for s in g[0]), float, 11)))
+        power = sum(map(abs, map(mul, tau.tolist(), [s[1] for s in g[0]])))  # run_lab's order of sums
         return g, power
 
     def _settle(self) -> None:
@@ -456,16 +463,30 @@ class LabPushEnv(ValkyriePushEnv):
         nominal, rc = self.nominal, lab.reward
         torso_id, t = sim.torso_id, self.t
         flight = 0.0
-        for k in range(lab.ticks):
-            g, power = self._tick(refs[k], pushes, t)
-            t += lab.hold * self.dt
-            energy += power
-            rows[k] = self._row(g)  # also keeps the readings in self._st
-            st = self._st
-            com = st[1]
-            fn = st[13]
-            r, terms = lab_reward(com[:3], com[3:], np.array([st[10], st[11]]), fn, st[2][torso_id][5], st[8],
-                                  nominal.com_height, nominal.weight_n, rc)
+        if sim.compiled and not pushes:  # the same ticks in compiled code (sim/pdloop.c run_lab), to the bit
+            kf = self._kf_buf
+            kf[0], kf[1], kf[2], kf[3] = self._kf_q.x, self._kf_q.P, self._kf_qd.x, self._kf_qd.P
+            energy, g = compiled_module().run_lab(sim.slot, refs, self._lists[0], self._lists[1], self._lists[2],
+                                                  self._lists[3], lab.hold, lab.torque_mode == "velocity_motor",
+                                                  self._kalman_args, kf, self._js, rows, self._extras)
+            self._kf_q.x, self._kf_q.P, self._kf_qd.x, self._kf_qd.P = kf[0].copy(), kf[1].copy(), kf[2].copy(), kf[3].copy()
+            self._js = self._qqd_list = g[0]
+            self._st = sim.readings(g)
+            ticks = [(e[0:3], e[3:6], np.array([e[6:9], e[9:12]]), e[20:22], e[12:16], e[16:20])
+                     for e in self._extras.tolist()]
+            t += lab.ticks * lab.hold * self.dt
+        else:
+            ticks = []
+            for k in range(lab.ticks):
+                g, power = self._tick(refs[k], pushes, t)
+                t += lab.hold * self.dt
+                energy += power
+                rows[k] = self._row(g)  # also keeps the readings in self._st
+                st = self._st
+                com = st[1]
+                ticks.append((com[:3], com[3:], np.array([st[10], st[11]]), st[13], st[2][torso_id][5], st[8]))
+        for com, com_vel, soles, fn, torso_q, pelvis_q in ticks:
+            r, terms = lab_reward(com, com_vel, soles, fn, torso_q, pelvis_q, nominal.com_height, nominal.weight_n, rc)
             reward_sum += r
             if terms_sum is None:
                 terms_sum = dict(terms)
@@ -485,7 +506,7 @@ class LabPushEnv(ValkyriePushEnv):
         self._last = m
         reward = reward_sum / lab.ticks
         terms = {k: v / lab.ticks for k, v in terms_sum.items()}
-        vx, vy, vz = st[1][3:]
+        vx, vy, vz = self._st[1][3:]
         blown = not np.isfinite(obs).all() or max(abs(vx), abs(vy), abs(vz)) > 50.0
         fell = bool(m["pelvis_pos"][2] < lab.fall_height_m or m["com"][2] < lab.fall_height_m or m["body_contact"])
         terminated = bool(blown or fell)

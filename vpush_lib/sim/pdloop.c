@@ -35,6 +35,7 @@
 #define STATUS_SYNCED 66       /* CMD_SYNC_BODY_INFO_COMPLETED */
 #define STATUS_COLLISION 85    /* CMD_REQUEST_COLLISION_INFO_COMPLETED */
 #define CONTROL_TORQUE 1       /* CONTROL_MODE_TORQUE */
+#define CONTROL_VELOCITY 0     /* CONTROL_MODE_VELOCITY */
 #define NJ 11                  /* actuated joints */
 #define MAX_LINKS 64
 #define MAX_SLOTS 256
@@ -73,6 +74,9 @@ static struct {
     int (*link_state)(Client, Status, int, struct LinkState *);
     Command (*control_init)(Client, int, int);
     int (*set_force)(Command, int, double);
+    int (*set_velocity)(Command, int, double);
+    int (*set_kd)(Command, int, double);
+    int (*set_max_force)(Command, int, double);
     Command (*step_init)(Client);
     Command (*contacts_init)(Client);
     void (*contacts_body_a)(Command, int);
@@ -151,6 +155,9 @@ static PyObject *bind(PyObject *self, PyObject *args) {
     LOOKUP(link_state, "b3GetLinkState");
     LOOKUP(control_init, "b3JointControlCommandInit2");
     LOOKUP(set_force, "b3JointControlSetDesiredForceTorque");
+    LOOKUP(set_velocity, "b3JointControlSetDesiredVelocity");
+    LOOKUP(set_kd, "b3JointControlSetKd");
+    LOOKUP(set_max_force, "b3JointControlSetMaximumForce");
     LOOKUP(step_init, "b3InitStepSimulationCommand");
     LOOKUP(contacts_init, "b3InitRequestContactPointInformation");
     LOOKUP(contacts_body_a, "b3SetContactFilterBodyA");
@@ -271,12 +278,14 @@ static void euler(const double *quat, double *rpy) {
     }
 }
 
+#define EXTRA 22 /* per sensing step of run_lab: CoM, its velocity, both soles, torso and pelvis quaternions, forces */
+
 /* The 47 raw observation values of ValkyrieSim.readings + ValkyriePushEnv._row, with the same
  * operations in the same order (so the same doubles): joints q, qdot; pelvis velocity and angular
  * velocity, roll, pitch, CoM velocity and position, normal forces / (m g), torso and soles, all
  * relative to the pelvis and rotated by its yaw. */
 static void observation_row(const World *w, const double *Q, const double *U, const struct LinkState *ls, double fl,
-                            double fr, double *row) {
+                            double fr, double *row, double *extra) {
     const double *mf = w->mass_fraction;
     double cx = mf[0] * Q[0], cy = mf[0] * Q[1], cz = mf[0] * Q[2];
     double cvx = mf[0] * U[0], cvy = mf[0] * U[1], cvz = mf[0] * U[2];
@@ -304,6 +313,12 @@ static void observation_row(const World *w, const double *Q, const double *U, co
     double lx = sole_l[0] - px, ly = sole_l[1] - py, lz = sole_l[2];
     double qx = sole_r[0] - px, qy = sole_r[1] - py, qz = sole_r[2];
     double inv = w->inv_weight;
+    if (extra != NULL) { /* what the lab preset's reward reads: see run_lab */
+        double e[EXTRA] = {cx, cy, cz, cvx, cvy, cvz, sole_l[0], sole_l[1], sole_l[2], sole_r[0], sole_r[1], sole_r[2],
+                           torso->frame_orn[0], torso->frame_orn[1], torso->frame_orn[2], torso->frame_orn[3],
+                           porn[0], porn[1], porn[2], porn[3], fl, fr};
+        memcpy(extra, e, sizeof e);
+    }
     for (int j = 0; j < NJ; j++) {
         row[j] = w->q[j];
         row[NJ + j] = w->qd[j];
@@ -351,7 +366,7 @@ static int read_joints(World *w, Status st) { /* q, qd of the actuated joints fr
 /* One sensing instant: the state (with link velocities and forward kinematics) and the contacts.
  * Writes the observation row and the feet's normal forces; when ``build``, also returns the
  * readings of ValkyrieSim.grab as its tuple (else a new reference to None). NULL on error. */
-static PyObject *sense_now(World *w, double *row, double *f_left, double *f_right, int build) {
+static PyObject *sense_now(World *w, double *row, double *f_left, double *f_right, int build, double *extra) {
     Command cmd = b3.state_init(w->c, w->body);
     b3.state_link_velocity(cmd, 1);
     b3.state_forward_kinematics(cmd, 1);
@@ -397,7 +412,7 @@ static PyObject *sense_now(World *w, double *row, double *f_left, double *f_righ
     }
     *f_left = fl;
     *f_right = fr;
-    observation_row(w, Q, U, ls, fl, fr, row);
+    observation_row(w, Q, U, ls, fl, fr, row, extra);
     if (!build)
         Py_RETURN_NONE;
 
@@ -623,7 +638,7 @@ static PyObject *run(PyObject *self, PyObject *args) {
             goto done;
         }
         if (PyObject_IsTrue(PySequence_Fast_GET_ITEM(sense, k))) {
-            PyObject *g = sense_now(w, row, force, force + 1, k == last_sense);
+            PyObject *g = sense_now(w, row, force, force + 1, k == last_sense, NULL);
             if (g == NULL)
                 goto done;
             if (k == last_sense)
@@ -653,6 +668,138 @@ done:
     PyBuffer_Release(&rows);
     PyBuffer_Release(&forces);
     Py_XDECREF(sense);
+    Py_XDECREF(last);
+    return result;
+}
+
+/* run_lab(slot, refs, kp, kd, tau_max, v_max, hold, velocity_motor, kalman, kf, js, rows, extras)
+ *   -> (power, readings)
+ * One action of the lab preset (vpush_lib.envs.lab.LabPushEnv.step without a push): for each row of
+ * refs (n x 11 float64, the cubic's PD references), the scalar Kalman update of the last joint
+ * readings (kalman = (Q_q, R_q, Q_qd, R_qd, enabled); kf: a 4 x 11 float64 buffer, x_q, P_q, x_qd,
+ * P_qd, updated in place), the torque clip(K_p (ref - q_hat) - K_d qdot_hat, +-tau_max) applied as a
+ * velocity motor (target sign(tau) v_max, maximum force |tau|, velocity gain 1: pybullet's
+ * setJointMotorControlArray) or as a torque, hold physics steps, then the readings of
+ * ValkyrieSim.grab: rows[k] gets the 47 raw observation values, extras[k] the EXTRA values of
+ * observation_row. The same requests and arithmetic, in the same order, as the Python loop (the
+ * numpy expressions of ScalarKalman and LabPushEnv.pd_torque), hence the same doubles. js: the joint
+ * states before the first tick (pybullet's tuples). power: sum over ticks of sum_j |tau_j qdot_j|
+ * with qdot after the tick; readings: the tuple of ValkyrieSim.grab after the last tick. */
+static PyObject *run_lab(PyObject *self, PyObject *args) {
+    int slot, hold, motor;
+    PyObject *kp_o, *kd_o, *tau_o, *vmax_o, *kal_o, *js_o;
+    Py_buffer refs, kfb, rows, extras;
+    if (!PyArg_ParseTuple(args, "iy*OOOOipOw*Ow*w*", &slot, &refs, &kp_o, &kd_o, &tau_o, &vmax_o, &hold, &motor,
+                          &kal_o, &kfb, &js_o, &rows, &extras))
+        return NULL;
+    PyObject *result = NULL, *last = NULL;
+    double kp[NJ], kd[NJ], tau_max[NJ], v_max[NJ], kal[5], tau[NJ];
+    World *w = configured_world(slot);
+    if (w == NULL)
+        goto done;
+    Py_ssize_t n = refs.len / (Py_ssize_t)(NJ * sizeof(double));
+    if (refs.len != n * (Py_ssize_t)(NJ * sizeof(double)) || n == 0) {
+        PyErr_SetString(PyExc_ValueError, "refs must be a C-contiguous float64 buffer of n >= 1 rows of 11");
+        goto done;
+    }
+    if (!fill(kp_o, kp, NJ, "kp") || !fill(kd_o, kd, NJ, "kd") || !fill(tau_o, tau_max, NJ, "tau_max") ||
+        !fill(vmax_o, v_max, NJ, "v_max") || !fill(kal_o, kal, 5, "kalman"))
+        goto done;
+    if (hold < 1) {
+        PyErr_SetString(PyExc_ValueError, "hold must be >= 1 physics step");
+        goto done;
+    }
+    if (kfb.len != 4 * NJ * (Py_ssize_t)sizeof(double) || rows.len < n * ROW * (Py_ssize_t)sizeof(double) ||
+        extras.len < n * EXTRA * (Py_ssize_t)sizeof(double)) {
+        PyErr_Format(PyExc_ValueError, "kf must be 4 x 11, rows %zd x 47 and extras %zd x %d float64", n, n, EXTRA);
+        goto done;
+    }
+    if (PySequence_Size(js_o) != NJ) {
+        PyErr_SetString(PyExc_ValueError, "js must hold 11 joint states");
+        goto done;
+    }
+    for (int j = 0; j < NJ; j++) {
+        PyObject *s = PySequence_GetItem(js_o, j);
+        if (s == NULL)
+            goto done;
+        PyObject *a = PySequence_GetItem(s, 0), *b = PySequence_GetItem(s, 1);
+        Py_DECREF(s);
+        w->q[j] = a ? PyFloat_AsDouble(a) : 0.0;
+        w->qd[j] = b ? PyFloat_AsDouble(b) : 0.0;
+        Py_XDECREF(a);
+        Py_XDECREF(b);
+        if (PyErr_Occurred())
+            goto done;
+    }
+    double *xq = (double *)kfb.buf, *pq = xq + NJ, *xqd = xq + 2 * NJ, *pqd = xq + 3 * NJ;
+    const double *ref = (const double *)refs.buf;
+    double *row = (double *)rows.buf, *extra = (double *)extras.buf;
+    double power = 0.0, f_l, f_r;
+    Client c = w->c;
+    for (Py_ssize_t k = 0; k < n; k++, ref += NJ, row += ROW, extra += EXTRA) {
+        double qh[NJ], qdh[NJ];
+        for (int j = 0; j < NJ; j++) {
+            if (kal[4] != 0.0) { /* ScalarKalman.__call__: P = P + Q; K = P / (P + R); x = x + K (z - x); P = (1 - K) P */
+                double P = pq[j] + kal[0], K = P / (P + kal[1]);
+                xq[j] = xq[j] + K * (w->q[j] - xq[j]);
+                pq[j] = (1.0 - K) * P;
+                P = pqd[j] + kal[2];
+                K = P / (P + kal[3]);
+                xqd[j] = xqd[j] + K * (w->qd[j] - xqd[j]);
+                pqd[j] = (1.0 - K) * P;
+                qh[j] = xq[j];
+                qdh[j] = xqd[j];
+            } else {
+                qh[j] = w->q[j];
+                qdh[j] = w->qd[j];
+            }
+            double u = kp[j] * (ref[j] - qh[j]) - kd[j] * qdh[j]; /* np.clip: maximum, then minimum */
+            u = u < -tau_max[j] ? -tau_max[j] : u;
+            tau[j] = u > tau_max[j] ? tau_max[j] : u;
+        }
+        Command cmd = b3.control_init(c, w->body, motor ? CONTROL_VELOCITY : CONTROL_TORQUE);
+        for (int j = 0; j < NJ; j++) {
+            if (motor) {
+                double sign = tau[j] > 0.0 ? 1.0 : (tau[j] < 0.0 ? -1.0 : 0.0);
+                b3.set_velocity(cmd, w->u_index[j], sign * v_max[j]);
+                b3.set_kd(cmd, w->u_index[j], 1.0);
+                b3.set_max_force(cmd, w->u_index[j], fabs(tau[j]));
+            } else {
+                b3.set_force(cmd, w->u_index[j], tau[j]);
+            }
+        }
+        b3.submit(c, cmd);
+        for (int h = 0; h < hold; h++) {
+            struct timespec t0, t1;
+            clock_gettime(CLOCK_MONOTONIC, &t0);
+            Status stepped = b3.submit(c, b3.step_init(c));
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+            step_seconds += (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+            if (b3.status_type(stepped) != STATUS_STEPPED) {
+                PyErr_SetString(PyExc_RuntimeError, "stepSimulation failed");
+                goto done;
+            }
+        }
+        PyObject *g = sense_now(w, row, &f_l, &f_r, k == n - 1, extra);
+        if (g == NULL)
+            goto done;
+        if (k == n - 1)
+            last = g;
+        else
+            Py_DECREF(g);
+        double p = 0.0; /* the Python loop's sum(map(abs, map(mul, tau, qdot))) */
+        for (int j = 0; j < NJ; j++)
+            p += fabs(tau[j] * w->qd[j]);
+        power += p;
+    }
+    PyObject *items[2] = {PyFloat_FromDouble(power), last};
+    last = NULL;
+    result = tuple_of(2, items);
+done:
+    PyBuffer_Release(&refs);
+    PyBuffer_Release(&kfb);
+    PyBuffer_Release(&rows);
+    PyBuffer_Release(&extras);
     Py_XDECREF(last);
     return result;
 }
@@ -706,6 +853,7 @@ static PyMethodDef methods[] = {
     {"aabb_bottoms", aabb_bottoms, METH_VARARGS, "aabb_bottoms(slot, links) -> the lowest z of each link's AABB."},
     {"configure", configure, METH_VARARGS, "configure(slot, ...): the world of a slot (see the source)."},
     {"run", run, METH_VARARGS, "run(...) -> (power, kd, readings): one policy step of the torque PD (see the source)."},
+    {"run_lab", run_lab, METH_VARARGS, "run_lab(...) -> (power, readings): one action of the lab preset (see the source)."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "pdloop",
