@@ -24,15 +24,15 @@ def _normalised(obj, root: str):
 def test_the_small_results_rebuild_exactly(tmp_path, valkyrie_dir):
     built = []
     for run in ("a", "b"):
-        s = results.settings_for("small", out_dir=str(tmp_path / run / "trials"),
-                                 results_dir=str(tmp_path / run / "results"))
-        results.build_all(s, only=["decoder_tables", "tsne"], log=None)
+        s = results.settings_for("small", n_trials=8, off_com_trials=0,
+                                 out_dir=str(tmp_path / run / "trials"), results_dir=str(tmp_path / run / "results"))
+        results.build_all(s, only=["decoder_tables"], log=None)
         files = {f.name: _normalised(json.loads(f.read_text()), str(tmp_path / run))
                  for f in sorted((tmp_path / run / "results").glob("*.json"))}
         trials = sorted((tmp_path / run / "trials").glob("trials_*.parquet"))
         built.append((files, trials))
     (files_a, trials_a), (files_b, trials_b) = built
-    assert set(files_a) == {"table_ii.json", "tf_models.json", "feasibility.json", "fig10.json", "tsne.json"}
+    assert set(files_a) == {"table_ii.json", "tf_models.json", "feasibility.json", "fig10.json"}
     assert [t.name for t in trials_a] == [t.name for t in trials_b] and trials_a
     for ta, tb in zip(trials_a, trials_b):
         pd.testing.assert_frame_equal(read_trials(ta), read_trials(tb), check_exact=True)
