@@ -17,6 +17,13 @@ def test_ankle_strategy_is_the_sole_edge_over_the_pendulum_time_constant():
     assert cap.max_impulse_ns(MODEL, "left", 0) == pytest.approx(100.0 * w * (0.15 + 0.05))
 
 
+def test_the_bound_scales_with_the_pendulum_of_the_model_height():
+    """At a CoM height of 0.9 m, by hand: the ankle bound m sqrt(g / z_0) x edge."""
+    low = cap.CaptureModel(**{**MODEL.__dict__, "com_height_m": 0.9})
+    assert low.omega == pytest.approx(math.sqrt(9.81 / 0.9), rel=1e-12)
+    assert cap.max_impulse_ns(low, "forward", 0) == pytest.approx(100.0 * math.sqrt(9.81 / 0.9) * 0.15, rel=1e-12)
+
+
 def test_one_forward_step_matches_the_capture_point_recursion():
     # xi_1 = e + (xi_0 - e) g must reach the new edge L + e: xi_0 <= e + L / g (Koolen et al. 2012)
     w = math.sqrt(cap.GRAVITY)

@@ -13,8 +13,10 @@ def test_unbounded_equals_closed_form_quintic():
         sol = mjmpc.solve(S0, 0.1, 1.0, dt)
         q = mjmpc.quintic(S0, [0.1, 0, 0], 1.0, sol.t)
         err = np.abs(sol.s - q).max(axis=0)
-        assert err[0] < 2e-6 * (dt / 0.001) ** 2 + 1e-9  # ZOH error, O(dt^2)
-        assert err[1] < 1e-5 * (dt / 0.001) ** 2 + 1e-9
+        # the ZOH's own error, O(dt^2): 5.1e-8 m and 2.8e-7 m/s at 1 ms here; the bounds are twice that,
+        # so a wrong input matrix (B[0] = dt^3 / 2: 4.2e-7 m at 1 ms) fails
+        assert err[0] < 1e-7 * (dt / 0.001) ** 2
+        assert err[1] < 6e-7 * (dt / 0.001) ** 2
 
 
 def test_boundary_conditions_hold():

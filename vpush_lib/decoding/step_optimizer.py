@@ -11,12 +11,13 @@ pendulum, as in the step-timing adaptation of Khadiv et al. (Humanoids 2016):
 With ``tau = exp(omega T)`` the DCM at touch-down is linear in ``tau``, so choosing the step location
 ``u_T``, the step time ``T`` and the DCM offset ``b = xi(T) - u_T`` is a small QP (5 variables):
 
-    min  a_u |u_T - u_nom|^2 + a_tau (tau - tau_nom)^2 + a_b |b + (u_T - u_0) / 2|^2
+    min  a_u |u_T - u_nom|^2 + a_tau (tau - tau_nom)^2 + a_b |b + (u_T - s) / 2|^2
     s.t. u_T + b - (xi_0 - u_0) tau = u_0,
          |u_T - u_0| <= step_max (per axis),  exp(omega T_min) <= tau <= exp(omega T_max),
 
-solved with DAQP. The last term asks the DCM to land in the middle of the new double support, so
-that the CoM can come to rest there (``x_f = (u_T + u_0) / 2``). No step is taken while the DCM
+solved with DAQP (``s``: the stance sole's centre). The last term asks the DCM to land in the middle
+of the new double support, ``u_T + b = (u_T + s) / 2``, so that the CoM can come to rest there
+(``x_f = (u_T + s) / 2``). No step is taken while the DCM
 stays inside the support polygon shrunk by ``margin``: the ankle strategy can then stop the CoM.
 The step velocity bound ``|u_T - u_swing| / T <= v_max`` is met by raising ``T_min`` and re-solving.
 """
