@@ -86,6 +86,60 @@ def test_held_out_recording_does_not_enter_its_prediction(synthetic):
     assert others.equals(cv2[cv2.trial_id != victim.start.trial_id].reset_index(drop=True))
 
 
+def test_a_held_out_trials_own_fit_does_not_enter_its_prediction(synthetic):
+    """Changing a held-out trial's row of ``fits`` (its fitted t_f and in-sample R^2) leaves its
+    cross-validated t_f and score, and its null, as they were: only the other folds' rows predict it."""
+    _, _, res = synthetic
+    trials, fits = res["trials"], res["fits"]
+    cv, _ = decoder.cross_validate(trials, fits)
+    kept = fits[fits["kept"]]
+    victim = int(kept["trial_id"].iloc[0])
+    changed = fits.copy()
+    rows = changed["trial_id"] == victim
+    changed.loc[rows, "t_f"] = 2.4  # the end of the t_f search: a law or a null that saw it would move
+    changed.loc[rows, "r2_in_sample"] = -5.0
+    cv2, _ = decoder.cross_validate(trials, changed)
+    cols = ["t_f_cv", "r2_cv", "t_f_null", "r2_null"]
+    a = cv[cv.trial_id == victim].set_index("axis")[cols]
+    b = cv2[cv2.trial_id == victim].set_index("axis")[cols]
+    assert len(a) >= 1
+    pd.testing.assert_frame_equal(a, b)
+    # the trials of its fold are scored by the same law too; the other folds' laws saw the change
+    moved = cv2.set_index(["trial_id", "axis"])["t_f_cv"] != cv.set_index(["trial_id", "axis"])["t_f_cv"]
+    assert moved.any()
+
+
+def test_each_folds_law_and_null_are_fitted_on_the_other_folds_only(synthetic, monkeypatch):
+    """The trials that reach each fold's t_f law (fit_tf_model's points) and its null (the median t_f
+    of the held-out rows' t_f_null) are exactly the kept rows of the other folds."""
+    from sklearn.model_selection import KFold
+
+    _, _, res = synthetic
+    trials, fits = res["trials"], res["fits"]
+    seen = []
+    real = decoder.fit_tf_model
+    monkeypatch.setattr(decoder, "fit_tf_model", lambda x, y, kind: (seen.append((np.array(x), np.array(y))),
+                                                                     real(x, y, kind))[1])
+    cv, _ = decoder.cross_validate(trials, fits, k=5, seed=0)
+    scored = fits[fits["above_floor"]]
+    ids = np.array(sorted(scored["trial_id"].unique()))
+    calls = iter(seen)
+    for fold, (tr_idx, te_idx) in enumerate(KFold(5, shuffle=True, random_state=0).split(ids)):
+        for axis in ("x", "z"):
+            f_ax = scored[scored["axis"] == axis]
+            train = f_ax[f_ax["trial_id"].isin(ids[tr_idx]) & f_ax["kept"]]
+            if len(train) < 3:
+                continue
+            x, y = next(calls)
+            np.testing.assert_array_equal(np.sort(x), np.sort(train["start_displacement"].to_numpy()))
+            np.testing.assert_array_equal(np.sort(y), np.sort(train["t_f"].to_numpy()))
+            held = cv[(cv["fold"] == fold) & (cv["axis"] == axis)]
+            assert set(held["trial_id"]) == set(f_ax.loc[f_ax["trial_id"].isin(ids[te_idx]), "trial_id"])
+            assert not set(held["trial_id"]) & set(train["trial_id"])
+            assert (held["t_f_null"] == float(np.median(train["t_f"]))).all()
+    assert next(calls, None) is None
+
+
 def test_a0_fitted_cross_validation_leaks(synthetic):
     """Why the old Table II was not cross-validated: its held-out prediction changes with the
     held-out recording (the start acceleration is fitted to it, the law reads its peak displacement)."""
