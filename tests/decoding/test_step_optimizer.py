@@ -1,6 +1,7 @@
 """DCM step optimiser: no step within the ankle strategy's capacity, a bounded step beyond it."""
 
 import math
+
 import numpy as np
 import pytest
 
