@@ -82,3 +82,20 @@ def test_the_trials_push_the_pelvis_and_the_off_com_set_pushes_elsewhere():
     assert len(off) == SETTINGS["full"].off_com_trials and "pelvis" not in {p.link for p in off}
     assert {p.link for p in off} == set(rollouts.PUSH_LINKS) - {"pelvis"}
     assert 0.0 <= min(p.impulse_ns for p in off) and max(p.impulse_ns for p in off) <= cfg.impulse_range_ns[1]
+
+
+def test_a_lab_preset_policy_is_collected_in_the_lab_environment(tmp_path, valkyrie_dir):
+    """The lab preset's PD hold ('lab-pd') acts through the lab's low level: the trial file says so, and
+    a 20 N s push it holds standing while its mid-range action (0) would crouch it down."""
+    path = collect("lab-pd", CollectConfig(n_jobs=1, n_trials=2, grid=2, chunk_size=2, impulse_range_ns=(0.0, 20.0),
+                                           duration_s=1.2, push_time_s=0.2), out_dir=tmp_path, progress=False)
+    prov = read_provenance(path)
+    assert prov["env_kwargs"]["preset"] == "lab" and prov["policy"] == "lab-pd"
+    df = read_trials(path)
+    assert df.groupby("trial_id")["survived"].first().all()
+    assert float(df["com_z"].min()) > 0.95  # standing at its nominal height
+    env = rollouts.trial_env(prov["env_kwargs"])
+    try:
+        assert type(env).__name__ == "LabPushEnv" and env.config.sim_hz == 1000.0
+    finally:
+        env.close()

@@ -35,7 +35,7 @@ from ..provenance import TRIAL_CODE, atomic_path, code_digest, params_hash, prov
 from ..sim.pushes import PUSH_LINKS, Push
 
 __all__ = ["TRIAL_COLUMNS", "STEP_COLUMNS", "SCHEMA", "CollectConfig", "trial_pushes", "run_trial", "step_row",
-           "run_chunk", "trial_frame", "cache_key", "collect", "joblib_frames", "write_parquet", "read_trials",
+           "trial_env", "run_chunk", "trial_frame", "cache_key", "collect", "joblib_frames", "write_parquet", "read_trials",
            "read_provenance"]
 
 TRIAL_COLUMNS = ["trial_id", "impulse_ns", "direction_deg", "link", "push_time_s", "survived", "fell_at_s",
@@ -158,12 +158,25 @@ def step_row(info: dict[str, Any], action) -> list[float]:
              *info["contact_force"]] + list(np.asarray(action, dtype=float)))
 
 
+def trial_env(env_kwargs: dict[str, Any]):
+    """The environment of a policy's trials: the study's :class:`ValkyriePushEnv` with ``env_kwargs``,
+    or, where ``env_kwargs["preset"]`` is ``"lab"``, the lab preset's
+    (:class:`~vpush_lib.envs.lab.LabPushEnv`, its episode ``episode_s`` long, no training pushes)."""
+    kw = dict(env_kwargs)
+    if kw.pop("preset", "study") == "lab":
+        from ..envs.lab import LabConfig, LabPushEnv
+
+        return LabPushEnv(LabConfig(pushes=[], episode_s=float(kw.get("episode_s", 16.0)),
+                                    ground_truth=bool(kw.get("ground_truth", True))))
+    return ValkyriePushEnv(**kw)
+
+
 def run_chunk(policy_spec: str | None, env_kwargs: dict[str, Any], pushes: list[Push], first_id: int,
               duration_s: float, activations_every: int) -> pd.DataFrame:
     """Run consecutive trials ``first_id, first_id + 1, ...`` in a fresh environment."""
 
     policy = policies.load(policy_spec)
-    env = ValkyriePushEnv(**env_kwargs)
+    env = trial_env(env_kwargs)
     frames = []
     try:
         for k, push in enumerate(pushes):
@@ -218,6 +231,8 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     policy = policies.load(spec)
     env_kwargs = policies.eval_env_kwargs(policy)
     env_kwargs["episode_s"] = cfg.duration_s + 1.0
+    if policy.preset != "study":  # the lab preset's policies act in their own environment (trial_env)
+        env_kwargs = {"preset": policy.preset, "episode_s": env_kwargs["episode_s"], "ground_truth": True}
     key = cache_key(policy.digest, cfg, env_kwargs)
     out = Path(out_dir) / f"trials_{key}.parquet"
     if use_cache and out.is_file():
