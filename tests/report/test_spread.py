@@ -1,0 +1,33 @@
+"""vpush_lib.report.spread: the headline numbers of one decoding, and their spread over seeds."""
+
+import json
+
+import pytest
+
+from vpush_lib.paths import ROOT
+from vpush_lib.report import spread
+
+
+def _files():
+    res = ROOT / "data" / "results"
+    return json.loads((res / "table_ii.json").read_text()), json.loads((res / "feasibility.json").read_text())
+
+
+def test_the_headline_numbers_are_read_from_table_ii_and_feasibility():
+    table, feas = _files()
+    h = spread.headline(table, feas)
+    assert h["table_ii_x_cv"] == table["paper_model"]["x"]["total"]["cross_validated"]["mean"]
+    assert h["table_ii_z_null"] == table["paper_model"]["z"]["total"]["null_constant_t_f"]["mean"]
+    labels = table["strategy_labels"]["trials"]
+    assert h["label_share_step"] == pytest.approx(labels["step"] / sum(labels.values()))
+    assert sum(h[f"label_share_{s}"] for s in ("ankle", "hip", "toe", "step")) == pytest.approx(1.0)
+    assert 0.0 <= h["feasible_share_plans"] <= 1.0 and h["n_decoded"] == table["n_survived_decoded"]
+
+
+def test_the_spread_table_puts_the_committed_value_beside_the_seeds():
+    table, feas = _files()
+    h = spread.headline(table, feas)
+    fake = {"summary": {k: {"mean": v, "std": 0.1, "min": v - 0.2, "max": v + 0.2} for k, v in h.items()}}
+    df = spread.spread_frame(fake, committed=h)
+    assert list(df.columns) == ["mean", "std", "min", "max", "committed (2000 trials)"]
+    assert df.loc["table ii x cv", "committed (2000 trials)"] == h["table_ii_x_cv"]

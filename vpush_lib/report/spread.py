@@ -1,0 +1,99 @@
+"""How much the headline numbers move between trial collections: ``data/results/spread.json``.
+
+On one machine a rebuild is exact (``tests/report/test_rebuild.py``). Across machines a chaotic
+rollout may end otherwise from a float's last bit (numba and BLAS pick kernels for the host CPU), so
+the committed numbers are one draw among those a reader may get. This module measures the draw's
+spread the other way round: the policy's trials collected again with other seeds (other pushes,
+as another machine's rounding would give other outcomes), each decoded as Table II is
+(:func:`vpush_lib.report.results.decoder_tables`), and per headline number its mean, std, min and
+max over the seeds: Table II's cross-validated, null and in-sample means per axis, the decoded and
+feasible shares, and the strategy labels' shares.
+
+Each collection holds ``n_trials`` trials (400 by default, a fifth of Table II's 2000): the spread of
+a 2000-trial mean is about ``sqrt(5)`` times smaller, so the spread stated here bounds it from above.
+It is not part of ``make book`` (about 15 min on 2 cores): ``python -m vpush_lib.report.spread``.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SEEDS", "N_TRIALS", "headline", "seed_spread", "spread_frame"]
+
+SEEDS = (1, 2, 3)
+N_TRIALS = 400
+AXES = ("x", "z")
+
+
+def headline(table_ii: dict[str, Any], feasibility: dict[str, Any]) -> dict[str, float]:
+    """The headline numbers of one decoding: Table II's total means per axis (cross-validated, null,
+    in-sample), the share of survived trials decoded, the share of MJMPC plans feasible, and each
+    strategy label's share of the labelled trials."""
+    out: dict[str, float] = {}
+    for axis in AXES:
+        t = table_ii["paper_model"][axis]["total"]
+        out[f"table_ii_{axis}_cv"] = float(t["cross_validated"]["mean"])
+        out[f"table_ii_{axis}_null"] = float(t["null_constant_t_f"]["mean"])
+        out[f"table_ii_{axis}_in_sample"] = float(t["in_sample"]["mean"])
+        out[f"table_ii_{axis}_cv_median"] = float(t["cross_validated"]["median"])
+    labels = table_ii["strategy_labels"]["trials"]
+    total = sum(labels.values())
+    for name in ("ankle", "hip", "toe", "step"):
+        out[f"label_share_{name}"] = labels.get(name, 0) / total if total else float("nan")
+    out["n_decoded"] = float(table_ii["n_survived_decoded"])
+    out["feasible_share_plans"] = float(feasibility["paper_model"]["mjmpc"]["total"]["share_feasible"])
+    out["feasible_share_recordings"] = float(feasibility["paper_model"]["policy"]["total"]["share_feasible"])
+    return out
+
+
+def seed_spread(seeds: tuple[int, ...] = SEEDS, n_trials: int = N_TRIALS,
+                out: str | Path | None = None, log=print) -> Path:
+    """Collect ``n_trials`` trials of the shipped policy for each seed, decode each, and write the
+    spread of :func:`headline` over the seeds into ``out`` (default ``data/results/spread.json``)."""
+    from ..paths import resolve
+    from ..provenance import provenance, write_json
+    from . import results
+
+    out = Path(out) if out is not None else resolve("data/results") / "spread.json"
+    per_seed = {}
+    for seed in seeds:
+        with tempfile.TemporaryDirectory() as tmp:
+            s = results.settings_for("full", n_trials=n_trials, seed=seed, off_com_trials=0, results_dir=tmp,
+                                     clean_tree=False)
+            results.decoder_tables(s)
+            table = json.loads((Path(tmp) / "table_ii.json").read_text())
+            feas = json.loads((Path(tmp) / "feasibility.json").read_text())
+        per_seed[str(seed)] = headline(table, feas)
+        if log:
+            log(f"seed {seed}: " + ", ".join(f"{k} {v:.3f}" for k, v in per_seed[str(seed)].items()))
+    keys = list(next(iter(per_seed.values())))
+    summary = {}
+    for k in keys:
+        v = np.array([per_seed[s][k] for s in per_seed], dtype=float)
+        summary[k] = {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+                      "min": float(v.min()), "max": float(v.max())}
+    return write_json(out, provenance({"seeds": list(seeds), "n_trials": n_trials}, seed=None,
+                                      per_seed=per_seed, summary=summary))
+
+
+def spread_frame(spread: dict[str, Any], committed: dict[str, float] | None = None):
+    """Chapter V's table: per headline number, the spread over the seeds (mean, std, min, max) and,
+    where given, the committed 2000-trial value beside it."""
+    import pandas as pd
+
+    rows = []
+    for k, v in spread["summary"].items():
+        row = {"number": k.replace("_", " "), "mean": v["mean"], "std": v["std"], "min": v["min"], "max": v["max"]}
+        if committed is not None and k in committed:
+            row["committed (2000 trials)"] = committed[k]
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("number")
+
+
+if __name__ == "__main__":
+    print(seed_spread())
