@@ -115,3 +115,26 @@ def test_full_results_refuse_a_modified_tree(monkeypatch):
     monkeypatch.setattr(provenance, "git_revision", lambda root=None: "abc-dirty")
     with pytest.raises(ParameterError, match="clean tree"):
         results.build_all("full", only=["tf_models"], log=None)
+
+
+def test_rewriting_a_result_file_leaves_the_revision_clean(tmp_path):
+    """A build writes data/results file by file: the files it rewrote do not make the code dirty;
+    any other tracked change does."""
+    import subprocess
+
+    from vpush_lib.provenance import git_revision
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "data" / "results").mkdir(parents=True)
+    (tmp_path / "data" / "results" / "r.json").write_text("{}\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "init")
+    assert not git_revision(tmp_path).endswith("-dirty")
+    (tmp_path / "data" / "results" / "r.json").write_text('{"a": 1}\n')
+    assert not git_revision(tmp_path).endswith("-dirty")
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_revision(tmp_path).endswith("-dirty")

@@ -73,13 +73,20 @@ def load_pickle(fh) -> Any:
     return _MovedModulesUnpickler(fh).load()
 
 
+#: Folders of outputs: a result file being rewritten does not make the code that writes it "modified".
+OUTPUT_DIRS = ("data/results", "bench/results")
+
+
 def git_revision(root: str | os.PathLike | None = None) -> str:
-    """``git describe``-style revision of the checkout (``-dirty`` when modified), or ``'unknown'``."""
+    """``git describe``-style revision of the checkout (``-dirty`` when a tracked file outside
+    :data:`OUTPUT_DIRS` is modified), or ``'unknown'``. A build that rewrites ``data/results`` file
+    by file stays at its clean revision to the last file."""
     root = Path(root) if root else Path(__file__).resolve().parent.parent
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
                              timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                *(f":(exclude){d}" for d in OUTPUT_DIRS)], cwd=root,
                                capture_output=True, text=True, timeout=10).stdout.strip()
         return rev + ("-dirty" if dirty else "")
     except Exception:  # noqa: BLE001 - no git, no repository
