@@ -55,7 +55,7 @@ def test_the_option_set_is_the_documented_one():
         "start-impulse promote-rate checkpoint-every max-hours init-from use-sde sde-sample-freq sense-hz obs-noise obs-noise-max "
         "episode-s reference-states reference-prob action-filter-hz max-flight-s drop-prob drop-max-m w-feet "
         "feet-gate w-dcm c-flight w-smooth k-rate k-rise w-stance push-links push-min-fraction push-directions "
-        "push-spread preset").split()}
+        "push-spread preset lab-env lab-log-std-init").split()}
     assert set(_flags("collect")) == {"--help", "--out", "--scheduler", "--n-trials", "--impulse-min",
                                       "--impulse-max", "--seed", "--n-jobs"}
     # the flags vpush decode declared by hand before its options came from DecodeConfig

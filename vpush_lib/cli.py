@@ -108,7 +108,11 @@ def train_config(args: argparse.Namespace):
     train, env, reward, pushes = (g.values(args) for g in train_options().values())
     if train.get("preset") == "lab":  # the lab's settings, but for the run's length, seed and checkpoints
         from .learning.presets import LAB_FREE, lab_train_config
-        return lab_train_config(**{k: v for k, v in train.items() if k in LAB_FREE})
+
+        free = {k: v for k, v in train.items() if k in LAB_FREE and k != "log_std_init"}
+        if getattr(args, "lab_log_std_init", None) is not None:  # an ablation of the lab's exploration
+            free["log_std_init"] = args.lab_log_std_init
+        return lab_train_config(env=_lab_env(getattr(args, "lab_env", None)), **free)
     env = {**TrainConfig().env, **env}
     if env.get("reference_states") is None:  # --reference-prob applies to --reference-states only
         env.pop("reference_prob", None)
@@ -123,6 +127,20 @@ def train_config(args: argparse.Namespace):
                        batch_size=min(256, train["n_steps"] * train["n_envs"]))
 
 
+def _lab_env(text: str | None) -> dict:
+    """``--lab-env action_mode=offset,push_force_std_n=600`` -> LabConfig fields (numbers as floats)."""
+    out = {}
+    for item in filter(None, (text or "").split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--lab-env: {item!r} is not KEY=VALUE")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            out[key.strip()] = value.strip()
+    return out
+
+
 def _train(args: argparse.Namespace) -> int:
     from .learning.trpo import train
 
@@ -135,6 +153,11 @@ def _train_parser(t: argparse.ArgumentParser) -> None:
     t.add_argument("--out", type=Path, default=Path("data/policy"), help="checkpoint folder")
     t.add_argument("--resume", action="store_true", help="continue from the checkpoint in --out")
     t.add_argument("--purpose", default=None, help="why this run is made (recorded in the run registry, run.json)")
+    t.add_argument("--lab-env", default=None, metavar="KEY=VALUE,...",
+                   help="with --preset lab: LabConfig fields that differ from the lab's, for an ablation "
+                        "(e.g. action_mode=offset, push_force_std_n=600)")
+    t.add_argument("--lab-log-std-init", type=float, default=None,
+                   help="with --preset lab: the initial log std instead of the lab's log 2 (an ablation)")
     for title, options in train_options().items():
         options.add_to(t.add_argument_group(title))
 

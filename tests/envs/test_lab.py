@@ -437,3 +437,31 @@ def test_the_compiled_loop_gives_the_interpreted_loops_doubles(valkyrie_dir, mod
         np.testing.assert_array_equal(k1, k2)
         np.testing.assert_array_equal(c1, c2)
         assert r1 == r2 and p1 == p2
+
+
+def test_the_offset_action_ablation_holds_the_pose_at_zero(valkyrie_dir):
+    """action_mode='offset' (an ablation: the study's action path on the lab's low level and reward):
+    a = 0 is the nominal pose, a = 1 is 0.5 rad above it, within the joint bounds."""
+    e = LabPushEnv(LabConfig(pushes=[], ground_truth=False, settle_s=0.0, action_mode="offset"))
+    try:
+        np.testing.assert_array_equal(e.hold_action, np.zeros(11))
+        np.testing.assert_allclose(e.targets(np.zeros(11)), e.q_nominal)
+        np.testing.assert_allclose(e.targets(np.ones(11)), np.minimum(e.q_nominal + 0.5, LAB_JOINT_BOUNDS[1]))
+    finally:
+        e.close()
+    with pytest.raises(ParameterError, match="action_mode"):
+        LabConfig(action_mode="relative").validate()
+
+
+def test_a_lab_ablation_from_the_command_line():
+    from vpush_lib.cli import parser, train_config
+    from vpush_lib.learning.presets import lab_train_config
+
+    args = parser().parse_args(["train", "--preset", "lab", "--lab-env", "action_mode=offset,push_force_std_n=600",
+                                "--lab-log-std-init", "-1.5"])
+    cfg = train_config(args)
+    assert cfg == lab_train_config(env={"action_mode": "offset", "push_force_std_n": 600.0}, log_std_init=-1.5)
+    cfg.validate()
+    bad = lab_train_config(env={"bogus": 1.0})
+    with pytest.raises(ParameterError, match="bogus"):
+        bad.validate()

@@ -129,6 +129,9 @@ class LabConfig:
     taken: the lab's DDPG script draws N(0, 300 N), about 12 N s over 40 ms. ``pushes`` (a list of
     :class:`~vpush_lib.sim.pushes.Push`, times from the first action) replaces the random pushes
     when given. ``torque_mode``: ``"velocity_motor"`` (the lab's) or ``"torque"`` (raw torque control).
+    ``action_mode``: ``"absolute"`` (the lab's: [-1, 1] onto the joint bounds) or ``"offset"`` (an
+    ablation: the study's action path, ``q* = q_nominal + offset_scale_rad a`` within the bounds, so
+    that ``a = 0`` holds the pose).
     """
 
     sim_hz: float = 1000.0
@@ -142,6 +145,8 @@ class LabConfig:
     joint_upper: np.ndarray = field(default_factory=lambda: LAB_JOINT_BOUNDS[1].copy())
     kalman: KalmanConfig = field(default_factory=KalmanConfig)
     torque_mode: str = "velocity_motor"
+    action_mode: str = "absolute"
+    offset_scale_rad: float = 0.5
     filter_hz: float = 10.0
     force_scale_n: float = 800.0
     reward: LabRewardConfig = field(default_factory=LabRewardConfig)
@@ -169,6 +174,8 @@ class LabConfig:
              "a divisor of pd_hz"),
             ("filter_hz", 0.0 < self.filter_hz < self.pd_hz / 2, "(0, pd_hz/2) Hz"),
             ("torque_mode", self.torque_mode in ("velocity_motor", "torque"), "'velocity_motor' or 'torque'"),
+            ("action_mode", self.action_mode in ("absolute", "offset"), "'absolute' or 'offset'"),
+            ("offset_scale_rad", 0.0 < self.offset_scale_rad <= 2.0, "(0, 2] rad"),
             ("force_scale_n", self.force_scale_n > 0, "> 0 N"),
             ("settle_s", 0.0 <= self.settle_s <= 10.0, "[0, 10] s"),
             ("episode_s", 0.0 < self.episode_s <= 600.0, "(0, 600] s"),
@@ -327,8 +334,9 @@ class LabPushEnv(ValkyriePushEnv):
         self.v_max = np.asarray(lab.v_max, dtype=float)
         self.lower_a = np.asarray(lab.joint_lower, dtype=float)
         self.upper_a = np.asarray(lab.joint_upper, dtype=float)
-        self.hold_action = np.clip(2.0 * (self.q_nominal - self.lower_a) / (self.upper_a - self.lower_a) - 1.0,
-                                   -1.0, 1.0)
+        self.hold_action = (np.zeros(11) if lab.action_mode == "offset" else
+                            np.clip(2.0 * (self.q_nominal - self.lower_a) / (self.upper_a - self.lower_a) - 1.0,
+                                    -1.0, 1.0))
         sl = obs_slices()
         scale = np.ones(OBS_DIM)
         scale[sl["joint_vel"]] = 1.0 / self.v_max
@@ -344,8 +352,11 @@ class LabPushEnv(ValkyriePushEnv):
 
     # ------------------------------------------------------------------ low level
     def targets(self, action: np.ndarray) -> np.ndarray:
-        """Joint targets (rad) of an action in [-1, 1]^11: the linear map onto the lab's bounds."""
+        """Joint targets (rad) of an action in [-1, 1]^11: the linear map onto the lab's bounds (or,
+        with ``action_mode='offset'``, ``q_nominal + offset_scale_rad a`` clipped to them)."""
         a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        if self.lab.action_mode == "offset":
+            return np.clip(self.q_nominal + self.lab.offset_scale_rad * a, self.lower_a, self.upper_a)
         return self.lower_a + 0.5 * (a + 1.0) * (self.upper_a - self.lower_a)
 
     def pd_torque(self, q_ref: np.ndarray, q_hat: np.ndarray, qd_hat: np.ndarray) -> np.ndarray:

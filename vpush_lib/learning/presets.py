@@ -26,8 +26,9 @@ LAB_TRPO: dict[str, Any] = dict(
     log_std_bounds=(math.log(0.01), math.log(2.0)), start_impulse_ns=0.0, max_impulse_ns=0.0, env={},
 )
 
-#: The TrainConfig fields a lab run may still choose (the run's length, seed, processes, checkpoints).
-LAB_FREE = ("timesteps", "seed", "n_envs", "checkpoint_every", "max_hours", "init_from")
+#: The TrainConfig fields a lab run may still choose (the run's length, seed, processes, checkpoints;
+#: ``log_std_init`` for an ablation of the lab's exploration, recorded in the run's provenance).
+LAB_FREE = ("timesteps", "seed", "n_envs", "checkpoint_every", "max_hours", "init_from", "log_std_init")
 
 
 def lab_train_config(env: dict[str, Any] | None = None, **free: Any) -> TrainConfig:

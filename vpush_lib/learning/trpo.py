@@ -153,6 +153,11 @@ def env_config_for_training(cfg: TrainConfig):
     with ``cfg.env``'s fields."""
     if cfg.preset == "lab":
         from ..envs.lab import LabConfig
+
+        unknown = set(cfg.env) - set(LabConfig.__dataclass_fields__)
+        if unknown:
+            raise ParameterError(f"TrainConfig.env has {sorted(unknown)}, not fields of LabConfig: allowed "
+                                 f"{sorted(LabConfig.__dataclass_fields__)}")
         return LabConfig(**{"ground_truth": False, **cfg.env})
     return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns, **cfg.pushes),
                      reward=RewardConfig(**cfg.reward), **cfg.env)
