@@ -31,3 +31,14 @@ def test_the_spread_table_puts_the_committed_value_beside_the_seeds():
     df = spread.spread_frame(fake, committed=h)
     assert list(df.columns) == ["mean", "std", "min", "max", "committed (2000 trials)"]
     assert df.loc["table ii x cv", "committed (2000 trials)"] == h["table_ii_x_cv"]
+
+
+def test_the_spread_sentence_says_inside_or_outside_and_against_the_paper():
+    table, feas = _files()
+    h = spread.headline(table, feas)
+    around = {"summary": {k: {"mean": v, "std": 0.0, "min": v - 0.01, "max": v + 0.01} for k, v in h.items()}}
+    text = spread.spread_sentence(around, h, table["paper"])
+    assert text.count("inside") == 4 and "outside" not in text
+    high = {"summary": {k: {"mean": 2.0, "std": 0.0, "min": 1.5, "max": 2.5} for k in h}}
+    text = spread.spread_sentence(high, h, table["paper"])
+    assert "outside" in text and "depends on the draw" in text

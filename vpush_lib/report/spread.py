@@ -9,9 +9,12 @@ as another machine's rounding would give other outcomes), each decoded as Table 
 max over the seeds: Table II's cross-validated, null and in-sample means per axis, the decoded and
 feasible shares, and the strategy labels' shares.
 
-Each collection holds ``n_trials`` trials (400 by default, a fifth of Table II's 2000): the spread of
-a 2000-trial mean is about ``sqrt(5)`` times smaller, so the spread stated here bounds it from above.
-It is not part of ``make book`` (about 15 min on 2 cores): ``python -m vpush_lib.report.spread``.
+Each collection holds ``n_trials`` trials (400 by default, a fifth of Table II's 2000): the width of
+the spread bounds that of a 2000-trial number from above (about ``sqrt(5)`` times wider). Its centre
+is not the 2000-trial value for the cross-validated means: each fold's ``t_f`` law is then fitted on
+320 trials, not 1600, and the mean R^2, which has no floor, falls with a worse law; the medians, the
+label shares and the feasible shares do not depend on it. It is not part of ``make book`` (about 15
+min on 2 cores): ``python -m vpush_lib.report.spread``.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SEEDS", "N_TRIALS", "headline", "seed_spread", "spread_frame"]
+__all__ = ["SEEDS", "N_TRIALS", "headline", "seed_spread", "spread_frame", "spread_sentence"]
 
 SEEDS = (1, 2, 3)
 N_TRIALS = 400
@@ -93,6 +96,27 @@ def spread_frame(spread: dict[str, Any], committed: dict[str, float] | None = No
             row["committed (2000 trials)"] = committed[k]
         rows.append(row)
     return pd.DataFrame(rows).set_index("number")
+
+
+def spread_sentence(spread: dict[str, Any], committed: dict[str, float], paper: dict[str, dict[str, float]]) -> str:
+    """Chapter V's reading of the spread: per axis, the range of the cross-validated mean and median
+    over the seeds beside the committed value, whether the committed value lies in it, and whether
+    every seed's value stays below the paper's total (``paper``: ``table_ii.json``'s ``paper``)."""
+    parts, below = [], True
+    for axis in AXES:
+        for stat, label in (("cv", "mean"), ("cv_median", "median")):
+            v = spread["summary"][f"table_ii_{axis}_{stat}"]
+            c = committed[f"table_ii_{axis}_{stat}"]
+            inside = "inside" if v["min"] <= c <= v["max"] else "outside"
+            parts.append(f"{axis.upper()} cross-validated {label} {v['min']:.2f} to {v['max']:.2f} "
+                         f"(committed {c:.2f}, {inside})")
+            below &= v["max"] < paper[axis]["total"]
+    step = spread["summary"]["label_share_step"]
+    verdict = ("every seed's cross-validated mean and median stays below the paper's totals "
+               f"({paper['x']['total']:.2f} / {paper['z']['total']:.2f}), so the negative result holds across "
+               "the spread" if below else "some seed reaches the paper's totals: the comparison depends on the draw")
+    return ("Over the seeds: " + "; ".join(parts) + f"; the step label's share {step['min']:.2f} to "
+            f"{step['max']:.2f} (committed {committed['label_share_step']:.2f}). {verdict[0].upper()}{verdict[1:]}.")
 
 
 if __name__ == "__main__":
