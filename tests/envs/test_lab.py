@@ -465,3 +465,22 @@ def test_a_lab_ablation_from_the_command_line():
     bad = lab_train_config(env={"bogus": 1.0})
     with pytest.raises(ParameterError, match="bogus"):
         bad.validate()
+
+
+def test_raw_torque_is_applied_at_both_physics_steps_of_a_tick(valkyrie_dir, monkeypatch):
+    """PyBullet applies a TORQUE_CONTROL torque for one physics step: torque_mode='torque' sends it
+    before each of the 2 steps of a tick (so the lab's PD hold stands either way, lab_protocol.md)."""
+    e = LabPushEnv(LabConfig(pushes=[], ground_truth=False, torque_mode="torque"))
+    e.sim.compiled = False
+    try:
+        sent = []
+        real = e.sim.apply_torques
+        monkeypatch.setattr(e.sim, "apply_torques", lambda tau: (sent.append(list(tau)), real(tau))[1])
+        e.reset(seed=0)
+        e.step(e.hold_action)
+        assert len(sent) == 40 and sent[0] == sent[1]
+        e.sim.compiled = True
+        e.reset(seed=0)
+        assert not any(e.step(e.hold_action)[2] for _ in range(100))  # stands 4 s
+    finally:
+        e.close()

@@ -364,8 +364,9 @@ class LabPushEnv(ValkyriePushEnv):
         return np.clip(self.kp * (q_ref - q_hat) - self.kd * qd_hat, -self.tau_max, self.tau_max)
 
     def apply_torque(self, tau: np.ndarray) -> None:
-        """Apply ``tau`` for the next physics steps: the lab's velocity motor (target ``sign(tau) v_max``,
-        maximum force ``|tau|``), or raw torque control (``torque_mode='torque'``)."""
+        """Apply ``tau``: the lab's velocity motor (target ``sign(tau) v_max``, maximum force ``|tau|``),
+        which holds until the next command, or raw torque control (``torque_mode='torque'``), which
+        PyBullet applies for the next physics step only (:meth:`_tick` applies it before each)."""
         sim = self.sim
         if self.lab.torque_mode == "velocity_motor":
             p.setJointMotorControlArray(sim.robot, sim.joint_ids, p.VELOCITY_CONTROL,
@@ -389,7 +390,10 @@ class LabPushEnv(ValkyriePushEnv):
         self.apply_torque(tau)
         sim = self.sim
         power = 0.0
-        for _ in range(self.lab.hold):
+        torque = self.lab.torque_mode == "torque"
+        for h in range(self.lab.hold):
+            if torque and h:  # PyBullet applies a TORQUE_CONTROL torque for one physics step only
+                self.apply_torque(tau)
             for push in pushes:
                 if push.active(t):
                     sim.push_link(push)

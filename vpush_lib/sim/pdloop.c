@@ -757,19 +757,22 @@ static PyObject *run_lab(PyObject *self, PyObject *args) {
             u = u < -tau_max[j] ? -tau_max[j] : u;
             tau[j] = u > tau_max[j] ? tau_max[j] : u;
         }
-        Command cmd = b3.control_init(c, w->body, motor ? CONTROL_VELOCITY : CONTROL_TORQUE);
-        for (int j = 0; j < NJ; j++) {
-            if (motor) {
-                double sign = tau[j] > 0.0 ? 1.0 : (tau[j] < 0.0 ? -1.0 : 0.0);
-                b3.set_velocity(cmd, w->u_index[j], sign * v_max[j]);
-                b3.set_kd(cmd, w->u_index[j], 1.0);
-                b3.set_max_force(cmd, w->u_index[j], fabs(tau[j]));
-            } else {
-                b3.set_force(cmd, w->u_index[j], tau[j]);
-            }
-        }
-        b3.submit(c, cmd);
         for (int h = 0; h < hold; h++) {
+            /* a velocity motor holds until the next command; a torque lasts one physics step */
+            if (h == 0 || !motor) {
+                Command cmd = b3.control_init(c, w->body, motor ? CONTROL_VELOCITY : CONTROL_TORQUE);
+                for (int j = 0; j < NJ; j++) {
+                    if (motor) {
+                        double sign = tau[j] > 0.0 ? 1.0 : (tau[j] < 0.0 ? -1.0 : 0.0);
+                        b3.set_velocity(cmd, w->u_index[j], sign * v_max[j]);
+                        b3.set_kd(cmd, w->u_index[j], 1.0);
+                        b3.set_max_force(cmd, w->u_index[j], fabs(tau[j]));
+                    } else {
+                        b3.set_force(cmd, w->u_index[j], tau[j]);
+                    }
+                }
+                b3.submit(c, cmd);
+            }
             struct timespec t0, t1;
             clock_gettime(CLOCK_MONOTONIC, &t0);
             Status stepped = b3.submit(c, b3.step_init(c));
