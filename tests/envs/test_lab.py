@@ -301,9 +301,9 @@ def test_an_episode_lasts_400_actions(valkyrie_dir):
 
 def test_the_pd_hold_stands_unpushed_and_holds_the_lab_test_pushes(valkyrie_dir):
     """``lab_protocol.md``'s probe: with the Kalman filters, the lab's PD hold stands 10 s with the
-    soles still, and holds pelvis pushes of 60 N s forward and 60 N s sideways (its own figure, 80,
-    is out of reach here: 70 holds, 80 falls; ``bench/results/lab_hold.json``). Without the filters
-    the same hold falls under 60 N s forward (here it falls unpushed too)."""
+    soles still, and holds the pelvis pushes it held there: 60 N s forward, 40 backward, 80 left and
+    80 right (``bench/results/lab_hold.json``: the same with raw torque; 70 / 50 / 90 / 90 fall).
+    Without the filters the same hold falls under 60 N s forward (here it falls unpushed too)."""
     e = LabPushEnv(LabConfig(pushes=[], ground_truth=False))
     try:
         _, info = e.reset(seed=0)
@@ -317,8 +317,8 @@ def test_the_pd_hold_stands_unpushed_and_holds_the_lab_test_pushes(valkyrie_dir)
             e.reset(seed=0, options={"pushes": [Push(impulse_ns, direction_deg, "pelvis", 1.0, 0.04)]})
             return not any(e.step(e.hold_action)[2] for _ in range(75))
 
-        assert holds(60.0, 0.0) and holds(60.0, 90.0) and holds(60.0, 270.0) and holds(30.0, 180.0)
-        assert not holds(100.0, 0.0)
+        assert holds(60.0, 0.0) and holds(40.0, 180.0) and holds(80.0, 90.0) and holds(80.0, 270.0)
+        assert not holds(70.0, 0.0) and not holds(50.0, 180.0)
     finally:
         e.close()
     raw = LabPushEnv(LabConfig(pushes=[], ground_truth=False, kalman=lab.KalmanConfig(enabled=False)))
