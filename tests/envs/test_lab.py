@@ -315,7 +315,7 @@ def test_the_pd_hold_stands_unpushed_and_holds_the_lab_test_pushes(valkyrie_dir)
 
         def holds(impulse_ns, direction_deg):
             e.reset(seed=0, options={"pushes": [Push(impulse_ns, direction_deg, "pelvis", 1.0, 0.04)]})
-            return not any(e.step(e.hold_action)[2] for _ in range(75))
+            return not any(e.step(e.hold_action)[2] for _ in range(100))  # 3 s after the push
 
         assert holds(60.0, 0.0) and holds(40.0, 180.0) and holds(80.0, 90.0) and holds(80.0, 270.0)
         assert not holds(70.0, 0.0) and not holds(50.0, 180.0)
