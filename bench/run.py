@@ -45,6 +45,16 @@ def timeit(fn, n: int) -> np.ndarray:
     return out
 
 
+def bare_steps_per_s(env, m: int = 5000) -> float:
+    """``stepSimulation`` calls per second on ``env``'s world with no torques (the bare denominator)."""
+    import pybullet as p
+
+    t = time.perf_counter()
+    for _ in range(m):
+        p.stepSimulation(physicsClientId=env.client)
+    return m / (time.perf_counter() - t)
+
+
 def bench_env() -> None:
     """Policy steps/s of the environment, and its physics-step rate against raw ``stepSimulation``.
 
@@ -110,11 +120,7 @@ def bench_env() -> None:
         row["compiled"] = compiled
         row["speedup_over_interpreted"] = row["policy_steps_per_s"] / row["interpreted"]["policy_steps_per_s"]
         env.reset(seed=0)
-        m = 5000
-        t = time.perf_counter()
-        for _ in range(m):
-            p.stepSimulation(physicsClientId=env.client)
-        bare = m / (time.perf_counter() - t)
+        bare = bare_steps_per_s(env)
         row.update(raw_stepSimulation_bare_per_s=bare, ratio_to_bare_raw=row["env_physics_steps_per_s"] / bare,
                    solver_iterations=env.config.solver_iterations)
         res[name] = row
@@ -127,11 +133,7 @@ def bench_env() -> None:
     env.reset(seed=0)
     row = measure(env, action=env.hold_action)
     env.reset(seed=0)
-    m = 5000
-    t = time.perf_counter()
-    for _ in range(m):
-        p.stepSimulation(physicsClientId=env.client)
-    bare = m / (time.perf_counter() - t)
+    bare = bare_steps_per_s(env)
     row.update(raw_stepSimulation_bare_per_s=bare, ratio_to_bare_raw=row["env_physics_steps_per_s"] / bare,
                solver_iterations=env.lab.solver_iterations, compiled=False)
     res["lab_preset"] = row

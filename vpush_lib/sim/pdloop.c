@@ -544,6 +544,28 @@ static PyObject *configure(PyObject *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+/* q, qd of the world's joints from js, pybullet's 11 joint-state tuples; 0 with the error set. */
+static int read_js(World *w, PyObject *js_o) {
+    if (PySequence_Size(js_o) != NJ) {
+        PyErr_SetString(PyExc_ValueError, "js must hold 11 joint states");
+        return 0;
+    }
+    for (int j = 0; j < NJ; j++) {
+        PyObject *s = PySequence_GetItem(js_o, j);
+        if (s == NULL)
+            return 0;
+        PyObject *a = PySequence_GetItem(s, 0), *b = PySequence_GetItem(s, 1);
+        Py_DECREF(s);
+        w->q[j] = a ? PyFloat_AsDouble(a) : 0.0;
+        w->qd[j] = b ? PyFloat_AsDouble(b) : 0.0;
+        Py_XDECREF(a);
+        Py_XDECREF(b);
+        if (PyErr_Occurred())
+            return 0;
+    }
+    return 1;
+}
+
 /* run(slot, refs, kp, kd, tau_max, kd_table, stance_force_n, js, sense_at, rows, forces)
  *   -> (power, kd, readings)
  * One policy step: a physics step per row of refs (an n x 11 float64 buffer), the PD from the
@@ -596,23 +618,8 @@ static PyObject *run(PyObject *self, PyObject *args) {
         PyErr_Format(PyExc_ValueError, "rows must hold %zd x 47 and forces %zd x 2 float64", n_sense, n_sense);
         goto done;
     }
-    if (PySequence_Size(js_o) != NJ) {
-        PyErr_SetString(PyExc_ValueError, "js must hold 11 joint states");
+    if (!read_js(w, js_o))
         goto done;
-    }
-    for (int j = 0; j < NJ; j++) {
-        PyObject *s = PySequence_GetItem(js_o, j);
-        if (s == NULL)
-            goto done;
-        PyObject *a = PySequence_GetItem(s, 0), *b = PySequence_GetItem(s, 1);
-        Py_DECREF(s);
-        w->q[j] = a ? PyFloat_AsDouble(a) : 0.0;
-        w->qd[j] = b ? PyFloat_AsDouble(b) : 0.0;
-        Py_XDECREF(a);
-        Py_XDECREF(b);
-        if (PyErr_Occurred())
-            goto done;
-    }
     const double *ref = (const double *)refs.buf;
     double *row = (double *)rows.buf, *force = (double *)forces.buf;
     double power = 0.0;
@@ -714,23 +721,8 @@ static PyObject *run_lab(PyObject *self, PyObject *args) {
         PyErr_Format(PyExc_ValueError, "kf must be 4 x 11, rows %zd x 47 and extras %zd x %d float64", n, n, EXTRA);
         goto done;
     }
-    if (PySequence_Size(js_o) != NJ) {
-        PyErr_SetString(PyExc_ValueError, "js must hold 11 joint states");
+    if (!read_js(w, js_o))
         goto done;
-    }
-    for (int j = 0; j < NJ; j++) {
-        PyObject *s = PySequence_GetItem(js_o, j);
-        if (s == NULL)
-            goto done;
-        PyObject *a = PySequence_GetItem(s, 0), *b = PySequence_GetItem(s, 1);
-        Py_DECREF(s);
-        w->q[j] = a ? PyFloat_AsDouble(a) : 0.0;
-        w->qd[j] = b ? PyFloat_AsDouble(b) : 0.0;
-        Py_XDECREF(a);
-        Py_XDECREF(b);
-        if (PyErr_Occurred())
-            goto done;
-    }
     double *xq = (double *)kfb.buf, *pq = xq + NJ, *xqd = xq + 2 * NJ, *pqd = xq + 3 * NJ;
     const double *ref = (const double *)refs.buf;
     double *row = (double *)rows.buf, *extra = (double *)extras.buf;
