@@ -8,7 +8,7 @@ import pytest
 
 from vpush_lib import cli
 from vpush_lib.decode import DecodeConfig, decode
-from vpush_lib.decoding import fitting
+from vpush_lib.decoding import decoder
 from vpush_lib.trials.rollouts import read_trials
 
 SMALL = dict(n_trials=16, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=2.5)
@@ -23,34 +23,43 @@ def decoded_policy(tmp_path_factory, valkyrie_dir):
     return decode(POLICY, out, DecodeConfig(**SMALL), progress=False)
 
 
-def test_decode_of_shipped_policy_matches_library(decoded_policy):
-    # the library's fit of the very trials decode collected (one collection for the module: decode's
-    # own trials.parquet, not a second collect() of the same 16 trials)
+def _same(a, b):
+    """Two Table II dicts (nested dicts of numbers, None for an empty cell) agree to 1e-12."""
+    if isinstance(a, dict):
+        assert set(a) == set(b)
+        for k in a:
+            _same(a[k], b[k])
+    elif a is None or b is None:
+        assert a is None and b is None
+    else:
+        assert a == pytest.approx(b, abs=1e-12)
+
+
+def test_decode_of_shipped_policy_matches_library(decoded_policy, valkyrie_dir):
+    """vpush decode's Table II is the decoder's on the very trials it collected (one collection for
+    the module), its report quotes it, and no file of the old a0-fitted fit is written."""
+    from vpush_lib.envs.push_env import ValkyriePushEnv
+
     trials = read_trials(decoded_policy / "trials.parquet")
     per = trials.groupby("trial_id")[["impulse_ns"]].first()
     assert len(per) == SMALL["n_trials"] and per["impulse_ns"].between(*SMALL["impulse_range_ns"]).all()
-    lib = fitting.fit_dataset(trials, k=3, seed=0)
-    table = json.loads((decoded_policy / "table_ii_a0_fitted.json").read_text())["table"]  # the old fit
-    for axis in ("x", "z"):
-        for s, v in lib["table"][axis].items():
-            got = table[axis][s]
-            if np.isnan(v):
-                assert got is None or np.isnan(got)
-            else:
-                assert got == pytest.approx(v, abs=1e-12)
-    for name in ("report.md", "report.html", "fig9.html", "fig10.html", "strategy_mix.html", "t_f_model.json",
-                 "trials.parquet", "provenance.json"):
-        assert (decoded_policy / name).is_file(), name
-    assert "Mean R^2" in (decoded_policy / "report.md").read_text()
-    from vpush_lib.decoding import decoder
-
+    env = ValkyriePushEnv(sense_hz=100.0)
+    params = decoder.DecoderParams(z_nominal_m=float(env.nominal_com_height))
+    env.close()
+    lib = decoder.decode_frame(trials, k=3, seed=0, params=params)
     new = json.loads((decoded_policy / "table_ii.json").read_text())  # Table II: the decoder
-    for name in decoder.RESULT_FILES:  # the decoder's files, in the schema of data/results/
+    _same(new["paper_model"], json.loads(json.dumps(lib["table"])))
+    for name in ("report.md", "report.html", "fig9.html", "fig10.html", "strategy_mix.html", "t_f_model.json",
+                 "trials.parquet", "provenance.json", "fits.parquet", "cv.parquet", *decoder.RESULT_FILES):
         assert (decoded_policy / name).is_file(), name
+    assert not (decoded_policy / "table_ii_a0_fitted.json").exists()
+    report = (decoded_policy / "report.md").read_text()
+    assert "Table II: mean R^2 of the decoded controller" in report
+    total = lib["table"]["x"]["total"]
+    assert f"{total['cross_validated']['mean']:.3f}" in report and f"{total['null_constant_t_f']['mean']:.3f}" in report
     assert set(new) >= {"paper", "paper_model", "oracle_x_f", "n_trials"} and new["n_trials"] == SMALL["n_trials"]
-    if new["paper_model"] is not None:
-        assert "cross_validated" in new["paper_model"]["x"]["total"]
-        assert "cross_validated" not in new["oracle_x_f"]["x"]["total"]
+    assert "cross_validated" in new["paper_model"]["x"]["total"]
+    assert "cross_validated" not in new["oracle_x_f"]["x"]["total"]
     cv = __import__("pandas").read_parquet(decoded_policy / "cv.parquet")
     gait_json = json.loads((decoded_policy / "gait.json").read_text())
     summary = gait_json["summary"]
@@ -60,7 +69,18 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy):
     for axis in ("x", "z"):
         c = cv[cv.axis == axis]
         assert summary[axis.upper()]["trials"] == len(c)
-        assert summary[axis.upper()]["CV R^2"] == pytest.approx(c["r2"].mean(), abs=1e-12)
+        assert summary[axis.upper()]["CV R^2"] == pytest.approx(c["r2_cv"].mean(), abs=1e-12)
+
+
+def test_vpush_fit_gives_the_decoders_table_ii(decoded_policy, tmp_path, capsys, valkyrie_dir):
+    """`vpush fit` on a trial file prints and writes the decoder's Table II (the one vpush decode wrote)."""
+    out = tmp_path / "fit"
+    assert cli.main(["fit", str(decoded_policy / "trials.parquet"), "--k", "3", "--out", str(out)]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    written = json.loads((out / "table_ii.json").read_text())["paper_model"]
+    _same(printed, written)
+    _same(written, json.loads((decoded_policy / "table_ii.json").read_text())["paper_model"])
+    assert not (out / "table_ii_a0_fitted.json").exists()
 
 
 #: The PD baseline and a callable only need to run end to end: 6 trials of 1.5 s, 3 folds.

@@ -17,6 +17,10 @@ BUILTIN = {
     errors.MissingInputError: FileNotFoundError,
     errors.RobotDescriptionNotFound: FileNotFoundError,
     errors.ResumeMismatchError: ValueError,
+    errors.DecodingError: ValueError,
+    errors.MJMPCInfeasible: ValueError,
+    errors.WBCInfeasible: RuntimeError,
+    errors.RecordingError: ValueError,
 }
 
 
@@ -31,6 +35,13 @@ def test_public_names():
     assert set(errors.__all__) == {"VpushError", *(c.__name__ for c in BUILTIN)}
     assert all(getattr(vpush_lib, n) is getattr(errors, n) for n in errors.__all__)
     assert FromPaths is errors.MissingInputError and robot.ValkyrieNotFoundError is errors.RobotDescriptionNotFound
+    from vpush_lib.control import wbc
+    from vpush_lib.decoding import mjmpc
+    from vpush_lib.human import loaders
+
+    # the modules that raise them name the one class of errors.py
+    assert (mjmpc.MJMPCInfeasible, wbc.WBCInfeasible, loaders.RecordingError) == (
+        errors.MJMPCInfeasible, errors.WBCInfeasible, errors.RecordingError)
 
 
 @pytest.mark.parametrize("make", [lambda: trpo.TrainConfig(timesteps=0).validate(),
@@ -62,3 +73,28 @@ def test_resume_with_other_settings_raises_resume_mismatch(tmp_path):
     (tmp_path / trpo.PROV_FILE).write_text(json.dumps({"params": {"gamma": cfg.gamma + 0.001}}))
     with pytest.raises(errors.ResumeMismatchError, match="gamma"):
         trpo.check_resume_config(cfg, tmp_path)
+
+
+def test_infeasible_mjmpc_raises_mjmpc_infeasible():
+    from vpush_lib.decoding import mjmpc
+
+    with pytest.raises(errors.MJMPCInfeasible):  # 1 m to go in 0.2 s at 0.1 m/s at most
+        mjmpc.solve([0.0, 0.0, 0.0], 1.0, 0.2, 0.02, mjmpc.Bounds(v=(-0.1, 0.1)))
+
+
+def test_nothing_to_decode_raises_decoding_error():
+    import pandas as pd
+
+    from vpush_lib.decoding import decoder
+    from vpush_lib.trials.rollouts import SCHEMA
+
+    with pytest.raises(errors.DecodingError, match="no surviving trial"):
+        decoder.decode_frame(pd.DataFrame(columns=SCHEMA))
+
+
+def test_unreadable_recording_raises_recording_error(tmp_path):
+    from vpush_lib.human import loaders
+
+    (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(errors.RecordingError, match="bad.csv"):
+        loaders.read_table(tmp_path / "bad.csv")

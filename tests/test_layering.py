@@ -135,10 +135,10 @@ def test_no_module_imports_from_a_higher_floor():
 
 
 def test_the_floor_check_sees_relative_and_absolute_imports():
-    tree = ast.parse("from ..control import wbc\nfrom ..decoding.fitting import r2\nfrom .. import ENV_ID\n"
+    tree = ast.parse("from ..control import wbc\nfrom ..decoding.scores import r2\nfrom .. import ENV_ID\n"
                      "import vpush_lib.report.plots\ndef f():\n    from . import push_env\n")
     assert sorted(d for _, d in _imports("envs.reference_states", tree)) == [
-        "", "control.wbc", "decoding.fitting", "envs.push_env", "report.plots"]
+        "", "control.wbc", "decoding.scores", "envs.push_env", "report.plots"]
 
 
 def test_every_module_lists_its_public_names():

@@ -19,7 +19,17 @@ The names below are imported on first use, so that ``import vpush_lib`` stays li
 from gymnasium.envs.registration import register, registry
 
 from ._lazy import attach
-from .errors import MissingInputError, ParameterError, ResumeMismatchError, RobotDescriptionNotFound, VpushError
+from .errors import (
+    DecodingError,
+    MissingInputError,
+    MJMPCInfeasible,
+    ParameterError,
+    RecordingError,
+    ResumeMismatchError,
+    RobotDescriptionNotFound,
+    VpushError,
+    WBCInfeasible,
+)
 
 __version__ = "0.1.0"
 ENV_ID = "vpush/ValkyriePush-v0"
@@ -35,9 +45,9 @@ _NAMES = {
     "Policy": ".learning.policies", "load_policy": ".learning.policies:load",
     "evaluate_policy_folder": ".learning.evaluate",
     "CollectConfig": ".trials.rollouts", "collect": ".trials.rollouts", "read_trials": ".trials.rollouts",
-    "DecoderParams": ".decoding.decoder", "decode_frame": ".decoding.decoder", "fit_dataset": ".decoding.fitting",
+    "DecoderParams": ".decoding.decoder", "decode_frame": ".decoding.decoder",
     "DecodeConfig": ".decode", "decode_policy": ".decode:decode",
 }
 __all__ = ["__version__", "ENV_ID", "VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound",
-           "ResumeMismatchError", *_NAMES]
+           "ResumeMismatchError", "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError", *_NAMES]
 __getattr__, __dir__ = attach(__name__, _NAMES)

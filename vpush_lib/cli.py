@@ -227,10 +227,25 @@ def _collect(args: argparse.Namespace) -> int:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    from .decoding.fitting import fit_dataset
+    from .decoding import decoder
+    from .trials.rollouts import read_trials
 
-    result = fit_dataset(args.trials, k=args.k, seed=args.seed, out_dir=args.out)
-    print(json.dumps(result["table"], indent=2))
+    df = read_trials(args.trials)
+    z_nominal = None
+    if args.z_nominal == "valkyrie":
+        from .envs.push_env import ValkyriePushEnv
+
+        env = ValkyriePushEnv(sense_hz=100.0)
+        z_nominal = float(env.nominal_com_height)  # the paper's z_f, as data/results/table_ii.json
+        env.close()
+    params = decoder.DecoderParams(z_nominal_m=z_nominal)
+    if args.out is not None:
+        results = decoder.write_results(df, args.out, {"trials": str(args.trials)}, k=args.k, seed=args.seed,
+                                        n_jobs=args.n_jobs, z_nominal_m=z_nominal)
+        table = results["paper_model"]["table"]
+    else:
+        table = decoder.decode_frame(df, k=args.k, seed=args.seed, params=params, n_jobs=args.n_jobs)["table"]
+    print(json.dumps(table, indent=2))
     return 0
 
 
@@ -320,11 +335,18 @@ def parser() -> argparse.ArgumentParser:
                            help="folder of recorded trials (human loader formats) instead of a policy")
         c.set_defaults(func=_collect if name == "collect" else _decode)
 
-    f = sub.add_parser("fit", help="fit t_f per trial and cross-validate R^2 (Table II)")
+    f = sub.add_parser("fit", help="decode a trial file: Table II of the decoded controller (in-sample, "
+                                   "k-fold cross-validated and the one-t_f null R^2 per strategy and axis)")
     f.add_argument("trials", type=Path, help="trial Parquet file or folder")
-    f.add_argument("--k", type=int, default=5, help="folds")
-    f.add_argument("--seed", type=int, default=0)
-    f.add_argument("--out", type=Path, default=None, help="output folder for the fit results")
+    f.add_argument("--k", type=int, default=5, help="folds of the cross-validation")
+    f.add_argument("--seed", type=int, default=0, help="seed of the folds")
+    f.add_argument("--n-jobs", type=int, default=1, help="local worker processes (-1: all cores)")
+    f.add_argument("--z-nominal", choices=("valkyrie", "pre-push"), default="valkyrie",
+                   help="the height target z_f: Valkyrie's nominal CoM height (the study's) or each trial's "
+                        "pre-push height (recordings)")
+    f.add_argument("--out", type=Path, default=None,
+                   help="folder for the decoder's result files (table_ii.json, tf_models.json, feasibility.json, "
+                        "fig10.json)")
     f.set_defaults(func=_fit)
 
     r = sub.add_parser("reference-states", help="states of the engineered controller's stepping recoveries, "

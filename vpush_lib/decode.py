@@ -1,16 +1,18 @@
 """``vpush decode``: the study's method as one command for any black-box balance policy.
 
-Record the policy's behaviour under pushes (or read recorded trials), fit the MJMPC's ``t_f`` per
-trial, cross-validate R^2 per strategy and axis (Table II style), and write a report. The output
-folder appears only when everything succeeded (it is built beside the target and renamed).
+Record the policy's behaviour under pushes (or read recorded trials), decode them with the study's
+decoder (:mod:`vpush_lib.decoding.decoder`: ``t_f`` per trial in-sample, k-fold cross-validated R^2
+per strategy and axis beside the one-``t_f`` null, Table II), and write a report. The output folder
+appears only when everything succeeded (it is built beside the target and renamed).
 
 Output folder: the decoder's files in the schema of ``data/results/``
-(:data:`vpush_lib.decoding.decoder.RESULT_FILES`: ``table_ii.json``, Table II of the paper's model,
-cross-validated; ``tf_models.json``, ``feasibility.json``, ``fig10.json``); the old fit's
-``table_ii_a0_fitted.json`` (start acceleration fitted to each held-out trial: not cross-validated),
-``fits.parquet``, ``cv.parquet``, ``t_f_model.json``, ``trials.parquet``, ``fig9.html/.png``,
-``fig10.html/.png``, ``strategy_mix.html/.png``, ``report.md``, ``report.html``, ``provenance.json``, and for a policy's rollouts
-``gait.json`` (:func:`vpush_lib.decoding.gait.summarize`: touchdowns, hops and fast motion against R^2).
+(:data:`vpush_lib.decoding.decoder.RESULT_FILES`: ``table_ii.json``, ``tf_models.json``,
+``feasibility.json``, ``fig10.json``); the paper model's ``fits.parquet`` (in-sample ``t_f`` per
+trial and axis) and ``cv.parquet`` (held-out rows), ``t_f_model.json`` (Fig. 9's two laws over the
+start displacement), ``trials.parquet``, ``fig9.html/.png``, ``fig10.html/.png``,
+``strategy_mix.html/.png``, ``report.md``, ``report.html``, ``provenance.json``, and for a policy's
+rollouts ``gait.json`` (:func:`vpush_lib.decoding.gait.summarize`: touchdowns, hops and fast motion
+against the cross-validated R^2).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from . import ENV_ID
+from .errors import DecodingError
 from .provenance import provenance, write_json
 
 # The stages (simulator, torch, sklearn, plotly) are imported inside the functions that use them, as in
@@ -75,7 +78,6 @@ def _check_env(env_id: str) -> None:
 def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: DecodeConfig = DecodeConfig(),
            scheduler: str | None = None, trials: str | os.PathLike | None = None, progress: bool = True) -> Path:
     """Run the whole decoding and write ``out``; returns its path."""
-    from .decoding import fitting
     from .human import loaders as human
     from .learning import policies
     from .trials.rollouts import CollectConfig, collect, read_trials
@@ -108,26 +110,32 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
             df.to_parquet(tmp / "trials.parquet")
         from .decoding import decoder
 
-        z_nominal = None
         if trials is None:  # a simulated policy: the nominal CoM height of the model is the paper's z_f
             from .envs.push_env import ValkyriePushEnv
 
             env = ValkyriePushEnv(sense_hz=100.0)
-            z_nominal = float(env.nominal_com_height)
+            params = decoder.DecoderParams(z_nominal_m=float(env.nominal_com_height))
             env.close()
-        decoder.write_results(df, tmp, source, k=cfg.k, seed=cfg.seed, n_jobs=cfg.n_jobs, z_nominal_m=z_nominal,
-                              progress=progress)
-        res = fitting.fit_dataset(df, k=cfg.k, seed=cfg.seed, out_dir=tmp)
-        kept = fitting.used(res["fits"])
-        quad = {a: fitting.fit_tf_model_or_none(kept.loc[kept.axis == a, "displacement"],
-                                                kept.loc[kept.axis == a, "t_f"], "quadratic") for a in fitting.AXES}
-        write_json(tmp / "t_f_model.json", {a: None if m is None else {"piecewise": {"coef": m.coef, "knot": m.knot},
-                                                                       "quadratic": {"coef": quad[a].coef}}
-                                            for a, m in res["models"].items()})
+        else:  # recordings of people: the same decoder with a person's body
+            from .human.body import human_decoder_params
+
+            params = human_decoder_params()
+        results = decoder.write_results(df, tmp, source, k=cfg.k, seed=cfg.seed, n_jobs=cfg.n_jobs,
+                                        params=params, progress=progress)
+        res = results["paper_model"]
+        if res is None:
+            raise DecodingError(f"the paper model could not be decoded: "
+                                f"{json.loads((tmp / 'table_ii.json').read_text())['errors']}")
+        for name, frame in (("fits", res["fits"]), ("cv", res["cv"])):
+            frame = frame.copy()
+            frame.attrs = {}  # the thresholds and the noise floor are in table_ii.json
+            frame.to_parquet(tmp / f"{name}.parquet")
+        laws = json.loads((tmp / "tf_models.json").read_text())["paper_model"]
+        write_json(tmp / "t_f_model.json", {a: laws[a]["start_displacement"] for a in ("x", "z")})
         extra: dict[str, Any] = {}
         if trials is None and cfg.max_impulse:
             extra["max_impulse_ns"] = _max_impulse(policy_spec)
-        _report(tmp, df, res, quad, source, extra, cfg)
+        _report(tmp, df, res, laws, source, extra, cfg)
         if trials is None:  # recordings carry no foot contacts (the loader marks both feet down)
             from .decoding import gait
 
@@ -168,29 +176,37 @@ def _save(fig, base: Path) -> list[str]:
     return files
 
 
-def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, extra: dict, cfg: DecodeConfig) -> None:
+def _report(tmp: Path, df: pd.DataFrame, res: dict, laws: dict, source: dict, extra: dict, cfg: DecodeConfig) -> None:
+    """``report.md`` / ``report.html`` and the figures of a decoding ``res`` (the paper model's) of ``df``."""
     import plotly.express as px
 
-    from .decoding import fitting
+    from .decoding import decoder
     from .report import plots
     from .trials.strategies import COLORS, STRATEGIES, calibrate, label_trials
 
-    models = {a: {"piecewise": res["models"][a], "quadratic": quad[a]} for a in fitting.AXES}
-    figs = {"fig9": plots.fig9(res["fits"], models)}
-    segs = {(s.trial_id, s.axis): s for s in fitting.segments(df)}
-    fits = fitting.used(res["fits"])
+    tf = json.loads((tmp / "tf_models.json").read_text())["paper_model"]
+    figs = {"fig9": plots.fig9_models(tf, "start_displacement",
+                                      "Fig. 9: in-sample t_f over the start displacement, the laws the CV uses")}
+    cv = res["cv"]
+    by_id = {tr.start.trial_id: tr for tr in res["trials"]}
     curves = []
-    for strategy, g in fits[fits.axis == "x"].groupby("strategy"):
-        tid = int(g.sort_values("r2_fit").iloc[len(g) // 2]["trial_id"])
-        for axis in fitting.AXES:
-            seg = segs[(tid, axis)]
-            t_f = float(res["fits"].query("trial_id == @tid and axis == @axis")["t_f"].iloc[0])
-            tr = fitting.fitted_trajectory(seg, t_f)
-            t = np.arange(len(seg.y)) * seg.dt
-            curves += [dict(t=t, axis=axis, row="position", y=tr[:, 0], strategy=strategy, source="mjmpc"),
-                       dict(t=t, axis=axis, row="position", y=seg.y, strategy=strategy, source="policy")]
-    figs["fig10"] = plots.trajectories(curves, "Fig. 10 style: MJMPC solid, policy dashed", rows=("position",),
-                                       units=("m",))
+    wide = cv.pivot_table(index="trial_id", columns="axis", values=["t_f_cv", "r2_cv"], aggfunc="first")
+    if not all(("t_f_cv", a) in wide.columns for a in decoder.AXES):
+        cv = cv.iloc[:0]  # no trial held out on both axes (one axis under the noise floor throughout): no curves
+    wide = wide.dropna()
+    for strategy, g in cv[cv.axis == "x"].groupby("strategy"):
+        ids = [i for i in g.sort_values("r2_cv")["trial_id"] if i in wide.index]
+        if not ids:
+            continue
+        tid = int(ids[len(ids) // 2])  # the strategy's median held-out trial in x
+        tr = by_id[tid]
+        t = tr.start.dt * np.arange(tr.start.n)
+        for axis in decoder.AXES:
+            y_hat = decoder.plan(tr.start, axis, float(wide.loc[tid, ("t_f_cv", axis)]), res["params"])
+            curves += [dict(t=t, axis=axis, row="position", y=y_hat, strategy=strategy, source="mjmpc"),
+                       dict(t=t, axis=axis, row="position", y=tr.y(axis), strategy=strategy, source="policy")]
+    figs["fig10"] = plots.trajectories(curves, "Fig. 10 style: decoded MJMPC at its cross-validated t_f solid, "
+                                               "recording dashed", rows=("position",), units=("m",))
     trial = df.groupby("trial_id").first()
     trial["strategy"] = label_trials(df, calibrate(df))
     trial["bin"] = (trial["impulse_ns"] // 15) * 15
@@ -199,21 +215,25 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
                                   category_orders={"strategy": list(STRATEGIES)},
                                   labels={"bin": "impulse (N s)"}, title="Strategy mix against impulse")
     files = {name: _save(fig, tmp / name) for name, fig in figs.items()}
-    table = res["table_df"]
+    table = res["table"]
+    cols = ("in_sample", "cross_validated", "null_constant_t_f")
     lines = ["# Decoding report", "", f"Source: {json.dumps(source)}", "",
-             f"Trials: {trial.shape[0]}, surviving and fitted: {fits.trial_id.nunique()}, k = {cfg.k}, seed = {cfg.seed}",
-             "", "## Mean R^2, the old fit (start acceleration fitted to each trial, x_f its recorded rest: "
-             "not cross-validated, table_ii_a0_fitted.json; Table II, the decoder's, is in table_ii.json)", "",
+             f"Trials: {trial.shape[0]}, surviving and decoded: {len(res['trials'])}, k = {cfg.k}, seed = {cfg.seed}",
+             "", "## Table II: mean R^2 of the decoded controller (table_ii.json, paper_model)", "",
+             "In-sample / cross-validated (t_f from the other folds' law) / null (one constant t_f per axis); "
+             "n held-out trials.", "",
              "| axis | " + " | ".join((*STRATEGIES, "total")) + " |", "|---" * (len(STRATEGIES) + 2) + "|"]
-    for ax in ("X", "Z"):
-        cells = [f"{table.loc[ax, (s, 'mean')]:.3f} (n={int(table.loc[ax, (s, 'n')])})"
-                 if table.loc[ax, (s, "n")] else "-" for s in (*STRATEGIES, "total")]
-        lines.append(f"| {ax} | " + " | ".join(cells) + " |")
+
+    def cell(c):
+        return "-" if not c["n"] else " / ".join(f"{c[k]['mean']:.3f}" for k in cols) + f" (n={c['n']})"
+
+    for ax in decoder.AXES:
+        lines.append(f"| {ax.upper()} | " + " | ".join(cell(table[ax][s]) for s in (*STRATEGIES, "total")) + " |")
     floor = res.get("noise_floor_m", {})
     if floor:
         lines += ["", "Trials whose peak CoM displacement stays below the noise floor (m) "
                   + ", ".join(f"{a}: {v:.4f}" for a, v in floor.items()) + " are left out: "
-                  + ", ".join(f"{a}: {n}" for a, n in res.get("excluded_below_floor", {}).items()) + "."]
+                  + ", ".join(f"{a}: {table[a]['below_noise_floor']}" for a in decoder.AXES) + "."]
     if "max_impulse_ns" in extra:
         lines += ["", "## Max impulse survived (N s, pelvis)", ""]
         lines += [f"- {d}: {v:.0f}" for d, v in extra["max_impulse_ns"].items()]
@@ -222,4 +242,4 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, quad: dict, source: dict, ex
     (tmp / "report.md").write_text(md)
     body = "".join(f"<h2>{n}</h2>{plots.html(f)}" for n, f in figs.items())
     (tmp / "report.html").write_text("<html><head><meta charset='utf-8'><title>vpush decode</title></head><body>"
-                                     f"<pre>{md}</pre>{plots.table_html(table, 'R^2')}{body}</body></html>")
+                                     f"<pre>{md}</pre>{body}</body></html>")

@@ -6,7 +6,8 @@ Each subclass also subclasses the builtin it replaces, so that code written agai
 
 from __future__ import annotations
 
-__all__ = ["VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound", "ResumeMismatchError"]
+__all__ = ["VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound", "ResumeMismatchError",
+           "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError"]
 
 
 class VpushError(Exception):
@@ -30,3 +31,20 @@ class RobotDescriptionNotFound(VpushError, FileNotFoundError):
 class ResumeMismatchError(VpushError, ValueError):
     """``vpush train --resume`` refused: the checkpoint was made with other settings that define the
     task (:data:`vpush_lib.learning.trpo.RESUME_FIXED`) or another number of environments."""
+
+
+class DecodingError(VpushError, ValueError):
+    """A trial set the decoder cannot decode: no surviving trial long enough, too few trials above the
+    noise floor for the folds (the message says how many)."""
+
+
+class MJMPCInfeasible(VpushError, ValueError):
+    """No trajectory of eq. (5) satisfies the bounds; the message names the bound and the state."""
+
+
+class WBCInfeasible(VpushError, RuntimeError):
+    """The whole-body QP (eqs. (6)-(7)) had no solution; the message says which solver flag."""
+
+
+class RecordingError(VpushError, ValueError):
+    """A recording that cannot be read; the message names the file and what is wrong."""

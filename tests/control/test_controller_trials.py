@@ -6,7 +6,7 @@ import pytest
 
 from vpush_lib.control.controller import ControllerParams, EngineeredController
 from vpush_lib.control.controller_trials import collect_controller, decoder_params, settled
-from vpush_lib.decoding import fitting
+from vpush_lib.decoding import decoder
 from vpush_lib.envs.push_env import ValkyriePushEnv
 from vpush_lib.errors import ParameterError
 from vpush_lib.trials.rollouts import SCHEMA, CollectConfig, read_provenance, read_trials
@@ -49,11 +49,17 @@ def test_cached_by_configuration(trials):
     assert collect_controller(cfg, out_dir=out, progress=False) == path and path.stat().st_mtime_ns == before
 
 
-def test_mjmpc_fits_the_controller_it_is(trials):
+def test_mjmpc_fits_the_controller_it_is(trials, valkyrie_dir):
+    """The decoder, with the model the controller implements, fits its pushed trials in-sample."""
     df = read_trials(trials[0])
-    fits = fitting.per_trial_fits(df)
+    env = ValkyriePushEnv(sense_hz=100.0)
+    try:
+        params = decoder_params(EngineeredController(env))
+    finally:
+        env.close()
+    fits = decoder.per_trial_fits(decoder.trials_from_frame(df), df, params)
     pushed = fits[(fits.axis == "x") & fits.above_floor]
-    assert len(pushed) == 2 and (pushed["r2_fit"] > 0.9).all()  # a 60 N s push, forward and back (a step)
+    assert len(pushed) == 2 and (pushed["r2_in_sample"] > 0.9).all()  # a 60 N s push, forward and back (a step)
 
 
 def test_decoder_params_are_the_controllers(valkyrie_dir):

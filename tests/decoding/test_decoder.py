@@ -8,8 +8,10 @@ import pandas as pd
 import pytest
 from scipy.integrate import solve_ivp
 
-from vpush_lib.decoding import decoder, fitting
+from vpush_lib.decoding import a0_fitted, decoder
+from vpush_lib.decoding import fit as fit_module
 from vpush_lib.decoding.synthetic import closed_loop_trials
+from vpush_lib.errors import ParameterError
 
 OMEGA = math.sqrt(9.81 / 1.05)  # the synthetic trials' LIP eigenfrequency (com_height 1.05 m)
 
@@ -50,7 +52,7 @@ def test_the_measured_start_misses_only_trials_at_the_step_threshold(synthetic):
     t_true = truth.set_index("trial_id")["t_f_x"]
     missed = []
     for tr in decoder.trials_from_frame(df):
-        score = fitting.r2(tr.x, decoder.plan_x(tr.start, float(t_true.loc[tr.start.trial_id])))
+        score = decoder.r2(tr.x, decoder.plan_x(tr.start, float(t_true.loc[tr.start.trial_id])))
         if score < 0.99:
             missed.append(decoder.decision_margin(tr.start))
     assert len(missed) <= 0.05 * len(truth)
@@ -117,8 +119,8 @@ def test_each_folds_law_and_null_are_fitted_on_the_other_folds_only(synthetic, m
     _, _, res = synthetic
     trials, fits = res["trials"], res["fits"]
     seen = []
-    real = decoder.fit_tf_model
-    monkeypatch.setattr(decoder, "fit_tf_model", lambda x, y, kind: (seen.append((np.array(x), np.array(y))),
+    real = fit_module.fit_tf_model
+    monkeypatch.setattr(fit_module, "fit_tf_model", lambda x, y, kind: (seen.append((np.array(x), np.array(y))),
                                                                      real(x, y, kind))[1])
     cv, _ = decoder.cross_validate(trials, fits, k=5, seed=0)
     scored = fits[fits["above_floor"]]
@@ -145,12 +147,12 @@ def test_a0_fitted_cross_validation_leaks(synthetic):
     held-out recording (the start acceleration is fitted to it, the law reads its peak displacement)."""
     df, _, _ = synthetic
     tid = 3
-    cv = fitting.cross_validate(df, k=5)
+    cv = a0_fitted.cross_validate(df, k=5)
     rng = np.random.default_rng(0)
     bad = df.copy()
     rows = (bad.trial_id == tid) & (bad.t > 0.7)
     bad.loc[rows, "com_x"] = rng.permutation(bad.loc[rows, "com_x"].to_numpy()) * 1.5
-    cv2 = fitting.cross_validate(bad, k=5)
+    cv2 = a0_fitted.cross_validate(bad, k=5)
     pred = cv[(cv.trial_id == tid) & (cv.axis == "x")]["t_f_pred"].to_numpy()
     pred2 = cv2[(cv2.trial_id == tid) & (cv2.axis == "x")]["t_f_pred"].to_numpy()
     assert pred.size == pred2.size == 1 and pred[0] != pred2[0]
@@ -174,7 +176,7 @@ def test_cross_validation_beats_the_constant_t_f_baseline_by_the_derived_margin(
     df, truth = closed_loop_trials(30, seed=5, v_max=0.3)  # no step below 0.3 m/s
     res = decoder.decode_frame(df, k=5, params=PUSH)  # the derivation runs each trial from the push
     g = _g()
-    t = np.arange(0.0, fitting.WINDOW_S + 1e-9, 0.04)
+    t = np.arange(0.0, decoder.WINDOW_S + 1e-9, 0.04)
     t_f = truth["t_f_x"].to_numpy()
     t_c = float(np.median(t_f))
 
@@ -190,11 +192,11 @@ def test_cross_validation_beats_the_constant_t_f_baseline_by_the_derived_margin(
     assert total["cross_validated"]["mean"] - total["null_constant_t_f"]["mean"] >= margin
     assert total["null_constant_t_f"]["mean"] == pytest.approx(expected_null, abs=0.02)  # the derivation holds
     # the old fit (start acceleration fitted to each held-out trial) cannot tell its law from one constant t_f:
-    old = fitting.cross_validate(df, k=5)
-    segs = {(sg.trial_id, sg.axis): sg for sg in fitting.segments(df)}
-    t_old = float(np.median(fitting.per_trial_fits(df).query("axis == 'x'")["t_f"]))
+    old = a0_fitted.cross_validate(df, k=5)
+    segs = {(sg.trial_id, sg.axis): sg for sg in a0_fitted.segments(df)}
+    t_old = float(np.median(a0_fitted.per_trial_fits(df).query("axis == 'x'")["t_f"]))
     ox = old[old.axis == "x"]
-    old_null = np.mean([fitting.r2(segs[(t, "x")].y, fitting.simulate(segs[(t, "x")], t_old)) for t in ox.trial_id])
+    old_null = np.mean([decoder.r2(segs[(t, "x")].y, a0_fitted.simulate(segs[(t, "x")], t_old)) for t in ox.trial_id])
     assert ox["r2"].mean() - old_null < margin
 
 
@@ -218,7 +220,7 @@ def test_t_f_comes_back_within_half_a_sample_from_the_continuous_closed_loop():
     decoder's fit (ZOH jerk at 50 Hz, sampled at 25 Hz) finds t_f within half a sample (0.02 s)."""
     g = _g()
     dt = 0.04
-    t = np.arange(0.0, fitting.WINDOW_S + 1e-9, dt)
+    t = np.arange(0.0, decoder.WINDOW_S + 1e-9, dt)
     rng = np.random.default_rng(7)
     for _ in range(6):
         v0, t_f = rng.uniform(0.05, 0.25), rng.uniform(0.45, 1.3)
@@ -243,7 +245,7 @@ def test_half_a_millimetre_flips_a_step_decision_at_the_threshold():
     for noise in (0.0, 0.0005):
         df, truth = closed_loop_trials(34, seed=1, noise_m=noise)
         tr = decoder.trials_from_frame(df[df.trial_id == 33])[0]
-        scores[noise] = fitting.r2(tr.x, decoder.plan_x(tr.start, float(truth.loc[33, "t_f_x"]), PUSH))
+        scores[noise] = decoder.r2(tr.x, decoder.plan_x(tr.start, float(truth.loc[33, "t_f_x"]), PUSH))
     assert scores[0.0] > 0.999 and scores[0.0005] < 0.0
 
 
@@ -267,7 +269,8 @@ def test_oracle_x_f_is_never_called_cross_validated(synthetic):
 
 
 def test_vectorised_plans_equal_the_plain_loop(synthetic):
-    """plan_x_many (the fit's grid at once) is plan_x candidate by candidate, steps included."""
+    """plan_x_many (the fit's grid at once) gives each candidate the row it gets alone (plan_x), steps
+    included: no candidate's step or landing leaks into another's row."""
     _, truth, res = synthetic
     grid = [0.3, 0.6, 0.9, 1.4]
     for tr in [t for t in res["trials"] if truth.set_index("trial_id").loc[t.start.trial_id, "n_steps"] > 0][:4]:
@@ -447,7 +450,7 @@ def test_decision_resolution_is_above_the_reconstruction_error():
 
 
 def test_decision_resolution_is_checked():
-    with pytest.raises(decoder.ParameterError, match="decision_resolution_m"):
+    with pytest.raises(ParameterError, match="decision_resolution_m"):
         decoder.DecoderParams(decision_resolution_m=-1.0)
 
 
@@ -462,7 +465,7 @@ def test_a_bounded_cop_limits_the_point_mass_deceleration(synthetic):
     np.testing.assert_allclose(decoder.plan_x(s, 0.6, decoder.DecoderParams(cop_half_m=(5.0, 5.0))), free, atol=1e-12)
     tight = decoder.plan_x(s, 0.6, decoder.DecoderParams(cop_half_m=(0.01, 0.01)))
     assert np.max(tight) > np.max(free) + 0.01
-    with pytest.raises(decoder.ParameterError, match="cop_half_m"):
+    with pytest.raises(ParameterError, match="cop_half_m"):
         decoder.DecoderParams(cop_half_m=(0.0, 0.1))
 
 

@@ -54,17 +54,15 @@ def test_r2_by_touchdowns_bins_the_scores():
 
 
 def test_high_frequency_share_separates_a_slow_and_a_fast_signal():
-    from vpush_lib.decoding.fitting import Segment
-
     t = np.arange(51) * DT  # 2 s: whole periods of both
-    slow = Segment(0, "z", 0.01 * np.sin(2 * np.pi * 0.5 * t), DT, np.zeros(3), 0.0)
-    fast = Segment(1, "z", 0.01 * np.sin(2 * np.pi * 5.0 * t), DT, np.zeros(3), 0.0)
-    line = Segment(2, "z", 0.1 * t, DT, np.zeros(3), 0.0)
-    assert gait.high_frequency_share(slow) < 0.05
-    assert gait.high_frequency_share(fast) > 0.95
-    assert gait.high_frequency_share(line) == 0.0
+    slow = 0.01 * np.sin(2 * np.pi * 0.5 * t)
+    fast = 0.01 * np.sin(2 * np.pi * 5.0 * t)
+    line = 0.1 * t
+    assert gait.high_frequency_share(slow, DT) < 0.05
+    assert gait.high_frequency_share(fast, DT) > 0.95
+    assert gait.high_frequency_share(line, DT) == 0.0
     with pytest.raises(ValueError, match=r"cutoff_hz must be in \(0, 12.5\) Hz"):
-        gait.high_frequency_share(slow, cutoff_hz=20.0)
+        gait.high_frequency_share(slow, DT, cutoff_hz=20.0)
 
 
 def test_action_share_sees_a_dithering_policy():

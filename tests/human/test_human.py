@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from vpush_lib.decoding import fitting
+from vpush_lib.decoding import decoder
+from vpush_lib.human.body import human_decoder_params
 from vpush_lib.human import loaders as human
 from vpush_lib.human.surrogate import SURROGATE_LABEL, surrogate_trials
 
@@ -80,7 +81,9 @@ def test_malformed_tables_named(tmp_path, mutate, match):
 def test_surrogate_is_labelled_and_fits():
     df, prov = surrogate_trials(30, seed=0)
     assert prov["label"] == SURROGATE_LABEL and (df["status"] == "surrogate").all()
-    res = fitting.fit_dataset(df, k=3)
-    assert res["table"]["x"]["total"] > 0.5
+    # the decoder with a person's body: with x_f at the recorded rest, one minimum-jerk plan per trial
+    # follows the surrogate's sway and steps in-sample
+    res = decoder.decode_frame(df, k=3, params=human_decoder_params(x_f_source="oracle"))
+    assert res["table"]["x"]["total"]["in_sample"]["mean"] > 0.9
     with pytest.raises(ValueError, match="n_trials"):
         surrogate_trials(0)

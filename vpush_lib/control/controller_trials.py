@@ -196,7 +196,7 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
     from tqdm.auto import tqdm
 
     from ..decoding.decoder import plan, trials_from_frame
-    from ..decoding.fitting import r2
+    from ..decoding.scores import r2
 
     fits = res["fits"]
     kept = fits[(fits["axis"] == "x") & fits["kept"]]

@@ -36,6 +36,7 @@ import daqp
 import numpy as np
 import pinocchio as pin
 
+from ..errors import WBCInfeasible
 from ..sim.limits import actuated_limits
 from ..sim.robot import ACTUATED_JOINTS, SOLE_OFFSET, LockedModel, load_pinocchio, nominal_joint_vector
 from .wbc_kernels import GAINS, assemble, finish, gather, grow, hold, kkt, layout
@@ -43,10 +44,6 @@ from .wbc_kernels import GAINS, assemble, finish, gather, grow, hold, kkt, layou
 __all__ = ["FEET", "WBCInfeasible", "WBCParams", "State", "Reference", "WholeBodyController"]
 
 FEET = ("leftFoot", "rightFoot")
-
-
-class WBCInfeasible(RuntimeError):
-    """The QP had no solution (the message says which solver flag)."""
 
 
 @dataclass

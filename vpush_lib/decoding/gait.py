@@ -1,8 +1,8 @@
 """What a recovery holds besides one smooth plan: contact events and fast motion (Table II, z).
 
 From the 25 Hz rows of a trial file (``contact_left``, ``contact_right``: 1 while the foot carries
-load), within the analysis window of :mod:`vpush_lib.decoding.fitting` (from one sample after the end of the
-push, ``window_s`` long):
+load), within the decoder's analysis window (:mod:`vpush_lib.decoding.trial`: from one sample after the end
+of the push, ``window_s`` long):
 
 * ``touchdowns``: samples where a foot goes from unloaded to loaded, both feet counted;
 * ``flight_s``: time (s) with both feet unloaded (a hop), ``n dt`` for ``n`` such samples;
@@ -13,7 +13,7 @@ A minimum-jerk plan from the post-push state to rest (eq. (5)) is one smooth exc
 touchdown jolts the CoM height. The more touchdowns a trial has, the less of its height signal one
 plan can follow, if touchdowns are what limits it: :func:`r2_by_touchdowns` tests that.
 
-:func:`high_frequency_share` is the share of a segment's variance above a cut-off frequency, after
+:func:`high_frequency_share` is the share of a signal's variance above a cut-off frequency, after
 removing the straight line from its first to its last sample: motion faster than any minimum-jerk
 plan of ``t_f`` ~ 1/cutoff or longer, which caps the R^2 such a plan can reach at about one minus it.
 """
@@ -23,7 +23,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .fitting import WINDOW_S, Segment, segments
+from .scores import WINDOW_S
+from .trial import trials_from_frame
 
 __all__ = ["TOUCHDOWN_BINS", "contact_events", "cop_at_bound", "r2_by_touchdowns", "action_high_frequency_share",
            "high_frequency_share", "view", "survival", "summarize"]
@@ -145,42 +146,43 @@ def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_d
         raise ValueError("the trials have no action columns a_0, a_1, ...")
     rows = []
     for tid, g in _windows(df, push_duration_s, window_s, min_rows=4):
-        shares = [high_frequency_share(Segment(int(tid), c, g[c].to_numpy(), g.attrs["dt"], np.zeros(3), 0.0), cutoff_hz)
-                  for c in cols]
+        shares = [high_frequency_share(g[c].to_numpy(), g.attrs["dt"], cutoff_hz) for c in cols]
         change2 = float(np.mean(np.sum(np.diff(g[cols].to_numpy(dtype=float), axis=0) ** 2, axis=1)))
         rows.append(dict(trial_id=int(tid), action_hf_share=float(np.median(shares)),  # NaN if any is NaN
                          action_change2=change2))
     return pd.DataFrame(rows, columns=["trial_id", "action_hf_share", "action_change2"])
 
 
-def high_frequency_share(seg: Segment, cutoff_hz: float = 2.0) -> float:
-    """Share in [0, 1] of the detrended power of ``seg.y`` at frequencies above ``cutoff_hz`` (Hz),
-    from its discrete Fourier transform (the mean is left out); 0 for a straight line (to rounding),
-    NaN when ``seg.y`` holds a non-finite sample (e.g. actions a controller does not record)."""
-    nyquist = 0.5 / seg.dt
+def high_frequency_share(y: np.ndarray, dt: float, cutoff_hz: float = 2.0) -> float:
+    """Share in [0, 1] of the detrended power of the samples ``y`` (every ``dt`` s) at frequencies above
+    ``cutoff_hz`` (Hz), from its discrete Fourier transform (the mean is left out); 0 for a straight
+    line (to rounding), NaN when ``y`` holds a non-finite sample (e.g. actions a controller does not record)."""
+    nyquist = 0.5 / dt
     if not (np.isfinite(cutoff_hz) and 0.0 < cutoff_hz < nyquist):
         raise ValueError(f"cutoff_hz must be in (0, {nyquist:g}) Hz (the Nyquist frequency), got {cutoff_hz!r}")
-    y = np.asarray(seg.y, dtype=float)
+    y = np.asarray(y, dtype=float)
     if not np.all(np.isfinite(y)):
         return float("nan")
     r = y - np.linspace(y[0], y[-1], len(y))
     p = np.abs(np.fft.rfft(r - r.mean())) ** 2
-    f = np.fft.rfftfreq(len(y), seg.dt)
+    f = np.fft.rfftfreq(len(y), dt)
     total = float(p[1:].sum())
     scale = len(y) * float(np.sum((y - y.mean()) ** 2))  # Parseval: the power of y itself
     return float(p[f > cutoff_hz].sum()) / total if total > 1e-20 * scale and total > 0 else 0.0
 
 
 def view(df: pd.DataFrame, cv: pd.DataFrame, cutoff_hz: float = 2.0) -> pd.DataFrame:
-    """The held-out rows ``cv`` of :func:`vpush_lib.decoding.fitting.fit_dataset` (one per trial and axis, with
-    ``r2``), each with its trial's :func:`contact_events`, its share of power above ``cutoff_hz``
+    """The held-out rows ``cv`` of a decoding of ``df`` (one per trial and axis with ``r2``: the
+    decoder's ``r2_cv``, :func:`vpush_lib.decoding.fit.decode_frame`), each with its trial's
+    :func:`contact_events`, the share of power above ``cutoff_hz`` of its recorded CoM on that axis
     (``hf_share``, :func:`high_frequency_share`) and, where ``df`` holds actions, theirs (``action_hf_share``)."""
-
-    segs = {(s.trial_id, s.axis): s for s in segments(df)}
+    if "r2" not in cv.columns:
+        cv = cv.rename(columns={"r2_cv": "r2"})
+    recs = {tr.start.trial_id: tr for tr in trials_from_frame(df)}
     out = cv.merge(contact_events(df), on="trial_id", how="left")
     if any(c.startswith("a_") and c[2:].isdigit() for c in df.columns):
         out = out.merge(action_high_frequency_share(df, cutoff_hz), on="trial_id", how="left")
-    out["hf_share"] = [high_frequency_share(segs[(t, a)], cutoff_hz) if (t, a) in segs else np.nan
+    out["hf_share"] = [high_frequency_share(recs[t].y(a), recs[t].start.dt, cutoff_hz) if t in recs else np.nan
                        for t, a in zip(out.trial_id, out.axis)]
     out.attrs["cutoff_hz"] = float(cutoff_hz)
     out.attrs["dt"] = float(np.median(np.diff(df.loc[df["trial_id"] == df["trial_id"].iloc[0], "t"].to_numpy())))

@@ -34,15 +34,13 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..errors import MJMPCInfeasible
+
 __all__ = ["INF", "MJMPCInfeasible", "Bounds", "UNBOUNDED", "dynamics", "condensed", "receding_feedback",
            "horizon_steps", "Solution", "solve", "CvxpyMJMPC", "quintic", "closed_loop", "trajectory",
            "receding_trajectory"]
 
 INF = 1e9
-
-
-class MJMPCInfeasible(ValueError):
-    """No trajectory satisfies the bounds; the message names the bound and the state."""
 
 
 @dataclass(frozen=True)

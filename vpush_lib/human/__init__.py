@@ -1,6 +1,7 @@
 """Human push recovery (paper Sec. IV): C3D and tabular loaders of recorded human trials
-(:mod:`.loaders`) and the labelled human surrogate (:mod:`.surrogate`). Floor 6, beside
-:mod:`vpush_lib.control`; it imports only :mod:`vpush_lib.trials`.
+(:mod:`.loaders`), the labelled human surrogate (:mod:`.surrogate`) and the body the decoder runs
+with on them (:mod:`.body`). Floor 6, beside :mod:`vpush_lib.control`; it imports :mod:`vpush_lib.trials`
+and :mod:`vpush_lib.decoding`.
 """
 
 from .._lazy import attach
@@ -13,6 +14,7 @@ _NAMES = {
     "load_recordings": ".loaders", "write_c3d": ".loaders",
     "GRAVITY": ".surrogate", "SURROGATE_LABEL": ".surrogate", "HumanParams": ".surrogate",
     "simulate_trial": ".surrogate", "surrogate_trials": ".surrogate",
+    "HUMAN_MASS_KG": ".body", "HUMAN_COM_HEIGHT_M": ".body", "human_decoder_params": ".body",
 }
 __all__ = sorted(_NAMES)
 __getattr__, __dir__ = attach(__name__, _NAMES)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..errors import RecordingError
 from ..trials.rollouts import SCHEMA
 
 __all__ = ["SEGMENTS", "MARKERS", "REQUIRED_COLUMNS", "FORCE_CHANNEL", "RecordingError", "segment_com",
@@ -48,10 +49,6 @@ SEGMENTS: tuple[tuple[str, tuple[str, ...], tuple[str, ...], float, float], ...]
 MARKERS = tuple(sorted({m for s in SEGMENTS for m in (*s[1], *s[2])}))
 REQUIRED_COLUMNS = ("trial_id", "t", "com_x", "com_z", "impulse_ns")
 FORCE_CHANNEL = "PushForce"
-
-
-class RecordingError(ValueError):
-    """A recording that cannot be read; the message names the file and what is wrong."""
 
 
 def segment_com(markers: dict[str, np.ndarray]) -> np.ndarray:

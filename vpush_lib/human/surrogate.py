@@ -141,12 +141,14 @@ def surrogate_trials(n_trials: int = 60, impulse_range_ns: tuple[float, float] =
         df = pd.DataFrame({c: np.zeros(n) for c in SCHEMA})
         dtv = 1.0 / params.sample_hz
         vx, vz = np.gradient(tr["x"], dtv), np.gradient(tr["z"], dtv)
+        # the sagittal model's one foot stands for both: each sole's centre, halfway from heel to toe
+        centre = tr["foot"] + (params.toe_m - params.heel_m) / 2
         df = df.assign(trial_id=tid, impulse_ns=j, direction_deg=0.0, link="pelvis", push_time_s=params.push_time_s,
                        survived=not tr["fell"], fell_at_s=np.nan, status="surrogate", t=tr["t"],
                        com_x=tr["x"], com_z=tr["z"], com_vx=vx, com_vz=vz, com_ax=np.gradient(vx, dtv),
-                       com_az=np.gradient(vz, dtv), cop_x=tr["x"], left_foot_x=tr["foot"],
-                       left_foot_vx=np.gradient(tr["foot"], dtv), right_foot_x=0.0, contact_left=1.0,
-                       contact_right=1.0)
+                       com_az=np.gradient(vz, dtv), cop_x=tr["x"], left_foot_x=centre, right_foot_x=centre,
+                       left_foot_vx=np.gradient(centre, dtv), right_foot_vx=np.gradient(centre, dtv),
+                       contact_left=1.0, contact_right=1.0)
         frames.append(df[SCHEMA])
     prov = {"label": SURROGATE_LABEL, "params": asdict(params), "seed": seed, "n_trials": n_trials,
             "impulse_range_ns": list(impulse_range_ns)}

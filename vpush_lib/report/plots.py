@@ -8,7 +8,7 @@ import pandas as pd
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from ..decoding.fitting import TfModel
+from ..decoding.tf_law import TfModel
 from ..trials.strategies import COLORS, STRATEGIES
 
 __all__ = ["fig10", "fig9_models", "html", "show", "learning_curve", "LEARNING_ROWS", "learning_curves", "tsne_figure", "fig9",

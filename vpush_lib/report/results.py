@@ -72,7 +72,8 @@ N_STEPS = (0, 1, 2, 4, 50)
 PAPER_TABLE_III = {"X": {"ankle": 0.76, "hip": 0.84, "toe": 0.95, "step": 0.89, "total": 0.86},
                    "Z": {"ankle": 0.95, "hip": 0.92, "toe": 0.86, "step": 0.59, "total": 0.83}}
 GAIT_COLUMNS = ["trial_id", "t", "survived", "push_time_s", "direction_deg", "impulse_ns", "contact_left",
-                "contact_right", *[f"com_{c}" for c in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")]]
+                "contact_right", *[f"com_{c}" for c in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")],
+                "left_foot_x", "left_foot_y", "right_foot_x", "right_foot_y", "cop_x", "cop_y"]
 STRATEGY_COLUMNS = ("ankle", "hip", "toe", "step", "total")
 
 
@@ -111,10 +112,47 @@ def _controller_k(s: Settings) -> int:
     return min(s.k, max(2, s.controller_trials // 4))
 
 
-def _fit(path: Path, s: Settings, **kw) -> dict:
-    from ..decoding import fitting
+def _a0_fitted(path: Path, s: Settings, **kw) -> dict:
+    """The documented negative (:mod:`vpush_lib.decoding.a0_fitted`), cached: only for ``table_ii_a0_fitted``."""
+    from ..decoding import a0_fitted
 
-    return fitting.cached_fit(path, cache_dir=CACHE, k=s.k, seed=s.seed, **kw)
+    return a0_fitted.cached_fit(path, cache_dir=CACHE, k=s.k, seed=s.seed, **kw)
+
+
+def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1) -> dict:
+    """:func:`vpush_lib.decoding.fit.decode_frame` of the trial file ``path`` with ``params``
+    (default: the paper's model with Valkyrie's nominal CoM height as ``z_f``, as ``table_ii.json``),
+    cached in ``data/cache`` by the file's hash, the parameters and the decoding code's digest."""
+    import pickle
+
+    from ..decoding import decoder
+    from ..provenance import FIT_CODE, atomic_path, code_digest, file_sha256, load_pickle, params_hash
+    from ..trials.rollouts import read_trials
+
+    params = decoder.DecoderParams(z_nominal_m=_valkyrie_z_nominal()) if params is None else params
+    key = params_hash({"file": file_sha256(path), "params": dataclasses.asdict(params), "k": k, "seed": seed,
+                       "code": code_digest(FIT_CODE)})
+    cache = CACHE / f"decoded_{key}.pkl"
+    if cache.is_file():
+        with open(cache, "rb") as fh:
+            return load_pickle(fh)
+    res = decoder.decode_frame(read_trials(path), k=k, seed=seed, params=params, n_jobs=n_jobs)
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(cache) as tmp:
+        with open(tmp, "wb") as fh:
+            pickle.dump(res, fh)
+    return res
+
+
+def _valkyrie_z_nominal() -> float:
+    """The nominal pose's CoM height (m): the paper's ``z_f`` for Valkyrie's trials."""
+    from ..envs.push_env import ValkyriePushEnv
+
+    env = ValkyriePushEnv(sense_hz=100.0)
+    try:
+        return float(env.nominal_com_height)
+    finally:
+        env.close()
 
 
 # --- one function per result file -----------------------------------------------------------------
@@ -197,11 +235,11 @@ def table_ii_a0_fitted(s: Settings) -> Path:
     :func:`decoder_tables` (``table_ii.json``)."""
     import pandas as pd
 
-    from ..decoding import fitting
+    from ..decoding import a0_fitted, decoder
     from ..provenance import provenance, write_json
 
     path = policy_trials(s)
-    res = _fit(path, s)
+    res = _a0_fitted(path, s)
     table = res["table_df"]
 
     def frame(col):
@@ -209,22 +247,22 @@ def table_ii_a0_fitted(s: Settings) -> Path:
                              for ax in ("x", "z")}).T
 
     ours, std, n = frame("mean"), frame("std"), frame("n")
-    paper = pd.DataFrame(fitting.PAPER_TABLE_II).T.rename(index=str.upper)
-    kept = fitting.used(res["fits"])
+    paper = pd.DataFrame(decoder.PAPER_TABLE_II).T.rename(index=str.upper)
+    kept = a0_fitted.used(res["fits"])
     insample = kept.pivot_table(index="axis", columns="strategy", values="r2_fit", aggfunc="mean")
     insample["total"] = kept.groupby("axis")["r2_fit"].mean()
     modes = {}
 
     def add(label, r):
-        kept_r = fitting.used(r["fits"])
+        kept_r = a0_fitted.used(r["fits"])
         for ax in ("x", "z"):
             modes[f"{label}_{ax.upper()}"] = {"CV total": r["table"][ax]["total"],
                                               "in-sample mean": kept_r.loc[kept_r.axis == ax, "r2_fit"].mean(),
                                               "in-sample median": kept_r.loc[kept_r.axis == ax, "r2_fit"].median()}
 
-    for accel in fitting.ACCEL_MODES:
-        add(accel, res if accel == res["accel"] else _fit(path, s, accel=accel))
-    add("fit, receding", _fit(path, s, horizon="receding"))
+    for accel in a0_fitted.ACCEL_MODES:
+        add(accel, res if accel == res["accel"] else _a0_fitted(path, s, accel=accel))
+    add("fit, receding", _a0_fitted(path, s, horizon="receding"))
     return write_json(s.results / "table_ii_a0_fitted.json", provenance(
         {"k": s.k, "trials": relative(path)}, seed=s.seed, ours=ours.to_dict(), std=std.to_dict(), n=n.to_dict(),
         in_sample=insample.rename(index=str.upper).to_dict(), noise_floor_m=res["noise_floor_m"],
@@ -250,19 +288,31 @@ def decoder_tables(s: Settings) -> Path:
     which the same decoding writes): :func:`vpush_lib.decoding.decoder.write_results` on the policy's
     trials, the paper's closed-loop MJMPC with ``t_f`` its only parameter, cross-validated."""
     from ..decoding import decoder
-    from ..envs.push_env import ValkyriePushEnv
     from ..trials.rollouts import read_trials
 
     path = policy_trials(s)
     off = policy_trials(s, off_com=True) if s.off_com_trials > 0 else None
-    env = ValkyriePushEnv(sense_hz=100.0)
-    z_nominal = float(env.nominal_com_height)  # the paper's z_f: the nominal pose's CoM height
-    env.close()
+    z_nominal = _valkyrie_z_nominal()  # the paper's z_f: the nominal pose's CoM height
     decoder.write_results(read_trials(path), s.results, {"trials": relative(path)}, k=s.k, seed=s.seed,
                           n_jobs=-1, z_nominal_m=z_nominal, progress=False,
+                          decode=lambda df, params, **kw: decoded(path, params, kw["k"], kw["seed"]),
                           off_com_df=None if off is None else read_trials(off),
                           off_com_source="" if off is None else f"{s.off_com_trials} pushes off the CoM ({relative(off)})")
     return s.results / "table_ii.json"
+
+
+def _controller_model():
+    """``(DecoderParams, t_f)``: the model the engineered controller implements and its own ``t_f`` (s)."""
+    from ..control.controller import EngineeredController
+    from ..control.controller_trials import decoder_params
+    from ..envs.push_env import ValkyriePushEnv
+
+    env = ValkyriePushEnv(sense_hz=100.0)
+    try:
+        ctl = EngineeredController(env)
+        return decoder_params(ctl), float(ctl.cp.t_f)
+    finally:
+        env.close()
 
 
 def controller_decoding(s: Settings) -> Path | None:
@@ -271,22 +321,15 @@ def controller_decoding(s: Settings) -> Path | None:
     ``rung_b_diagnosis.loss_split``: its R^2 at the controller's own ``t_f`` split by whether the CoP
     reached the soles' edge), by :func:`vpush_lib.decoding.decoder.write_validation`; ``None`` when
     ``s.controller_trials`` is 0."""
-    from ..control.controller import EngineeredController
-    from ..control.controller_trials import decoder_params, loss_sources, tracking_innovation
+    from ..control.controller_trials import loss_sources, tracking_innovation
     from ..control.wbc import WBCParams
     from ..decoding import decoder
-    from ..envs.push_env import ValkyriePushEnv
     from ..trials.rollouts import read_trials
 
     if s.controller_trials <= 0:
         return None
     cpath = controller_trials_path(s)
-    env = ValkyriePushEnv(sense_hz=100.0)
-    try:
-        ctl = EngineeredController(env)
-        cparams, t_f = decoder_params(ctl), float(ctl.cp.t_f)
-    finally:
-        env.close()
+    cparams, t_f = _controller_model()
     wp = WBCParams()
     out = s.results / "controller_decoding.json"
     cdf = read_trials(cpath)
@@ -303,6 +346,7 @@ def controller_decoding(s: Settings) -> Path | None:
                    off_com_source=f"engineered controller, {s.controller_off_com_trials} pushes off the CoM over "
                                   f"0-{s.controller_impulse_max:.0f} N s ({relative(opath)})")
     decoder.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed,
+                             decode_b=lambda: decoded(cpath, cparams, _controller_k(s), s.seed),
                              source=f"engineered controller, {s.controller_trials} trials over "
                                     f"0-{s.controller_impulse_max:.0f} N s ({relative(cpath)})",
                              controller_t_f_s=t_f, sole_half_m=(wp.half_length, wp.half_width),
@@ -312,8 +356,9 @@ def controller_decoding(s: Settings) -> Path | None:
 
 
 def gait_view(trial_path, result: dict):
-    """Per held-out (trial, axis) of ``result`` (a fit): CV R^2 with the trial's touchdowns, its share
-    of power above 2 Hz and that of its actions (joint targets), where the file holds them."""
+    """Per held-out (trial, axis) of ``result`` (a :func:`decoded` decoding of ``trial_path``): its
+    cross-validated R^2 with the trial's touchdowns, its share of power above 2 Hz and that of its
+    actions (joint targets), where the file holds them."""
     import pyarrow.parquet as pq
 
     from ..decoding import gait
@@ -327,16 +372,16 @@ def z_gait(s: Settings) -> Path:
     """``z_gait.json``: why z fits worse than x, for the policy and the engineered controller
     (touchdowns and the share of power above 2 Hz, :mod:`vpush_lib.decoding.gait`)."""
 
-    from ..decoding import fitting, gait
+    from ..decoding import gait
     from ..provenance import provenance, write_json
 
     path = policy_trials(s)
-    sources = {"policy": gait_view(path, _fit(path, s))}
+    sources = {"policy": gait_view(path, decoded(path, k=s.k, seed=s.seed))}
     cpath = None
     if s.controller_trials > 0:
         cpath = controller_trials_path(s)
-        sources["engineered controller"] = gait_view(cpath, fitting.cached_fit(cpath, cache_dir=CACHE,
-                                                                                k=_controller_k(s), seed=s.seed))
+        sources["engineered controller"] = gait_view(cpath, decoded(cpath, _controller_model()[0],
+                                                                    k=_controller_k(s), seed=s.seed))
     summary = {(name, ax): row for name, cv in sources.items() for ax, row in gait.summarize(cv).items()}
     by_td = {name: gait.r2_by_touchdowns(cv.loc[cv.axis == "z", ["trial_id", "r2"]],
                                          cv.loc[cv.axis == "z", ["trial_id", "touchdowns"]])
@@ -360,56 +405,64 @@ def human_trials(human_data: str = "", n_trials: int = 60, seed: int = 0):
     return df, SURROGATE_LABEL
 
 
-def table_iii_frame(res: dict):
-    """Table III's mean R^2 (axes by strategy) from a fit of :func:`vpush_lib.decoding.fitting.fit_dataset`."""
+def table_iii_frame(table: dict, column: str = "cross_validated"):
+    """Table III's mean R^2 (axes by strategy) from a decoder's Table II dict (``table_iii.json``'s
+    ``paper_model``, or ``res["table"]`` of :func:`vpush_lib.decoding.fit.decode_frame`), ``column``
+    one of its R^2 columns (``cross_validated``, ``null_constant_t_f``, ``in_sample``, ...)."""
     import pandas as pd
 
-    table = res["table_df"]
-    return pd.DataFrame({ax.upper(): {st: table.loc[ax.upper(), (st, "mean")] for st in STRATEGY_COLUMNS}
-                         for ax in ("x", "z")}).T
+    return pd.DataFrame({ax.upper(): {st: table[ax][st][column]["mean"] if column in table[ax][st] else None
+                                      for st in STRATEGY_COLUMNS} for ax in ("x", "z")}).T
 
 
 def table_iii(s: Settings) -> Path:
-    """``table_iii.json``: Table III on the human surrogate, the paper's beside."""
+    """``table_iii.json``: Table III on the human surrogate, decoded by the study's decoder with a
+    person's body (:func:`vpush_lib.human.body.human_decoder_params`): ``paper_model`` (``x_f`` from
+    the step optimiser, cross-validated, beside the one-``t_f`` null) and ``oracle_x_f`` (``x_f`` the
+    trial's recorded rest: held out in ``t_f`` only), the paper's beside."""
     import pandas as pd
 
-    from ..decoding import fitting
+    from ..decoding import decoder
+    from ..human.body import human_decoder_params
     from ..provenance import provenance, write_json
 
     df, label = human_trials("", s.human_trials, s.seed)
-    res = fitting.fit_dataset(df, k=s.human_k, seed=s.seed)
+    variants = {"paper_model": human_decoder_params(), "oracle_x_f": human_decoder_params(x_f_source="oracle")}
+    tables = {name: decoder.decode_frame(df, k=s.human_k, seed=s.seed, params=P)["table"] for name, P in variants.items()}
     return write_json(s.results / "table_iii.json", provenance(
-        {"k": s.human_k, "n_trials": s.human_trials}, seed=s.seed, label=label,
-        ours=table_iii_frame(res).to_dict(), paper=pd.DataFrame(PAPER_TABLE_III).T.to_dict()))
+        {"k": s.human_k, "n_trials": s.human_trials, "decoders": {n: dataclasses.asdict(P) for n, P in variants.items()}},
+        seed=s.seed, label=label, ours=table_iii_frame(tables["paper_model"]).to_dict(), **tables,
+        paper=pd.DataFrame(PAPER_TABLE_III).T.to_dict()))
 
 
-def largest_height_excursions(trial_path, fit: dict, view, n: int = 4) -> list[dict]:
+def largest_height_excursions(trial_path, res: dict, view, n: int = 4) -> list[dict]:
     """The ``n`` trials of ``view`` (:func:`gait_view`) whose height moves most: per trial its recorded
-    height, the fitted plan, the foot forces over the fit's window and its CV R^2 in z."""
+    height, the decoded plan at its cross-validated ``t_f`` (``res``: a :func:`decoded` decoding of
+    ``trial_path``), the foot forces over the decoder's window and its cross-validated R^2 in z."""
     import numpy as np
 
-    from ..decoding import fitting
+    from ..decoding import decoder
     from ..trials.rollouts import read_trials
 
-    zfits = fit["fits"][fit["fits"].axis == "z"].set_index("trial_id")
-    zsegs = {sg.trial_id: sg for sg in fitting.segments(read_trials(trial_path, columns=GAIT_COLUMNS)) if sg.axis == "z"}
-    top = (zfits.loc[zfits.index.isin(view.loc[view.axis == "z", "trial_id"])]["displacement"].abs()
-           .sort_values(ascending=False).index[:n])
-    forces = read_trials(trial_path, columns=["trial_id", "t", "push_time_s", "impulse_ns", "direction_deg",
-                                              "force_left", "force_right"])
-    cvz = view[view.axis == "z"].set_index("trial_id")["r2"]
+    params = res["params"]
+    fits = res["fits"]
+    zfits = fits[(fits.axis == "z") & fits["kept"]].set_index("trial_id")
+    by_id = {tr.start.trial_id: tr for tr in res["trials"]}
+    cv = res["cv"][res["cv"].axis == "z"].set_index("trial_id")
+    top = (zfits.loc[zfits.index.isin(view.loc[view.axis == "z", "trial_id"]) & zfits.index.isin(cv.index)]
+           ["peak_displacement"].sort_values(ascending=False).index[:n])
+    forces = read_trials(trial_path, columns=["trial_id", "t", "force_left", "force_right"])
     panels = []
     for tid in top:
-        seg = zsegs[int(tid)]
-        t = np.arange(len(seg.y)) * seg.dt
+        tr = by_id[int(tid)]
+        st = tr.start
         g = forces[forces.trial_id == tid].sort_values("t")
-        t0 = float(g["push_time_s"].iloc[0]) + 0.1 + seg.dt  # the fit's window starts one sample after the push
-        fr = g[(g.t >= t0 - 1e-9)].iloc[:len(t)]
-        panels.append(dict(trial_id=int(tid), t=t, z=seg.y, impulse_ns=float(g["impulse_ns"].iloc[0]),
-                           direction_deg=float(g["direction_deg"].iloc[0]),
-                           z_fit=fitting.fitted_trajectory(seg, float(zfits.loc[tid, "t_f"]), accel=fit["accel"])[:, 0],
+        fr = g[g.t >= st.t_start - 1e-6].iloc[:st.n]
+        panels.append(dict(trial_id=int(tid), t=st.dt * np.arange(st.n), z=tr.z, impulse_ns=float(st.impulse_ns),
+                           direction_deg=float(np.degrees(np.arctan2(st.u[1], st.u[0]))) % 360.0,
+                           z_fit=decoder.plan(st, "z", float(cv.loc[tid, "t_f_cv"]), params),
                            force_left=fr["force_left"].to_numpy(), force_right=fr["force_right"].to_numpy(),
-                           cv_r2=float(cvz.loc[tid])))
+                           cv_r2=float(cv.loc[tid, "r2_cv"])))
     return panels
 
 

@@ -1,10 +1,11 @@
-"""t_f fitting, Fig. 9 models and Table II on synthetic trials with known t_f."""
+"""The a0-fitted fit (the documented negative behind table_ii_a0_fitted.json), Fig. 9's law and R^2,
+on synthetic trials with known t_f."""
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from vpush_lib.decoding import fitting
+from vpush_lib.decoding import a0_fitted, scores, tf_law, trial
 from vpush_lib.decoding.synthetic import synthetic_trials
 
 
@@ -40,7 +41,7 @@ def test_fit_recovers_t_f_and_r2(synth):
     for tid, g in df.groupby("trial_id"):
         t = g["t"].to_numpy()
         dt = float(np.median(np.diff(t)))
-        t0 = t[np.searchsorted(t, float(g["push_time_s"].iloc[0]) + 0.1 + dt - 1e-9)]  # fitting.segments' start
+        t0 = t[np.searchsorted(t, float(g["push_time_s"].iloc[0]) + 0.1 + dt - 1e-9)]  # a0_fitted.segments' start
         v0, tf_x, tf_z = rng.uniform(0.4, 0.8), rng.uniform(0.5, 1.5), rng.uniform(0.4, 1.2)
         tau = np.clip(t - t0, 0.0, None)
         moving = t >= t0 - 1e-9
@@ -49,7 +50,7 @@ def test_fit_recovers_t_f_and_r2(synth):
         sgn = 1.0 if g["direction_deg"].iloc[0] == 0.0 else -1.0
         df.loc[g.index, ["com_x", "com_vx", "com_z", "com_vz"]] = np.column_stack([sgn * x, sgn * vx, 1.05 + z, vz])
         truth[tid] = {"x": tf_x, "z": tf_z}
-    fits = fitting.per_trial_fits(df)
+    fits = a0_fitted.per_trial_fits(df)
     err = [abs(row["t_f"] - truth[row["trial_id"]][row["axis"]]) for _, row in fits.iterrows()]
     assert np.median(err) <= 0.02 and max(err) <= 0.15, err
     assert (fits["r2_fit"] > 0.999).all()
@@ -57,7 +58,7 @@ def test_fit_recovers_t_f_and_r2(synth):
 
 def test_cross_validated_table(synth):
     df, _ = synth
-    res = fitting.fit_dataset(df, k=4, seed=0)
+    res = a0_fitted.fit_dataset(df, k=4, seed=0)
     table = res["table_df"]
     assert set(table.index) == {"X", "Z"}
     assert res["table"]["x"]["total"] > 0.95
@@ -69,23 +70,23 @@ def test_cross_validated_table(synth):
 def test_tf_models_fit_fig9_shapes():
     d = np.linspace(0, 0.4, 40)
     t = np.where(d < 0.2, 0.6 + 2.0 * d, 1.0 + 0.5 * (d - 0.2))
-    pw = fitting.fit_tf_model(d, t, "piecewise")
+    pw = tf_law.fit_tf_model(d, t, "piecewise")
     np.testing.assert_allclose(pw.predict(d), t, atol=0.02)
-    quad = fitting.fit_tf_model(d, 1 + d ** 2, "quadratic")
+    quad = tf_law.fit_tf_model(d, 1 + d ** 2, "quadratic")
     np.testing.assert_allclose(quad.predict(d), 1 + d ** 2, atol=1e-9)
     with pytest.raises(ValueError, match="kind"):
-        fitting.fit_tf_model(d, t, "cubic")
+        tf_law.fit_tf_model(d, t, "cubic")
 
 
 def test_cv_rejects_bad_k(synth):
     df, _ = synth
     with pytest.raises(ValueError, match="k"):
-        fitting.cross_validate(df, k=1)
+        a0_fitted.cross_validate(df, k=1)
 
 
 def test_fit_dataset_writes_results(synth, tmp_path):
     df, _ = synth
-    fitting.fit_dataset(df, k=3, out_dir=tmp_path)
+    a0_fitted.fit_dataset(df, k=3, out_dir=tmp_path)
     for name in ("fits.parquet", "cv.parquet", "table_ii_a0_fitted.json"):
         assert (tmp_path / name).is_file()
     assert len(pd.read_parquet(tmp_path / "fits.parquet")) == 48
@@ -102,9 +103,9 @@ def test_trials_within_the_noise_floor_are_left_out(synth):
     for col in ("com_vx", "com_vy", "com_vz", "com_ax", "com_ay", "com_az"):
         still[col] = 0.0
     both = pd.concat([df, still], ignore_index=True)
-    floor = fitting.noise_floor(both)
-    assert floor["x"] >= fitting.MIN_DISPLACEMENT_M["x"] and floor["z"] >= fitting.MIN_DISPLACEMENT_M["z"]
-    res = fitting.fit_dataset(both, k=4, seed=0)
+    floor = trial.noise_floor(both)
+    assert floor["x"] >= scores.MIN_DISPLACEMENT_M["x"] and floor["z"] >= scores.MIN_DISPLACEMENT_M["z"]
+    res = a0_fitted.fit_dataset(both, k=4, seed=0)
     flagged = res["fits"][res["fits"].trial_id == 10_000]
     assert len(flagged) == 2 and not flagged["above_floor"].any()
     assert res["excluded_below_floor"] == {"x": 1, "z": 1}
@@ -115,43 +116,43 @@ def test_trials_within_the_noise_floor_are_left_out(synth):
 def test_start_acceleration_is_recovered_by_least_squares(synth):
     """On MJMPC-made trials the fitted start acceleration equals the true one; a bad mode is named."""
     df, truth = synth
-    seg = next(s for s in fitting.segments(df) if s.axis == "x")
+    seg = next(s for s in a0_fitted.segments(df) if s.axis == "x")
     t_f = float(truth.loc[truth.trial_id == seg.trial_id, "t_f_x"].iloc[0])
-    shifted = fitting.Segment(seg.trial_id, "x", seg.y, seg.dt, seg.s0 + [0.0, 0.0, 5.0], seg.y_f)
-    assert fitting.start_state(shifted, t_f, "fit")[2] == pytest.approx(seg.s0[2], abs=0.1)
-    assert fitting.r2(seg.y, fitting.simulate(shifted, t_f, accel="fit")) > 0.999
-    assert fitting.start_state(shifted, t_f, "measured")[2] == pytest.approx(seg.s0[2] + 5.0)
-    assert fitting.r2(seg.y, fitting.simulate(shifted, t_f, accel="measured")) < 0.99
+    shifted = a0_fitted.Segment(seg.trial_id, "x", seg.y, seg.dt, seg.s0 + [0.0, 0.0, 5.0], seg.y_f)
+    assert a0_fitted.start_state(shifted, t_f, "fit")[2] == pytest.approx(seg.s0[2], abs=0.1)
+    assert scores.r2(seg.y, a0_fitted.simulate(shifted, t_f, accel="fit")) > 0.999
+    assert a0_fitted.start_state(shifted, t_f, "measured")[2] == pytest.approx(seg.s0[2] + 5.0)
+    assert scores.r2(seg.y, a0_fitted.simulate(shifted, t_f, accel="measured")) < 0.99
     with pytest.raises(ValueError, match="accel"):
-        fitting.start_state(seg, t_f, "guess")
+        a0_fitted.start_state(seg, t_f, "guess")
 
 
 def test_cached_fit_keeps_the_start_acceleration_mode(synth, tmp_path):
     df, _ = synth
     path = tmp_path / "trials.parquet"
     df.to_parquet(path)
-    fit = fitting.cached_fit(path, k=3, cache_dir=tmp_path / "cache")
-    slope = fitting.cached_fit(path, k=3, cache_dir=tmp_path / "cache", accel="slope")
+    fit = a0_fitted.cached_fit(path, k=3, cache_dir=tmp_path / "cache")
+    slope = a0_fitted.cached_fit(path, k=3, cache_dir=tmp_path / "cache", accel="slope")
     assert fit["accel"] == "fit" and slope["accel"] == "slope"
     assert not np.allclose(fit["fits"]["a0"], slope["fits"]["a0"])
 
 
-def _receding_segment(horizon_s: float = 0.6, dt: float = 0.04, n: int = 50) -> fitting.Segment:
+def _receding_segment(horizon_s: float = 0.6, dt: float = 0.04, n: int = 50) -> a0_fitted.Segment:
     from vpush_lib.decoding import mjmpc
 
     s0 = np.array([0.0, 0.5, -2.0])
     y = mjmpc.receding_trajectory(s0, 0.08, horizon_s, dt, n)[:, 0]
-    return fitting.Segment(0, "x", y, dt, s0 + [0.0, 0.0, 3.0], 0.08)  # a wrong recorded start acceleration
+    return a0_fitted.Segment(0, "x", y, dt, s0 + [0.0, 0.0, 3.0], 0.08)  # a wrong recorded start acceleration
 
 
 def test_receding_horizon_fit_recovers_the_horizon():
     """On a receding-horizon MJMPC's own trajectory the receding fit finds its horizon and R^2 ~ 1;
     the shrinking-horizon family cannot reproduce its exponential approach as well."""
     seg = _receding_segment()
-    t_f, score = fitting.fit_t_f(seg, horizon="receding")
+    t_f, score = a0_fitted.fit_t_f(seg, horizon="receding")
     assert t_f == pytest.approx(0.6, abs=1e-9) and score > 0.9999
-    assert fitting.start_state(seg, t_f, "fit", "receding")[2] == pytest.approx(-2.0, abs=1e-6)
-    _, shrinking = fitting.fit_t_f(seg)
+    assert a0_fitted.start_state(seg, t_f, "fit", "receding")[2] == pytest.approx(-2.0, abs=1e-6)
+    _, shrinking = a0_fitted.fit_t_f(seg)
     assert shrinking < score
 
 
@@ -160,13 +161,13 @@ def test_bad_horizon_is_named(synth):
 
     df, _ = synth
     with pytest.raises(ValueError, match=r"horizon must be one of \('shrinking', 'receding'\), got 'fixed'"):
-        fitting.per_trial_fits(df, horizon="fixed")
+        a0_fitted.per_trial_fits(df, horizon="fixed")
     with pytest.raises(ValueError, match="bounds"):
-        fitting.simulate(_receding_segment(), 0.6, bounds=mjmpc.Bounds(j=(-10.0, 10.0)), horizon="receding")
+        a0_fitted.simulate(_receding_segment(), 0.6, bounds=mjmpc.Bounds(j=(-10.0, 10.0)), horizon="receding")
 
 
 def test_r2_is_sklearns_r2_score():
-    """fitting.r2 (numpy, no input validation) gives sklearn's r2_score on random, perfect, constant
+    """scores.r2 (numpy, no input validation) gives sklearn's r2_score on random, perfect, constant
     and exactly-met constant series, and names bad shapes."""
     from sklearn.metrics import r2_score
 
@@ -174,11 +175,11 @@ def test_r2_is_sklearns_r2_score():
     for _ in range(50):
         y = rng.normal(size=int(rng.integers(2, 80)))
         y_hat = y + rng.normal(scale=float(rng.uniform(0.01, 3.0)), size=len(y))
-        assert fitting.r2(y, y_hat) == pytest.approx(r2_score(y, y_hat), rel=1e-12, abs=1e-12)
+        assert scores.r2(y, y_hat) == pytest.approx(r2_score(y, y_hat), rel=1e-12, abs=1e-12)
     y = rng.normal(size=20)
-    assert fitting.r2(y, y) == r2_score(y, y) == 1.0
+    assert scores.r2(y, y) == r2_score(y, y) == 1.0
     flat = np.full(10, 0.25)  # a mean met exactly
-    assert fitting.r2(flat, flat) == r2_score(flat, flat) == 1.0
-    assert fitting.r2(flat, flat + 0.1) == r2_score(flat, flat + 0.1) == 0.0
+    assert scores.r2(flat, flat) == r2_score(flat, flat) == 1.0
+    assert scores.r2(flat, flat + 0.1) == r2_score(flat, flat + 0.1) == 0.0
     with pytest.raises(ValueError, match="shapes"):
-        fitting.r2(np.zeros(5), np.zeros(4))
+        scores.r2(np.zeros(5), np.zeros(4))

@@ -1,4 +1,9 @@
-"""Fitting the MJMPC to recorded trials: ``t_f`` per trial, Fig. 9, and Table II (Sec. III-B).
+"""The a0-fitted fit: a documented negative, kept only behind ``data/results/table_ii_a0_fitted.json``.
+
+**Not the decoder** (:mod:`.decoder` is). Its "cross-validation" fits each held-out trial's start
+acceleration and plans to that trial's own recorded rest, so it reads the trial it scores
+(``tests/decoding/test_decoder.py::test_a0_fitted_cross_validation_leaks``); the study reports it
+to show what that leak is worth, never as Table II. What it does:
 
 Per trial and axis, from the end of the push on:
 
@@ -34,7 +39,6 @@ compares the MJMPC trajectory with the recording; mean and standard deviation pe
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,20 +61,13 @@ from ..provenance import (
 from ..trials.rollouts import read_trials
 from ..trials.strategies import STRATEGIES, calibrate, label_steps, label_trials
 from . import mjmpc
+from .scores import AXES, WINDOW_S, r2
+from .tf_law import TfModel, fit_tf_model, fit_tf_model_or_none  # noqa: F401 (TfModel: old pickles)
+from .trial import noise_floor
 
-__all__ = ["AXES", "WINDOW_S", "MIN_DISPLACEMENT_M", "PAPER_TABLE_II", "Segment", "initial_acceleration",
-           "segments", "noise_floor", "used", "ACCEL_MODES", "HORIZONS", "check_horizon", "start_state",
-           "fitted_trajectory", "simulate", "fit_t_f", "r2", "TfModel", "fit_tf_model", "fit_tf_model_or_none",
-           "per_trial_fits", "cross_validate", "table_ii", "fit_dataset", "cached_fit"]
-
-AXES = ("x", "z")
-#: Analysis window after the push (s): the recovery, as long as the paper's Fig. 10 panels.
-WINDOW_S = 2.0
-#: Smallest peak displacement (m) a trial needs on each axis to enter Table II (see :func:`noise_floor`).
-MIN_DISPLACEMENT_M = {"x": 0.01, "z": 0.002}
-PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "total": 0.95},
-                  "z": {"ankle": 0.90, "hip": 0.91, "toe": 0.96, "step": 0.88, "total": 0.91}}
-
+__all__ = ["Segment", "initial_acceleration", "segments", "used", "ACCEL_MODES", "HORIZONS", "check_horizon",
+           "start_state", "fitted_trajectory", "simulate", "fit_t_f", "per_trial_fits", "cross_validate", "table_ii",
+           "fit_dataset", "cached_fit"]
 
 @dataclass
 class Segment:
@@ -135,21 +132,6 @@ def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: floa
         out.append(Segment(int(tid), "z", z, dt, np.array([z[0], vz[0], post["com_az"].iloc[0]]), z_f,
                            initial_acceleration(vz, dt, accel_window_s)))
     return out
-
-
-def noise_floor(df: pd.DataFrame, quiet_ns: float = 5.0, quantile: float = 0.95, margin: float = 1.5,
-                base: dict[str, float] | None = None) -> dict[str, float]:
-    """Per axis, the peak displacement (m) below which a trial is indistinguishable from standing:
-    ``margin`` times the ``quantile`` of the displacement of the surviving trials pushed with at most
-    ``quiet_ns`` (same window), never below ``base`` (default :data:`MIN_DISPLACEMENT_M`)."""
-    base = dict(MIN_DISPLACEMENT_M if base is None else base)
-    quiet_ids = df.loc[df["impulse_ns"] <= quiet_ns, "trial_id"].unique()
-    segs = segments(df[df["trial_id"].isin(quiet_ids)])
-    for axis in AXES:
-        d = [sg.displacement for sg in segs if sg.axis == axis]
-        if len(d) >= 3:
-            base[axis] = max(base[axis], margin * float(np.quantile(d, quantile)))
-    return base
 
 
 def used(fits: pd.DataFrame) -> pd.DataFrame:
@@ -232,67 +214,6 @@ def fit_t_f(seg: Segment, t_range: tuple[float, float] = (0.12, 4.0),
             best, best_sse = n, sse
     t_f = best * seg.dt
     return t_f, r2(seg.y, simulate(seg, t_f, bounds, accel, horizon))
-
-
-def r2(y: np.ndarray, y_hat: np.ndarray) -> float:
-    """Coefficient of determination of ``y_hat`` for ``y``, ``1 - sum (y - y_hat)^2 / sum (y - mean y)^2``:
-    ``sklearn.metrics.r2_score`` of one output (1 for a constant ``y`` met exactly, 0 for one missed;
-    tested against it) without its input validation, which cost more than the sum (the decoder
-    scores each trial's plans many times)."""
-    y, y_hat = np.asarray(y, dtype=float), np.asarray(y_hat, dtype=float)
-    if y.ndim != 1 or y.shape != y_hat.shape or len(y) < 2:
-        raise ValueError(f"r2 needs two 1-D arrays of one length >= 2, got shapes {y.shape} and {y_hat.shape}")
-    res = float(((y - y_hat) ** 2).sum())
-    tot = float(((y - y.mean()) ** 2).sum())
-    if not (math.isfinite(res) and math.isfinite(tot)):
-        raise ValueError("r2: y and y_hat must be finite")
-    if tot == 0.0:
-        return 1.0 if res == 0.0 else 0.0
-    return 1.0 - res / tot
-
-
-# ---------------------------------------------------------------- Fig. 9 models
-@dataclass
-class TfModel:
-    """``t_f = f(d)`` for displacement ``d`` (m): ``kind`` 'quadratic' or 'piecewise' (hinge at ``knot``)."""
-
-    kind: str
-    coef: np.ndarray
-    knot: float = 0.0
-    t_range: tuple[float, float] = (0.12, 4.0)
-
-    def predict(self, d) -> np.ndarray:
-        d = np.asarray(d, dtype=float)
-        if self.kind == "quadratic":
-            t = np.polyval(self.coef, d)
-        else:
-            t = self.coef[0] + self.coef[1] * d + self.coef[2] * np.maximum(d - self.knot, 0.0)
-        return np.clip(t, *self.t_range)
-
-
-def fit_tf_model(d: np.ndarray, t_f: np.ndarray, kind: str = "piecewise") -> TfModel:
-    """Least-squares fit of Fig. 9's quadratic or piecewise-linear model of ``t_f`` over displacement."""
-    d = np.asarray(d, dtype=float)
-    t_f = np.asarray(t_f, dtype=float)
-    if len(d) < 3:
-        raise ValueError(f"need at least 3 trials to fit the t_f model, got {len(d)}")
-    if kind == "quadratic":
-        return TfModel("quadratic", np.polyfit(d, t_f, 2))
-    if kind != "piecewise":
-        raise ValueError(f"kind must be 'quadratic' or 'piecewise', got {kind!r}")
-    best = None
-    for knot in np.quantile(d, np.linspace(0.1, 0.9, 17)):
-        X = np.column_stack([np.ones_like(d), d, np.maximum(d - knot, 0.0)])
-        coef, *_ = np.linalg.lstsq(X, t_f, rcond=None)
-        sse = float(np.sum((X @ coef - t_f) ** 2))
-        if best is None or sse < best[0]:
-            best = (sse, coef, float(knot))
-    return TfModel("piecewise", best[1], best[2])
-
-
-def fit_tf_model_or_none(d, t_f, kind: str = "piecewise") -> TfModel | None:
-    """:func:`fit_tf_model`, or ``None`` when fewer than 3 trials are above the noise floor."""
-    return fit_tf_model(d, t_f, kind) if len(d) >= 3 else None
 
 
 # ---------------------------------------------------------------- Table II
