@@ -28,22 +28,33 @@ BOOK = ROOT / "book"
 CHAPTERS = BOOK / "chapters"
 NOTEBOOKS = ROOT / "notebooks"
 
-TRIALS_SMALL = dict(n_trials=24, out_dir="data/cache/trials_small")
-SETTINGS: dict[str, dict[str, dict]] = {
-    "full": {},  # every notebook's own defaults are the paper's settings
-    "small": {
-        "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small", results_dir="data/cache/results_small"),
-        "02_collect": TRIALS_SMALL,
-        "03_tsne": TRIALS_SMALL | dict(max_points=400, perplexity=15.0, results_dir="data/cache/results_small"),
-        "04_mjmpc": TRIALS_SMALL | dict(results_dir="data/cache/results_small"),
-        "05_fit_tables": TRIALS_SMALL | dict(k=3, results_dir="data/cache/results_small", controller_trials=8,
-                                             controller_impulse_max=60.0),
-        "06_feasibility": TRIALS_SMALL | dict(results_dir="data/cache/results_small"),
+sys.path.insert(0, str(ROOT))
+from vpush_lib.report.results import SETTINGS as RESULT_SETTINGS  # noqa: E402 (the repository's own package)
+
+
+def chapter_parameters(r) -> dict[str, dict]:
+    """Each chapter's papermill parameters for the result settings ``r``
+    (:data:`vpush_lib.report.results.SETTINGS`): the small settings are defined there, once."""
+    trials = dict(n_trials=r.n_trials, out_dir=r.out_dir)
+    res = dict(results_dir=r.results_dir)
+    return {
+        "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small") | res,
+        "02_collect": trials,
+        "03_tsne": trials | dict(max_points=r.max_points, perplexity=r.perplexity) | res,
+        "04_mjmpc": trials | res,
+        "05_fit_tables": trials | dict(k=r.k, controller_trials=r.controller_trials,
+                                       controller_impulse_max=r.controller_impulse_max) | res,
+        "06_feasibility": trials | res,
         "07_wbc": dict(duration_s=2.0),  # the small settings evaluate no controller: data/results/wbc_eval.json
-        "08_human": dict(n_trials=20, k=3, results_dir="data/cache/results_small"),
+        "08_human": dict(n_trials=r.human_trials, k=r.human_k) | res,
         "09_discussion": {},  # reads data/results/ (the paper's settings): the small results lack wbc_eval.json
         "10_experiments": {},
-    },
+    }
+
+
+SETTINGS: dict[str, dict[str, dict]] = {
+    "full": {},  # every notebook's own defaults are the paper's settings
+    "small": chapter_parameters(RESULT_SETTINGS["small"]),
 }
 
 

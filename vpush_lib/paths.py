@@ -27,7 +27,7 @@ LOCK = ROOT / "requirements.lock"
 """Exact versions (Linux x86-64, Python 3.11) that ``make`` installs; ranges stay in pyproject.toml."""
 
 CACHE = ROOT / "data" / "cache"
-"""Where the chapters cache fits (``fitting.cached_fit(..., cache_dir=CACHE)``) and small-setting trials."""
+"""Where the chapters cache decodings (``vpush_lib.report.results.decoded``) and small-setting trials."""
 
 # Which chapter shows each result file; `vpush results` (vpush_lib.report.results) writes them all, and
 # book/build.py runs it before it executes the chapters, which only read them.
@@ -40,6 +40,7 @@ RESULT_CHAPTERS = {
     "controller_decoding.json": "05_fit_tables",
     "table_ii_a0_fitted.json": "05_fit_tables",
     "z_gait.json": "05_fit_tables",
+    "sensitivity.json": "05_fit_tables",
     "feasibility.json": "06_feasibility",
     "fig10.json": "06_feasibility",
     "wbc_eval.json": "07_wbc",

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from vpush_lib.decoding import decoder
-from vpush_lib.human.body import human_decoder_params
 from vpush_lib.human import loaders as human
+from vpush_lib.human.body import human_decoder_params
 from vpush_lib.human.surrogate import SURROGATE_LABEL, surrogate_trials
 
 

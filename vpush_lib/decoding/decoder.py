@@ -20,7 +20,18 @@ from __future__ import annotations
 
 from .diagnostics import link_split, loss_split, slip_split, sole_travel, touchdown_split
 from .fit import OTHER_SET_LAW, cross_validate, decode_frame, decode_other_set, fit_t_f, per_trial_fits, table_ii
-from .model import QP_DT, plan, plan_many, plan_x, plan_x_many, plan_z, push_step, recorded_rest, saturated_step
+from .model import (
+    QP_DT,
+    plan,
+    plan_many,
+    plan_x,
+    plan_x_many,
+    plan_z,
+    push_step,
+    recorded_rest,
+    remaining_steps,
+    saturated_step,
+)
 from .outputs import (
     PAPER_TABLE_II,
     RESULT_FILES,
@@ -31,7 +42,7 @@ from .outputs import (
     write_decoding,
     write_results,
 )
-from .params import VALKYRIE_MASS, X_F_SOURCES, X_STARTS, DecoderParams
+from .params import READINGS, VALKYRIE_MASS, X_F_SOURCES, X_STARTS, DecoderParams
 from .scores import AXES, WINDOW_S, r2
 from .tf_law import TfModel, fit_tf_model
 from .trial import (
@@ -44,13 +55,13 @@ from .trial import (
     start_displacement,
     trials_from_frame,
 )
-from .validation import dcm_reconstruction_error, law_recovery, write_validation
+from .validation import dcm_reconstruction_error, law_recovery, reference_rung, t_f_recovery, write_validation
 
-__all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "AXES", "WINDOW_S", "r2", "TfModel",
+__all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "VALKYRIE_MASS", "AXES", "WINDOW_S", "r2", "TfModel",
            "fit_tf_model", "TrialStart", "Trial", "trials_from_frame", "start_displacement", "sample_ratio",
-           "push_window", "decision_margin", "noise_floor", "push_step", "QP_DT", "saturated_step", "plan_x_many",
+           "push_window", "decision_margin", "noise_floor", "push_step", "QP_DT", "saturated_step", "remaining_steps", "plan_x_many",
            "plan_x", "plan_z", "plan", "plan_many", "recorded_rest", "fit_t_f", "per_trial_fits", "cross_validate",
            "OTHER_SET_LAW", "table_ii", "decode_frame", "decode_other_set", "write_decoding", "paths_and_wrenches",
            "feasibility", "fig10_curves", "tf_models", "PAPER_TABLE_II", "RESULT_FILES", "write_results",
            "loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split", "dcm_reconstruction_error",
-           "law_recovery", "write_validation"]
+           "law_recovery", "t_f_recovery", "reference_rung", "write_validation"]

@@ -470,7 +470,7 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
             s = np.array([x_f, 0.0, 0.0]) if k == n_tf else s
         else:
             if (k % every == 0 and remaining >= 3) or u_plan is None or j >= len(u_plan):
-                u_plan = solve(s, x_f, remaining * dt, dt, bounds).u
+                u_plan = solve(s, x_f, remaining * dt, dt, bounds, warm=False).u  # history-free: the same bits whatever ran before
                 j = 0
             u = u_plan[j]
             j += 1

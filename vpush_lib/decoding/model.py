@@ -11,15 +11,18 @@
   it may start a step, whose ``x_f`` (the middle of the new double support) holds until the planned
   touch-down, when the swing sole lands at the planned location; otherwise ``x_f`` is the support's
   centre plus the nominal CoM offset.
-* The CoM (x and y alike) follows the receding-horizon MJMPC to ``x_f`` within ``t_f``, in closed
-  form as the state feedback ``u = k_f x_f - k . s`` on the triple integrator
-  (:func:`~.mjmpc.receding_feedback`); with ``cop_half_m`` its ground reaction stays in the support
+* The CoM (x and y alike) follows the MJMPC to ``x_f``, in closed form as the state feedback
+  ``u = k_f x_f - k . s`` on the triple integrator (:func:`~.mjmpc.receding_feedback`) for the
+  plan's horizon: ``t_f`` at every re-plan (``reading="fixed_horizon"``), or the time left to
+  ``t_start + t_f``, never under ``arrival_floor_steps`` periods (``reading="arrival_time"``); with ``cop_half_m`` its ground reaction stays in the support
   (:func:`saturated_step`, the linear inverted pendulum ``cddot = omega^2 (c - p)``).
-* The height starts at its measured state and follows the receding MJMPC to ``z_f`` within
-  ``t_f,z``, inside ``z_bounds`` (a bounded QP only when the unbounded plan leaves them).
+* The height starts at its measured state and follows the MJMPC to ``z_f`` with ``t_f,z`` read the
+  same way, inside ``z_bounds`` (a bounded QP only when the unbounded plan leaves them).
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 
@@ -30,7 +33,7 @@ from .scores import AXES
 from .step_optimizer import plan_step
 from .trial import Trial, TrialStart, push_window, sample_ratio
 
-__all__ = ["push_step", "QP_DT", "saturated_step", "plan_x_many", "plan_x", "plan_z", "plan", "plan_many",
+__all__ = ["push_step", "QP_DT", "saturated_step", "remaining_steps", "plan_x_many", "plan_x", "plan_z", "plan", "plan_many",
            "recorded_rest"]
 
 
@@ -80,17 +83,33 @@ def saturated_step(S: np.ndarray, jerk: np.ndarray, h: float, w2: float, ca: np.
     return rows.reshape(out.shape)
 
 
+@lru_cache(maxsize=4096)
+def _gain(n: int, h: float) -> tuple[np.ndarray, float]:
+    """:func:`~.mjmpc.receding_feedback` for a plan of ``n`` control periods ``h`` (s)."""
+    return mjmpc.receding_feedback(n * h, h)
+
+
+def remaining_steps(start: TrialStart, t_f, t: float, params: DecoderParams) -> np.ndarray:
+    """``reading="arrival_time"``: the control periods left at time ``t`` (s) to ``t_start + t_f``,
+    never fewer than ``params.arrival_floor_steps``."""
+    left = np.rint((start.t_start + np.asarray(t_f, dtype=float) - t) / params.control_dt).astype(int)
+    return np.maximum(int(params.arrival_floor_steps), left)
+
+
 def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams(),
-                support: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+                support: bool = False, targets: bool = False) -> np.ndarray | tuple[np.ndarray, ...]:
     """:func:`plan_x` for several ``t_f`` at once (rows of the result, m x n): the same closed loop,
     vectorised over the candidates; the step optimiser's QP runs only for a candidate whose DCM
     leaves its support (the test of :func:`vpush_lib.decoding.step_optimizer.inside_support`, vectorised).
     ``support=True`` also returns the model's support centre along the push (m x n: the stance
-    sole during a swing, else the middle of both), the inverted pendulum's pivot."""
+    sole during a swing, else the middle of both), the inverted pendulum's pivot; ``targets=True``
+    also (last) the step optimiser's ``x_f`` along the push at each sample (m x n, m from the pre-push
+    pose)."""
     t_fs = np.atleast_1d(np.asarray(t_fs, dtype=float))
     m, h = len(t_fs), params.control_dt
     ratio = sample_ratio(start, params)
     A, B = mjmpc.dynamics(h)
+    arrival = params.reading == "arrival_time"
     gains = [mjmpc.receding_feedback(float(t), h) for t in t_fs]
     K = np.stack([g[0] for g in gains])
     KF = np.array([g[1] for g in gains])
@@ -121,6 +140,7 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
     push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
     out = np.empty((m, start.n))
     piv = np.empty((m, start.n))
+    tgt = np.empty((m, start.n))
     rows = np.arange(m)
     cop_half = None if params.cop_half_m is None else np.asarray(params.cop_half_m, dtype=float)
     w2 = sp_.omega ** 2
@@ -128,6 +148,8 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
     for i in range(last + 1):
         if i >= lead and (i - lead) % ratio == 0:
             out[:, (i - lead) // ratio] = (S[:, :, 0] - start.origin) @ start.u
+            if targets:
+                tgt[:, (i - lead) // ratio] = (x_f - start.origin) @ start.u
             if support:
                 centre = np.where(np.isinf(landing)[:, None], feet.mean(axis=1), feet[rows, 1 - swing_foot])
                 piv[:, (i - lead) // ratio] = (centre - start.origin) @ start.u
@@ -153,6 +175,10 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
                 x_f[j] = sp.x_f
             else:
                 x_f[j] = feet[j].mean(axis=0) + start.offset
+        if arrival:  # the horizon shrinks to the arrival time t_start + t_f
+            gains = [_gain(int(n), h) for n in remaining_steps(start, t_fs, t, params)]
+            K = np.stack([g[0] for g in gains])
+            KF = np.array([g[1] for g in gains])
         jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
         nxt = S @ A.T + jerk[:, :, None] * B
         if cop_half is not None:  # as plan_x: bounded by both soles' hull in double support, free in a swing
@@ -163,7 +189,8 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
         if push_on <= t < push_off:
             S[:, :, 0] += f_acc * h * h / 2
             S[:, :, 1] += f_acc * h
-    return (out, piv) if support else out
+    extra = ((piv,) if support else ()) + ((tgt,) if targets else ())
+    return (out, *extra) if extra else out
 
 
 def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
@@ -173,25 +200,36 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
 
 
 def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
-    """The decoded CoM height at the trial's samples (m): receding MJMPC to ``z_f`` in the bounds."""
+    """The decoded CoM height at the trial's samples (m): the MJMPC to ``z_f`` in the bounds, ``t_f``
+    read as ``params.reading`` says (unperturbed, the arrival-time loop is its open-loop plan)."""
     h = params.control_dt
     ratio = sample_ratio(start, params)
     m = (start.n - 1) * ratio + 1
     s0 = np.array(start.s0_z, dtype=float)
     s0[0] = float(np.clip(s0[0], *params.z_bounds))
     z_f = start.z_f if params.z_nominal_m is None else params.z_nominal_m
-    traj = mjmpc.receding_trajectory(s0, z_f, t_f, h, m)
+    traj = _free_plan(s0, z_f, t_f, h, m, params)
     lo, hi = params.z_bounds
     if traj[:, 0].min() < lo - 1e-9 or traj[:, 0].max() > hi + 1e-9:
         traj = mjmpc.closed_loop(s0, z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
-                                 horizon="receding")
+                                 horizon="receding" if params.reading == "fixed_horizon" else "shrinking")
     return traj[::ratio, 0][:start.n]
+
+
+def _free_plan(s0: np.ndarray, y_f: float, t_f: float, h: float, m: int, params: DecoderParams) -> np.ndarray:
+    """The unbounded closed loop from ``s0`` to rest at ``y_f``, ``m`` states every ``h``: with a fixed
+    horizon the receding loop (:func:`~.mjmpc.receding_trajectory`), with the arrival time the plan
+    that ends at ``t_f`` (re-planning it changes nothing without a disturbance; :func:`~.mjmpc.trajectory`)."""
+    if params.reading == "fixed_horizon":
+        return mjmpc.receding_trajectory(s0, y_f, t_f, h, m)
+    return mjmpc.trajectory(s0, y_f, t_f, h, m)
 
 
 def plan(start: TrialStart, axis: str, t_f: float, params: DecoderParams = DecoderParams(),
          rest: float | None = None) -> np.ndarray:
-    """:func:`plan_x` or :func:`plan_z`; with ``params.x_f_source == "oracle"``, the receding
-    MJMPC from the measured state after the push to ``rest`` (the recorded rest, required)."""
+    """:func:`plan_x` or :func:`plan_z`; with ``params.x_f_source == "oracle"``, the MJMPC from the
+    measured state after the push to ``rest`` (the recorded rest, required), ``t_f`` read as
+    ``params.reading`` says."""
     if axis not in AXES:
         raise ParameterError(f"axis must be one of {AXES}, got {axis!r}")
     if params.x_f_source == "oracle":
@@ -203,7 +241,7 @@ def plan(start: TrialStart, axis: str, t_f: float, params: DecoderParams = Decod
                            float(start.a0 @ start.u)])
         else:
             s0 = np.array(start.s0_z, dtype=float)
-        traj = mjmpc.receding_trajectory(s0, rest, t_f, params.control_dt, (start.n - 1) * ratio + 1)
+        traj = _free_plan(s0, rest, t_f, params.control_dt, (start.n - 1) * ratio + 1, params)
         return traj[::ratio, 0][:start.n]
     return plan_x(start, t_f, params) if axis == "x" else plan_z(start, t_f, params)
 

@@ -190,7 +190,9 @@ RESULT_FILES = ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.js
 def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
                   z_nominal_m: float | None = None, progress: bool = False, off_com_df: pd.DataFrame | None = None,
                   off_com_source: str = "", decode=None, params: DecoderParams | None = None) -> dict:
-    """Decode ``df`` with the paper's model (cross-validated) and with the oracle ``x_f`` (named so),
+    """Decode ``df`` with the paper's model (cross-validated; ``paper_model``, eq. (5)'s ``t_f`` read as a
+    fixed horizon, and ``paper_model_arrival_time``, read as the time of arrival at rest) and with
+    the oracle ``x_f`` (named so),
     and write :data:`RESULT_FILES` into ``out_dir`` with provenance: Table II (in-sample,
     cross-validated, null and the paper's, per strategy, with the noise floor's drops, and the label
     thresholds of :func:`calibrate` with the label count over all trials), Fig. 9's
@@ -198,7 +200,7 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     of the paper's model. With ``off_com_df`` (trials pushed off the CoM: torso, thighs, shins),
     Table II's ``paper_model_off_com``: those decoded with the paper model's law and nothing fitted
     to them (:func:`decode_other_set`), with :func:`link_split`. Returns ``{"paper_model": result,
-    "oracle_x_f": result}`` (and ``"paper_model_off_com"``). ``decode``: a callable with
+    "paper_model_arrival_time": result, "oracle_x_f": result}`` (and ``"paper_model_off_com"``). ``decode``: a callable with
     :func:`decode_frame`'s signature that gives the decodings (e.g. from a cache). ``params``: the
     paper model's settings in place of ``DecoderParams(z_nominal_m=z_nominal_m)`` (the oracle's are
     the same with ``x_f_source="oracle"``)."""
@@ -208,9 +210,12 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if params is None:
-        variants = {"paper_model": DecoderParams(z_nominal_m=z_nominal_m), "oracle_x_f": DecoderParams(x_f_source="oracle")}
+        params = DecoderParams(z_nominal_m=z_nominal_m)
+        oracle = DecoderParams(x_f_source="oracle")
     else:  # a body of its own (e.g. a person's, vpush_lib.human.body)
-        variants = {"paper_model": params, "oracle_x_f": dataclasses.replace(params, x_f_source="oracle")}
+        oracle = dataclasses.replace(params, x_f_source="oracle")
+    variants = {"paper_model": params, "paper_model_arrival_time": dataclasses.replace(params, reading="arrival_time"),
+                "oracle_x_f": oracle}
     results, errors = {}, {}
     for name, P in variants.items():
         try:

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from ..errors import ParameterError
 from .step_optimizer import StepParams
 
-__all__ = ["X_STARTS", "X_F_SOURCES", "VALKYRIE_MASS", "DecoderParams"]
+__all__ = ["X_STARTS", "X_F_SOURCES", "READINGS", "VALKYRIE_MASS", "DecoderParams"]
 
 
 #: Where the horizontal model starts (:class:`DecoderParams`).
@@ -16,12 +16,22 @@ X_STARTS = ("push", "end", "measured")
 #: own recorded rest position (``"oracle"``: it reads the held-out trial's future, so its scores are
 #: never cross-validated, whatever the t_f law; the old fit of :mod:`vpush_lib.decoding.fitting` did this).
 X_F_SOURCES = ("step_optimiser", "oracle")
+#: The two readings of eq. (5)'s ``t_f`` (:class:`DecoderParams`): a horizon every re-plan looks ahead,
+#: or the time after the start sample at which the robot should come to rest.
+READINGS = ("fixed_horizon", "arrival_time")
 VALKYRIE_MASS = 135.8995945  # kg, the sum of the URDF's <mass> elements (tests/sim/test_robot.py reads it)
 
 
 @dataclass(frozen=True)
 class DecoderParams:
     """The decoded controller's fixed settings (SI units); ``t_f`` per axis is all that is fitted.
+
+    ``reading`` (see :data:`READINGS`): how eq. (5)'s ``t_f`` is read. ``"fixed_horizon"`` (the
+    engineered controller's scheme): every ``control_dt`` a plan to ``x_f`` of length ``t_f``, so the
+    closed loop comes to rest exponentially, never at ``t_f``. ``"arrival_time"`` (the paper's words,
+    "the final time at which the robot should come to a rest"): every ``control_dt`` a plan to ``x_f``
+    that arrives at ``t_start + t_f`` (the start sample's time plus ``t_f``), its remaining horizon
+    never below ``arrival_floor_steps`` control periods; unperturbed it is the open-loop quintic.
 
     ``control_dt`` and ``z_bounds`` are the engineered controller's ``ControllerParams.plan_dt``
     and ``z_bounds`` (a test keeps them equal); ``step`` its step optimiser. ``t_f`` is searched on
@@ -70,8 +80,15 @@ class DecoderParams:
     x_f_source: str = "step_optimiser"
     decision_resolution_m: float = 2e-3
     cop_half_m: tuple[float, float] | None = None
+    reading: str = "fixed_horizon"
+    arrival_floor_steps: int = 3
 
     def __post_init__(self) -> None:
+        if self.reading not in READINGS:
+            raise ParameterError(f"DecoderParams.reading={self.reading!r}: allowed {READINGS}")
+        if not (3 <= int(self.arrival_floor_steps) <= 50):
+            raise ParameterError(f"DecoderParams.arrival_floor_steps={self.arrival_floor_steps} out of range: "
+                                 "allowed 3 to 50 control periods (a plan to rest needs 3 jerks)")
         if self.x_f_source not in X_F_SOURCES:
             raise ParameterError(f"DecoderParams.x_f_source={self.x_f_source!r}: allowed {X_F_SOURCES}")
         if self.x_start not in X_STARTS:

@@ -13,12 +13,13 @@ from ..provenance import provenance, write_json
 from .diagnostics import link_split, loss_split, slip_split, touchdown_split
 from .fit import decode_frame, decode_other_set
 from .model import plan_x
-from .params import DecoderParams
+from .params import READINGS, DecoderParams
+from .reference_trials import reference_trials
 from .scores import AXES, r2
 from .synthetic import closed_loop_trials
 from .trial import decision_margin, push_window, start_displacement, trials_from_frame
 
-__all__ = ["dcm_reconstruction_error", "law_recovery", "write_validation"]
+__all__ = ["dcm_reconstruction_error", "law_recovery", "t_f_recovery", "reference_rung", "write_validation"]
 
 
 def dcm_reconstruction_error(n_trials: int = 60, seed: int = 1, noise_m: float = 1e-4,
@@ -73,6 +74,41 @@ def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] 
     return out
 
 
+def t_f_recovery(res: dict, truth: pd.DataFrame) -> dict:
+    """How far the in-sample ``t_f`` of a decoding's kept fits lies from each trial's true ``t_f``
+    (``truth``: ``trial_id``, ``t_f_x``, ``t_f_z``; s): per axis the median and largest absolute
+    error, the median signed error (decoded less true) and the share within half a sample period."""
+    t_true = truth.set_index("trial_id")
+    out = {}
+    for axis in AXES:
+        f = res["fits"][res["fits"]["kept"] & (res["fits"]["axis"] == axis)]
+        err = f["t_f"].to_numpy() - t_true.loc[f["trial_id"], f"t_f_{axis}"].to_numpy()
+        half = 0.5 * res["trials"][0].start.dt if res["trials"] else float("nan")
+        out[axis] = {"n": int(len(err)), "abs_error_median_s": float(np.median(np.abs(err))) if len(err) else None,
+                     "abs_error_max_s": float(np.max(np.abs(err))) if len(err) else None,
+                     "error_median_s": float(np.median(err)) if len(err) else None,
+                     "share_within_half_sample": float(np.mean(np.abs(err) <= half + 1e-9)) if len(err) else None,
+                     "half_sample_s": half}
+    return out
+
+
+def reference_rung(n_trials: int = 100, seed: int = 1, k: int = 5, fold_seed: int = 0,
+                   base: DecoderParams = DecoderParams()) -> dict:
+    """Rung (a) from the independent generator (:func:`vpush_lib.decoding.reference_trials.reference_trials`):
+    per generated reading, its ``n_trials`` trials decoded with each reading of ``base``
+    (:data:`READINGS`), each with its Table II, :func:`t_f_recovery` and :func:`law_recovery`:
+    ``{generated: {decoded: {...}}}``, and the generator's ``truth`` ranges (s)."""
+    out = {}
+    for gen in READINGS:
+        df, truth = reference_trials(n_trials, reading=gen, seed=seed)
+        out[gen] = {"t_f_range_s": {a: [float(truth[f"t_f_{a}"].min()), float(truth[f"t_f_{a}"].max())] for a in AXES}}
+        for rd in READINGS:
+            res = decode_frame(df, k=k, seed=fold_seed, params=dataclasses.replace(base, reading=rd))
+            out[gen][rd] = {"table": res["table"], "t_f_recovery": t_f_recovery(res, truth),
+                            "t_f_law_relative_error": law_recovery(res, truth)}
+    return out
+
+
 def write_validation(controller_df: pd.DataFrame, path, controller_params: DecoderParams, k: int = 5,
                      seed: int = 0, source: str = "", n_synthetic: int = 60, controller_t_f_s: float | None = None,
                      sole_half_m: tuple[float, float] | None = None, diagnose=None,
@@ -103,6 +139,10 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       :func:`vpush_lib.control.controller_trials.tracking_innovation`). Rung (b) is the pushes the
       model is for, on the pelvis (Sec. IV-A: the study's test pushes act close to the CoM); these
       are where it is not, reported beside it.
+    * ``rung_a_reference``: rung (a) from the independent generator (:func:`reference_rung`, 100
+      trials per reading), each reading's trials decoded with both readings;
+    * ``rung_b_arrival_time``: rung (b) decoded with the other reading of eq. (5) (``reading=
+      "arrival_time"``; rung (b) itself is the controller's own, the fixed horizon).
     ``decode_b``: a callable giving rung b's decoding (:func:`decode_frame` of ``controller_df`` with
     ``controller_params``, ``k``, ``seed``), e.g. from a cache. Returns the record."""
     syn, truth = closed_loop_trials(n_synthetic, seed=1)
@@ -111,6 +151,9 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     res_b = decode_frame(controller_df, k=k, seed=seed, params=controller_params) if decode_b is None else decode_b()
     res_bp = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="push"))
     res_e = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="end"))
+    res_ba = decode_frame(controller_df, k=k, seed=seed,
+                          params=dataclasses.replace(controller_params, reading="arrival_time"))
+    kept_ba = res_ba["fits"][res_ba["fits"]["kept"]]
     t_true = truth.set_index("trial_id")["t_f_x"]
     missed = []  # rung (a) trials the default model misses at their true t_f, and how near the threshold
     for tr in res_a["trials"]:
@@ -158,6 +201,9 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      rung_b={"source": source, "n_trials": int(controller_df["trial_id"].nunique()),
                              "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
                      rung_b_x_start_push={"table": res_bp["table"]},
-                     rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis, **extra)
+                     rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis,
+                     rung_a_reference=reference_rung(100, seed=1, k=k, fold_seed=seed),
+                     rung_b_arrival_time={"table": res_ba["table"], "in_sample_t_f_x_median_s":
+                                          float(kept_ba[kept_ba["axis"] == "x"]["t_f"].median())}, **extra)
     write_json(path, rec)
     return rec

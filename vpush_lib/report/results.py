@@ -21,7 +21,7 @@ from typing import Callable
 
 from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
 
-__all__ = ["Settings", "SETTINGS", "RESULTS", "ORDER", "settings_for", "policy_trials", "controller_trials_path",
+__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
            "table_ii_a0_fitted", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "result_line", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
@@ -466,24 +466,67 @@ def largest_height_excursions(trial_path, res: dict, view, n: int = 4) -> list[d
     return panels
 
 
+def _decode_cached(path: Path):
+    """A :func:`vpush_lib.decoding.fit.decode_frame`-like callable that decodes the trial file ``path``
+    through the cache of :func:`decoded` (its ``df`` argument is ``path``'s table)."""
+    return lambda df, params, k, seed, **_: decoded(path, params, k, seed)
+
+
+def sensitivity(s: Settings) -> Path:
+    """``sensitivity.json`` (chapter III-B): how Table II's totals move with the noise floor in x,
+    the end of the ``t_f`` search and the reading of eq. (5)
+    (:func:`vpush_lib.decoding.sensitivity.sensitivity`), and where x's score is lost: the step
+    optimiser's ``x_f`` against each trial's rest per strategy (:func:`~vpush_lib.decoding.sensitivity.x_f_error`)
+    and the chain in-sample -> cross-validated with both ``x_f`` (:func:`~vpush_lib.decoding.sensitivity.where_x_is_lost`),
+    for both readings."""
+    from ..decoding import decoder
+    from ..decoding import sensitivity as sens
+    from ..provenance import provenance, write_json
+    from ..trials.rollouts import read_trials
+
+    path = policy_trials(s)
+    df = read_trials(path)
+    decode = _decode_cached(path)
+    params = decoder.DecoderParams(z_nominal_m=_valkyrie_z_nominal())
+    table = sens.sensitivity(df, params, k=s.k, seed=s.seed, decode=decode)
+    oracle = decoded(path, decoder.DecoderParams(x_f_source="oracle"), s.k, s.seed)
+    lost = {}
+    for reading in decoder.READINGS:
+        res = decoded(path, dataclasses.replace(params, reading=reading), s.k, s.seed)
+        lost[reading] = {"x_f_error": sens.x_f_error(res),
+                         "chain": {a: sens.where_x_is_lost(res["table"], oracle["table"], a) for a in ("x", "z")}}
+    return write_json(s.results / "sensitivity.json", provenance(
+        {"k": s.k, "trials": relative(path), "decoder": dataclasses.asdict(params)}, seed=s.seed,
+        sensitivity=table, where_lost=lost, oracle_reading=oracle["params"].reading))
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of :func:`build_all`: its name, the function that writes its files and the files."""
+
+    name: str
+    run: Callable[[Settings], Path | None]
+    files: tuple[str, ...]
+
+
+#: The steps of :func:`build_all`, in dependency order (capturability reads wbc_eval.json; sensitivity
+#: and z_gait reuse the decodings decoder_tables cached).
+STEPS: tuple[Step, ...] = (
+    Step("wbc_eval", wbc_eval, ("wbc_eval.json",)),
+    Step("capturability", capturability, ("capturability.json",)),
+    Step("tsne", tsne, ("tsne.json",)),
+    Step("fig1", fig1, ("fig1.json",)),
+    Step("decoder_tables", decoder_tables, ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")),
+    Step("sensitivity", sensitivity, ("sensitivity.json",)),
+    Step("controller_decoding", controller_decoding, ("controller_decoding.json",)),
+    Step("table_ii_a0_fitted", table_ii_a0_fitted, ("table_ii_a0_fitted.json",)),
+    Step("z_gait", z_gait, ("z_gait.json",)),
+    Step("table_iii", table_iii, ("table_iii.json",)),
+)
 #: Each result file and the function that writes it (the decoder's four files come from one call).
-RESULTS: dict[str, Callable[[Settings], Path | None]] = {
-    "wbc_eval.json": wbc_eval,
-    "capturability.json": capturability,
-    "tsne.json": tsne,
-    "fig1.json": fig1,
-    "table_ii.json": decoder_tables,
-    "tf_models.json": decoder_tables,
-    "feasibility.json": decoder_tables,
-    "fig10.json": decoder_tables,
-    "controller_decoding.json": controller_decoding,
-    "table_ii_a0_fitted.json": table_ii_a0_fitted,
-    "z_gait.json": z_gait,
-    "table_iii.json": table_iii,
-}
-#: The steps of :func:`build_all`, in dependency order (capturability reads wbc_eval.json).
-ORDER = ("wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding", "table_ii_a0_fitted",
-         "z_gait", "table_iii")
+RESULTS: dict[str, Callable[[Settings], Path | None]] = {f: st.run for st in STEPS for f in st.files}
+ORDER = tuple(st.name for st in STEPS)
+_BY_NAME = {st.name: st for st in STEPS}
 
 
 def build_all(settings: str | Settings = "full", only: list[str] | None = None, log: Callable[[str], None] | None = print
@@ -507,8 +550,7 @@ def build_all(settings: str | Settings = "full", only: list[str] | None = None, 
         names = set()
         for o in only:
             o = o[:-5] if o.endswith(".json") else o
-            fn = RESULTS.get(f"{o}.json")
-            name = fn.__name__ if fn is not None else o
+            name = next((st.name for st in STEPS if f"{o}.json" in st.files), o)
             if name not in ORDER:
                 raise ValueError(f"unknown result {o!r}: one of {', '.join(ORDER)} or a file of "
                                  f"{', '.join(sorted(RESULTS))}")
@@ -522,7 +564,7 @@ def build_all(settings: str | Settings = "full", only: list[str] | None = None, 
         t1 = time.time()
         if log:
             log(f"[{i}/{len(steps)}] {name} ({s.name} settings, {time.time() - t0:.0f} s so far)")
-        done[name] = globals()[name](s)
+        done[name] = _BY_NAME[name].run(s)
         if log:
             where = relative(done[name]) if done[name] is not None else "skipped (no controller trials)"
             log(f"  {name}: {where} in {time.time() - t1:.0f} s")
@@ -538,66 +580,99 @@ def _fmt_ns(m: dict) -> str:
     return " / ".join(f"{m[d]:.0f}" for d in ("forward", "left", "backward", "right") if d in m)
 
 
+def _line_01_train(get, policy_dir, trials) -> str:
+    c = get("capturability.json")
+    pol, lim = c["measured"]["policy"], c["bounds"]["step optimiser's limits"]
+    return (f"**Result.** The shipped policy withstands {_fmt_ns(pol)} N s (force forward / left / backward / "
+            f"right; `capturability.json`); with two steps the LIP allows {lim['forward']['2']:.0f} / "
+            f"{lim['backward']['2']:.0f} N s fore and aft.")
+
+
+def _line_02_collect(get, policy_dir, trials) -> str:
+    import pandas as pd
+
+    p = require(trials)
+    t = pd.read_parquet(p, columns=["trial_id", "survived"]).groupby("trial_id")["survived"].first()
+    return (f"**Result.** {len(t)} trials over the push range, {t.mean():.0%} of them survived "
+            f"(`{relative(p)}`).")
+
+
+def _line_03_tsne(get, policy_dir, trials) -> str:
+    t = get("tsne.json")
+    pur = ", ".join(f"{k} {v['lift']:.1f}" for k, v in t["neighbour_purity_k10"].items())
+    return (f"**Result.** Silhouette of the strategy labels {t['silhouette_embedding']:.2f} in the embedding, "
+            f"{t['silhouette_activations']:.2f} in the activations; neighbour lift {pur} (`tsne.json`).")
+
+
+def _line_04_mjmpc(get, policy_dir, trials) -> str:
+    t = get("table_ii.json")["paper_model"]
+    ins = {a: t[a]["total"]["in_sample"]["mean"] for a in ("x", "z")}
+    return (f"**Result.** With $t_f$ fitted to each trial (in-sample, its only parameter), the paper's closed-loop "
+            f"MJMPC follows the policy's CoM with mean R^2 X {ins['x']:.2f} / Z {ins['z']:.2f} (`table_ii.json`).")
+
+
+def _line_05_fit_tables(get, policy_dir, trials) -> str:
+    t = get("table_ii.json")
+    pm = t["paper_model"]
+    cv = {a: pm[a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
+    null = {a: pm[a]["total"]["null_constant_t_f"]["mean"] for a in ("x", "z")}
+    return (f"**Result.** Table II: decoded with the paper's model, cross-validated R^2 X {cv['x']:.2f} / "
+            f"Z {cv['z']:.2f} (one constant t_f: {null['x']:.2f} / {null['z']:.2f}) against the paper's "
+            f"{t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f} (`table_ii.json`).")
+
+
+def _line_06_feasibility(get, policy_dir, trials) -> str:
+    f = get("feasibility.json")["paper_model"]
+    return (f"**Result.** {f['mjmpc']['total'].get('share_feasible', float('nan')):.0%} of the decoded plans and "
+            f"{f['policy']['total'].get('share_feasible', float('nan')):.0%} of the policy's motions stay within "
+            f"{f['limits']['f_max_n']:.0f} N and {f['limits']['tau_max_nm']:.0f} N m (`feasibility.json`).")
+
+
+def _line_07_wbc(get, policy_dir, trials) -> str:
+    w = get("wbc_eval.json")
+    return (f"**Result.** The engineered controller withstands {_fmt_ns(w['max_impulse_ns'])} N s (force forward / "
+            f"left / backward / right) and {'survives' if w['shin_push_108ns']['survived'] else 'falls after'} "
+            f"the 108 N s shin push (`wbc_eval.json`).")
+
+
+def _line_08_human(get, policy_dir, trials) -> str:
+    t = get("table_iii.json")
+    return (f"**Result.** Table III on the {t['label'].split(':')[0].strip()}: mean R^2 X {t['ours']['total']['X']:.2f} / "
+            f"Z {t['ours']['total']['Z']:.2f}, the paper's {t['paper']['total']['X']:.2f} / "
+            f"{t['paper']['total']['Z']:.2f} (`table_iii.json`).")
+
+
+def _line_09_discussion(get, policy_dir, trials) -> str:
+    t, w = get("table_ii.json"), get("wbc_eval.json")
+    ev = load_result(Path(resolve(policy_dir)) / "evaluation.json")
+    pol = {d: v["policy"] for d, v in ev["max_impulse_ns"].items()}
+    cv = {a: t["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
+    return (f"**Result.** Policy {_fmt_ns(pol)} N s, engineered controller {_fmt_ns(w['max_impulse_ns'])} N s; "
+            f"decoded Table II X {cv['x']:.2f} / Z {cv['z']:.2f} against the paper's "
+            f"{t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f}.")
+
+
+#: The function that writes each chapter's closing result line (:func:`result_line`): ``(get, policy_dir,
+#: trials) -> str``, ``get(name)`` reading a result file.
+RESULT_LINES: dict[str, Callable] = {
+    "01_train": _line_01_train,
+    "02_collect": _line_02_collect,
+    "03_tsne": _line_03_tsne,
+    "04_mjmpc": _line_04_mjmpc,
+    "05_fit_tables": _line_05_fit_tables,
+    "06_feasibility": _line_06_feasibility,
+    "07_wbc": _line_07_wbc,
+    "08_human": _line_08_human,
+    "09_discussion": _line_09_discussion,
+}
+
+
 def result_line(chapter: str, results_dir="data/results", policy_dir="data/policy", trials=None) -> str:
     """The one line (Markdown) that ends chapter ``chapter``: its result, formatted from its result
     file (``trials``: the chapter's trial file, for chapter 02)."""
+    from ..errors import ParameterError
+
+    if chapter not in RESULT_LINES:
+        raise ParameterError(f"chapter={chapter!r} has no result line: allowed {', '.join(RESULT_LINES)}")
     r = Path(resolve(results_dir))
-
-    def get(name):
-        return load_result(r / name)
-
-    if chapter == "01_train":
-        c = get("capturability.json")
-        pol, lim = c["measured"]["policy"], c["bounds"]["step optimiser's limits"]
-        return (f"**Result.** The shipped policy withstands {_fmt_ns(pol)} N s (force forward / left / backward / "
-                f"right; `capturability.json`); with two steps the LIP allows {lim['forward']['2']:.0f} / "
-                f"{lim['backward']['2']:.0f} N s fore and aft.")
-    if chapter == "02_collect":
-        import pandas as pd
-
-        p = require(trials)
-        t = pd.read_parquet(p, columns=["trial_id", "survived"]).groupby("trial_id")["survived"].first()
-        return (f"**Result.** {len(t)} trials over the push range, {t.mean():.0%} of them survived "
-                f"(`{relative(p)}`).")
-    if chapter == "03_tsne":
-        t = get("tsne.json")
-        pur = ", ".join(f"{k} {v['lift']:.1f}" for k, v in t["neighbour_purity_k10"].items())
-        return (f"**Result.** Silhouette of the strategy labels {t['silhouette_embedding']:.2f} in the embedding, "
-                f"{t['silhouette_activations']:.2f} in the activations; neighbour lift {pur} (`tsne.json`).")
-    if chapter == "04_mjmpc":
-        t = get("table_ii.json")["paper_model"]
-        ins = {a: t[a]["total"]["in_sample"]["mean"] for a in ("x", "z")}
-        return (f"**Result.** With $t_f$ fitted to each trial (in-sample, its only parameter), the paper's closed-loop "
-                f"MJMPC follows the policy's CoM with mean R^2 X {ins['x']:.2f} / Z {ins['z']:.2f} (`table_ii.json`).")
-    if chapter == "05_fit_tables":
-        t = get("table_ii.json")
-        pm = t["paper_model"]
-        cv = {a: pm[a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
-        null = {a: pm[a]["total"]["null_constant_t_f"]["mean"] for a in ("x", "z")}
-        return (f"**Result.** Table II: decoded with the paper's model, cross-validated R^2 X {cv['x']:.2f} / "
-                f"Z {cv['z']:.2f} (one constant t_f: {null['x']:.2f} / {null['z']:.2f}) against the paper's "
-                f"{t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f} (`table_ii.json`).")
-    if chapter == "06_feasibility":
-        f = get("feasibility.json")["paper_model"]
-        return (f"**Result.** {f['mjmpc']['total'].get('share_feasible', float('nan')):.0%} of the decoded plans and "
-                f"{f['policy']['total'].get('share_feasible', float('nan')):.0%} of the policy's motions stay within "
-                f"{f['limits']['f_max_n']:.0f} N and {f['limits']['tau_max_nm']:.0f} N m (`feasibility.json`).")
-    if chapter == "07_wbc":
-        w = get("wbc_eval.json")
-        return (f"**Result.** The engineered controller withstands {_fmt_ns(w['max_impulse_ns'])} N s (force forward / "
-                f"left / backward / right) and {'survives' if w['shin_push_108ns']['survived'] else 'falls after'} "
-                f"the 108 N s shin push (`wbc_eval.json`).")
-    if chapter == "08_human":
-        t = get("table_iii.json")
-        return (f"**Result.** Table III on the {t['label'].split(':')[0].strip()}: mean R^2 X {t['ours']['total']['X']:.2f} / "
-                f"Z {t['ours']['total']['Z']:.2f}, the paper's {t['paper']['total']['X']:.2f} / "
-                f"{t['paper']['total']['Z']:.2f} (`table_iii.json`).")
-    if chapter == "09_discussion":
-        t, w = get("table_ii.json"), get("wbc_eval.json")
-        ev = load_result(Path(resolve(policy_dir)) / "evaluation.json")
-        pol = {d: v["policy"] for d, v in ev["max_impulse_ns"].items()}
-        cv = {a: t["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
-        return (f"**Result.** Policy {_fmt_ns(pol)} N s, engineered controller {_fmt_ns(w['max_impulse_ns'])} N s; "
-                f"decoded Table II X {cv['x']:.2f} / Z {cv['z']:.2f} against the paper's "
-                f"{t['paper']['x']['total']:.2f} / {t['paper']['z']['total']:.2f}.")
-    raise ValueError(f"no result line for chapter {chapter!r}")
+    return RESULT_LINES[chapter](lambda name: load_result(r / name), policy_dir, trials)

@@ -1,0 +1,59 @@
+"""Table II's sensitivity and where x is lost (vpush_lib.decoding.sensitivity), on the independent
+generator's trials whose answers are known."""
+
+import dataclasses
+
+import pytest
+
+from vpush_lib.decoding import decoder
+from vpush_lib.decoding import sensitivity as sens
+from vpush_lib.decoding.reference_trials import reference_trials
+
+
+@pytest.fixture(scope="module")
+def trials():
+    return reference_trials(40, reading="fixed_horizon", seed=2)
+
+
+@pytest.fixture(scope="module")
+def table(trials):
+    df, _ = trials
+    return sens.sensitivity(df, decoder.DecoderParams(), k=4, floors_x_m=(0.0, 0.03), t_f_ends_s=(3.0,))
+
+
+def test_each_variant_changes_one_choice(trials, table):
+    df, _ = trials
+    rows = {(r["variant"], r["axis"]): r for r in table["rows"]}
+    base = decoder.decode_frame(df, k=4)
+    assert rows["as decoded", "x"]["n"] == base["table"]["x"]["total"]["n"]
+    assert rows["as decoded", "x"]["cross_validated_mean"] == pytest.approx(
+        base["table"]["x"]["total"]["cross_validated"]["mean"], abs=1e-12)
+    # a lower floor scores more trials in x (the unpushed ones too), a higher one fewer
+    assert rows["noise floor in x 0.00 m", "x"]["n"] > rows["as decoded", "x"]["n"] > rows["noise floor in x 0.03 m", "x"]["n"]
+    # the other reading is the decoder run with it
+    other = decoder.decode_frame(df, k=4, params=decoder.DecoderParams(reading="arrival_time"))
+    for axis in ("x", "z"):
+        assert rows["reading arrival_time", axis]["cross_validated_median"] == pytest.approx(
+            other["table"][axis]["total"]["cross_validated"]["median"], abs=1e-12)
+    longer = decoder.decode_frame(df, k=4, params=dataclasses.replace(decoder.DecoderParams(), t_f_grid=(0.12, 3.0, 0.08)))
+    assert rows["t_f search to 3.0 s", "z"]["in_sample_mean"] == pytest.approx(
+        longer["table"]["z"]["total"]["in_sample"]["mean"], abs=1e-12)
+    assert table["reading"] == "fixed_horizon" and table["t_f_end_s"] == 2.4
+
+
+def test_x_f_error_is_small_where_no_step_is_due(trials):
+    """The generator's trials come to rest on the pre-push pose with no step: the step optimiser's
+    x_f (the support's centre plus the pre-push offset) is where they rest, to the noise."""
+    df, _ = trials
+    err = sens.x_f_error(decoder.decode_frame(df, k=4))
+    assert err["total"]["n"] > 10
+    assert err["total"]["abs_error_median_m"] < 0.002 and err["total"]["share_within_tol"] == 1.0
+
+
+def test_where_x_is_lost_splits_the_difference():
+    cell = lambda m: {"mean": m, "median": m, "std": 0.0}  # noqa: E731
+    paper = {"x": {"total": {"n": 10, "in_sample": cell(0.9), "cross_validated": cell(0.2)}}}
+    oracle = {"x": {"total": {"n": 10, "in_sample": cell(0.95), "held_out_t_f_oracle_x_f": cell(0.8)}}}
+    got = sens.where_x_is_lost(paper, oracle)["mean"]
+    assert got["loss_to_t_f"] == pytest.approx(-0.15) and got["loss_to_x_f"] == pytest.approx(-0.6)
+    assert got["oracle_in_sample"] + got["loss_to_t_f"] + got["loss_to_x_f"] == pytest.approx(got["paper_cross_validated"])
