@@ -41,6 +41,7 @@ RESULT_CHAPTERS = {
     "table_ii_a0_fitted.json": "05_fit_tables",
     "z_gait.json": "05_fit_tables",
     "sensitivity.json": "05_fit_tables",
+    "controller_law.json": "05_fit_tables",
     "feasibility.json": "06_feasibility",
     "fig10.json": "06_feasibility",
     "wbc_eval.json": "07_wbc",

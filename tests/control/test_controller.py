@@ -221,3 +221,30 @@ def test_the_decoder_recovers_the_controller_t_f_where_it_tracks(ctl, push):
     t_f, r2 = decoder.fit_t_f(trial, "x", decoder_params(ctl))
     assert abs(t_f - ctl.cp.t_f) <= 0.05 * ctl.cp.t_f
     assert r2 >= 0.99
+
+
+def test_a_t_f_law_sets_each_pushs_t_f_from_its_capture_offset(ctl):
+    """Rung (c)'s controller: with ``t_f_law`` the first re-plan a sample after the push latches
+    ``t_f = a + b d`` from the CoM's capture offset along the push, a larger push a longer t_f, and the
+    plans use it; without the law t_f stays the constant."""
+    from vpush_lib.control.controller import ControllerParams
+    from vpush_lib.decoding.step_optimizer import GRAVITY
+
+    law = ControllerParams(t_f_law=(0.4, 4.0))
+    latched, seen = [], []
+    for impulse in (15.0, 45.0):
+        c = EngineeredController(ctl.env, law)
+        push = Push(impulse, 0.0, "pelvis", time_s=law.settle_s)
+        t_latch = push.time_s + push.duration_s + law.law_sample_s
+        log = [(t, m["com"].copy(), m["com_vel"].copy()) for t, m, _ in c.episode([push], law.settle_s + 0.5)]
+        pre = min(log, key=lambda r: abs(r[0] - push.time_s))[1]  # the measurements nearest the onset
+        _, com, vel = min(log, key=lambda r: abs(r[0] - t_latch))  # and the latch
+        seen.append(abs(com[0] - pre[0]) + abs(vel[0]) / np.sqrt(GRAVITY / pre[2]))
+        latched.append(c.t_f_now)
+        assert c.plan["s"].shape[0] - 1 == int(round(c.t_f_now / law.plan_dt))  # the plan's horizon is t_f
+    assert law.t_f_range[0] < latched[0] < latched[1] <= law.t_f_range[1]
+    for t_f, d in zip(latched, seen):  # the law at the capture offset, to the 20 ms between samples and latch
+        assert t_f == pytest.approx(0.4 + 4.0 * d, abs=0.02)
+    plain = EngineeredController(ctl.env)
+    plain.run([Push(45.0, 0.0, "pelvis", time_s=law.settle_s)], law.settle_s + 0.5)
+    assert plain.t_f_now == plain.cp.t_f

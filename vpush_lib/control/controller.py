@@ -40,7 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..decoding import mjmpc
-from ..decoding.step_optimizer import StepParams, plan_step
+from ..decoding.step_optimizer import GRAVITY, StepParams, plan_step
 from ..envs.push_env import ValkyriePushEnv
 from ..learning.evaluate import scan_max
 from ..provenance import provenance, write_json
@@ -65,6 +65,23 @@ class ControllerParams:
     crouch_s: float = 0.24  # s; the crouch from the nominal pose, an eq. (5) plan ending here
     settle_s: float = 1.2  # s; the CoM is at rest on its target from here: the trials' pushes start here
     adapt_steps: bool = False  # re-solve the step location during the swing (Khadiv et al. 2016)
+    #: ``(a, b)``: a ``t_f`` that depends on the push (rung (c) of the decoder's validation),
+    #: ``t_f = a + b d`` (s) with ``d`` the capture offset along the push at the first re-plan a full
+    #: ``law_sample_s`` after it, ``|(c - c_pre) . u| + |cdot . u| / omega`` (m; ``c_pre`` the CoM at
+    #: the push's onset, ``u`` its direction, ``omega = sqrt(g / z_pre)``), clipped to ``t_f_range``
+    #: and held for the rest of the episode; ``None``: the constant ``t_f``.
+    t_f_law: tuple[float, float] | None = None
+    t_f_range: tuple[float, float] = (0.4, 1.2)
+    law_sample_s: float = 0.04
+
+    def __post_init__(self) -> None:
+        from ..errors import ParameterError
+
+        if self.t_f_law is not None and not (len(self.t_f_law) == 2 and all(np.isfinite(self.t_f_law))):
+            raise ParameterError(f"ControllerParams.t_f_law={self.t_f_law}: allowed None or (a, b), finite, "
+                                 "t_f = a + b d in s")
+        if not (0.12 <= self.t_f_range[0] < self.t_f_range[1] <= 4.0):
+            raise ParameterError(f"ControllerParams.t_f_range={self.t_f_range} s: allowed 0.12 <= lo < hi <= 4")
 
 
 #: ``1 / max tau^3 (1 - tau)^3`` (at tau = 1/2): the lift term of :func:`swing_path` peaks at ``step_height``
@@ -168,14 +185,33 @@ class EngineeredController:
         #: instant. A point mass that moves as planned leaves zeros; QP tracking error and what the
         #: plan's point mass does not hold (a leg's motion after a push on it) leave the rest.
         self.innovations: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
+        self.t_f_now = self.cp.t_f  # s; with ``t_f_law``, the push's t_f from its latch on
+        self._law = None  # (push, CoM at its onset) until t_f is latched
 
     def _support_target(self) -> np.ndarray:
         """Rest point of the CoM: the middle of the contact soles plus the nominal stance's offset."""
         pts = np.array([self.feet[f][:2] for f in self.contacts])
         return pts.mean(axis=0) + (self.com_offset if len(self.contacts) == 2 else 0.0)
 
+    def _latch_t_f(self, t_now: float, com: np.ndarray, com_vel: np.ndarray) -> None:
+        """``t_f_law``: hold the CoM at the push's onset, then set ``t_f_now`` from the capture offset
+        (:class:`ControllerParams`) at the first re-plan a full ``law_sample_s`` after the push."""
+        cp = self.cp
+        if cp.t_f_law is None or self._law is None or self._law[0] is None:
+            return
+        push, c_pre = self._law
+        if t_now <= push.time_s + 1e-9:
+            self._law = (push, com.copy())
+        elif c_pre is not None and t_now >= push.time_s + push.duration_s + cp.law_sample_s - 1e-9:
+            u = np.array([np.cos(np.radians(push.direction_deg)), np.sin(np.radians(push.direction_deg))])
+            omega = np.sqrt(GRAVITY / c_pre[2])
+            d = abs(float((com[:2] - c_pre[:2]) @ u)) + abs(float(com_vel[:2] @ u)) / omega
+            self.t_f_now = float(np.clip(cp.t_f_law[0] + cp.t_f_law[1] * d, *cp.t_f_range))
+            self._law = (None, None)
+
     def _replan(self, t_now: float, com: np.ndarray, com_vel: np.ndarray) -> None:
         cp = self.cp
+        self._latch_t_f(t_now, com, com_vel)
         if self.plan is not None:  # what the last plan did not foresee (see ``innovations``)
             ref = self.plan_state(t_now)
             self.innovations.append((t_now, com - ref[0], com_vel - ref[1], self.swing is not None))
@@ -211,7 +247,7 @@ class EngineeredController:
                 if k < len(self._crouch) - 1:  # the crouch: its plan from the start, the rest that is left
                     traj.append(self._crouch[k:])
                     continue
-            sol = mjmpc.solve(s0, targets[i], cp.t_f, cp.plan_dt, bounds, warm=False)  # history-free
+            sol = mjmpc.solve(s0, targets[i], self.t_f_now, cp.plan_dt, bounds, warm=False)  # history-free
             traj.append(sol.s)
         n = max(len(tr) for tr in traj)  # a shorter (crouch) plan rests at its end: hold its last state
         traj = np.stack([np.vstack([tr, np.repeat(tr[-1:], n - len(tr), axis=0)]) for tr in traj], axis=2)  # (N+1, 3, 3)
@@ -282,6 +318,8 @@ class EngineeredController:
         env, sim = self.env, self.env.sim
         env.reset(seed=seed, options={"pushes": pushes})
         self.reset()
+        if self.cp.t_f_law is not None and pushes:
+            self._law = (pushes[0], None)  # the first push sets t_f (rung (c) pushes once)
         for k in range(int(round(duration_s * env.config.sim_hz))):
             t_now = k * env.dt
             tau = np.clip(self.tick(t_now), -env.tau_max, env.tau_max)

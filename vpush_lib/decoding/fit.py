@@ -144,7 +144,8 @@ def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: in
             t_null = float(np.median(train["t_f"]))
             tasks += [({"fold": fold}, by_id[int(row["trial_id"])], axis, row, law, t_null)
                       for row in f_ax[f_ax["trial_id"].isin(test_ids)].to_dict("records")]
-    return pd.DataFrame(_held_out_rows(tasks, params, n_jobs)), laws
+    rows = _held_out_rows(tasks, params, n_jobs)  # none: no axis had 3 kept training rows in any fold
+    return pd.DataFrame(rows, columns=["fold", *_HELD_OUT_COLUMNS]).astype({"decidable": bool}), laws
 
 
 _HELD_OUT_COLUMNS = ("trial_id", "axis", "strategy", "decidable", "t_f_cv", "r2_cv", "t_f_null", "r2_null", "r2_in_sample")

@@ -21,7 +21,7 @@ from typing import Callable
 
 from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
 
-__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "settings_for", "policy_trials", "controller_trials_path",
+__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
            "table_ii_a0_fitted", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "result_line", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
@@ -46,6 +46,8 @@ class Settings:
     controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
     controller_impulse_max: float = 100.0
     controller_off_com_trials: int = 60  # the controller pushed off the CoM, beside rung (b)
+    controller_law_trials: int = 200  # rung (c): the controller with a known t_f law (0: skip)
+    controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
     tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
     human_trials: int = 60          # the human surrogate (chapter 08)
@@ -64,6 +66,7 @@ SETTINGS = {
     "small": Settings(name="small", n_trials=24, out_dir="data/cache/trials_small",
                       results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
                       off_com_trials=6, controller_trials=8, controller_impulse_max=60.0, controller_off_com_trials=4,
+                      controller_law_trials=8,
                       tracking_per_link=1, loss_sources_per_strategy=1, human_trials=20,
                       human_k=3, wbc=False, clean_tree=False),
 }
@@ -500,6 +503,59 @@ def sensitivity(s: Settings) -> Path:
         sensitivity=table, where_lost=lost, oracle_reading=oracle["params"].reading))
 
 
+def controller_law(s: Settings) -> Path | None:
+    """``controller_law.json``: rung (c), a known ``t_f`` law. The engineered controller runs with
+    ``t_f = a + b d`` (``s.controller_law``; :attr:`vpush_lib.control.controller.ControllerParams.t_f_law`)
+    over ``s.controller_law_trials`` pelvis pushes; each trial's true ``t_f`` is the law at the
+    capture offset of its recorded start sample. Decoded with the model the controller implements
+    (both readings): Table II, the in-sample and cross-validated ``t_f`` against the truth
+    (median relative error, m s), and the span of the true ``t_f``. ``None`` when the count is 0."""
+    import math
+
+    import numpy as np
+
+    from ..control.controller import ControllerParams
+    from ..control.controller_trials import collect_controller, settled
+    from ..decoding import decoder
+    from ..provenance import provenance, write_json
+    from ..trials.rollouts import CollectConfig
+
+    if s.controller_law_trials <= 0:
+        return None
+    cp = ControllerParams(t_f_law=tuple(s.controller_law))
+    cfg = settled(CollectConfig(n_trials=s.controller_law_trials, impulse_range_ns=(0.0, s.controller_impulse_max),
+                                seed=s.seed + 1, grid=min(44, s.controller_law_trials)), cp)
+    path = collect_controller(cfg, cp, out_dir=resolve(s.out_dir), progress=False)
+    base, _ = _controller_model()
+    k = min(s.k, max(2, s.controller_law_trials // 4))
+    out = {}
+    for reading in decoder.READINGS:
+        res = decoded(path, dataclasses.replace(base, reading=reading), k, s.seed)
+        truth = {}
+        for tr in res["trials"]:  # the law at the recorded start sample (the controller latched it there)
+            st = tr.start
+            omega = math.sqrt(9.81 / st.z_f)
+            d = abs(float((st.c0 - st.origin) @ st.u)) + abs(float(st.v0 @ st.u)) / omega
+            truth[st.trial_id] = float(np.clip(cp.t_f_law[0] + cp.t_f_law[1] * d, *cp.t_f_range))
+        fits = res["fits"][res["fits"]["kept"] & (res["fits"]["axis"] == "x")]
+        cv = res["cv"][res["cv"]["axis"] == "x"]
+
+        def rel(got, ids, truth=truth):
+            return [abs(g - truth[int(i)]) / truth[int(i)] for g, i in zip(got, ids)]
+
+        t_true = [truth[int(i)] for i in fits["trial_id"]]
+        out[reading] = {"table": res["table"],
+                        "true_t_f_s": {"min": float(np.min(t_true)) if t_true else None,
+                                       "max": float(np.max(t_true)) if t_true else None, "n": len(t_true)},
+                        "in_sample_t_f_relative_error_median": float(np.median(rel(fits["t_f"], fits["trial_id"])))
+                        if len(fits) else None,
+                        "cross_validated_t_f_relative_error_median": float(np.median(rel(cv["t_f_cv"], cv["trial_id"])))
+                        if len(cv) else None}
+    return write_json(s.results / "controller_law.json", provenance(
+        {"controller": dataclasses.asdict(cp), "n_trials": s.controller_law_trials, "k": k,
+         "trials": relative(path)}, seed=s.seed, n_survived_decoded=len(res["trials"]), **out))
+
+
 @dataclass(frozen=True)
 class Step:
     """One step of :func:`build_all`: its name, the function that writes its files and the files."""
@@ -519,6 +575,7 @@ STEPS: tuple[Step, ...] = (
     Step("decoder_tables", decoder_tables, ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")),
     Step("sensitivity", sensitivity, ("sensitivity.json",)),
     Step("controller_decoding", controller_decoding, ("controller_decoding.json",)),
+    Step("controller_law", controller_law, ("controller_law.json",)),
     Step("table_ii_a0_fitted", table_ii_a0_fitted, ("table_ii_a0_fitted.json",)),
     Step("z_gait", z_gait, ("z_gait.json",)),
     Step("table_iii", table_iii, ("table_iii.json",)),
