@@ -21,6 +21,7 @@ BUILTIN = {
     errors.MJMPCInfeasible: ValueError,
     errors.WBCInfeasible: RuntimeError,
     errors.RecordingError: ValueError,
+    errors.InputError: ValueError,
 }
 
 
@@ -98,3 +99,11 @@ def test_unreadable_recording_raises_recording_error(tmp_path):
     (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
     with pytest.raises(errors.RecordingError, match="bad.csv"):
         loaders.read_table(tmp_path / "bad.csv")
+
+
+def test_a_malformed_run_record_raises_input_error(tmp_path):
+    from vpush_lib.learning import registry
+
+    (tmp_path / "run.json").write_text("[1, 2]")
+    with pytest.raises(errors.InputError, match="run.json"):
+        registry.read_run(tmp_path / "run.json")

@@ -21,6 +21,7 @@ from gymnasium.envs.registration import register, registry
 from ._lazy import attach
 from .errors import (
     DecodingError,
+    InputError,
     MissingInputError,
     MJMPCInfeasible,
     ParameterError,
@@ -49,5 +50,5 @@ _NAMES = {
     "DecodeConfig": ".decode", "decode_policy": ".decode:decode",
 }
 __all__ = ["__version__", "ENV_ID", "VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound",
-           "ResumeMismatchError", "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError", *_NAMES]
+           "ResumeMismatchError", "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError", "InputError", *_NAMES]
 __getattr__, __dir__ = attach(__name__, _NAMES)

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from .cli_options import FieldOptions
+from .errors import ParameterError
 
 __all__ = ["NOT_OPTIONS", "REFERENCE_PROB", "argv_is_cli", "collect_options", "decode_options", "main", "parser",
            "train_config", "train_options"]
@@ -133,7 +134,7 @@ def _lab_env(text: str | None) -> dict:
     for item in filter(None, (text or "").split(",")):
         key, sep, value = item.partition("=")
         if not sep:
-            raise ValueError(f"--lab-env: {item!r} is not KEY=VALUE")
+            raise ParameterError(f"--lab-env: {item!r} is not KEY=VALUE")
         try:
             out[key.strip()] = float(value)
         except ValueError:
@@ -203,7 +204,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                                                 "stands_where_pd_does")}, indent=2))
         return 0
     if args.noise_stance_s != 10.0 or args.noise_diagnosis:
-        raise ValueError("--noise-stance-s, --noise-diagnosis: only with --noise-only")
+        raise ParameterError("--noise-stance-s, --noise-diagnosis: only with --noise-only")
     result = evaluate_policy_folder(args.policy, out=args.out, seeds=3 if args.seeds is None else args.seeds,
                                     tol_ns=args.tol_ns, noise_levels=args.noise_levels)
     print(json.dumps(result["max_impulse_ns"], indent=2))
@@ -218,7 +219,7 @@ def _collect(args: argparse.Namespace) -> int:
         from .control.controller_trials import collect_controller, settled
 
         if args.scheduler is not None:
-            raise ValueError("--scheduler: the engineered controller's trials run on local processes only")
+            raise ParameterError("--scheduler: the engineered controller's trials run on local processes only")
         path = collect_controller(settled(cfg), out_dir=args.out)  # pushed once its crouch is at rest
     else:
         path = collect(args.policy, cfg, out_dir=args.out, scheduler=args.scheduler)

@@ -24,6 +24,8 @@ import typing
 from collections.abc import Mapping
 from typing import Any
 
+from .errors import ParameterError
+
 __all__ = ["FieldOptions", "comma_list", "comma_weights", "field_flags"]
 
 
@@ -74,7 +76,7 @@ def _default(f: dataclasses.Field):
         return f.default
     if f.default_factory is not dataclasses.MISSING:
         return f.default_factory()
-    raise ValueError(f"{f.name}: a field without a default cannot be an optional option")
+    raise ParameterError(f"{f.name}: a field without a default cannot be an optional option")
 
 
 def _shown(value) -> str:
@@ -112,7 +114,7 @@ class FieldOptions:
         neither = sorted(set(fields) - set(self.flags) - set(not_options))
         unknown = sorted(set(not_options) - set(fields))
         if both or neither or unknown:
-            raise ValueError(f"{cls.__name__}: fields both options and not ({both}), neither ({neither}), "
+            raise ParameterError(f"{cls.__name__}: fields both options and not ({both}), neither ({neither}), "
                              f"listed but not fields ({unknown})")
         self.not_options = dict(not_options)
         hints = typing.get_type_hints(cls)
@@ -141,7 +143,7 @@ class FieldOptions:
             origin, args = typing.get_origin(tp), typing.get_args(tp)
             if len(flags) > 1:  # a fixed-length tuple, one option per element
                 if origin is not tuple or len(args) != len(flags) or Ellipsis in args:
-                    raise ValueError(f"{self.cls.__name__}.{name}: {len(flags)} flags need a tuple of {len(flags)}")
+                    raise ParameterError(f"{self.cls.__name__}.{name}: {len(flags)} flags need a tuple of {len(flags)}")
                 for i, (flag, dest) in enumerate(zip(flags, self.dests(name))):
                     part = helps[i] if isinstance(helps, (tuple, list)) else text
                     parser.add_argument(f"--{flag}", dest=dest, type=args[i], metavar=dest.upper(),
@@ -155,7 +157,7 @@ class FieldOptions:
             elif tp in (int, float, str):
                 kind = tp
             else:
-                raise ValueError(f"{self.cls.__name__}.{name}: no option type for {tp!r}")
+                raise ParameterError(f"{self.cls.__name__}.{name}: no option type for {tp!r}")
             parser.add_argument(f"--{flags[0]}", dest=self.dests(name)[0], type=kind, metavar=self.dests(name)[0].upper(),
                                 default=None if self.overrides else default,
                                 help=f"{text} [default: {_shown(default)}]")

@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from . import ENV_ID
-from .errors import DecodingError
+from .errors import DecodingError, ParameterError
 from .provenance import provenance, write_json
 
 # The stages (simulator, torch, sklearn, plotly) are imported inside the functions that use them, as in
@@ -59,9 +59,9 @@ class DecodeConfig:
 
     def validate(self) -> None:
         if self.k < 2:
-            raise ValueError(f"k={self.k} out of range: allowed >= 2 folds")
+            raise ParameterError(f"k={self.k} out of range: allowed >= 2 folds")
         if self.n_trials < self.k:
-            raise ValueError(f"n_trials={self.n_trials} out of range: allowed >= k={self.k}")
+            raise ParameterError(f"n_trials={self.n_trials} out of range: allowed >= k={self.k}")
 
 
 def _check_env(env_id: str) -> None:
@@ -70,9 +70,9 @@ def _check_env(env_id: str) -> None:
     try:
         spec = gym.spec(env_id)
     except Exception as exc:  # noqa: BLE001 - gymnasium raises several kinds
-        raise ValueError(f"environment id {env_id!r} does not exist ({type(exc).__name__})") from exc
+        raise ParameterError(f"environment id {env_id!r} does not exist ({type(exc).__name__})") from exc
     if "vpush_lib.envs.push_env" not in str(spec.entry_point):
-        raise ValueError(f"environment {env_id!r} is not a vpush push-recovery environment")
+        raise ParameterError(f"environment {env_id!r} is not a vpush push-recovery environment")
 
 
 def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: DecodeConfig = DecodeConfig(),
@@ -85,7 +85,7 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
     cfg.validate()
     out = Path(out)
     if out.exists():
-        raise ValueError(f"output folder {out} exists already; choose a new one")
+        raise ParameterError(f"output folder {out} exists already; choose a new one")
     if trials is None:
         _check_env(cfg.env_id)
         policy = policies.load(None if policy_spec is None else str(policy_spec))  # fails early on a bad model

@@ -7,7 +7,7 @@ Each subclass also subclasses the builtin it replaces, so that code written agai
 from __future__ import annotations
 
 __all__ = ["VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound", "ResumeMismatchError",
-           "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError"]
+           "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError", "InputError"]
 
 
 class VpushError(Exception):
@@ -48,3 +48,8 @@ class WBCInfeasible(VpushError, RuntimeError):
 
 class RecordingError(VpushError, ValueError):
     """A recording that cannot be read; the message names the file and what is wrong."""
+
+
+class InputError(VpushError, ValueError):
+    """A record or table the library reads is malformed (a ``run.json`` that is not a JSON object or
+    lacks a key, a registry with a parent that names no run); the message names the file."""

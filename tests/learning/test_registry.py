@@ -21,13 +21,14 @@ def _record(rid, parent=None):
 def test_every_run_folder_has_a_record_and_the_registry_lists_it():
     folders = sorted(p for p in (ROOT / "data" / "runs").iterdir() if p.is_dir())
     assert folders and not [p.name for p in folders if not (p / "run.json").is_file()]
-    assert not [p.name for p in (ROOT / "data" / "runs").iterdir() if p.is_file()], "loose files in data/runs"
+    loose = [p.name for p in (ROOT / "data" / "runs").iterdir() if p.is_file()]
+    assert loose == ["index.json"], f"loose files in data/runs: {loose}"
     assert not (ROOT / "data" / "policy" / "alternatives").exists(), "runs live in data/runs now"
     df = load_runs(ROOT)
     assert list(df.columns) == list(COLUMNS) and df["id"].is_unique
     assert set(df["folder"]) == {f"data/runs/{p.name}" for p in folders} | {"data/policy"}
-    for parent in df["parent"].dropna():
-        assert (ROOT / parent).is_dir(), f"parent {parent} is not a folder"
+    for parent in df["parent"].dropna():  # parents by id, each a registered run
+        assert parent in set(df["id"]), f"parent {parent} is no run id"
     for row in df.itertuples():
         log = ROOT / row.folder / "training_log.csv"
         assert (not pd.isna(row.training_log)) == log.is_file()
@@ -83,3 +84,26 @@ def test_duplicate_ids_are_refused_naming_both_files(tmp_path):
     with pytest.raises(ValueError, match="same") as err:
         load_runs(tmp_path)
     assert "runs/a/run.json" in str(err.value) and "runs/b/run.json" in str(err.value)
+
+
+def test_the_committed_run_index_is_the_registry():
+    """data/runs/index.json is what registry.run_index makes of the run records: every run with its
+    alias, parent id, revision, purpose, verdict and whether it is shipped (regenerate it with
+    registry.write_index after editing a run.json)."""
+    from vpush_lib.learning import registry
+
+    committed = json.loads((ROOT / registry.INDEX).read_text())["runs"]
+    assert committed == json.loads(json.dumps(registry.run_index(ROOT)))
+    ids = {r["id"] for r in committed}
+    assert all(r["parent"] is None or r["parent"] in ids for r in committed)
+    assert [r["shipped"] for r in committed].count("shipped") == 1
+
+
+def test_an_unknown_parent_id_is_refused(tmp_path):
+    from vpush_lib.learning import registry
+
+    d = tmp_path / "data" / "runs" / "one"
+    d.mkdir(parents=True)
+    (d / "run.json").write_text(json.dumps(_record("one", "nobody")))
+    with pytest.raises(ValueError, match="nobody"):
+        registry.run_index(tmp_path)

@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 from ..decoding.step_optimizer import StepParams
+from ..errors import ParameterError
 from ..sim.robot import ACTUATED_JOINTS, SOLE_SIZE
 
 __all__ = ["GRAVITY", "DIRECTIONS", "CaptureModel", "max_impulse_ns", "bounds_table", "from_env"]
@@ -68,11 +69,11 @@ class CaptureModel:
                      "sole_side_m", "step_length_m", "separation_max_m", "separation_min_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"CaptureModel.{name}={v!r} is out of range: allowed a finite number > 0")
+                raise ParameterError(f"CaptureModel.{name}={v!r} is out of range: allowed a finite number > 0")
         if not math.isfinite(self.com_offset_m):
-            raise ValueError(f"CaptureModel.com_offset_m={self.com_offset_m!r} must be finite")
+            raise ParameterError(f"CaptureModel.com_offset_m={self.com_offset_m!r} must be finite")
         if not self.separation_min_m <= self.stance_width_m <= self.separation_max_m:
-            raise ValueError(f"CaptureModel.stance_width_m={self.stance_width_m!r} is out of range: allowed "
+            raise ParameterError(f"CaptureModel.stance_width_m={self.stance_width_m!r} is out of range: allowed "
                              f"[separation_min_m={self.separation_min_m}, separation_max_m={self.separation_max_m}] m")
 
     @property
@@ -106,9 +107,9 @@ def max_impulse_ns(model: CaptureModel, direction: str, n_steps: int) -> float:
     ``n_steps = 0`` is the ankle strategy alone: ``J = m omega (e - c_0)`` for the sole edge ``e``."""
     model.validate()
     if direction not in DIRECTIONS:
-        raise ValueError(f"direction={direction!r} is not one of {DIRECTIONS}")
+        raise ParameterError(f"direction={direction!r} is not one of {DIRECTIONS}")
     if not (isinstance(n_steps, int) and 0 <= n_steps <= 1000):
-        raise ValueError(f"n_steps={n_steps!r} is out of range: allowed an integer in [0, 1000]")
+        raise ParameterError(f"n_steps={n_steps!r} is out of range: allowed an integer in [0, 1000]")
     steps, edge0 = _landings(model, direction, n_steps)
     growth = math.exp(model.omega * model.step_time_s)
     best = edge0  # largest capturable xi_0 so far (m from the CoM)

@@ -334,7 +334,7 @@ class RecordConfig:
                   ("after_s", 0.0 < self.after_s <= 30.0, "(0, 30] s")]
         for name, ok, allowed in checks:
             if not ok:
-                raise ValueError(f"RecordConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
+                raise ParameterError(f"RecordConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
 
 
 def record_reference_states(cfg: RecordConfig, out: str | os.PathLike, progress: bool = True) -> Path:

@@ -36,7 +36,7 @@ import daqp
 import numpy as np
 import pinocchio as pin
 
-from ..errors import WBCInfeasible
+from ..errors import ParameterError, WBCInfeasible
 from ..sim.limits import actuated_limits
 from ..sim.robot import ACTUATED_JOINTS, SOLE_OFFSET, LockedModel, load_pinocchio, nominal_joint_vector
 from .wbc_kernels import GAINS, assemble, finish, gather, grow, hold, kkt, layout
@@ -174,7 +174,7 @@ class WholeBodyController:
         ``ACTUATED_JOINTS`` order only on output."""
         nv = self.nv
         if sorted(self.v_idx.tolist()) != list(range(6, nv)) or sorted(self.q_idx.tolist()) != list(range(7, nv + 1)):
-            raise ValueError("expected a free-flyer base followed by the 11 actuated joints")
+            raise ParameterError("expected a free-flyer base followed by the 11 actuated joints")
         self._act = self.v_idx - 6                     # pinocchio joint slot of each ACTUATED_JOINTS entry
         self._q_nom_pin = np.zeros(nv - 6)
         self._q_nom_pin[self._act] = self.q_nominal

@@ -48,6 +48,7 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import KFold
 
+from ..errors import ParameterError
 from ..provenance import (
     FIT_CODE,
     atomic_path,
@@ -101,7 +102,7 @@ def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: floa
     ``s0`` holds the one-sample acceleration, ``a_slope`` :func:`initial_acceleration` over ``accel_window_s``;
     ``z_target`` is ``"rest"`` (the recorded final height) or ``"pre_push"``."""
     if z_target not in ("rest", "pre_push"):
-        raise ValueError(f"z_target must be 'rest' or 'pre_push', got {z_target!r}")
+        raise ParameterError(f"z_target must be 'rest' or 'pre_push', got {z_target!r}")
     out = []
     for tid, g in df.groupby("trial_id", sort=True):
         g = g.sort_values("t")
@@ -152,7 +153,7 @@ HORIZONS = ("shrinking", "receding")
 def check_horizon(horizon: str) -> str:
     """``horizon`` if it is one of :data:`HORIZONS`, else ``ValueError`` naming the allowed values."""
     if horizon not in HORIZONS:
-        raise ValueError(f"horizon must be one of {HORIZONS}, got {horizon!r}")
+        raise ParameterError(f"horizon must be one of {HORIZONS}, got {horizon!r}")
     return horizon
 
 
@@ -163,7 +164,7 @@ def _plan(s0: np.ndarray, y_f: float, t_f: float, dt: float, n: int, horizon: st
         return mjmpc.trajectory(s0, y_f, t_f, dt, n, bounds)
     check_horizon(horizon)
     if bounds.active:
-        raise ValueError("horizon='receding' is fitted without bounds (bounds must be mjmpc.UNBOUNDED)")
+        raise ParameterError("horizon='receding' is fitted without bounds (bounds must be mjmpc.UNBOUNDED)")
     return mjmpc.receding_trajectory(s0, y_f, t_f, dt, n)
 
 
@@ -172,7 +173,7 @@ def start_state(seg: Segment, t_f: float, accel: str = "fit", horizon: str = "sh
     velocity, and the acceleration of ``accel`` (see the module docstring). With ``"fit"`` the
     acceleration minimises the squared error: the unbounded trajectory is ``base + a0 g``."""
     if accel not in ACCEL_MODES:
-        raise ValueError(f"accel must be one of {ACCEL_MODES}, got {accel!r}")
+        raise ParameterError(f"accel must be one of {ACCEL_MODES}, got {accel!r}")
     s0 = np.array(seg.s0, dtype=float)
     if accel == "slope":
         s0[2] = seg.a_slope
@@ -245,12 +246,12 @@ def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 
                    kind: str = "piecewise", accel: str = "fit", horizon: str = "shrinking") -> pd.DataFrame:
     """k-fold CV over trials: one row per held-out (trial, axis) with predicted ``t_f`` and R^2."""
     if k < 2:
-        raise ValueError(f"k must be >= 2 folds, got {k}")
+        raise ParameterError(f"k must be >= 2 folds, got {k}")
     fits = used(per_trial_fits(df, accel=accel, horizon=horizon) if fits is None else fits)
     segs = {(s.trial_id, s.axis): s for s in segments(df)}
     trials = np.array(sorted(fits["trial_id"].unique()))
     if len(trials) < k:
-        raise ValueError(f"k={k} folds need at least {k} surviving trials above the noise floor, got {len(trials)}")
+        raise ParameterError(f"k={k} folds need at least {k} surviving trials above the noise floor, got {len(trials)}")
     rows = []
     for fold, (tr, te) in enumerate(KFold(k, shuffle=True, random_state=seed).split(trials)):
         train_ids, test_ids = set(trials[tr]), set(trials[te])
@@ -294,7 +295,7 @@ def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int 
     df = read_trials(trials) if not isinstance(trials, pd.DataFrame) else trials
     fits = per_trial_fits(df, accel=accel, horizon=horizon)
     if fits.empty:
-        raise ValueError("no surviving trial long enough to fit")
+        raise ParameterError("no surviving trial long enough to fit")
     cv = cross_validate(df, fits, k=k, seed=seed, kind=kind, accel=accel, horizon=horizon)
     table = table_ii(cv)
     kept = used(fits)

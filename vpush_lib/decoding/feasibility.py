@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
+
 __all__ = ["GRAVITY", "F_MAX", "TAU_MAX", "VALKYRIE_MASS", "Wrench", "required_wrench"]
 
 GRAVITY = 9.81
@@ -49,13 +51,13 @@ def required_wrench(x, z, ax, az, pivot_x=0.0, mass: float = VALKYRIE_MASS) -> W
     ``(ax, az)`` (arrays of equal length, m and m/s^2); ``pivot_x`` may change over time (a step)."""
     x, z, ax, az = (np.asarray(v, dtype=float) for v in (x, z, ax, az))
     if not (x.shape == z.shape == ax.shape == az.shape):
-        raise ValueError(f"x, z, ax, az must have one shape, got {x.shape}, {z.shape}, {ax.shape}, {az.shape}")
+        raise ParameterError(f"x, z, ax, az must have one shape, got {x.shape}, {z.shape}, {ax.shape}, {az.shape}")
     if mass <= 0:
-        raise ValueError(f"mass must be > 0 kg, got {mass}")
+        raise ParameterError(f"mass must be > 0 kg, got {mass}")
     rx = x - np.asarray(pivot_x, dtype=float)
     rz = z
     if np.any(rz <= 0):
-        raise ValueError("the CoM must stay above the pivot (z > 0)")
+        raise ParameterError("the CoM must stay above the pivot (z > 0)")
     fx = mass * ax
     fz = mass * (az + GRAVITY)
     length = np.hypot(rx, rz)

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..errors import ParameterError
 from .scores import WINDOW_S
 from .trial import trials_from_frame
 
@@ -37,7 +38,7 @@ def _windows(df: pd.DataFrame, push_duration_s: float, window_s: float, min_rows
     """``(trial_id, rows)`` of each surviving trial's analysis window (sorted by time, at least
     ``min_rows`` of them), the sample period in ``rows.attrs["dt"]`` (s)."""
     if not np.isfinite(window_s) or window_s <= 0:
-        raise ValueError(f"window_s must be a finite number > 0 s, got {window_s!r}")
+        raise ParameterError(f"window_s must be a finite number > 0 s, got {window_s!r}")
     for tid, g in df.groupby("trial_id", sort=True):
         if not bool(g["survived"].iloc[0]) or len(g) < max(2, min_rows):
             continue
@@ -81,7 +82,7 @@ def cop_at_bound(df: pd.DataFrame, half_length: float, half_width: float, tol_m:
     a whole-body QP whose CoP bound is these rectangles then cannot realise a larger CoM
     acceleration than the one it has, whatever its CoM plan asks (the plan stops being tracked)."""
     if not (half_length > 0 and half_width > 0 and tol_m >= 0):
-        raise ValueError(f"half_length={half_length}, half_width={half_width} must be > 0 m and tol_m={tol_m} >= 0 m")
+        raise ParameterError(f"half_length={half_length}, half_width={half_width} must be > 0 m and tol_m={tol_m} >= 0 m")
     rows = []
     for tid, g in df.groupby("trial_id", sort=True):
         if not bool(g["survived"].iloc[0]):
@@ -123,7 +124,7 @@ def r2_by_touchdowns(scores: pd.DataFrame, events: pd.DataFrame, column: str = "
     per bin of the touchdown count of ``events`` (:func:`contact_events`); bins ``(lo, hi]`` from
     ``bins``, the first one ``[0, bins[0]]``."""
     if list(bins) != sorted(set(bins)):
-        raise ValueError(f"bins must be strictly increasing, got {bins!r}")
+        raise ParameterError(f"bins must be strictly increasing, got {bins!r}")
     merged = scores.merge(events, on="trial_id", how="inner")
     edges = [-1, *bins]
     labels = [f"{lo + 1}-{hi}" if hi > lo + 1 else f"{hi}" for lo, hi in zip(edges[:-1], edges[1:])]
@@ -143,7 +144,7 @@ def action_high_frequency_share(df: pd.DataFrame, cutoff_hz: float = 2.0, push_d
     ``RewardConfig.w_smooth`` and ``k_rate`` see, wherever no joint limit clips the target)."""
     cols = sorted((c for c in df.columns if c.startswith("a_") and c[2:].isdigit()), key=lambda c: int(c[2:]))
     if not cols:
-        raise ValueError("the trials have no action columns a_0, a_1, ...")
+        raise ParameterError("the trials have no action columns a_0, a_1, ...")
     rows = []
     for tid, g in _windows(df, push_duration_s, window_s, min_rows=4):
         shares = [high_frequency_share(g[c].to_numpy(), g.attrs["dt"], cutoff_hz) for c in cols]
@@ -159,7 +160,7 @@ def high_frequency_share(y: np.ndarray, dt: float, cutoff_hz: float = 2.0) -> fl
     line (to rounding), NaN when ``y`` holds a non-finite sample (e.g. actions a controller does not record)."""
     nyquist = 0.5 / dt
     if not (np.isfinite(cutoff_hz) and 0.0 < cutoff_hz < nyquist):
-        raise ValueError(f"cutoff_hz must be in (0, {nyquist:g}) Hz (the Nyquist frequency), got {cutoff_hz!r}")
+        raise ParameterError(f"cutoff_hz must be in (0, {nyquist:g}) Hz (the Nyquist frequency), got {cutoff_hz!r}")
     y = np.asarray(y, dtype=float)
     if not np.all(np.isfinite(y)):
         return float("nan")

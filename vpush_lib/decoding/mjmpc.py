@@ -34,7 +34,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..errors import MJMPCInfeasible
+from ..errors import MJMPCInfeasible, ParameterError
 
 __all__ = ["INF", "MJMPCInfeasible", "Bounds", "UNBOUNDED", "dynamics", "condensed", "receding_feedback",
            "horizon_steps", "Solution", "solve", "CvxpyMJMPC", "quintic", "closed_loop", "trajectory",
@@ -56,7 +56,7 @@ class Bounds:
         for name in ("x", "v", "a", "j"):
             lo, hi = getattr(self, name)
             if not (lo <= hi) or math.isnan(lo) or math.isnan(hi):
-                raise ValueError(f"Bounds.{name}=({lo}, {hi}): lower bound must be <= upper bound")
+                raise ParameterError(f"Bounds.{name}=({lo}, {hi}): lower bound must be <= upper bound")
         active = any(abs(b) < INF for name in ("x", "v", "a", "j") for b in getattr(self, name))
         object.__setattr__(self, "_active", active)
         object.__setattr__(self, "_lo", (self.x[0], self.v[0], self.a[0]))
@@ -128,21 +128,21 @@ def receding_feedback(t_f: float, dt: float) -> tuple[np.ndarray, float]:
 def horizon_steps(t_f: float, dt: float) -> int:
     """``N = round(t_f / dt)``, validated (at least one step)."""
     if not (math.isfinite(t_f) and t_f > 0):
-        raise ValueError(f"t_f must be a finite time > 0 s, got {t_f!r}")
+        raise ParameterError(f"t_f must be a finite time > 0 s, got {t_f!r}")
     if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt must be a finite time step > 0 s, got {dt!r}")
+        raise ParameterError(f"dt must be a finite time step > 0 s, got {dt!r}")
     n = int(round(t_f / dt))
     if n < 1:
-        raise ValueError(f"horizon t_f={t_f} s is shorter than one step dt={dt} s")
+        raise ParameterError(f"horizon t_f={t_f} s is shorter than one step dt={dt} s")
     return n
 
 
 def _check_state(name: str, s: np.ndarray, bounds: Bounds) -> np.ndarray:
     s = np.asarray(s, dtype=float).reshape(-1)
     if s.shape != (3,):
-        raise ValueError(f"{name} must be [position, velocity, acceleration], got shape {s.shape}")
+        raise ParameterError(f"{name} must be [position, velocity, acceleration], got shape {s.shape}")
     if not (math.isfinite(s[0]) and math.isfinite(s[1]) and math.isfinite(s[2])):
-        raise ValueError(f"{name}={s.tolist()} is not finite")
+        raise ParameterError(f"{name}={s.tolist()} is not finite")
     if not bounds.active:
         return s
     lo, hi = bounds._lo, bounds._hi
@@ -447,11 +447,11 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
     ``x_f`` afterwards. ``horizon="receding"``: each plan ends ``t_f`` ahead of now.
     """
     if horizon not in ("shrinking", "receding"):
-        raise ValueError(f"horizon must be 'shrinking' or 'receding', got {horizon!r}")
+        raise ParameterError(f"horizon must be 'shrinking' or 'receding', got {horizon!r}")
     control_dt = dt if control_dt is None else control_dt
     m = int(round(duration / dt))
     if m < 1:
-        raise ValueError(f"duration={duration} s is shorter than one step dt={dt} s")
+        raise ParameterError(f"duration={duration} s is shorter than one step dt={dt} s")
     n_tf = horizon_steps(t_f, dt)
     A, B = dynamics(dt)
     out = np.zeros((m + 1, 3))
@@ -666,7 +666,7 @@ def receding_trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int) -
     """
     n = horizon_steps(t_f, dt)
     if n_samples < 1:
-        raise ValueError(f"n_samples must be >= 1, got {n_samples}")
+        raise ParameterError(f"n_samples must be >= 1, got {n_samples}")
     s = _check_state("initial state s0", s0, UNBOUNDED)
     powers, rest = _receding_maps(n, dt, int(n_samples))
     return powers @ s + rest * x_f

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from ..errors import ParameterError
+
 __all__ = ["AXES", "WINDOW_S", "MIN_DISPLACEMENT_M", "r2"]
 
 AXES = ("x", "z")
@@ -27,11 +29,11 @@ def r2(y: np.ndarray, y_hat: np.ndarray) -> float:
     scores each trial's plans many times)."""
     y, y_hat = np.asarray(y, dtype=float), np.asarray(y_hat, dtype=float)
     if y.ndim != 1 or y.shape != y_hat.shape or len(y) < 2:
-        raise ValueError(f"r2 needs two 1-D arrays of one length >= 2, got shapes {y.shape} and {y_hat.shape}")
+        raise ParameterError(f"r2 needs two 1-D arrays of one length >= 2, got shapes {y.shape} and {y_hat.shape}")
     res = float(((y - y_hat) ** 2).sum())
     tot = float(((y - y.mean()) ** 2).sum())
     if not (math.isfinite(res) and math.isfinite(tot)):
-        raise ValueError("r2: y and y_hat must be finite")
+        raise ParameterError("r2: y and y_hat must be finite")
     if tot == 0.0:
         return 1.0 if res == 0.0 else 0.0
     return 1.0 - res / tot

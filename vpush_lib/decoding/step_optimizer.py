@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import ParameterError
+
 __all__ = ["GRAVITY", "StepParams", "StepPlan", "dcm", "inside_support", "plan_step"]
 
 GRAVITY = 9.81
@@ -55,13 +57,13 @@ class StepParams:
 
     def __post_init__(self) -> None:
         if not (0.1 <= self.com_height <= 3.0):
-            raise ValueError(f"com_height={self.com_height} m out of range [0.1, 3] m")
+            raise ParameterError(f"com_height={self.com_height} m out of range [0.1, 3] m")
         if not (0 < self.t_min <= self.t_nom <= self.t_max):
-            raise ValueError(f"need 0 < t_min <= t_nom <= t_max, got {self.t_min}, {self.t_nom}, {self.t_max}")
+            raise ParameterError(f"need 0 < t_min <= t_nom <= t_max, got {self.t_min}, {self.t_nom}, {self.t_max}")
         if self.dcm_target not in ("mid", "foot"):
-            raise ValueError(f"dcm_target must be 'mid' or 'foot', got {self.dcm_target!r}")
+            raise ParameterError(f"dcm_target must be 'mid' or 'foot', got {self.dcm_target!r}")
         if self.v_max <= 0:
-            raise ValueError(f"v_max={self.v_max} m/s must be > 0")
+            raise ParameterError(f"v_max={self.v_max} m/s must be > 0")
 
     @property
     def omega(self) -> float:
@@ -105,7 +107,7 @@ def plan_step(com_xy, com_vel_xy, left_foot, right_foot, params: StepParams = St
     right = np.asarray(right_foot, dtype=float)[:2]
     for name, arr in (("com_xy", c), ("com_vel_xy", v), ("left_foot", left), ("right_foot", right)):
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name}={arr.tolist()} is not finite")
+            raise ParameterError(f"{name}={arr.tolist()} is not finite")
     xi = dcm(c, v, params)
     if inside_support(xi, left, right, params):
         mid = (left + right) / 2

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..errors import ParameterError
 from ..trials.rollouts import SCHEMA
 from . import mjmpc
 from .step_optimizer import GRAVITY, StepParams, plan_step
@@ -27,7 +28,7 @@ def synthetic_trials(n_trials: int = 40, seed: int = 0, dt: float = 0.04, durati
     the height dips by up to 3 cm and returns to ``com_height`` with ``t_f_z = 0.8 t_f``.
     """
     if n_trials < 1:
-        raise ValueError(f"n_trials must be >= 1, got {n_trials}")
+        raise ParameterError(f"n_trials must be >= 1, got {n_trials}")
     rng = np.random.default_rng(seed)
     f = t_f_of_velocity or (lambda v: 0.5 + 0.8 * v)
     rows, truth = [], []
@@ -98,7 +99,7 @@ def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None
 
 
     if n_trials < 1:
-        raise ValueError(f"n_trials must be >= 1, got {n_trials}")
+        raise ParameterError(f"n_trials must be >= 1, got {n_trials}")
     sp_params = step_params or StepParams()
     law_x = law_x or (lambda d: 0.4 + 1.5 * d)
     law_z = law_z or (lambda d: 0.3 + 10.0 * d)

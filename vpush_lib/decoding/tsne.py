@@ -23,6 +23,7 @@ import pandas as pd
 from sklearn.manifold import TSNE
 from sklearn.metrics import silhouette_score
 
+from ..errors import ParameterError
 from ..trials.strategies import STRATEGIES, Thresholds, calibrate, label_steps
 
 __all__ = ["Embedding", "neighbour_purity", "activation_columns", "embed"]
@@ -53,7 +54,7 @@ def neighbour_purity(xy: np.ndarray, labels: np.ndarray, k: int = 10,
     labels = np.asarray(labels)
     n = len(labels)
     if not 1 <= k < n:
-        raise ValueError(f"k must be in [1, {n - 1}] (points - 1), got {k}")
+        raise ParameterError(f"k must be in [1, {n - 1}] (points - 1), got {k}")
     if groups is None:
         idx = NearestNeighbors(n_neighbors=k + 1).fit(xy).kneighbors(xy, return_distance=False)[:, 1:]
         same = labels[idx] == labels[:, None]
@@ -61,7 +62,7 @@ def neighbour_purity(xy: np.ndarray, labels: np.ndarray, k: int = 10,
     else:
         groups = np.asarray(groups)
         if len(groups) != n:
-            raise ValueError(f"groups has {len(groups)} entries for {n} points")
+            raise ParameterError(f"groups has {len(groups)} entries for {n} points")
         k_big = min(n - 1, k + int(np.bincount(np.unique(groups, return_inverse=True)[1]).max()))
         idx = NearestNeighbors(n_neighbors=k_big + 1).fit(xy).kneighbors(xy, return_distance=False)[:, 1:]
         other = groups[idx] != groups[:, None]
@@ -89,9 +90,9 @@ def embed(df: pd.DataFrame, max_points: int = 6000, perplexity: float = 30.0, se
     with ``thresholds`` (default: :func:`calibrate` on the whole table)."""
     cols = activation_columns(df)
     if not cols:
-        raise ValueError("the trial data hold no activation columns n_*: collect from a network policy")
+        raise ParameterError("the trial data hold no activation columns n_*: collect from a network policy")
     if max_points < 10:
-        raise ValueError(f"max_points must be >= 10, got {max_points}")
+        raise ParameterError(f"max_points must be >= 10, got {max_points}")
     if "strategy" not in df.columns:
         df = df.assign(strategy=label_steps(df, thresholds or calibrate(df)))
     rows = df[df[cols[0]].notna()]
@@ -100,7 +101,7 @@ def embed(df: pd.DataFrame, max_points: int = 6000, perplexity: float = 30.0, se
     if len(rows) > max_points:
         rows = rows.sample(max_points, random_state=seed)
     if len(rows) < 10:
-        raise ValueError(f"only {len(rows)} time steps with activations; need at least 10")
+        raise ParameterError(f"only {len(rows)} time steps with activations; need at least 10")
     X = rows[cols].to_numpy(dtype=np.float32)
     xy = TSNE(n_components=2, perplexity=min(perplexity, (len(rows) - 1) / 3), init="pca",
               random_state=seed).fit_transform(X)

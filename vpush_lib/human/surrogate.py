@@ -29,6 +29,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import pandas as pd
 
+from ..errors import ParameterError
 from ..trials.rollouts import SCHEMA
 
 __all__ = ["GRAVITY", "SURROGATE_LABEL", "HumanParams", "simulate_trial", "surrogate_trials"]
@@ -65,7 +66,7 @@ class HumanParams:
 def simulate_trial(impulse_ns: float, rng: np.random.Generator, p: HumanParams = HumanParams()) -> dict:
     """One push from behind (along +x); returns time, CoM x/z, the foot position and the strategy seen."""
     if impulse_ns < 0:
-        raise ValueError(f"impulse_ns must be >= 0, got {impulse_ns}")
+        raise ParameterError(f"impulse_ns must be >= 0, got {impulse_ns}")
     m, h, dt = p.mass, p.height, p.dt
     omega0 = np.sqrt(GRAVITY / h)
     kp = p.stiffness_ratio * m * GRAVITY * h
@@ -128,10 +129,10 @@ def surrogate_trials(n_trials: int = 60, impulse_range_ns: tuple[float, float] =
                      params: HumanParams = HumanParams()) -> tuple[pd.DataFrame, dict]:
     """``(trials, provenance)``: ``n_trials`` surrogate pushes in the trial schema."""
     if not 1 <= n_trials <= 100_000:
-        raise ValueError(f"n_trials must be in [1, 100000], got {n_trials}")
+        raise ParameterError(f"n_trials must be in [1, 100000], got {n_trials}")
     lo, hi = impulse_range_ns
     if not 0 <= lo <= hi:
-        raise ValueError(f"impulse_range_ns must satisfy 0 <= min <= max, got {impulse_range_ns}")
+        raise ParameterError(f"impulse_range_ns must satisfy 0 <= min <= max, got {impulse_range_ns}")
     rng = np.random.default_rng(seed)
     frames = []
     for tid in range(n_trials):

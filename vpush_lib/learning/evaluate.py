@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..envs.push_env import ButterworthFilter, ValkyriePushEnv, obs_slices
+from ..errors import ParameterError
 from ..provenance import provenance, write_json
 from ..sim.pushes import DIRECTIONS, Push
 from . import policies
@@ -87,7 +88,7 @@ def max_impulse(policy, env, direction_deg: float, seeds: int = 3, tol_ns: float
     last gap is then bisected to ``tol_ns``.
     """
     if seeds < 1:
-        raise ValueError(f"seeds must be >= 1, got {seeds}")
+        raise ParameterError(f"seeds must be >= 1, got {seeds}")
     return scan_max(lambda j: survives(policy, env, j, direction_deg, seeds, link), tol_ns, hi_ns, step_ns)
 
 
@@ -95,7 +96,7 @@ def scan_max(ok, tol_ns: float = 5.0, hi_ns: float = 250.0, step_ns: float = 10.
     """Largest impulse below which ``ok(impulse)`` holds: scan ``step_ns, 2 step_ns, ...`` up to the
     first failure, then bisect the last gap to ``tol_ns`` (N s)."""
     if tol_ns <= 0 or step_ns <= 0:
-        raise ValueError(f"tol_ns and step_ns must be > 0, got {tol_ns}, {step_ns}")
+        raise ParameterError(f"tol_ns and step_ns must be > 0, got {tol_ns}, {step_ns}")
     lo = 0.0
     for j in np.arange(step_ns, hi_ns + 1e-9, step_ns):
         if not ok(float(j)):
@@ -151,9 +152,9 @@ def obs_noise_sweep(policy_spec: str | os.PathLike | None, levels=NOISE_LEVELS, 
 
     levels = [float(x) for x in levels]
     if not levels or any(not np.isfinite(x) or x < 0 for x in levels):
-        raise ValueError(f"noise levels must be finite numbers >= 0, got {levels}")
+        raise ParameterError(f"noise levels must be finite numbers >= 0, got {levels}")
     if seeds < 1:
-        raise ValueError(f"seeds must be >= 1, got {seeds}")
+        raise ParameterError(f"seeds must be >= 1, got {seeds}")
     policy = policies.load(None if policy_spec is None else str(policy_spec))
     kw = policies.eval_env_kwargs(policy)
     out: dict[str, Any] = {"policy": policy.name, "policy_digest": policy.digest, "levels": levels}
@@ -379,7 +380,7 @@ def add_obs_noise(policy: str | os.PathLike, out: str | os.PathLike | None = Non
     digest = record.get("policy", {}).get("policy_digest")
     loaded = policies.load(str(policy))
     if digest is not None and digest != loaded.digest:
-        raise ValueError(f"{path} evaluates policy digest {digest}, but {policy} has digest {loaded.digest}")
+        raise ParameterError(f"{path} evaluates policy digest {digest}, but {policy} has digest {loaded.digest}")
     sweep = obs_noise_comparison(policy, noise_levels, seeds, baseline=baseline, **kw)
     if diagnosis:
         sweep["diagnosis"] = noise_diagnosis(policy, seeds, stance_s=kw.get("stance_s", 10.0))
@@ -402,7 +403,7 @@ def add_quality(policy: str | os.PathLike, out: str | os.PathLike | None = None)
     digest = record.get("policy", {}).get("policy_digest")
     loaded = policies.load(str(policy))
     if digest is not None and digest != loaded.digest:
-        raise ValueError(f"{path} evaluates policy digest {digest}, but {policy} has digest {loaded.digest}")
+        raise ParameterError(f"{path} evaluates policy digest {digest}, but {policy} has digest {loaded.digest}")
     mi = record.get("max_impulse_ns", {})
     block = quality_block(policy, {k: v["policy"] for k, v in mi.items()} or None,
                           {k: v["pd_baseline"] for k, v in mi.items() if "pd_baseline" in v} or None)

@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..sim.pushes import DIRECTIONS, Push
 
-__all__ = ["IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "trace", "lift_offs", "path_length",
+__all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "trace", "lift_offs", "path_length",
            "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env"]
 
 #: The pelvis pushes of the quality block (N s): small, medium (about the PD hold's forward limit)
@@ -96,6 +96,27 @@ def flights(contact: np.ndarray, min_samples: int = 2) -> int:
         if n == min_samples:
             runs += 1
     return runs
+
+
+def side_push_gait(policy: Callable[[np.ndarray], np.ndarray], env, impulses_ns, direction_deg: float = 90.0,
+                   seeds: int = 3, after_s: float = 4.0, push_time_s: float = 0.5) -> list[dict[str, Any]]:
+    """How the policy takes a pelvis push of each impulse (N s) towards ``direction_deg`` (90: a force
+    to the left), one row per impulse and seed (the evaluation's seeds and onsets): ``survived``,
+    ``lift_offs``, ``flights`` (both feet off for 2+ samples), ``crossed_samples`` (samples with the
+    left sole right of the right one), ``stance_width_max_m`` and the pelvis's sideways travel (m).
+    A linear inverted pendulum bound holds the CoP on a standing sole; a policy that hops or crosses
+    its legs is outside its model."""
+    rows = []
+    for j in impulses_ns:
+        for seed in range(seeds):
+            push = Push(float(j), direction_deg, "pelvis", push_time_s + 0.013 * seed)
+            tr = trace(policy, env, [push], push.time_s + after_s, seed=seed)
+            lateral = tr["soles"][:, 0, 1] - tr["soles"][:, 1, 1]
+            rows.append({"impulse_ns": float(j), "seed": seed, "survived": not tr["fell"],
+                         "lift_offs": lift_offs(tr["contact"]), "flights": flights(tr["contact"]),
+                         "crossed_samples": int(np.sum(lateral < 0.0)), "stance_width_max_m": float(lateral.max()),
+                         "pelvis_travel_m": float(abs(tr["pelvis"][-1, 1] - tr["pelvis"][0, 1]))})
+    return rows
 
 
 def at_rest(tr: dict[str, Any], t_s: float) -> bool:

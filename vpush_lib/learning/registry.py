@@ -2,10 +2,13 @@
 
 ``vpush train`` writes ``run.json`` in its output folder (:func:`vpush_lib.learning.trpo.write_run_record`):
 ``id`` (a descriptive name), ``purpose``, ``verdict`` (one sentence with the measured numbers and
-the file they come from), ``parent`` (the folder the run started from, or ``None``), ``commands``
+the file they come from), ``parent`` (the id of the run it started from, or ``None``; an older record's
+own spelling of it is kept in ``parent_recorded_as``), ``commands``
 (one ``{"at_timesteps", "argv"}`` per training segment; the first segment of a resumed run) and
 ``revisions`` (``{"at_timesteps", "revision"}``: the git revision of each segment). The study's
-runs live in ``data/runs/<folder>/``; the shipped policy's record is ``data/policy/run.json``.
+runs live in ``data/runs/<folder>/`` (the folder's name is the run's short alias); the shipped
+policy's record is ``data/policy/run.json``. :func:`write_index` writes the generated index
+``data/runs/index.json`` (:func:`run_index`).
 """
 
 from __future__ import annotations
@@ -15,11 +18,16 @@ import os
 import shlex
 from pathlib import Path
 
+from ..errors import InputError
 from ..paths import ROOT, TRAIN_FILES
 from ..provenance import write_json
 from ..sim.pushes import TRAINING_LINKS
 
-__all__ = ["REQUIRED", "COLUMNS", "SHIP_FILES", "read_run", "load_runs", "protocol_summary", "ship"]
+__all__ = ["REQUIRED", "COLUMNS", "SHIP_FILES", "INDEX", "read_run", "load_runs", "folder_of", "parent_id", "run_index",
+           "write_index", "protocol_summary", "ship"]
+
+#: The generated run index (:func:`write_index`), relative to the repository.
+INDEX = "data/runs/index.json"
 
 REQUIRED = ("id", "purpose", "verdict", "parent", "commands", "revisions")
 """Keys every ``run.json`` must hold."""
@@ -36,14 +44,14 @@ def read_run(path: str | os.PathLike) -> dict:
     try:
         rec = json.loads(path.read_text())
     except json.JSONDecodeError as err:
-        raise ValueError(f"{path}: not valid JSON ({err})") from None
+        raise InputError(f"{path}: not valid JSON ({err})") from None
     if not isinstance(rec, dict):
-        raise ValueError(f"{path}: a run record must be a JSON object")
+        raise InputError(f"{path}: a run record must be a JSON object")
     missing = [k for k in REQUIRED if k not in rec]
     if missing:
-        raise ValueError(f"{path}: run record lacks {missing}")
+        raise InputError(f"{path}: run record lacks {missing}")
     if not isinstance(rec["commands"], list):
-        raise ValueError(f"{path}: 'commands' must be a list of {{at_timesteps, argv}}")
+        raise InputError(f"{path}: 'commands' must be a list of {{at_timesteps, argv}}")
     return rec
 
 
@@ -77,7 +85,7 @@ def load_runs(root: str | os.PathLike = ROOT, include_shipped: bool = True):
     for f in files:
         rec = read_run(f)
         if rec["id"] in seen:
-            raise ValueError(f"run id {rec['id']!r} appears in both {seen[rec['id']]} and {f}")
+            raise InputError(f"run id {rec['id']!r} appears in both {seen[rec['id']]} and {f}")
         seen[rec["id"]] = f
         folder = f.parent
         state = next((json.loads(p.read_text()) for p in (folder / "train_state.json", folder / "provenance.json")
@@ -96,6 +104,60 @@ def load_runs(root: str | os.PathLike = ROOT, include_shipped: bool = True):
             "training_log": _rel(log, root) if log.is_file() else None,
         })
     return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+def folder_of(run_id: str, root: str | os.PathLike = ROOT) -> Path | None:
+    """The folder whose ``run.json`` has id ``run_id`` (``data/runs/<alias>`` or ``data/policy``), or a
+    folder named ``run_id`` under ``data/runs`` (an alias); ``None`` if there is none."""
+    root = Path(root)
+    for f in [root / "data" / "policy" / "run.json", *sorted((root / "data" / "runs").glob("*/run.json"))]:
+        if f.is_file() and json.loads(f.read_text()).get("id") == run_id:
+            return f.parent
+    alias = root / "data" / "runs" / run_id
+    return alias if (alias / "run.json").is_file() else None
+
+
+def parent_id(init_from: str | None) -> str | None:
+    """The registry id of the run a training starts from: ``init_from``'s ``run.json`` id (a run folder),
+    the id of a ``run:<id>[@<steps>]`` spec, else ``init_from`` as given (``None`` from scratch)."""
+    if not init_from:
+        return None
+    if init_from.startswith(RUN_PREFIX):
+        return init_from[len(RUN_PREFIX):].split("@")[0]
+    for cand in (Path(init_from), ROOT / init_from):
+        if (cand / "run.json").is_file():
+            return json.loads((cand / "run.json").read_text()).get("id", init_from)
+    return init_from
+
+
+def run_index(root: str | os.PathLike = ROOT) -> list[dict]:
+    """One row per registered run (:func:`load_runs`, the shipped policy first): ``id``, ``alias`` (its
+    folder's name), ``folder``, ``parent`` (an id, or ``None``), ``revision`` (its last segment's),
+    ``purpose``, ``verdict`` and ``shipped``: ``"shipped"`` for ``data/policy``'s record, ``"parent of
+    the shipped checkpoint"`` for the run it is a checkpoint of, else ``"no"``. ``ValueError`` when a
+    parent names no registered id."""
+    runs = load_runs(root)
+    ids = set(runs["id"])
+    shipped = runs.loc[runs["folder"] == "data/policy", ["id", "parent"]]
+    ship_id = shipped["id"].iloc[0] if len(shipped) else None
+    ship_parent = shipped["parent"].iloc[0] if len(shipped) else None
+    rows = []
+    for r in runs.itertuples():
+        parent = None if r.parent is None or (isinstance(r.parent, float) and r.parent != r.parent) else r.parent
+        if parent is not None and parent not in ids:
+            raise InputError(f"{r.folder}/run.json: parent {parent!r} is no registered run id")
+        rows.append({"id": r.id, "alias": Path(r.folder).name, "folder": r.folder, "parent": parent,
+                     "revision": r.revision, "purpose": r.purpose, "verdict": r.verdict,
+                     "shipped": "shipped" if r.id == ship_id else
+                     "parent of the shipped checkpoint" if r.id == ship_parent else "no"})
+    return rows
+
+
+def write_index(root: str | os.PathLike = ROOT) -> Path:
+    """Write :func:`run_index` to :data:`INDEX` under ``root`` (atomically); returns its path."""
+    path = Path(root) / INDEX
+    write_json(path, {"runs": run_index(root)})
+    return path
 
 
 #: The commit from which training pushes hit the pelvis and torso only by default (before it, 5 % of
@@ -144,7 +206,8 @@ def run_folder(spec: str | None, near: str | os.PathLike) -> Path | None:
     if (near / "run.json").is_file():
         parent = json.loads((near / "run.json").read_text()).get("parent")
         if parent:
-            cands.append(ROOT / parent)
+            by_id = folder_of(parent)
+            cands += [by_id] if by_id is not None else [ROOT / parent]
     for cand in cands:
         if (cand / "provenance.json").is_file():
             return cand

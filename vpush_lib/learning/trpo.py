@@ -445,10 +445,12 @@ def write_run_record(out: Path, cfg: TrainConfig, state: dict[str, Any], purpose
                      command: list[str] | None) -> None:
     """The run's row of the run registry, ``run.json``: id, command (one per segment), parent run,
     revisions, purpose and verdict. A resume appends its command and keeps purpose and verdict."""
+    from .registry import parent_id
+
     path = out / RUN_FILE
     rec = json.loads(path.read_text()) if path.is_file() else {
         "id": out.name, "purpose": purpose, "verdict": None,
-        "parent": cfg.init_from, "commands": []}
+        "parent": parent_id(cfg.init_from), "commands": []}
     if purpose is not None and rec.get("purpose") is None:
         rec["purpose"] = purpose
     rec["commands"].append({"at_timesteps": state["timesteps"], "argv": command})

@@ -44,6 +44,31 @@ def _lever_line() -> str:
 
 
 
+def side_push_sentence(rows: list[dict]) -> str:
+    """What the policy does past the pendulum's side bound (``capturability.json``'s
+    ``policy_side_push_gait``): per replayed impulse, the seeds it survives, its median lift-offs and
+    flights, and the samples with crossed legs; then which of the bound's premises it breaks."""
+    import numpy as np
+
+    if not rows:
+        return "its side pushes were not replayed (capturability.json holds no policy_side_push_gait)."
+    parts, hops, crossed = [], 0, 0
+    for j in sorted({r["impulse_ns"] for r in rows}):
+        g = [r for r in rows if r["impulse_ns"] == j]
+        hops += sum(r["flights"] for r in g)
+        crossed += sum(r["crossed_samples"] for r in g)
+        parts.append(f"at {j:.0f} N s it survives {sum(r['survived'] for r in g)} of {len(g)} seeds with a median of "
+                     f"{np.median([r['lift_offs'] for r in g]):.0f} lift-offs and {np.median([r['flights'] for r in g]):.0f} "
+                     f"flights (both feet off for two samples or more) in 4 s")
+    why = ("it hops sideways, and a flight is outside the bound's model, whose CoP stays on a standing sole"
+           if hops else "it takes more steps than the bound's horizon")
+    cross = (f"; its legs cross in {crossed} samples, which the bound excludes too" if crossed else
+             "; its legs never cross")
+    return ("replayed, " + "; ".join(parts) + f": {why}{cross}. The bound's model, not the evaluation, is what does "
+            "not hold for the policy, and its survival is not monotone in the impulse (some seeds fall below the "
+            "evaluation's maximum; the evaluation scans upwards, `capturability.json`).")
+
+
 def reproduced_table(policy_dir="data/policy", results_dir="data/results"):
     """The study's headline numbers beside the paper's: a table (quantity -> paper, ours)."""
     import pandas as pd
@@ -56,14 +81,18 @@ def reproduced_table(policy_dir="data/policy", results_dir="data/results"):
     prov = load(Path(policy_dir) / "provenance.json")
     rows = []
     if prov:
-        rows.append(("training time", "6-8 h (GPU desktop)", f"{prov['wall_time_s'] / 3600:.2f} h, {prov['machine']['cores']} CPU cores"))
+        proto = prov.get("protocol") or {}
+        hours = proto.get("total_training_h", prov["wall_time_s"] / 3600)  # the whole chain of runs, not the last segment
+        rows.append(("training time", "6-8 h (GPU desktop)", f"{hours:.2f} h over its chain of runs, one CPU core each"))
     if ev:
         mi = ev["max_impulse_ns"]
         rows.append(("max impulse, force forward / backward (N s)", "up to 210 (the range of the trials)",
                      f"{mi['forward']['policy']:.0f} / {mi['backward']['policy']:.0f} (PD: {mi['forward']['pd_baseline']:.0f} / {mi['backward']['pd_baseline']:.0f})"))
         rows.append(("max impulse, force left / right (N s)", "n/a", f"{mi['left']['policy']:.0f} / {mi['right']['policy']:.0f}"))
-        rows.append(("108 N s shin push", "survives, 3 steps", f"survived={ev['policy']['shin_push_108ns']['survived']}, steps={ev['policy']['shin_push_108ns']['steps']}"))
-        rows.append(("0.55 m drop", "survives", f"survived={ev['policy']['drop_0p55m']['survived']}"))
+        shin, drop = ev["policy"]["shin_push_108ns"], ev["policy"]["drop_0p55m"]
+        rows.append(("108 N s shin push", "survives, 3 steps",
+                     f"{'survives' if shin['survived'] else 'falls'}, {shin['steps']} steps"))
+        rows.append(("0.55 m drop", "survives", "survives" if drop["survived"] else "falls"))
     if t2:
         for ax in ("x", "z"):
             tot = t2["paper_model"][ax]["total"]
@@ -251,10 +280,12 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
                 f"{side:.0f} N s from the side with {n_last} steps and {max(reach[d]['1'] for d in ('left', 'right')):.0f} N s "
                 "with one, even with the near leg swung to its hip-roll limit on every step, and "
                 f"{lim['left'][n_last]:.0f} N s within the step optimiser's 0.45 m stance "
-                f"(ankle strategy alone: {lim['left']['0']:.0f} N s). Every controller here stops near the latter: "
-                + ", ".join(f"{k} {v['left']:.0f} / {v['right']:.0f} N s" for k, v in meas.items())
-                + " (left / right). The 150 N s side target lies above even the generous bound: the rest, about "
-                f"{150 - side:.0f} N s, would have to come from the hip strategy, which the model leaves out. Fore and aft, two steps allow "
+                f"(ankle strategy alone: {lim['left']['0']:.0f} N s). The controllers that keep a sole on the ground stop "
+                "near the latter: "
+                + ", ".join(f"{k} {v['left']:.0f} / {v['right']:.0f} N s" for k, v in meas.items() if k != "policy")
+                + f" (left / right). The policy is measured past even the generous bound ({meas['policy']['left']:.0f} / "
+                f"{meas['policy']['right']:.0f} N s): " + side_push_sentence(capb.get("policy_side_push_gait") or [])
+                + f" Fore and aft, two steps allow "
                 f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f} N s (force forward / backward): 210 N s is a matter of "
                 "training there, not of the body (chapter II, `data/results/capturability.json`).")
     if t2 and old:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from ..errors import ParameterError
+
 __all__ = ["check_params"]
 
 
@@ -16,4 +18,4 @@ def check_params(**params: tuple) -> None:
         if not ok:
             lo_s = "-inf" if lo is None else lo
             hi_s = "inf" if hi is None else hi
-            raise ValueError(f"parameter {name}={value!r} is out of range: allowed [{lo_s}, {hi_s}]")
+            raise ParameterError(f"parameter {name}={value!r} is out of range: allowed [{lo_s}, {hi_s}]")

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..errors import ParameterError
 from ..paths import ROOT, load_result
 
 __all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED",
@@ -101,7 +102,7 @@ def current_block(text: str, name: str = "README.md") -> str:
     ``ValueError`` naming ``name`` if either marker is missing or they are out of order."""
     i, j = text.find(BEGIN), text.find(END)
     if i < 0 or j < i:
-        raise ValueError(f"{name}: no block between {BEGIN!r} and {END!r}")
+        raise ParameterError(f"{name}: no block between {BEGIN!r} and {END!r}")
     return text[i:j + len(END)]
 
 

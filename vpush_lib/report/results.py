@@ -47,6 +47,7 @@ class Settings:
     controller_impulse_max: float = 100.0
     controller_off_com_trials: int = 60  # the controller pushed off the CoM, beside rung (b)
     controller_law_trials: int = 200  # rung (c): the controller with a known t_f law (0: skip)
+    side_push_probe: bool = True    # capturability: replay the policy's side pushes at the bound and its max
     controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
     tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
@@ -66,7 +67,7 @@ SETTINGS = {
     "small": Settings(name="small", n_trials=24, out_dir="data/cache/trials_small",
                       results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
                       off_com_trials=6, controller_trials=8, controller_impulse_max=60.0, controller_off_com_trials=4,
-                      controller_law_trials=8,
+                      controller_law_trials=8, side_push_probe=False,
                       tracking_per_link=1, loss_sources_per_strategy=1, human_trials=20,
                       human_k=3, wbc=False, clean_tree=False),
 }
@@ -195,11 +196,25 @@ def capturability(s: Settings) -> Path:
     wbc_path = s.results / "wbc_eval.json"
     if wbc_path.is_file():
         measured["engineered controller (WBC)"] = json.loads(wbc_path.read_text())["max_impulse_ns"]
+    gait = []
+    if s.side_push_probe:  # how the policy goes past the bound sideways: its steps, hops and crossings
+        from ..learning import policies
+        from ..learning.evaluate import eval_env
+        from ..learning.quality import side_push_gait
+
+        pol = policies.load(str(resolve(s.policy)))
+        penv = eval_env(pol)
+        try:
+            side = {d: max(b[d][str(N_STEPS[-1])] for b in bounds.values()) for d in ("left", "right")}
+            impulses = sorted({round(side["left"] / 10) * 10, measured["policy"]["left"]})
+            gait = side_push_gait(pol, penv, impulses, direction_deg=90.0, seeds=3)
+        finally:
+            penv.close()
     return write_json(s.results / "capturability.json", provenance(
         {"n_steps": list(N_STEPS), "evaluation": relative(ev_path)}, seed=0,
         models={name: vars(m) for name, m in models.items()},
         bounds={name: {d: {str(n): v for n, v in r.items()} for d, r in b.items()} for name, b in bounds.items()},
-        measured=measured))
+        measured=measured, policy_side_push_gait=gait))
 
 
 def tsne(s: Settings) -> Path:
@@ -609,7 +624,7 @@ def build_all(settings: str | Settings = "full", only: list[str] | None = None, 
             o = o[:-5] if o.endswith(".json") else o
             name = next((st.name for st in STEPS if f"{o}.json" in st.files), o)
             if name not in ORDER:
-                raise ValueError(f"unknown result {o!r}: one of {', '.join(ORDER)} or a file of "
+                raise ParameterError(f"unknown result {o!r}: one of {', '.join(ORDER)} or a file of "
                                  f"{', '.join(sorted(RESULTS))}")
             names.add(name)
         steps = [n for n in steps if n in names]

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..errors import ParameterError
+
 __all__ = ["STRATEGIES", "PRECEDENCE", "COLORS", "Thresholds", "calibrate", "label_steps", "label_trials"]
 
 STRATEGIES: tuple[str, ...] = ("ankle", "hip", "toe", "step")
@@ -40,9 +42,9 @@ class Thresholds:
     def __post_init__(self) -> None:
         for name in ("foot_speed", "angular_momentum", "com_vz"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"Thresholds.{name} must be > 0, got {getattr(self, name)!r}")
+                raise ParameterError(f"Thresholds.{name} must be > 0, got {getattr(self, name)!r}")
         if self.min_steps < 1:
-            raise ValueError(f"Thresholds.min_steps must be >= 1, got {self.min_steps!r}")
+            raise ParameterError(f"Thresholds.min_steps must be >= 1, got {self.min_steps!r}")
 
 
 def _signals(df: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
