@@ -473,8 +473,9 @@ def bench_collect_compare() -> None:
 
 def bench_decode() -> None:
     """The decoder (:func:`vpush_lib.decoding.decoder.decode_frame`, the paper's model, t_f the only open
-    parameter) on the shipped policy's 2000 trials (collected first if absent), all local cores;
-    target 300 s on 2 cores (issue 19). ``VPUSH_BENCH_DECODE_TRIALS`` decodes the first N only."""
+    parameter) on the shipped policy's 2000 trials (collected first if absent), all local cores, with
+    each reading of eq. (5) (``DecoderParams.reading``); target 300 s on 2 cores for both together
+    (issue 37). ``VPUSH_BENCH_DECODE_TRIALS`` decodes the first N only."""
     from vpush_lib.decoding import decoder
     from vpush_lib.trials.rollouts import CollectConfig, collect, read_trials
 
@@ -482,12 +483,57 @@ def bench_decode() -> None:
     df = read_trials(path)
     n = int(os.environ.get("VPUSH_BENCH_DECODE_TRIALS", "0")) or df["trial_id"].nunique()
     df = df[df["trial_id"] < n]
-    t = time.perf_counter()
-    res = decoder.decode_frame(df, k=5, n_jobs=-1)
-    wall = time.perf_counter() - t
-    _write("decode.json", {"n_trials": int(n), "n_decoded": len(res["trials"]), "wall_s": wall,
-                           "s_per_decoded_trial": wall / max(1, len(res["trials"])), "cores": os.cpu_count(),
+    walls, decoded = {}, 0
+    for reading in decoder.READINGS:
+        t = time.perf_counter()
+        res = decoder.decode_frame(df, k=5, n_jobs=-1, params=decoder.DecoderParams(reading=reading))
+        walls[reading] = time.perf_counter() - t
+        decoded = len(res["trials"])
+    wall = sum(walls.values())
+    _write("decode.json", {"n_trials": int(n), "n_decoded": decoded, "wall_s_by_reading": walls,
+                           "wall_s": wall, "s_per_decoded_trial": wall / max(1, decoded), "cores": os.cpu_count(),
                            "file": path.name, "target_wall_s_2000_trials": 300})
+
+
+def bench_decode_path() -> None:
+    """How many modules of vpush_lib call into each module on ``vpush decode``'s path (issue 38: at
+    most 4), traced on a decoding of the shipped policy's 6 pushes: per module, its distinct callers
+    within vpush_lib (a module reached again from another module is one more visit; what a module
+    runs as it is imported, such as a default ``DecoderParams()``, is no visit)."""
+    import collections
+    import tempfile
+
+    from vpush_lib.decode import DecodeConfig, decode
+
+    edges = collections.Counter()
+
+    def tracer(frame, event, arg):
+        if event == "call":
+            mod = frame.f_globals.get("__name__", "")
+            back = frame.f_back
+            caller = back.f_globals.get("__name__", "") if back else ""
+            at_import = back is not None and back.f_code.co_name == "<module>"  # a default built as a module loads
+            if mod.startswith("vpush_lib") and caller.startswith("vpush_lib") and caller != mod and not at_import:
+                edges[(caller, mod)] += 1
+        return None
+
+    out = Path(tempfile.mkdtemp()) / "decoded"
+    cfg = DecodeConfig(n_trials=6, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=1.5)
+    sys.settrace(tracer)
+    try:
+        decode(str(ROOT / "data" / "policy"), out, cfg, progress=False)
+    finally:
+        sys.settrace(None)
+    callers = collections.defaultdict(set)
+    for caller, mod in edges:
+        callers[mod].add(caller)
+    infrastructure = ("vpush_lib._lazy", "vpush_lib.provenance", "vpush_lib.paths", "vpush_lib.errors")
+    visits = {m: len(c) for m, c in sorted(callers.items(), key=lambda kv: -len(kv[1]))}
+    path_visits = {m: v for m, v in visits.items() if m not in infrastructure}
+    _write("decode_path.json", {"visits_per_module": visits, "callers": {m: sorted(c) for m, c in callers.items()},
+                                "infrastructure": list(infrastructure),
+                                "max_visits_on_the_path": max(path_visits.values()),
+                                "module_with_most_visits": max(path_visits, key=path_visits.get), "target": 4})
 
 
 if __name__ == "__main__":

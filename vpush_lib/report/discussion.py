@@ -180,7 +180,40 @@ def decoder_findings(results_dir="data/results") -> str:
         f"(lowest kick force of the recordings {feas['policy']['total'].get('min_force_n', float('nan')):.0f} N): the paper's "
         "'well below the limits' holds for the plans only as far as this share says.",
     ]
+    sens = load(results_dir / "sensitivity.json")
+    if sens:
+        lines.append(where_lost_bullet(sens, val))
     return "\n".join(lines)
+
+
+def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
+    """Where X and Z are lost (``sensitivity.json``'s ``where_lost``, the headline's reading): the
+    medians along in-sample with the recorded rest -> held-out t_f -> the step optimiser's x_f, the
+    step optimiser's x_f error per strategy, and the two readings' cross-validated medians."""
+    reading = sens["sensitivity"]["reading"]
+    lost = sens["where_lost"][reading]
+    parts = []
+    for a in ("x", "z"):
+        m = lost["chain"][a]["median"]
+        parts.append(f"{a.upper()}: {m['oracle_in_sample']:.2f} in-sample with the recorded rest, "
+                     f"{m['oracle_held_out_t_f']:.2f} with t_f held out ({m['loss_to_t_f']:+.2f}: t_f's part), "
+                     f"{m['paper_cross_validated']:.2f} with the step optimiser's x_f as well ({m['loss_to_x_f']:+.2f}: x_f's part)")
+    err = lost["x_f_error"]
+    by = ", ".join(f"{s} {100 * v['abs_error_median_m']:.1f} cm ({v['share_within_tol']:.0%} within "
+                   f"{100 * err['tol_m']:.0f} cm, n {v['n']})" for s, v in err.items()
+                   if isinstance(v, dict) and v.get("n") and s != "total")
+    rows = {(r["variant"], r["axis"]): r for r in sens["sensitivity"]["rows"]}
+    other = next((v for (v, a) in rows if v.startswith("reading ") and a == "x"), None)
+    readings = ""
+    if other:
+        readings = (f" With the other reading ({other.removeprefix('reading ').replace('_', ' ')}) the cross-validated "
+                    f"medians are {rows[(other, 'x')]['cross_validated_median']:.2f} / "
+                    f"{rows[(other, 'z')]['cross_validated_median']:.2f}, against "
+                    f"{rows[('as decoded', 'x')]['cross_validated_median']:.2f} / "
+                    f"{rows[('as decoded', 'z')]['cross_validated_median']:.2f}.")
+    return (f"* **Where X and Z are lost** (medians, `sensitivity.json`, the {reading.replace('_', ' ')} reading): "
+            + "; ".join(parts) + f". The step optimiser's final x_f lies from where each trial comes to rest by "
+            f"{100 * err['total']['abs_error_median_m']:.1f} cm at the median ({by})." + readings)
 
 
 RUNG_B_BAR = 0.90  # issue 19's acceptance: rung (b) cross-validated R^2 on both axes
