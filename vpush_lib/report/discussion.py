@@ -193,11 +193,12 @@ def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
     reading = sens["sensitivity"]["reading"]
     lost = sens["where_lost"][reading]
     parts = []
+    target = {"x": ("the step optimiser's x_f", "x_f's part"), "z": ("the nominal height as z_f", "z_f's part")}
     for a in ("x", "z"):
         m = lost["chain"][a]["median"]
         parts.append(f"{a.upper()}: {m['oracle_in_sample']:.2f} in-sample with the recorded rest, "
                      f"{m['oracle_held_out_t_f']:.2f} with t_f held out ({m['loss_to_t_f']:+.2f}: t_f's part), "
-                     f"{m['paper_cross_validated']:.2f} with the step optimiser's x_f as well ({m['loss_to_x_f']:+.2f}: x_f's part)")
+                     f"{m['paper_cross_validated']:.2f} with {target[a][0]} as well ({m['loss_to_x_f']:+.2f}: {target[a][1]})")
     err = lost["x_f_error"]
     by = ", ".join(f"{s} {100 * v['abs_error_median_m']:.1f} cm ({v['share_within_tol']:.0%} within "
                    f"{100 * err['tol_m']:.0f} cm, n {v['n']})" for s, v in err.items()

@@ -179,6 +179,15 @@ def _ladder_text(val: dict) -> str:
         def r2_at(name, ax="x"):
             return _num(g[name][ax]["r2_at_controller_t_f"]["median"])
 
+        t_all = diag.get("in_sample_t_f_x_median_s")
+        t_off, t_at = g["cop_off_bound"]["x"]["t_f_in_sample_median_s"], g["cop_at_bound"]["x"]["t_f_in_sample_median_s"]
+        if t_all is not None and t_off is not None and t_at is not None:
+            text += (f" Rung (b)'s in-sample t_f in x is {t_all:.2f} s at the median against the controller's "
+                     f"{split['controller_t_f_s']:.2f} s: {t_off:.2f} s over the trials whose CoP stayed inside the soles, "
+                     f"{t_at:.2f} s over those whose CoP reached their edge: where the ground cannot push as the plan asks, "
+                     "the robot comes to rest later than its plan and a longer t_f fits it. The decoded point mass bounds "
+                     "its CoP in double support only (free during a swing, `DecoderParams.cop_half_m`). The longer "
+                     "median is the saturated trials', not a bias of the fit on the trials the QP could follow.")
         text += (f" At the controller's own t_f ({split['controller_t_f_s']:.2f} s) the median R^2 in x is "
                  f"{r2_at('cop_off_bound')} over the {g['cop_off_bound']['x']['n']} trials whose CoP stayed inside the "
                  f"soles and {r2_at('cop_at_bound')} over the {g['cop_at_bound']['x']['n']} whose CoP reached their edge "
@@ -377,7 +386,8 @@ def where_lost_section(sens: dict) -> list:
         chain = pd.DataFrame({(a, st): {k: v for k, v in c[st].items()} for a, c in lost["chain"].items()
                               for st in ("mean", "median")})
         items.append((chain, f"Where the score is lost ({reading.replace('_', ' ')} reading): in-sample, held-out t_f with "
-                             f"the recorded rest, and cross-validated with the step optimiser's x_f"))
+                             f"the recorded rest, and cross-validated with the step optimiser's x_f (x) or the nominal "
+                             f"height (z) as the target; loss_to_x_f is the target's part"))
     return items
 
 
