@@ -205,7 +205,7 @@ def capturability(s: Settings) -> Path:
         pol = policies.load(str(resolve(s.policy)))
         penv = eval_env(pol)
         try:
-            side = {d: max(b[d][str(N_STEPS[-1])] for b in bounds.values()) for d in ("left", "right")}
+            side = {d: max(b[d][N_STEPS[-1]] for b in bounds.values()) for d in ("left", "right")}
             impulses = sorted({round(side["left"] / 10) * 10, measured["policy"]["left"]})
             gait = side_push_gait(pol, penv, impulses, direction_deg=90.0, seeds=3)
         finally:
