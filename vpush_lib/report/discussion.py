@@ -47,26 +47,28 @@ def _lever_line() -> str:
 def side_push_sentence(rows: list[dict]) -> str:
     """What the policy does past the pendulum's side bound (``capturability.json``'s
     ``policy_side_push_gait``): per replayed impulse, the seeds it survives, its median lift-offs and
-    flights, and the samples with crossed legs; then which of the bound's premises it breaks."""
+    flights, crossed legs and widest stance; then which of the bound's premises these rule out."""
     import numpy as np
 
     if not rows:
         return "its side pushes were not replayed (capturability.json holds no policy_side_push_gait)."
-    parts, hops, crossed = [], 0, 0
+    parts = []
     for j in sorted({r["impulse_ns"] for r in rows}):
         g = [r for r in rows if r["impulse_ns"] == j]
-        hops += sum(r["flights"] for r in g)
-        crossed += sum(r["crossed_samples"] for r in g)
         parts.append(f"at {j:.0f} N s it survives {sum(r['survived'] for r in g)} of {len(g)} seeds with a median of "
                      f"{np.median([r['lift_offs'] for r in g]):.0f} lift-offs and {np.median([r['flights'] for r in g]):.0f} "
                      f"flights (both feet off for two samples or more) in 4 s")
-    why = ("it hops sideways, and a flight is outside the bound's model, whose CoP stays on a standing sole"
-           if hops else "it takes more steps than the bound's horizon")
-    cross = (f"; its legs cross in {crossed} samples, which the bound excludes too" if crossed else
-             "; its legs never cross")
-    return ("replayed, " + "; ".join(parts) + f": {why}{cross}. The bound's model, not the evaluation, is what does "
-            "not hold for the policy, and its survival is not monotone in the impulse (some seeds fall below the "
-            "evaluation's maximum; the evaluation scans upwards, `capturability.json`).")
+    flights = sum(r["flights"] for r in rows)
+    crossed = sum(r["crossed_samples"] for r in rows)
+    width = max(r["stance_width_max_m"] for r in rows)
+    ruled = []
+    ruled.append("it hops" if flights > len(rows) else "it barely hops")
+    ruled.append(f"its legs cross in {crossed} samples" if crossed else "its legs never cross")
+    return ("replayed, " + "; ".join(parts) + ". " + ", ".join(ruled).capitalize()
+            + f", and its stance reaches {width:.2f} m across. Flights and crossed legs do not carry it past the bound "
+            "where they are rare; the pendulum also leaves out angular momentum about the CoM (the hip strategy) and "
+            "changes of the CoM's height, and which of these carries the policy further is not measured here "
+            "(`capturability.json`, `policy_side_push_gait`).")
 
 
 def reproduced_table(policy_dir="data/policy", results_dir="data/results"):
