@@ -119,7 +119,7 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         else:  # recordings of people: the same decoder with a person's body
             from .human.body import human_decoder_params
 
-            params = human_decoder_params()
+            params = human_decoder_params(df)
         results = decoder.write_results(df, tmp, source, k=cfg.k, seed=cfg.seed, n_jobs=cfg.n_jobs,
                                         params=params, progress=progress)
         res = results["paper_model"]

@@ -87,3 +87,17 @@ def test_surrogate_is_labelled_and_fits():
     assert res["table"]["x"]["total"]["in_sample"]["mean"] > 0.9
     with pytest.raises(ValueError, match="n_trials"):
         surrogate_trials(0)
+
+
+def test_the_human_decoder_runs_at_a_period_that_divides_every_recording():
+    import pandas as pd
+
+    from vpush_lib.errors import ParameterError
+
+    def rec(tid, dt):
+        return pd.DataFrame({"trial_id": tid, "t": np.arange(20) * dt})
+
+    assert human_decoder_params(rec(0, 0.04)).control_dt == 0.02  # 25 Hz: the decoder's 50 Hz divides it
+    assert human_decoder_params(pd.concat([rec(0, 0.04), rec(1, 0.01)])).control_dt == pytest.approx(0.01)
+    with pytest.raises(ParameterError, match="periods"):
+        human_decoder_params(pd.concat([rec(0, 0.03), rec(1, 0.04)]))

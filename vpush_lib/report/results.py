@@ -445,7 +445,7 @@ def table_iii(s: Settings) -> Path:
     from ..provenance import provenance, write_json
 
     df, label = human_trials("", s.human_trials, s.seed)
-    variants = {"paper_model": human_decoder_params(), "oracle_x_f": human_decoder_params(x_f_source="oracle")}
+    variants = {"paper_model": human_decoder_params(df), "oracle_x_f": human_decoder_params(df, x_f_source="oracle")}
     tables = {name: decoder.decode_frame(df, k=s.human_k, seed=s.seed, params=P)["table"] for name, P in variants.items()}
     return write_json(s.results / "table_iii.json", provenance(
         {"k": s.human_k, "n_trials": s.human_trials, "decoders": {n: dataclasses.asdict(P) for n, P in variants.items()}},
