@@ -9,7 +9,7 @@ import pytest
 from vpush_lib import cli
 from vpush_lib.cli_options import FieldOptions, comma_weights, field_flags
 from vpush_lib.decode import DecodeConfig
-from vpush_lib.envs.push_env import EnvConfig
+from vpush_lib.envs.config import EnvConfig
 from vpush_lib.envs.rewards import RewardConfig
 from vpush_lib.learning.trpo import TrainConfig
 from vpush_lib.sim.pushes import RandomPushSchedule

@@ -5,7 +5,7 @@ import pytest
 
 from vpush_lib import errors
 from vpush_lib.decoding.decoder import DecoderParams
-from vpush_lib.envs.push_env import EnvConfig
+from vpush_lib.envs.config import EnvConfig
 from vpush_lib.learning import trpo
 from vpush_lib.paths import MissingInputError as FromPaths
 from vpush_lib.paths import load_result
@@ -22,7 +22,14 @@ BUILTIN = {
     errors.WBCInfeasible: RuntimeError,
     errors.RecordingError: ValueError,
     errors.InputError: ValueError,
+    errors.StepInfeasible: RuntimeError,
+    errors.OutputExistsError: FileExistsError,
+    errors.EmptyResultError: RuntimeError,
 }
+
+#: Builtin exceptions the library may still raise: the abstract method's, and the lazy module
+#: attribute lookup's (PEP 562 requires AttributeError).
+BUILTIN_ALLOWED = {"NotImplementedError": {"learning/policies.py"}, "AttributeError": {"_lazy.py"}}
 
 
 @pytest.mark.parametrize("cls", sorted(BUILTIN, key=lambda c: c.__name__))
@@ -107,3 +114,26 @@ def test_a_malformed_run_record_raises_input_error(tmp_path):
     (tmp_path / "run.json").write_text("[1, 2]")
     with pytest.raises(errors.InputError, match="run.json"):
         registry.read_run(tmp_path / "run.json")
+
+
+def test_the_library_raises_no_bare_builtin():
+    """Every ``raise`` of an exception class in vpush_lib names a VpushError (or a re-raise), except
+    :data:`BUILTIN_ALLOWED`: an AST scan, so that a new ``raise ValueError(...)`` fails here."""
+    import ast
+    import builtins
+    from pathlib import Path
+
+    import vpush_lib
+
+    root = Path(vpush_lib.__file__).parent
+    bare = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Raise) and node.exc is not None:
+                exc = node.exc.func if isinstance(node.exc, ast.Call) else node.exc
+                name = exc.id if isinstance(exc, ast.Name) else None
+                if name and isinstance(getattr(builtins, name, None), type) and issubclass(getattr(builtins, name), BaseException):
+                    if rel not in BUILTIN_ALLOWED.get(name, ()):
+                        bare.append(f"{rel}:{node.lineno} raise {name}")
+    assert not bare, f"raise a vpush_lib.errors class instead: {bare}"

@@ -21,13 +21,16 @@ from gymnasium.envs.registration import register, registry
 from ._lazy import attach
 from .errors import (
     DecodingError,
+    EmptyResultError,
     InputError,
     MissingInputError,
     MJMPCInfeasible,
+    OutputExistsError,
     ParameterError,
     RecordingError,
     ResumeMismatchError,
     RobotDescriptionNotFound,
+    StepInfeasible,
     VpushError,
     WBCInfeasible,
 )
@@ -50,5 +53,6 @@ _NAMES = {
     "DecodeConfig": ".decode", "decode_policy": ".decode:decode",
 }
 __all__ = ["__version__", "ENV_ID", "VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound",
-           "ResumeMismatchError", "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError", "InputError", *_NAMES]
+           "ResumeMismatchError", "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "StepInfeasible", "RecordingError",
+           "InputError", "OutputExistsError", "EmptyResultError", *_NAMES]
 __getattr__, __dir__ = attach(__name__, _NAMES)

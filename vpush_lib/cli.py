@@ -85,7 +85,7 @@ REFERENCE_PROB = 0.3
 
 def train_options() -> dict[str, FieldOptions]:
     """The option groups of ``vpush train``: title -> the fields of one configuration dataclass."""
-    from .envs.push_env import EnvConfig
+    from .envs.config import EnvConfig
     from .envs.rewards import RewardConfig
     from .learning.trpo import TrainConfig
     from .sim.pushes import RandomPushSchedule

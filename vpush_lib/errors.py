@@ -7,7 +7,8 @@ Each subclass also subclasses the builtin it replaces, so that code written agai
 from __future__ import annotations
 
 __all__ = ["VpushError", "ParameterError", "MissingInputError", "RobotDescriptionNotFound", "ResumeMismatchError",
-           "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "RecordingError", "InputError"]
+           "DecodingError", "MJMPCInfeasible", "WBCInfeasible", "StepInfeasible", "RecordingError", "InputError",
+           "OutputExistsError", "EmptyResultError"]
 
 
 class VpushError(Exception):
@@ -20,7 +21,8 @@ class ParameterError(VpushError, ValueError):
 
 
 class MissingInputError(VpushError, FileNotFoundError):
-    """An input file of a chapter is missing; the message names the file and the command that makes it."""
+    """An input file is missing (a chapter's result, a policy's model, a trial folder, a checkpoint to
+    resume); the message names the file and, where one does, the command that makes it."""
 
 
 class RobotDescriptionNotFound(VpushError, FileNotFoundError):
@@ -46,6 +48,11 @@ class WBCInfeasible(VpushError, RuntimeError):
     """The whole-body QP (eqs. (6)-(7)) had no solution; the message says which solver flag."""
 
 
+class StepInfeasible(VpushError, RuntimeError):
+    """The step optimiser's QP (:mod:`vpush_lib.decoding.step_optimizer`) had no solution; the message
+    gives the solver flag and the DCM."""
+
+
 class RecordingError(VpushError, ValueError):
     """A recording that cannot be read; the message names the file and what is wrong."""
 
@@ -53,3 +60,12 @@ class RecordingError(VpushError, ValueError):
 class InputError(VpushError, ValueError):
     """A record or table the library reads is malformed (a ``run.json`` that is not a JSON object or
     lacks a key, a registry with a parent that names no run); the message names the file."""
+
+
+class OutputExistsError(VpushError, FileExistsError):
+    """A write that must not overwrite found its target already there; the message names it."""
+
+
+class EmptyResultError(VpushError, RuntimeError):
+    """A run produced nothing to write (no episode met the condition); nothing was written, and the
+    message says which condition and which settings."""

@@ -18,6 +18,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from .errors import MissingInputError
 from .paths import installed_from_lock
 
 __all__ = ["TRIAL_CODE", "CONTROLLER_CODE", "FIT_CODE", "code_digest", "git_revision", "cpu_model", "versions", "provenance", "to_jsonable", "atomic_path", "write_json", "file_sha256",
@@ -208,7 +209,7 @@ def code_digest(parts: tuple[str, ...], root: str | os.PathLike | None = None) -
         elif path.is_file():
             files.append(path)
         else:
-            raise FileNotFoundError(f"code_digest: {part!r} is not under {base}")
+            raise MissingInputError(f"code_digest: {part!r} is not under {base}")
     h = hashlib.sha256()
     for f in sorted(set(files)):
         h.update(f.relative_to(base).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import vpush_lib
-from vpush_lib.envs.push_env import OBS_DIM, OBS_LAYOUT, ButterworthFilter, EnvConfig, obs_slices
+from vpush_lib.envs.config import EnvConfig
+from vpush_lib.envs.observation import OBS_DIM, OBS_LAYOUT, ButterworthFilter, obs_slices
 from vpush_lib.sim.pushes import Push, RandomPushSchedule
 
 
@@ -470,7 +471,7 @@ def test_sensed_links_are_current_after_a_step(env_factory):
     env.reset(seed=0)
     for _ in range(4):  # 0.3 m/s after the push
         env.step(np.zeros(11))
-    sensed = env.readings[2]  # the link states of the last sensing
+    sensed = env.readings.links  # the link states of the last sensing
     current = p.getLinkStates(env.robot, env.sim.all_links, computeForwardKinematics=1, physicsClientId=env.client)
     lag = max(np.abs(np.subtract(a[0], b[0])).max() for a, b in zip(sensed, current))
     assert lag < 1e-12, lag

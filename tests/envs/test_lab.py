@@ -204,7 +204,7 @@ def test_the_observation_filter_is_the_protocols_butterworth(env, protocol):
 
 
 def test_the_observation_is_scaled_as_the_lab_scales_it(env):
-    from vpush_lib.envs.push_env import obs_slices
+    from vpush_lib.envs.observation import obs_slices
 
     sl = obs_slices()
     obs, _ = env.reset(seed=0)

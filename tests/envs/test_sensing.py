@@ -64,7 +64,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vpush_lib.envs.push_env import OBS_LAYOUT, ButterworthFilter, ValkyriePushEnv, obs_slices
+from vpush_lib.envs.observation import OBS_LAYOUT, ButterworthFilter, obs_slices
+from vpush_lib.envs.push_env import ValkyriePushEnv
 from vpush_lib.sim.pushes import Push
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -1,6 +1,6 @@
 """Every number in the book's hand-written prose is a setting or a constant with a source, never a
 result typed by hand: results enter the prose through the chapters' generated sentences, read from
-their files (``vpush_lib.report.fit_tables``, ``discussion``, ``results.result_line``). The README's
+their files (``vpush_lib.report.fit_tables``, ``discussion``, ``result_lines.result_line``). The README's
 numbers are its generated block (``tests/report/test_report.py``).
 
 A new number in the prose of the intro or chapters II, III-B and V fails here until it is either

@@ -23,7 +23,7 @@ import pandas as pd
 from ..decoding.decoder import DecoderParams
 from ..envs import reference_states
 from ..envs.push_env import ValkyriePushEnv
-from ..errors import ParameterError
+from ..errors import EmptyResultError, ParameterError
 from ..provenance import CONTROLLER_CODE, atomic_path, code_digest, params_hash, provenance
 from ..sim.pushes import Push
 from ..trials.rollouts import (
@@ -364,8 +364,8 @@ def record_reference_states(cfg: RecordConfig, out: str | os.PathLike, progress:
     finally:
         env.close()
     if not states:
-        raise RuntimeError(f"no pushed episode of the engineered controller survived with a step "
-                           f"(impulse_range_ns={cfg.impulse_range_ns}); nothing written to {out}")
+        raise EmptyResultError(f"no pushed episode of the engineered controller survived with a step "
+                               f"(impulse_range_ns={cfg.impulse_range_ns}); nothing written to {out}")
     arrays = {k: np.stack([s[k] for s in states]) for k in reference_states.KEYS}
     meta = provenance(asdict(cfg), seed=cfg.seed, episodes_kept=kept, states=len(states))
     out = Path(out)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, StepInfeasible
 
 __all__ = ["GRAVITY", "StepParams", "StepPlan", "dcm", "inside_support", "plan_step"]
 
@@ -156,6 +156,6 @@ def _solve(xi, u0, stance, side: float, t_min: float, p: StepParams):
     sense = np.array([0, 0, 0, 0, 0, 5, 5], dtype=np.int32)
     z, _, flag, _ = daqp.solve(H, f, A, upper, lower, sense)
     if flag < 1:
-        raise RuntimeError(f"step QP failed (DAQP exit flag {flag}) for DCM {xi.tolist()}")
+        raise StepInfeasible(f"step QP failed (DAQP exit flag {flag}) for DCM {xi.tolist()}")
     z = np.asarray(z)
     return z[:2], math.log(z[2]) / w, z[3:]

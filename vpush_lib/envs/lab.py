@@ -15,7 +15,7 @@ its low level, its action path, its reward and its episodes:
 * **Action.** Absolute targets: ``a`` in [-1, 1]^11 rescaled linearly to :data:`LAB_JOINT_BOUNDS`;
   the PD reference goes from the last target to the new one along the cubic of
   :func:`cubic_targets` (zero end velocities) over the 40 ms policy period, at 500 Hz.
-* **Observation.** The paper's 47 channels (:data:`~vpush_lib.envs.push_env.OBS_LAYOUT`), sampled at
+* **Observation.** The paper's 47 channels (:data:`~vpush_lib.envs.observation.OBS_LAYOUT`), sampled at
   500 Hz and filtered by the first-order Butterworth at 10 Hz, ``y = 0.0592 (x_k + x_{k-1}) +
   0.8816 y_{k-1}``; scaled as the lab scales them (joint velocities / v_max, foot forces / 800 N),
   no running normalisation.
@@ -39,7 +39,9 @@ from ..errors import ParameterError
 from ..sim.pushes import Push
 from ..sim.robot import ACTUATED_JOINTS
 from ..sim.world import GRAVITY, compiled_module
-from .push_env import OBS_DIM, EnvConfig, ValkyriePushEnv, obs_slices
+from .config import EnvConfig
+from .observation import OBS_DIM, obs_slices
+from .push_env import ValkyriePushEnv
 
 __all__ = ["LAB_GAINS", "LAB_TORQUE_LIMITS", "LAB_VELOCITY_LIMITS", "LAB_JOINT_BOUNDS", "LAB_REWARD",
            "LabRewardConfig", "KalmanConfig", "LabConfig", "ScalarKalman", "cubic_targets", "support_centre",
@@ -517,12 +519,12 @@ class LabPushEnv(ValkyriePushEnv):
         self._raw = rows[-1].copy()
         self._obs = self.filter.run(rows)
         obs = self._obs
-        m = self._measure()
+        m = self.measure()
         com_acc = (m["com_vel"] - self._last["com_vel"]) * lab.policy_hz
         self._last = m
         reward = reward_sum / lab.ticks
         terms = {k: v / lab.ticks for k, v in terms_sum.items()}
-        vx, vy, vz = self._st[1][3:]
+        vx, vy, vz = self._st.com[3:]
         blown = not np.isfinite(obs).all() or max(abs(vx), abs(vy), abs(vz)) > 50.0
         fell = bool(m["pelvis_pos"][2] < lab.fall_height_m or m["com"][2] < lab.fall_height_m or m["body_contact"])
         terminated = bool(blown or fell)
@@ -530,7 +532,7 @@ class LabPushEnv(ValkyriePushEnv):
             reward += rc.fall
         truncated = bool(self._steps >= int(round(lab.episode_s * lab.policy_hz))) and not terminated
         power = energy / lab.ticks
-        info = self._info(m, com_acc, power)
+        info = self.info(m, com_acc, power)
         info.update(reward_terms=terms, ground_impulse=np.zeros(3), fell=fell, blown_up=bool(blown), hopped=False,
                     flight_s=flight)
         if blown:

@@ -17,231 +17,23 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from scipy.signal import butter
 
 from ..errors import ParameterError
 from ..sim.limits import actuated_limits
 from ..sim.pushes import PUSH_LINKS, Push, RandomPushSchedule
 from ..sim.robot import nominal_joint_vector
-from ..sim.world import GRAVITY, ValkyrieSim, render_rgb
+from ..sim.world import GRAVITY, Readings, ValkyrieSim, render_rgb
 from . import reference_states
-from .rewards import Nominal, RewardConfig
+from .config import EnvConfig
+from .observation import OBS_BOUND, OBS_DIM, OBS_LAYOUT, ButterworthFilter, obs_slices
+from .rewards import Nominal
 from .rewards import reward as reward_4
-
-OBS_BOUND = 1000.0  # |observation| cap; reached only by a numerical blow-up
-
-#: The 47 observation entries (name, size), in order.
-OBS_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("joint_pos", 11),          # rad, ACTUATED_JOINTS order
-    ("joint_vel", 11),          # rad/s
-    ("pelvis_lin_vel", 3),      # m/s, local frame
-    ("pelvis_ang_vel", 3),      # rad/s, local frame
-    ("pelvis_roll_pitch", 2),   # rad
-    ("com_vel", 3),             # m/s, local frame
-    ("com_pos", 3),             # m, local frame (relative to the pelvis)
-    ("contact_force", 2),       # normal ground force on left, right foot (N / (m g))
-    ("torso_pos", 3),           # m, local frame
-    ("left_foot_pos", 3),       # m, sole centre, local frame
-    ("right_foot_pos", 3),      # m, sole centre, local frame
-)
-OBS_DIM = sum(n for _, n in OBS_LAYOUT)
-assert OBS_DIM == 47
-
-
-def obs_slices() -> dict[str, slice]:
-    """``{name: slice}`` into the 47-vector."""
-    out, i = {}, 0
-    for name, n in OBS_LAYOUT:
-        out[name] = slice(i, i + n)
-        i += n
-    return out
-
-
-def _default_kp() -> np.ndarray:
-    # torso, then per leg: hip roll, hip pitch, knee, ankle pitch, ankle roll (Nm/rad)
-    leg = [3000.0, 3000.0, 3000.0, 2000.0, 1000.0]
-    return np.array([3000.0] + leg + leg)
-
-
-def _default_kd() -> np.ndarray:
-    # Explicit damping at 500 Hz: higher values (e.g. 150 on hips and knees) make the stance
-    # bounce and rock under small target changes; these survive 0.05 rad target noise.
-    leg = [45.0, 45.0, 45.0, 3.0, 1.5]
-    return np.array([90.0] + leg + leg)
-
-
-@dataclass
-class EnvConfig:
-    """Parameters of the environment; SI units.
-
-    Attributes:
-        sim_hz: physics and PD rate (500 Hz). policy_hz: action rate (25 Hz). sense_hz: rate at
-        which the 47 observation channels are sampled and filtered (the paper's 500 Hz; a divisor
-        such as 100 Hz makes the environment about twice as fast).
-        action_scale: rad per unit action (per joint or scalar).
-        filter_hz: Butterworth cut-off (Hz); ``None`` disables the filter.
-        obs_noise_std: std of Gaussian noise on each raw observation channel.
-        obs_noise_max: (not in the paper; ``None``: off) each episode draws its noise std uniformly
-            from ``[obs_noise_std, obs_noise_max]`` (domain randomisation of the sensor noise).
-        episode_s: truncation time (s). pushes: scripted pushes (a list of :class:`Push`) or a
-        :class:`RandomPushSchedule`; ``None`` means no push. drop_height_m: start this far above
-        the ground (the 0.55 m drop landing of Sec. II-C). friction: lateral friction of feet and ground.
-        fall_height_m: terminate when the pelvis is lower than this.
-        target_ramp: the PD reference ramps from the previous target to the new one over this
-        fraction of the policy period (0: a step every 40 ms, which makes the feet bounce).
-        kd_ankle_stance: ankle pitch and roll damping (N m s/rad) while that sole carries more than
-        ``stance_force_n`` (N), updated at ``sense_hz``; otherwise ``kd`` applies.
-        ground_truth: compute the centroidal angular momentum for ``info`` (training can skip it).
-        solver_iterations: Bullet's contact-solver iterations per physics step (its default, 50,
-        costs 120 us a step on this model; 20 gives the same stance and push responses, see
-        ``tests/envs/test_env.py``, at 80 us).
-        reference_states: a ``.npz`` of :mod:`vpush_lib.envs.reference_states`; with probability
-        ``reference_prob`` a reset without explicit ``pushes`` starts from one of its states (drawn
-        uniformly, PD targets at its joint angles, no push: the state is already pushed) instead of
-        standing. ``info["reference_start"]`` tells which episodes did.
-        action_filter_hz: (not in the paper; ``None``: off) a first-order low-pass of the joint
-        targets at the policy rate, ``q_target <- q_target + beta (q_cmd - q_target)`` with
-        ``beta = 1 - exp(-2 pi action_filter_hz / policy_hz)``: it damps step-to-step dither of the
-        targets at the cost of a lag of about ``1 / (2 pi action_filter_hz)`` s.
-        max_flight_s: (not in the paper; ``None``: off) terminate the episode, like a fall, once
-        both feet have been off the ground (normal force < 1 N each, sampled at ``sense_hz``) for
-        longer than this since the robot first touched down: 0 ends it at the first sampled hop.
-        A training device against hopping; ``info["hopped"]`` flags such an end (and
-        ``info["flight_s"]`` holds the longest flight within the policy step, s, whether or not
-        the limit is set); a drop start is not cut short while it falls.
-        drop_prob, drop_max_m: (not in the paper; 0: off) with probability ``drop_prob`` a reset
-        without explicit ``pushes`` (and not from a reference state) starts the standing pose
-        ``h ~ U(0, drop_max_m]`` m above the ground, at rest and without a push: the drop landing of
-        Sec. II-C as a training episode, so that training on pushes does not unlearn landing.
-        ``info["drop_start"]`` tells which episodes did.
-    """
-
-    sim_hz: float = 500.0
-    policy_hz: float = 25.0
-    sense_hz: float = field(default=500.0, metadata={"help": "observation sampling rate (Hz)"})
-    kd_ankle_stance: tuple[float, float] = (75.0, 30.0)
-    target_ramp: float = 1.0
-    stance_force_n: float = 50.0
-    ground_truth: bool = True
-    kp: np.ndarray = field(default_factory=_default_kp)
-    kd: np.ndarray = field(default_factory=_default_kd)
-    action_scale: float | np.ndarray = 0.5
-    filter_hz: float | None = 10.0
-    obs_noise_std: float = field(default=0.0, metadata={
-        "help": "std of Gaussian noise on each raw observation channel in training (its units)", "flag": "obs-noise"})
-    obs_noise_max: float | None = field(default=None, metadata={
-        "help": "draw each training episode's noise std from [--obs-noise, this] (unset: fixed)"})
-    episode_s: float = field(default=6.0, metadata={"help": "episode length (s)"})
-    pushes: list[Push] | RandomPushSchedule | None = None
-    drop_height_m: float = 0.0
-    friction: float = 1.0
-    solver_iterations: int = 50
-    fall_height_m: float = 0.65
-    reward: RewardConfig = field(default_factory=RewardConfig)
-    valkyrie_dir: str | None = None
-    reference_states: str | None = field(default=None, metadata={
-        "help": "a .npz of `vpush reference-states`: start some episodes mid-recovery (RSI)"})
-    reference_prob: float = field(default=0.0, metadata={"help": "share of episodes started from --reference-states"})
-    action_filter_hz: float | None = field(default=None, metadata={
-        "help": "low-pass the joint targets at the policy rate with this cut-off (Hz; unset: off, as in the paper)"})
-    max_flight_s: float | None = field(default=None, metadata={
-        "help": "end an episode as failed once both feet are off the ground longer than this (s; unset: off)"})
-    drop_prob: float = field(default=0.0, metadata={
-        "help": "share of episodes started in the air, at rest, without a push (0: none, as in the paper)"})
-    drop_max_m: float = field(default=0.55, metadata={
-        "help": "drop starts fall from U(0, this] m above the ground (0.55: the drop of Sec. II-C)"})
-
-    def validate(self) -> None:
-        """Raise ``ValueError`` naming the first bad parameter and its allowed range."""
-        checks = [
-            ("sim_hz", 100.0 <= self.sim_hz <= 5000.0, "[100, 5000] Hz"),
-            ("policy_hz", 1.0 <= self.policy_hz <= self.sim_hz, f"[1, sim_hz={self.sim_hz}] Hz"),
-            ("policy_hz", abs(self.sim_hz / self.policy_hz - round(self.sim_hz / self.policy_hz)) < 1e-9,
-             "a divisor of sim_hz"),
-            ("sense_hz", self.policy_hz <= self.sense_hz <= self.sim_hz, "[policy_hz, sim_hz] Hz"),
-            ("sense_hz", abs(self.sim_hz / self.sense_hz - round(self.sim_hz / self.sense_hz)) < 1e-9
-             and abs(self.sense_hz / self.policy_hz - round(self.sense_hz / self.policy_hz)) < 1e-9,
-             "a divisor of sim_hz and a multiple of policy_hz"),
-            ("episode_s", 0.0 < self.episode_s <= 600.0, "(0, 600] s"),
-            ("drop_height_m", 0.0 <= self.drop_height_m <= 2.0, "[0, 2] m"),
-            ("friction", 0.0 < self.friction <= 5.0, "(0, 5]"),
-            ("solver_iterations", isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 500,
-             "an integer in [1, 500]"),
-            ("obs_noise_std", self.obs_noise_std >= 0.0, ">= 0"),
-            ("obs_noise_max", self.obs_noise_max is None
-             or (math.isfinite(self.obs_noise_max) and self.obs_noise_max >= self.obs_noise_std), "None or >= obs_noise_std"),
-            ("filter_hz", self.filter_hz is None or 0.0 < self.filter_hz < self.sense_hz / 2, "(0, sense_hz/2) Hz"),
-            ("reference_prob", 0.0 <= self.reference_prob <= 1.0, "[0, 1]"),
-            ("action_filter_hz", self.action_filter_hz is None
-             or (math.isfinite(self.action_filter_hz) and 0.0 < self.action_filter_hz <= self.policy_hz / 2),
-             "None or (0, policy_hz/2] Hz"),
-            ("max_flight_s", self.max_flight_s is None
-             or (math.isfinite(self.max_flight_s) and 0.0 <= self.max_flight_s <= self.episode_s),
-             "None or [0, episode_s] s"),
-            ("drop_prob", 0.0 <= self.drop_prob <= 1.0, "[0, 1]"),
-            ("drop_max_m", 0.0 < self.drop_max_m <= 2.0, "(0, 2] m"),
-            ("reference_prob", self.reference_prob == 0.0 or self.reference_states is not None,
-             "0 unless reference_states names a file"),
-        ]
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ParameterError(f"EnvConfig.{name}={getattr(self, name)!r} is out of range: allowed {allowed}")
-        self.reward.validate()
-        for name in ("kp", "kd"):
-            arr = np.asarray(getattr(self, name), dtype=float)
-            if arr.shape != (11,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-                raise ParameterError(f"EnvConfig.{name} must be 11 finite gains >= 0, got {arr}")
-        if isinstance(self.pushes, list):
-            for push in self.pushes:
-                if not isinstance(push, Push):
-                    raise ParameterError(f"EnvConfig.pushes must hold Push objects, got {push!r}")
-
-
-class ButterworthFilter:
-    """Stateful first-order IIR low-pass per channel, ``y_n = b0 x_n + b1 x_{n-1} - a1 y_{n-1}``."""
-
-    def __init__(self, cutoff_hz: float, fs_hz: float, n: int):
-        b, a = butter(1, cutoff_hz, fs=fs_hz)
-        self.b0, self.b1, self.a1 = float(b[0]), float(b[1]), float(a[1])
-        self.x = np.zeros(n)
-        self.y = np.zeros(n)
-        self._weights = {}  # n -> the weights of :meth:`run`
-
-    def reset(self, x0: np.ndarray) -> None:
-        """Start at steady state on ``x0``."""
-        self.x[:] = x0
-        self.y[:] = x0
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        y = self.b0 * x + self.b1 * self.x - self.a1 * self.y
-        self.x[:] = x
-        self.y = y
-        return y
-
-    def run(self, xs: np.ndarray) -> np.ndarray:
-        """Filter the rows of ``xs`` (n x channels) in order and return the last output, as n calls
-        would (to rounding, 1e-16 relative): the recursion unrolled, ``y_n = sum_k w_k x_k +
-        w_0 x_0 + (-a1)^n y_0`` with ``x_0``, ``y_0`` the last input and output, one product per call."""
-        n = len(xs)
-        w = self._weights.get(n)
-        if w is None:
-            g = (-self.a1) ** np.arange(n)[::-1]  # (-a1)^(n-k), k = 1..n
-            wk = self.b0 * g
-            wk[:-1] += self.b1 * g[1:]
-            w = self._weights[n] = (wk, self.b1 * g[0], -self.a1 * g[0])
-        wk, w0, d = w
-        y = wk @ xs
-        y += w0 * self.x
-        y += d * self.y
-        self.x[:] = xs[-1]
-        self.y = y
-        return y
 
 
 def _yaw_rot(yaw: float) -> np.ndarray:
@@ -344,11 +136,11 @@ class ValkyriePushEnv(gym.Env):
         self._initial_state = sim.save()
         # After restoreState, getContactPoints still lists the last step's contacts; a reset
         # therefore reports the readings taken here, before any step (no contact force yet).
-        self._reset_raw = self._sense().copy()
+        self._reset_raw = self.sense().copy()
         self._reset_st = self._st
         self._reset_kd = self._kd_now.copy()
-        self.nominal_com_height = float(self._s["com_pv"][2]) - self.config.drop_height_m
-        soles = self._measure()["soles"]
+        self.nominal_com_height = float(self._st.com[2]) - self.config.drop_height_m
+        soles = self.measure()["soles"]
         #: What reward (4) compares the robot with (:class:`~.rewards.Nominal`).
         self.nominal = Nominal(com_height=self.nominal_com_height, weight_n=self.mass * GRAVITY,
                                omega=math.sqrt(GRAVITY / self.nominal_com_height),  # LIPM eigenfrequency (1/s)
@@ -359,15 +151,14 @@ class ValkyriePushEnv(gym.Env):
         self.sim.set_pose(q, base_pos)
 
     # ------------------------------------------------------------------ state
-    def _sense(self) -> np.ndarray:
-        """Read the state (sense_hz path) and return the raw 47-vector; keeps the readings in ``self._st``."""
-        raw = np.array(self._read())
+    # The robot's state and ground truth, for env.step and for code that drives the robot without it
+    # (the engineered controller, capturability):
+    def sense(self) -> np.ndarray:
+        """Read the robot's state now (one sensing instant, :meth:`_grab` then :meth:`_row`): the raw
+        47-vector the observation is made of; keeps the readings in ``self._st``."""
+        raw = np.array(self._row(self._grab()))
         self._raw = raw
         return raw
-
-    def _read(self) -> list[float]:
-        """One sensing instant: :meth:`_grab` then :meth:`_row`; returns the raw 47 values as a list."""
-        return self._row(self._grab())
 
     def _grab(self) -> tuple:
         """The PyBullet reads of one sensing instant, and what the next physics step needs of them:
@@ -393,7 +184,7 @@ class ValkyriePushEnv(gym.Env):
 
     def _row(self, grab: tuple) -> list[float]:
         """The raw 47 observation values (a list) of the readings ``grab`` of :meth:`_grab`; keeps the
-        derived readings in ``self._st`` (what :meth:`_measure` turns into ground truth).
+        derived readings in ``self._st`` (what :meth:`measure` turns into ground truth).
 
         Scalar Python arithmetic on PyBullet's tuples: numpy's per-call overhead on 3-vectors would
         cost more than the arithmetic; the filter runs once per policy step on all rows."""
@@ -423,16 +214,9 @@ class ValkyriePushEnv(gym.Env):
                 c_ * qx + s_ * qy, -s_ * qx + c_ * qy, qz - pz)
         return raw
 
-    @property
-    def _s(self) -> dict[str, Any]:
-        """The last readings of :meth:`_sense` by name (world frame)."""
-        js, com, ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r, torso, fn, contacts = self._st
-        return dict(qqd=np.array([st[:2] for st in js]), com_pv=np.array(com), ls=ls, bpos=bpos, base_orn=born,
-                    ppos=ppos, porn=porn, bomg=bomg, bvel=bvel, rpy=rpy, sole_l=sole_l, sole_r=sole_r, torso=torso,
-                    fn=fn, contacts=contacts)
-
-    def _measure(self) -> dict[str, Any]:
-        """Policy-rate ground truth (world frame) on top of the last :meth:`_sense` readings."""
+    def measure(self) -> dict[str, Any]:
+        """World-frame ground truth (CoM, velocities, soles, contacts) of the last readings, at the
+        policy rate (:meth:`vpush_lib.sim.world.ValkyrieSim.measure`)."""
         return self.sim.measure(self._st)
 
     def _filtered(self, raw: np.ndarray) -> np.ndarray:
@@ -480,19 +264,19 @@ class ValkyriePushEnv(gym.Env):
                 raise ParameterError(f"pushes must be Push objects, got {push!r}")
         raw = self._reset_raw.copy()
         self._st = self._reset_st
-        self._qqd_list = [st[:2] for st in self._st[0]]
+        self._qqd_list = [st[:2] for st in self._st.joints]
         self._kd_now[:] = self._reset_kd
         return self._start(raw)
 
     def _start(self, raw: np.ndarray):
         """Finish a reset from the raw observation ``raw`` of the start state: filter, ground truth."""
         self._kd_list = self._kd_now.tolist()
-        m = self._measure()
+        m = self.measure()
         if self.filter is not None:
             self.filter.reset(raw)
         self._obs = raw
         self._last = m
-        return np.clip(raw, -OBS_BOUND, OBS_BOUND).astype(np.float32), self._info(m, np.zeros(3), 0.0)
+        return np.clip(raw, -OBS_BOUND, OBS_BOUND).astype(np.float32), self.info(m, np.zeros(3), 0.0)
 
     def _reset_to_reference(self):
         """The rest of :meth:`reset` for a start from a drawn reference state (no push)."""
@@ -500,7 +284,7 @@ class ValkyriePushEnv(gym.Env):
         reference_states.restore(self, state)
         self.q_target = np.clip(state["q"], self.lower, self.upper)
         self._pushes = []
-        return self._start(self._sense().copy())
+        return self._start(self.sense().copy())
 
     def _reset_to_drop(self):
         """The rest of :meth:`reset` for a drop start: the standing pose ``U(0, drop_max_m]`` m higher
@@ -510,7 +294,7 @@ class ValkyriePushEnv(gym.Env):
         self._set_pose(self.q_nominal, base)
         self._kd_now[:] = self._reset_kd
         self._pushes = []
-        return self._start(self._sense().copy())
+        return self._start(self.sense().copy())
 
     def step(self, action):
         a = np.array(action, dtype=float).reshape(-1)  # a copy: clipped in place below
@@ -550,21 +334,21 @@ class ValkyriePushEnv(gym.Env):
         self._obs = self._filtered_rows(rows)
         energy *= self.dt
         obs = self._obs
-        m = self._measure()
+        m = self.measure()
         com_acc = (m["com_vel"] - self._last["com_vel"]) / (self.substeps * self.dt)
         self._last = m
         power = energy / (self.substeps * self.dt)
         rc = self.config.reward
         dq2 = float(np.sum((self.q_target - q_prev) ** 2)) if rc.w_smooth or rc.k_rate else 0.0
         reward, terms = self.reward(m, power, dq2)
-        vx, vy, vz = self._st[1][3:]
+        vx, vy, vz = self._st.com[3:]
         blown = not np.isfinite(obs).all() or max(abs(vx), abs(vy), abs(vz)) > 50.0
         fell = m["pelvis_pos"][2] < self.config.fall_height_m or m["body_contact"]
         limit = self.config.max_flight_s
         hopped = bool(limit is not None and longest_flight > limit + 1e-9)
         terminated = bool(blown or fell or hopped)
         truncated = bool(self.t >= self.config.episode_s - 1e-9) and not terminated
-        info = self._info(m, com_acc, power)
+        info = self.info(m, com_acc, power)
         info.update(reward_terms=terms, ground_impulse=ground_impulse, fell=bool(fell), blown_up=bool(blown),
                     hopped=hopped, flight_s=longest_flight)
         if blown:
@@ -592,7 +376,7 @@ class ValkyriePushEnv(gym.Env):
             nonlocal ground_impulse
             if g is not None:
                 rows[len(grabs) - 1] = self._row(g)
-            ground_impulse = ground_impulse + self.sim.ground_force(self._st[14]) * dt
+            ground_impulse = ground_impulse + self.sim.ground_force(self._st.contacts) * dt
 
         energy, self.t, _ = self.sim.run_pd(refs, self._kp_list, self._kd_list, self._tau_max_list, self._qqd_list,
                                             self._sense_at, on_sense, self._pushes, self.t,
@@ -624,22 +408,24 @@ class ValkyriePushEnv(gym.Env):
             self._flight_s += 1.0 / self.config.sense_hz
         return self._flight_s
 
-    def _push_link(self, push: Push) -> None:
+    def push_link(self, push: Push) -> None:
+        """Apply ``push``'s force for one physics step at the CoM of its link (world frame)."""
         self.sim.push_link(push)
 
     def reward(self, m: dict[str, Any], power: float, dq2: float = 0.0) -> tuple[float, dict[str, float]]:
         """Reward (4) and its terms (:func:`vpush_lib.envs.rewards.reward`) for the ground truth ``m``
         (:meth:`measure`), the mean power ``power`` (W) and the squared change of the joint targets
         ``dq2`` (rad^2) this policy step, with the pelvis heading of the last sensing instant."""
-        return reward_4(m, power, dq2, self.config.reward, self.nominal, self._st[8])
+        return reward_4(m, power, dq2, self.config.reward, self.nominal, self._st.pelvis_orn)
 
-    def _info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
+    def info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
+        """The ``info`` dict of :meth:`step` for measurement ``m``, CoM acceleration (m/s^2), power (W)."""
         return dict(
             t=self.t, com=m["com"].copy(), com_vel=m["com_vel"].copy(), com_acc=np.asarray(com_acc),
             cop=m["cop"], left_foot=m["soles"][0], right_foot=m["soles"][1],
             left_foot_vel=m["sole_vel"][0], right_foot_vel=m["sole_vel"][1],
             angular_momentum=self.angular_momentum(m) if self.config.ground_truth else np.zeros(3), contact=(m["normal_force"] > 1.0),
-            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], pelvis_quat=np.asarray(self._st[8]),
+            contact_force=m["normal_force"].copy(), pelvis=m["pelvis_pos"], pelvis_quat=np.asarray(self._st.pelvis_orn),
             power=power,
             q=m["q"], q_target=self.q_target.copy(), push_active=any(pu.active(self.t) for pu in self._pushes),
             reference_start=self.reference_start,
@@ -668,28 +454,9 @@ class ValkyriePushEnv(gym.Env):
         return tuple(k + 1 for k, s in enumerate(self._sense_at) if s)
 
     @property
-    def readings(self) -> tuple:
-        """The readings of the last sensing instant, as :meth:`vpush_lib.sim.world.ValkyrieSim.readings`
-        returns them (world frame; index 2: the link states)."""
+    def readings(self) -> Readings:
+        """The readings of the last sensing instant (:class:`vpush_lib.sim.world.Readings`, world frame)."""
         return self._st
-
-    # ------------------------------------------------------------------ public simulator access
-    # For code that drives the robot without env.step (the engineered controller, capturability):
-    def sense(self) -> np.ndarray:
-        """Read the robot's state now (what the observation is made of); returns the raw 47-vector."""
-        return self._sense()
-
-    def measure(self) -> dict[str, Any]:
-        """World-frame ground truth from the last :meth:`sense` (CoM, velocities, soles, contacts)."""
-        return self._measure()
-
-    def push_link(self, push: Push) -> None:
-        """Apply ``push``'s force for one physics step at the CoM of its link (world frame)."""
-        self._push_link(push)
-
-    def info(self, m: dict[str, Any], com_acc: np.ndarray, power: float) -> dict[str, Any]:
-        """The ``info`` dict of :meth:`step` for measurement ``m``, CoM acceleration (m/s^2), power (W)."""
-        return self._info(m, com_acc, power)
 
     @property
     def inertial_to_urdf(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -756,5 +523,5 @@ def make_env(**kwargs: Any) -> ValkyriePushEnv:
     return ValkyriePushEnv(**kwargs)
 
 
-__all__ = ["ValkyriePushEnv", "EnvConfig", "RewardConfig", "OBS_LAYOUT", "OBS_DIM", "obs_slices",
+__all__ = ["ValkyriePushEnv", "EnvConfig", "OBS_LAYOUT", "OBS_DIM", "obs_slices",
            "make_env", "render_rgb", "PUSH_LINKS"]

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError, MissingInputError
+
 __all__ = ["KEYS", "WIDTHS", "capture", "restore", "load", "pick"]
 
 KEYS = ("base_pos", "base_orn", "base_lin", "base_ang", "q", "qd")
@@ -44,20 +46,20 @@ def load(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """The reference states of ``path`` (arrays of shape (n, width) by :data:`KEYS`), validated."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"reference_states={str(path)!r}: no such file (write one with "
+        raise MissingInputError(f"reference_states={str(path)!r}: no such file (write one with "
                                 f"`vpush reference-states --out {path}`)")
     with np.load(path) as z:
         missing = [k for k in KEYS if k not in z]
         if missing:
-            raise ValueError(f"reference_states={str(path)!r} lacks {missing}")
+            raise InputError(f"reference_states={str(path)!r} lacks the arrays {missing}: allowed a .npz with {list(KEYS)}")
         arrays = {k: np.asarray(z[k], dtype=float) for k in KEYS}
     n = len(arrays["q"])
     for k, w in WIDTHS.items():
         if arrays[k].shape != (n, w) or not np.all(np.isfinite(arrays[k])):
-            raise ValueError(f"reference_states={str(path)!r}: {k} must be {n} finite rows of {w}, "
+            raise InputError(f"reference_states={str(path)!r}: {k} must be {n} finite rows of {w}, "
                              f"got shape {arrays[k].shape}")
     if n < 1:
-        raise ValueError(f"reference_states={str(path)!r} holds no state")
+        raise InputError(f"reference_states={str(path)!r} holds no state: allowed a .npz with at least one row")
     return arrays
 
 

@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from ..envs.push_env import ButterworthFilter, ValkyriePushEnv, obs_slices
-from ..errors import ParameterError
+from ..envs.observation import ButterworthFilter, obs_slices
+from ..envs.push_env import ValkyriePushEnv
+from ..errors import MissingInputError, ParameterError
 from ..provenance import provenance, write_json
 from ..sim.pushes import DIRECTIONS, Push
 from . import policies
@@ -373,7 +374,7 @@ def add_obs_noise(policy: str | os.PathLike, out: str | os.PathLike | None = Non
 
     path = Path(out) if out is not None else Path(policy) / "evaluation.json"
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no evaluation file to add the noise sweep to (run vpush evaluate first)")
+        raise MissingInputError(f"{path}: no evaluation file to add the noise sweep to (run vpush evaluate first)")
     record = json.loads(path.read_text())
     if seeds is None:
         seeds = int(record.get("params", {}).get("seeds", 3))
@@ -398,7 +399,7 @@ def add_quality(policy: str | os.PathLike, out: str | os.PathLike | None = None)
 
     path = Path(out) if out is not None else Path(policy) / "evaluation.json"
     if not path.is_file():
-        raise FileNotFoundError(f"{path}: no evaluation file to add the quality block to (run vpush evaluate first)")
+        raise MissingInputError(f"{path}: no evaluation file to add the quality block to (run vpush evaluate first)")
     record = json.loads(path.read_text())
     digest = record.get("policy", {}).get("policy_digest")
     loaded = policies.load(str(policy))

@@ -20,6 +20,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..errors import InputError, MissingInputError, ParameterError
 from ..provenance import file_sha256
 
 __all__ = ["Policy", "PDHold", "LabPDHold", "CallablePolicy", "SB3Policy", "load", "eval_env_kwargs"]
@@ -76,11 +77,11 @@ class CallablePolicy(Policy):
     def __init__(self, spec: str):
         mod_name, _, attr = spec.partition(":")
         if not mod_name or not attr:
-            raise ValueError(f"policy {spec!r} is not of the form module:callable")
+            raise ParameterError(f"policy={spec!r} is not of the form module:callable (allowed: a policy folder, a .zip, 'pd' or module:callable)")
         module = importlib.import_module(mod_name)
         fn = getattr(module, attr, None)
         if fn is None or not callable(fn):
-            raise ValueError(f"policy {spec!r}: {mod_name} has no callable {attr!r}")
+            raise ParameterError(f"policy={spec!r}: module {mod_name} has no callable {attr!r} (allowed: module:callable naming a callable)")
         self.fn: Callable = fn
         self.name = spec
         self.digest = hashlib.sha256(spec.encode()).hexdigest()[:16]
@@ -88,7 +89,7 @@ class CallablePolicy(Policy):
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         a = np.asarray(self.fn(obs), dtype=float).reshape(-1)
         if a.shape != (11,):
-            raise ValueError(f"policy {self.name} returned shape {a.shape}, expected (11,)")
+            raise ParameterError(f"policy={self.name!r} returned an action of shape {a.shape}: allowed shape (11,)")
         return a
 
 
@@ -104,7 +105,7 @@ class SB3Policy(Policy):
 
             self.model = TRPO.load(model_zip, device="cpu")
         except Exception as exc:  # noqa: BLE001
-            raise ValueError(f"{model_zip} is not a loadable SB3 TRPO model ({type(exc).__name__}: {exc})") from exc
+            raise InputError(f"policy={str(model_zip)!r} is not a loadable SB3 TRPO model ({type(exc).__name__}: {exc})") from exc
         self.norm = None
         if norm_pkl is not None and norm_pkl.is_file():
             with open(norm_pkl, "rb") as fh:
@@ -145,7 +146,7 @@ def load(spec: str | os.PathLike | None) -> Policy:
     if path.is_dir():
         model = path / "model.zip"
         if not model.is_file():
-            raise FileNotFoundError(f"policy folder {path} has no model.zip")
+            raise MissingInputError(f"policy folder {path} has no model.zip")
         prov = path / "provenance.json"
         record = json.loads(prov.read_text()) if prov.is_file() else {}
         policy = SB3Policy(model, path / "vecnormalize.pkl", record.get("env_config", {}))
@@ -153,11 +154,11 @@ def load(spec: str | os.PathLike | None) -> Policy:
         return policy
     if path.suffix == ".zip" or path.exists():
         if not path.is_file():
-            raise FileNotFoundError(f"policy file {path} does not exist")
+            raise MissingInputError(f"policy file {path} does not exist")
         return SB3Policy(path, path.with_name("vecnormalize.pkl"), {})
     if ":" in str(spec):
         return CallablePolicy(str(spec))
-    raise FileNotFoundError(f"policy {spec!r} is neither a folder, a .zip model, 'pd', nor module:callable")
+    raise MissingInputError(f"policy {spec!r} is neither a folder, a .zip model, 'pd', nor module:callable")
 
 
 def eval_env_kwargs(policy: Policy) -> dict[str, Any]:

@@ -18,7 +18,7 @@ import os
 import shlex
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, MissingInputError, OutputExistsError
 from ..paths import ROOT, TRAIN_FILES
 from ..provenance import write_json
 from ..sim.pushes import TRAINING_LINKS
@@ -211,7 +211,7 @@ def run_folder(spec: str | None, near: str | os.PathLike) -> Path | None:
     for cand in cands:
         if (cand / "provenance.json").is_file():
             return cand
-    raise FileNotFoundError(f"init_from={spec!r}: no provenance.json there nor in data/runs/{Path(spec).name}")
+    raise MissingInputError(f"init_from={spec!r}: no provenance.json there nor in data/runs/{Path(spec).name}")
 
 
 def _repo_relative(folder: Path) -> str:
@@ -270,9 +270,9 @@ def ship(run: str | os.PathLike, policy_dir: str | os.PathLike, archive: str | o
     run, policy_dir, archive = Path(run), Path(policy_dir), Path(archive)
     missing = [f for f in SHIP_FILES if not (run / f).is_file()]
     if missing:
-        raise FileNotFoundError(f"ship: {run} lacks {missing} (vpush evaluate writes evaluation.json)")
+        raise MissingInputError(f"ship: {run} lacks {missing} (vpush evaluate writes evaluation.json)")
     if archive.exists():
-        raise FileExistsError(f"ship: archive={archive} exists; name a new data/runs/<id> folder")
+        raise OutputExistsError(f"ship: archive={archive} exists; name a new data/runs/<id> folder")
     summary = protocol_summary(run)
     if policy_dir.exists():
         shutil.copytree(policy_dir, archive)

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..envs.push_env import EnvConfig, ValkyriePushEnv
 from ..envs.rewards import RewardConfig
-from ..errors import ParameterError, ResumeMismatchError
+from ..errors import MissingInputError, ParameterError, ResumeMismatchError
 from ..provenance import atomic_path, file_sha256, git_revision, load_pickle, provenance, to_jsonable, write_json
 from ..sim.pushes import RandomPushSchedule
 
@@ -487,7 +487,7 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False, purpos
         state["wall_s_before"] = state.get("wall_s", 0.0)
     else:
         if resume:
-            raise FileNotFoundError(f"--resume: no checkpoint {out / MODEL_FILE}")
+            raise MissingInputError(f"--resume: no checkpoint {out / MODEL_FILE}")
         (out / LOG_FILE).unlink(missing_ok=True)
         state = {"timesteps": 0, "level_ns": cfg.start_impulse_ns, "episodes": 0, "wall_s_before": 0.0,
                  "git_revisions": [{"at_timesteps": 0, "revision": git_revision()}]}
@@ -545,7 +545,7 @@ def load_policy(folder: str | os.PathLike):
 
     folder = Path(folder)
     if not (folder / MODEL_FILE).is_file():
-        raise FileNotFoundError(f"no policy model at {folder / MODEL_FILE}")
+        raise MissingInputError(f"no policy model at {folder / MODEL_FILE}")
     model = TRPO.load(folder / MODEL_FILE, device="cpu")
     with open(folder / NORM_FILE, "rb") as fh:
         norm = pickle.load(fh)

@@ -3,7 +3,7 @@
 This study's values are read from their sources: what the shipped policy was trained with from its
 ``provenance.json`` and ``train_state.json`` (and :func:`vpush_lib.learning.registry.protocol_summary`),
 everything else from the configuration dataclasses' defaults (:class:`~vpush_lib.learning.trpo.TrainConfig`,
-:class:`~vpush_lib.envs.push_env.EnvConfig`, :class:`~vpush_lib.envs.rewards.RewardConfig`). The
+:class:`~vpush_lib.envs.config.EnvConfig`, :class:`~vpush_lib.envs.rewards.RewardConfig`). The
 paper's and the lab's values are quoted in :data:`REFERENCE` with their section:
 ``../shared/paper/yuan2020_decoding_motor_skills.md`` (Yuan et al. 2020) and
 ``../shared/paper/lab_protocol.md`` (the lab's public code; its practice, not the paper's exact run).
@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..errors import InputError
 from ..paths import ROOT
 
 __all__ = ["REFERENCE", "COLUMNS", "LAB_PRESET_DEVIATIONS", "protocol_table", "lab_preset_values", "protocol_result"]
@@ -191,7 +192,8 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     from ..control.controller import ControllerParams
     from ..control.wbc import WBCParams
     from ..decoding.decoder import DecoderParams
-    from ..envs.push_env import OBS_DIM, EnvConfig
+    from ..envs.config import EnvConfig
+    from ..envs.observation import OBS_DIM
     from ..envs.rewards import RewardConfig
     from ..learning.trpo import TrainConfig
     from ..sim.pushes import TRAINING_LINKS
@@ -221,7 +223,7 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
                                     "EnvConfig.kd, kd_ankle_stance, stance_force_n", True),
         "action": (f"11 offsets around the nominal pose, q* = q_nominal + {float(np.mean(env.action_scale)):g} a",
                    "EnvConfig.action_scale", True),
-        "observation entries": (f"{OBS_DIM}", "envs.push_env.OBS_DIM", OBS_DIM != 47),
+        "observation entries": (f"{OBS_DIM}", "envs.observation.OBS_DIM", OBS_DIM != 47),
         "sensing rate": (f"{env.sense_hz:g} Hz", f"{prov} params.env.sense_hz", env.sense_hz != 500.0),
         "observation filter": (f"first-order Butterworth, {env.filter_hz:g} Hz" if env.filter_hz else "none",
                                "EnvConfig.filter_hz", env.filter_hz != 10.0),
@@ -310,7 +312,7 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
                                              True),
     })
     if set(ours) != set(REFERENCE):
-        raise KeyError(f"protocol rows without both sides: {sorted(set(ours) ^ set(REFERENCE))}")
+        raise InputError(f"REFERENCE: protocol rows without both sides: {sorted(set(ours) ^ set(REFERENCE))}")
     lab = lab_preset_values()
     rows = []
     for item, (paper, lab_value, cited, reason) in REFERENCE.items():

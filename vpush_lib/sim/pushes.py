@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ParameterError
+
 __all__ = ["DIRECTIONS", "PUSHED_FROM", "PUSH_LINKS", "TRAINING_LINKS", "Push", "RandomPushSchedule"]
 
 #: Named force directions (deg) used by the evaluation.
@@ -56,15 +58,15 @@ class Push:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.impulse_ns) and 0.0 <= self.impulse_ns <= 5000.0):
-            raise ValueError(f"impulse_ns must be a finite number in [0, 5000] N s, got {self.impulse_ns!r}")
+            raise ParameterError(f"Push.impulse_ns={self.impulse_ns!r} is out of range: allowed a finite number in [0, 5000] N s")
         if not math.isfinite(self.direction_deg):
-            raise ValueError(f"direction_deg must be finite, got {self.direction_deg!r}")
+            raise ParameterError(f"Push.direction_deg={self.direction_deg!r} is out of range: allowed any finite angle (deg)")
         if self.link not in PUSH_LINKS:
-            raise ValueError(f"link must be one of {PUSH_LINKS}, got {self.link!r}")
+            raise ParameterError(f"Push.link={self.link!r} is not a pushed link: allowed one of {PUSH_LINKS}")
         if not (math.isfinite(self.time_s) and self.time_s >= 0.0):
-            raise ValueError(f"time_s must be >= 0 s, got {self.time_s!r}")
+            raise ParameterError(f"Push.time_s={self.time_s!r} is out of range: allowed a finite time >= 0 s")
         if not (math.isfinite(self.duration_s) and 0.0 < self.duration_s <= 1.0):
-            raise ValueError(f"duration_s must be in (0, 1] s, got {self.duration_s!r}")
+            raise ParameterError(f"Push.duration_s={self.duration_s!r} is out of range: allowed (0, 1] s")
 
     @property
     def force(self) -> np.ndarray:
@@ -111,11 +113,11 @@ class RandomPushSchedule:
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.min_fraction <= 1.0:
-            raise ValueError(f"min_fraction must be in [0, 1], got {self.min_fraction!r}")
+            raise ParameterError(f"RandomPushSchedule.min_fraction={self.min_fraction!r} is out of range: allowed [0, 1]")
         if not 0.0 <= self.direction_spread_deg <= 180.0:
-            raise ValueError(f"direction_spread_deg must be in [0, 180] deg, got {self.direction_spread_deg!r}")
+            raise ParameterError(f"RandomPushSchedule.direction_spread_deg={self.direction_spread_deg!r} is out of range: allowed [0, 180] deg")
         if self.link_weights is not None and not set(self.link_weights) <= set(PUSH_LINKS):
-            raise ValueError(f"link_weights keys must be among {PUSH_LINKS}, got {sorted(self.link_weights)}")
+            raise ParameterError(f"RandomPushSchedule.link_weights has keys {sorted(self.link_weights)}: allowed keys among {PUSH_LINKS}")
 
     def _direction(self, rng: np.random.Generator) -> float:
         if not self.direction_centres_deg:

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..errors import RobotDescriptionNotFound
+from ..errors import InputError, RobotDescriptionNotFound
 
 __all__ = ["ENV_VAR", "URDF_NAME", "ACTUATED_JOINTS", "NOMINAL_POSE", "SOLE_OFFSET", "SOLE_SIZE", "FEET",
            "RobotDescriptionNotFound", "ValkyrieNotFoundError", "LockedModel", "find_valkyrie_dir", "build_locked_urdf", "merge_fixed_links",
@@ -178,7 +178,7 @@ def build_locked_urdf(
     names = {j.get("name") for j in root.findall("joint")}
     missing = [a for a in actuated if a not in names]
     if missing:
-        raise ValueError(f"source URDF {source_urdf} lacks actuated joints {missing}")
+        raise InputError(f"source URDF {source_urdf} lacks the actuated joints {missing}: allowed a Valkyrie URDF with all of {list(ACTUATED_JOINTS)}")
     for joint in root.findall("joint"):
         name, jtype = joint.get("name"), joint.get("type")
         if name in actuated or jtype == "fixed":

@@ -26,19 +26,42 @@ import os
 import sys
 import tempfile
 from operator import itemgetter, mul
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pybullet as p
 
+from ..errors import ParameterError
 from .pushes import Push
 from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model
 
-__all__ = ["GRAVITY", "ValkyrieSim", "compiled_available", "compiled_module", "render_rgb"]
+__all__ = ["GRAVITY", "Readings", "ValkyrieSim", "compiled_available", "compiled_module", "render_rgb"]
 
 GRAVITY = 9.81
 _QI = (0.0, 0.0, 0.0, 1.0)
 _qdot = itemgetter(1)  # a joint state's velocity
+
+
+class Readings(NamedTuple):
+    """The world-frame quantities of one sensing instant (:meth:`ValkyrieSim.readings`), named; SI
+    units, PyBullet's tuples as it returns them. A tuple underneath (cheap at 500 Hz), so it unpacks
+    in this order."""
+
+    joints: tuple  #: PyBullet's joint states of the 11 joints: (q (rad), qdot (rad/s), reaction, torque)
+    com: list  #: [c_x, c_y, c_z, v_x, v_y, v_z]: the CoM (m) and its velocity (m/s)
+    links: tuple  #: PyBullet's link states (with velocities) of every link
+    base_pos: tuple  #: PyBullet's base (the pelvis inertial frame) position (m)
+    base_orn: tuple  #: ... and quaternion (x, y, z, w)
+    base_vel: tuple  #: base linear velocity (m/s)
+    base_omega: tuple  #: base angular velocity (rad/s)
+    pelvis_pos: tuple  #: the pelvis URDF frame's position (m)
+    pelvis_orn: tuple  #: ... and quaternion
+    rpy: tuple  #: (roll, pitch, yaw) of the pelvis (rad)
+    sole_left: tuple  #: centre of the left sole (m)
+    sole_right: tuple  #: centre of the right sole (m)
+    torso: tuple  #: torso link position (m)
+    normal_force: list  #: [f_left, f_right]: ground normal force on each foot (N)
+    contacts: tuple  #: PyBullet's contact points of the robot with the ground plane
 
 
 def compiled_module():
@@ -298,12 +321,10 @@ class ValkyrieSim:
                 f_r += cp[9]
         return js, base, vel, ls, contacts, f_l, f_r
 
-    def readings(self, grab: tuple) -> tuple:
-        """The world-frame quantities of the readings ``grab`` of :meth:`grab`, as the tuple
-        ``(joint states, [c_x, c_y, c_z, v_x, v_y, v_z] (CoM), link states, base position, base
-        quaternion, base velocity, base angular velocity, pelvis position, pelvis quaternion,
-        (roll, pitch, yaw) of the pelvis, left sole, right sole, torso position, [f_left, f_right],
-        contact points)`` (a tuple: cheaper than a dict at 500 Hz)."""
+    def readings(self, grab: tuple) -> Readings:
+        """The world-frame quantities (:class:`Readings`) of the readings ``grab`` of :meth:`grab`:
+        CoM and its velocity (mass-weighted over the base and the 11 links), pelvis frame and
+        angles, sole centres, torso, normal forces."""
         js, (bpos, born), (bvel, bomg), ls, contacts, f_l, f_r = grab
         # CoM position and velocity: mass-weighted sums over the base and the 11 links
         mf = self.mass_fraction
@@ -325,10 +346,10 @@ class ValkyrieSim:
         sole = self.sole_offset
         sole_l = mt(fl[4], fl[5], sole, _QI)[0]
         sole_r = mt(fr[4], fr[5], sole, _QI)[0]
-        return (js, [cx, cy, cz, cvx, cvy, cvz], ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r,
-                ls[self.torso_id][4], [f_l, f_r], contacts)
+        return Readings(js, [cx, cy, cz, cvx, cvy, cvz], ls, bpos, born, bvel, bomg, ppos, porn, rpy, sole_l, sole_r,
+                        ls[self.torso_id][4], [f_l, f_r], contacts)
 
-    def measure(self, st: tuple) -> dict[str, Any]:
+    def measure(self, st: Readings) -> dict[str, Any]:
         """World-frame ground truth of the readings ``st`` of :meth:`readings`: joints, CoM and its
         velocity, pelvis, soles and their velocities, torso roll and pitch, normal forces, ground
         force, CoP (NaN without load) and upper-body ground contact (now)."""
@@ -477,7 +498,8 @@ class ValkyrieSim:
             refs = np.ascontiguousarray(refs, dtype=np.float64)
         for name, buf in (("rows", rows), ("forces", forces)):
             if buf.dtype != np.float64 or not buf.flags.c_contiguous:
-                raise ValueError(f"{name} must be a C-contiguous float64 array, got {buf.dtype}")
+                raise ParameterError(f"run_pd_compiled: {name} must be a C-contiguous float64 array, got dtype {buf.dtype} "
+                                     f"(contiguous: {buf.flags.c_contiguous})")
         power, _, last = _FASTPD.run(self._slot, refs, kp, kd, tau_max, table, thr, js, sense_at, rows, forces)
         return power, last
 

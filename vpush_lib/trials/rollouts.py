@@ -29,7 +29,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from ..envs.push_env import ValkyriePushEnv
-from ..errors import ParameterError
+from ..errors import MissingInputError, ParameterError
 from ..learning import policies
 from ..provenance import TRIAL_CODE, atomic_path, code_digest, params_hash, provenance
 from ..sim.pushes import PUSH_LINKS, Push
@@ -293,7 +293,7 @@ def read_trials(path: str | os.PathLike, columns: list[str] | None = None) -> pd
     if path.is_dir():
         files = sorted(path.glob("trials_*.parquet"), key=lambda f: f.stat().st_mtime)
         if not files:
-            raise FileNotFoundError(f"no trials_*.parquet in {path}")
+            raise MissingInputError(f"no trials_*.parquet in {path}")
         path = files[-1]
     return pd.read_parquet(path, columns=columns)
 
