@@ -56,6 +56,15 @@ def _outputs(nb) -> list[str]:
     return texts
 
 
+def test_every_cell_has_an_id():
+    """nbformat 4.5 cells carry ids (a cell without one warns now and fails in later nbformat)."""
+    import json
+
+    missing = [f"{n}[{i}]" for n in NAMES for i, c in enumerate(json.loads((ROOT / "notebooks" / f"{n}.ipynb").read_text())["cells"])
+               if "id" not in c]
+    assert not missing, f"cells without an id: {missing}"
+
+
 def test_every_chapter_is_in_the_toc():
     toc = (ROOT / "book" / "_toc.yml").read_text()
     assert NAMES and all(f"chapters/{n}" in toc for n in NAMES)
