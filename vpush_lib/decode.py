@@ -163,16 +163,26 @@ def _max_impulse(policy_spec) -> dict[str, float]:
         env.close()
 
 
-def _save(fig, base: Path) -> list[str]:
+def _save(figs: dict, folder: Path) -> dict[str, list[str]]:
+    """Each figure of ``figs`` (name -> plotly figure) as ``<name>.html`` and ``<name>.png`` in
+    ``folder``: ``{name: [its files]}``. The PNGs in one batch (``plotly.io.write_images``: one
+    browser for all, a third of the time of one ``write_image`` each); where the export fails
+    (kaleido needs a Chrome), ``<name>.png.txt`` says why and the HTML stands alone."""
+    import plotly.io as pio
+
     from .report.plots import html
 
-    base.with_suffix(".html").write_text(f"<html><body>{html(fig)}</body></html>")
-    files = [base.with_suffix(".html").name]
+    files = {}
+    for name, fig in figs.items():
+        (folder / f"{name}.html").write_text(f"<html><body>{html(fig)}</body></html>")
+        files[name] = [f"{name}.html"]
     try:
-        fig.write_image(str(base.with_suffix(".png")))
-        files.append(base.with_suffix(".png").name)
+        pio.write_images(list(figs.values()), [str(folder / f"{name}.png") for name in figs])
+        for name in figs:
+            files[name].append(f"{name}.png")
     except Exception as exc:  # noqa: BLE001 - PNG export needs kaleido and a Chrome; HTML always works
-        (base.parent / f"{base.name}.png.txt").write_text(f"PNG export unavailable: {exc}\n")
+        for name in figs:
+            (folder / f"{name}.png.txt").write_text(f"PNG export unavailable: {exc}\n")
     return files
 
 
@@ -214,7 +224,7 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, laws: dict, source: dict, ex
     figs["strategy_mix"] = px.bar(mix, x="bin", y="trials", color="strategy", color_discrete_map=COLORS,
                                   category_orders={"strategy": list(STRATEGIES)},
                                   labels={"bin": "impulse (N s)"}, title="Strategy mix against impulse")
-    files = {name: _save(fig, tmp / name) for name, fig in figs.items()}
+    files = _save(figs, tmp)
     table = res["table"]
     cols = ("in_sample", "cross_validated", "null_constant_t_f")
     lines = ["# Decoding report", "", f"Source: {json.dumps(source)}", "",

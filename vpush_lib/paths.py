@@ -129,11 +129,21 @@ def read_lock(lock: str | os.PathLike = LOCK) -> dict[str, str]:
     return pins
 
 
+#: :func:`lock_mismatches` per lock file and its state (path, mtime, size): the installed packages do
+#: not change within a process, and reading 150 package versions costs 0.5 s (every provenance record).
+_MISMATCHES: dict[tuple, dict[str, tuple[str, str | None]]] = {}
+
+
 def lock_mismatches(lock: str | os.PathLike = LOCK) -> dict[str, tuple[str, str | None]]:
     """``{name: (locked version, installed version or None)}`` for every pin of ``lock`` that the
-    running interpreter does not satisfy (a local label such as ``+cpu`` matches its pin, as in pip)."""
+    running interpreter does not satisfy (a local label such as ``+cpu`` matches its pin, as in pip).
+    Computed once per process and state of the lock file (:data:`_MISMATCHES`)."""
     from importlib.metadata import PackageNotFoundError, version
 
+    st = Path(lock).stat()
+    key = (str(Path(lock).resolve()), st.st_mtime_ns, st.st_size)
+    if key in _MISMATCHES:
+        return dict(_MISMATCHES[key])
     bad = {}
     for name, pinned in read_lock(lock).items():
         try:
@@ -143,7 +153,8 @@ def lock_mismatches(lock: str | os.PathLike = LOCK) -> dict[str, tuple[str, str 
             continue
         if have != pinned and have.split("+", 1)[0] != pinned:
             bad[name] = (pinned, have)
-    return bad
+    _MISMATCHES[key] = bad
+    return dict(bad)
 
 
 def installed_from_lock(lock: str | os.PathLike = LOCK) -> bool:

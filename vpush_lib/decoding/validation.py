@@ -113,7 +113,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      seed: int = 0, source: str = "", n_synthetic: int = 60, controller_t_f_s: float | None = None,
                      sole_half_m: tuple[float, float] | None = None, diagnose=None,
                      off_com_df: pd.DataFrame | None = None, off_com_source: str = "",
-                     off_com_tracking: dict | None = None, decode_b=None) -> dict:
+                     off_com_tracking: dict | None = None, decode_b=None, n_reference: int = 100) -> dict:
     """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
@@ -139,8 +139,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       :func:`vpush_lib.control.controller_trials.tracking_innovation`). Rung (b) is the pushes the
       model is for, on the pelvis (Sec. IV-A: the study's test pushes act close to the CoM); these
       are where it is not, reported beside it.
-    * ``rung_a_reference``: rung (a) from the independent generator (:func:`reference_rung`, 100
-      trials per reading), each reading's trials decoded with both readings;
+    * ``rung_a_reference``: rung (a) from the independent generator (:func:`reference_rung`,
+      ``n_reference`` trials per reading), each reading's trials decoded with both readings;
     * ``rung_b_arrival_time``: rung (b) decoded with the other reading of eq. (5) (``reading=
       "arrival_time"``; rung (b) itself is the controller's own, the fixed horizon).
     ``decode_b``: a callable giving rung b's decoding (:func:`decode_frame` of ``controller_df`` with
@@ -202,7 +202,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                              "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
                      rung_b_x_start_push={"table": res_bp["table"]},
                      rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis,
-                     rung_a_reference=reference_rung(100, seed=1, k=k, fold_seed=seed),
+                     rung_a_reference=reference_rung(n_reference, seed=1, k=k, fold_seed=seed),
                      rung_b_arrival_time={"table": res_ba["table"], "in_sample_t_f_x_median_s":
                                           float(kept_ba[kept_ba["axis"] == "x"]["t_f"].median())}, **extra)
     write_json(path, rec)

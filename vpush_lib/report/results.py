@@ -44,6 +44,8 @@ class Settings:
     k: int = 5                      # folds of Table II (chapter 05)
     off_com_trials: int = 200       # the policy pushed off the CoM (torso, thighs, shins; 0: none), beside Table II
     controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
+    rung_a_trials: int = 60         # rung (a): the paper's closed loop with a known t_f law
+    rung_a_reference_trials: int = 100  # rung (a) from the independent generator, per reading
     controller_impulse_max: float = 100.0
     controller_off_com_trials: int = 60  # the controller pushed off the CoM, beside rung (b)
     controller_law_trials: int = 200  # rung (c): the controller with a known t_f law (0: skip)
@@ -66,7 +68,8 @@ SETTINGS = {
     "full": Settings(),
     "small": Settings(name="small", n_trials=24, out_dir="data/cache/trials_small",
                       results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
-                      off_com_trials=6, controller_trials=8, controller_impulse_max=60.0, controller_off_com_trials=4,
+                      off_com_trials=6, controller_trials=8, rung_a_trials=12, rung_a_reference_trials=12,
+                      controller_impulse_max=60.0, controller_off_com_trials=4,
                       controller_law_trials=8, side_push_probe=False,
                       tracking_per_link=1, loss_sources_per_strategy=1, human_trials=20,
                       human_k=3, wbc=False, clean_tree=False),
@@ -363,7 +366,8 @@ def controller_decoding(s: Settings) -> Path | None:
         off = dict(off_com_df=odf, off_com_tracking=tracking,
                    off_com_source=f"engineered controller, {s.controller_off_com_trials} pushes off the CoM over "
                                   f"0-{s.controller_impulse_max:.0f} N s ({relative(opath)})")
-    decoder.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed,
+    decoder.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed, n_synthetic=s.rung_a_trials,
+                             n_reference=s.rung_a_reference_trials,
                              decode_b=lambda: decoded(cpath, cparams, _controller_k(s), s.seed),
                              source=f"engineered controller, {s.controller_trials} trials over "
                                     f"0-{s.controller_impulse_max:.0f} N s ({relative(cpath)})",
