@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.vpush-installed
+# Test processes (pytest-xdist): one per core of a 2-core laptop; `make test TEST_WORKERS=0` runs in one.
+TEST_WORKERS ?= 2
 
 # The NASA Valkyrie description: $VPUSH_VALKYRIE_DIR, else ../shared/robots/valkyrie when it exists,
 # else the robot_descriptions package downloads it (see README).
@@ -53,7 +55,7 @@ $(STAMP): requirements.lock pyproject.toml setup.py vpush_lib/sim/pdloop.c
 
 test: sysdeps $(STAMP)
 	$(VENV)/bin/ruff check vpush_lib tests bench book
-	OMP_NUM_THREADS=1 $(PY) -m pytest -q --durations=15  # one OpenMP thread: t-SNE spin-waits 6x slower beside another process
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q --durations=15 -n $(TEST_WORKERS) --dist loadfile  # one OpenMP thread: t-SNE spin-waits 6x slower beside another process
 
 book: sysdeps-book $(STAMP)
 	$(PY) book/build.py --settings full
