@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from ..origins import origins
 from ..sim.pushes import Push, RandomPushSchedule
 from .rewards import RewardConfig
 
@@ -32,6 +33,13 @@ def _default_kd() -> np.ndarray:
     return np.array([90.0] + leg + leg)
 
 
+@origins(
+    paper=("sim_hz", "policy_hz", "sense_hz", "filter_hz", "drop_max_m", "reward"),
+    study=("target_ramp", "kp", "kd", "action_scale", "episode_s", "friction", "solver_iterations", "fall_height_m"),
+    addition=("kd_ankle_stance", "stance_force_n", "obs_noise_std", "obs_noise_max", "reference_states", "reference_prob",
+              "action_filter_hz", "max_flight_s", "drop_prob"),
+    run=("ground_truth", "pushes", "drop_height_m", "valkyrie_dir"),
+)
 @dataclass
 class EnvConfig:
     """Parameters of the environment; SI units.

@@ -36,6 +36,7 @@ import numpy as np
 import pybullet as p
 
 from ..errors import ParameterError
+from ..origins import origins
 from ..sim.pushes import Push
 from ..sim.robot import ACTUATED_JOINTS
 from ..sim.world import GRAVITY, compiled_module
@@ -123,6 +124,14 @@ class KalmanConfig:
     enabled: bool = True
 
 
+@origins(
+    lab=("sim_hz", "pd_hz", "policy_hz", "kp", "kd", "tau_max", "v_max", "joint_lower", "joint_upper", "kalman",
+         "torque_mode", "filter_hz", "force_scale_n", "reward", "settle_s", "episode_s", "push_times_s",
+         "push_duration_s", "push_force_std_n", "fall_height_m", "friction"),
+    study=("solver_iterations",),  # Bullet's default; the lab states none
+    addition=("action_mode", "offset_scale_rad"),  # the study's action path, an ablation switch (absolute: the lab's)
+    run=("pushes", "ground_truth", "valkyrie_dir"),
+)
 @dataclass
 class LabConfig:
     """The lab preset's parameters (SI units); the module docstring states the model.

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ParameterError
+from ..origins import origins
 
 __all__ = ["RewardConfig", "Nominal", "PAPER_TERMS", "ADDED_TERMS", "TERMS", "speed_gate", "heading",
            "stance_kept", "reward"]
@@ -35,6 +36,12 @@ TERMS = ("pose", "com_pos", "com_vel", "grf", "feet", "contact", "power", "dcm",
          "stance", "flight")
 
 
+@origins(  # eq. (4) names its terms (pose, CoM position and velocity, GRF, contact, power), not their weights
+    study=("w_pose", "alpha_pose", "w_com_pos", "alpha_com_pos", "w_com_vel", "alpha_com_vel", "w_grf", "alpha_grf",
+           "c_foot", "c_body", "k_power"),
+    addition=("w_feet", "alpha_feet", "feet_gate_mps", "w_dcm", "alpha_dcm", "c_flight", "w_smooth", "alpha_smooth",
+              "k_rate", "k_rise", "w_stance", "alpha_stance"),
+)
 @dataclass
 class RewardConfig:
     """Weights ``w_*`` and RBF widths ``alpha_*`` of reward (4), ``r_i = w_i exp(-alpha_i e_i^2)``.

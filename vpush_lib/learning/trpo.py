@@ -33,6 +33,7 @@ import numpy as np
 from ..envs.push_env import EnvConfig, ValkyriePushEnv
 from ..envs.rewards import RewardConfig
 from ..errors import MissingInputError, ParameterError, ResumeMismatchError
+from ..origins import origins
 from ..provenance import atomic_path, file_sha256, git_revision, load_pickle, provenance, to_jsonable, write_json
 from ..sim.pushes import RandomPushSchedule
 
@@ -50,6 +51,15 @@ RESUME_FILE = "resume_state.pkl"
 RUN_FILE = "run.json"
 
 
+@origins(
+    paper=("net_arch",),  # Fig. 4: the actor's 100 + 50 + 25 = 175 activations of Fig. 7
+    lab=("gae_lambda",),
+    study=("timesteps", "gamma", "target_kl", "n_steps", "batch_size", "critic_lr", "log_std_init", "n_critic_updates",
+           "cg_max_steps", "env", "reward", "pushes", "preset"),
+    addition=("log_std_joints", "start_impulse_ns", "level_step_ns", "max_impulse_ns", "window", "promote_rate",
+              "demote_rate", "use_sde", "sde_sample_freq", "log_std_bounds"),
+    run=("seed", "n_envs", "checkpoint_every", "max_hours", "init_from"),
+)
 @dataclass
 class TrainConfig:
     """Parameters of one training run (SI units; impulses in N s)."""

@@ -21,7 +21,8 @@ import pandas as pd
 from ..errors import InputError
 from ..paths import ROOT
 
-__all__ = ["REFERENCE", "COLUMNS", "LAB_PRESET_DEVIATIONS", "protocol_table", "lab_preset_values", "protocol_result"]
+__all__ = ["REFERENCE", "COLUMNS", "LAB_PRESET_DEVIATIONS", "protocol_table", "lab_preset_values", "protocol_result",
+           "configuration_origins"]
 
 NOT_STATED = "not stated"
 #: Row -> (paper's value, lab's value, where each is stated; the reason when this study differs). The
@@ -379,6 +380,26 @@ def lab_preset_values() -> dict[str, str]:
         "episode length": f"{c.episode_s:g} s",
         "fall height (pelvis)": f"{c.fall_height_m:g} m (pelvis or CoM), or a link but the feet on the ground",
     }
+
+
+def configuration_origins() -> pd.DataFrame:
+    """The configuration by origin (:mod:`vpush_lib.origins`): one row per configuration class and
+    origin (paper, lab, study, addition, run), its fields in declaration order. The study's
+    environment, reward, training pushes and training run, then the lab preset's environment."""
+    from ..envs.config import EnvConfig
+    from ..envs.lab import LabConfig
+    from ..envs.rewards import RewardConfig
+    from ..learning.trpo import TrainConfig
+    from ..origins import by_origin
+    from ..sim.pushes import RandomPushSchedule
+
+    rows = []
+    for cls in (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig):
+        for origin, names in by_origin(cls).items():
+            if names:
+                rows.append({"configuration": cls.__name__, "origin": origin, "fields": len(names),
+                             "names": ", ".join(names)})
+    return pd.DataFrame(rows)
 
 
 def protocol_result(table: pd.DataFrame) -> str:

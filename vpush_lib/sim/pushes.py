@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from ..origins import origins
 
 __all__ = ["DIRECTIONS", "PUSHED_FROM", "PUSH_LINKS", "TRAINING_LINKS", "Push", "RandomPushSchedule"]
 
@@ -80,6 +81,11 @@ class Push:
         return self.time_s <= t + 1e-9 < self.time_s + self.duration_s
 
 
+@origins(
+    paper=("link_weights",),  # pelvis and torso (the paper's ref. [5]); 0.7 / 0.3 is the study's split
+    study=("max_impulse_ns", "min_impulse_ns", "p_push", "time_range_s", "duration_s"),
+    addition=("min_fraction", "direction_centres_deg", "direction_spread_deg"),
+)
 @dataclass
 class RandomPushSchedule:
     """Training pushes: one push per episode with probability ``p_push``.
