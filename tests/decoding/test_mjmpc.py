@@ -161,6 +161,40 @@ def test_the_position_bounded_receding_loop_takes_the_exact_jerks_of_a_re_solve_
     assert general["calls"] == 0
 
 
+def test_the_shrinking_loop_is_the_re_solved_loop():
+    """closed_loop(horizon="shrinking"), one plan rolled out, gives the states of re-solving eq. (5)
+    at every step to the same final time (to 1e-9 m), with position bounds that bind (a height that
+    overshoots its bound) and without, for horizons shorter and longer than the run."""
+    rng = np.random.default_rng(5)
+    dt, steps = 0.02, 90
+    A, B = mjmpc.dynamics(dt)
+    binding = 0
+    for case in range(12):
+        bounds = mjmpc.Bounds(x=(0.85, 1.2)) if case % 3 else mjmpc.UNBOUNDED
+        if case % 2:  # high and rising: the free plan runs above 1.2 m
+            s0 = np.array([rng.uniform(1.1, 1.18), rng.uniform(0.2, 0.6), rng.uniform(-2.0, 2.0)])
+        else:
+            s0 = np.array([rng.uniform(1.0, 1.15), rng.uniform(-0.3, 0.6), rng.uniform(-2.0, 2.0)])
+        t_f = float(rng.choice([0.3, 0.8, 1.6, 2.4]))
+        n = mjmpc.horizon_steps(t_f, dt)
+        fast = mjmpc.closed_loop(s0, 1.05, t_f, dt, steps * dt, bounds, horizon="shrinking")
+        s, exact, plan, j = s0.copy(), [s0.copy()], None, 0
+        for k in range(steps):
+            remaining = n - k
+            if remaining <= 0:
+                u, s = 0.0, (np.array([1.05, 0.0, 0.0]) if k == n else s)
+            else:
+                if remaining >= 3 or plan is None:
+                    sol = mjmpc.solve(s, 1.05, remaining * dt, dt, bounds, warm=False)
+                    plan, j = sol.u, 0
+                    binding += k == 0 and sol.active_set is not None and bool(np.any(sol.active_set))
+                u, j = plan[j], j + 1
+            s = A @ s + B * u
+            exact.append(s)
+        np.testing.assert_allclose(fast, np.array(exact), atol=1e-9)
+    assert binding >= 2  # some plans press on the bound
+
+
 def test_active_set_path_equals_cvxpy_on_random_bounded_cases(monkeypatch):
     """The small-KKT active-set path (warm from the last active set, or refined from the rows the free
     optimum breaks) and its DAQP fallback give CVXPY's solution to 1e-6 on random bounded problems

@@ -461,6 +461,8 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
     if (horizon == "receding" and every == 1 and n_tf >= 3 and bounds.active
             and bounds.v == bounds.a == bounds.j == (-INF, INF)):
         return _receding_position_bounded(s, x_f, n_tf, dt, m, bounds)
+    if horizon == "shrinking" and every == 1:
+        return _shrinking_rollout(s, x_f, n_tf, dt, m, bounds)
     u_plan: np.ndarray | None = None
     j = 0
     for k in range(m):
@@ -475,6 +477,29 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
             u = u_plan[j]
             j += 1
         s = A @ s + B * u
+        out[k + 1] = s
+    return out
+
+
+def _shrinking_rollout(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bounds: Bounds) -> np.ndarray:
+    """:func:`closed_loop` with the shrinking horizon, re-solved every step: the plan of the first
+    step, rolled out. Re-solving eq. (5) from the state the plan itself reaches, to the same final
+    time, gives the rest of that plan (the QP is strictly convex with the same bounds at every step,
+    so the optimum is unique, and the tail of an optimum is optimal for the remaining horizon: the
+    principle of optimality); without a disturbance the re-solves change nothing but rounding
+    (``tests/decoding/test_mjmpc.py`` re-solves every step and compares to 1e-9). One solve, not one
+    per step of every horizon length (each length its own condensed QP)."""
+    A, B = dynamics(dt)
+    out = np.zeros((m + 1, 3))
+    out[0] = s
+    u_plan = solve(s, x_f, n * dt, dt, bounds, warm=False).u
+    for k in range(m):
+        if k < n:
+            s = A @ s + B * u_plan[k]
+        elif k == n:
+            s = A @ np.array([x_f, 0.0, 0.0])  # held at rest from t_f on, as the re-solving loop does
+        else:
+            s = A @ s
         out[k + 1] = s
     return out
 

@@ -176,9 +176,14 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
             else:
                 x_f[j] = feet[j].mean(axis=0) + start.offset
         if arrival:  # the horizon shrinks to the arrival time t_start + t_f
-            gains = [_gain(int(n), h) for n in remaining_steps(start, t_fs, t, params)]
-            K = np.stack([g[0] for g in gains])
-            KF = np.array([g[1] for g in gains])
+            if i == 0:  # the gain of every horizon length the run can meet, looked up per step
+                n_max = int(remaining_steps(start, t_fs, t0, params).max())
+                K_n = np.zeros((n_max + 1, 3))  # row n: the gain of n periods left (n >= the floor >= 1)
+                KF_n = np.zeros(n_max + 1)
+                for n in range(1, n_max + 1):
+                    K_n[n], KF_n[n] = _gain(n, h)
+            n_left = remaining_steps(start, t_fs, t, params)
+            K, KF = K_n[n_left], KF_n[n_left]
         jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
         nxt = S @ A.T + jerk[:, :, None] * B
         if cop_half is not None:  # as plan_x: bounded by both soles' hull in double support, free in a swing
