@@ -22,9 +22,17 @@ def _evaluation(lift):
 def test_the_targets_table_has_a_row_per_target_and_says_met_or_missed():
     df = targets_frame({"a": _evaluation(0), "b": _evaluation(3)})
     assert list(df.index) == list(TARGETS.values())
-    assert list(df.columns) == ["a", "a: PD hold", "b", "b: PD hold"]
+    assert list(df.columns) == ["a", "a: PD hold", "b"]  # one environment, one PD hold: shown once
     row = df.loc[TARGETS["quiet_lift_offs"]]
     assert row["a"] == "0 (met)" and row["b"] == "3 (missed)" and row["a: PD hold"] == "0"
+
+
+def test_policies_of_other_environments_each_show_their_pd_hold():
+    other = _evaluation(3)
+    other["quality"]["pd_hold"] = _block(1)  # another environment's hold
+    df = targets_frame({"a": _evaluation(0), "b": _evaluation(3), "c": other})
+    assert list(df.columns) == ["a", "a: PD hold", "b", "c", "c: PD hold"]
+    assert list(pushes_frame({"a": _evaluation(0), "c": other}).columns) == ["a", "a: PD hold", "c", "c: PD hold"]
 
 
 def test_the_pushes_table_reads_lift_offs_travel_rest_and_falls():

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import pandas as pd
@@ -26,6 +27,7 @@ def targets_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
     from ..learning.quality import TARGETS, targets
 
     rows = []
+    holds = _pd_hold_columns(evaluations)
     for key, text in TARGETS.items():
         row = {"target": text}
         for name, ev in evaluations.items():
@@ -33,22 +35,41 @@ def targets_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
             if q is None:
                 continue
             t = q["targets"].get(key)
-            pd_t = targets(q["pd_hold"], q["pd_hold"]).get(key)
             row[name] = "n/a" if t is None else f"{_fmt(t['value'])} ({'met' if t['met'] else 'missed'})"
-            row[f"{name}: PD hold"] = "n/a" if pd_t is None else _fmt(pd_t["value"])
+            if holds[name]:
+                pd_t = targets(q["pd_hold"], q["pd_hold"]).get(key)
+                row[holds[name]] = "n/a" if pd_t is None else _fmt(pd_t["value"])
         rows.append(row)
     return pd.DataFrame(rows).set_index("target")
+
+
+def _pd_hold_columns(evaluations: dict[str, dict[str, Any]]) -> dict[str, str | None]:
+    """Per evaluation with a quality block, the column of its PD hold (``"<name>: PD hold"``), or
+    ``None`` where an earlier evaluation's PD hold is the same measurement (policies of one
+    environment share their PD hold: shown once)."""
+    seen, out = set(), {}
+    for name, ev in evaluations.items():
+        q = ev.get("quality")
+        if q is None:
+            continue
+        key = json.dumps(q["pd_hold"], sort_keys=True, default=str)
+        out[name] = None if key in seen else f"{name}: PD hold"
+        seen.add(key)
+    return out
 
 
 def pushes_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
     """Quiet stance and each quality push: lift-offs, sole travel (m), and at rest 3 s later (or
     fell), per evaluated policy and its PD hold."""
     rows: dict[str, dict[str, str]] = {}
+    holds = _pd_hold_columns(evaluations)
     for name, ev in evaluations.items():
         q = ev.get("quality")
         if q is None:
             continue
-        for who, block in ((name, q["policy"]), (f"{name}: PD hold", q["pd_hold"])):
+        for who, block in ((name, q["policy"]), (holds[name], q["pd_hold"])):
+            if who is None:
+                continue
             s = block["quiet_stance"]
             rows.setdefault("unpushed, 10 s", {})[who] = (f"{s['lift_offs']} lift-offs, {s['sole_travel_m'] * 100:.1f} cm"
                                                           f" soles, {s['pelvis_travel_m'] * 100:.1f} cm pelvis")
