@@ -284,6 +284,7 @@ def bench_controller_pd() -> None:
 
 def bench_mjmpc() -> None:
     from vpush_lib.decoding import mjmpc
+    from vpush_lib.decoding.mpc_loop import closed_loop
     from vpush_lib.decoding.step_optimizer import plan_step
 
     s0, dt, n = np.array([0.0, 0.5, 0.0]), 0.02, 50
@@ -297,7 +298,7 @@ def bench_mjmpc() -> None:
     # closed loop (receding horizon, re-solved every step from the state it reached): warm starts
     # from the previous tick's active set, as in use
     t = time.perf_counter()
-    mjmpc.closed_loop(np.zeros(3), 0.3, n * dt, dt, 2.0, bounds=bv, horizon="receding")
+    closed_loop(np.zeros(3), 0.3, n * dt, dt, 2.0, bounds=bv, horizon="receding")
     loop = (time.perf_counter() - t) / int(round(2.0 / dt))
     res = {
         "horizon": n,

@@ -138,10 +138,10 @@ def test_cached_fit_keeps_the_start_acceleration_mode(synth, tmp_path):
 
 
 def _receding_segment(horizon_s: float = 0.6, dt: float = 0.04, n: int = 50) -> a0_fitted.Segment:
-    from vpush_lib.decoding import mjmpc
+    from vpush_lib.decoding.mpc_loop import receding_trajectory
 
     s0 = np.array([0.0, 0.5, -2.0])
-    y = mjmpc.receding_trajectory(s0, 0.08, horizon_s, dt, n)[:, 0]
+    y = receding_trajectory(s0, 0.08, horizon_s, dt, n)[:, 0]
     return a0_fitted.Segment(0, "x", y, dt, s0 + [0.0, 0.0, 3.0], 0.08)  # a wrong recorded start acceleration
 
 

@@ -161,7 +161,7 @@ def test_a0_fitted_cross_validation_leaks(synthetic):
 def _g(tau_max: float = 20.0):
     """The receding MJMPC's closed loop in its own time scale (derived, not the project's code):
     with ``x = v0 t_f g(t / t_f)`` the loop ``x''' = -(60 x / t_f^3 + 36 x' / t_f^2 + 9 x'' / t_f)``
-    (docstring of ``mjmpc.receding_trajectory``) becomes ``g''' = -(60 g + 36 g' + 9 g'')``,
+    (docstring of ``mpc_loop.receding_trajectory``) becomes ``g''' = -(60 g + 36 g' + 9 g'')``,
     ``g(0) = 0, g'(0) = 1, g''(0) = 0``, the same for every trial."""
     sol = solve_ivp(lambda s, y: [y[1], y[2], -(60 * y[0] + 36 * y[1] + 9 * y[2])], (0, tau_max), [0, 1, 0],
                     dense_output=True, rtol=1e-10, atol=1e-12)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from vpush_lib.decoding import mjmpc
+from vpush_lib.decoding.mpc_loop import closed_loop, receding_trajectory
 
 S0 = np.array([0.0, 0.5, 0.0])
 
@@ -52,10 +53,10 @@ def test_cvxpy_reference_equals_fast_path(bounds):
 
 def test_closed_loop_reproduces_the_plan():
     plan = mjmpc.solve(S0, 0.1, 1.0, 0.02)
-    cl = mjmpc.closed_loop(S0, 0.1, 1.0, 0.02, duration=1.4)
+    cl = closed_loop(S0, 0.1, 1.0, 0.02, duration=1.4)
     np.testing.assert_allclose(cl[:51], plan.s, atol=1e-9)
     np.testing.assert_allclose(cl[51:], np.tile([0.1, 0, 0], (20, 1)), atol=1e-9)
-    rec = mjmpc.closed_loop(S0, 0.1, 0.5, 0.02, duration=4.0, horizon="receding")
+    rec = closed_loop(S0, 0.1, 0.5, 0.02, duration=4.0, horizon="receding")
     assert abs(rec[-1, 0] - 0.1) < 1e-3  # the receding horizon converges to x_f
 
 
@@ -88,12 +89,12 @@ def test_infeasible_bounds_name_bound_and_state():
 
 def test_receding_closed_form_equals_the_re_solved_closed_loop():
     s0 = [0.02, 0.4, -1.0]
-    closed_form = mjmpc.receding_trajectory(s0, 0.05, 0.6, 0.04, 60)
-    re_solved = mjmpc.closed_loop(s0, 0.05, 0.6, 0.04, 59 * 0.04, horizon="receding")
+    closed_form = receding_trajectory(s0, 0.05, 0.6, 0.04, 60)
+    re_solved = closed_loop(s0, 0.05, 0.6, 0.04, 59 * 0.04, horizon="receding")
     np.testing.assert_allclose(closed_form, re_solved, atol=1e-12)
     np.testing.assert_allclose(closed_form[-1], [0.05, 0.0, 0.0], atol=1e-4)  # rests at x_f
     with pytest.raises(ValueError, match="t_f"):
-        mjmpc.receding_trajectory(s0, 0.05, 0.0, 0.04, 10)
+        receding_trajectory(s0, 0.05, 0.0, 0.04, 10)
 
 
 def _count_calls(monkeypatch, name: str) -> dict:
@@ -147,7 +148,7 @@ def test_the_position_bounded_receding_loop_takes_the_exact_jerks_of_a_re_solve_
             s0 = np.array([rng.uniform(1.0, 1.15), rng.uniform(-0.3, 0.6), rng.uniform(-2.0, 2.0)])
             t_f = float(rng.choice([0.3, 0.8, 1.6, 2.4]))
         n = mjmpc.horizon_steps(t_f, dt)
-        fast = mjmpc.closed_loop(s0, 1.05, t_f, dt, steps * dt, bounds, horizon="receding")
+        fast = closed_loop(s0, 1.05, t_f, dt, steps * dt, bounds, horizon="receding")
         s, exact = s0.copy(), [s0.copy()]
         for _ in range(steps):
             free = real_solve(s, 1.05, t_f, dt)  # unbounded: the closed form
@@ -177,7 +178,7 @@ def test_the_shrinking_loop_is_the_re_solved_loop():
             s0 = np.array([rng.uniform(1.0, 1.15), rng.uniform(-0.3, 0.6), rng.uniform(-2.0, 2.0)])
         t_f = float(rng.choice([0.3, 0.8, 1.6, 2.4]))
         n = mjmpc.horizon_steps(t_f, dt)
-        fast = mjmpc.closed_loop(s0, 1.05, t_f, dt, steps * dt, bounds, horizon="shrinking")
+        fast = closed_loop(s0, 1.05, t_f, dt, steps * dt, bounds, horizon="shrinking")
         s, exact, plan, j = s0.copy(), [s0.copy()], None, 0
         for k in range(steps):
             remaining = n - k

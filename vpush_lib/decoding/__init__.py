@@ -1,6 +1,6 @@
 """Decoding the policy into a Minimum-Jerk MPC (paper Sec. III-A/B). Floor 5.
 
-The MJMPC of eq. (5) (:mod:`.mjmpc`) and the step optimiser (:mod:`.step_optimizer`); the study's
+The MJMPC of eq. (5) (:mod:`.mjmpc`; run as MPC, :mod:`.mpc_loop`) and the step optimiser (:mod:`.step_optimizer`); the study's
 decoder (:mod:`.decoder`, one import over :mod:`.params`, :mod:`.trial`, :mod:`.model`, :mod:`.fit`,
 :mod:`.outputs`, :mod:`.diagnostics`, :mod:`.validation`) with what every decoding shares
 (:mod:`.scores`, Fig. 9's law :mod:`.tf_law`); t-SNE of Fig. 7 (:mod:`.tsne`); gait summaries
@@ -18,7 +18,7 @@ _NAMES = {
     "INF": ".mjmpc", "MJMPCInfeasible": ".mjmpc", "Bounds": ".mjmpc", "UNBOUNDED": ".mjmpc",
     "dynamics": ".mjmpc", "condensed": ".mjmpc", "receding_feedback": ".mjmpc", "horizon_steps": ".mjmpc",
     "Solution": ".mjmpc", "solve": ".mjmpc", "CvxpyMJMPC": ".mjmpc", "quintic": ".mjmpc",
-    "closed_loop": ".mjmpc", "trajectory": ".mjmpc", "receding_trajectory": ".mjmpc",
+    "closed_loop": ".mpc_loop", "trajectory": ".mjmpc", "receding_trajectory": ".mpc_loop",
     "GRAVITY": ".step_optimizer", "StepParams": ".step_optimizer", "StepPlan": ".step_optimizer",
     "dcm": ".step_optimizer", "inside_support": ".step_optimizer", "plan_step": ".step_optimizer",
     "AXES": ".scores", "WINDOW_S": ".scores", "MIN_DISPLACEMENT_M": ".scores", "r2": ".scores",

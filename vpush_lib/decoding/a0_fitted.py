@@ -23,7 +23,7 @@ Per trial and axis, from the end of the push on:
   ``t_f = N dt`` (``dt`` = the 25 Hz sample period).
 * ``horizon="shrinking"`` (the default, eq. (5) as stated) plans to rest at the fixed time ``t_f``;
   ``horizon="receding"`` re-plans ``t_f`` ahead at every step, a time-invariant closed loop that
-  comes to rest exponentially (:func:`vpush_lib.decoding.mjmpc.receding_trajectory`): the scheme of the
+  comes to rest exponentially (:func:`vpush_lib.decoding.mpc_loop.receding_trajectory`): the scheme of the
   engineered controller, so the fit of its own trials must recover its horizon.
 
 Trials whose peak displacement on an axis stays within the policy's unpushed sway
@@ -62,6 +62,7 @@ from ..provenance import (
 from ..trials.rollouts import read_trials
 from ..trials.strategies import STRATEGIES, calibrate, label_steps, label_trials
 from . import mjmpc
+from .mpc_loop import receding_trajectory
 from .scores import AXES, WINDOW_S, r2
 from .tf_law import TfModel, fit_tf_model, fit_tf_model_or_none  # noqa: F401 (TfModel: old pickles)
 from .trial import noise_floor
@@ -144,7 +145,7 @@ def used(fits: pd.DataFrame) -> pd.DataFrame:
 
 
 ACCEL_MODES = ("fit", "slope", "measured")
-#: How the MJMPC's plan ends (see :func:`mjmpc.closed_loop`): at the fixed time ``t_f`` after the push
+#: How the MJMPC's plan ends (see :func:`vpush_lib.decoding.mpc_loop.closed_loop`): at the fixed time ``t_f`` after the push
 #: (``"shrinking"``, eq. (5) as the paper states it), or always ``t_f`` ahead (``"receding"``, the
 #: engineered controller's scheme; then ``t_f`` is a horizon and the CoM comes to rest exponentially).
 HORIZONS = ("shrinking", "receding")
@@ -165,7 +166,7 @@ def _plan(s0: np.ndarray, y_f: float, t_f: float, dt: float, n: int, horizon: st
     check_horizon(horizon)
     if bounds.active:
         raise ParameterError("horizon='receding' is fitted without bounds (bounds must be mjmpc.UNBOUNDED)")
-    return mjmpc.receding_trajectory(s0, y_f, t_f, dt, n)
+    return receding_trajectory(s0, y_f, t_f, dt, n)
 
 
 def start_state(seg: Segment, t_f: float, accel: str = "fit", horizon: str = "shrinking") -> np.ndarray:

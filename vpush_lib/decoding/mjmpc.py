@@ -19,11 +19,7 @@ Two solvers return the same solution (tested to 1e-6):
   minimum-norm solution of the terminal equality is tried first, a closed form; if it breaks a
   bound, the dense active-set solver DAQP solves the QP, warm-started from the last active set.
 
-:func:`closed_loop` re-solves at every control step from the current state (MPC), with the plan's
-end time fixed (``horizon="shrinking"``, the default) or ``t_f`` ahead (``horizon="receding"``).
-Receding with bounds on the position alone (the decoded height), it runs the unbounded law in closed
-form up to each state whose plan would break a bound, and solves those steps exactly by a small
-active set (:class:`_PositionBoundedQP`): the decoder's fits evaluate thousands of such loops.
+:mod:`vpush_lib.decoding.mpc_loop` runs it as MPC (re-solved at every control step).
 """
 
 from __future__ import annotations
@@ -37,8 +33,8 @@ import numpy as np
 from ..errors import MJMPCInfeasible, ParameterError
 
 __all__ = ["INF", "MJMPCInfeasible", "Bounds", "UNBOUNDED", "dynamics", "condensed", "receding_feedback",
-           "horizon_steps", "Solution", "solve", "CvxpyMJMPC", "quintic", "closed_loop", "trajectory",
-           "receding_trajectory"]
+           "horizon_steps", "check_state", "min_norm_gain", "gram_inverse", "Solution", "solve", "CvxpyMJMPC", "quintic",
+           "trajectory"]
 
 INF = 1e9
 
@@ -107,7 +103,7 @@ def condensed(n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 @lru_cache(maxsize=256)
-def _min_norm_gain(n: int, dt: float) -> np.ndarray:
+def min_norm_gain(n: int, dt: float) -> np.ndarray:
     """``K`` (N x 3) with ``u = K (s_f - Phi_N s0)``: the minimum-norm jerk meeting the terminal state."""
     G = condensed(n, dt)[1][-3:]
     K = G.T @ np.linalg.inv(G @ G.T) if n >= 3 else np.linalg.pinv(G)
@@ -120,7 +116,7 @@ def receding_feedback(t_f: float, dt: float) -> tuple[np.ndarray, float]:
     ``u = k_f x_f - k . s``: the receding-horizon MJMPC as a linear state feedback (jerk in m/s^3
     for ``s = [x, xdot, xddot]``). ``k_f = k[0]``: at rest on the target the jerk is zero."""
     n = horizon_steps(t_f, dt)
-    k0 = _min_norm_gain(n, dt)[0]
+    k0 = min_norm_gain(n, dt)[0]
     k = k0 @ condensed(n, dt)[0][-3:]
     return k, float(k0[0])
 
@@ -137,7 +133,7 @@ def horizon_steps(t_f: float, dt: float) -> int:
     return n
 
 
-def _check_state(name: str, s: np.ndarray, bounds: Bounds) -> np.ndarray:
+def check_state(name: str, s: np.ndarray, bounds: Bounds) -> np.ndarray:
     s = np.asarray(s, dtype=float).reshape(-1)
     if s.shape != (3,):
         raise ParameterError(f"{name} must be [position, velocity, acceleration], got shape {s.shape}")
@@ -202,7 +198,7 @@ class _BoundedQP:
             return got
         rows = np.concatenate([idx, self.term])
         C = self.R[rows]
-        Q = _gram_inverse(C)
+        Q = gram_inverse(C)
         if Q is None:
             got = None  # rows (nearly) dependent: DAQP decides
         else:
@@ -256,7 +252,7 @@ class _BoundedQP:
         return None
 
 
-def _gram_inverse(C: np.ndarray) -> np.ndarray | None:
+def gram_inverse(C: np.ndarray) -> np.ndarray | None:
     """``(C C^T)^-1`` of an active set's rows ``C``, or ``None`` where they are (nearly) dependent: no
     inverse, or one that gives back the identity worse than 1e-8."""
     G = C @ C.T
@@ -294,8 +290,8 @@ def solve(s0, x_f: float, t_f: float, dt: float, bounds: Bounds = UNBOUNDED, war
         MJMPCInfeasible: a state outside its bound, or no trajectory within the bounds.
     """
     n = horizon_steps(t_f, dt)
-    s0 = _check_state("initial state s0", s0, bounds)
-    sf = _check_state("final state s_f", [x_f, 0.0, 0.0] if s_f is None else s_f, bounds)
+    s0 = check_state("initial state s0", s0, bounds)
+    sf = check_state("final state s_f", [x_f, 0.0, 0.0] if s_f is None else s_f, bounds)
     Phi, Gamma = condensed(n, dt)
     qp = _bounded(n, dt, bounds) if bounds.active and n >= 3 else None
     if qp is not None and warm and qp.last is not None and qp.last[-1] > 0:
@@ -305,7 +301,7 @@ def solve(s0, x_f: float, t_f: float, dt: float, bounds: Bounds = UNBOUNDED, war
             return _solution(n, dt, s0, u, w[n:], qp.last[0])
     # terminal equality: Gamma_N u = s_f - Phi_N s0
     # minimum-norm u, the unconstrained optimum (least squares when N < 3 cannot reach s_f exactly)
-    u = _min_norm_gain(n, dt) @ (sf - Phi[-3:] @ s0)
+    u = min_norm_gain(n, dt) @ (sf - Phi[-3:] @ s0)
     states = np.empty((n + 1, 3))
     states[0] = s0
     states[1:] = (Phi @ s0 + Gamma @ u).reshape(n, 3)
@@ -412,8 +408,8 @@ class CvxpyMJMPC:
         """Solve for one initial state and target; raises :class:`MJMPCInfeasible` if infeasible."""
         import cvxpy as cp
 
-        self.s0.value = _check_state("initial state s0", s0, self.bounds)
-        self.sf.value = _check_state("final state s_f", [x_f, 0.0, 0.0] if s_f is None else s_f, self.bounds)
+        self.s0.value = check_state("initial state s0", s0, self.bounds)
+        self.sf.value = check_state("final state s_f", [x_f, 0.0, 0.0] if s_f is None else s_f, self.bounds)
         self.problem.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
         if self.problem.status not in ("optimal", "optimal_inaccurate"):
             raise MJMPCInfeasible(f"CVXPY status {self.problem.status} for s0={self.s0.value.tolist()}, "
@@ -438,235 +434,6 @@ def quintic(s0, s_f, t_f: float, t: np.ndarray) -> np.ndarray:
     return np.stack([x, v, a], axis=1)
 
 
-def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: Bounds = UNBOUNDED,
-                horizon: str = "shrinking", control_dt: float | None = None) -> np.ndarray:
-    """Closed-loop MJMPC on the point mass: re-solve every ``control_dt`` from the current state and
-    apply the first jerk. Returns the states (M+1 x 3) at ``t = 0, dt, ..., duration``.
-
-    ``horizon="shrinking"``: the plan ends at ``t_f`` after the start, and the state is held at
-    ``x_f`` afterwards. ``horizon="receding"``: each plan ends ``t_f`` ahead of now.
-    """
-    if horizon not in ("shrinking", "receding"):
-        raise ParameterError(f"horizon must be 'shrinking' or 'receding', got {horizon!r}")
-    control_dt = dt if control_dt is None else control_dt
-    m = int(round(duration / dt))
-    if m < 1:
-        raise ParameterError(f"duration={duration} s is shorter than one step dt={dt} s")
-    n_tf = horizon_steps(t_f, dt)
-    A, B = dynamics(dt)
-    out = np.zeros((m + 1, 3))
-    s = _check_state("initial state s0", s0, bounds)
-    out[0] = s
-    every = max(1, int(round(control_dt / dt)))
-    if (horizon == "receding" and every == 1 and n_tf >= 3 and bounds.active
-            and bounds.v == bounds.a == bounds.j == (-INF, INF)):
-        return _receding_position_bounded(s, x_f, n_tf, dt, m, bounds)
-    if horizon == "shrinking" and every == 1:
-        return _shrinking_rollout(s, x_f, n_tf, dt, m, bounds)
-    u_plan: np.ndarray | None = None
-    j = 0
-    for k in range(m):
-        remaining = n_tf - k if horizon == "shrinking" else n_tf
-        if remaining <= 0:
-            u = 0.0
-            s = np.array([x_f, 0.0, 0.0]) if k == n_tf else s
-        else:
-            if (k % every == 0 and remaining >= 3) or u_plan is None or j >= len(u_plan):
-                u_plan = solve(s, x_f, remaining * dt, dt, bounds, warm=False).u  # history-free: the same bits whatever ran before
-                j = 0
-            u = u_plan[j]
-            j += 1
-        s = A @ s + B * u
-        out[k + 1] = s
-    return out
-
-
-def _shrinking_rollout(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bounds: Bounds) -> np.ndarray:
-    """:func:`closed_loop` with the shrinking horizon, re-solved every step: the plan of the first
-    step, rolled out. Re-solving eq. (5) from the state the plan itself reaches, to the same final
-    time, gives the rest of that plan (the QP is strictly convex with the same bounds at every step,
-    so the optimum is unique, and the tail of an optimum is optimal for the remaining horizon: the
-    principle of optimality); without a disturbance the re-solves change nothing but rounding
-    (``tests/decoding/test_mjmpc.py`` re-solves every step and compares to 1e-9). One solve, not one
-    per step of every horizon length (each length its own condensed QP)."""
-    A, B = dynamics(dt)
-    out = np.zeros((m + 1, 3))
-    out[0] = s
-    u_plan = solve(s, x_f, n * dt, dt, bounds, warm=False).u
-    for k in range(m):
-        if k < n:
-            s = A @ s + B * u_plan[k]
-        elif k == n:
-            s = A @ np.array([x_f, 0.0, 0.0])  # held at rest from t_f on, as the re-solving loop does
-        else:
-            s = A @ s
-        out[k + 1] = s
-    return out
-
-
-def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bounds: Bounds) -> np.ndarray:
-    """:func:`closed_loop` re-solved every step with its plan ``n`` steps ahead and bounds on the
-    position only. Where the unbounded plan from the current state keeps them (its positions are
-    linear in the state, :func:`_receding_position_maps`) its first jerk is the optimum, and the closed
-    loop is the linear map of :func:`receding_trajectory`: it is run :data:`_AHEAD` steps at a time,
-    up to the first state whose plan breaks a bound. There :class:`_PositionBoundedQP` finds the
-    bounded optimum, from the last step's binding rows shifted by one step (the plan moved on by one),
-    and :func:`solve`, cold, where its steps fail. The optimum is unique, so the states are those of
-    re-solving eq. (5) exactly at every step (``tests/decoding/test_mjmpc.py``), and none depends on an
-    earlier call."""
-    A, B = dynamics(dt)
-    K, Phi_N, L_s, L_f = _receding_position_maps(n, dt)
-    qp = _position_bounded(n, dt)
-    lo, hi = bounds.x[0] - _PositionBoundedQP.tol, bounds.x[1] + _PositionBoundedQP.tol  # _within's tolerance
-    sf = np.array([x_f, 0.0, 0.0])
-    out = np.zeros((m + 1, 3))
-    out[0] = s
-    guess = None  # the last step's binding rows (plan steps) and whether each is the upper bound
-    k = 0
-    while k < m:
-        if guess is None:  # the unbounded closed loop, _AHEAD steps at once, up to a state whose plan breaks a bound
-            powers, rest = _receding_maps(n, dt, _AHEAD + 1)
-            j_max = min(_AHEAD, m - k)
-            ahead = powers[:j_max + 1] @ s + rest[:j_max + 1] * x_f
-            plans = ahead[:j_max] @ L_s.T + L_f * x_f  # each state's plan positions (j_max x N)
-            breaks = (plans.min(axis=1) < lo) | (plans.max(axis=1) > hi)
-            j = int(np.argmax(breaks)) if breaks.any() else j_max
-            out[k + 1:k + j + 1] = ahead[1:j + 1]
-            k, s = k + j, ahead[j]
-            if j == j_max:
-                continue
-            pos = plans[j]
-        else:
-            pos = L_s @ s + L_f * x_f
-            if pos.min() >= lo and pos.max() <= hi:
-                guess = None
-                continue
-            keep = guess[0] >= 1
-            guess = (guess[0][keep] - 1, guess[1][keep])
-        got = qp.first_jerk(s, sf, bounds.x, pos, guess)
-        if got is None:
-            u, guess = solve(s, x_f, n * dt, dt, bounds, warm=False).u[0], None
-        else:
-            u, guess = got[0], got[1:]
-        s = A @ s + B * u
-        k += 1
-        out[k] = s
-    return out
-
-
-#: Steps of the unbounded closed loop that :func:`_receding_position_bounded` runs at once.
-_AHEAD = 32
-
-
-def _violated_peaks(p: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
-    """The most violating row of each run of consecutive rows of ``p`` above ``hi`` or below ``lo``
-    (sorted rows, and whether each is above)."""
-    rows, upper = [], []
-    for above, excess in ((True, p - hi), (False, lo - p)):
-        r = np.flatnonzero(excess > 0)
-        if len(r):
-            for run in np.split(r, np.flatnonzero(np.diff(r) > 1) + 1):
-                rows.append(int(run[np.argmax(excess[run])]))
-                upper.append(above)
-    order = np.argsort(rows, kind="stable")
-    return np.asarray(rows, dtype=np.intp)[order], np.asarray(upper, dtype=bool)[order]
-
-
-class _PositionBoundedQP:
-    """Eq. (5) over ``N`` steps with bounds on the position alone: ``min 1/2 dt |u|^2`` subject to
-    ``lo <= p = L u + F s0 <= hi`` (``L``, ``F``: the position rows of ``Gamma``, ``Phi``) and the
-    terminal state ``T u = s_f - Phi_N s0``.
-
-    A guessed active set ``I`` (rows held at the bound they bind) gives the KKT point of
-    ``C = [L_I; T]``: ``u = C^T y`` with ``C C^T y = b``; it is the optimum (strictly convex) when
-    every ``p`` keeps its bounds and the multipliers have the right signs (``y <= 0`` at an upper
-    bound, ``>= 0`` at a lower one). Otherwise a primal-dual step: drop the row whose multiplier is
-    most wrong, or, if none is, add the worst row of each run of violated rows. Adding a whole run at
-    once would make ``C C^T`` all but singular: consecutive positions of a triple integrator are
-    nearly dependent, and the optimum binds one or two of them. Per set, only ``u_0`` (the row of
-    ``C^T Q`` for the first jerk), the positions and the multipliers are needed; they are cached."""
-
-    tol = 1e-9
-    iterations = 30
-
-    def __init__(self, n: int, dt: float):
-        Phi, Gamma = condensed(n, dt)
-        self.n = n
-        self.L = np.ascontiguousarray(Gamma[0::3])
-        self.F = np.ascontiguousarray(Phi[0::3])
-        self.T = np.ascontiguousarray(Gamma[-3:])
-        self.Phi_N = np.ascontiguousarray(Phi[-3:])
-        self.sets: dict[bytes, tuple | None] = {}
-
-    def factor(self, rows: np.ndarray):
-        """``(row of C^T Q for u_0, L C^T Q, the multiplier rows of Q, F_I)`` of the set, or ``None``
-        when its rows are (nearly) dependent."""
-        key = rows.tobytes()
-        got = self.sets.get(key, False)
-        if got is not False:
-            return got
-        C = np.vstack([self.L[rows], self.T])
-        Q = _gram_inverse(C)
-        if Q is None:
-            got = None
-        else:
-            P = C.T @ Q
-            got = (P[0].copy(), self.L @ P, Q[:len(rows)].copy(), self.F[rows].copy())
-        if len(self.sets) < 4096:
-            self.sets[key] = got
-        return got
-
-    def first_jerk(self, s0: np.ndarray, sf: np.ndarray, x_bounds: tuple[float, float], p_free: np.ndarray,
-                   guess: tuple[np.ndarray, np.ndarray] | None):
-        """``(u_0, rows, upper)`` of the bounded optimum from ``s0``, or ``None`` if the active-set steps
-        fail. ``p_free``: the unbounded plan's positions; ``guess``: a starting active set."""
-        x_lo, x_hi = x_bounds
-        lo, hi = x_lo - self.tol, x_hi + self.tol
-        rows, upper = guess if guess is not None else _violated_peaks(p_free, lo, hi)
-        p_s0 = self.F @ s0
-        term = sf - self.Phi_N @ s0
-        for _ in range(self.iterations):
-            if len(rows) + 3 > self.n:
-                return None
-            fac = self.factor(rows)
-            if fac is None:
-                return None
-            u0_row, LP, Qm, F_I = fac
-            rhs = np.concatenate([np.where(upper, x_hi, x_lo) - F_I @ s0, term])
-            p = LP @ rhs + p_s0
-            wrong = (Qm @ rhs) * np.where(upper, 1.0, -1.0)
-            if len(rows) and wrong.max() > 1e-12:
-                keep = np.arange(len(rows)) != int(np.argmax(wrong))
-                rows, upper = rows[keep], upper[keep]
-            elif p.max() > hi or p.min() < lo:
-                add, add_upper = _violated_peaks(p, lo, hi)
-                rows, upper = np.concatenate([rows, add]), np.concatenate([upper, add_upper])
-                order = np.argsort(rows, kind="stable")
-                rows, upper = rows[order], upper[order]
-            else:
-                return float(u0_row @ rhs), rows, upper
-        return None
-
-
-@lru_cache(maxsize=128)
-def _position_bounded(n: int, dt: float) -> _PositionBoundedQP:
-    return _PositionBoundedQP(n, dt)
-
-
-@lru_cache(maxsize=256)
-def _receding_position_maps(n: int, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(K, Phi_N, L_s, L_f)``: the minimum-norm gain, the terminal rows of ``Phi`` and the unbounded
-    plan's positions ``L_s s + L_f x_f`` (N) from state ``s`` to rest at ``x_f`` in ``N`` steps."""
-    Phi, Gamma = condensed(n, dt)
-    K = _min_norm_gain(n, dt)
-    GK = Gamma @ K
-    L_s = (Phi - GK @ Phi[-3:])[0::3].copy()
-    L_f = GK[0::3, 0].copy()
-    for a in (L_s, L_f):
-        a.setflags(write=False)
-    return K, Phi[-3:].copy(), L_s, L_f
-
-
 def trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int, bounds: Bounds = UNBOUNDED) -> np.ndarray:
     """The MJMPC position/velocity/acceleration at ``n_samples`` times ``0, dt, ...``: the plan until
     ``t_f``, then rest at ``x_f``. Without disturbances this equals :func:`closed_loop` with the
@@ -676,41 +443,3 @@ def trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int, bounds: Bo
         return sol.s[:n_samples]
     rest = np.tile([x_f, 0.0, 0.0], (n_samples - len(sol.s), 1))
     return np.vstack([sol.s, rest])
-
-
-def receding_trajectory(s0, x_f: float, t_f: float, dt: float, n_samples: int) -> np.ndarray:
-    """Unbounded MJMPC re-solved every ``dt`` with its plan ending ``t_f`` ahead of now
-    (``closed_loop(horizon="receding")`` without bounds, in closed form): states (n_samples x 3)
-    at ``0, dt, ...``.
-
-    Without bounds the first jerk of the plan is linear in the state, ``u = K_0 (s_f - Phi_N s)``
-    (:func:`_min_norm_gain`), so the closed loop is the time-invariant affine map
-    ``s' = (A - B K_0 Phi_N) s + B K_0 s_f``: in continuous time the third-order system
-    ``dddx = -(60 (x - x_f) / t_f^3 + 36 xdot / t_f^2 + 9 xddot / t_f)``, which comes to rest at
-    ``x_f`` exponentially instead of at a fixed time.
-    """
-    n = horizon_steps(t_f, dt)
-    if n_samples < 1:
-        raise ParameterError(f"n_samples must be >= 1, got {n_samples}")
-    s = _check_state("initial state s0", s0, UNBOUNDED)
-    powers, rest = _receding_maps(n, dt, int(n_samples))
-    return powers @ s + rest * x_f
-
-
-@lru_cache(maxsize=512)
-def _receding_maps(n: int, dt: float, n_samples: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(M^k, sum_{i<k} M^i c)`` for ``k < n_samples`` (shapes n_samples x 3 x 3 and n_samples x 3),
-    the closed loop of :func:`receding_trajectory` for ``x_f = 1``."""
-    A, B = dynamics(dt)
-    k0 = _min_norm_gain(n, dt)[0]
-    M = A - np.outer(B, k0 @ condensed(n, dt)[0][-3:])
-    c = B * float(k0[0])
-    powers = np.empty((n_samples, 3, 3))
-    rest = np.zeros((n_samples, 3))
-    powers[0] = np.eye(3)
-    for k in range(1, n_samples):
-        powers[k] = M @ powers[k - 1]
-        rest[k] = M @ rest[k - 1] + c
-    powers.setflags(write=False)
-    rest.setflags(write=False)
-    return powers, rest

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import mjmpc, support
+from .mpc_loop import closed_loop, receding_trajectory
 from .params import DecoderParams
 from .scores import AXES
 from .step_optimizer import plan_step
@@ -216,17 +217,17 @@ def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     traj = _free_plan(s0, z_f, t_f, h, m, params)
     lo, hi = params.z_bounds
     if traj[:, 0].min() < lo - 1e-9 or traj[:, 0].max() > hi + 1e-9:
-        traj = mjmpc.closed_loop(s0, z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
+        traj = closed_loop(s0, z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
                                  horizon="receding" if params.reading == "fixed_horizon" else "shrinking")
     return traj[::ratio, 0][:start.n]
 
 
 def _free_plan(s0: np.ndarray, y_f: float, t_f: float, h: float, m: int, params: DecoderParams) -> np.ndarray:
     """The unbounded closed loop from ``s0`` to rest at ``y_f``, ``m`` states every ``h``: with a fixed
-    horizon the receding loop (:func:`~.mjmpc.receding_trajectory`), with the arrival time the plan
+    horizon the receding loop (:func:`~.mpc_loop.receding_trajectory`), with the arrival time the plan
     that ends at ``t_f`` (re-planning it changes nothing without a disturbance; :func:`~.mjmpc.trajectory`)."""
     if params.reading == "fixed_horizon":
-        return mjmpc.receding_trajectory(s0, y_f, t_f, h, m)
+        return receding_trajectory(s0, y_f, t_f, h, m)
     return mjmpc.trajectory(s0, y_f, t_f, h, m)
 
 
