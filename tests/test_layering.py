@@ -180,3 +180,12 @@ def test_tests_reach_no_private_name_but_the_listed_seams():
                           and a.value[:1] == "_" and a.value[1:2].isalpha() and a.value.isidentifier()}
     assert found - set(PRIVATE_SEAMS) == set(), f"private reach-ins: {sorted(found - set(PRIVATE_SEAMS))}"
     assert set(PRIVATE_SEAMS) - found == set(), f"seams no test uses any more: {sorted(set(PRIVATE_SEAMS) - found)}"
+
+
+#: A module over this many lines holds more than one concept (../shared/design/layout.md).
+MAX_MODULE_LINES = 700
+
+
+def test_no_module_is_over_700_lines():
+    long = {str(f.relative_to(PKG)): n for f in sorted(PKG.rglob("*.py")) if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert not long, f"modules over {MAX_MODULE_LINES} lines (split them along their concepts): {long}"
