@@ -278,11 +278,12 @@ def noise_diagnosis(policy_spec: str | os.PathLike, seeds: int = 3, stance_s: fl
 
 def eval_env(policy: policies.Policy):
     """The environment ``policy`` is evaluated in: its preset's (:func:`vpush_lib.learning.quality.make_env`)
-    with the observation settings it was trained with and ground truth on."""
+    with the settings it was trained with (the study's: its observation settings; the lab's: its
+    LabConfig overrides, :func:`~vpush_lib.learning.policies.lab_overrides`) and ground truth on."""
     from .quality import make_env
 
     if policy.preset == "lab":
-        return make_env("lab")
+        return make_env("lab", **policies.lab_overrides(policy))
     return ValkyriePushEnv(episode_s=30.0, **policies.eval_env_kwargs(policy))
 
 
@@ -348,17 +349,22 @@ def evaluate_policy_folder(policy: str | os.PathLike, out: str | os.PathLike | N
 def quality_block(policy: str | os.PathLike, max_impulse: dict[str, float] | None,
                   pd_max_impulse: dict[str, float] | None) -> dict[str, Any]:
     """The quality block of ``evaluation.json`` (:mod:`vpush_lib.learning.quality`): the policy and its
-    preset's PD hold on the policy's environment, and issue 35's targets."""
+    preset's PD hold, and issue 35's targets. The study's PD hold runs in the policy's environment
+    (its observation settings); the lab's in the preset's own, where its action holds the pose (a
+    policy's ``action_mode`` changes what an action means, not what holding the pose does)."""
     from . import quality
 
     pol = policies.load(str(policy))
     pd = policies.load("lab-pd" if pol.preset == "lab" else "pd")
     env = eval_env(pol)
+    env_pd = eval_env(pd) if pol.preset == "lab" else env
     try:
         q_pol = quality.quality(pol, env, max_impulse_ns=max_impulse)
-        q_pd = quality.quality(pd, env, max_impulse_ns=pd_max_impulse)
+        q_pd = quality.quality(pd, env_pd, max_impulse_ns=pd_max_impulse)
     finally:
         env.close()
+        if env_pd is not env:
+            env_pd.close()
     return {"preset": pol.preset, "policy": q_pol, "pd_hold": q_pd, "targets": quality.targets(q_pol, q_pd)}
 
 

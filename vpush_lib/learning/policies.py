@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import InputError, MissingInputError, ParameterError
 from ..provenance import file_sha256
 
-__all__ = ["Policy", "PDHold", "LabPDHold", "CallablePolicy", "SB3Policy", "load", "eval_env_kwargs"]
+__all__ = ["Policy", "PDHold", "LabPDHold", "CallablePolicy", "SB3Policy", "load", "eval_env_kwargs", "lab_overrides"]
 
 
 class Policy:
@@ -159,6 +159,17 @@ def load(spec: str | os.PathLike | None) -> Policy:
     if ":" in str(spec):
         return CallablePolicy(str(spec))
     raise MissingInputError(f"policy {spec!r} is neither a folder, a .zip model, 'pd', nor module:callable")
+
+
+#: The lab environment's fields that each evaluation sets itself, whatever the policy trained with.
+EVALUATION_SETS = ("pushes", "episode_s", "ground_truth")
+
+
+def lab_overrides(policy: Policy) -> dict[str, Any]:
+    """The :class:`~vpush_lib.envs.lab.LabConfig` fields a lab-preset ``policy`` was trained with
+    where they differ from the preset's (its run's ``--lab-env``, e.g. ``action_mode="offset"``), less
+    :data:`EVALUATION_SETS`: a policy acts in the environment it learned in."""
+    return {k: v for k, v in policy.env_kwargs.items() if k not in EVALUATION_SETS}
 
 
 def eval_env_kwargs(policy: Policy) -> dict[str, Any]:

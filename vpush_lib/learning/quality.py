@@ -209,10 +209,11 @@ def targets(q: dict[str, Any], pd: dict[str, Any]) -> dict[str, dict[str, Any]]:
 
 def make_env(preset: str, **kw: Any):
     """The evaluation environment of a preset: the study's :class:`ValkyriePushEnv` (``kw``: its
-    EnvConfig fields) or the lab's :class:`~vpush_lib.envs.lab.LabPushEnv` (no training pushes)."""
+    EnvConfig fields) or the lab's :class:`~vpush_lib.envs.lab.LabPushEnv` (``kw``: LabConfig fields
+    the policy trained with, :func:`vpush_lib.learning.policies.lab_overrides`; no training pushes)."""
     if preset == "lab":
         from ..envs.lab import LabConfig, LabPushEnv
-        return LabPushEnv(LabConfig(pushes=[], episode_s=60.0))
+        return LabPushEnv(LabConfig(**{**kw, "pushes": [], "episode_s": 60.0}))
     if preset == "study":
         from ..envs.push_env import ValkyriePushEnv
         return ValkyriePushEnv(episode_s=60.0, **kw)

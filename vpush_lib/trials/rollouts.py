@@ -163,11 +163,11 @@ def trial_env(env_kwargs: dict[str, Any]):
     or, where ``env_kwargs["preset"]`` is ``"lab"``, the lab preset's
     (:class:`~vpush_lib.envs.lab.LabPushEnv`, its episode ``episode_s`` long, no training pushes)."""
     kw = dict(env_kwargs)
-    if kw.pop("preset", "study") == "lab":
+    if kw.pop("preset", "study") == "lab":  # the rest: LabConfig fields the policy trained with
         from ..envs.lab import LabConfig, LabPushEnv
 
-        return LabPushEnv(LabConfig(pushes=[], episode_s=float(kw.get("episode_s", 16.0)),
-                                    ground_truth=bool(kw.get("ground_truth", True))))
+        return LabPushEnv(LabConfig(**{**kw, "pushes": [], "episode_s": float(kw.get("episode_s", 16.0)),
+                                       "ground_truth": bool(kw.get("ground_truth", True))}))
     return ValkyriePushEnv(**kw)
 
 
@@ -232,7 +232,8 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     env_kwargs = policies.eval_env_kwargs(policy)
     env_kwargs["episode_s"] = cfg.duration_s + 1.0
     if policy.preset != "study":  # the lab preset's policies act in their own environment (trial_env)
-        env_kwargs = {"preset": policy.preset, "episode_s": env_kwargs["episode_s"], "ground_truth": True}
+        env_kwargs = {"preset": policy.preset, "episode_s": env_kwargs["episode_s"], "ground_truth": True,
+                      **policies.lab_overrides(policy)}
     key = cache_key(policy.digest, cfg, env_kwargs)
     out = Path(out_dir) / f"trials_{key}.parquet"
     if use_cache and out.is_file():
