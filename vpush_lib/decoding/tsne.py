@@ -22,6 +22,7 @@ import numpy as np
 import pandas as pd
 from sklearn.manifold import TSNE
 from sklearn.metrics import silhouette_score
+from threadpoolctl import threadpool_limits
 
 from ..errors import ParameterError
 from ..trials.strategies import STRATEGIES, Thresholds, calibrate, label_steps
@@ -103,8 +104,11 @@ def embed(df: pd.DataFrame, max_points: int = 6000, perplexity: float = 30.0, se
     if len(rows) < 10:
         raise ParameterError(f"only {len(rows)} time steps with activations; need at least 10")
     X = rows[cols].to_numpy(dtype=np.float32)
-    xy = TSNE(n_components=2, perplexity=min(perplexity, (len(rows) - 1) / 3), init="pca",
-              random_state=seed).fit_transform(X)
+    with threadpool_limits(limits=1):  # one OpenMP and BLAS thread: the embedding depends on the thread count
+        # (the Barnes-Hut gradient sums over threads); one thread gives the same bits on any machine, and spares
+        # OpenMP's spin-waits beside another process
+        xy = TSNE(n_components=2, perplexity=min(perplexity, (len(rows) - 1) / 3), init="pca",
+                  random_state=seed).fit_transform(X)
     labels = rows["strategy"].astype(str).to_numpy()
     present = [s for s in STRATEGIES if (labels == s).sum() >= 2]
     sil = float(silhouette_score(xy, labels)) if len(present) >= 2 else float("nan")
