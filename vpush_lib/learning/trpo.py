@@ -428,9 +428,10 @@ def joint_log_std(values) -> np.ndarray:
 
 
 def init_from_policy(model, venv, folder: Path, log_std_init: float) -> dict[str, Any]:
-    """Start ``model`` from the actor and critic weights and the observation statistics of the
-    policy in ``folder`` (same network sizes); the exploration std restarts at ``exp(log_std_init)``
-    and the reward statistics start afresh (the reward may differ). Returns what was taken."""
+    """Start ``model`` from the actor and critic weights and, where both normalise observations, the
+    observation statistics of the policy in ``folder`` (same network sizes); the exploration std
+    restarts at ``exp(log_std_init)`` and the reward statistics start afresh (the reward may differ).
+    Returns what was taken."""
     import pickle
 
     import torch
@@ -446,7 +447,15 @@ def init_from_policy(model, venv, folder: Path, log_std_init: float) -> dict[str
     with torch.no_grad():
         model.policy.log_std.fill_(log_std_init)
     with open(folder / NORM_FILE, "rb") as fh:
-        venv.obs_rms = pickle.load(fh).obs_rms
+        norm = pickle.load(fh)
+    # a saved VecNormalize has no obs_rms where it normalised nothing (the lab preset): its attribute
+    # lookup would then recurse into the absent wrapped environment
+    source_normalises = vars(norm).get("norm_obs", False)
+    if source_normalises != getattr(venv, "norm_obs", False):
+        raise ParameterError(f"init_from={str(folder)!r}: it {'normalises' if source_normalises else 'does not normalise'} "
+                             "its observations and this run does not do the same (one preset for both)")
+    if source_normalises:
+        venv.obs_rms = vars(norm)["obs_rms"]
     return {"folder": str(folder), "model_sha256": file_sha256(folder / MODEL_FILE),
             "timesteps": int(source.num_timesteps), "log_std_reset_to": log_std_init}
 
