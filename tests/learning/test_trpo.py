@@ -125,6 +125,42 @@ def test_init_from_takes_weights_and_normaliser_resets_std(trained, tmp_path):
     assert json.loads((out / "train_state.json").read_text())["init_from"]["folder"] == str(trained)
 
 
+def test_init_from_a_policy_that_normalises_nothing(trained, tmp_path):
+    """The lab preset saves its VecNormalize switched off (no obs_rms): a warm start from it takes
+    the weights and no statistics, and a run that normalises refuses to start from it."""
+    import shutil
+
+    import torch
+    from sb3_contrib import TRPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from vpush_lib.errors import ParameterError
+    from vpush_lib.learning.trpo import init_from_policy, make_vec_env
+
+    cfg = TrainConfig(timesteps=64, **TINY)
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    shutil.copy(trained / "model.zip", plain / "model.zip")
+    arch = dict(net_arch=dict(pi=[100, 50, 25], vf=[100, 50, 25]), activation_fn=torch.nn.ReLU)
+    for normalise in (False, True):
+        venv = VecNormalize(make_vec_env(cfg, 20.0), norm_obs=normalise, norm_reward=normalise)
+        try:
+            if not normalise:
+                venv.save(str(plain / "vecnormalize.pkl"))
+            model = TRPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu", policy_kwargs=arch)
+            if normalise:
+                with pytest.raises(ParameterError, match="init_from=.*does not normalise"):
+                    init_from_policy(model, venv, plain, -2.0)
+            else:
+                took = init_from_policy(model, venv, plain, -2.0)
+                src = TRPO.load(plain / "model.zip", device="cpu").policy.state_dict()
+                assert all(torch.equal(model.policy.state_dict()[k], v) for k, v in src.items() if k != "log_std")
+                assert torch.all(model.policy.log_std == -2.0) and took["log_std_reset_to"] == -2.0
+                assert "obs_rms" not in vars(venv)
+        finally:
+            venv.close()
+
+
 def test_init_from_and_reward_are_checked(trained, tmp_path):
     with pytest.raises(ValueError, match="init_from"):
         TrainConfig(init_from=str(tmp_path)).validate()
