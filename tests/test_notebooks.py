@@ -173,7 +173,7 @@ def test_no_notebook_writes_results(name):
 
 #: Result files registered before the shipped data/results/ holds them: the next `vpush results --settings
 #: full` writes them (fig10.json: issue 19). Empty this once they are committed; the test fails if one is shipped.
-NOT_YET_SHIPPED: set[str] = set()
+NOT_YET_SHIPPED: set[str] = {f"preset/{f}" for f in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")}
 
 
 def test_every_result_file_has_its_library_function():
@@ -183,7 +183,7 @@ def test_every_result_file_has_its_library_function():
     assert set(results.RESULTS) == set(RESULT_CHAPTERS) == set(RESULT_STEPS)
     assert all(results.RESULTS[f].__name__ == RESULT_STEPS[f] for f in results.RESULTS)
     assert set(results.ORDER) == {f.__name__ for f in results.RESULTS.values()}
-    shipped = {p.name for p in (ROOT / "data" / "results").glob("*.json")}
+    shipped = {p.relative_to(ROOT / "data" / "results").as_posix() for p in (ROOT / "data" / "results").rglob("*.json")}
     assert set(results.RESULTS) - NOT_YET_SHIPPED <= shipped
     assert not NOT_YET_SHIPPED & shipped, "shipped now: remove it from NOT_YET_SHIPPED"
     assert not {"decoder_table_ii.json", "decoder_validation.json"} & shipped  # renamed: table_ii, controller_decoding

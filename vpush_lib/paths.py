@@ -46,10 +46,16 @@ RESULT_CHAPTERS = {
     "fig10.json": "06_feasibility",
     "wbc_eval.json": "07_wbc",
     "table_iii.json": "08_human",
+    # the lab preset's policy, decoded as Table II decodes the study's (a folder of the results folder)
+    "preset/table_ii.json": "05_fit_tables",
+    "preset/tf_models.json": "05_fit_tables",
+    "preset/feasibility.json": "05_fit_tables",
+    "preset/fig10.json": "05_fit_tables",
 }
 # The step of `vpush results --only STEP` that writes each result file (vpush_lib.report.results.RESULTS):
 # the decoder's four files come from one step.
-RESULT_STEPS = {name: "decoder_tables" if name in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
+RESULT_STEPS = {name: "preset_tables" if name.startswith("preset/") else "decoder_tables"
+                if name in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
                 else name[:-5] for name in RESULT_CHAPTERS}
 TRAIN_FILES = ("model.zip", "vecnormalize.pkl", "provenance.json", "train_state.json", "training_log.csv")
 
@@ -90,8 +96,9 @@ def command_for(path: str | os.PathLike) -> str:
     """The command that makes the file ``path`` (a result, an evaluation, a training output)."""
     p = resolve(path)
     folder = relative(p.parent)
-    if p.name in RESULT_CHAPTERS:
-        return (f"`make book` (or `vpush results --only {RESULT_STEPS[p.name]}`; chapter {RESULT_CHAPTERS[p.name]} "
+    key = f"{p.parent.name}/{p.name}" if f"{p.parent.name}/{p.name}" in RESULT_CHAPTERS else p.name
+    if key in RESULT_CHAPTERS:
+        return (f"`make book` (or `vpush results --only {RESULT_STEPS[key]}`; chapter {RESULT_CHAPTERS[key]} "
                 "shows it)")
     if p.name == "evaluation.json":
         return f"`vpush evaluate {folder} --out {relative(p)}`"

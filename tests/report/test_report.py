@@ -113,3 +113,17 @@ def test_table_ii_records_its_strategy_labels():
     assert sum(labels["trials"].values()) == t2["n_trials"]
     assert set(labels["trials"]) <= {"ankle", "hip", "toe", "step"}
     assert labels["thresholds"]["step_displacement"] >= 0.08
+
+
+def test_the_presets_trials_span_the_impulses_it_survives(tmp_path):
+    """preset_tables pushes the lab preset's policy from 0 to the largest maximum impulse of its
+    evaluation (any direction); without an evaluation it stops naming the file and `vpush evaluate`."""
+    from vpush_lib.report import results
+
+    with pytest.raises(MissingInputError, match="evaluation.json.*vpush evaluate"):
+        results.preset_impulse_max(str(tmp_path))
+    ev = {"max_impulse_ns": {"forward": {"policy": 55.0, "pd_baseline": 60.0}, "left": {"policy": 70.0},
+                             "backward": {"policy": 60.0}, "right": {"policy": 80.0, "pd_baseline": 95.0}}}
+    (tmp_path / "evaluation.json").write_text(json.dumps(ev))
+    assert results.preset_impulse_max(str(tmp_path)) == 80.0  # the policy's, never its PD hold's 95
+    assert results.preset_tables(results.settings_for("small", preset_trials=0)) is None

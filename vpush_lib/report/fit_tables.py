@@ -11,7 +11,7 @@ import pandas as pd
 
 from ..paths import load_result
 
-__all__ = ["STRATS", "cell", "totals", "medians", "show", "table_ii_section", "off_com_section", "laws_section",
+__all__ = ["STRATS", "cell", "totals", "medians", "show", "table_ii_section", "off_com_section", "preset_section", "laws_section",
            "ladder_section", "loss_sources_section", "readings_section", "reference_rung_section",
            "rung_c_section", "sensitivity_section", "where_lost_section", "gait_section", "height_lines",
            "RUN_GAIT", "runs_gait_section", "old_fit_section"]
@@ -105,6 +105,42 @@ def off_com_section(t2: dict) -> list:
             f"Pushed off the CoM, the policy's recoveries score {totals(off['table'], law)} (X / Z) with the law fitted "
             f"on the pelvis pushes of Table II, and {totals(off['table'], 'null_constant_t_f')} with its one constant "
             f"t_f, against {totals(pm, 'cross_validated')} cross-validated on the pelvis pushes."]
+
+
+def _span(t2: dict) -> str:
+    lo, hi = t2.get("impulse_range_ns") or (0.0, 210.0)  # files written before the range was recorded: the study's
+    return f"{lo:g} to {hi:g} N s"
+
+
+def preset_section(t2_preset: dict | None, t2: dict, k: int) -> list:
+    """The lab preset's policy (``preset/table_ii.json``, :func:`vpush_lib.report.results.preset_tables`)
+    beside the study's (``table_ii.json``): per policy and axis the surviving trials, their strategy
+    labels, and the totals in-sample, cross-validated, with one constant t_f and with the recorded
+    rest as x_f; then the preset's own Table II."""
+    if not t2_preset:
+        return []
+    rows = {}
+    for name, t in (("study", t2), ("lab preset", t2_preset)):
+        labels = t["strategy_labels"]["trials"]
+        for axis in ("x", "z"):
+            tot, orc = t["paper_model"][axis]["total"], (t.get("oracle_x_f") or {}).get(axis, {}).get("total")
+            rows[(f"{name} ({t.get('policy', 'data/policy')})", axis.upper())] = {
+                "survived of pushed": f"{t['n_survived_decoded']} of {t['n_trials']}",
+                "labels (ankle / hip / toe / step)": " / ".join(str(labels.get(s, 0)) for s in STRATS[:-1]),
+                "n": tot["n"], "in-sample": cell(tot["in_sample"]), "cross-validated": cell(tot["cross_validated"]),
+                "null (one t_f)": cell(tot["null_constant_t_f"]),
+                "recorded-rest x_f": cell(orc["held_out_t_f_oracle_x_f"]) if orc else "-"}
+    pm, pt = t2["paper_model"], t2_preset["paper_model"]
+    text = (f"Decoded the same way, the lab preset's policy ({t2_preset.get('policy')}) scores {totals(pt, 'cross_validated')} "
+            f"(X / Z) cross-validated against {totals(pt, 'null_constant_t_f')} with one constant t_f, in-sample "
+            f"{totals(pt, 'in_sample')}; the study's policy {totals(pm, 'cross_validated')} against "
+            f"{totals(pm, 'null_constant_t_f')}. The medians are {medians(pt, 'cross_validated')} and "
+            f"{medians(pm, 'cross_validated')} cross-validated. The preset's pushes span only the impulses it survives, "
+            f"{_span(t2_preset)} (up to the largest maximum impulse of its evaluation), the study's {_span(t2)}.")
+    table, caption = table_ii_section(t2_preset, k)[0]
+    return [(pd.DataFrame(rows).T, "The study's policy and the lab preset's, decoded alike: Table II's totals "
+                                    "(table_ii.json, preset/table_ii.json)"), text,
+            (table, "The lab preset's policy: " + caption)]
 
 
 def laws_section(laws: dict) -> list:

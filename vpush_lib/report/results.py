@@ -21,7 +21,7 @@ from typing import Callable
 
 from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
 
-__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
+__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "preset_tables", "preset_impulse_max", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
            "table_ii_a0_fitted", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
@@ -53,6 +53,8 @@ class Settings:
     controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
     tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
+    preset_policy: str = "data/runs/lab_offset_std0p2_s0"  # the lab preset's policy, decoded beside (chapter 05)
+    preset_trials: int = 400        # its trials, over the impulses it survives (0: skip)
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
@@ -71,7 +73,7 @@ SETTINGS = {
                       off_com_trials=6, controller_trials=8, rung_a_trials=12, rung_a_reference_trials=12,
                       controller_impulse_max=60.0, controller_off_com_trials=4,
                       controller_law_trials=8, side_push_probe=False,
-                      tracking_per_link=1, loss_sources_per_strategy=1, human_trials=20,
+                      tracking_per_link=1, loss_sources_per_strategy=1, preset_trials=12, human_trials=20,
                       human_k=3, wbc=False, clean_tree=False),
 }
 N_STEPS = (0, 1, 2, 4, 50)
@@ -314,12 +316,37 @@ def decoder_tables(s: Settings) -> Path:
     path = policy_trials(s)
     off = policy_trials(s, off_com=True) if s.off_com_trials > 0 else None
     z_nominal = _valkyrie_z_nominal()  # the paper's z_f: the nominal pose's CoM height
-    decoder.write_results(read_trials(path), s.results, {"trials": relative(path)}, k=s.k, seed=s.seed,
-                          n_jobs=-1, z_nominal_m=z_nominal, progress=False,
+    source = {"trials": relative(path), "policy": s.policy, "impulse_range_ns": [s.impulse_min, s.impulse_max]}
+    decoder.write_results(read_trials(path), s.results, source, k=s.k, seed=s.seed, n_jobs=-1, z_nominal_m=z_nominal, progress=False,
                           decode=lambda df, params, **kw: decoded(path, params, kw["k"], kw["seed"]),
                           off_com_df=None if off is None else read_trials(off),
                           off_com_source="" if off is None else f"{s.off_com_trials} pushes off the CoM ({relative(off)})")
     return s.results / "table_ii.json"
+
+
+#: The folder, under a results folder, of the lab preset's policy decoded as Table II decodes the study's.
+PRESET_DIR = "preset"
+
+
+def preset_impulse_max(policy: str) -> float:
+    """The largest impulse (N s) the policy in run folder ``policy`` survives in any of the four
+    directions of its ``evaluation.json`` (``vpush evaluate``): the top of its trials' impulse range."""
+    ev = load_result(Path(policy) / "evaluation.json", f"vpush evaluate {policy}")
+    return float(max(v["policy"] for v in ev["max_impulse_ns"].values()))
+
+
+def preset_tables(s: Settings) -> Path | None:
+    """``preset/table_ii.json`` (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json`` beside
+    it): :func:`decoder_tables`'s decoding of ``s.preset_trials`` pushes on the lab preset's policy
+    ``s.preset_policy``, in its own environment, over 0 to :func:`preset_impulse_max` (the impulses
+    it survives), with no off-CoM set; ``None`` when ``s.preset_trials`` is 0."""
+    if s.preset_trials <= 0:
+        return None
+    sub = dataclasses.replace(s, policy=s.preset_policy, n_trials=s.preset_trials, impulse_min=0.0,
+                              impulse_max=preset_impulse_max(s.preset_policy), off_com_trials=0,
+                              results_dir=str(Path(s.results_dir) / PRESET_DIR))
+    sub.results.mkdir(parents=True, exist_ok=True)
+    return decoder_tables(sub)
 
 
 def _controller_model():
@@ -510,7 +537,7 @@ def sensitivity(s: Settings) -> Path:
     df = read_trials(path)
     decode = _decode_cached(path)
     params = decoder.DecoderParams(z_nominal_m=_valkyrie_z_nominal())
-    table = sens.sensitivity(df, params, k=s.k, seed=s.seed, decode=decode)
+    table = sens.sensitivity(df, params, k=s.k, seed=s.seed, decode=decode, n_jobs=-1)  # CV on every core, as decoded()
     oracle = decoded(path, decoder.DecoderParams(x_f_source="oracle"), s.k, s.seed)
     lost = {}
     for reading in decoder.READINGS:
@@ -592,6 +619,8 @@ STEPS: tuple[Step, ...] = (
     Step("tsne", tsne, ("tsne.json",)),
     Step("fig1", fig1, ("fig1.json",)),
     Step("decoder_tables", decoder_tables, ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")),
+    Step("preset_tables", preset_tables, tuple(f"{PRESET_DIR}/{f}" for f in
+                                               ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json"))),
     Step("sensitivity", sensitivity, ("sensitivity.json",)),
     Step("controller_decoding", controller_decoding, ("controller_decoding.json",)),
     Step("controller_law", controller_law, ("controller_law.json",)),
