@@ -71,3 +71,19 @@ def test_the_lab_preset_column_covers_every_row_the_lab_states():
     assert all(t.loc[k, "lab preset's deviation from the lab"] for k in LAB_PRESET_DEVIATIONS)
     assert t.loc["KL limit", "lab preset"] == t.loc["KL limit", "lab"] == "0.003"
     assert t.loc["episode length", "lab preset"] == t.loc["episode length", "lab"] == "16 s"
+
+
+def test_the_lab_column_names_the_runs_with_wider_pushes(tmp_path):
+    """A lab-preset run whose pushes differ from the lab's is named with its force std; a study run
+    or a lab run on the lab's pushes is not."""
+    from vpush_lib.report.protocol import _wider_push_runs
+
+    for name, params in (("lab_wide", {"preset": "lab", "env": {"push_force_std_n": 1000.0}}),
+                         ("lab_same", {"preset": "lab", "env": {"push_force_std_n": 300.0}}),
+                         ("study", {"preset": "study", "env": {"push_force_std_n": 900.0}})):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "provenance.json").write_text(json.dumps({"params": params}))
+    text = _wider_push_runs(300.0, 0.04, tmp_path)
+    assert "lab_wide |N(0, 1000 N)|" in text and "lab_same" not in text and "study" not in text
+    assert "10 N s on average" in text  # 300 N sqrt(2/pi) 40 ms
+    assert _wider_push_runs(300.0, 0.04, tmp_path / "lab_same") == ""

@@ -325,6 +325,23 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
+def _wider_push_runs(lab_std_n: float, duration_s: float, runs: Path = ROOT / "data" / "runs") -> str:
+    """The lab-preset runs of the registry that train on other pushes than the lab's
+    (``provenance.json``: ``params.env.push_force_std_n``), as the protocol allows where stepping
+    does not emerge (``lab_protocol.md``): ``"; wider, ...: run <id> |N(0, F N)|"``, or ``""``. The lab's
+    mean impulse is E|N(0, s)| T = s sqrt(2/pi) T."""
+    found = []
+    for prov in sorted(runs.glob("*/provenance.json")):
+        params = json.loads(prov.read_text()).get("params", {})
+        std = (params.get("env") or {}).get("push_force_std_n")
+        if params.get("preset") == "lab" and std is not None and float(std) != lab_std_n:
+            found.append(f"{prov.parent.name} |N(0, {float(std):g} N)|")
+    if not found:
+        return ""
+    return ("; wider, as lab_protocol.md allows where stepping does not emerge (the lab's pushes, about "
+            f"{lab_std_n * np.sqrt(2 / np.pi) * duration_s:.0f} N s on average, taught no step): run " + ", ".join(found))
+
+
 def lab_preset_values() -> dict[str, str]:
     """The lab preset's value of each protocol row, read from :class:`~vpush_lib.envs.lab.LabConfig`,
     :data:`~vpush_lib.envs.lab.LAB_REWARD` and :data:`~vpush_lib.learning.presets.LAB_TRPO`."""
@@ -375,7 +392,7 @@ def lab_preset_values() -> dict[str, str]:
                                        f"{math.exp(t['log_std_bounds'][0]):g}, log {math.exp(t['log_std_bounds'][1]):g}]",
         "training push links": "pelvis",
         "training push curriculum": f"none: |N(0, {c.push_force_std_n:g} N)| for {1000 * c.push_duration_s:g} ms at "
-                                    + ", ".join(f"{x:g}" for x in c.push_times_s) + " s",
+                                    + ", ".join(f"{x:g}" for x in c.push_times_s) + " s" + _wider_push_runs(c.push_force_std_n, c.push_duration_s),
         "controller-derived starts": "none", "drop starts in training": "none",
         "episode length": f"{c.episode_s:g} s",
         "fall height (pelvis)": f"{c.fall_height_m:g} m (pelvis or CoM), or a link but the feet on the ground",
