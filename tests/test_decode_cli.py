@@ -48,7 +48,7 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy, valkyrie_dir):
     lib = decoder.decode_frame(trials, k=3, seed=0, params=params)
     new = json.loads((decoded_policy / "table_ii.json").read_text())  # Table II: the decoder
     _same(new["paper_model"], json.loads(json.dumps(lib["table"])))
-    for name in ("report.md", "report.html", "fig9.html", "fig10.html", "strategy_mix.html", "t_f_model.json",
+    for name in ("report.md", "report.html", "fig9.html", "fig10.html", "strategy_mix.html", "fig9.png", "t_f_model.json",
                  "trials.parquet", "provenance.json", "fits.parquet", "cv.parquet", *decoder.RESULT_FILES):
         assert (decoded_policy / name).is_file(), name
     assert not (decoded_policy / "table_ii_a0_fitted.json").exists()
@@ -83,7 +83,7 @@ def test_vpush_fit_gives_the_decoders_table_ii(decoded_policy, tmp_path, capsys,
 
 
 #: The PD baseline and a callable only need to run end to end: 6 trials of 1.5 s, 3 folds.
-TINY = dict(SMALL, n_trials=6, duration_s=1.5)
+TINY = dict(SMALL, n_trials=6, duration_s=1.5, png=False)  # the PNGs: test_decode_of_shipped_policy_matches_library
 
 
 @pytest.mark.parametrize("spec", ["pd", "tests.policies_for_tests:hold"])
@@ -102,7 +102,8 @@ def test_decode_recorded_trials(tmp_path):
     rec = tmp_path / "rec"
     rec.mkdir()
     df[["trial_id", "t", "com_x", "com_z", "impulse_ns", "push_time_s"]].to_csv(rec / "trials.csv", index=False)
-    assert cli.main(["decode", "--trials", str(rec), "--out", str(tmp_path / "h"), "--k", "3"]) == 0
+    assert cli.main(["decode", "--trials", str(rec), "--out", str(tmp_path / "h"), "--k", "3", "--no-png", "--n-jobs", "1"]) == 0
+    assert not list((tmp_path / "h").glob("*.png")) and (tmp_path / "h" / "fig9.html").is_file()
     assert not (tmp_path / "h" / "gait.json").exists()  # recordings hold no foot contacts: nothing to count
     assert (tmp_path / "h" / "report.md").is_file()
 

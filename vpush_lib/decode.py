@@ -56,6 +56,8 @@ class DecodeConfig:
     pelvis_fraction: float = 1.0  # pushes at the pelvis, close to the CoM (Sec. IV-A; CollectConfig)
     max_impulse: bool = field(default=True, metadata={"help": "skip the max-impulse bisection"})
     duration_s: float = 3.5
+    png: bool = field(default=True, metadata={"help": "skip the figures' PNGs (kaleido starts a Chrome, about 9 s); "
+                                                      "the HTML figures stay"})
 
     def validate(self) -> None:
         if self.k < 2:
@@ -163,11 +165,12 @@ def _max_impulse(policy_spec) -> dict[str, float]:
         env.close()
 
 
-def _save(figs: dict, folder: Path) -> dict[str, list[str]]:
-    """Each figure of ``figs`` (name -> plotly figure) as ``<name>.html`` and ``<name>.png`` in
-    ``folder``: ``{name: [its files]}``. The PNGs in one batch (``plotly.io.write_images``: one
-    browser for all, a third of the time of one ``write_image`` each); where the export fails
-    (kaleido needs a Chrome), ``<name>.png.txt`` says why and the HTML stands alone."""
+def _save(figs: dict, folder: Path, png: bool = True) -> dict[str, list[str]]:
+    """Each figure of ``figs`` (name -> plotly figure) as ``<name>.html`` and, with ``png``,
+    ``<name>.png`` in ``folder``: ``{name: [its files]}``. The PNGs in one batch
+    (``plotly.io.write_images``: one browser for all, a third of the time of one ``write_image``
+    each); where the export fails (kaleido needs a Chrome), ``<name>.png.txt`` says why and the HTML
+    stands alone."""
     import plotly.io as pio
 
     from .report.plots import html
@@ -176,6 +179,8 @@ def _save(figs: dict, folder: Path) -> dict[str, list[str]]:
     for name, fig in figs.items():
         (folder / f"{name}.html").write_text(f"<html><body>{html(fig)}</body></html>")
         files[name] = [f"{name}.html"]
+    if not png:
+        return files
     try:
         pio.write_images(list(figs.values()), [str(folder / f"{name}.png") for name in figs])
         for name in figs:
@@ -224,7 +229,7 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, laws: dict, source: dict, ex
     figs["strategy_mix"] = px.bar(mix, x="bin", y="trials", color="strategy", color_discrete_map=COLORS,
                                   category_orders={"strategy": list(STRATEGIES)},
                                   labels={"bin": "impulse (N s)"}, title="Strategy mix against impulse")
-    files = _save(figs, tmp)
+    files = _save(figs, tmp, cfg.png)
     table = res["table"]
     cols = ("in_sample", "cross_validated", "null_constant_t_f")
     lines = ["# Decoding report", "", f"Source: {json.dumps(source)}", "",
