@@ -122,27 +122,23 @@ def test_notebook_runs_with_small_settings(name, run_chapter):
 
 
 @pytest.mark.parametrize("name, result", [("08_human", "table_iii.json"), ("09_discussion", None)])
-def test_chapter_gives_the_same_results_from_any_folder(name, result, tmp_path, valkyrie_dir):
-    """Run from the root (as the book does), from notebooks/ (as Jupyter does) and from an
-    unrelated folder: the same outputs, and the chapter writes nothing (its result file, written by
-    the library into a relative results folder of its own, resolved against the root, is unchanged)."""
+def test_chapter_gives_the_same_results_from_any_folder(name, result, tmp_path, run_chapter, small_results):
+    """Run from the root (as the book does: this session's run of the chapter), from notebooks/ (as
+    Jupyter does) and from an unrelated folder: the same outputs, and the chapter writes nothing (the
+    result file it reads from the small settings' relative results folder, resolved against the
+    root, is unchanged)."""
     import nbformat
     import papermill as pm
 
-    from vpush_lib.report import results
-
     params = dict(build.SETTINGS["small"].get(name, {}))
-    written = None
-    if result:  # a relative results folder of its own, which must resolve against the root
-        params["results_dir"] = f"data/cache/test_cwd_{name}"
-        s = results.settings_for("small", results_dir=params["results_dir"])
-        written = results.RESULTS[result](s)
-        assert written == ROOT / params["results_dir"] / result
-        before = written.read_bytes()
+    assert name not in TEST_OVERRIDES  # the session's run used these very parameters
+    root = run_chapter(name)
+    written = small_results / result if result else None
+    before = written.read_bytes() if written else None
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
-    runs = {}
-    for label, cwd in (("root", ROOT), ("notebooks", ROOT / "notebooks"), ("elsewhere", elsewhere)):
+    runs = {"root": {"outputs": _outputs(nbformat.read(root, as_version=4))}}
+    for label, cwd in (("notebooks", ROOT / "notebooks"), ("elsewhere", elsewhere)):
         out = tmp_path / f"{label}.ipynb"
         pm.execute_notebook(str(ROOT / "notebooks" / f"{name}.ipynb"), str(out), parameters=params, cwd=str(cwd),
                             kernel_name="python3", progress_bar=False)
