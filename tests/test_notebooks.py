@@ -169,7 +169,7 @@ def test_no_notebook_writes_results(name):
 
 #: Result files registered before the shipped data/results/ holds them: the next `vpush results --settings
 #: full` writes them (fig10.json: issue 19). Empty this once they are committed; the test fails if one is shipped.
-NOT_YET_SHIPPED: set[str] = {f"preset/{f}" for f in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")}
+NOT_YET_SHIPPED: set[str] = set()
 
 
 def test_every_result_file_has_its_library_function():
