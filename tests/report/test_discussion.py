@@ -26,3 +26,22 @@ def test_departure_quotes_table_ii_and_its_censored_fits():
     assert "slower than any plan searched" not in discussion.departure(none)
     none["paper_model"]["z"]["in_sample_at_t_f_max"] = 7
     assert "7 of the" in discussion.departure(none) and "fits in Z" in discussion.departure(none)
+
+
+def test_the_preset_bullet_reads_both_tables_and_says_which_way_they_point():
+    """The stamping question: negative R^2 for the preset's policy says the shortfall is not the
+    stamping's alone; a preset R^2 above 0 says stamping was part of it. Numbers come from the files."""
+    from vpush_lib.report.discussion import preset_bullet
+
+    def table(cv, null):
+        return {a: {"total": {"cross_validated": {"mean": cv}, "null_constant_t_f": {"mean": null}}} for a in ("x", "z")}
+
+    def r2s(t, col):
+        return " / ".join(f"{t[a]['total'][col]['mean']:.2f}" for a in ("x", "z"))
+
+    t2 = {"paper_model": table(-0.9, -2.0), "paper": {"x": {"total": 0.95}, "z": {"total": 0.91}}}
+    bad = preset_bullet({"paper_model": table(-1.5, -2.5), "n_trials": 40, "n_survived_decoded": 30, "policy": "p"}, t2, r2s)
+    assert "-1.50 / -1.50" in bad and "not the stamping's alone" in bad and "0.95 / 0.91" in bad
+    assert "beats the constant on X and Z" in bad
+    good = preset_bullet({"paper_model": table(0.6, 0.2), "n_trials": 40, "n_survived_decoded": 30, "policy": "p"}, t2, r2s)
+    assert "part of what the model could not follow" in good and "not the stamping's alone" not in good

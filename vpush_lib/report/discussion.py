@@ -185,7 +185,32 @@ def decoder_findings(results_dir="data/results") -> str:
     sens = load(results_dir / "sensitivity.json")
     if sens:
         lines.append(where_lost_bullet(sens, val))
+    preset = load(results_dir / "preset" / "table_ii.json")
+    if preset:
+        lines.append(preset_bullet(preset, t2, r2s))
     return "\n".join(lines)
+
+
+def preset_bullet(preset: dict, t2: dict, r2s) -> str:
+    """Is Table II's low R^2 the stamping's? The lab preset's policy (``preset/table_ii.json``), which
+    stands without stamping, decoded as the study's: its cross-validated and null totals beside the
+    study's, and what that says about the paper's claim."""
+    pm, pp = t2["paper_model"], preset["paper_model"]
+    cv = {a: pp[a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
+    null = {a: pp[a]["total"]["null_constant_t_f"]["mean"] for a in ("x", "z")}
+    beats = [a.upper() for a in ("x", "z") if cv[a] is not None and null[a] is not None and cv[a] > null[a]]
+    return (f"* **Is it the stamping?** The lab preset's policy (`{preset.get('policy')}`), which stands without "
+            f"stamping (chapter II), decoded alike over the impulses it survives ({preset['n_survived_decoded']} of "
+            f"{preset['n_trials']} pushes): cross-validated R^2 {r2s(pp, 'cross_validated')} (X / Z) against "
+            f"{r2s(pp, 'null_constant_t_f')} with one constant t_f, where the study's policy gives "
+            f"{r2s(pm, 'cross_validated')} against {r2s(pm, 'null_constant_t_f')}. The fitted t_f law "
+            + (f"beats the constant on {' and '.join(beats)}" if beats else "beats the constant on neither axis")
+            + (f"; on both axes the preset's R^2 stays below 0, below its own trial's mean (the paper: "
+               f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}): a policy that balances without "
+               "stamping does not make the paper's model fit, so Table II's shortfall is not the stamping's alone"
+               if all(v is not None and v < 0 for v in cv.values()) else
+               ": where the preset's R^2 rises above the study's, the stamping was part of what the model could not "
+               "follow") + ".")
 
 
 def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
