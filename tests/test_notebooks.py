@@ -284,7 +284,7 @@ def test_pages_draw_plots_and_math_in_chromium(tmp_path, built_book):
     for n in NAMES:
         page = html / "chapters" / f"{n}.html"
         src = page.read_text()
-        dom = _dom(page, tmp_path / n)
+        dom = _dom(page, tmp_path / "profile")  # one profile for all pages: its code cache keeps plotly.js compiled
         n_plots = src.count('class="plotly-graph-div"')
         if n_plots:
             assert dom.count('class="main-svg"') >= n_plots, f"{n}: plotly did not draw"
