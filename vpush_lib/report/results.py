@@ -53,7 +53,7 @@ class Settings:
     controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
     tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
-    preset_policy: str = "data/runs/lab_offset_std0p2_s0"  # the lab preset's policy, decoded beside (chapter 05)
+    preset_policy: str = "data/runs/lab_offset_push1000_s0"  # the lab preset's policy, decoded beside (chapter 05)
     preset_trials: int = 400        # its trials, over the impulses it survives (0: skip)
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
