@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from ..decoding.outputs import RESULT_FILES
 from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
 
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "preset_tables", "preset_impulse_max", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
@@ -326,6 +327,9 @@ def decoder_tables(s: Settings) -> Path:
 
 #: The folder, under a results folder, of the lab preset's policy decoded as Table II decodes the study's.
 PRESET_DIR = "preset"
+#: The files one decoding writes (:func:`vpush_lib.decoding.decoder.write_results`), for the study's
+#: policy and, in :data:`PRESET_DIR`, for the lab preset's.
+DECODER_FILES = RESULT_FILES
 
 
 def preset_impulse_max(policy: str) -> float:
@@ -618,9 +622,8 @@ STEPS: tuple[Step, ...] = (
     Step("capturability", capturability, ("capturability.json",)),
     Step("tsne", tsne, ("tsne.json",)),
     Step("fig1", fig1, ("fig1.json",)),
-    Step("decoder_tables", decoder_tables, ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")),
-    Step("preset_tables", preset_tables, tuple(f"{PRESET_DIR}/{f}" for f in
-                                               ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json"))),
+    Step("decoder_tables", decoder_tables, DECODER_FILES),
+    Step("preset_tables", preset_tables, tuple(f"{PRESET_DIR}/{f}" for f in DECODER_FILES)),
     Step("sensitivity", sensitivity, ("sensitivity.json",)),
     Step("controller_decoding", controller_decoding, ("controller_decoding.json",)),
     Step("controller_law", controller_law, ("controller_law.json",)),
