@@ -40,7 +40,7 @@ def test_load_result_reads_the_file_from_any_cwd(tmp_path, monkeypatch):
 @pytest.mark.parametrize("name, command", [
     ("data/no_such/table_ii.json", "make book"),  # a chapter's result
     ("data/no_such/table_ii.json", "vpush results --only " + paths.RESULT_STEPS["table_ii.json"]),
-    ("data/no_such/preset/table_ii.json", "vpush results --only preset_tables"),  # the lab preset's, not Table II's
+    ("data/no_such/second_policy/table_ii.json", "vpush results --only second_policy_tables"),  # not Table II's
     ("data/runs/zz/evaluation.json", "vpush evaluate data/runs/zz"),
     ("data/runs/zz/provenance.json", "vpush train --out data/runs/zz"),
     ("data/runs/zz/decode_400_gait.json", "vpush decode"),

@@ -16,7 +16,10 @@ from typing import Any
 
 from .errors import MissingInputError
 
-__all__ = ["ROOT", "LOCK", "CACHE", "RESULT_CHAPTERS", "RESULT_STEPS", "TRAIN_FILES", "MissingInputError", "resolve",
+#: The folder, under a results folder, of the second policy decoded as Table II decodes the shipped one
+#: (vpush_lib.report.results.second_policy_tables).
+SECOND_DIR = "second_policy"
+__all__ = ["ROOT", "LOCK", "CACHE", "RESULT_CHAPTERS", "SECOND_DIR", "RESULT_STEPS", "TRAIN_FILES", "MissingInputError", "resolve",
            "resolve_policy", "relative", "command_for", "require", "load_result", "read_lock", "lock_mismatches",
            "installed_from_lock"]
 
@@ -46,15 +49,15 @@ RESULT_CHAPTERS = {
     "fig10.json": "06_feasibility",
     "wbc_eval.json": "07_wbc",
     "table_iii.json": "08_human",
-    # the lab preset's policy, decoded as Table II decodes the study's (a folder of the results folder)
-    "preset/table_ii.json": "05_fit_tables",
-    "preset/tf_models.json": "05_fit_tables",
-    "preset/feasibility.json": "05_fit_tables",
-    "preset/fig10.json": "05_fit_tables",
+    # the second policy, decoded as Table II decodes the shipped one (a folder of the results folder)
+    "second_policy/table_ii.json": "05_fit_tables",
+    "second_policy/tf_models.json": "05_fit_tables",
+    "second_policy/feasibility.json": "05_fit_tables",
+    "second_policy/fig10.json": "05_fit_tables",
 }
 # The step of `vpush results --only STEP` that writes each result file (vpush_lib.report.results.RESULTS):
 # the decoder's four files come from one step.
-RESULT_STEPS = {name: "preset_tables" if name.startswith("preset/") else "decoder_tables"
+RESULT_STEPS = {name: "second_policy_tables" if name.startswith("second_policy/") else "decoder_tables"
                 if name in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
                 else name[:-5] for name in RESULT_CHAPTERS}
 TRAIN_FILES = ("model.zip", "vecnormalize.pkl", "provenance.json", "train_state.json", "training_log.csv")

@@ -26,7 +26,10 @@ def test_every_run_folder_has_a_record_and_the_registry_lists_it():
     assert not (ROOT / "data" / "policy" / "alternatives").exists(), "runs live in data/runs now"
     df = load_runs(ROOT)
     assert list(df.columns) == list(COLUMNS) and df["id"].is_unique
-    assert set(df["folder"]) == {f"data/runs/{p.name}" for p in folders} | {"data/policy"}
+    from vpush_lib.learning.registry import shipped_id
+
+    shipped_whole = (ROOT / "data" / "runs" / shipped_id(ROOT) / "run.json").is_file()
+    assert set(df["folder"]) == {f"data/runs/{p.name}" for p in folders} | (set() if shipped_whole else {"data/policy"})
     for parent in df["parent"].dropna():  # parents by id, each a registered run
         assert parent in set(df["id"]), f"parent {parent} is no run id"
     for row in df.itertuples():
@@ -84,6 +87,30 @@ def test_duplicate_ids_are_refused_naming_both_files(tmp_path):
     with pytest.raises(ValueError, match="same") as err:
         load_runs(tmp_path)
     assert "runs/a/run.json" in str(err.value) and "runs/b/run.json" in str(err.value)
+
+
+def test_a_run_shipped_whole_is_one_row_marked_shipped(tmp_path):
+    """data/policy/run.json copied whole from a run (registry.ship of a run at its end) is that run's
+    row, marked shipped, not a duplicate id; a different record under that id is still refused."""
+    from vpush_lib.learning import registry
+
+    for rid, parent in (("one", None), ("two", "one")):
+        d = tmp_path / "data" / "runs" / rid
+        d.mkdir(parents=True)
+        (d / "run.json").write_text(json.dumps(_record(rid, parent)))
+    policy = tmp_path / "data" / "policy"
+    policy.mkdir(parents=True)
+    (policy / "run.json").write_text(json.dumps(_record("two", "one")))
+    rows = {r["id"]: r for r in registry.run_index(tmp_path)}
+    assert sorted(rows) == ["one", "two"] and rows["two"]["folder"] == "data/runs/two"
+    assert rows["two"]["shipped"] == "shipped" and rows["one"]["shipped"] == "no"
+    (policy / "run.json").write_text(json.dumps(_record("two", None)))
+    with pytest.raises(ValueError, match="different records"):
+        load_runs(tmp_path)
+    (policy / "run.json").write_text(json.dumps(_record("two_at_5k", "two")))  # a checkpoint: a row of its own
+    rows = {r["id"]: r for r in registry.run_index(tmp_path)}
+    assert rows["two_at_5k"]["folder"] == "data/policy" and rows["two_at_5k"]["shipped"] == "shipped"
+    assert rows["two"]["shipped"] == "parent of the shipped checkpoint"
 
 
 def test_the_committed_run_index_is_the_registry():

@@ -28,20 +28,28 @@ def test_departure_quotes_table_ii_and_its_censored_fits():
     assert "7 of the" in discussion.departure(none) and "fits in Z" in discussion.departure(none)
 
 
-def test_the_preset_bullet_reads_both_tables_and_says_which_way_they_point():
-    """The stamping question: negative R^2 for the preset's policy says the shortfall is not the
-    stamping's alone; a preset R^2 above 0 says stamping was part of it. Numbers come from the files."""
-    from vpush_lib.report.discussion import preset_bullet
+def test_the_second_policy_bullet_reads_both_tables_and_says_which_way_they_point():
+    """The stamping question: the policy with fewer lift-offs in quiet stance is the one judged, whichever
+    is shipped; its negative R^2 says the shortfall is not the stamping's alone, an R^2 above 0 says
+    stamping was part of it. Numbers come from the files."""
+    from vpush_lib.report.discussion import second_policy_bullet
 
-    def table(cv, null):
-        return {a: {"total": {"cross_validated": {"mean": cv}, "null_constant_t_f": {"mean": null}}} for a in ("x", "z")}
+    def table(cv, null, policy):
+        return {"paper_model": {a: {"total": {"cross_validated": {"mean": cv}, "null_constant_t_f": {"mean": null}}}
+                                for a in ("x", "z")}, "n_trials": 40, "n_survived_decoded": 30, "policy": policy,
+                "environment": "lab" if policy == "calm" else "study", "paper": {"x": {"total": 0.95}, "z": {"total": 0.91}}}
 
     def r2s(t, col):
         return " / ".join(f"{t[a]['total'][col]['mean']:.2f}" for a in ("x", "z"))
 
-    t2 = {"paper_model": table(-0.9, -2.0), "paper": {"x": {"total": 0.95}, "z": {"total": 0.91}}}
-    bad = preset_bullet({"paper_model": table(-1.5, -2.5), "n_trials": 40, "n_survived_decoded": 30, "policy": "p"}, t2, r2s)
+    calm, stamps = {"lift_offs": 0, "sole_travel_m": 0.003}, {"lift_offs": 3, "sole_travel_m": 0.175}
+    stamper = table(-0.9, -2.0, "stamper")
+    bad = second_policy_bullet(table(-1.5, -2.5, "calm"), stamper, r2s, stance=calm, second_stance=stamps)
     assert "-1.50 / -1.50" in bad and "not the stamping's alone" in bad and "0.95 / 0.91" in bad
-    assert "beats the constant on X and Z" in bad
-    good = preset_bullet({"paper_model": table(0.6, 0.2), "n_trials": 40, "n_survived_decoded": 30, "policy": "p"}, t2, r2s)
+    assert "beats the constant on X and Z" in bad and "0 lift-offs and 0.3 cm" in bad and "3 lift-offs and 17.5 cm" in bad
+    assert bad.index("`calm (lab preset)`") < bad.index("`stamper (study environment)`")  # the calm one is judged first
+    good = second_policy_bullet(stamper, table(0.6, 0.2, "calm"), r2s, stance=stamps, second_stance=calm)
     assert "part of what the model could not follow" in good and "not the stamping's alone" not in good
+    assert "the second policy, `calm (lab preset)`" in good
+    worse = second_policy_bullet(stamper, table(-3.0, -1.0, "calm"), r2s, stance=stamps, second_stance=calm)
+    assert "beats the constant on neither axis" in worse  # the calm policy's -3.0 < -1.0, not the stamper's

@@ -115,15 +115,18 @@ def test_table_ii_records_its_strategy_labels():
     assert labels["thresholds"]["step_displacement"] >= 0.08
 
 
-def test_the_presets_trials_span_the_impulses_it_survives(tmp_path):
-    """preset_tables pushes the lab preset's policy from 0 to the largest maximum impulse of its
-    evaluation (any direction); without an evaluation it stops naming the file and `vpush evaluate`."""
+def test_the_second_policy_is_pushed_as_table_ii_in_its_own_folder(monkeypatch, tmp_path):
+    """second_policy_tables decodes the second policy with Table II's seed and impulse range, its own
+    count of trials and no off-CoM set, into second_policy/ of the results folder; 0 trials skip it."""
     from vpush_lib.report import results
 
-    with pytest.raises(MissingInputError, match="evaluation.json.*vpush evaluate"):
-        results.preset_impulse_max(str(tmp_path))
-    ev = {"max_impulse_ns": {"forward": {"policy": 55.0, "pd_baseline": 60.0}, "left": {"policy": 70.0},
-                             "backward": {"policy": 60.0}, "right": {"policy": 80.0, "pd_baseline": 95.0}}}
-    (tmp_path / "evaluation.json").write_text(json.dumps(ev))
-    assert results.preset_impulse_max(str(tmp_path)) == 80.0  # the policy's, never its PD hold's 95
-    assert results.preset_tables(results.settings_for("small", preset_trials=0)) is None
+    seen = {}
+    monkeypatch.setattr(results, "decoder_tables", lambda sub: seen.setdefault("s", sub) and None)
+    s = results.settings_for("small", results_dir=str(tmp_path))
+    results.second_policy_tables(s)
+    sub = seen["s"]
+    assert sub.policy == s.second_policy != s.policy and sub.n_trials == s.second_trials and sub.off_com_trials == 0
+    assert (sub.seed, sub.impulse_min, sub.impulse_max) == (s.seed, s.impulse_min, s.impulse_max)
+    assert sub.results == s.results / results.SECOND_DIR and sub.results.is_dir()
+    assert results.second_policy_tables(results.settings_for("small", second_trials=0)) is None
+    assert results.SETTINGS["full"].second_trials == results.SETTINGS["full"].n_trials  # the very same pushes

@@ -108,6 +108,11 @@ def where_x_is_lost(paper: dict, oracle: dict, axis: str = "x") -> dict:
     for stat in ("mean", "median"):
         out[stat] = {"oracle_in_sample": o["in_sample"][stat], "oracle_held_out_t_f": o[held][stat],
                      "paper_in_sample": p["in_sample"][stat], "paper_cross_validated": p["cross_validated"][stat],
-                     "loss_to_t_f": o[held][stat] - o["in_sample"][stat],
-                     "loss_to_x_f": p["cross_validated"][stat] - o[held][stat]}
+                     "loss_to_t_f": _less(o[held][stat], o["in_sample"][stat]),
+                     "loss_to_x_f": _less(p["cross_validated"][stat], o[held][stat])}
     return out
+
+
+def _less(a: float | None, b: float | None) -> float | None:
+    """``a - b``, ``None`` where either is (a total with no trial above the noise floor)."""
+    return None if a is None or b is None else a - b

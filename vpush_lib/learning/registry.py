@@ -24,7 +24,7 @@ from ..provenance import write_json
 from ..sim.pushes import TRAINING_LINKS
 
 __all__ = ["REQUIRED", "COLUMNS", "SHIP_FILES", "INDEX", "read_run", "load_runs", "folder_of", "parent_id", "run_index",
-           "write_index", "protocol_summary", "ship"]
+           "write_index", "protocol_summary", "ship", "shipped_id"]
 
 #: The generated run index (:func:`write_index`), relative to the repository.
 INDEX = "data/runs/index.json"
@@ -64,7 +64,8 @@ def _rel(p: Path, root: Path) -> str:
 
 def load_runs(root: str | os.PathLike = ROOT, include_shipped: bool = True):
     """The registry as a ``pandas.DataFrame``, one row per ``<root>/data/runs/*/run.json`` (sorted by
-    folder), plus ``<root>/data/policy/run.json`` first when it exists and ``include_shipped``.
+    folder), plus ``<root>/data/policy/run.json`` first when it exists and ``include_shipped``, unless
+    it is a run's record shipped whole (:func:`ship` of a run at its end; the run's folder stands for it).
 
     Columns (:data:`COLUMNS`): ``id``; ``folder`` (relative to ``root``); ``parent``, ``purpose``,
     ``verdict`` as recorded; ``command`` (the first segment's command line, a string); ``segments``
@@ -79,7 +80,7 @@ def load_runs(root: str | os.PathLike = ROOT, include_shipped: bool = True):
     root = Path(root)
     files = sorted((root / "data" / "runs").glob("*/run.json"))
     shipped = root / "data" / "policy" / "run.json"
-    if include_shipped and shipped.is_file():
+    if include_shipped and shipped.is_file() and not _shipped_whole(shipped, files):
         files.insert(0, shipped)
     rows, seen = [], {}
     for f in files:
@@ -104,6 +105,26 @@ def load_runs(root: str | os.PathLike = ROOT, include_shipped: bool = True):
             "training_log": _rel(log, root) if log.is_file() else None,
         })
     return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+def _shipped_whole(shipped: Path, files: list[Path]) -> bool:
+    """Whether ``data/policy/run.json`` is a run's own record copied whole (:func:`ship` of a run at
+    its end): then the run's folder stands for it in the registry. A different record under the same
+    id is an error (two runs, one id)."""
+    rec = json.loads(shipped.read_text())
+    for f in files:
+        other = json.loads(f.read_text())
+        if other.get("id") == rec.get("id"):
+            if other != rec:
+                raise InputError(f"run id {rec.get('id')!r} appears in both {shipped} and {f} with different records")
+            return True
+    return False
+
+
+def shipped_id(root: str | os.PathLike = ROOT) -> str | None:
+    """The registry id of the shipped policy (``data/policy/run.json``'s), ``None`` if none is shipped."""
+    f = Path(root) / "data" / "policy" / "run.json"
+    return read_run(f)["id"] if f.is_file() else None
 
 
 def folder_of(run_id: str, root: str | os.PathLike = ROOT) -> Path | None:
@@ -133,14 +154,15 @@ def parent_id(init_from: str | None) -> str | None:
 def run_index(root: str | os.PathLike = ROOT) -> list[dict]:
     """One row per registered run (:func:`load_runs`, the shipped policy first): ``id``, ``alias`` (its
     folder's name), ``folder``, ``parent`` (an id, or ``None``), ``revision`` (its last segment's),
-    ``purpose``, ``verdict`` and ``shipped``: ``"shipped"`` for ``data/policy``'s record, ``"parent of
-    the shipped checkpoint"`` for the run it is a checkpoint of, else ``"no"``. ``ValueError`` when a
+    ``purpose``, ``verdict`` and ``shipped``: ``"shipped"`` for the record of :func:`shipped_id` (in
+    ``data/policy``, or the run folder shipped whole), ``"parent of the shipped checkpoint"`` for the run
+    a shipped checkpoint comes from, else ``"no"``. ``ValueError`` when a
     parent names no registered id."""
     runs = load_runs(root)
     ids = set(runs["id"])
-    shipped = runs.loc[runs["folder"] == "data/policy", ["id", "parent"]]
-    ship_id = shipped["id"].iloc[0] if len(shipped) else None
-    ship_parent = shipped["parent"].iloc[0] if len(shipped) else None
+    ship_id = shipped_id(root)
+    shipped = runs.loc[runs["id"] == ship_id, "parent"]
+    ship_parent = shipped.iloc[0] if len(shipped) and runs.loc[runs["id"] == ship_id, "folder"].iloc[0] == "data/policy" else None
     rows = []
     for r in runs.itertuples():
         parent = None if r.parent is None or (isinstance(r.parent, float) and r.parent != r.parent) else r.parent

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..learning.registry import protocol_summary, run_folder
 from ..paths import load_result as load
-from ..paths import resolve
+from ..paths import SECOND_DIR, resolve
 
 __all__ = ["reproduced_table", "departure", "decoder_findings", "differences", "runs_line", "table_iv", "EARLY_RUNS"]
 
@@ -185,32 +185,53 @@ def decoder_findings(results_dir="data/results") -> str:
     sens = load(results_dir / "sensitivity.json")
     if sens:
         lines.append(where_lost_bullet(sens, val))
-    preset = load(results_dir / "preset" / "table_ii.json")
-    if preset:
-        lines.append(preset_bullet(preset, t2, r2s))
+    second = load(results_dir / SECOND_DIR / "table_ii.json")
+    if second:
+        lines.append(second_policy_bullet(t2, second, r2s, stance=_quiet_stance(t2), second_stance=_quiet_stance(second)))
     return "\n".join(lines)
 
 
-def preset_bullet(preset: dict, t2: dict, r2s) -> str:
-    """Is Table II's low R^2 the stamping's? The lab preset's policy (``preset/table_ii.json``), which
-    stands without stamping, decoded as the study's: its cross-validated and null totals beside the
-    study's, and what that says about the paper's claim."""
-    pm, pp = t2["paper_model"], preset["paper_model"]
-    cv = {a: pp[a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
-    null = {a: pp[a]["total"]["null_constant_t_f"]["mean"] for a in ("x", "z")}
+def _quiet_stance(t2: dict) -> dict | None:
+    """The quiet-stance block of the quality evaluation (``evaluation.json``'s ``quality.policy``: lift-offs
+    and sole travel in 10 s unpushed) of the policy a ``table_ii.json`` decodes; ``None`` without one."""
+    ev = load(resolve(t2.get("policy", "data/policy")) / "evaluation.json")
+    return ((ev or {}).get("quality") or {}).get("policy", {}).get("quiet_stance")
+
+
+def second_policy_bullet(t2: dict, second: dict, r2s, stance: dict | None = None,
+                         second_stance: dict | None = None) -> str:
+    """Is Table II's low R^2 the stamping's? The shipped policy (``table_ii.json``) and the second
+    (``second_policy/table_ii.json``), decoded alike on the same pushes, each with its quiet stance
+    (lift-offs and sole travel in 10 s unpushed, ``evaluation.json``): which of them stamps less, their
+    cross-validated and null totals, and what that says about the paper's claim."""
+    from .fit_tables import policy_name
+
+    named = [(t2, stance, "shipped"), (second, second_stance, "second")]
+
+    def lifts(st):
+        return float("inf") if not st else st["lift_offs"] + st["sole_travel_m"]  # lift-offs first, then travel
+
+    calm, stamper = sorted(named, key=lambda n: lifts(n[1]))
+
+    def one(t, st, role):
+        pm = t["paper_model"]
+        quiet = (f"{st['lift_offs']} lift-offs and {100 * st['sole_travel_m']:.1f} cm of sole travel in 10 s unpushed"
+                 if st else "no quality evaluation")
+        return (f"the {role} policy, `{policy_name(t)}` ({quiet}; {t['n_survived_decoded']} of {t['n_trials']} pushes "
+                f"survived), cross-validated R^2 {r2s(pm, 'cross_validated')} (X / Z) against "
+                f"{r2s(pm, 'null_constant_t_f')} with one constant t_f")
+    cv = {a: calm[0]["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
+    null = {a: calm[0]["paper_model"][a]["total"]["null_constant_t_f"]["mean"] for a in ("x", "z")}
     beats = [a.upper() for a in ("x", "z") if cv[a] is not None and null[a] is not None and cv[a] > null[a]]
-    return (f"* **Is it the stamping?** The lab preset's policy (`{preset.get('policy')}`), which stands without "
-            f"stamping (chapter II), decoded alike over the impulses it survives ({preset['n_survived_decoded']} of "
-            f"{preset['n_trials']} pushes): cross-validated R^2 {r2s(pp, 'cross_validated')} (X / Z) against "
-            f"{r2s(pp, 'null_constant_t_f')} with one constant t_f, where the study's policy gives "
-            f"{r2s(pm, 'cross_validated')} against {r2s(pm, 'null_constant_t_f')}. The fitted t_f law "
+    return (f"* **Is it the stamping?** Decoded alike on the same pushes: {one(*calm)}; {one(*stamper)}. For the "
+            f"policy that stamps less, the fitted t_f law "
             + (f"beats the constant on {' and '.join(beats)}" if beats else "beats the constant on neither axis")
-            + (f"; on both axes the preset's R^2 stays below 0, below its own trial's mean (the paper: "
+            + (f"; on both axes its R^2 stays below 0, below its own trial's mean (the paper: "
                f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}): a policy that balances without "
                "stamping does not make the paper's model fit, so Table II's shortfall is not the stamping's alone"
                if all(v is not None and v < 0 for v in cv.values()) else
-               ": where the preset's R^2 rises above the study's, the stamping was part of what the model could not "
-               "follow") + ".")
+               ": where its R^2 rises above the other's, the stamping was part of what the model could not follow")
+            + ".")
 
 
 def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
@@ -223,9 +244,10 @@ def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
     target = {"x": ("the step optimiser's x_f", "x_f's part"), "z": ("the nominal height as z_f", "z_f's part")}
     for a in ("x", "z"):
         m = lost["chain"][a]["median"]
-        parts.append(f"{a.upper()}: {m['oracle_in_sample']:.2f} in-sample with the recorded rest, "
-                     f"{m['oracle_held_out_t_f']:.2f} with t_f held out ({m['loss_to_t_f']:+.2f}: t_f's part), "
-                     f"{m['paper_cross_validated']:.2f} with {target[a][0]} as well ({m['loss_to_x_f']:+.2f}: {target[a][1]})")
+        m = {k: "-" if v is None else format(v, "+.2f" if k.startswith("loss") else ".2f") for k, v in m.items()}
+        parts.append(f"{a.upper()}: {m['oracle_in_sample']} in-sample with the recorded rest, "
+                     f"{m['oracle_held_out_t_f']} with t_f held out ({m['loss_to_t_f']}: t_f's part), "
+                     f"{m['paper_cross_validated']} with {target[a][0]} as well ({m['loss_to_x_f']}: {target[a][1]})")
     err = lost["x_f_error"]
     by = ", ".join(f"{s} {100 * v['abs_error_median_m']:.1f} cm ({v['share_within_tol']:.0%} within "
                    f"{100 * err['tol_m']:.0f} cm, n {v['n']})" for s, v in err.items()

@@ -11,7 +11,7 @@ import pandas as pd
 
 from ..paths import load_result
 
-__all__ = ["STRATS", "cell", "totals", "medians", "show", "table_ii_section", "off_com_section", "preset_section", "laws_section",
+__all__ = ["STRATS", "cell", "totals", "medians", "show", "table_ii_section", "off_com_section", "second_policy_section", "policy_name", "laws_section",
            "ladder_section", "loss_sources_section", "readings_section", "reference_rung_section",
            "rung_c_section", "sensitivity_section", "where_lost_section", "gait_section", "height_lines",
            "RUN_GAIT", "runs_gait_section", "old_fit_section"]
@@ -112,35 +112,45 @@ def _span(t2: dict) -> str:
     return f"{lo:g} to {hi:g} N s"
 
 
-def preset_section(t2_preset: dict | None, t2: dict, k: int) -> list:
-    """The lab preset's policy (``preset/table_ii.json``, :func:`vpush_lib.report.results.preset_tables`)
-    beside the study's (``table_ii.json``): per policy and axis the surviving trials, their strategy
-    labels, and the totals in-sample, cross-validated, with one constant t_f and with the recorded
-    rest as x_f; then the preset's own Table II."""
-    if not t2_preset:
+def policy_name(t2: dict) -> str:
+    """A decoded policy as a table names it: its folder and the environment it was trained and
+    pushed in (``table_ii.json``'s ``policy`` and ``environment``: ``lab`` preset or the ``study``'s)."""
+    env = t2.get("environment", "study")
+    return f"{t2.get('policy', 'data/policy')} ({'lab preset' if env == 'lab' else env + ' environment'})"
+
+
+def second_policy_section(t2_second: dict | None, t2: dict, k: int) -> list:
+    """The second policy (``second_policy/table_ii.json``, :func:`vpush_lib.report.results.second_policy_tables`)
+    beside the shipped one (``table_ii.json``), decoded alike on the same pushes: per policy and axis the
+    surviving trials, their strategy labels, and the totals in-sample, cross-validated, with one constant
+    t_f and with the recorded rest as x_f; then the second policy's own Table II."""
+    if not t2_second:
         return []
     rows = {}
-    for name, t in (("study", t2), ("lab preset", t2_preset)):
+    for name, t in (("shipped", t2), ("second", t2_second)):
         labels = t["strategy_labels"]["trials"]
         for axis in ("x", "z"):
             tot, orc = t["paper_model"][axis]["total"], (t.get("oracle_x_f") or {}).get(axis, {}).get("total")
-            rows[(f"{name} ({t.get('policy', 'data/policy')})", axis.upper())] = {
+            rows[(f"{name}: {policy_name(t)}", axis.upper())] = {
                 "survived of pushed": f"{t['n_survived_decoded']} of {t['n_trials']}",
                 "labels (ankle / hip / toe / step)": " / ".join(str(labels.get(s, 0)) for s in STRATS[:-1]),
                 "n": tot["n"], "in-sample": cell(tot["in_sample"]), "cross-validated": cell(tot["cross_validated"]),
                 "null (one t_f)": cell(tot["null_constant_t_f"]),
                 "recorded-rest x_f": cell(orc["held_out_t_f_oracle_x_f"]) if orc else "-"}
-    pm, pt = t2["paper_model"], t2_preset["paper_model"]
-    text = (f"Decoded the same way, the lab preset's policy ({t2_preset.get('policy')}) scores {totals(pt, 'cross_validated')} "
-            f"(X / Z) cross-validated against {totals(pt, 'null_constant_t_f')} with one constant t_f, in-sample "
-            f"{totals(pt, 'in_sample')}; the study's policy {totals(pm, 'cross_validated')} against "
-            f"{totals(pm, 'null_constant_t_f')}. The medians are {medians(pt, 'cross_validated')} and "
-            f"{medians(pm, 'cross_validated')} cross-validated. The preset's pushes span only the impulses it survives, "
-            f"{_span(t2_preset)} (up to the largest maximum impulse of its evaluation), the study's {_span(t2)}.")
-    table, caption = table_ii_section(t2_preset, k)[0]
-    return [(pd.DataFrame(rows).T, "The study's policy and the lab preset's, decoded alike: Table II's totals "
-                                    "(table_ii.json, preset/table_ii.json)"), text,
-            (table, "The lab preset's policy: " + caption)]
+    pm, pt = t2["paper_model"], t2_second["paper_model"]
+    same = " (the very same pushes)" if t2_second["n_trials"] == t2["n_trials"] else ""
+    text = (f"Decoded the same way, on {t2_second['n_trials']} pushes drawn as Table II's {t2['n_trials']} (its seed, "
+            f"{_span(t2_second)}){same}, "
+            f"the second policy, {policy_name(t2_second)}, scores {totals(pt, 'cross_validated')} (X / Z) cross-validated "
+            f"against {totals(pt, 'null_constant_t_f')} with one constant t_f, in-sample {totals(pt, 'in_sample')}; the "
+            f"shipped policy, {policy_name(t2)}, {totals(pm, 'cross_validated')} against {totals(pm, 'null_constant_t_f')} "
+            f"({_span(t2)}). The medians are {medians(pt, 'cross_validated')} and {medians(pm, 'cross_validated')} "
+            f"cross-validated. Each is decoded on the pushes it survives: {t2_second['n_survived_decoded']} of "
+            f"{t2_second['n_trials']} and {t2['n_survived_decoded']} of {t2['n_trials']}.")
+    table, caption = table_ii_section(t2_second, k)[0]
+    return [(pd.DataFrame(rows).T, "The shipped policy and the second, decoded alike on the same pushes: Table II's "
+                                    "totals (table_ii.json, second_policy/table_ii.json)"), text,
+            (table, "The second policy: " + caption)]
 
 
 def laws_section(laws: dict) -> list:

@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Callable
 
 from ..decoding.outputs import RESULT_FILES
-from ..paths import CACHE, load_result, relative, require, resolve, resolve_policy
+from ..paths import CACHE, SECOND_DIR, load_result, relative, require, resolve, resolve_policy
 
-__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "preset_tables", "preset_impulse_max", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
+__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
            "table_ii_a0_fitted", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
@@ -54,8 +54,8 @@ class Settings:
     controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
     tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
-    preset_policy: str = "data/runs/lab_offset_push1000_s0"  # the lab preset's policy, decoded beside (chapter 05)
-    preset_trials: int = 400        # its trials, over the impulses it survives (0: skip)
+    second_policy: str = "data/runs/protocol_s500_516k"  # decoded beside Table II on the same pushes (chapter 05)
+    second_trials: int = 2000       # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip)
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
@@ -67,14 +67,17 @@ class Settings:
         return resolve(self.results_dir)
 
 
+#: The full settings are the paper's (2000 pushes over 0-210 N s); the small ones, for tests and a quick
+#: book, push over 0-100 N s so that a policy which survives up to about 85 N s (the lab preset's) leaves
+#: a sample on both axes among 24 trials.
 SETTINGS = {
     "full": Settings(),
-    "small": Settings(name="small", n_trials=24, out_dir="data/cache/trials_small",
+    "small": Settings(name="small", n_trials=24, impulse_max=100.0, out_dir="data/cache/trials_small",
                       results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
                       off_com_trials=6, controller_trials=8, rung_a_trials=12, rung_a_reference_trials=12,
                       controller_impulse_max=60.0, controller_off_com_trials=4,
                       controller_law_trials=8, side_push_probe=False,
-                      tracking_per_link=1, loss_sources_per_strategy=1, preset_trials=12, human_trials=20,
+                      tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, human_trials=20,
                       human_k=3, wbc=False, clean_tree=False),
 }
 N_STEPS = (0, 1, 2, 4, 50)
@@ -317,7 +320,8 @@ def decoder_tables(s: Settings) -> Path:
     path = policy_trials(s)
     off = policy_trials(s, off_com=True) if s.off_com_trials > 0 else None
     z_nominal = _valkyrie_z_nominal()  # the paper's z_f: the nominal pose's CoM height
-    source = {"trials": relative(path), "policy": s.policy, "impulse_range_ns": [s.impulse_min, s.impulse_max]}
+    source = {"trials": relative(path), "policy": s.policy, "impulse_range_ns": [s.impulse_min, s.impulse_max],
+              "environment": trial_environment(path)}
     decoder.write_results(read_trials(path), s.results, source, k=s.k, seed=s.seed, n_jobs=-1, z_nominal_m=z_nominal, progress=False,
                           decode=lambda df, params, **kw: decoded(path, params, kw["k"], kw["seed"]),
                           off_com_df=None if off is None else read_trials(off),
@@ -325,30 +329,29 @@ def decoder_tables(s: Settings) -> Path:
     return s.results / "table_ii.json"
 
 
-#: The folder, under a results folder, of the lab preset's policy decoded as Table II decodes the study's.
-PRESET_DIR = "preset"
-#: The files one decoding writes (:func:`vpush_lib.decoding.decoder.write_results`), for the study's
-#: policy and, in :data:`PRESET_DIR`, for the lab preset's.
+def trial_environment(path: Path) -> str:
+    """The environment a trial file was collected in: its provenance's env preset (``"lab"``: the
+    lab's own, :class:`vpush_lib.envs.lab.LabPushEnv`), else ``"study"`` (the paper's, the default)."""
+    from ..trials.rollouts import read_provenance
+
+    return read_provenance(path).get("env_kwargs", {}).get("preset") or "study"
+
+
+#: The files one decoding writes (:func:`vpush_lib.decoding.decoder.write_results`), for the shipped
+#: policy and, in :data:`SECOND_DIR`, for the second.
 DECODER_FILES = RESULT_FILES
 
 
-def preset_impulse_max(policy: str) -> float:
-    """The largest impulse (N s) the policy in run folder ``policy`` survives in any of the four
-    directions of its ``evaluation.json`` (``vpush evaluate``): the top of its trials' impulse range."""
-    ev = load_result(Path(policy) / "evaluation.json", f"vpush evaluate {policy}")
-    return float(max(v["policy"] for v in ev["max_impulse_ns"].values()))
-
-
-def preset_tables(s: Settings) -> Path | None:
-    """``preset/table_ii.json`` (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json`` beside
-    it): :func:`decoder_tables`'s decoding of ``s.preset_trials`` pushes on the lab preset's policy
-    ``s.preset_policy``, in its own environment, over 0 to :func:`preset_impulse_max` (the impulses
-    it survives), with no off-CoM set; ``None`` when ``s.preset_trials`` is 0."""
-    if s.preset_trials <= 0:
+def second_policy_tables(s: Settings) -> Path | None:
+    """``second_policy/table_ii.json`` (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json``
+    beside it): :func:`decoder_tables`'s decoding of the second policy ``s.second_policy`` (in its own
+    environment) on ``s.second_trials`` pushes drawn as Table II's (its seed and impulse range, pelvis
+    pushes, no off-CoM set: with equal counts, as in the full settings, the very same pushes), so that
+    two policies are compared on one set of pushes; ``None`` when ``s.second_trials`` is 0."""
+    if s.second_trials <= 0:
         return None
-    sub = dataclasses.replace(s, policy=s.preset_policy, n_trials=s.preset_trials, impulse_min=0.0,
-                              impulse_max=preset_impulse_max(s.preset_policy), off_com_trials=0,
-                              results_dir=str(Path(s.results_dir) / PRESET_DIR))
+    sub = dataclasses.replace(s, policy=s.second_policy, n_trials=s.second_trials, off_com_trials=0,
+                              results_dir=str(Path(s.results_dir) / SECOND_DIR))
     sub.results.mkdir(parents=True, exist_ok=True)
     return decoder_tables(sub)
 
@@ -623,7 +626,7 @@ STEPS: tuple[Step, ...] = (
     Step("tsne", tsne, ("tsne.json",)),
     Step("fig1", fig1, ("fig1.json",)),
     Step("decoder_tables", decoder_tables, DECODER_FILES),
-    Step("preset_tables", preset_tables, tuple(f"{PRESET_DIR}/{f}" for f in DECODER_FILES)),
+    Step("second_policy_tables", second_policy_tables, tuple(f"{SECOND_DIR}/{f}" for f in DECODER_FILES)),
     Step("sensitivity", sensitivity, ("sensitivity.json",)),
     Step("controller_decoding", controller_decoding, ("controller_decoding.json",)),
     Step("controller_law", controller_law, ("controller_law.json",)),
