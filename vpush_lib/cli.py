@@ -191,8 +191,12 @@ def argv_is_cli() -> bool:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    from .learning.evaluate import add_obs_noise, add_quality, evaluate_policy_folder
+    from .learning.evaluate import add_drop, add_obs_noise, add_quality, evaluate_policy_folder
 
+    if args.drop_only:
+        runs = add_drop(args.policy, out=args.out)
+        print(json.dumps({k: {"survived": v["survived"], "steps": v["steps"]} for k, v in runs.items()}, indent=2))
+        return 0
     if args.quality_only:
         block = add_quality(args.policy, out=args.out)
         print(json.dumps({k: {"value": v["value"], "met": v["met"]} for k, v in block["targets"].items()}, indent=2))
@@ -317,6 +321,8 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--quality-only", action="store_true",
                    help="measure only how the policy balances (lift-offs, sole travel, flights, rest; key quality) "
                         "and merge it into the existing evaluation JSON")
+    e.add_argument("--drop-only", action="store_true",
+                   help="run only the 0.55 m drop (policy and PD hold) and merge it into the existing evaluation JSON")
     e.add_argument("--noise-stance-s", type=float, default=10.0,
                    help="unpushed stance of the noise sweep (s); only with --noise-only")
     e.add_argument("--noise-diagnosis", action="store_true",

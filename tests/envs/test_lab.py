@@ -484,3 +484,43 @@ def test_raw_torque_is_applied_at_both_physics_steps_of_a_tick(valkyrie_dir, mon
         assert not any(e.step(e.hold_action)[2] for _ in range(100))  # stands 4 s
     finally:
         e.close()
+
+
+def test_a_drop_start_lifts_the_settled_robot_at_rest(env):
+    """``options={"drop_height_m": h}``: the settled stance h higher, no foot on the ground, at rest;
+    it lands on its soles within 0.5 s (the paper's 0.55 m drop test); out of [0, 2] m it is refused."""
+    _, info = env.reset(seed=0)
+    z0 = info["pelvis"][2]
+    _, info = env.reset(seed=0, options={"drop_height_m": 0.55})
+    assert env.drop_start and info["pelvis"][2] - z0 == pytest.approx(0.55, abs=1e-4)
+    lin, ang = p.getBaseVelocity(env.sim.robot, physicsClientId=env.sim.client)
+    assert not info["contact"].any() and max(map(abs, lin + ang)) < 1e-9
+    landed = False
+    for _ in range(12):  # 0.48 s
+        _, _, _, _, info = env.step(env.hold_action)
+        landed = landed or bool(info["contact"].all())
+    assert landed
+    _, info = env.reset(seed=0)
+    assert not env.drop_start and info["pelvis"][2] == pytest.approx(z0)
+    for bad in (-0.1, 2.5, "high"):
+        with pytest.raises(ParameterError, match="drop_height_m"):
+            env.reset(seed=0, options={"drop_height_m": bad})
+
+
+def test_observation_noise_enters_every_row_before_the_filter(valkyrie_dir):
+    """``obs_noise_std`` (the evaluation's sweep) changes the filtered observation and nothing of the
+    robot's motion under the PD hold (which reads its Kalman estimates, not the observation); 0 is the
+    noise-free environment to the bit; out of [0, 10] it is refused."""
+    obs = {}
+    for std in (0.0, 0.05):
+        e = LabPushEnv(LabConfig(pushes=[], obs_noise_std=std))
+        try:
+            e.reset(seed=0)
+            for _ in range(5):
+                o, _, _, _, info = e.step(e.hold_action)
+            obs[std] = (o, info["pelvis"].copy())
+        finally:
+            e.close()
+    assert not np.allclose(obs[0.0][0], obs[0.05][0]) and np.array_equal(obs[0.0][1], obs[0.05][1])
+    with pytest.raises(ParameterError, match="obs_noise_std"):
+        LabConfig(obs_noise_std=-1.0).validate()

@@ -151,3 +151,36 @@ def test_noise_diagnosis_channel_noise(valkyrie_dir):
     assert r["train_std"] is None and set(r["cases"]) == {"0.2 on all but torso_pos, com_pos", "0.2 on torso_pos only"}
     assert r["cases"]["0.2 on all but torso_pos, com_pos"]["rate"] == 0.0
     assert r["cases"]["0.2 on torso_pos only"]["rate"] == 1.0
+
+
+def test_a_lab_policy_is_swept_and_dropped_in_the_lab_environment(valkyrie_dir, tmp_path, capsys):
+    """A lab-preset policy's noise sweep runs in the lab's environment (500 Hz rows, its 10 Hz filter:
+    that pair's gain) beside the lab's PD hold; `vpush evaluate --drop-only` (add_drop) merges the
+    0.55 m drop of the policy and of its PD hold into an existing file, its other keys kept, and
+    refuses a file of another policy."""
+    from pathlib import Path
+
+    from vpush_lib.cli import main
+    from vpush_lib.learning.evaluate import add_drop
+
+    shipped = Path(__file__).resolve().parents[2] / "data" / "policy"
+    pol = policies.load(str(shipped))
+    assert pol.preset == "lab"
+    r = obs_noise_comparison(str(shipped), [0.0, 0.1], seeds=1, stance_s=1.0, after_s=0.5, progress=False)
+    assert r["policy"]["sense_hz"] == 500.0
+    assert r["policy"]["filtered_noise_gain"] == pytest.approx(filtered_noise_gain(10.0, 500.0))
+    assert r["pd_baseline"]["policy"] == "lab-pd" and r["survival_rate"]["stance"]["pd_baseline"] == [1.0, 1.0]
+    path = tmp_path / "evaluation.json"
+    before = {"params": {"seeds": 1}, "policy": {"policy_digest": pol.digest}, "pd_baseline": {"policy": "lab-pd"}}
+    path.write_text(json.dumps(before))
+    assert main(["evaluate", str(shipped), "--out", str(path), "--drop-only"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    after = json.loads(path.read_text())
+    for block in ("policy", "pd_baseline"):
+        drop = after[block].pop("drop_0p55m")
+        assert drop["survived"] is printed[block]["survived"] and 0.0 < drop["t_end"] <= 4.0 + 1e-9
+    assert after.pop("drop_provenance")["params"]["drop_height_m"] == 0.55
+    assert after == before
+    path.write_text(json.dumps({"policy": {"policy_digest": "another"}}))
+    with pytest.raises(ValueError, match="digest"):
+        add_drop(str(shipped), out=path)

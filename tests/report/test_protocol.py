@@ -4,20 +4,43 @@ import json
 import shutil
 
 from vpush_lib.paths import ROOT
-from vpush_lib.report.protocol import COLUMNS, REFERENCE, protocol_result, protocol_table
+from vpush_lib.report.protocol import COLUMNS, REFERENCE, protocol_result, protocol_table, study_policy
 
 
 def test_every_row_has_a_source_and_deviations_a_reason():
-    t = protocol_table(ROOT / "data" / "policy")
+    t = protocol_table()
     assert list(t.columns) == COLUMNS and list(t["item"]) == list(REFERENCE)
     assert (t["source"].str.len() > 0).all() and (t["cited"].str.len() > 0).all()
     assert (t.loc[t["deviation"], "reason"].str.len() > 0).all()
     assert protocol_result(t).startswith(f"{len(t)} rows, {int(t['deviation'].sum())} deviations")
 
 
+def test_the_study_column_reads_a_study_environment_policy(tmp_path):
+    """study_policy(): the shipped policy where it was trained in the study's environment, else the
+    second policy; protocol_table refuses a lab-preset policy, naming the parameter."""
+    import pytest
+
+    from vpush_lib.errors import ParameterError
+    from vpush_lib.report.results import SETTINGS
+
+    def preset(folder):
+        return json.loads((folder / "provenance.json").read_text())["params"].get("preset") or "study"
+
+    found = study_policy()
+    assert preset(found) == "study"
+    shipped = ROOT / "data" / "policy"
+    assert found == (shipped if preset(shipped) == "study" else ROOT / SETTINGS["full"].second_policy)
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    (lab / "provenance.json").write_text(json.dumps({"params": {"preset": "lab"}}))
+    assert study_policy(lab) == ROOT / SETTINGS["full"].second_policy
+    with pytest.raises(ParameterError, match="policy_dir=.*study's environment"):
+        protocol_table(lab)
+
+
 def test_values_are_read_from_the_provenance(tmp_path):
     folder = tmp_path / "p"
-    shutil.copytree(ROOT / "data" / "policy", folder, ignore=shutil.ignore_patterns("*.zip", "*.pkl", "*.csv"))
+    shutil.copytree(study_policy(), folder, ignore=shutil.ignore_patterns("*.zip", "*.pkl", "*.csv"))
     prov = json.loads((folder / "provenance.json").read_text())
     prov["params"].update(gamma=0.9, n_steps=1024, target_kl=0.003)
     prov["params"]["env"] = {"sense_hz": 250.0, "episode_s": 7.0, "obs_noise_std": 0.02, "drop_prob": 0.1}
@@ -47,7 +70,7 @@ def test_policy_targets_read_the_evaluation(tmp_path):
 
     folder = tmp_path / "p"
     folder.mkdir()
-    ev = json.loads((ROOT / "data" / "policy" / "evaluation.json").read_text())
+    ev = json.loads((study_policy() / "evaluation.json").read_text())
     for travel, met in ((0.04, True), (0.06, False)):
         ev["policy"]["quiet_stance_10s"]["travel_m"] = {"left_foot": 0.01, "right_foot": travel, "pelvis": 0.02}
         (folder / "evaluation.json").write_text(json.dumps(ev))
@@ -63,7 +86,7 @@ def test_policy_targets_read_the_evaluation(tmp_path):
 def test_the_lab_preset_column_covers_every_row_the_lab_states():
     from vpush_lib.report.protocol import LAB_PRESET_DEVIATIONS
 
-    t = protocol_table(ROOT / "data" / "policy").set_index("item")
+    t = protocol_table().set_index("item")
     stated = t[(t["lab"] != "-") & ~t.index.str.startswith("engineered") & ~t.index.isin(
         ["trial push links", "whole-body QP constraints", "training time"])]
     assert (stated["lab preset"] != "-").all(), list(stated.index[stated["lab preset"] == "-"])

@@ -39,6 +39,8 @@ def test_readme_rows_quote_their_files():
     for col in ("cross_validated", "null_constant_t_f"):
         assert f"{tot['x']['total'][col]['mean']:.2f} / {tot['z']['total'][col]['mean']:.2f}" in rows[report.TABLE_II]
     assert f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}" in rows[report.TABLE_II]
+    second = json.loads((ROOT / report.SECOND_TABLE_II).read_text())["paper_model"]  # decoded beside it
+    assert "; " + " / ".join(f"{second[a]['total']['cross_validated']['mean']:.2f}" for a in ("x", "z")) in rows[report.TABLE_II]
     assert report.TABLE_II_A0_FITTED not in rows  # the old fit's leaky table is no headline
     val = json.loads((ROOT / report.CONTROLLER_DECODING).read_text())
     for rung in ("rung_a", "rung_b"):

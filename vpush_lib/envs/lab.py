@@ -130,7 +130,7 @@ class KalmanConfig:
          "push_duration_s", "push_force_std_n", "fall_height_m", "friction"),
     study=("solver_iterations",),  # Bullet's default; the lab states none
     addition=("action_mode", "offset_scale_rad"),  # the study's action path, an ablation switch (absolute: the lab's)
-    run=("pushes", "ground_truth", "valkyrie_dir"),
+    run=("pushes", "ground_truth", "valkyrie_dir", "obs_noise_std"),  # obs_noise_std: the evaluation's sweep
 )
 @dataclass
 class LabConfig:
@@ -139,7 +139,9 @@ class LabConfig:
     ``push_force_std_n``: the std of the training pushes' force (N) before its absolute value is
     taken: the lab's DDPG script draws N(0, 300 N), about 12 N s over 40 ms. ``pushes`` (a list of
     :class:`~vpush_lib.sim.pushes.Push`, times from the first action) replaces the random pushes
-    when given. ``torque_mode``: ``"velocity_motor"`` (the lab's) or ``"torque"`` (raw torque control).
+    when given. ``obs_noise_std`` (0 in training; the evaluation's noise sweep): Gaussian noise of that
+    std added to every channel of every 500 Hz row, in the channel's own units, before the lab's
+    scaling and the filter. ``torque_mode``: ``"velocity_motor"`` (the lab's) or ``"torque"`` (raw torque control).
     ``action_mode``: ``"absolute"`` (the lab's: [-1, 1] onto the joint bounds) or ``"offset"`` (an
     ablation: the study's action path, ``q* = q_nominal + offset_scale_rad a`` within the bounds, so
     that ``a = 0`` holds the pose).
@@ -172,6 +174,7 @@ class LabConfig:
     friction: float = 1.0
     ground_truth: bool = True
     valkyrie_dir: str | None = None
+    obs_noise_std: float = 0.0
 
     def validate(self) -> None:
         """Raise :class:`~vpush_lib.errors.ParameterError` naming the first bad parameter and its range."""
@@ -198,6 +201,7 @@ class LabConfig:
             ("solver_iterations", isinstance(self.solver_iterations, int) and 1 <= self.solver_iterations <= 500,
              "an integer in [1, 500]"),
             ("friction", 0.0 < self.friction <= 5.0, "(0, 5]"),
+            ("obs_noise_std", 0.0 <= self.obs_noise_std <= 10.0, "[0, 10] (each channel's own units)"),
         ]
         for name, ok, allowed in checks:
             if not ok:
@@ -336,7 +340,7 @@ class LabPushEnv(ValkyriePushEnv):
                          kp=np.asarray(lab.kp, float), kd=np.asarray(lab.kd, float), episode_s=lab.episode_s,
                          solver_iterations=lab.solver_iterations, friction=lab.friction,
                          fall_height_m=lab.fall_height_m, valkyrie_dir=lab.valkyrie_dir, ground_truth=lab.ground_truth, kd_ankle_stance=(0.0, 0.0),
-                         target_ramp=1.0)
+                         target_ramp=1.0, obs_noise_std=lab.obs_noise_std)
         self._kf_q = ScalarKalman(lab.kalman.q_process, lab.kalman.q_measure, 11)
         self._kf_qd = ScalarKalman(lab.kalman.qd_process, lab.kalman.qd_measure, 11)
         super().__init__(base, render_mode=render_mode)
@@ -440,6 +444,9 @@ class LabPushEnv(ValkyriePushEnv):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode from the settled stance (:meth:`_settle`). ``options``: ``pushes`` (a list
+        of :class:`~vpush_lib.sim.pushes.Push`; default the configured or sampled training pushes) and
+        ``drop_height_m`` (in [0, 2] m; > 0 lifts the settled robot that high, at rest, for a drop start)."""
         super(ValkyriePushEnv, self).reset(seed=seed)
         options = options or {}
         self.sim.restore(self._initial_state)
@@ -456,7 +463,17 @@ class LabPushEnv(ValkyriePushEnv):
         for push in self._pushes:
             if not isinstance(push, Push):
                 raise ParameterError(f"pushes must be Push objects, got {push!r}")
-        self.reference_start = self.drop_start = False
+        drop = options.get("drop_height_m", 0.0)
+        if not isinstance(drop, (int, float)) or not 0.0 <= float(drop) <= 2.0:
+            raise ParameterError(f"drop_height_m={drop!r}: the height of a drop start, a number in [0, 2] m")
+        self.reference_start = False
+        self.drop_start = float(drop) > 0.0
+        if self.drop_start:  # the settled robot lifted, at rest: it falls onto its soles (the paper's drop test)
+            self.sim.lift(float(drop))
+            g = self.sim.grab()
+            self._js = g[0]
+            self._st = self.sim.readings(g)
+            return self._start(np.array(self._row_of(g)) * self.obs_scale)
         self._st = self._reset_st
         self._qqd_list = self._js
         return self._start(self._reset_raw.copy())
@@ -524,6 +541,8 @@ class LabPushEnv(ValkyriePushEnv):
             flight = max(flight, f)
         self.t = t
         self._steps += 1
+        if self._noise_std > 0:  # sensor noise in each channel's own units, before the scaling and the filter
+            rows += self.np_random.normal(0.0, self._noise_std, rows.shape)
         rows *= self.obs_scale
         self._raw = rows[-1].copy()
         self._obs = self.filter.run(rows)

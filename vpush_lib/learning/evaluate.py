@@ -29,14 +29,19 @@ from . import policies
 
 __all__ = ["run_episode", "survives", "survival_curve", "max_impulse", "scan_max", "NOISE_LEVELS",
            "filtered_noise_gain", "obs_noise_sweep", "absorbed_up_to", "obs_noise_comparison", "noise_diagnosis",
-           "eval_env", "evaluate", "evaluate_policy_folder", "quality_block", "add_obs_noise", "add_quality"]
+           "eval_env", "evaluate", "evaluate_policy_folder", "quality_block", "add_obs_noise", "add_quality", "add_drop", "DROP_HEIGHT_M"]
+
+
+#: The drop test's height (m), the paper's 0.55 m (Sec. II-C).
+DROP_HEIGHT_M = 0.55
 
 
 def run_episode(policy: policies.Policy, env: ValkyriePushEnv, pushes: list[Push], duration_s: float,
-                seed: int = 0) -> dict[str, Any]:
-    """Run one episode; returns survival, steps taken, the horizontal path length (``travel_m``) and
+                seed: int = 0, options: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Run one episode (``options`` beside ``pushes`` go to ``env.reset``, e.g. the lab preset's
+    ``drop_height_m``); returns survival, steps taken, the horizontal path length (``travel_m``) and
     the net horizontal displacement (``displacement_m``) of each foot and the pelvis, in m."""
-    obs, info = env.reset(seed=seed, options={"pushes": pushes})
+    obs, info = env.reset(seed=seed, options={**(options or {}), "pushes": pushes})
     start = {k: info[k].copy() for k in ("left_foot", "right_foot", "pelvis")}
     last = dict(start)
     travel = {k: 0.0 for k in start}
@@ -158,11 +163,21 @@ def obs_noise_sweep(policy_spec: str | os.PathLike | None, levels=NOISE_LEVELS, 
         raise ParameterError(f"seeds must be >= 1, got {seeds}")
     policy = policies.load(None if policy_spec is None else str(policy_spec))
     kw = policies.eval_env_kwargs(policy)
+    if policy.preset == "lab":  # the lab samples at its PD's rate and filters at its own cut-off
+        from ..envs.lab import LabConfig
+        from .quality import make_env
+
+        lab_kw = policies.lab_overrides(policy)
+        cfg = LabConfig(**lab_kw)
+        kw = {"filter_hz": cfg.filter_hz, "sense_hz": cfg.pd_hz}
     out: dict[str, Any] = {"policy": policy.name, "policy_digest": policy.digest, "levels": levels}
     trials = {"stance": {"survived": [], "t_end": []}, "push": {"survived": [], "t_end": []}}
     for sigma in tqdm(levels, desc=f"obs noise ({policy.name})", disable=not progress):
-        env = ValkyriePushEnv(episode_s=max(stance_s, 0.5 + 0.013 * seeds + after_s) + 1.0,
-                              obs_noise_std=sigma, **kw)
+        if policy.preset == "lab":
+            env = make_env("lab", obs_noise_std=sigma, **lab_kw)
+        else:
+            env = ValkyriePushEnv(episode_s=max(stance_s, 0.5 + 0.013 * seeds + after_s) + 1.0,
+                                  obs_noise_std=sigma, **kw)
         try:
             runs = {"stance": [], "push": []}
             for s in range(seeds):
@@ -207,8 +222,9 @@ def obs_noise_comparison(policy_spec: str | os.PathLike | None, levels=NOISE_LEV
                                       "push_deg": kw.get("push_deg", 0.0), "push_link": "pelvis",
                                       "after_s": kw.get("after_s", 3.5)}}
     out["policy"] = obs_noise_sweep(policy_spec, levels, seeds, progress=progress, **kw)
-    if baseline:
-        out["pd_baseline"] = obs_noise_sweep("pd", levels, seeds, progress=progress, **kw)
+    if baseline:  # the PD hold of the policy's own preset
+        pd_spec = "lab-pd" if policies.load(None if policy_spec is None else str(policy_spec)).preset == "lab" else "pd"
+        out["pd_baseline"] = obs_noise_sweep(pd_spec, levels, seeds, progress=progress, **kw)
     lv = out["policy"]["levels"]
     out["absorbed_up_to"] = {name: absorbed_up_to(lv, out["policy"][name]["rate"]) for name in ("stance", "push")}
     out["survival_rate"] = {name: {"policy": out["policy"][name]["rate"],
@@ -307,13 +323,13 @@ def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: floa
         out["small_pushes"] = {f"{j}Ns_{int(d)}deg": run_episode(policy, env, [Push(float(j), d, "pelvis", 0.5)], 4.0)
                                for j in (20, 40) for d in (0.0, 180.0)}
         if policy.preset == "study":
-            drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=0.55, **kw)
+            drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=DROP_HEIGHT_M, **kw)
             try:
                 out["drop_0p55m"] = run_episode(policy, drop_env, [], 4.0)
             finally:
                 drop_env.close()
-        else:  # the lab's episodes start settled on the ground
-            out["drop_0p55m"] = None
+        else:  # the lab's episodes start settled on the ground: the settled robot lifted 0.55 m
+            out["drop_0p55m"] = run_episode(policy, env, [], 4.0, options={"drop_height_m": DROP_HEIGHT_M})
     finally:
         env.close()
     return out
@@ -333,7 +349,7 @@ def evaluate_policy_folder(policy: str | os.PathLike, out: str | os.PathLike | N
     result["max_impulse_ns"] = {k: {"policy": result["policy"]["max_impulse_ns"][k],
                                     **({"pd_baseline": result["pd_baseline"]["max_impulse_ns"][k]} if baseline else {})}
                                 for k in result["policy"]["max_impulse_ns"]}
-    if noise_levels and preset == "study":
+    if noise_levels:
         result["obs_noise"] = obs_noise_comparison(policy, noise_levels, seeds, baseline=baseline)
     if baseline:
         result["quality"] = quality_block(policy, {k: v["policy"] for k, v in result["max_impulse_ns"].items()},
@@ -396,6 +412,44 @@ def add_obs_noise(policy: str | os.PathLike, out: str | os.PathLike | None = Non
     record["obs_noise"] = sweep
     write_json(path, record)
     return sweep
+
+
+def add_drop(policy: str | os.PathLike, out: str | os.PathLike | None = None) -> dict[str, Any]:
+    """Run the 0.55 m drop (:data:`DROP_HEIGHT_M`, as :func:`evaluate` does) for the policy and its
+    preset's PD hold, and merge each as ``drop_0p55m`` into the ``policy`` and ``pd_baseline`` blocks of
+    an existing evaluation file (default ``<policy folder>/evaluation.json``), its other keys kept; the
+    runs carry their own provenance under ``drop_provenance``. Refuses a file whose
+    ``policy.policy_digest`` is not this policy's. Returns ``{"policy": ..., "pd_baseline": ...}``."""
+    import json
+
+    path = Path(out) if out is not None else Path(policy) / "evaluation.json"
+    if not path.is_file():
+        raise MissingInputError(f"{path}: no evaluation file to add the drop to (run vpush evaluate first)")
+    record = json.loads(path.read_text())
+    pol = policies.load(str(policy))
+    digest = record.get("policy", {}).get("policy_digest")
+    if digest is not None and digest != pol.digest:
+        raise ParameterError(f"{path} evaluates policy digest {digest}, but {policy} has digest {pol.digest}")
+    runs = {}
+    for block, p in (("policy", pol), ("pd_baseline", policies.load("lab-pd" if pol.preset == "lab" else "pd"))):
+        if block not in record:
+            continue
+        if p.preset == "lab":
+            env = eval_env(p)
+            try:
+                runs[block] = run_episode(p, env, [], 4.0, options={"drop_height_m": DROP_HEIGHT_M})
+            finally:
+                env.close()
+        else:
+            env = ValkyriePushEnv(episode_s=30.0, drop_height_m=DROP_HEIGHT_M, **policies.eval_env_kwargs(p))
+            try:
+                runs[block] = run_episode(p, env, [], 4.0)
+            finally:
+                env.close()
+        record[block]["drop_0p55m"] = runs[block]
+    record["drop_provenance"] = provenance({"policy": str(policy), "drop_height_m": DROP_HEIGHT_M}, seed=0)
+    write_json(path, record)
+    return runs
 
 
 def add_quality(policy: str | os.PathLike, out: str | os.PathLike | None = None) -> dict[str, Any]:

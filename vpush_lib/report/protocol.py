@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 from ..paths import ROOT
 
-__all__ = ["REFERENCE", "COLUMNS", "LAB_PRESET_DEVIATIONS", "protocol_table", "lab_preset_values", "protocol_result",
+__all__ = ["REFERENCE", "COLUMNS", "LAB_PRESET_DEVIATIONS", "study_policy", "protocol_table", "lab_preset_values", "protocol_result",
            "configuration_origins"]
 
 NOT_STATED = "not stated"
@@ -186,10 +186,33 @@ def _training(policy_dir: Path) -> dict:
             "hours": sum(float(p.get("wall_time_s") or 0.0) for _, p in runs) / 3600.0}
 
 
-def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFrame:
+def study_policy(policy_dir: str | os.PathLike = "data/policy") -> Path:
+    """The policy whose training record the "this study" column reads: ``policy_dir`` when it was
+    trained in the study's environment (``provenance.json``'s ``params.preset``, ``"study"`` by default),
+    else the second policy decoded beside Table II (:attr:`vpush_lib.report.results.Settings.second_policy`)
+    when that one was; ``ParameterError`` when neither was (the lab preset's own column is
+    :func:`lab_preset_values`)."""
+    from .results import SETTINGS
+
+    def preset(folder: Path) -> str:
+        return json.loads((folder / "provenance.json").read_text()).get("params", {}).get("preset") or "study"
+
+    tried = []
+    for cand in (policy_dir, SETTINGS["full"].second_policy):
+        folder = Path(cand) if Path(cand).is_absolute() else ROOT / cand
+        tried.append(str(cand))
+        if (folder / "provenance.json").is_file() and preset(folder) == "study":
+            return folder
+    raise ParameterError(f"policy_dir={policy_dir}: no policy trained in the study's environment among {tried} "
+                         "(the 'this study' column reads one; a lab-preset policy is the 'lab preset' column)")
+
+
+def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
     """One row per item of :data:`REFERENCE`: the paper's, the lab's and this study's value, the file
     or field this study's value is read from, the citation of the other two, whether this study
-    deviates (from the paper where it states the item, else from the lab) and why."""
+    deviates (from the paper where it states the item, else from the lab) and why. This study's
+    values are the training record of ``policy_dir``, a policy trained in the study's environment
+    (default :func:`study_policy`); a lab-preset policy is refused (``ParameterError``)."""
     from ..control.controller import ControllerParams
     from ..control.wbc import WBCParams
     from ..decoding.decoder import DecoderParams
@@ -202,7 +225,11 @@ def protocol_table(policy_dir: str | os.PathLike = "data/policy") -> pd.DataFram
     from .results import SETTINGS
 
     trial, settings = CollectConfig(), SETTINGS["full"]
-    policy_dir = Path(policy_dir) if Path(policy_dir).is_absolute() else ROOT / policy_dir
+    policy_dir = study_policy() if policy_dir is None else Path(policy_dir) if Path(policy_dir).is_absolute() \
+        else ROOT / policy_dir
+    if study_policy(policy_dir) != policy_dir:
+        raise ParameterError(f"policy_dir={policy_dir} was not trained in the study's environment (params.preset); "
+                             "the 'this study' column reads one (study_policy() finds it)")
     run = _training(policy_dir)
     p, env_run = run["params"], run["env"]
     env = EnvConfig(**{k: v for k, v in env_run.items() if k in EnvConfig.__dataclass_fields__})
@@ -460,8 +487,9 @@ def policy_targets(policy_dir: str | os.PathLike = "data/policy", results_dir: s
         add("the untrained 108 N s shin push survived with >= 1 step",
             f"{'survived' if shin['survived'] else 'fell'}, {shin['steps']} steps", shin["survived"] and shin["steps"] >= 1,
             ev_file)
-        add("the 0.55 m drop survived", "survived" if pol["drop_0p55m"]["survived"] else "fell",
-            pol["drop_0p55m"]["survived"], ev_file)
+        if pol.get("drop_0p55m") is not None:  # not run on the lab preset, whose episodes start settled
+            add("the 0.55 m drop survived", "survived" if pol["drop_0p55m"]["survived"] else "fell",
+                pol["drop_0p55m"]["survived"], ev_file)
         qs = pol["quiet_stance_10s"]["travel_m"]
         add("quiet stance, 10 s: feet and pelvis each travel < 5 cm",
             ", ".join(f"{k.replace('_', ' ')} {100 * v:.1f} cm" for k, v in qs.items()),

@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
-from ..paths import ROOT, load_result
+from ..paths import ROOT, SECOND_DIR, load_result
 
-__all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED",
+__all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED", "SECOND_TABLE_II",
            "CONTROLLER_DECODING", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",
            "compare_max_impulse", "main"]
 
@@ -35,6 +35,8 @@ WBC_EVAL = "data/results/wbc_eval.json"
 CAPTURABILITY = "data/results/capturability.json"
 TABLE_II = "data/results/table_ii.json"
 TABLE_II_A0_FITTED = "data/results/table_ii_a0_fitted.json"
+#: The second policy's Table II (:func:`vpush_lib.report.results.second_policy_tables`).
+SECOND_TABLE_II = f"data/results/{SECOND_DIR}/table_ii.json"
 CONTROLLER_DECODING = "data/results/controller_decoding.json"
 
 
@@ -59,6 +61,8 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
     A missing file raises :class:`vpush_lib.paths.MissingInputError` naming it."""
     ev, wbc = _load(root, EVALUATION), _load(root, WBC_EVAL)
     cap, t2, val = _load(root, CAPTURABILITY), _load(root, TABLE_II), _load(root, CONTROLLER_DECODING)
+    second_file = Path(root) / SECOND_TABLE_II
+    second = _load(root, SECOND_TABLE_II) if second_file.is_file() else None  # decoded beside it, when built
     mi = ev["max_impulse_ns"]
     lim = cap["bounds"]["step optimiser's limits"]
     n_last = str(cap["params"]["n_steps"][-1])  # the most steps computed (the side bound saturates)
@@ -80,8 +84,8 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
         {"what": f"inverted-pendulum bound (N s): forward / backward, 2 steps; sides, feet <= {sep:.2f} m apart",
          "ours": f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f}; {side:.0f}", "paper": "n/a",
          "file": CAPTURABILITY},
-        {"what": "Table II, the decoder: cross-validated R^2 X / Z (null: one t_f)",
-         "ours": cv_null(t2["paper_model"]),
+        {"what": "Table II, the decoder: cross-validated R^2 X / Z (null: one t_f); the second policy's",
+         "ours": cv_null(t2["paper_model"]) + (f"; {cv_null(second['paper_model'])}" if second else ""),
          "paper": f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}", "file": TABLE_II},
         {"what": "the decoder's validation, CV R^2 X / Z (null: one t_f): synthetic MJMPC; engineered "
                  "controller (pelvis)",

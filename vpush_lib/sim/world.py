@@ -211,6 +211,18 @@ class ValkyrieSim:
         for j, qi in zip(self.joint_ids, q):
             p.resetJointState(self.robot, j, float(qi), 0.0, physicsClientId=c)
 
+    def lift(self, height_m: float) -> None:
+        """Move the whole robot ``height_m`` m straight up, its orientation and joint angles kept, at rest
+        (base and joint velocities zeroed): the start of a drop."""
+        c = self.client
+        pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)
+        p.resetBasePositionAndOrientation(self.robot, [pos[0], pos[1], pos[2] + float(height_m)], orn,
+                                          physicsClientId=c)
+        p.resetBaseVelocity(self.robot, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        for j in self.joint_ids:
+            q = p.getJointState(self.robot, j, physicsClientId=c)[0]
+            p.resetJointState(self.robot, j, q, 0.0, physicsClientId=c)
+
     def sole_positions(self) -> np.ndarray:
         """The two sole centres (2 x 3, left then right), from forward kinematics now."""
         ls = p.getLinkStates(self.robot, self.foot_ids, computeForwardKinematics=1, physicsClientId=self.client)
