@@ -1,6 +1,6 @@
 """vpush_lib.report.quality: chapter II's balance-quality tables from evaluation records."""
 
-from vpush_lib.learning.quality import TARGETS, targets
+from vpush_lib.learning.quality import EVALUATION_TARGETS, TARGETS, evaluation_targets, targets
 from vpush_lib.report.quality import pushes_frame, targets_frame
 
 
@@ -21,7 +21,8 @@ def _evaluation(lift):
 
 def test_the_targets_table_has_a_row_per_target_and_says_met_or_missed():
     df = targets_frame({"a": _evaluation(0), "b": _evaluation(3)})
-    assert list(df.index) == list(TARGETS.values())
+    assert list(df.index) == [*TARGETS.values(), *EVALUATION_TARGETS.values()]
+    assert df.loc[EVALUATION_TARGETS["drop_lands"], "a"] == "n/a"  # no drop in this record
     assert list(df.columns) == ["a", "a: PD hold", "b"]  # one environment, one PD hold: shown once
     row = df.loc[TARGETS["quiet_lift_offs"]]
     assert row["a"] == "0 (met)" and row["b"] == "3 (missed)" and row["a: PD hold"] == "0"
@@ -46,3 +47,29 @@ def test_the_pushes_table_reads_lift_offs_travel_rest_and_falls():
 def test_an_evaluation_without_a_quality_block_adds_no_column():
     df = targets_frame({"a": _evaluation(0), "old": {"max_impulse_ns": {}}})
     assert "old" not in df.columns
+
+
+def test_the_evaluation_targets_read_the_shin_push_drop_noise_and_step_counts():
+    """Lift-offs that grow with the impulse (survived pushes; <= 2 at the large one), the shin push
+    survived by stepping, the drop landed, and standing under noise wherever the PD hold stands."""
+    ev = _evaluation(0)
+    ev["policy"] = {"shin_push_108ns": {"survived": True, "steps": 0}, "drop_0p55m": None}
+    ev["pd_baseline"] = {"shin_push_108ns": {"survived": True, "steps": 1}, "drop_0p55m": {"survived": True}}
+    ev["obs_noise"] = {"levels": [0.0, 0.1], "stands_where_pd_does": False,
+                       "survival_rate": {"stance": {"policy": [1.0, 0.0], "pd_baseline": [1.0, 1.0]}}}
+    t = evaluation_targets(ev)
+    assert t["steps_grow_with_impulse"] == {"value": "forward 0/2", "met": True,
+                                           "target": EVALUATION_TARGETS["steps_grow_with_impulse"]}
+    assert t["shin_push_stepping"]["value"] == "survived, 0 steps" and not t["shin_push_stepping"]["met"]
+    assert t["drop_lands"]["value"] == "not run" and not t["drop_lands"]["met"]
+    assert t["noise_stands"]["value"] == "falls at 0.1" and not t["noise_stands"]["met"]
+    pd = evaluation_targets(ev, "pd_baseline")
+    assert pd["shin_push_stepping"]["met"] and pd["drop_lands"]["value"] == "landed" and "noise_stands" not in pd
+    assert pd["steps_grow_with_impulse"]["value"] == "forward 0/fell"
+    ev["quality"]["policy"]["pushes"]["large_forward"]["lift_offs"] = 3  # three steps at the large push
+    assert not evaluation_targets(ev)["steps_grow_with_impulse"]["met"]
+    ev["quality"]["policy"]["pushes"]["large_forward"]["lift_offs"] = 0  # fewer lift-offs for a larger push
+    ev["quality"]["policy"]["pushes"]["small_forward"]["lift_offs"] = 1
+    assert not evaluation_targets(ev)["steps_grow_with_impulse"]["met"]
+    df = targets_frame({"a": ev})
+    assert df.loc[EVALUATION_TARGETS["shin_push_stepping"], "a: PD hold"] == "survived, 1 steps"

@@ -27,7 +27,8 @@ import numpy as np
 from ..errors import ParameterError
 from ..sim.pushes import DIRECTIONS, Push
 
-__all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "trace", "lift_offs", "path_length",
+__all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "EVALUATION_TARGETS",
+           "evaluation_targets", "trace", "lift_offs", "path_length",
            "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env"]
 
 #: The pelvis pushes of the quality block (N s): small, medium (about the PD hold's forward limit)
@@ -205,6 +206,52 @@ def targets(q: dict[str, Any], pd: dict[str, Any]) -> dict[str, dict[str, Any]]:
         out["max_impulse_sagittal"] = (sag, sag >= 2.0)
         out["max_impulse_lateral"] = (lat, lat >= 1.0)
     return {k: {"value": v, "met": bool(ok), "target": TARGETS[k]} for k, (v, ok) in out.items()}
+
+
+#: Issue 35's targets read from the rest of ``evaluation.json`` (:func:`evaluation_targets`).
+EVALUATION_TARGETS: dict[str, str] = {
+    "steps_grow_with_impulse": "lift-offs grow with the impulse, <= 2 at the large push (survived pushes)",
+    "shin_push_stepping": "the untrained 108 N s shin push survived by stepping",
+    "drop_lands": "the 0.55 m drop lands",
+    "noise_stands": "stands unpushed under observation noise wherever the PD hold does",
+}
+
+
+def evaluation_targets(ev: dict[str, Any], who: str = "policy") -> dict[str, dict[str, Any]]:
+    """Each of :data:`EVALUATION_TARGETS` for ``who`` (``"policy"`` or ``"pd_baseline"``) of the
+    evaluation record ``ev``: ``{"value", "met", "target"}``; a test the record lacks is left out (the
+    quality pushes, the shin push, the drop: ``None`` where it was not run; the noise sweep: policy only)."""
+    out: dict[str, tuple[Any, bool]] = {}
+    q = (ev.get("quality") or {}).get("policy" if who == "policy" else "pd_hold")
+    if q:
+        per, ok, by_dir = [], True, {}
+        for r in q["pushes"].values():
+            by_dir.setdefault(r["direction"], []).append(r)
+        for d in ("forward", "left", "backward", "right"):
+            runs = sorted(by_dir.get(d, []), key=lambda r: r["impulse_ns"])  # small, medium, large
+            if not runs:
+                continue
+            lifts = [r["lift_offs"] for r in runs if r["survived"]]
+            ok &= all(a <= b for a, b in zip(lifts, lifts[1:]))
+            ok &= not (runs[-1]["survived"] and runs[-1]["lift_offs"] > 2)
+            per.append(f"{d} " + "/".join(str(r["lift_offs"]) if r["survived"] else "fell" for r in runs))
+        out["steps_grow_with_impulse"] = ("; ".join(per), ok)
+    block = ev.get(who) or {}
+    shin = block.get("shin_push_108ns")
+    if shin is not None:
+        out["shin_push_stepping"] = (f"survived, {shin['steps']} steps" if shin["survived"] else "fell",
+                                     bool(shin["survived"] and shin["steps"] >= 1))
+    if "drop_0p55m" in block:
+        drop = block["drop_0p55m"]
+        out["drop_lands"] = ("not run" if drop is None else "landed" if drop["survived"] else "fell",
+                             bool(drop and drop["survived"]))
+    noise = ev.get("obs_noise")
+    if noise and who == "policy" and "stands_where_pd_does" in noise:
+        rate = noise["survival_rate"]["stance"]
+        falls = [f"{lv:g}" for lv, p, b in zip(noise["levels"], rate["policy"], rate["pd_baseline"]) if p < b]
+        out["noise_stands"] = ("falls at " + ", ".join(falls) if falls else "stands at every level",
+                               bool(noise["stands_where_pd_does"]))
+    return {k: {"value": v, "met": bool(met), "target": EVALUATION_TARGETS[k]} for k, (v, met) in out.items()}
 
 
 def make_env(preset: str, **kw: Any):

@@ -24,20 +24,22 @@ def _fmt(v: Any) -> str:
 def targets_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
     """One row per target of :data:`vpush_lib.learning.quality.TARGETS`; per evaluated policy
     (``{name: evaluation record}``) its value, whether it meets the target, and its PD hold's value."""
-    from ..learning.quality import TARGETS, targets
+    from ..learning.quality import EVALUATION_TARGETS, TARGETS, evaluation_targets, targets
 
     rows = []
     holds = _pd_hold_columns(evaluations)
-    for key, text in TARGETS.items():
+    for key, text in {**TARGETS, **EVALUATION_TARGETS}.items():
         row = {"target": text}
         for name, ev in evaluations.items():
             q = ev.get("quality")
             if q is None:
                 continue
-            t = q["targets"].get(key)
+            if key in TARGETS:
+                t, pd_t = q["targets"].get(key), targets(q["pd_hold"], q["pd_hold"]).get(key)
+            else:
+                t, pd_t = evaluation_targets(ev).get(key), evaluation_targets(ev, "pd_baseline").get(key)
             row[name] = "n/a" if t is None else f"{_fmt(t['value'])} ({'met' if t['met'] else 'missed'})"
             if holds[name]:
-                pd_t = targets(q["pd_hold"], q["pd_hold"]).get(key)
                 row[holds[name]] = "n/a" if pd_t is None else _fmt(pd_t["value"])
         rows.append(row)
     return pd.DataFrame(rows).set_index("target")
