@@ -131,4 +131,4 @@ def test_the_second_policy_is_pushed_as_table_ii_in_its_own_folder(monkeypatch, 
     assert (sub.seed, sub.impulse_min, sub.impulse_max) == (s.seed, s.impulse_min, s.impulse_max)
     assert sub.results == s.results / results.SECOND_DIR and sub.results.is_dir()
     assert results.second_policy_tables(results.settings_for("small", second_trials=0)) is None
-    assert results.SETTINGS["full"].second_trials == results.SETTINGS["full"].n_trials  # the very same pushes
+    assert 0 < results.SETTINGS["full"].second_trials <= results.SETTINGS["full"].n_trials

@@ -55,7 +55,7 @@ class Settings:
     tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
     second_policy: str = "data/runs/protocol_s500_516k"  # decoded beside Table II on the same pushes (chapter 05)
-    second_trials: int = 2000       # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip)
+    second_trials: int = 400        # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip); 400 keeps a fresh make book short
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
