@@ -9,8 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..learning.registry import protocol_summary, run_folder
-from ..paths import load_result as load
 from ..paths import SECOND_DIR, resolve
+from ..paths import load_result as load
 
 __all__ = ["reproduced_table", "departure", "decoder_findings", "differences", "runs_line", "table_iv", "EARLY_RUNS"]
 
@@ -319,8 +319,8 @@ def _lab_recipe(prov: dict) -> str:
     env = prov.get("env_config") or {}
     over = ", ".join(f"`{k}={v:g}`" if isinstance(v, (int, float)) else f"`{k}={v}`" for k, v in env.items())
     log_std = (prov.get("params") or {}).get("log_std_init")
-    return (f"It was trained on the lab preset (`vpush train --preset lab`: the lab's reward, low level, 16 s episodes "
-            f"and TRPO settings, chapter Protocol)" + (f" with {over}" if over else "")
+    return ("It was trained on the lab preset (`vpush train --preset lab`: the lab's reward, low level, 16 s episodes "
+            "and TRPO settings, chapter Protocol)" + (f" with {over}" if over else "")
             + (f", its exploration restarted at log std {log_std:g}" if log_std is not None else "")
             + " (`provenance.json`; the chapter Training experiments shows the ablations that led there). ")
 
