@@ -379,6 +379,7 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
             n_last = str(capb["params"]["n_steps"][-1])
             reach, lim = b["hip-roll reach"], b["step optimiser's limits"]
             side = max(reach[d][n_last] for d in ("left", "right"))
+            ankle = min(lim[d]["0"] for d in ("left", "right"))  # the ankle strategy alone, within the stance
             text.append(
                 f"* **What the body allows.** A linear inverted pendulum of Valkyrie's mass, its CoP always on the sole edge "
                 f"nearest the push and moved the instant a foot lands, steps of 0.25 s, legs that cannot cross, stops at most "
@@ -388,8 +389,16 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
                 f"(ankle strategy alone: {lim['left']['0']:.0f} N s). The controllers that keep a sole on the ground stop "
                 "near the latter: "
                 + ", ".join(f"{k} {v['left']:.0f} / {v['right']:.0f} N s" for k, v in meas.items() if k != "policy")
-                + f" (left / right). The policy is measured past even the generous bound ({meas['policy']['left']:.0f} / "
-                f"{meas['policy']['right']:.0f} N s): " + side_push_sentence(capb.get("policy_side_push_gait") or [])
+                + f" (left / right). "
+                + (f"The policy is measured past even the generous bound ({meas['policy']['left']:.0f} / "
+                   f"{meas['policy']['right']:.0f} N s): " + side_push_sentence(capb.get("policy_side_push_gait") or [])
+                   if max(meas["policy"]["left"], meas["policy"]["right"]) > side else
+                   f"The policy stays within the generous bound ({meas['policy']['left']:.0f} / "
+                   f"{meas['policy']['right']:.0f} N s), "
+                   + ("past the ankle strategy's" if max(meas["policy"]["left"], meas["policy"]["right"]) > ankle
+                      else f"and within the ankle strategy's {ankle:.0f} N s too")
+                   + ": "
+                   + side_push_sentence(capb.get("policy_side_push_gait") or []))
                 + f" Fore and aft, two steps allow "
                 f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f} N s (force forward / backward): 210 N s is a matter of "
                 "training there, not of the body (chapter II, `data/results/capturability.json`).")
@@ -419,7 +428,7 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
                 f"{verdict}"
                 + (f"; trials with a hop (both feet off, {100 * pz['trials with a hop']:.0f} % of them) reach Z "
                    f"{pz['CV R^2, trials with a hop']:.2f}, the others {pz['CV R^2, trials without']:.2f}"
-                   if "CV R^2, trials with a hop" in pz else "")
+                   if "CV R^2, trials with a hop" in pz and pz["trials with a hop"] > 0 else "")
                 + " (chapter III-B, `data/results/z_gait.json`).")
     rise = load("data/runs/r/decode_2000_table_ii.json")
     rise_ev = load("data/runs/r/evaluation.json")

@@ -81,14 +81,13 @@ def headline_numbers(root: str | os.PathLike = ROOT) -> list[dict[str, str]]:
          "paper": "n/a", "file": EVALUATION},
         {"what": "same, engineered controller (MJMPC + QP)", "ours": impulses(wbc["max_impulse_ns"]),
          "paper": "not run", "file": WBC_EVAL},
-        {"what": f"inverted-pendulum bound (N s): forward / backward, 2 steps; sides, feet <= {sep:.2f} m apart",
+        {"what": f"pendulum bound (N s): fore / aft, 2 steps; sides, feet <= {sep:.2f} m apart",
          "ours": f"{lim['forward']['2']:.0f} / {lim['backward']['2']:.0f}; {side:.0f}", "paper": "n/a",
          "file": CAPTURABILITY},
-        {"what": "Table II, the decoder: cross-validated R^2 X / Z (null: one t_f); the second policy's",
+        {"what": "Table II, cross-validated R^2 X / Z (null: one t_f); the study-env policy's",
          "ours": cv_null(t2["paper_model"]) + (f"; {cv_null(second['paper_model'])}" if second else ""),
          "paper": f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f}", "file": TABLE_II},
-        {"what": "the decoder's validation, CV R^2 X / Z (null: one t_f): synthetic MJMPC; engineered "
-                 "controller (pelvis)",
+        {"what": "the decoder's validation, CV R^2 X / Z (null): synthetic MJMPC; engineered controller",
          "ours": f"{cv_null(val['rung_a']['table'])}; {cv_null(val['rung_b']['table'])}", "paper": "n/a",
          "file": CONTROLLER_DECODING},
     ]
