@@ -389,7 +389,7 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
                 f"(ankle strategy alone: {lim['left']['0']:.0f} N s). The controllers that keep a sole on the ground stop "
                 "near the latter: "
                 + ", ".join(f"{k} {v['left']:.0f} / {v['right']:.0f} N s" for k, v in meas.items() if k != "policy")
-                + f" (left / right). "
+                + " (left / right). "
                 + (f"The policy is measured past even the generous bound ({meas['policy']['left']:.0f} / "
                    f"{meas['policy']['right']:.0f} N s): " + side_push_sentence(capb.get("policy_side_push_gait") or [])
                    if max(meas["policy"]["left"], meas["policy"]["right"]) > side else
