@@ -35,7 +35,7 @@ from vpush_lib.report.results import SETTINGS as RESULT_SETTINGS  # noqa: E402 (
 def chapter_parameters(r) -> dict[str, dict]:
     """Each chapter's papermill parameters for the result settings ``r``
     (:data:`vpush_lib.report.results.SETTINGS`): the small settings are defined there, once."""
-    trials = dict(n_trials=r.n_trials, out_dir=r.out_dir)
+    trials = dict(n_trials=r.n_trials, impulse_min=r.impulse_min, impulse_max=r.impulse_max, out_dir=r.out_dir)
     res = dict(results_dir=r.results_dir)
     return {
         "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small") | res,

@@ -70,6 +70,35 @@ def test_every_chapter_is_in_the_toc():
     assert NAMES and all(f"chapters/{n}" in toc for n in NAMES)
 
 
+def test_trial_chapters_read_the_trials_of_the_results_settings():
+    """A chapter that pushes the policy (its parameters name ``n_trials`` and ``out_dir``) runs, in the
+    small settings, on the very trials the small results were built from: each trial-shaping parameter
+    it has (policy, n_trials, impulse range, seed, out_dir) is the results' setting; with the full
+    settings its own default is the paper's, the full results' setting."""
+    import ast
+
+    import nbformat
+
+    from vpush_lib.report.results import SETTINGS as RS
+
+    shaping = ("policy", "n_trials", "impulse_min", "impulse_max", "seed", "out_dir")
+    checked = 0
+    for n in NAMES:
+        nb = nbformat.read(ROOT / "notebooks" / f"{n}.ipynb", as_version=4)
+        cell = next(c for c in nb.cells if "parameters" in c.metadata.get("tags", []))
+        defaults = {t.id: ast.literal_eval(node.value) for node in ast.parse(cell.source).body
+                    if isinstance(node, ast.Assign) for t in node.targets if isinstance(t, ast.Name)}
+        if not {"n_trials", "out_dir"} <= set(defaults):
+            continue
+        checked += 1
+        for name in shaping:
+            if name in defaults:
+                small = {**defaults, **build.SETTINGS["small"].get(n, {})}[name]
+                assert small == getattr(RS["small"], name), f"{n}: {name} = {small!r} in the small settings"
+                assert defaults[name] == getattr(RS["full"], name), f"{n}: {name} = {defaults[name]!r} by default"
+    assert checked >= 5
+
+
 #: What the tests change of the small settings: chapter I trains 256 steps (one TRPO update, enough to
 #: exercise the training cells) and renders no snapshots (the snapshot cell is tested by make book-small).
 TEST_OVERRIDES = {"01_train": dict(timesteps=256, snapshots=False)}
