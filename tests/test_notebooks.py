@@ -308,16 +308,21 @@ def _dom(page: Path, profile: Path) -> str:
 def test_pages_draw_plots_and_math_in_chromium(tmp_path, built_book):
     if CHROMIUM is None:
         pytest.fail("chromium is missing: `make test` installs Debian's chromium (as root), or `apt-get install chromium`")
+    from concurrent.futures import ThreadPoolExecutor
+
     html = built_book
+    pages = {n: html / "chapters" / f"{n}.html" for n in NAMES}
+    wanted = {n: (p.read_text().count('class="plotly-graph-div"'), bool(re.search(r'class="math', p.read_text())))
+              for n, p in pages.items()}
+    drawn = [n for n, (plots, math) in wanted.items() if plots or math]  # a page with neither has nothing to draw
+    with ThreadPoolExecutor(2) as pool:  # two browsers at once, each with a profile of its own
+        doms = dict(zip(drawn, pool.map(lambda n: _dom(pages[n], tmp_path / f"profile_{n}"), drawn)))
     checked = 0
-    for n in NAMES:
-        page = html / "chapters" / f"{n}.html"
-        src = page.read_text()
-        dom = _dom(page, tmp_path / "profile")  # one profile for all pages: its code cache keeps plotly.js compiled
-        n_plots = src.count('class="plotly-graph-div"')
+    for n in drawn:
+        n_plots, math = wanted[n]
         if n_plots:
-            assert dom.count('class="main-svg"') >= n_plots, f"{n}: plotly did not draw"
+            assert doms[n].count('class="main-svg"') >= n_plots, f"{n}: plotly did not draw"
             checked += 1
-        if re.search(r'class="math', src):
-            assert "mjx-container" in dom, f"{n}: MathJax did not render"
+        if math:
+            assert "mjx-container" in doms[n], f"{n}: MathJax did not render"
     assert checked >= 5

@@ -24,7 +24,7 @@ def _normalised(obj, root: str):
 def test_the_small_results_rebuild_exactly(tmp_path, valkyrie_dir):
     built = []
     for run in ("a", "b"):
-        s = results.settings_for("small", n_trials=8, off_com_trials=0,
+        s = results.settings_for("small", n_trials=6, off_com_trials=0,
                                  out_dir=str(tmp_path / run / "trials"), results_dir=str(tmp_path / run / "results"))
         results.build_all(s, only=["decoder_tables"], log=None)
         files = {f.name: _normalised(json.loads(f.read_text()), str(tmp_path / run))

@@ -42,3 +42,14 @@ def test_the_spread_sentence_says_inside_or_outside_and_against_the_paper():
     high = {"summary": {k: {"mean": 2.0, "std": 0.0, "min": 1.5, "max": 2.5} for k in h}}
     text = spread.spread_sentence(high, h, table["paper"])
     assert "outside" in text and "depends on the draw" in text
+
+
+def test_a_spread_of_another_policy_is_not_current(valkyrie_dir):
+    """spread.json names the policy it measured (its digest); chapter V reads it only while that is the
+    shipped policy's, and a record without the digest (older than the check) is not current."""
+    digest = spread.policy_digest("data/policy")
+    assert spread.is_current({"params": {"policy_digest": digest}})
+    assert not spread.is_current({"params": {"policy_digest": "another"}})
+    assert not spread.is_current({"params": {"seeds": [1, 2, 3]}})
+    assert spread.is_current({"params": {"policy_digest": spread.policy_digest("data/runs/protocol_s500_516k")}},
+                             policy="data/runs/protocol_s500_516k")

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SEEDS", "N_TRIALS", "headline", "seed_spread", "spread_frame", "spread_sentence"]
+__all__ = ["SEEDS", "N_TRIALS", "headline", "seed_spread", "spread_frame", "spread_sentence", "policy_digest", "is_current"]
 
 SEEDS = (1, 2, 3)
 N_TRIALS = 400
@@ -80,8 +80,23 @@ def seed_spread(seeds: tuple[int, ...] = SEEDS, n_trials: int = N_TRIALS,
         v = np.array([per_seed[s][k] for s in per_seed], dtype=float)
         summary[k] = {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
                       "min": float(v.min()), "max": float(v.max())}
-    return write_json(out, provenance({"seeds": list(seeds), "n_trials": n_trials}, seed=None,
+    return write_json(out, provenance({"seeds": list(seeds), "n_trials": n_trials, "policy": s.policy,
+                                       "policy_digest": policy_digest(s.policy)}, seed=None,
                                       per_seed=per_seed, summary=summary))
+
+
+def policy_digest(policy: str = "data/policy") -> str:
+    """The digest of the policy in folder ``policy`` (:func:`vpush_lib.learning.policies.load`)."""
+    from ..learning import policies
+    from ..paths import resolve_policy
+
+    return policies.load(resolve_policy(policy)).digest
+
+
+def is_current(spread: dict[str, Any], policy: str = "data/policy") -> bool:
+    """Whether ``spread`` (``spread.json``) was measured on the policy now in folder ``policy``: a spread
+    of another policy (or one that predates the record) says nothing of the committed numbers."""
+    return spread.get("params", {}).get("policy_digest") == policy_digest(policy)
 
 
 def spread_frame(spread: dict[str, Any], committed: dict[str, float] | None = None):
