@@ -57,3 +57,20 @@ def test_where_x_is_lost_splits_the_difference():
     got = sens.where_x_is_lost(paper, oracle)["mean"]
     assert got["loss_to_t_f"] == pytest.approx(-0.15) and got["loss_to_x_f"] == pytest.approx(-0.6)
     assert got["oracle_in_sample"] + got["loss_to_t_f"] + got["loss_to_x_f"] == pytest.approx(got["paper_cross_validated"])
+
+
+def test_the_pre_push_height_variant_is_the_decoder_without_a_nominal_height(trials, table):
+    """Where the decoding plans the height to a nominal one, one variant plans it to the trial's own
+    standing height before the push (DecoderParams(z_nominal_m=None)): that decoding's Z, row for row;
+    a decoding without a nominal height has no such variant."""
+    df, _ = trials
+    assert not [r for r in table["rows"] if r["variant"] == sens.Z_F_PRE_PUSH]
+    pre = df[df["t"] < df["push_time_s"]].groupby("trial_id")["com_z"].mean().median()
+    params = decoder.DecoderParams(z_nominal_m=float(pre) + 0.005)  # a nominal height 5 mm off the stance
+    rows = {(r["variant"], r["axis"]): r for r in
+            sens.sensitivity(df, params, k=4, floors_x_m=(), t_f_ends_s=())["rows"]}
+    own = decoder.decode_frame(df, k=4, params=decoder.DecoderParams())["table"]["z"]["total"]
+    row = rows[sens.Z_F_PRE_PUSH, "z"]
+    assert row["n"] == own["n"] and row["cross_validated_mean"] == pytest.approx(own["cross_validated"]["mean"], abs=1e-12)
+    assert (sens.Z_F_PRE_PUSH, "x") not in rows
+    assert row["cross_validated_median"] > rows["as decoded", "z"]["cross_validated_median"]  # the stance, not 5 mm off

@@ -24,7 +24,11 @@ from .model import plan_x_many
 from .params import READINGS, DecoderParams
 from .scores import AXES
 
-__all__ = ["total_row", "sensitivity", "x_f_error", "where_x_is_lost"]
+__all__ = ["total_row", "sensitivity", "x_f_error", "where_x_is_lost", "Z_F_PRE_PUSH"]
+
+#: The variant of :func:`sensitivity` whose height target is the trial's mean height over the 0.2 s
+#: before the push (``DecoderParams(z_nominal_m=None)``) instead of the nominal pose's.
+Z_F_PRE_PUSH = "z_f the standing height before the push"
 
 _COLUMNS = ("in_sample", "cross_validated", "null_constant_t_f")
 
@@ -44,7 +48,9 @@ def sensitivity(df: pd.DataFrame, params: DecoderParams, k: int = 5, seed: int =
                 decode=None, n_jobs: int = 1) -> dict:
     """Table II's totals of ``df`` decoded with ``params`` (``"as decoded"``) and with one choice changed
     at a time: the noise floor in x at each of ``floors_x_m`` (m), the ``t_f`` search ending at each of
-    ``t_f_ends_s`` (s; the fits refitted), and each reading of eq. (5) (:data:`READINGS`). ``decode``:
+    ``t_f_ends_s`` (s; the fits refitted), each reading of eq. (5) (:data:`READINGS`), and, where
+    ``params`` plans the height to the nominal pose's, z_f the trial's standing height before the push
+    (:data:`Z_F_PRE_PUSH`: known before the push, so nothing of the outcome is read). ``decode``:
     a callable with :func:`~.fit.decode_frame`'s signature (e.g. a cache). Returns ``{"rows": [...],
     "noise_floor_m": the decoding's own floor, "t_f_end_s": its own search end}``."""
     decode = decode_frame if decode is None else decode
@@ -69,6 +75,10 @@ def sensitivity(df: pd.DataFrame, params: DecoderParams, k: int = 5, seed: int =
         res = decode(df, params=dataclasses.replace(params, reading=reading), k=k, seed=seed, progress=False,
                      n_jobs=n_jobs)
         rows += [total_row(res["table"], f"reading {reading}", a) for a in AXES]
+    if params.z_nominal_m is not None:  # z_f the trial's own standing height before the push (known then: no leak)
+        res = decode(df, params=dataclasses.replace(params, z_nominal_m=None), k=k, seed=seed, progress=False,
+                     n_jobs=n_jobs)
+        rows.append(total_row(res["table"], Z_F_PRE_PUSH, "z"))
     return {"rows": rows, "noise_floor_m": base["noise_floor_m"], "t_f_end_s": params.t_f_grid[1],
             "reading": params.reading}
 

@@ -261,6 +261,17 @@ def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
                     f"{rows[(other, 'z')]['cross_validated_median']:.2f}, against "
                     f"{rows[('as decoded', 'x')]['cross_validated_median']:.2f} / "
                     f"{rows[('as decoded', 'z')]['cross_validated_median']:.2f}.")
+    from ..decoding.sensitivity import Z_F_PRE_PUSH
+
+    own = rows.get((Z_F_PRE_PUSH, "z"))
+    if own and own["cross_validated_median"] is not None:
+        readings += (f" With z_f the trial's own standing height before the push (known then, nothing of the outcome "
+                     f"read) in place of the nominal pose's, Z's cross-validated median is "
+                     f"{own['cross_validated_median']:.2f} (mean {own['cross_validated_mean']:.2f}) against "
+                     f"{rows[('as decoded', 'z')]['cross_validated_median']:.2f}: "
+                     + ("most of Z's loss is the height the policy stands at, not its recovery."
+                        if own["cross_validated_median"] > 0 > rows[("as decoded", "z")]["cross_validated_median"]
+                        else "the height target is not where Z is lost."))
     return (f"* **Where X and Z are lost** (medians, `sensitivity.json`, the {reading.replace('_', ' ')} reading): "
             + "; ".join(parts) + f". The step optimiser's final x_f lies from where each trial comes to rest by "
             f"{100 * err['total']['abs_error_median_m']:.1f} cm at the median ({by})." + readings)

@@ -444,8 +444,9 @@ def gait_section(zg: dict) -> list:
     pz, px = gait.loc[("policy", "Z")], gait.loc[("policy", "X")]
     text = (f"Policy, z: cross-validated R^2 against touchdowns r = {pz['corr(touchdowns, R^2)']:+.2f}, against the share "
             f"above 2 Hz r = {pz['corr(share, R^2)']:+.2f}; median share above 2 Hz {pz['median share > 2 Hz']:.2f} (x: "
-            f"{px['median share > 2 Hz']:.2f}); its actions' {pz['actions: median share > 2 Hz']:.2f}. The trials with a hop "
-            f"score {pz['CV R^2, trials with a hop']:.2f} in z, those without {pz['CV R^2, trials without']:.2f}.")
+            f"{px['median share > 2 Hz']:.2f}); its actions' {pz['actions: median share > 2 Hz']:.2f}."
+            + (f" The trials with a hop score {pz['CV R^2, trials with a hop']:.2f} in z, those without "
+               f"{pz['CV R^2, trials without']:.2f}." if pz.get("trials with a hop") else " No trial hops."))
     return [(gait, "What the CoM signal holds besides one plan (the decoder's cross-validated R^2)"),
             (pd.concat(by_td, axis=1), "z: the decoder's cross-validated R^2 by the touchdowns after the push"), text]
 
