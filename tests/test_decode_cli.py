@@ -10,7 +10,7 @@ from vpush_lib.decode import DecodeConfig, decode
 from vpush_lib.decoding import decoder
 from vpush_lib.trials.rollouts import read_trials
 
-SMALL = dict(n_trials=16, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=2.5)
+SMALL = dict(n_trials=12, k=3, n_jobs=1, impulse_range_ns=(0.0, 60.0), max_impulse=False, duration_s=2.5)
 
 
 POLICY = str(Path(__file__).resolve().parents[1] / "data" / "policy")

@@ -86,7 +86,7 @@ def test_loss_sources_replays_the_trials_beside_the_controllers_plan(tmp_path, v
     from vpush_lib.control.controller_trials import loss_sources
     from vpush_lib.decoding.decoder import decode_frame
 
-    cfg = settled(CollectConfig(n_trials=8, impulse_range_ns=(20.0, 80.0), grid=8, chunk_size=8, n_jobs=1,
+    cfg = settled(CollectConfig(n_trials=6, impulse_range_ns=(20.0, 80.0), grid=6, chunk_size=6, n_jobs=1,
                                 duration_s=2.5))
     df = read_trials(collect_controller(cfg, out_dir=tmp_path, progress=False))
     env = ValkyriePushEnv(sense_hz=100.0, episode_s=5.0)

@@ -201,7 +201,7 @@ def _quiet_stance(t2: dict) -> dict | None:
 def second_policy_bullet(t2: dict, second: dict, r2s, stance: dict | None = None,
                          second_stance: dict | None = None) -> str:
     """Is Table II's low R^2 the stamping's? The shipped policy (``table_ii.json``) and the second
-    (``second_policy/table_ii.json``), decoded alike on the same pushes, each with its quiet stance
+    (``second_policy/table_ii.json``), decoded alike on pushes drawn alike, each with its quiet stance
     (lift-offs and sole travel in 10 s unpushed, ``evaluation.json``): which of them stamps less, their
     cross-validated and null totals, and what that says about the paper's claim."""
     from .fit_tables import policy_name
@@ -223,7 +223,7 @@ def second_policy_bullet(t2: dict, second: dict, r2s, stance: dict | None = None
     cv = {a: calm[0]["paper_model"][a]["total"]["cross_validated"]["mean"] for a in ("x", "z")}
     null = {a: calm[0]["paper_model"][a]["total"]["null_constant_t_f"]["mean"] for a in ("x", "z")}
     beats = [a.upper() for a in ("x", "z") if cv[a] is not None and null[a] is not None and cv[a] > null[a]]
-    return (f"* **Is it the stamping?** Decoded alike on the same pushes: {one(*calm)}; {one(*stamper)}. For the "
+    return (f"* **Is it the stamping?** Decoded alike, on pushes drawn as Table II's: {one(*calm)}; {one(*stamper)}. For the "
             f"policy that stamps less, the fitted t_f law "
             + (f"beats the constant on {' and '.join(beats)}" if beats else "beats the constant on neither axis")
             + (f"; on both axes its R^2 stays below 0, below its own trial's mean (the paper: "
