@@ -121,7 +121,7 @@ def policy_name(t2: dict) -> str:
 
 def second_policy_section(t2_second: dict | None, t2: dict, k: int) -> list:
     """The second policy (``second_policy/table_ii.json``, :func:`vpush_lib.report.results.second_policy_tables`)
-    beside the shipped one (``table_ii.json``), decoded alike on the same pushes: per policy and axis the
+    beside the shipped one (``table_ii.json``), decoded alike on pushes drawn alike: per policy and axis the
     surviving trials, their strategy labels, and the totals in-sample, cross-validated, with one constant
     t_f and with the recorded rest as x_f; then the second policy's own Table II."""
     if not t2_second:
@@ -148,7 +148,7 @@ def second_policy_section(t2_second: dict | None, t2: dict, k: int) -> list:
             f"cross-validated. Each is decoded on the pushes it survives: {t2_second['n_survived_decoded']} of "
             f"{t2_second['n_trials']} and {t2['n_survived_decoded']} of {t2['n_trials']}.")
     table, caption = table_ii_section(t2_second, k)[0]
-    return [(pd.DataFrame(rows).T, "The shipped policy and the second, decoded alike on the same pushes: Table II's "
+    return [(pd.DataFrame(rows).T, "The shipped policy and the second, decoded alike on pushes drawn alike: Table II's "
                                     "totals (table_ii.json, second_policy/table_ii.json)"), text,
             (table, "The second policy: " + caption)]
 

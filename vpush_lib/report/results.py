@@ -54,7 +54,7 @@ class Settings:
     controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
     tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
-    second_policy: str = "data/runs/protocol_s500_516k"  # decoded beside Table II on the same pushes (chapter 05)
+    second_policy: str = "data/runs/protocol_s500_516k"  # decoded beside Table II on pushes drawn alike (chapter 05)
     second_trials: int = 400        # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip); 400 keeps a fresh make book short
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
@@ -346,7 +346,7 @@ def second_policy_tables(s: Settings) -> Path | None:
     """``second_policy/table_ii.json`` (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json``
     beside it): :func:`decoder_tables`'s decoding of the second policy ``s.second_policy`` (in its own
     environment) on ``s.second_trials`` pushes drawn as Table II's (its seed and impulse range, pelvis
-    pushes, no off-CoM set: with equal counts, as in the full settings, the very same pushes), so that
+    pushes, no off-CoM set: with equal counts the very same pushes), so that
     two policies are compared on one set of pushes; ``None`` when ``s.second_trials`` is 0."""
     if s.second_trials <= 0:
         return None
