@@ -347,7 +347,7 @@ def second_policy_tables(s: Settings) -> Path | None:
     beside it): :func:`decoder_tables`'s decoding of the second policy ``s.second_policy`` (in its own
     environment) on ``s.second_trials`` pushes drawn as Table II's (its seed and impulse range, pelvis
     pushes, no off-CoM set: with equal counts the very same pushes), so that
-    two policies are compared on one set of pushes; ``None`` when ``s.second_trials`` is 0."""
+    two policies are compared on pushes drawn alike; ``None`` when ``s.second_trials`` is 0."""
     if s.second_trials <= 0:
         return None
     sub = dataclasses.replace(s, policy=s.second_policy, n_trials=s.second_trials, off_com_trials=0,
