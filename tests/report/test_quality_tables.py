@@ -71,5 +71,9 @@ def test_the_evaluation_targets_read_the_shin_push_drop_noise_and_step_counts():
     ev["quality"]["policy"]["pushes"]["large_forward"]["lift_offs"] = 0  # fewer lift-offs for a larger push
     ev["quality"]["policy"]["pushes"]["small_forward"]["lift_offs"] = 1
     assert not evaluation_targets(ev)["steps_grow_with_impulse"]["met"]
+    ev["quality"]["policy"]["pushes"]["small_forward"].update(lift_offs=0, survived=False)  # falls where a step is due
+    ev["quality"]["policy"]["pushes"]["large_forward"].update(survived=False)
+    assert evaluation_targets(ev)["steps_grow_with_impulse"]["value"] == "forward fell/fell"
+    assert not evaluation_targets(ev)["steps_grow_with_impulse"]["met"]  # not met by falling everywhere
     df = targets_frame({"a": ev})
     assert df.loc[EVALUATION_TARGETS["shin_push_stepping"], "a: PD hold"] == "survived, 1 steps"

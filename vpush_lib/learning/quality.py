@@ -210,7 +210,7 @@ def targets(q: dict[str, Any], pd: dict[str, Any]) -> dict[str, dict[str, Any]]:
 
 #: Issue 35's targets read from the rest of ``evaluation.json`` (:func:`evaluation_targets`).
 EVALUATION_TARGETS: dict[str, str] = {
-    "steps_grow_with_impulse": "lift-offs grow with the impulse, <= 2 at the large push (survived pushes)",
+    "steps_grow_with_impulse": "lift-offs grow with the impulse, at most 2 (survived pushes; the small push survived)",
     "shin_push_stepping": "the untrained 108 N s shin push survived by stepping",
     "drop_lands": "the 0.55 m drop lands",
     "noise_stands": "stands unpushed under observation noise wherever the PD hold does",
@@ -232,8 +232,8 @@ def evaluation_targets(ev: dict[str, Any], who: str = "policy") -> dict[str, dic
             if not runs:
                 continue
             lifts = [r["lift_offs"] for r in runs if r["survived"]]
-            ok &= all(a <= b for a, b in zip(lifts, lifts[1:]))
-            ok &= not (runs[-1]["survived"] and runs[-1]["lift_offs"] > 2)
+            ok &= all(a <= b for a, b in zip(lifts, lifts[1:]))  # more lift-offs for a larger push, never fewer
+            ok &= all(n <= 2 for n in lifts) and runs[0]["survived"]  # <= 2 wherever it stands; the small push held
             per.append(f"{d} " + "/".join(str(r["lift_offs"]) if r["survived"] else "fell" for r in runs))
         out["steps_grow_with_impulse"] = ("; ".join(per), ok)
     block = ev.get(who) or {}
