@@ -57,7 +57,8 @@ def test_the_second_policy_bullet_reads_both_tables_and_says_which_way_they_poin
 
 def test_the_where_lost_bullet_reads_the_pre_push_height_variant():
     """Chapter V's 'where lost' bullet quotes the z_f-before-the-push variant of sensitivity.json when
-    it is there, and says whether the height target holds Z's loss; without the row, no such clause."""
+    it is there: how much of Z's median the height target accounts for, and whether the plan then beats
+    the trial's mean; without the row, no such clause."""
     from vpush_lib.decoding.sensitivity import Z_F_PRE_PUSH
 
     sens = json.loads((ROOT / "data/results/sensitivity.json").read_text())
@@ -66,8 +67,8 @@ def test_the_where_lost_bullet_reads_the_pre_push_height_variant():
     assert "standing height before the push" not in discussion.where_lost_bullet(sens)
     base = next(r for r in rows if r["variant"] == "as decoded" and r["axis"] == "z")
     base["cross_validated_median"] = -1.0  # Z lost as decoded
-    for median, verdict in ((0.4, "most of Z's loss is the height the policy stands at"),
-                            (-1.2, "the height target is not where Z is lost")):
+    for median, verdict in ((0.4, "accounts for +1.40 of the median; with it the plan beats the trial's mean"),
+                            (-0.03, "accounts for +0.97 of the median; even with it the plan does no better")):
         sens["sensitivity"]["rows"] = rows + [{**base, "variant": Z_F_PRE_PUSH, "cross_validated_median": median}]
         text = discussion.where_lost_bullet(sens)
         assert f"Z's cross-validated median is {median:.2f}" in text and verdict in text

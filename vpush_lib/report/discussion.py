@@ -268,10 +268,11 @@ def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
         readings += (f" With z_f the trial's own standing height before the push (known then, nothing of the outcome "
                      f"read) in place of the nominal pose's, Z's cross-validated median is "
                      f"{own['cross_validated_median']:.2f} (mean {own['cross_validated_mean']:.2f}) against "
-                     f"{rows[('as decoded', 'z')]['cross_validated_median']:.2f}: "
-                     + ("most of Z's loss is the height the policy stands at, not its recovery."
-                        if own["cross_validated_median"] > 0 > rows[("as decoded", "z")]["cross_validated_median"]
-                        else "the height target is not where Z is lost."))
+                     f"{rows[('as decoded', 'z')]['cross_validated_median']:.2f}: the height target accounts for "
+                     f"{own['cross_validated_median'] - rows[('as decoded', 'z')]['cross_validated_median']:+.2f} of "
+                     "the median; "
+                     + ("with it the plan beats the trial's mean height." if own["cross_validated_median"] > 0 else
+                        "even with it the plan does no better than the trial's mean height (R^2 <= 0)."))
     return (f"* **Where X and Z are lost** (medians, `sensitivity.json`, the {reading.replace('_', ' ')} reading): "
             + "; ".join(parts) + f". The step optimiser's final x_f lies from where each trial comes to rest by "
             f"{100 * err['total']['abs_error_median_m']:.1f} cm at the median ({by})." + readings)
