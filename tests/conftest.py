@@ -16,12 +16,8 @@ if not os.environ.get("VPUSH_VALKYRIE_DIR") and (SHARED / "valkyrie_sim.urdf").i
     os.environ["VPUSH_VALKYRIE_DIR"] = str(SHARED)
 
 
-#: The files that take longest (``make test``'s ``--durations``), longest first, started first on the
-#: workers: the short files then fill the gaps at the end (longest-processing-time-first scheduling).
-LONGEST_FIRST = ("test_notebooks.py", "decoding/test_decoder.py", "report/test_rebuild.py", "test_decode_cli.py",
-                 "decoding/test_sensitivity.py", "control/test_controller_trials.py", "envs/test_lab.py",
-                 "decoding/test_reference_trials.py", "learning/test_trpo.py", "trials/test_rollouts.py",
-                 "envs/test_env.py", "control/test_controller.py", "learning/test_evaluate.py")
+#: The files that take longest (``make test``'s ``--durations``), started first on the workers.
+LONGEST_FIRST = ("test_notebooks.py", "decoding/test_decoder.py", "test_decode_cli.py")
 
 
 def pytest_collection_modifyitems(items):
