@@ -29,7 +29,7 @@ from . import policies
 
 __all__ = ["run_episode", "survives", "survival_curve", "max_impulse", "scan_max", "NOISE_LEVELS",
            "filtered_noise_gain", "obs_noise_sweep", "absorbed_up_to", "obs_noise_comparison", "noise_diagnosis",
-           "eval_env", "evaluate", "evaluate_policy_folder", "quality_block", "add_obs_noise", "add_quality", "add_drop", "DROP_HEIGHT_M"]
+           "eval_env", "evaluate", "evaluate_policy_folder", "quality_block", "add_obs_noise", "add_quality", "add_drop", "drop", "DROP_HEIGHT_M"]
 
 
 #: The drop test's height (m), the paper's 0.55 m (Sec. II-C).
@@ -303,13 +303,25 @@ def eval_env(policy: policies.Policy):
     return ValkyriePushEnv(episode_s=30.0, **policies.eval_env_kwargs(policy))
 
 
+def drop(policy: policies.Policy, env: ValkyriePushEnv) -> dict[str, Any]:
+    """The drop test (:data:`DROP_HEIGHT_M`, 4 s, :func:`run_episode`): on the study's preset its
+    standing pose that much higher in an environment of its own (``drop_height_m``), on the lab's the
+    settled robot of ``env`` (its evaluation environment) lifted that much (``options``)."""
+    if policy.preset == "lab":
+        return run_episode(policy, env, [], 4.0, options={"drop_height_m": DROP_HEIGHT_M})
+    drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=DROP_HEIGHT_M, **policies.eval_env_kwargs(policy))
+    try:
+        return run_episode(policy, drop_env, [], 4.0)
+    finally:
+        drop_env.close()
+
+
 def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: float = 5.0,
              directions: dict[str, float] | None = None, progress: bool = True) -> dict[str, Any]:
     """All evaluation numbers for one policy (``'pd'`` for the PD-hold baseline)."""
     from tqdm.auto import tqdm
 
     policy = policies.load(None if policy_spec is None else str(policy_spec))
-    kw = policies.eval_env_kwargs(policy)
     env = eval_env(policy)
     directions = directions or DIRECTIONS
     out: dict[str, Any] = {"policy": policy.name, "policy_digest": policy.digest, "max_impulse_ns": {}}
@@ -322,14 +334,7 @@ def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: floa
         out["quiet_stance_10s"] = run_episode(policy, env, [], 10.0)
         out["small_pushes"] = {f"{j}Ns_{int(d)}deg": run_episode(policy, env, [Push(float(j), d, "pelvis", 0.5)], 4.0)
                                for j in (20, 40) for d in (0.0, 180.0)}
-        if policy.preset == "study":
-            drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=DROP_HEIGHT_M, **kw)
-            try:
-                out["drop_0p55m"] = run_episode(policy, drop_env, [], 4.0)
-            finally:
-                drop_env.close()
-        else:  # the lab's episodes start settled on the ground: the settled robot lifted 0.55 m
-            out["drop_0p55m"] = run_episode(policy, env, [], 4.0, options={"drop_height_m": DROP_HEIGHT_M})
+        out["drop_0p55m"] = drop(policy, env)
     finally:
         env.close()
     return out
@@ -434,19 +439,11 @@ def add_drop(policy: str | os.PathLike, out: str | os.PathLike | None = None) ->
     for block, p in (("policy", pol), ("pd_baseline", policies.load("lab-pd" if pol.preset == "lab" else "pd"))):
         if block not in record:
             continue
-        if p.preset == "lab":
-            env = eval_env(p)
-            try:
-                runs[block] = run_episode(p, env, [], 4.0, options={"drop_height_m": DROP_HEIGHT_M})
-            finally:
-                env.close()
-        else:
-            env = ValkyriePushEnv(episode_s=30.0, drop_height_m=DROP_HEIGHT_M, **policies.eval_env_kwargs(p))
-            try:
-                runs[block] = run_episode(p, env, [], 4.0)
-            finally:
-                env.close()
-        record[block]["drop_0p55m"] = runs[block]
+        env = eval_env(p)
+        try:
+            runs[block] = record[block]["drop_0p55m"] = drop(p, env)
+        finally:
+            env.close()
     record["drop_provenance"] = provenance({"policy": str(policy), "drop_height_m": DROP_HEIGHT_M}, seed=0)
     write_json(path, record)
     return runs
