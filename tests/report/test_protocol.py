@@ -81,6 +81,10 @@ def test_policy_targets_read_the_evaluation(tmp_path):
     assert bool(t.loc["max impulse forward >= 150 N s and >= 2x the PD hold", "met"]) is (
         mi["policy"] >= 150 and mi["policy"] >= 2 * mi["pd_baseline"])
     assert len(policy_targets(folder, tmp_path / "none")) == 8  # without the result files: the evaluation's rows
+    ev["policy"]["drop_0p55m"] = None  # a lab-preset evaluation before its drop was run: that row left out
+    (folder / "evaluation.json").write_text(json.dumps(ev))
+    rows = policy_targets(folder, tmp_path / "none")
+    assert len(rows) == 7 and "the 0.55 m drop survived" not in set(rows["target"])
 
 
 def test_the_lab_preset_column_covers_every_row_the_lab_states():
