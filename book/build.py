@@ -134,23 +134,16 @@ def hide_injected_parameters(path: Path) -> None:
         Path(path).write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n")
 
 
-def results(settings: str, cache: dict, lib_hash: str, force: bool = False, only: list[str] | None = None) -> None:
+def results(settings: str, force: bool = False, only: list[str] | None = None) -> None:
     """Compute the result files with the library (``vpush_lib.report.results.build_all``), a line per
-    result; skipped when the library, the policy, the runs and the settings are unchanged since the
-    last build and every file is there."""
+    result; reused (unless ``force``) when their inputs (:func:`vpush_lib.report.inputs.inputs_digest`:
+    the library, the policies, the lock and the settings) are those of their last complete build on
+    this checkout and every file is there."""
     from vpush_lib.report import results as res
 
-    folder = res.settings_for(settings).results
-    files = [f for f in res.RESULTS if settings == "full" or f != "wbc_eval.json"]
-    key = f"results:{settings}"
-    if not force and only is None and cache.get(key) == lib_hash and all((folder / f).is_file() for f in files):
-        print(f"results ({settings} settings): unchanged, reused", flush=True)
-        return
     t0 = time.time()
-    print(f"computing the result files ({settings} settings) into {folder}", flush=True)
-    res.build_all(settings, only=only, log=lambda line: print(f"  {line}", flush=True))
-    if only is None:
-        cache[key] = lib_hash
+    print(f"the result files ({settings} settings) in {res.settings_for(settings).results}", flush=True)
+    res.build_all(settings, only=only, log=lambda line: print(f"  {line}", flush=True), reuse=not force)
     print(f"results: {time.time() - t0:.0f} s", flush=True)
 
 
@@ -206,8 +199,7 @@ def main(argv: list[str] | None = None) -> int:
     names = [p.stem for p in sorted(NOTEBOOKS.glob("*.ipynb"))]
     t0 = time.time()
     if not args.no_results:
-        results(args.settings, cache, lib_hash, args.force)
-        cache_file.write_text(json.dumps(cache, indent=1))
+        results(args.settings, args.force)
     todo = [n for n in names if args.only is None or n in args.only]
     print(f"executing {len(todo)} notebooks ({args.settings} settings)", flush=True)
     for i, name in enumerate(todo, 1):

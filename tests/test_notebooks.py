@@ -26,10 +26,12 @@ CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 @pytest.fixture(scope="session")
 def small_results(valkyrie_dir) -> Path:
     """The result files of the small settings, written by the library (``vpush results --settings
-    small``) into ``data/cache/results_small``, as ``book/build.py`` does before the chapters run."""
+    small``) into ``data/cache/results_small``, as ``book/build.py`` does before the chapters run;
+    reused when their inputs are those of their last build on this checkout (``build_all(reuse=True)``,
+    :func:`vpush_lib.report.inputs.inputs_digest`: a fresh clone, as in CI, computes them)."""
     from vpush_lib.report import results
 
-    results.build_all("small", log=None)
+    results.build_all("small", log=None, reuse=True)
     return results.SETTINGS["small"].results
 
 

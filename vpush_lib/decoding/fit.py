@@ -178,9 +178,10 @@ def _held_out_rows(tasks: list[tuple], params: DecoderParams, n_jobs: int = 1) -
 
 
 def _map_chunks(fn, chunks: list, params: DecoderParams, n_jobs: int):
-    """``fn(chunk, params)`` of each chunk, in order, as they finish: here (``n_jobs == 1``) or on local
-    processes (joblib, loky; -1: all cores)."""
-    if n_jobs == 1:
+    """``fn(chunk, params)`` of each chunk, in order, as they finish: here (``n_jobs == 1``, or a single
+    chunk, where a worker would only add its start-up) or on local processes (joblib, loky; -1: all
+    cores)."""
+    if n_jobs == 1 or len(chunks) == 1:
         return (fn(ch, params) for ch in chunks)
     from joblib import Parallel, delayed
 

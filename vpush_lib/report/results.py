@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..decoding.outputs import RESULT_FILES
+from ..errors import ParameterError
 from ..paths import CACHE, SECOND_DIR, load_result, relative, require, resolve, resolve_policy
 
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
@@ -637,33 +638,43 @@ STEPS: tuple[Step, ...] = (
 #: Each result file and the function that writes it (the decoder's four files come from one call).
 RESULTS: dict[str, Callable[[Settings], Path | None]] = {f: st.run for st in STEPS for f in st.files}
 ORDER = tuple(st.name for st in STEPS)
-_BY_NAME = {st.name: st for st in STEPS}
 
 
-def build_all(settings: str | Settings = "full", only: list[str] | None = None, log: Callable[[str], None] | None = print
-              ) -> dict[str, Path | None]:
+def build_all(settings: str | Settings = "full", only: list[str] | None = None, log: Callable[[str], None] | None = print,
+              reuse: bool = False) -> dict[str, Path | None]:
     """Run the steps of :data:`ORDER` (or those named in ``only``: step names, or result file names
     with or without ``.json``) with ``settings``; a line per step through ``log``. ``wbc_eval`` runs
     only where ``settings.wbc`` (the small settings keep ``data/results/wbc_eval.json``). Returns
-    ``{step: written path or None}``."""
+    ``{step: written path or None}``.
+
+    With ``reuse`` (and no ``only``) nothing runs when the last complete build of these settings on
+    this checkout had the same :func:`vpush_lib.report.inputs.inputs_digest` and its files are all there (a stamp in
+    ``data/cache``, never committed: a fresh clone always computes)."""
+    from . import inputs
+
     s = settings_for(settings)
+    digest = inputs.inputs_digest(s) if only is None else None
+    if reuse and digest is not None and (paths := inputs.reusable(s, digest)) is not None:
+        if log:
+            log(f"results ({s.name} settings): inputs unchanged since their last build (digest {digest}), reused")
+        return paths
     if s.clean_tree:
         from ..provenance import git_revision
 
         rev = git_revision()
         if rev.endswith("-dirty"):
-            from ..errors import ParameterError
-
             raise ParameterError(f"results with settings {s.name!r} are built from a clean tree only (clean_tree=True), "
                                  f"and the checkout is {rev}: commit or stash the changes first (git status)")
-    steps = list(ORDER)
+    order = [st.name for st in STEPS]
+    by_name = {st.name: st for st in STEPS}
+    steps = list(order)
     if only:
         names = set()
         for o in only:
             o = o[:-5] if o.endswith(".json") else o
             name = next((st.name for st in STEPS if f"{o}.json" in st.files), o)
-            if name not in ORDER:
-                raise ParameterError(f"unknown result {o!r}: one of {', '.join(ORDER)} or a file of "
+            if name not in order:
+                raise ParameterError(f"unknown result {o!r}: one of {', '.join(order)} or a file of "
                                  f"{', '.join(sorted(RESULTS))}")
             names.add(name)
         steps = [n for n in steps if n in names]
@@ -675,10 +686,12 @@ def build_all(settings: str | Settings = "full", only: list[str] | None = None, 
         t1 = time.time()
         if log:
             log(f"[{i}/{len(steps)}] {name} ({s.name} settings, {time.time() - t0:.0f} s so far)")
-        done[name] = _BY_NAME[name].run(s)
+        done[name] = by_name[name].run(s)
         if log:
             where = relative(done[name]) if done[name] is not None else "skipped (no controller trials)"
             log(f"  {name}: {where} in {time.time() - t1:.0f} s")
+    if digest is not None:  # a complete build: what the next reuse compares against
+        inputs.record(s, digest, done)
     return done
 
 
