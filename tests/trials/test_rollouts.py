@@ -99,20 +99,3 @@ def test_a_lab_preset_policy_is_collected_in_the_lab_environment(tmp_path, valky
         assert type(env).__name__ == "LabPushEnv" and env.config.sim_hz == 1000.0
     finally:
         env.close()
-
-
-def _pid(*_):
-    import os
-
-    return os.getpid()
-
-
-def test_a_single_chunk_runs_in_this_process():
-    """One chunk needs no worker (its start-up alone costs seconds): its trials are run here."""
-    import os
-
-    from tqdm import tqdm
-
-    from vpush_lib.trials.rollouts import joblib_frames
-
-    assert joblib_frames(_pid, [()], [1], -1, tqdm(disable=True)) == [os.getpid()]

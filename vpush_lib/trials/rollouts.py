@@ -268,12 +268,10 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
 
 def joblib_frames(fn, args: list[tuple], sizes: list[int], n_jobs: int, bar) -> list[pd.DataFrame]:
     """``fn(*a)`` for each ``a`` of ``args`` on ``n_jobs`` local processes (joblib, loky), in order;
-    ``bar`` (tqdm) advances by ``sizes[i]`` trials as chunk ``i`` lands. A single chunk runs in this
-    process (joblib's ``n_jobs=1``): a worker would only add its start-up, and the data are the same
-    on one process or several (``tests/trials/test_rollouts.py``)."""
+    ``bar`` (tqdm) advances by ``sizes[i]`` trials as chunk ``i`` lands."""
     from joblib import Parallel, delayed
 
-    par = Parallel(n_jobs=1 if len(args) == 1 else n_jobs, return_as="generator", backend="loky")
+    par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
     frames = []
     for size, df in zip(sizes, par(delayed(fn)(*a) for a in args)):
         frames.append(df)
