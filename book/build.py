@@ -5,9 +5,11 @@ parameters (the notebooks only read those files and plot), Jupyter Book renders 
     python book/build.py --settings small   # small settings, same book (make book-small, CI)
 
 First ``vpush_lib.report.results.build_all`` (``vpush results``) (re)computes every file of
-``data/results/`` (small settings: ``data/cache/results_small/``), a line per result. An executed
-chapter is reused when the notebook, its parameters and the library are unchanged
-(hash in ``book/chapters/.cache.json``), so a rebuild after a text change takes seconds.
+``data/results/`` (small settings: ``data/cache/results_small/``), a line per result, unless their
+inputs are those of their last complete build on this checkout (``vpush_lib.report.inputs``: a stamp
+in ``data/cache/``, so a fresh clone always computes them). An executed chapter is reused when the
+notebook, its parameters and the library are unchanged (hash in ``book/chapters/.cache.json``), so
+a rebuild after a text change takes seconds.
 """
 
 from __future__ import annotations
