@@ -63,3 +63,16 @@ def test_the_inputs_digest_follows_the_settings_and_the_policy_files(tmp_path, m
     assert inputs.inputs_digest(s) == d0
     monkeypatch.setenv("VPUSH_VALKYRIE_DIR", str(tmp_path))
     assert inputs.inputs_digest(s) != d0
+
+
+def test_an_unknown_step_is_named_with_the_known_ones(tmp_path):
+    """``only`` naming no step stops with a ParameterError that lists the steps, on any settings."""
+    import pytest
+
+    from vpush_lib.errors import ParameterError
+
+    s = results.settings_for("small", results_dir=str(tmp_path / "results"))
+    assert not s.clean_tree
+    with pytest.raises(ParameterError, match="unknown result 'no_such_step'.*tsne"):
+        results.build_all(s, only=["no_such_step"], log=None)
+    assert not (tmp_path / "results").exists()  # nothing written
