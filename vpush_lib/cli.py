@@ -129,16 +129,23 @@ def train_config(args: argparse.Namespace):
 
 
 def _lab_env(text: str | None) -> dict:
-    """``--lab-env action_mode=offset,push_force_std_n=600`` -> LabConfig fields (numbers as floats)."""
-    out = {}
+    """``--lab-env action_mode=offset,push_force_std_n=600`` -> LabConfig fields (numbers as floats,
+    ``LO:HI`` as a pair, ``stepping.lift_penalty=2`` as a field of a nested config)."""
+    out: dict = {}
     for item in filter(None, (text or "").split(",")):
         key, sep, value = item.partition("=")
         if not sep:
             raise ParameterError(f"--lab-env: {item!r} is not KEY=VALUE")
+        key, value = key.strip(), value.strip()
         try:
-            out[key.strip()] = float(value)
+            parsed = [float(v) for v in value.split(":")] if ":" in value else float(value)
         except ValueError:
-            out[key.strip()] = value.strip()
+            parsed = value
+        outer, dot, inner = key.partition(".")
+        if dot:
+            out.setdefault(outer, {})[inner] = parsed
+        else:
+            out[key] = parsed
     return out
 
 

@@ -6,7 +6,7 @@ pressure of both contact wrenches lies in the convex hull of the two rectangles:
 rectangle along the segment ``c(s) = a + s (b - a)``, ``s`` in [0, 1]. A diagonal stance leaves
 two corners of the rectangles' bounding box outside that hull.
 
-* :func:`in_support`: whether a point is in the hull. Per axis, the ``s`` whose rectangle holds the
+* :func:`in_support`: whether a point is in the hull (:mod:`vpush_lib.sim.support`, compiled). Per axis, the ``s`` whose rectangle holds the
   point form an interval; the point is inside where both intervals and [0, 1] meet (exact).
 * :func:`project_support`: the point of the hull nearest to a point: the nearest point of the
   rectangle about ``c(s*)``, ``s*`` minimising that distance, which is convex in ``s``
@@ -26,29 +26,16 @@ import math
 import numpy as np
 from numba import njit
 
+from ..sim.support import in_support as _in_support_py
+
 __all__ = ["in_support", "project_support", "saturated_step", "GOLDEN_ITERS"]
 
 #: Golden-section iterations of :func:`project_support`: 0.618^30 = 5e-7 of the segment.
 GOLDEN_ITERS = 30
 
 
-@njit(cache=True)
-def in_support(px, py, ax, ay, bx, by, hx, hy):
-    """Whether ``(px, py)`` lies in the hull of the rectangles ``[-hx, hx] x [-hy, hy]`` about
-    ``(ax, ay)`` and ``(bx, by)``."""
-    lo, hi = 0.0, 1.0
-    for i in range(2):
-        if i == 0:
-            d, q, h = bx - ax, px - ax, hx
-        else:
-            d, q, h = by - ay, py - ay, hy
-        if abs(d) > 1e-12:
-            s1, s2 = (q - h) / d, (q + h) / d
-            lo = max(lo, min(s1, s2))
-            hi = min(hi, max(s1, s2))
-        elif abs(q) > h:
-            return False
-    return lo <= hi
+#: :func:`vpush_lib.sim.support.in_support`, compiled (one definition of the hull test).
+in_support = njit(cache=True)(_in_support_py)
 
 
 @njit(cache=True)

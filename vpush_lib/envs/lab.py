@@ -43,6 +43,7 @@ from ..sim.world import GRAVITY, compiled_module
 from .config import EnvConfig
 from .observation import OBS_DIM, obs_slices
 from .push_env import ValkyriePushEnv
+from .stepping import SteppingConfig, StepTracker
 
 __all__ = ["LAB_GAINS", "LAB_TORQUE_LIMITS", "LAB_VELOCITY_LIMITS", "LAB_JOINT_BOUNDS", "LAB_REWARD",
            "LabRewardConfig", "KalmanConfig", "LabConfig", "ScalarKalman", "cubic_targets", "support_centre",
@@ -129,7 +130,8 @@ class KalmanConfig:
          "torque_mode", "filter_hz", "force_scale_n", "reward", "settle_s", "episode_s", "push_times_s",
          "push_duration_s", "push_force_std_n", "fall_height_m", "friction"),
     study=("solver_iterations",),  # Bullet's default; the lab states none
-    addition=("action_mode", "offset_scale_rad"),  # the study's action path, an ablation switch (absolute: the lab's)
+    addition=("action_mode", "offset_scale_rad",  # the study's action path, an ablation switch (absolute: the lab's)
+              "stepping", "push_sampler", "push_small_ns", "push_large_ns"),  # issue 46's stepping fine-tune (off: the lab's)
     run=("pushes", "ground_truth", "valkyrie_dir", "obs_noise_std"),  # obs_noise_std: the evaluation's sweep
 )
 @dataclass
@@ -144,7 +146,10 @@ class LabConfig:
     scaling and the filter. ``torque_mode``: ``"velocity_motor"`` (the lab's) or ``"torque"`` (raw torque control).
     ``action_mode``: ``"absolute"`` (the lab's: [-1, 1] onto the joint bounds) or ``"offset"`` (an
     ablation: the study's action path, ``q* = q_nominal + offset_scale_rad a`` within the bounds, so
-    that ``a = 0`` holds the pose).
+    that ``a = 0`` holds the pose). ``stepping``: the capture-point-gated lift and touch-down terms
+    (:mod:`vpush_lib.envs.stepping`; off by default, as in the lab). ``push_sampler``: ``"lab"``
+    (the force ``|N(0, push_force_std_n)|``) or ``"mixture"`` (each push's impulse, with equal
+    odds, uniform in ``push_small_ns`` or in ``push_large_ns``, N s, over ``push_duration_s``).
     """
 
     sim_hz: float = 1000.0
@@ -168,6 +173,10 @@ class LabConfig:
     push_times_s: tuple[float, ...] = (1.0, 6.0, 11.0)
     push_duration_s: float = 0.04
     push_force_std_n: float = 300.0
+    push_sampler: str = "lab"
+    push_small_ns: tuple[float, float] = (10.0, 50.0)
+    push_large_ns: tuple[float, float] = (60.0, 150.0)
+    stepping: SteppingConfig = field(default_factory=SteppingConfig)
     pushes: list[Push] | None = None
     fall_height_m: float = 0.3
     solver_iterations: int = 50
@@ -175,6 +184,18 @@ class LabConfig:
     ground_truth: bool = True
     valkyrie_dir: str | None = None
     obs_noise_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        # from a run's JSON (run.json's env_config, --lab-env): nested configs as dicts, pairs as lists
+        if isinstance(self.stepping, dict):
+            self.stepping = SteppingConfig(**self.stepping)
+        if isinstance(self.reward, dict):
+            self.reward = LabRewardConfig(**self.reward)
+        if isinstance(self.kalman, dict):
+            self.kalman = KalmanConfig(**self.kalman)
+        for name in ("push_small_ns", "push_large_ns", "push_times_s"):
+            if isinstance(getattr(self, name), list):
+                setattr(self, name, tuple(getattr(self, name)))
 
     def validate(self) -> None:
         """Raise :class:`~vpush_lib.errors.ParameterError` naming the first bad parameter and its range."""
@@ -195,6 +216,9 @@ class LabConfig:
             ("episode_s", 0.0 < self.episode_s <= 600.0, "(0, 600] s"),
             ("push_duration_s", 0.0 < self.push_duration_s <= 1.0, "(0, 1] s"),
             ("push_force_std_n", 0.0 <= self.push_force_std_n <= 1e5, "[0, 1e5] N"),
+            ("push_sampler", self.push_sampler in ("lab", "mixture"), "'lab' or 'mixture'"),
+            ("push_small_ns", _interval_ok(self.push_small_ns), "(lo, hi) with 0 <= lo <= hi <= 1000 N s"),
+            ("push_large_ns", _interval_ok(self.push_large_ns), "(lo, hi) with 0 <= lo <= hi <= 1000 N s"),
             ("push_times_s", self.pushes is not None or all(0.0 <= t < self.episode_s for t in self.push_times_s),
              "each in [0, episode_s) (unless pushes are given)"),
             ("fall_height_m", 0.0 <= self.fall_height_m < 1.0, "[0, 1) m"),
@@ -219,6 +243,7 @@ class LabConfig:
             if not getattr(k, name) > 0:
                 raise ParameterError(f"KalmanConfig.{name}={getattr(k, name)!r}: allowed > 0")
         self.reward.validate()
+        self.stepping.validate()
         if self.pushes is not None:
             for push in self.pushes:
                 if not isinstance(push, Push):
@@ -233,6 +258,14 @@ class LabConfig:
     def hold(self) -> int:
         """Physics steps a PD torque is held (2)."""
         return int(round(self.sim_hz / self.pd_hz))
+
+
+def _interval_ok(pair) -> bool:
+    try:
+        lo, hi = (float(v) for v in pair)
+    except (TypeError, ValueError):
+        return False
+    return 0.0 <= lo <= hi <= 1000.0
 
 
 class ScalarKalman:
@@ -330,7 +363,7 @@ class LabPushEnv(ValkyriePushEnv):
     :attr:`hold_action` is the action that holds the nominal pose (the PD hold of this preset)."""
 
     #: what an episode changes beyond the base environment's (see ``get_state``)
-    EPISODE_ATTRS = ValkyriePushEnv.EPISODE_ATTRS + ("_kf_q_state", "_kf_qd_state", "_js", "_steps")
+    EPISODE_ATTRS = ValkyriePushEnv.EPISODE_ATTRS + ("_kf_q_state", "_kf_qd_state", "_js", "_steps", "_step_tracker")
 
     def __init__(self, config: LabConfig | None = None, render_mode: str | None = None, **overrides: Any):
         lab = replace(config or LabConfig(), **overrides)
@@ -364,6 +397,7 @@ class LabPushEnv(ValkyriePushEnv):
         self._kf_buf = np.zeros((4, 11))
         self._extras = np.zeros((lab.ticks, 22))
         self._settle()
+        self._step_tracker = StepTracker(lab.stepping, self.nominal.com_height, lab.pd_hz)
 
     # ------------------------------------------------------------------ low level
     def targets(self, action: np.ndarray) -> np.ndarray:
@@ -452,6 +486,7 @@ class LabPushEnv(ValkyriePushEnv):
         self.sim.restore(self._initial_state)
         self.t = 0.0
         self._steps = 0
+        self._step_tracker.reset()
         self.q_target = self.q_nominal.copy()
         g, xq, pq, xqd, pqd = self._settled
         self._js = g[0]
@@ -479,13 +514,18 @@ class LabPushEnv(ValkyriePushEnv):
         return self._start(self._reset_raw.copy())
 
     def sample_pushes(self, rng: np.random.Generator) -> list[Push]:
-        """The training pushes of one episode: at each of ``push_times_s``, 40 ms on the pelvis, the
-        force ``|N(0, push_force_std_n)|`` N in a uniform horizontal direction."""
+        """The training pushes of one episode: at each of ``push_times_s``, 40 ms on the pelvis in a
+        uniform horizontal direction, the force ``|N(0, push_force_std_n)|`` N (``push_sampler='lab'``)
+        or the impulse uniform in ``push_small_ns`` or ``push_large_ns`` with equal odds (``'mixture'``)."""
         lab = self.lab
         out = []
         for t in lab.push_times_s:
-            force = abs(float(rng.normal(0.0, lab.push_force_std_n)))
-            out.append(Push(impulse_ns=min(force * lab.push_duration_s, 5000.0),
+            if lab.push_sampler == "mixture":
+                lo, hi = lab.push_small_ns if rng.random() < 0.5 else lab.push_large_ns
+                impulse = float(rng.uniform(lo, hi))
+            else:
+                impulse = abs(float(rng.normal(0.0, lab.push_force_std_n))) * lab.push_duration_s
+            out.append(Push(impulse_ns=min(impulse, 5000.0),
                             direction_deg=float(rng.uniform(0.0, 360.0)), link="pelvis", time_s=float(t),
                             duration_s=lab.push_duration_s))
         return out
@@ -529,9 +569,15 @@ class LabPushEnv(ValkyriePushEnv):
                 st = self._st
                 com = st[1]
                 ticks.append((com[:3], com[3:], np.array([st[10], st[11]]), st[13], st[2][torso_id][5], st[8]))
+        tracker = self._step_tracker if lab.stepping.active else None
+        lift_sum, touchdown = 0.0, 0.0
         for com, com_vel, soles, fn, torso_q, pelvis_q in ticks:
             r, terms = lab_reward(com, com_vel, soles, fn, torso_q, pelvis_q, nominal.com_height, nominal.weight_n, rc)
             reward_sum += r
+            if tracker is not None:
+                lift, bonus = tracker.tick(com, com_vel, soles, fn)
+                lift_sum += lift
+                touchdown += bonus
             if terms_sum is None:
                 terms_sum = dict(terms)
             else:
@@ -550,7 +596,7 @@ class LabPushEnv(ValkyriePushEnv):
         m = self.measure()
         com_acc = (m["com_vel"] - self._last["com_vel"]) * lab.policy_hz
         self._last = m
-        reward = reward_sum / lab.ticks
+        reward = (reward_sum - lift_sum) / lab.ticks + touchdown
         terms = {k: v / lab.ticks for k, v in terms_sum.items()}
         vx, vy, vz = self._st.com[3:]
         blown = not np.isfinite(obs).all() or max(abs(vx), abs(vy), abs(vz)) > 50.0
@@ -562,7 +608,7 @@ class LabPushEnv(ValkyriePushEnv):
         power = energy / lab.ticks
         info = self.info(m, com_acc, power)
         info.update(reward_terms=terms, ground_impulse=np.zeros(3), fell=fell, blown_up=bool(blown), hopped=False,
-                    flight_s=flight)
+                    flight_s=flight, stepping=dict(lift=lift_sum / lab.ticks, touchdown=touchdown))
         if blown:
             obs = np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0)
             reward = rc.fall

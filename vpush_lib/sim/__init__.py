@@ -1,7 +1,7 @@
 """The simulated robot (paper Sec. II, Table I): the NASA Valkyrie model loader and its locked URDF
 (:mod:`.robot`), the joint limits of Table I (:mod:`.limits`), the push definitions and
 schedules (:mod:`.pushes`) and the PyBullet world the environment and the controller drive
-(:mod:`.world`, :class:`~.world.ValkyrieSim`). Floor 1: it imports only the top-level floor-0 modules.
+(:mod:`.world`, :class:`~.world.ValkyrieSim`), and the soles' support polygon (:mod:`.support`). Floor 1: it imports only the top-level floor-0 modules.
 """
 
 from .._lazy import attach
@@ -15,7 +15,7 @@ _NAMES = {
     "locked_model": ".robot", "nominal_joint_vector": ".robot", "load_pinocchio": ".robot", "read_urdf_text": ".robot",
     "JointLimit": ".limits", "table1": ".limits", "joint_type": ".limits", "actuated_limits": ".limits",
     "DIRECTIONS": ".pushes", "PUSHED_FROM": ".pushes", "PUSH_LINKS": ".pushes", "TRAINING_LINKS": ".pushes",
-    "Push": ".pushes", "RandomPushSchedule": ".pushes",
+    "Push": ".pushes", "RandomPushSchedule": ".pushes", "in_support": ".support",
     "ValkyrieSim": ".world", "Readings": ".world", "render_rgb": ".world",
 }
 __all__ = sorted(_NAMES)
