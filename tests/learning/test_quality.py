@@ -95,3 +95,70 @@ def test_the_lab_pd_hold_stands_still_and_absorbs_a_small_push(valkyrie_dir):
     assert all(v["survived"] and v["lift_offs"] == 0 for v in block["pushes"].values())
     assert block["high_frequency_share"] == 0.0  # constant targets
     assert block["flight_share"] == 0.0
+
+
+def _rest_trace(speeds, fell=False):
+    """A 25 Hz trace whose CoM moves at ``speeds`` (m/s, along x), both feet loaded and still."""
+    speeds = np.asarray(speeds, float)
+    n = len(speeds)
+    com = np.zeros((n, 3))
+    com[:, 0] = np.concatenate([[0.0], np.cumsum(speeds[1:]) / 25.0])
+    return {"t": np.arange(n) / 25.0, "contact": np.ones((n, 2), bool), "fell": fell,
+            "com_vel": np.column_stack([speeds, np.zeros(n), np.zeros(n)]), "sole_speed": np.zeros((n, 2)),
+            "com": com}
+
+
+def test_rest_time_is_the_start_of_the_last_run_at_rest_after_the_push():
+    # rests until 1 s, moves from 1 s to 2 s (with a still sample at 1.4 s), rests from 2 s on
+    speeds = np.zeros(126)
+    speeds[25:50] = 0.2
+    speeds[35] = 0.0  # a moment at rest inside the motion does not count
+    assert q.rest_time(_rest_trace(speeds), 1.0) == pytest.approx(1.0)
+    assert q.rest_time(_rest_trace(np.zeros(126)), 1.0) == 0.0  # never moved: at rest at the push
+    moving_at_end = speeds.copy()
+    moving_at_end[-1] = 0.2
+    assert q.rest_time(_rest_trace(moving_at_end), 1.0) is None  # never settles
+    assert q.rest_time(_rest_trace(speeds, fell=True), 1.0) is None
+
+
+def test_com_peak_is_the_largest_excursion_per_axis_from_the_last_sample_before_the_push():
+    tr = _rest_trace(np.zeros(101))
+    tr["com"] = np.tile([0.1, 0.0, 1.0], (101, 1))
+    tr["com"][:24] = [0.5, 0.5, 0.5]  # before the push (t < 1 s): not counted, except the last sample
+    tr["com"][25] = [0.11, 0.0, 1.0]  # the push's first sample has moved already
+    tr["com"][40] = [0.13, -0.02, 1.0]
+    tr["com"][60] = [0.09, 0.01, 0.99]
+    assert q.com_peak(tr, 1.0) == pytest.approx([0.03, 0.02, 0.01])
+
+
+def _ev(quiet, floor, sweep, mi, small_lifts=0):
+    pushes = {f"small_{d}": {"impulse_ns": 30.0, "direction": d, "survived": True, "lift_offs": small_lifts,
+                             "flights": 0, "at_rest": True} for d in ("forward", "left", "backward", "right")}
+    block = {"quiet_stance": dict(zip(("lift_offs", "sole_travel_m", "pelvis_travel_m"), quiet)), "pushes": pushes,
+             "noise_floor": {"peak_m": dict(zip("xyz", floor))}, "step_sweep": [
+                 {"impulse_ns": j, "direction": d, "survived": s is not None, "steps": s or 0, "flights": 0,
+                  "at_rest": s is not None} for d in ("forward", "backward") for j, s in sweep]}
+    return {"quality": {"policy": block},
+            "max_impulse_ns": {d: {"policy": p, "pd_baseline": b} for d, (p, b) in mi.items()},
+            "policy": {"shin_push_108ns": {"survived": True, "steps": 1}, "drop_0p55m": {"survived": True}}}
+
+
+def test_shipping_targets_read_an_evaluation_record():
+    pd = {"forward": 60, "left": 80, "backward": 40, "right": 80}
+    good = _ev((0, 0.004, 0.02), (0.01, 0.008, 0.002), [(0, 0), (60, 0), (100, 1), (160, 2)],
+               {d: (2.5 * b, b) for d, b in pd.items()})
+    t = q.shipping_targets(good)
+    assert set(t) == set(q.SHIPPING_TARGETS)
+    assert all(v["met"] for v in t.values()), {k: v for k, v in t.items() if not v["met"]}
+    assert t["steps_grow_with_impulse"]["value"] == "forward 0/0/1/2; backward 0/0/1/2"  # from the sweep
+    assert t["max_impulse_sagittal"]["value"] == pytest.approx(2.5)
+    bad = _ev((1, 0.02, 0.067), (0.046, 0.01, 0.002), [(0, 0), (60, 3), (100, 2), (160, None)],
+              {"forward": (50, 60), "left": (85, 80), "backward": (65, 40), "right": (80, 80)}, small_lifts=1)
+    t = q.shipping_targets(bad)
+    unmet = {k for k, v in t.items() if not v["met"]}
+    assert unmet == {"quiet_lift_offs", "quiet_sole_travel_m", "quiet_pelvis_travel_m", "noise_floor_m",
+                     "small_pushes_no_lift", "steps_grow_with_impulse", "max_impulse_sagittal", "max_impulse_lateral"}
+    assert t["max_impulse_sagittal"]["value"] == pytest.approx(50 / 60)
+    assert t["max_impulse_lateral"]["value"] == pytest.approx(1.0)
+    assert t["noise_floor_m"]["value"] == "0.046 / 0.010 / 0.002"
+    assert "steps_at_100ns" not in unmet  # 2 steps at 100 N s, at rest: met

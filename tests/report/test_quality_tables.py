@@ -6,9 +6,9 @@ from vpush_lib.report.quality import pushes_frame, targets_frame
 
 def _block(lift, fell_large=False):
     pushes = {"small_forward": {"impulse_ns": 30.0, "direction": "forward", "survived": True, "lift_offs": lift,
-                                "sole_travel_m": 0.02 * lift, "at_rest": True},
+                                "sole_travel_m": 0.02 * lift, "at_rest": True, "flights": 0},
               "large_forward": {"impulse_ns": 90.0, "direction": "forward", "survived": not fell_large,
-                                "lift_offs": 2, "sole_travel_m": 0.3, "at_rest": False}}
+                                "lift_offs": 2, "sole_travel_m": 0.3, "at_rest": False, "flights": 0}}
     return {"quiet_stance": {"lift_offs": lift, "sole_travel_m": 0.001 + lift * 0.05, "pelvis_travel_m": 0.01},
             "pushes": pushes, "flight_share": 0.0, "high_frequency_share": 0.1,
             "max_impulse_ns": {"forward": 50.0 + 50 * lift, "backward": 40.0, "left": 70.0, "right": 80.0}}
@@ -77,3 +77,22 @@ def test_the_evaluation_targets_read_the_shin_push_drop_noise_and_step_counts():
     assert not evaluation_targets(ev)["steps_grow_with_impulse"]["met"]  # not met by falling everywhere
     df = targets_frame({"a": ev})
     assert df.loc[EVALUATION_TARGETS["shin_push_stepping"], "a: PD hold"] == "survived, 1 steps"
+
+
+def test_the_shipping_table_sets_each_policy_beside_the_paper_and_the_pd_hold():
+    from vpush_lib.learning.quality import SHIPPING_TARGETS
+    from vpush_lib.report.quality import PAPER_READING, shipping_frame
+
+    ev = _evaluation(0)
+    ev["max_impulse_ns"] = {d: {"policy": 2.0 * b, "pd_baseline": b}
+                            for d, b in {"forward": 60, "left": 80, "backward": 40, "right": 80}.items()}
+    df = shipping_frame({"shipped": ev, "previous": _evaluation(3)})
+    assert list(df.index) == list(SHIPPING_TARGETS.values())
+    assert list(df.columns) == ["paper", "shipped", "previous", "PD hold"]
+    assert set(PAPER_READING) == set(SHIPPING_TARGETS)
+    assert df.loc[SHIPPING_TARGETS["quiet_lift_offs"], "shipped"] == "0 (met)"
+    assert df.loc[SHIPPING_TARGETS["quiet_lift_offs"], "previous"] == "3 (missed)"
+    assert df.loc[SHIPPING_TARGETS["max_impulse_sagittal"], "shipped"] == "2 (met)"
+    assert df.loc[SHIPPING_TARGETS["max_impulse_sagittal"], "previous"] == "n/a"  # no max-impulse record
+    assert df.loc[SHIPPING_TARGETS["max_impulse_sagittal"], "PD hold"] == "1"
+    assert df.loc[SHIPPING_TARGETS["noise_floor_m"], "shipped"] == "n/a"  # an evaluation older than the measure

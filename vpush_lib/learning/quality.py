@@ -11,11 +11,19 @@ stamping, on the environment's 25 Hz ``info`` (world frame, SI units):
   slower than 0.02 m/s (:func:`at_rest`);
 * **high-frequency share**: the share of the joint targets' power above 2 Hz, over the quiet stance
   and the push trials, each target's mean removed (:func:`high_frequency_share`);
-* **left/right asymmetry** of the maximum impulse, ``|J_left - J_right| / max(J_left, J_right)``.
+* **left/right asymmetry** of the maximum impulse, ``|J_left - J_right| / max(J_left, J_right)``;
+* **time to rest** after a push: from the push's start to the first sample from which the robot
+  stays at rest to the end of the watch (:func:`rest_time`);
+* **the decoder's noise floor**: the CoM's peak displacement per axis in the 3 s after a
+  :data:`FLOOR_IMPULSE_NS` push from each side (:func:`com_peak`, :func:`floor_block`): the
+  smallest motion a decoding of this policy can read above its stance;
+* **steps against impulse**: lift-offs, flights and time to rest for pushes of :data:`SWEEP_IMPULSES_NS`
+  forward and backward (:func:`step_sweep`).
 
 :func:`quality` runs the quiet stance (10 s) and pelvis pushes of :data:`IMPULSES_NS` in the four
 directions of :data:`~vpush_lib.sim.pushes.DIRECTIONS`; :func:`targets` scores a quality block
-against issue 35's targets (:data:`TARGETS`), beside the PD hold's.
+against issue 35's targets (:data:`TARGETS`), beside the PD hold's; :func:`shipping_targets`
+scores a whole ``evaluation.json`` against issue 46's shipping targets (:data:`SHIPPING_TARGETS`).
 """
 
 from __future__ import annotations
@@ -29,7 +37,9 @@ from ..sim.pushes import DIRECTIONS, Push
 
 __all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "EVALUATION_TARGETS",
            "evaluation_targets", "trace", "lift_offs", "path_length",
-           "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env"]
+           "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env",
+           "FLOOR_IMPULSE_NS", "SWEEP_IMPULSES_NS", "rest_mask", "rest_time", "com_peak", "floor_block", "step_sweep",
+           "SHIPPING_TARGETS", "shipping_targets"]
 
 #: The pelvis pushes of the quality block (N s): small, medium (about the PD hold's forward limit)
 #: and large (twice it).
@@ -39,6 +49,11 @@ REST_AFTER_S = 3.0  # s after the push
 CONTACT_N = 1.0  # N: a loaded foot
 REST_COM_SPEED = 0.05  # m/s
 REST_SOLE_SPEED = 0.02  # m/s
+#: The push (N s) whose CoM excursion is the decoder's noise floor (issue 46: <= 1.5 cm per axis).
+FLOOR_IMPULSE_NS = 5.0
+#: The impulses (N s) of the steps-against-impulse sweep, forward and backward.
+SWEEP_IMPULSES_NS = tuple(float(j) for j in range(0, 201, 20))
+SWEEP_DIRECTIONS = ("forward", "backward")
 
 #: Issue 35's targets for a policy that balances like the paper's.
 TARGETS: dict[str, str] = {
@@ -73,6 +88,7 @@ def trace(policy: Callable[[np.ndarray], np.ndarray], env, pushes: list[Push], d
             "sole_speed": np.array([[np.linalg.norm(r["left_foot_vel"]), np.linalg.norm(r["right_foot_vel"])]
                                     for r in rows]),
             "pelvis": np.array([r["pelvis"] for r in rows]), "com_vel": np.array([r["com_vel"] for r in rows]),
+            "com": np.array([r["com"] for r in rows]),
             "q_target": np.array([r["q_target"] for r in rows]), "fell": fell}
 
 
@@ -129,6 +145,69 @@ def at_rest(tr: dict[str, Any], t_s: float) -> bool:
                 and tr["sole_speed"][i].max() < REST_SOLE_SPEED)
 
 
+def rest_mask(tr: dict[str, Any]) -> np.ndarray:
+    """Per sample of trace ``tr``, whether the robot rests (the module docstring's criterion)."""
+    return (np.asarray(tr["contact"]).all(axis=1) & (np.linalg.norm(np.asarray(tr["com_vel"])[:, :2], axis=1) < REST_COM_SPEED)
+            & (np.asarray(tr["sole_speed"]).max(axis=1) < REST_SOLE_SPEED))
+
+
+def rest_time(tr: dict[str, Any], push_time_s: float) -> float | None:
+    """Seconds from ``push_time_s`` to the first sample after it from which trace ``tr`` rests at
+    every sample to its end; ``None`` where it fell or never settles."""
+    if tr["fell"]:
+        return None
+    t, ok = np.asarray(tr["t"]), rest_mask(tr)
+    after = t >= push_time_s
+    if not ok[-1] or not after.any():
+        return None
+    first = len(ok) - int(np.argmin(ok[::-1])) if not ok.all() else 0  # start of the final run at rest
+    first = max(first, int(np.argmax(after)))
+    return float(t[first] - push_time_s)
+
+
+def com_peak(tr: dict[str, Any], push_time_s: float) -> list[float]:
+    """The CoM's peak displacement (m) per axis (x, y, z) after ``push_time_s`` from its position at
+    the last sample before it."""
+    t, com = np.asarray(tr["t"]), np.asarray(tr["com"])
+    i0 = max(int(np.searchsorted(t, push_time_s)) - 1, 0)
+    return [float(v) for v in np.abs(com[i0 + 1:] - com[i0]).max(axis=0)]
+
+
+def _push_duration(env) -> float:
+    lab = getattr(env, "lab", None)
+    return lab.push_duration_s if lab is not None else 0.1  # each preset's own push length
+
+
+def floor_block(policy: Callable[[np.ndarray], np.ndarray], env, impulse_ns: float = FLOOR_IMPULSE_NS,
+                after_s: float = REST_AFTER_S) -> dict[str, Any]:
+    """The CoM's peak displacement (m) in the ``after_s`` after a pelvis push of ``impulse_ns`` from
+    each of the four sides, per side and axis, and per axis the largest over the sides (``peak_m``)."""
+    per = {}
+    for name, deg in DIRECTIONS.items():
+        tr = trace(policy, env, [Push(float(impulse_ns), deg, "pelvis", PUSH_TIME_S, _push_duration(env))],
+                   PUSH_TIME_S + after_s)
+        per[name] = {"survived": not tr["fell"], "peak_m": com_peak(tr, PUSH_TIME_S)}
+    peak = np.max([v["peak_m"] for v in per.values()], axis=0)
+    return {"impulse_ns": float(impulse_ns), "after_s": after_s, "by_direction": per,
+            "peak_m": dict(zip("xyz", (float(v) for v in peak)))}
+
+
+def step_sweep(policy: Callable[[np.ndarray], np.ndarray], env, impulses_ns=SWEEP_IMPULSES_NS,
+               directions=SWEEP_DIRECTIONS, after_s: float = REST_AFTER_S) -> list[dict[str, Any]]:
+    """Steps against impulse: one row per pelvis push of each of ``impulses_ns`` (N s) towards each of
+    ``directions`` (names of :data:`~vpush_lib.sim.pushes.DIRECTIONS`): survived, ``steps`` (lift-offs),
+    flights, at rest ``after_s`` later, and the time to rest (s; ``None``: fell or never settled)."""
+    rows = []
+    for name in directions:
+        for j in impulses_ns:
+            tr = trace(policy, env, [Push(float(j), DIRECTIONS[name], "pelvis", PUSH_TIME_S, _push_duration(env))],
+                       PUSH_TIME_S + after_s)
+            rows.append({"impulse_ns": float(j), "direction": name, "survived": not tr["fell"],
+                         "steps": lift_offs(tr["contact"]), "flights": flights(tr["contact"]),
+                         "at_rest": at_rest(tr, PUSH_TIME_S + after_s), "rest_time_s": rest_time(tr, PUSH_TIME_S)})
+    return rows
+
+
 def high_frequency_share(q_target: np.ndarray, rate_hz: float, cutoff_hz: float = 2.0) -> float:
     """The share of the power of the joint targets (n x 11) above ``cutoff_hz``: each joint's mean
     removed, the one-sided periodogram summed over joints; 0 for constant targets."""
@@ -160,8 +239,7 @@ def quality(policy: Callable[[np.ndarray], np.ndarray], env, impulses: dict[str,
                          "flights": flights(quiet["contact"])},
         "pushes": {}, "impulses_ns": dict(impulses), "push_time_s": PUSH_TIME_S, "rest_after_s": REST_AFTER_S,
     }
-    lab = getattr(env, "lab", None)
-    duration = lab.push_duration_s if lab is not None else 0.1  # each preset's own push length
+    duration = _push_duration(env)
     targets_q = [quiet["q_target"]]
     n_flight = n_trials = 0
     for size, j in impulses.items():
@@ -171,12 +249,15 @@ def quality(policy: Callable[[np.ndarray], np.ndarray], env, impulses: dict[str,
             out["pushes"][f"{size}_{name}"] = {
                 "impulse_ns": float(j), "direction": name, "survived": not tr["fell"],
                 "lift_offs": lift_offs(tr["contact"]), "sole_travel_m": path_length(tr["soles"]),
-                "flights": k, "at_rest": at_rest(tr, PUSH_TIME_S + REST_AFTER_S)}
+                "flights": k, "at_rest": at_rest(tr, PUSH_TIME_S + REST_AFTER_S),
+                "rest_time_s": rest_time(tr, PUSH_TIME_S)}
             n_trials += 1
             n_flight += k > 0
             targets_q.append(tr["q_target"])
     out["flight_share"] = n_flight / n_trials if n_trials else 0.0
     out["high_frequency_share"] = float(np.mean([high_frequency_share(q, rate) for q in targets_q if len(q) > 8]))
+    out["noise_floor"] = floor_block(policy, env)
+    out["step_sweep"] = step_sweep(policy, env)
     if max_impulse_ns is not None:
         out["max_impulse_ns"] = dict(max_impulse_ns)
         out["asymmetry"] = asymmetry(max_impulse_ns)
@@ -265,3 +346,68 @@ def make_env(preset: str, **kw: Any):
         from ..envs.push_env import ValkyriePushEnv
         return ValkyriePushEnv(episode_s=60.0, **kw)
     raise ParameterError(f"preset={preset!r}: allowed 'study' or 'lab'")
+
+
+#: Issue 46's shipping targets: a policy that balances like the paper's (still unpushed, ankle and
+#: hip for small pushes, one or two steps for large ones), read by :func:`shipping_targets`.
+SHIPPING_TARGETS: dict[str, str] = {
+    "quiet_lift_offs": "unpushed 10 s: no lift-off",
+    "quiet_sole_travel_m": "unpushed 10 s: soles move < 1 cm",
+    "quiet_pelvis_travel_m": "unpushed 10 s: pelvis moves <= 3 cm",
+    "noise_floor_m": f"CoM peak displacement after a {FLOOR_IMPULSE_NS:g} N s push <= 1.5 cm per axis (m, x / y / z)",
+    "small_pushes_no_lift": "30 N s from four sides: no lift-off",
+    "steps_at_100ns": "at most 2 steps at 100 N s forward and backward, at rest 3 s after",
+    "steps_grow_with_impulse": "steps grow with the impulse (0-200 N s forward and backward, survived pushes)",
+    "flight_share": "flights in <= 10 % of the push trials",
+    "max_impulse_sagittal": "max impulse forward and backward >= 2 x the lab PD hold's (ratio)",
+    "max_impulse_lateral": "max impulse left and right >= 1.5 x the PD hold's (ratio)",
+    "shin_push_stepping": EVALUATION_TARGETS["shin_push_stepping"],
+    "drop_lands": EVALUATION_TARGETS["drop_lands"],
+}
+
+
+def shipping_targets(ev: dict[str, Any], who: str = "policy") -> dict[str, dict[str, Any]]:
+    """Each of :data:`SHIPPING_TARGETS` for ``who`` (``"policy"`` or ``"pd_baseline"``) of the
+    evaluation record ``ev``: ``{"value", "met", "target"}``; a measure the record lacks (an
+    evaluation older than the measure) is left out."""
+    out: dict[str, tuple[Any, bool]] = {}
+    q = (ev.get("quality") or {}).get("policy" if who == "policy" else "pd_hold")
+    if q:
+        quiet = q["quiet_stance"]
+        out["quiet_lift_offs"] = (quiet["lift_offs"], quiet["lift_offs"] == 0)
+        out["quiet_sole_travel_m"] = (quiet["sole_travel_m"], quiet["sole_travel_m"] < 0.01)
+        out["quiet_pelvis_travel_m"] = (quiet["pelvis_travel_m"], quiet["pelvis_travel_m"] <= 0.03)
+        small = [v for v in q["pushes"].values() if v["impulse_ns"] == 30.0]
+        if small:
+            n = sum(v["survived"] and v["lift_offs"] == 0 for v in small)
+            out["small_pushes_no_lift"] = (f"{n} of {len(small)}", n == len(small))
+        trials = list(q["pushes"].values())
+        if "noise_floor" in q:
+            peak = q["noise_floor"]["peak_m"]
+            out["noise_floor_m"] = (" / ".join(f"{peak[a]:.3f}" for a in "xyz"), max(peak.values()) <= 0.015)
+        if "step_sweep" in q:
+            sweep = q["step_sweep"]
+            trials += sweep
+            at100 = [r for r in sweep if r["impulse_ns"] == 100.0]
+            out["steps_at_100ns"] = ("; ".join(f"{r['direction']} " + (f"{r['steps']} steps, " + ("at rest" if r["at_rest"] else "moving")
+                                                                      if r["survived"] else "fell") for r in at100),
+                                     bool(at100) and all(r["survived"] and r["steps"] <= 2 and r["at_rest"] for r in at100))
+            per, ok = [], True
+            for d in SWEEP_DIRECTIONS:
+                steps = [r["steps"] for r in sorted(sweep, key=lambda r: r["impulse_ns"]) if r["direction"] == d and r["survived"]]
+                ok &= all(a <= b for a, b in zip(steps, steps[1:]))
+                per.append(f"{d} " + "/".join(map(str, steps)))
+            out["steps_grow_with_impulse"] = ("; ".join(per), ok)
+        share = float(np.mean([v["flights"] > 0 for v in trials])) if trials else 0.0
+        out["flight_share"] = (share, share <= 0.10)
+    mi = ev.get("max_impulse_ns") or {}
+    if all(d in mi for d in ("forward", "backward", "left", "right")):
+        def ratio(d):
+            return mi[d][who] / max(mi[d]["pd_baseline"], 1e-9)
+        sag, lat = min(ratio("forward"), ratio("backward")), min(ratio("left"), ratio("right"))
+        out["max_impulse_sagittal"] = (sag, sag >= 2.0)
+        out["max_impulse_lateral"] = (lat, lat >= 1.5)
+    for k, v in evaluation_targets(ev, who).items():
+        if k in SHIPPING_TARGETS and k not in out:  # the sweep's steps-against-impulse reading wins
+            out[k] = (v["value"], v["met"])
+    return {k: {"value": out[k][0], "met": bool(out[k][1]), "target": SHIPPING_TARGETS[k]} for k in SHIPPING_TARGETS if k in out}

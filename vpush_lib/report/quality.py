@@ -8,7 +8,7 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = ["targets_frame", "pushes_frame"]
+__all__ = ["targets_frame", "pushes_frame", "shipping_frame", "PAPER_READING"]
 
 
 def _fmt(v: Any) -> str:
@@ -84,3 +84,41 @@ def pushes_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
                     rows.setdefault(label, {})[who] = (f"{v['lift_offs']} lift-offs, {v['sole_travel_m'] * 100:.1f} cm, "
                                                        f"{rest}")
     return pd.DataFrame.from_dict(rows, orient="index")
+
+
+#: What the paper shows for each of issue 46's shipping targets (its figures and text; it quotes no
+#: number for most of them).
+PAPER_READING: dict[str, str] = {
+    "quiet_lift_offs": "stands (Fig. 1: ankle strategy for small pushes)",
+    "quiet_sole_travel_m": "feet flat unpushed (Fig. 1)",
+    "quiet_pelvis_travel_m": "not reported",
+    "noise_floor_m": "ankle strategy decoded, R^2 0.95 / 0.91 over all trials (Table II)",
+    "small_pushes_no_lift": "ankle and hip strategies for small pushes (Fig. 1)",
+    "steps_at_100ns": "steps for large pushes (Fig. 1); 3 steps back after 108 N s at the shin (Fig. 5)",
+    "steps_grow_with_impulse": "ankle, hip, toe, then stepping as the push grows (Fig. 1, Fig. 7)",
+    "flight_share": "no flight shown (Figs. 1, 5)",
+    "max_impulse_sagittal": "comparable to state-of-the-art push recovery controllers (Sec. II, ref. [5])",
+    "max_impulse_lateral": "comparable to state-of-the-art push recovery controllers (Sec. II, ref. [5])",
+    "shin_push_stepping": "survived with 3 steps (Fig. 5)",
+    "drop_lands": "lands (Sec. II)",
+}
+
+
+def shipping_frame(evaluations: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """One row per target of :data:`vpush_lib.learning.quality.SHIPPING_TARGETS`: the paper's
+    reading (:data:`PAPER_READING`), per evaluated policy (``{name: evaluation record}``, e.g. the
+    shipped and the previous policy) its value and whether it meets the target, and the PD hold of
+    the first evaluation (``"PD hold"``; its max-impulse ratios are 1 by definition)."""
+    from ..learning.quality import SHIPPING_TARGETS, shipping_targets
+
+    cols = {name: shipping_targets(ev) for name, ev in evaluations.items()}
+    first = next(iter(evaluations.values()), None)
+    hold = shipping_targets(first, "pd_baseline") if first is not None else {}
+    rows = []
+    for key, text in SHIPPING_TARGETS.items():
+        row = {"target": text, "paper": PAPER_READING[key]}
+        for name, t in cols.items():
+            row[name] = f"{_fmt(t[key]['value'])} ({'met' if t[key]['met'] else 'missed'})" if key in t else "n/a"
+        row["PD hold"] = _fmt(hold[key]["value"]) if key in hold else "n/a"
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("target")
