@@ -245,11 +245,9 @@ def _fit(args: argparse.Namespace) -> int:
     df = read_trials(args.trials)
     z_nominal = None
     if args.z_nominal == "valkyrie":
-        from .envs.push_env import ValkyriePushEnv
+        from .sim.world import nominal_com_height
 
-        env = ValkyriePushEnv(sense_hz=100.0)
-        z_nominal = float(env.nominal_com_height)  # the paper's z_f, as data/results/table_ii.json
-        env.close()
+        z_nominal = nominal_com_height()  # the paper's z_f, as data/results/table_ii.json
     params = decoder.DecoderParams(z_nominal_m=z_nominal)
     if args.out is not None:
         results = decoder.write_results(df, args.out, {"trials": str(args.trials)}, k=args.k, seed=args.seed,

@@ -113,11 +113,9 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         from .decoding import decoder
 
         if trials is None:  # a simulated policy: the nominal CoM height of the model is the paper's z_f
-            from .envs.push_env import ValkyriePushEnv
+            from .sim.world import nominal_com_height
 
-            env = ValkyriePushEnv(sense_hz=100.0)
-            params = decoder.DecoderParams(z_nominal_m=float(env.nominal_com_height))
-            env.close()
+            params = decoder.DecoderParams(z_nominal_m=nominal_com_height())
         else:  # recordings of people: the same decoder with a person's body
             from .human.body import human_decoder_params
 

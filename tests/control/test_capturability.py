@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from vpush_lib.control import capturability as cap
+from vpush_lib.sim.constants import GRAVITY
 
 MODEL = cap.CaptureModel(mass_kg=100.0, com_height_m=1.0, step_time_s=0.3, stance_width_m=0.3, com_offset_m=0.0,
                          sole_front_m=0.15, sole_back_m=0.1, sole_side_m=0.05, step_length_m=0.5,
@@ -11,7 +12,7 @@ MODEL = cap.CaptureModel(mass_kg=100.0, com_height_m=1.0, step_time_s=0.3, stanc
 
 
 def test_ankle_strategy_is_the_sole_edge_over_the_pendulum_time_constant():
-    w = math.sqrt(cap.GRAVITY / 1.0)
+    w = math.sqrt(GRAVITY / 1.0)
     assert cap.max_impulse_ns(MODEL, "forward", 0) == pytest.approx(100.0 * w * 0.15)
     assert cap.max_impulse_ns(MODEL, "backward", 0) == pytest.approx(100.0 * w * 0.1)
     assert cap.max_impulse_ns(MODEL, "left", 0) == pytest.approx(100.0 * w * (0.15 + 0.05))
@@ -26,7 +27,7 @@ def test_the_bound_scales_with_the_pendulum_of_the_model_height():
 
 def test_one_forward_step_matches_the_capture_point_recursion():
     # xi_1 = e + (xi_0 - e) g must reach the new edge L + e: xi_0 <= e + L / g (Koolen et al. 2012)
-    w = math.sqrt(cap.GRAVITY)
+    w = math.sqrt(GRAVITY)
     g = math.exp(w * 0.3)
     assert cap.max_impulse_ns(MODEL, "forward", 1) == pytest.approx(100.0 * w * (0.15 + 0.5 / g))
     d2 = 0.15 + (0.5 + 0.5 / g) / g  # two steps: one more L, discounted again

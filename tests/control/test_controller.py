@@ -228,7 +228,7 @@ def test_a_t_f_law_sets_each_pushs_t_f_from_its_capture_offset(ctl):
     ``t_f = a + b d`` from the CoM's capture offset along the push, a larger push a longer t_f, and the
     plans use it; without the law t_f stays the constant."""
     from vpush_lib.control.controller import ControllerParams
-    from vpush_lib.decoding.step_optimizer import GRAVITY
+    from vpush_lib.sim.constants import GRAVITY
 
     law = ControllerParams(t_f_law=(0.4, 4.0))
     latched, seen = [], []

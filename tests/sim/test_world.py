@@ -94,3 +94,26 @@ def test_get_set_state_round_trip_is_exact(valkyrie_dir):
     finally:
         a.close()
         b.close()
+
+
+def test_the_nominal_com_height_is_the_environments_to_the_bit(valkyrie_dir):
+    from vpush_lib.envs.push_env import ValkyriePushEnv
+    from vpush_lib.sim.world import nominal_com_height
+
+    env = ValkyriePushEnv(valkyrie_dir=str(valkyrie_dir), sense_hz=100.0)
+    try:
+        assert nominal_com_height(str(valkyrie_dir)) == env.nominal_com_height
+        assert 0.8 < env.nominal_com_height < 1.2  # m: a standing adult-sized humanoid
+    finally:
+        env.close()
+    assert nominal_com_height.cache_info().currsize >= 1  # measured once, then read from the cache
+
+
+def test_the_mass_constant_is_the_simulated_robots(valkyrie_dir):
+    from vpush_lib.sim.constants import VALKYRIE_MASS
+
+    sim = ValkyrieSim(str(valkyrie_dir))
+    try:
+        assert sim.mass == pytest.approx(VALKYRIE_MASS, rel=1e-9)  # PyBullet's masses, summed
+    finally:
+        sim.close()

@@ -16,7 +16,7 @@ _NAMES = {
     "collect_controller": ".controller_trials", "decoder_params": ".controller_trials",
     "reference_trial": ".controller_trials", "loss_sources": ".controller_trials", "RecordConfig": ".controller_trials",
     "record_reference_states": ".controller_trials",
-    "GRAVITY": ".capturability", "DIRECTIONS": ".capturability", "CaptureModel": ".capturability",
+    "DIRECTIONS": ".capturability", "CaptureModel": ".capturability",
     "max_impulse_ns": ".capturability", "bounds_table": ".capturability", "from_env": ".capturability",
 }
 __all__ = sorted(_NAMES)

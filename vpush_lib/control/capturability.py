@@ -30,11 +30,11 @@ from dataclasses import dataclass
 
 from ..decoding.step_optimizer import StepParams
 from ..errors import ParameterError
+from ..sim.constants import GRAVITY
 from ..sim.robot import ACTUATED_JOINTS, SOLE_SIZE
 
-__all__ = ["GRAVITY", "DIRECTIONS", "CaptureModel", "max_impulse_ns", "bounds_table", "from_env"]
+__all__ = ["DIRECTIONS", "CaptureModel", "max_impulse_ns", "bounds_table", "from_env"]
 
-GRAVITY = 9.81
 DIRECTIONS = ("forward", "backward", "left", "right")
 
 

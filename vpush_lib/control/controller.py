@@ -40,7 +40,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..decoding import mjmpc
-from ..decoding.step_optimizer import GRAVITY, StepParams, plan_step
+from ..decoding.step_optimizer import StepParams, plan_step
+from ..sim.constants import GRAVITY
 from ..envs.push_env import ValkyriePushEnv
 from ..learning.evaluate import scan_max
 from ..provenance import provenance, write_json

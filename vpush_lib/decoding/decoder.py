@@ -42,7 +42,7 @@ from .outputs import (
     write_decoding,
     write_results,
 )
-from .params import READINGS, VALKYRIE_MASS, X_F_SOURCES, X_STARTS, DecoderParams
+from .params import READINGS, X_F_SOURCES, X_STARTS, DecoderParams
 from .scores import AXES, WINDOW_S, r2
 from .tf_law import TfModel, fit_tf_model
 from .trial import (
@@ -57,7 +57,7 @@ from .trial import (
 )
 from .validation import dcm_reconstruction_error, law_recovery, reference_rung, t_f_recovery, write_validation
 
-__all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "VALKYRIE_MASS", "AXES", "WINDOW_S", "r2", "TfModel",
+__all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "AXES", "WINDOW_S", "r2", "TfModel",
            "fit_tf_model", "TrialStart", "Trial", "trials_from_frame", "start_displacement", "sample_ratio",
            "push_window", "decision_margin", "noise_floor", "push_step", "QP_DT", "saturated_step", "remaining_steps", "plan_x_many",
            "plan_x", "plan_z", "plan", "plan_many", "recorded_rest", "fit_t_f", "per_trial_fits", "cross_validate",

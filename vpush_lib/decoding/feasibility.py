@@ -19,13 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..sim.constants import GRAVITY, VALKYRIE_MASS
 
-__all__ = ["GRAVITY", "F_MAX", "TAU_MAX", "VALKYRIE_MASS", "Wrench", "required_wrench"]
+__all__ = ["F_MAX", "TAU_MAX", "Wrench", "required_wrench"]
 
-GRAVITY = 9.81
 F_MAX = 2500.0
 TAU_MAX = 1000.0
-VALKYRIE_MASS = 135.8995945  # kg, the sum of the URDF's <mass> elements (tests/sim/test_robot.py reads it)
 
 
 @dataclass

@@ -5,9 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..errors import ParameterError
+from ..sim.constants import VALKYRIE_MASS
 from .step_optimizer import StepParams
 
-__all__ = ["X_STARTS", "X_F_SOURCES", "READINGS", "VALKYRIE_MASS", "DecoderParams"]
+__all__ = ["X_STARTS", "X_F_SOURCES", "READINGS", "DecoderParams"]
 
 
 #: Where the horizontal model starts (:class:`DecoderParams`).
@@ -19,7 +20,6 @@ X_F_SOURCES = ("step_optimiser", "oracle")
 #: The two readings of eq. (5)'s ``t_f`` (:class:`DecoderParams`): a horizon every re-plan looks ahead,
 #: or the time after the start sample at which the robot should come to rest.
 READINGS = ("fixed_horizon", "arrival_time")
-VALKYRIE_MASS = 135.8995945  # kg, the sum of the URDF's <mass> elements (tests/sim/test_robot.py reads it)
 
 
 @dataclass(frozen=True)

@@ -32,13 +32,12 @@ import pandas as pd
 from scipy.integrate import solve_ivp
 
 from ..errors import ParameterError
+from ..sim.constants import GRAVITY, VALKYRIE_MASS
 
 __all__ = ["READINGS", "quintic_coefficients", "quintic_states", "receding_ode", "reference_trials"]
 
 #: The two readings of eq. (5)'s ``t_f`` the generator can make trials of.
 READINGS = ("fixed_horizon", "arrival_time")
-_G = 9.81
-_MASS = 135.8995945  # kg, Valkyrie's (the URDF's sum; the decoder's DecoderParams.mass_kg)
 
 
 def quintic_coefficients(s0, s_f, T: float) -> np.ndarray:
@@ -92,7 +91,7 @@ def reference_trials(n_trials: int = 60, reading: str = "arrival_time", seed: in
     rng = np.random.default_rng(seed)
     n = int(round(duration_s / dt))
     t = np.arange(n) * dt
-    omega = math.sqrt(_G / com_height_m)
+    omega = math.sqrt(GRAVITY / com_height_m)
     k_start = int(round((push_time_s + push_duration_s) / dt)) + 1  # a full period after the push
     t_s = t[k_start]
     feet = {"left": np.array([0.0, half_stance_m]), "right": np.array([0.0, -half_stance_m])}
@@ -103,7 +102,7 @@ def reference_trials(n_trials: int = 60, reading: str = "arrival_time", seed: in
         J = float(rng.uniform(0.0, 1.0) if quiet else rng.uniform(*impulse_range_ns))
         ang = float(rng.uniform(0.0, 360.0))
         u = np.array([math.cos(math.radians(ang)), math.sin(math.radians(ang))])
-        dv = J / _MASS
+        dv = J / VALKYRIE_MASS
         dz = -0.004 * J / 10.0 * float(rng.uniform(0.5, 1.5))  # the height dips with the push (m) ...
         vz_c = 0.3 * dz / push_duration_s  # ... and is still going down after it (m/s)
         # the push: constant acceleration over [t_p, t_p + T], then coasting to the start sample
@@ -136,7 +135,7 @@ def reference_trials(n_trials: int = 60, reading: str = "arrival_time", seed: in
                        com_ax=a * u[0], com_ay=a * u[1], com_az=azs, cop_x=origin[0], cop_y=0.0,
                        left_foot_x=feet["left"][0], left_foot_y=feet["left"][1],
                        right_foot_x=feet["right"][0], right_foot_y=feet["right"][1],
-                       contact_left=1.0, contact_right=1.0, force_left=0.5 * _MASS * _G, force_right=0.5 * _MASS * _G)
+                       contact_left=1.0, contact_right=1.0, force_left=0.5 * VALKYRIE_MASS * GRAVITY, force_right=0.5 * VALKYRIE_MASS * GRAVITY)
         num = df.select_dtypes("number").columns.drop(["trial_id"])
         df[num] = df[num].astype(np.float32).astype(float)  # the environment's float32 rows
         frames.append(df[SCHEMA])

@@ -30,10 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError, StepInfeasible
+from ..sim.constants import GRAVITY
 
-__all__ = ["GRAVITY", "StepParams", "StepPlan", "dcm", "inside_support", "plan_step"]
+__all__ = ["StepParams", "StepPlan", "dcm", "inside_support", "plan_step"]
 
-GRAVITY = 9.81
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,10 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError
+from ..sim.constants import GRAVITY, VALKYRIE_MASS
 from ..trials.rollouts import SCHEMA
 from . import mjmpc
-from .step_optimizer import GRAVITY, StepParams, plan_step
+from .step_optimizer import StepParams, plan_step
 
 __all__ = ["synthetic_trials", "closed_loop_trials"]
 
@@ -81,7 +82,7 @@ def synthetic_trials(n_trials: int = 40, seed: int = 0, dt: float = 0.04, durati
 def closed_loop_trials(n_trials: int = 40, seed: int = 0, law_x=None, law_z=None, noise_m: float = 1e-4,
                        dt: float = 0.04, control_dt: float = 0.02, duration_s: float = 3.0, push_time_s: float = 0.5,
                        push_duration_s: float = 0.1, com_height: float = 1.05, v_max: float = 0.9,
-                       step_params=None, mass_kg: float = 135.8995945) -> tuple[pd.DataFrame, pd.DataFrame]:
+                       step_params=None, mass_kg: float = VALKYRIE_MASS) -> tuple[pd.DataFrame, pd.DataFrame]:
     """``(trials, truth)`` made by the paper's closed loop, with a known ``t_f`` law per axis: the
     ground truth of :mod:`vpush_lib.decoding.decoder` (rung (a) of its validation).
 

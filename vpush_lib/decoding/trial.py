@@ -18,7 +18,7 @@ import pandas as pd
 from ..errors import ParameterError
 from .params import DecoderParams
 from .scores import AXES, MIN_DISPLACEMENT_M, WINDOW_S
-from .step_optimizer import GRAVITY
+from ..sim.constants import GRAVITY
 
 __all__ = ["TrialStart", "Trial", "trials_from_frame", "start_displacement", "sample_ratio", "push_window",
            "decision_margin", "noise_floor"]

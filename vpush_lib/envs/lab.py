@@ -39,7 +39,8 @@ from ..errors import ParameterError
 from ..origins import origins
 from ..sim.pushes import Push
 from ..sim.robot import ACTUATED_JOINTS
-from ..sim.world import GRAVITY, compiled_module
+from ..sim.constants import GRAVITY
+from ..sim.world import compiled_module
 from .config import EnvConfig
 from .observation import OBS_DIM, obs_slices
 from .push_env import ValkyriePushEnv

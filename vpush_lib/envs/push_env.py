@@ -28,7 +28,8 @@ from ..errors import ParameterError
 from ..sim.limits import actuated_limits
 from ..sim.pushes import PUSH_LINKS, Push, RandomPushSchedule
 from ..sim.robot import nominal_joint_vector
-from ..sim.world import GRAVITY, Readings, ValkyrieSim, render_rgb
+from ..sim.constants import GRAVITY
+from ..sim.world import Readings, ValkyrieSim, render_rgb, stand
 from . import reference_states
 from .config import EnvConfig
 from .observation import OBS_BOUND, OBS_DIM, OBS_LAYOUT, ButterworthFilter, obs_slices
@@ -128,11 +129,8 @@ class ValkyriePushEnv(gym.Env):
         self._inv_weight = 1.0 / (sim.mass * GRAVITY)
         self._raw = np.zeros(OBS_DIM)
         # Stand the nominal pose with the soles on the ground.
-        sim.set_pose(self.q_nominal, [0, 0, 1.2])
-        soles = sim.sole_positions()
-        z0 = 1.2 - float(soles[:, 2].min())
+        z0 = stand(sim, self.q_nominal, self.config.drop_height_m)
         self.base_start = [0.0, 0.0, z0]
-        sim.set_pose(self.q_nominal, [0.0, 0.0, z0 + self.config.drop_height_m])
         self._initial_state = sim.save()
         # After restoreState, getContactPoints still lists the last step's contacts; a reset
         # therefore reports the readings taken here, before any step (no contact force yet).

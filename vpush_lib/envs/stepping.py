@@ -32,7 +32,7 @@ from ..errors import ParameterError
 from ..origins import origins
 from ..sim.robot import SOLE_SIZE
 from ..sim.support import in_support
-from ..sim.world import GRAVITY
+from ..sim.constants import GRAVITY
 
 __all__ = ["SteppingConfig", "capture_point", "in_stance_polygon", "StepTracker"]
 

@@ -12,7 +12,7 @@ _NAMES = {
     "FORCE_CHANNEL": ".loaders", "RecordingError": ".loaders", "segment_com": ".loaders",
     "read_table": ".loaders", "read_c3d": ".loaders", "impulse_from_force": ".loaders",
     "load_recordings": ".loaders", "write_c3d": ".loaders",
-    "GRAVITY": ".surrogate", "SURROGATE_LABEL": ".surrogate", "HumanParams": ".surrogate",
+    "SURROGATE_LABEL": ".surrogate", "HumanParams": ".surrogate",
     "simulate_trial": ".surrogate", "surrogate_trials": ".surrogate",
     "HUMAN_MASS_KG": ".body", "HUMAN_COM_HEIGHT_M": ".body", "human_decoder_params": ".body",
 }

@@ -30,11 +30,11 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError
+from ..sim.constants import GRAVITY
 from ..trials.rollouts import SCHEMA
 
-__all__ = ["GRAVITY", "SURROGATE_LABEL", "HumanParams", "simulate_trial", "surrogate_trials"]
+__all__ = ["SURROGATE_LABEL", "HumanParams", "simulate_trial", "surrogate_trials"]
 
-GRAVITY = 9.81
 SURROGATE_LABEL = "SURROGATE human data (published models, not recordings)"
 
 

@@ -22,6 +22,8 @@ from typing import Callable
 from ..decoding.outputs import RESULT_FILES
 from ..errors import ParameterError
 from ..paths import CACHE, SECOND_DIR, load_result, relative, require, resolve, resolve_policy
+from ..sim.constants import GRAVITY
+from ..sim.world import nominal_com_height
 
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
@@ -143,7 +145,7 @@ def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1
     from ..provenance import FIT_CODE, atomic_path, code_digest, file_sha256, load_pickle, params_hash
     from ..trials.rollouts import read_trials
 
-    params = decoder.DecoderParams(z_nominal_m=_valkyrie_z_nominal()) if params is None else params
+    params = decoder.DecoderParams(z_nominal_m=nominal_com_height()) if params is None else params
     key = params_hash({"file": file_sha256(path), "params": dataclasses.asdict(params), "k": k, "seed": seed,
                        "code": code_digest(FIT_CODE)})
     cache = CACHE / f"decoded_{key}.pkl"
@@ -158,15 +160,6 @@ def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1
     return res
 
 
-def _valkyrie_z_nominal() -> float:
-    """The nominal pose's CoM height (m): the paper's ``z_f`` for Valkyrie's trials."""
-    from ..envs.push_env import ValkyriePushEnv
-
-    env = ValkyriePushEnv(sense_hz=100.0)
-    try:
-        return float(env.nominal_com_height)
-    finally:
-        env.close()
 
 
 # --- one function per result file -----------------------------------------------------------------
@@ -320,7 +313,7 @@ def decoder_tables(s: Settings) -> Path:
 
     path = policy_trials(s)
     off = policy_trials(s, off_com=True) if s.off_com_trials > 0 else None
-    z_nominal = _valkyrie_z_nominal()  # the paper's z_f: the nominal pose's CoM height
+    z_nominal = nominal_com_height()  # the paper's z_f: the nominal pose's CoM height
     source = {"trials": relative(path), "policy": s.policy, "impulse_range_ns": [s.impulse_min, s.impulse_max],
               "environment": trial_environment(path)}
     decoder.write_results(read_trials(path), s.results, source, k=s.k, seed=s.seed, n_jobs=-1, z_nominal_m=z_nominal, progress=False,
@@ -544,7 +537,7 @@ def sensitivity(s: Settings) -> Path:
     path = policy_trials(s)
     df = read_trials(path)
     decode = _decode_cached(path)
-    params = decoder.DecoderParams(z_nominal_m=_valkyrie_z_nominal())
+    params = decoder.DecoderParams(z_nominal_m=nominal_com_height())
     table = sens.sensitivity(df, params, k=s.k, seed=s.seed, decode=decode, n_jobs=-1)  # CV on every core, as decoded()
     oracle = decoded(path, decoder.DecoderParams(x_f_source="oracle"), s.k, s.seed)
     lost = {}
@@ -588,7 +581,7 @@ def controller_law(s: Settings) -> Path | None:
         truth = {}
         for tr in res["trials"]:  # the law at the recorded start sample (the controller latched it there)
             st = tr.start
-            omega = math.sqrt(9.81 / st.z_f)
+            omega = math.sqrt(GRAVITY / st.z_f)
             d = abs(float((st.c0 - st.origin) @ st.u)) + abs(float(st.v0 @ st.u)) / omega
             truth[st.trial_id] = float(np.clip(cp.t_f_law[0] + cp.t_f_law[1] * d, *cp.t_f_range))
         fits = res["fits"][res["fits"]["kept"] & (res["fits"]["axis"] == "x")]
