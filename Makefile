@@ -17,7 +17,7 @@ ifeq ($(VPUSH_VALKYRIE_DIR),)
 endif
 export MPLBACKEND := Agg
 
-.PHONY: venv test book book-small bench train clean lab lock sysdeps sysdeps-book
+.PHONY: venv test test-quick book book-small bench train clean lab lock sysdeps sysdeps-book
 
 venv: $(STAMP)
 
@@ -56,6 +56,11 @@ $(STAMP): requirements.lock pyproject.toml setup.py vpush_lib/sim/pdloop.c
 test: sysdeps $(STAMP)
 	$(VENV)/bin/ruff check vpush_lib tests bench book
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q --durations=15 -n $(TEST_WORKERS) --dist loadfile  # one OpenMP thread: t-SNE spin-waits 6x slower beside another process
+
+# The fast tier: the tests that need no simulated robot and take seconds (marker `quick`,
+# tests/conftest.py); for a change's first check. `make test` stays the whole suite.
+test-quick: $(STAMP)
+	OMP_NUM_THREADS=1 $(PY) -m pytest -q -m quick -n $(TEST_WORKERS) --dist loadfile
 
 book: sysdeps-book $(STAMP)
 	$(PY) book/build.py --settings full
