@@ -12,7 +12,10 @@ Two input formats, one trial per file or many per table:
   The impulse is the integral of the push force while it exceeds 5 % of its peak; the push starts
   at that onset.
 
-Velocities and accelerations are central differences of the positions.
+Velocities and accelerations are central differences of the positions low-passed at
+``cutoff_hz`` (:mod:`.filtering`: a zero-lag Butterworth, by default Winter's 6 Hz; 0 differences the
+positions as recorded). The positions in the table stay as recorded: the decoder scores its plans
+against them, and only the state it starts from (velocity, acceleration) comes from the filter.
 """
 
 from __future__ import annotations
@@ -23,10 +26,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import RecordingError
+from ..errors import ParameterError, RecordingError
 from ..trials.rollouts import SCHEMA
+from . import filtering
+from .filtering import DEFAULT_CUTOFF_HZ
 
-__all__ = ["SEGMENTS", "MARKERS", "REQUIRED_COLUMNS", "FORCE_CHANNEL", "RecordingError", "segment_com",
+__all__ = ["SEGMENTS", "MARKERS", "REQUIRED_COLUMNS", "FORCE_CHANNEL", "DEFAULT_CUTOFF_HZ", "RecordingError", "segment_com",
            "read_table", "read_c3d", "impulse_from_force", "load_recordings", "write_c3d"]
 
 #: Winter (2009) Table 4.1: (segment, proximal marker(s), distal marker(s), mass fraction, CoM
@@ -64,22 +69,36 @@ def segment_com(markers: dict[str, np.ndarray]) -> np.ndarray:
     return com / sum(s[3] for s in SEGMENTS)
 
 
-def _derivatives(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    v = np.gradient(x, t)
-    return v, np.gradient(v, t)
+def _check_filter(t: np.ndarray, cutoff_hz: float, trial_id: int, source: str) -> float:
+    """``cutoff_hz`` checked against the trial's sample rate (0: no filter; see :mod:`.filtering`)."""
+    if filtering.check_cutoff(cutoff_hz) == 0.0:
+        return 0.0
+    try:
+        fs = filtering.sample_rate(t)
+    except ParameterError as exc:
+        raise RecordingError(f"{source}: trial {trial_id}: {exc}") from None
+    try:
+        return filtering.check_cutoff(cutoff_hz, fs)
+    except ParameterError as exc:
+        raise ParameterError(f"{exc} ({source}, trial {trial_id})") from None
 
 
-def _to_schema(trial_id: int, t: np.ndarray, com: np.ndarray, impulse_ns: float, push_time_s: float,
+def _to_schema(trial_id: int, t: np.ndarray, com: np.ndarray, impulse_ns: float, push_time_s: float | None,
                direction_deg: float = 0.0, feet: dict[str, np.ndarray] | None = None,
-               source: str = "") -> pd.DataFrame:
+               source: str = "", cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> pd.DataFrame:
+    """One trial in the trial schema: ``com`` (n x 3, m) as recorded, its velocity and acceleration
+    (and the feet's velocities) from the positions low-passed at ``cutoff_hz``; ``push_time_s=None``:
+    the onset of motion (:func:`_onset_from_motion`, on the filtered velocity)."""
     if len(t) < 5:
         raise RecordingError(f"{source}: trial {trial_id} has {len(t)} samples; need at least 5")
     if not np.all(np.diff(t) > 0):
         raise RecordingError(f"{source}: time is not strictly increasing in trial {trial_id}")
     if not np.all(np.isfinite(com)):
         raise RecordingError(f"{source}: CoM has NaN or inf values in trial {trial_id}")
-    vel = np.column_stack([_derivatives(t, com[:, i])[0] for i in range(3)])
-    acc = np.column_stack([_derivatives(t, com[:, i])[1] for i in range(3)])
+    cutoff_hz = _check_filter(t, cutoff_hz, trial_id, source)
+    vel, acc = filtering.derivatives(t, com, cutoff_hz)
+    if push_time_s is None:
+        push_time_s = _onset_from_motion(t, vel[:, 0])
     n = len(t)
     df = pd.DataFrame({c: np.zeros(n) for c in SCHEMA})
     df["trial_id"] = trial_id
@@ -102,13 +121,14 @@ def _to_schema(trial_id: int, t: np.ndarray, com: np.ndarray, impulse_ns: float,
             continue
         for i, a in enumerate("xyz"):
             df[f"{side}_foot_{a}"] = pos[:, i]
-            df[f"{side}_foot_v{a}"] = np.gradient(pos[:, i], t)
+            df[f"{side}_foot_v{a}"] = filtering.derivatives(t, pos[:, i], cutoff_hz)[0]
     df["contact_left"] = df["contact_right"] = 1.0
     return df[SCHEMA]
 
 
-def read_table(path: str | os.PathLike) -> pd.DataFrame:
-    """Tabular recordings (CSV or Parquet) into the trial schema."""
+def read_table(path: str | os.PathLike, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> pd.DataFrame:
+    """Tabular recordings (CSV or Parquet) into the trial schema (derivatives of positions low-passed
+    at ``cutoff_hz``, Hz; 0: as recorded)."""
     path = Path(path)
     raw = pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
     missing = [c for c in REQUIRED_COLUMNS if c not in raw.columns]
@@ -120,22 +140,25 @@ def read_table(path: str | os.PathLike) -> pd.DataFrame:
         com = np.column_stack([g["com_x"], g["com_y"] if "com_y" in g else np.zeros(len(g)), g["com_z"]]).astype(float)
         if np.nanmax(np.abs(com[:, 2])) > 5.0:
             raise RecordingError(f"{path.name}: com_z up to {np.nanmax(np.abs(com[:, 2])):.0f}: expected metres")
-        push = float(g["push_time_s"].iloc[0]) if "push_time_s" in g else _onset_from_motion(t, com[:, 0])
+        push = float(g["push_time_s"].iloc[0]) if "push_time_s" in g else None
         feet = {side: g[[f"{side}_foot_{a}" for a in "xyz"]].to_numpy(dtype=float)
                 for side in ("left", "right") if f"{side}_foot_x" in g}
         out.append(_to_schema(int(tid), t, com, float(g["impulse_ns"].iloc[0]), push,
-                              float(g["direction_deg"].iloc[0]) if "direction_deg" in g else 0.0, feet, path.name))
+                              float(g["direction_deg"].iloc[0]) if "direction_deg" in g else 0.0, feet, path.name,
+                              cutoff_hz))
     return pd.concat(out, ignore_index=True)
 
 
-def _onset_from_motion(t: np.ndarray, x: np.ndarray, speed: float = 0.05) -> float:
-    v = np.abs(np.gradient(x, t))
+def _onset_from_motion(t: np.ndarray, vx: np.ndarray, speed: float = 0.05) -> float:
+    """The push time: 0.05 s before the CoM speed ``|vx|`` (m/s) first exceeds ``speed``."""
+    v = np.abs(vx)
     k = int(np.argmax(v > speed)) if np.any(v > speed) else 0
     return float(max(t[0], t[k] - 0.05))
 
 
-def read_c3d(path: str | os.PathLike, trial_id: int = 0) -> pd.DataFrame:
-    """One C3D trial into the trial schema (CoM from a ``CoM`` marker or the segment model)."""
+def read_c3d(path: str | os.PathLike, trial_id: int = 0, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> pd.DataFrame:
+    """One C3D trial into the trial schema (CoM from a ``CoM`` marker or the segment model; derivatives
+    of positions low-passed at ``cutoff_hz``, Hz; 0: as recorded)."""
     import ezc3d
 
     path = Path(path)
@@ -165,7 +188,7 @@ def read_c3d(path: str | os.PathLike, trial_id: int = 0) -> pd.DataFrame:
     force = np.asarray(c["data"]["analogs"])[0, alabels.index(FORCE_CHANNEL)]
     impulse, onset = impulse_from_force(force, arate)
     feet = {side: markers[f"{side[0].upper()}ANK"] for side in ("left", "right") if f"{side[0].upper()}ANK" in markers}
-    return _to_schema(trial_id, t, com, impulse, onset, 0.0, feet, path.name)
+    return _to_schema(trial_id, t, com, impulse, onset, 0.0, feet, path.name, cutoff_hz)
 
 
 def impulse_from_force(force: np.ndarray, rate_hz: float, fraction: float = 0.05) -> tuple[float, float]:
@@ -181,8 +204,10 @@ def impulse_from_force(force: np.ndarray, rate_hz: float, fraction: float = 0.05
     return float(np.sum(np.abs(force[on])) / rate_hz), onset
 
 
-def load_recordings(folder: str | os.PathLike) -> pd.DataFrame:
-    """Every ``*.c3d``, ``*.csv`` and ``*.parquet`` in ``folder`` (trial ids renumbered in file order)."""
+def load_recordings(folder: str | os.PathLike, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> pd.DataFrame:
+    """Every ``*.c3d``, ``*.csv`` and ``*.parquet`` in ``folder`` (trial ids renumbered in file order;
+    derivatives of positions low-passed at ``cutoff_hz``, Hz; 0: as recorded)."""
+    filtering.check_cutoff(cutoff_hz)
     folder = Path(folder)
     if not folder.is_dir():
         raise RecordingError(f"{folder} is not a folder of recordings")
@@ -191,7 +216,7 @@ def load_recordings(folder: str | os.PathLike) -> pd.DataFrame:
         raise RecordingError(f"{folder} holds no .c3d, .csv or .parquet recordings")
     frames, next_id = [], 0
     for f in files:
-        df = read_c3d(f, next_id) if f.suffix.lower() == ".c3d" else read_table(f)
+        df = read_c3d(f, next_id, cutoff_hz) if f.suffix.lower() == ".c3d" else read_table(f, cutoff_hz)
         ids = {old: next_id + i for i, old in enumerate(sorted(df["trial_id"].unique()))}
         df["trial_id"] = df["trial_id"].map(ids)
         next_id += len(ids)
