@@ -61,7 +61,7 @@ def test_the_option_set_is_the_documented_one():
     # the flags vpush decode declared by hand before its options came from DecodeConfig, and --no-png
     assert set(_flags("decode")) == {"--help", "--out", "--scheduler", "--trials", "--n-trials", "--impulse-min",
                                      "--impulse-max", "--seed", "--n-jobs", "--k", "--env-id", "--no-max-impulse",
-                                     "--no-png"}
+                                     "--no-png", "--cutoff-hz"}
 
 
 def test_parsing_the_defaults_gives_the_dataclass_defaults():

@@ -10,6 +10,8 @@ The option's type follows the annotation:
 * ``bool``: ``--x`` (``store_true``) when the default is ``False``, ``--no-x`` when it is ``True``.
 * ``tuple[X, ...]``, ``list[X]``: a comma list; ``tuple[X, X]`` with one flag per element: one option each.
 * ``dict[str, float]``: a comma list of ``key`` or ``key=weight`` (weight 1 when left out).
+* any of these with ``metadata["type"]``: that callable parses the text instead (e.g. a number or
+  ``none``).
 
 A command states each field it does not expose, with the reason (``not_options``): a field neither
 exposed nor listed is an error, so that a new field needs a decision.
@@ -150,7 +152,9 @@ class FieldOptions:
                                         default=None if self.overrides else default[i],
                                         help=f"{part.replace('%', '%%')} [default: {_shown(default[i])}]")
                 continue
-            if origin in (tuple, list):
+            if "type" in f.metadata:
+                kind = f.metadata["type"]
+            elif origin in (tuple, list):
                 kind = comma_list(args[0] if args else str)
             elif origin is dict:
                 kind = comma_weights

@@ -3,7 +3,11 @@
 Record the policy's behaviour under pushes (or read recorded trials), decode them with the study's
 decoder (:mod:`vpush_lib.decoding.decoder`: ``t_f`` per trial in-sample, k-fold cross-validated R^2
 per strategy and axis beside the one-``t_f`` null, Table II), and write a report. The output folder
-appears only when everything succeeded (it is built beside the target and renamed).
+appears only when everything succeeded (it is built beside the target and renamed). Recorded trials
+(``--trials``) are read by :mod:`vpush_lib.human.loaders`, the velocities and accelerations the
+decoder starts from differenced from positions low-passed at ``--cutoff-hz``
+(:mod:`vpush_lib.human.filtering`), the scores against the positions as recorded; the cut-off is in
+``provenance.json`` and in the source of every result file.
 
 Output folder: the decoder's files in the schema of ``data/results/``
 (:data:`vpush_lib.decoding.decoder.RESULT_FILES`: ``table_ii.json``, ``tf_models.json``,
@@ -29,6 +33,7 @@ import pandas as pd
 
 from . import ENV_ID
 from .errors import DecodingError, ParameterError
+from .human.filtering import DEFAULT_CUTOFF_HZ, check_cutoff, cutoff_arg
 from .provenance import provenance, write_json
 
 # The stages (simulator, torch, sklearn, plotly) are imported inside the functions that use them, as in
@@ -58,12 +63,18 @@ class DecodeConfig:
     duration_s: float = 3.5
     png: bool = field(default=True, metadata={"help": "skip the figures' PNGs (kaleido starts a Chrome, about 9 s); "
                                                       "the HTML figures stay"})
+    cutoff_hz: float = field(default=DEFAULT_CUTOFF_HZ, metadata={
+        "help": "with --trials: cut-off (Hz) of the zero-lag Butterworth low-pass of the recorded positions before "
+                "they are differentiated (Winter 2009's 6 Hz; 0 or none: raw differences; allowed 0.5 Hz up to "
+                "below half the sample rate); the decoding is scored against the unfiltered positions",
+        "type": cutoff_arg})
 
     def validate(self) -> None:
         if self.k < 2:
             raise ParameterError(f"k={self.k} out of range: allowed >= 2 folds")
         if self.n_trials < self.k:
             raise ParameterError(f"n_trials={self.n_trials} out of range: allowed >= k={self.k}")
+        check_cutoff(self.cutoff_hz)  # against the sample rate once the recordings are read
 
 
 def _check_env(env_id: str) -> None:
@@ -92,14 +103,15 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         _check_env(cfg.env_id)
         policy = policies.load(None if policy_spec is None else str(policy_spec))  # fails early on a bad model
         source = {"policy": policy.name, "policy_digest": policy.digest}
-    else:
-        source = {"trials": str(trials)}
+    else:  # read first: a recording or a cut-off out of range writes nothing
+        source = {"trials": str(trials), "cutoff_hz": cfg.cutoff_hz}
+        recorded = human.load_recordings(trials, cutoff_hz=cfg.cutoff_hz)
     tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     try:
         if trials is not None:
-            df = human.load_recordings(trials)
+            df = recorded
         else:
             ccfg = CollectConfig(n_trials=cfg.n_trials, impulse_range_ns=tuple(cfg.impulse_range_ns), seed=cfg.seed,
                                  n_jobs=cfg.n_jobs, sagittal_fraction=cfg.sagittal_fraction,
@@ -143,7 +155,8 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
 
             write_json(tmp / "gait.json", provenance({"cutoff_hz": 2.0, **source}, seed=cfg.seed, **gait.survival(df),
                                                      summary=gait.summarize(gait.view(df, res["cv"]))))
-        write_json(tmp / "provenance.json", provenance(asdict(cfg), seed=cfg.seed, **source, **extra))
+        settings = {**asdict(cfg), "cutoff_hz": cfg.cutoff_hz if trials is not None else None}  # recordings only
+        write_json(tmp / "provenance.json", provenance(settings, seed=cfg.seed, **source, **extra))
         os.replace(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
