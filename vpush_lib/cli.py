@@ -107,13 +107,15 @@ def train_config(args: argparse.Namespace):
     from .learning.trpo import TrainConfig
 
     train, env, reward, pushes = (g.values(args) for g in train_options().values())
-    if train.get("preset") == "lab":  # the lab's settings, but for the run's length, seed and checkpoints
-        from .learning.presets import LAB_FREE, lab_train_config
+    from .learning.presets import get_preset
+    from .learning.trpo import preset_config
 
-        free = {k: v for k, v in train.items() if k in LAB_FREE and k != "log_std_init"}
+    preset = get_preset(train.get("preset"))
+    if preset.free_fields is not None:  # the lab's settings, but for the run's length, seed and checkpoints
+        free = {k: v for k, v in train.items() if k in preset.free_fields and k != "log_std_init"}
         if getattr(args, "lab_log_std_init", None) is not None:  # an ablation of the lab's exploration
             free["log_std_init"] = args.lab_log_std_init
-        return lab_train_config(env=_lab_env(getattr(args, "lab_env", None)), **free)
+        return preset_config(preset.name, env=_lab_env(getattr(args, "lab_env", None)), **free)
     env = {**TrainConfig().env, **env}
     if env.get("reference_states") is None:  # --reference-prob applies to --reference-states only
         env.pop("reference_prob", None)
@@ -245,7 +247,7 @@ def _fit(args: argparse.Namespace) -> int:
     df = read_trials(args.trials)
     z_nominal = None
     if args.z_nominal == "valkyrie":
-        from .sim.world import nominal_com_height
+        from .sim.stance import nominal_com_height
 
         z_nominal = nominal_com_height()  # the paper's z_f, as data/results/table_ii.json
     params = decoder.DecoderParams(z_nominal_m=z_nominal)

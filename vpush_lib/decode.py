@@ -125,7 +125,7 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         from .decoding import decoder
 
         if trials is None:  # a simulated policy: the nominal CoM height of the model is the paper's z_f
-            from .sim.world import nominal_com_height
+            from .sim.stance import nominal_com_height
 
             params = decoder.DecoderParams(z_nominal_m=nominal_com_height())
         else:  # recordings of people: the same decoder with a person's body

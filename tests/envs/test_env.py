@@ -206,8 +206,8 @@ def test_reward_terms_by_hand(env_factory):
     r_i = w_i exp(-alpha_i e_i^2) with the RewardConfig defaults (w, alpha) = pose (0.2, 20),
     com_pos (0.2, 50), com_vel (0.2, 5), grf (0.1, 5), feet (0.15, 50); c_foot 0.1, c_body 1,
     k_power 1e-5; and here w_dcm 0.3 (alpha 10), c_flight 0.5, w_smooth 0.2 (alpha 200), k_rate 2, k_rise 4."""
-    from vpush_lib.sim.constants import GRAVITY
     from vpush_lib.envs.rewards import RewardConfig
+    from vpush_lib.sim.constants import GRAVITY
 
     rc = RewardConfig(w_dcm=0.3, c_flight=0.5, w_smooth=0.2, k_rate=2.0, k_rise=4.0)
     env = env_factory(sense_hz=100.0, reward=rc)

@@ -364,7 +364,7 @@ def test_bad_lab_parameters_name_the_parameter_and_range():
 
 # ---------------------------------------------------------------- TRPO
 def test_the_lab_trpo_settings_are_the_protocols(protocol):
-    from vpush_lib.learning.presets import lab_train_config
+    from vpush_lib.learning.trpo import lab_train_config
 
     cfg = lab_train_config(timesteps=1000)
     protocol = " ".join(protocol.split())
@@ -402,7 +402,7 @@ def test_the_bounded_policy_keeps_its_std_within_the_bounds():
 
 def test_vpush_train_preset_lab_gives_the_lab_config():
     from vpush_lib.cli import parser, train_config
-    from vpush_lib.learning.presets import lab_train_config
+    from vpush_lib.learning.trpo import lab_train_config
 
     args = parser().parse_args(["train", "--preset", "lab", "--timesteps", "5000", "--seed", "3"])
     assert train_config(args) == lab_train_config(timesteps=5000, seed=3)
@@ -455,7 +455,7 @@ def test_the_offset_action_ablation_holds_the_pose_at_zero(valkyrie_dir):
 
 def test_a_lab_ablation_from_the_command_line():
     from vpush_lib.cli import parser, train_config
-    from vpush_lib.learning.presets import lab_train_config
+    from vpush_lib.learning.trpo import lab_train_config
 
     args = parser().parse_args(["train", "--preset", "lab", "--lab-env", "action_mode=offset,push_force_std_n=600",
                                 "--lab-log-std-init", "-1.5"])

@@ -98,7 +98,7 @@ def test_get_set_state_round_trip_is_exact(valkyrie_dir):
 
 def test_the_nominal_com_height_is_the_environments_to_the_bit(valkyrie_dir):
     from vpush_lib.envs.push_env import ValkyriePushEnv
-    from vpush_lib.sim.world import nominal_com_height
+    from vpush_lib.sim.stance import nominal_com_height
 
     env = ValkyriePushEnv(valkyrie_dir=str(valkyrie_dir), sense_hz=100.0)
     try:

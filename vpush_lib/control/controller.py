@@ -41,10 +41,10 @@ import pinocchio as pin
 
 from ..decoding import mjmpc
 from ..decoding.step_optimizer import StepParams, plan_step
-from ..sim.constants import GRAVITY
 from ..envs.push_env import ValkyriePushEnv
 from ..learning.evaluate import scan_max
 from ..provenance import provenance, write_json
+from ..sim.constants import GRAVITY
 from ..sim.pushes import DIRECTIONS, Push
 from .wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyController
 

@@ -16,9 +16,9 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError
+from ..sim.constants import GRAVITY
 from .params import DecoderParams
 from .scores import AXES, MIN_DISPLACEMENT_M, WINDOW_S
-from ..sim.constants import GRAVITY
 
 __all__ = ["TrialStart", "Trial", "trials_from_frame", "start_displacement", "sample_ratio", "push_window",
            "decision_margin", "noise_floor"]

@@ -39,15 +39,23 @@ import numpy as np
 import pybullet as p
 
 from ..errors import ParameterError
-from ..sim.pushes import Push
 from ..sim.constants import GRAVITY
+from ..sim.pushes import Push
 from ..sim.world import compiled_module
 from .config import EnvConfig
+from .lab_config import (
+    LAB_GAINS,
+    LAB_JOINT_BOUNDS,
+    LAB_REWARD,
+    LAB_TORQUE_LIMITS,
+    LAB_VELOCITY_LIMITS,
+    KalmanConfig,
+    LabConfig,
+    LabRewardConfig,
+)
+from .lab_reward import lab_reward, support_centre
 from .observation import OBS_DIM, obs_slices
 from .push_env import ValkyriePushEnv
-from .lab_config import (LAB_GAINS, LAB_JOINT_BOUNDS, LAB_REWARD, LAB_TORQUE_LIMITS, LAB_VELOCITY_LIMITS,
-                         KalmanConfig, LabConfig, LabRewardConfig)
-from .lab_reward import lab_reward, support_centre
 from .stepping import StepTracker
 
 __all__ = ["LAB_GAINS", "LAB_TORQUE_LIMITS", "LAB_VELOCITY_LIMITS", "LAB_JOINT_BOUNDS", "LAB_REWARD",

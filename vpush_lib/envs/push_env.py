@@ -25,11 +25,12 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import ParameterError
+from ..sim.constants import GRAVITY
 from ..sim.limits import actuated_limits
 from ..sim.pushes import PUSH_LINKS, Push, RandomPushSchedule
 from ..sim.robot import nominal_joint_vector
-from ..sim.constants import GRAVITY
-from ..sim.world import Readings, ValkyrieSim, render_rgb, stand
+from ..sim.stance import stand
+from ..sim.world import Readings, ValkyrieSim, render_rgb
 from . import reference_states
 from .config import EnvConfig
 from .observation import OBS_BOUND, OBS_DIM, OBS_LAYOUT, ButterworthFilter, obs_slices

@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 from ..errors import ParameterError
 from ..origins import origins
+from ..sim.constants import GRAVITY
 from ..sim.robot import SOLE_SIZE
 from ..sim.support import in_support
-from ..sim.constants import GRAVITY
 
 __all__ = ["SteppingConfig", "capture_point", "in_stance_polygon", "StepTracker"]
 

@@ -1,5 +1,5 @@
 """Learning and judging the black-box policy (paper Sec. II-B/C): TRPO training with its curriculum
-and resume (:mod:`.trpo`), the policy interface and loaders (:mod:`.policies`), push-recovery
+and resume (:mod:`.trpo`; its configuration :mod:`.train_config`), the presets as objects (:mod:`.presets`), the policy interface and loaders (:mod:`.policies`), push-recovery
 evaluation (:mod:`.evaluate`) and the registry of training runs (:mod:`.registry`). Floor 3.
 """
 
@@ -15,8 +15,9 @@ _NAMES = {
     "obs_noise_comparison": ".evaluate", "noise_diagnosis": ".evaluate",
     "evaluate_policy_folder": ".evaluate", "add_obs_noise": ".evaluate",
     "MODEL_FILE": ".trpo", "NORM_FILE": ".trpo", "STATE_FILE": ".trpo", "LOG_FILE": ".trpo",
-    "PROV_FILE": ".trpo", "RESUME_FILE": ".trpo", "RUN_FILE": ".trpo", "TrainConfig": ".trpo",
-    "env_config_for_training": ".trpo", "env_seed": ".trpo", "make_vec_env": ".trpo",
+    "PROV_FILE": ".trpo", "RESUME_FILE": ".trpo", "RUN_FILE": ".trpo", "TrainConfig": ".train_config",
+    "env_config_for_training": ".train_config", "preset_config": ".train_config", "lab_train_config": ".train_config",
+    "Preset": ".presets", "PRESETS": ".presets", "get_preset": ".presets", "env_seed": ".trpo", "make_vec_env": ".trpo",
     "save_resume_state": ".trpo", "load_resume_state": ".trpo", "save_checkpoint": ".trpo",
     "RESUME_FIXED": ".trpo", "check_resume_config": ".trpo", "load_for_resume": ".trpo",
     "joint_log_std": ".trpo", "init_from_policy": ".trpo", "write_run_record": ".trpo", "train": ".trpo",

@@ -26,6 +26,7 @@ from ..errors import MissingInputError, ParameterError
 from ..provenance import provenance, write_json
 from ..sim.pushes import DIRECTIONS, Push
 from . import policies
+from .presets import get_preset
 
 __all__ = ["run_episode", "survives", "survival_curve", "max_impulse", "scan_max", "NOISE_LEVELS",
            "filtered_noise_gain", "obs_noise_sweep", "absorbed_up_to", "obs_noise_comparison", "noise_diagnosis",
@@ -162,22 +163,12 @@ def obs_noise_sweep(policy_spec: str | os.PathLike | None, levels=NOISE_LEVELS, 
     if seeds < 1:
         raise ParameterError(f"seeds must be >= 1, got {seeds}")
     policy = policies.load(None if policy_spec is None else str(policy_spec))
-    kw = policies.eval_env_kwargs(policy)
-    if policy.preset == "lab":  # the lab samples at its PD's rate and filters at its own cut-off
-        from ..envs.lab import LabConfig
-        from .quality import make_env
-
-        lab_kw = policies.lab_overrides(policy)
-        cfg = LabConfig(**lab_kw)
-        kw = {"filter_hz": cfg.filter_hz, "sense_hz": cfg.pd_hz}
+    preset = get_preset(policy.preset)
+    kw = preset.sensing(policy)  # the lab samples at its PD's rate and filters at its own cut-off
     out: dict[str, Any] = {"policy": policy.name, "policy_digest": policy.digest, "levels": levels}
     trials = {"stance": {"survived": [], "t_end": []}, "push": {"survived": [], "t_end": []}}
     for sigma in tqdm(levels, desc=f"obs noise ({policy.name})", disable=not progress):
-        if policy.preset == "lab":
-            env = make_env("lab", obs_noise_std=sigma, **lab_kw)
-        else:
-            env = ValkyriePushEnv(episode_s=max(stance_s, 0.5 + 0.013 * seeds + after_s) + 1.0,
-                                  obs_noise_std=sigma, **kw)
+        env = preset.noise_env(policy, sigma, max(stance_s, 0.5 + 0.013 * seeds + after_s) + 1.0)
         try:
             runs = {"stance": [], "push": []}
             for s in range(seeds):
@@ -223,7 +214,7 @@ def obs_noise_comparison(policy_spec: str | os.PathLike | None, levels=NOISE_LEV
                                       "after_s": kw.get("after_s", 3.5)}}
     out["policy"] = obs_noise_sweep(policy_spec, levels, seeds, progress=progress, **kw)
     if baseline:  # the PD hold of the policy's own preset
-        pd_spec = "lab-pd" if policies.load(None if policy_spec is None else str(policy_spec)).preset == "lab" else "pd"
+        pd_spec = get_preset(policies.load(None if policy_spec is None else str(policy_spec)).preset).pd_spec
         out["pd_baseline"] = obs_noise_sweep(pd_spec, levels, seeds, progress=progress, **kw)
     lv = out["policy"]["levels"]
     out["absorbed_up_to"] = {name: absorbed_up_to(lv, out["policy"][name]["rate"]) for name in ("stance", "push")}
@@ -296,24 +287,14 @@ def eval_env(policy: policies.Policy):
     """The environment ``policy`` is evaluated in: its preset's (:func:`vpush_lib.learning.quality.make_env`)
     with the settings it was trained with (the study's: its observation settings; the lab's: its
     LabConfig overrides, :func:`~vpush_lib.learning.policies.lab_overrides`) and ground truth on."""
-    from .quality import make_env
-
-    if policy.preset == "lab":
-        return make_env("lab", **policies.lab_overrides(policy))
-    return ValkyriePushEnv(episode_s=30.0, **policies.eval_env_kwargs(policy))
+    return get_preset(policy.preset).eval_env(policy)
 
 
 def drop(policy: policies.Policy, env: ValkyriePushEnv) -> dict[str, Any]:
     """The drop test (:data:`DROP_HEIGHT_M`, 4 s, :func:`run_episode`): on the study's preset its
     standing pose that much higher in an environment of its own (``drop_height_m``), on the lab's the
     settled robot of ``env`` (its evaluation environment) lifted that much (``options``)."""
-    if policy.preset == "lab":
-        return run_episode(policy, env, [], 4.0, options={"drop_height_m": DROP_HEIGHT_M})
-    drop_env = ValkyriePushEnv(episode_s=30.0, drop_height_m=DROP_HEIGHT_M, **policies.eval_env_kwargs(policy))
-    try:
-        return run_episode(policy, drop_env, [], 4.0)
-    finally:
-        drop_env.close()
+    return get_preset(policy.preset).drop(policy, env, DROP_HEIGHT_M, 4.0, run_episode)
 
 
 def evaluate(policy_spec: str | os.PathLike | None, seeds: int = 3, tol_ns: float = 5.0,
@@ -346,8 +327,7 @@ def evaluate_policy_folder(policy: str | os.PathLike, out: str | os.PathLike | N
     """Evaluate a policy and (optionally) the PD baseline; writes ``evaluation.json`` with provenance.
     ``noise_levels`` (empty or ``None``: skipped) adds the observation-noise sweep under ``obs_noise``
     (:func:`obs_noise_comparison`, same seeds)."""
-    preset = policies.load(str(policy)).preset
-    pd_spec = "lab-pd" if preset == "lab" else "pd"
+    pd_spec = get_preset(policies.load(str(policy)).preset).pd_spec
     result = {"policy": evaluate(policy, seeds, tol_ns)}
     if baseline:
         result["pd_baseline"] = evaluate(pd_spec, seeds, tol_ns)
@@ -376,9 +356,9 @@ def quality_block(policy: str | os.PathLike, max_impulse: dict[str, float] | Non
     from . import quality
 
     pol = policies.load(str(policy))
-    pd = policies.load("lab-pd" if pol.preset == "lab" else "pd")
+    pd = policies.load(get_preset(pol.preset).pd_spec)
     env = eval_env(pol)
-    env_pd = eval_env(pd) if pol.preset == "lab" else env
+    env_pd = eval_env(pd) if get_preset(pol.preset).pd_env_of_its_own else env
     try:
         q_pol = quality.quality(pol, env, max_impulse_ns=max_impulse)
         q_pd = quality.quality(pd, env_pd, max_impulse_ns=pd_max_impulse)
@@ -436,7 +416,7 @@ def add_drop(policy: str | os.PathLike, out: str | os.PathLike | None = None) ->
     if digest is not None and digest != pol.digest:
         raise ParameterError(f"{path} evaluates policy digest {digest}, but {policy} has digest {pol.digest}")
     runs = {}
-    for block, p in (("policy", pol), ("pd_baseline", policies.load("lab-pd" if pol.preset == "lab" else "pd"))):
+    for block, p in (("policy", pol), ("pd_baseline", policies.load(get_preset(pol.preset).pd_spec))):
         if block not in record:
             continue
         env = eval_env(p)

@@ -32,7 +32,6 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..errors import ParameterError
 from ..sim.pushes import DIRECTIONS, Push
 
 __all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "EVALUATION_TARGETS",
@@ -336,16 +335,13 @@ def evaluation_targets(ev: dict[str, Any], who: str = "policy") -> dict[str, dic
 
 
 def make_env(preset: str, **kw: Any):
-    """The evaluation environment of a preset: the study's :class:`ValkyriePushEnv` (``kw``: its
-    EnvConfig fields) or the lab's :class:`~vpush_lib.envs.lab.LabPushEnv` (``kw``: LabConfig fields
-    the policy trained with, :func:`vpush_lib.learning.policies.lab_overrides`; no training pushes)."""
-    if preset == "lab":
-        from ..envs.lab import LabConfig, LabPushEnv
-        return LabPushEnv(LabConfig(**{**kw, "pushes": [], "episode_s": 60.0}))
-    if preset == "study":
-        from ..envs.push_env import ValkyriePushEnv
-        return ValkyriePushEnv(episode_s=60.0, **kw)
-    raise ParameterError(f"preset={preset!r}: allowed 'study' or 'lab'")
+    """The evaluation environment of a preset (:meth:`~vpush_lib.learning.presets.Preset.episode_env`):
+    the study's :class:`ValkyriePushEnv` (``kw``: its EnvConfig fields) or the lab's
+    :class:`~vpush_lib.envs.lab.LabPushEnv` (``kw``: LabConfig fields the policy trained with,
+    :func:`vpush_lib.learning.policies.lab_overrides`; no training pushes)."""
+    from .presets import get_preset
+
+    return get_preset(preset).episode_env(**kw)
 
 
 #: Issue 46's shipping targets: a policy that balances like the paper's (still unpushed, ankle and

@@ -24,21 +24,19 @@ import os
 import sys
 import time
 from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..envs.push_env import EnvConfig, ValkyriePushEnv
-from ..envs.rewards import RewardConfig
 from ..errors import MissingInputError, ParameterError, ResumeMismatchError
-from ..origins import origins
 from ..provenance import atomic_path, file_sha256, git_revision, load_pickle, provenance, to_jsonable, write_json
-from ..sim.pushes import RandomPushSchedule
+from .presets import get_preset
+from .train_config import TrainConfig, env_config_for_training, lab_train_config, preset_config
 
 __all__ = ["MODEL_FILE", "NORM_FILE", "STATE_FILE", "LOG_FILE", "PROV_FILE", "RESUME_FILE", "RUN_FILE",
-           "TrainConfig", "env_config_for_training", "env_seed", "make_vec_env", "save_resume_state",
+           "TrainConfig", "env_config_for_training", "preset_config", "lab_train_config", "env_seed", "make_vec_env", "save_resume_state",
            "load_resume_state", "save_checkpoint", "RESUME_FIXED", "check_resume_config", "load_for_resume",
            "joint_log_std", "init_from_policy", "write_run_record", "train", "load_policy"]
 
@@ -49,128 +47,6 @@ LOG_FILE = "training_log.csv"
 PROV_FILE = "provenance.json"
 RESUME_FILE = "resume_state.pkl"
 RUN_FILE = "run.json"
-
-
-@origins(
-    paper=("net_arch",),  # Fig. 4: the actor's 100 + 50 + 25 = 175 activations of Fig. 7
-    lab=("gae_lambda",),
-    study=("timesteps", "gamma", "target_kl", "n_steps", "batch_size", "critic_lr", "log_std_init", "n_critic_updates",
-           "cg_max_steps", "env", "reward", "pushes", "preset"),
-    addition=("log_std_joints", "start_impulse_ns", "level_step_ns", "max_impulse_ns", "window", "promote_rate",
-              "demote_rate", "use_sde", "sde_sample_freq", "log_std_bounds"),
-    run=("seed", "n_envs", "checkpoint_every", "max_hours", "init_from"),
-)
-@dataclass
-class TrainConfig:
-    """Parameters of one training run (SI units; impulses in N s)."""
-
-    timesteps: int = field(default=1_500_000, metadata={"help": "total policy steps (25 Hz)"})
-    seed: int = field(default=0, metadata={"help": "random seed (environments, pushes, network initialisation)"})
-    n_envs: int = field(default=1, metadata={"help": "environments (processes when > 1)"})
-    gamma: float = field(default=0.99, metadata={"help": "discount per policy step (the authors' lab: 0.95)"})
-    gae_lambda: float = field(default=0.95, metadata={"help": "GAE lambda"})
-    target_kl: float = 0.01
-    n_steps: int = field(default=2048, metadata={"help": "policy steps per env per TRPO update"})
-    batch_size: int = 256
-    critic_lr: float = 1e-3
-    net_arch: tuple[int, ...] = (100, 50, 25)
-    log_std_init: float = field(default=-3.0, metadata={
-        "help": "initial log std of the Gaussian policy (action units; 1 unit = 0.5 rad)"})  # std 0.05 -> 0.025 rad of white target noise; 0.07 rad topples it
-    # per-joint overrides of log_std_init (torso, then hip roll, hip pitch, knee, ankle pitch, ankle
-    # roll of each leg): hip-pitch and knee noise explores steps, ankle noise only tips the feet
-    log_std_joints: tuple[float, ...] | None = field(default=None, metadata={
-        "help": "comma list of log stds: torso then one leg (hip roll, hip pitch, knee, ankle pitch, ankle roll), or 11"})
-    start_impulse_ns: float = field(default=20.0, metadata={"help": "first curriculum level (N s)",
-                                                            "flag": "start-impulse"})
-    level_step_ns: float = 10.0
-    max_impulse_ns: float = 250.0
-    window: int = 64
-    promote_rate: float = field(default=0.8, metadata={
-        "help": "survival rate over the curriculum window that raises the level"})
-    demote_rate: float = 0.4
-    checkpoint_every: int = field(default=50_000, metadata={"help": "policy steps between checkpoints"})
-    max_hours: float | None = field(default=None, metadata={
-        "help": "stop (and checkpoint) after this wall time (h; unset: no limit)"})
-    env: dict[str, Any] = field(default_factory=lambda: {"sense_hz": 100.0, "episode_s": 5.0,
-                                                         "ground_truth": False})
-    reward: dict[str, Any] = field(default_factory=dict)  # RewardConfig fields that differ from its defaults
-    pushes: dict[str, Any] = field(default_factory=dict)  # RandomPushSchedule fields besides max_impulse_ns
-    init_from: str | None = field(default=None, metadata={
-        "help": "policy folder whose weights and normaliser start a new run"})
-    use_sde: bool = field(default=False, metadata={
-        "help": "state-dependent exploration (gSDE): noise that is a function of the state, not white"})
-    sde_sample_freq: int = field(default=-1, metadata={
-        "help": "with --use-sde: redraw the exploration matrix every this many steps (-1: once per rollout)"})
-    preset: str = field(default="study", metadata={
-        "help": "the environment: 'study' (ValkyriePushEnv, reward (4) and the study's terms) or 'lab' (the lab's "
-                "own environment and TRPO settings, lab_protocol.md: see vpush_lib.learning.presets)", "choices": ("study", "lab")})
-    n_critic_updates: int = 10
-    cg_max_steps: int = 15
-    log_std_bounds: tuple[float, float] | None = None
-
-    def validate(self) -> None:
-        """Raise :class:`~vpush_lib.errors.ParameterError` (a ``ValueError``) naming the first bad parameter and its range."""
-        checks = [
-            ("timesteps", self.timesteps >= 1, ">= 1"),
-            ("n_envs", 1 <= self.n_envs <= 64, "[1, 64]"),
-            ("gamma", 0.0 < self.gamma <= 1.0, "(0, 1]"),
-            ("gae_lambda", 0.0 <= self.gae_lambda <= 1.0, "[0, 1]"),
-            ("target_kl", self.target_kl > 0, "> 0"),
-            ("n_steps", self.n_steps >= 2, ">= 2"),
-            ("batch_size", 1 <= self.batch_size <= self.n_steps * self.n_envs, "[1, n_steps * n_envs]"),
-            ("start_impulse_ns", 0 <= self.start_impulse_ns <= self.max_impulse_ns, "[0, max_impulse_ns]"),
-            ("promote_rate", 0 < self.promote_rate <= 1, "(0, 1]"),
-            ("demote_rate", 0 <= self.demote_rate < self.promote_rate, "[0, promote_rate)"),
-            ("window", self.window >= 1, ">= 1"),
-            ("checkpoint_every", self.checkpoint_every >= 1, ">= 1"),
-        ]
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ParameterError(f"TrainConfig.{name}={getattr(self, name)!r} out of range: allowed {allowed}")
-        if self.use_sde and self.log_std_joints is not None:
-            raise ParameterError("TrainConfig.log_std_joints: allowed only with use_sde=False (gSDE's log std is a matrix)")
-        if self.log_std_joints is not None and len(self.log_std_joints) not in (6, 11):
-            raise ParameterError(f"TrainConfig.log_std_joints has {len(self.log_std_joints)} values: allowed 6 "
-                             "(torso + one leg, mirrored) or 11")
-        if self.preset not in PRESETS:
-            raise ParameterError(f"TrainConfig.preset={self.preset!r}: allowed {PRESETS}")
-        if self.preset == "lab":
-            if self.pushes or self.reward or self.use_sde or self.log_std_joints is not None:
-                raise ParameterError("TrainConfig.preset='lab' takes no pushes, reward, use_sde or log_std_joints: "
-                                     "the lab's pushes and reward are fields of LabConfig (TrainConfig.env)")
-            env_config_for_training(self).validate()
-            return
-        bad = set(self.pushes) - (set(RandomPushSchedule.__dataclass_fields__) - {"max_impulse_ns"})
-        if bad:
-            raise ParameterError(f"TrainConfig.pushes has unknown fields {sorted(bad)}: allowed "
-                             f"{sorted(set(RandomPushSchedule.__dataclass_fields__) - {'max_impulse_ns'})}")
-        unknown = set(self.reward) - set(RewardConfig.__dataclass_fields__)
-        if unknown:
-            raise ParameterError(f"TrainConfig.reward has unknown fields {sorted(unknown)}: allowed "
-                             f"{sorted(RewardConfig.__dataclass_fields__)}")
-        if self.init_from is not None and not (Path(self.init_from) / MODEL_FILE).is_file():
-            raise ParameterError(f"TrainConfig.init_from={self.init_from!r}: no {MODEL_FILE} there")
-        env_config_for_training(self).validate()
-
-
-#: The environments a run can train in (:attr:`TrainConfig.preset`).
-PRESETS = ("study", "lab")
-
-
-def env_config_for_training(cfg: TrainConfig):
-    """The environment the policy trains in: for the study, random pushes on the curriculum's current
-    level (an :class:`EnvConfig`); for the lab preset, a :class:`~vpush_lib.envs.lab.LabConfig`
-    with ``cfg.env``'s fields."""
-    if cfg.preset == "lab":
-        from ..envs.lab import LabConfig
-
-        unknown = set(cfg.env) - set(LabConfig.__dataclass_fields__)
-        if unknown:
-            raise ParameterError(f"TrainConfig.env has {sorted(unknown)}, not fields of LabConfig: allowed "
-                                 f"{sorted(LabConfig.__dataclass_fields__)}")
-        return LabConfig(**{"ground_truth": False, **cfg.env})
-    return EnvConfig(pushes=RandomPushSchedule(max_impulse_ns=cfg.start_impulse_ns, **cfg.pushes),
-                     reward=RewardConfig(**cfg.reward), **cfg.env)
 
 
 def _monitor_class():
@@ -209,13 +85,7 @@ def make_vec_env(cfg: TrainConfig, level_ns: float, timesteps: int = 0):
 
     def factory(rank: int):
         def _make():
-            env_cfg = env_config_for_training(cfg)
-            if cfg.preset == "lab":
-                from ..envs.lab import LabPushEnv
-                inner = LabPushEnv(env_cfg)
-            else:
-                env_cfg.pushes.max_impulse_ns = level_ns
-                inner = ValkyriePushEnv(env_cfg)
+            inner = get_preset(cfg.preset).training_env(cfg, level_ns)
             env = monitor(inner, info_keywords=("fell", "reference_start", "drop_start"))
             env.reset(seed=env_seed(cfg, rank, timesteps))
             return env
@@ -302,7 +172,7 @@ def _callback_class():
                     continue  # a start from a reference state or a drop: not a push of the curriculum's level
                 # a hop that ended the episode (EnvConfig.max_flight_s) fails the level like a fall
                 self.outcomes.append(not (info.get("fell", False) or info.get("hopped", False)))
-                if len(self.outcomes) == self.cfg.window and self.cfg.preset != "lab":  # the lab has no curriculum
+                if len(self.outcomes) == self.cfg.window and get_preset(self.cfg.preset).curriculum:  # the lab has none
                     rate = float(np.mean(self.outcomes))
                     step = self.cfg.level_step_ns
                     level = self.state["level_ns"]
@@ -512,7 +382,7 @@ def train(cfg: TrainConfig, out: str | os.PathLike, resume: bool = False, purpos
                  "git_revisions": [{"at_timesteps": 0, "revision": git_revision()}]}
         # the lab scales its observation channels itself and normalises nothing (lab_protocol.md); the
         # normaliser is kept, switched off, so that every policy folder has the same files
-        normalise = cfg.preset != "lab"
+        normalise = get_preset(cfg.preset).normalise
         venv = VecNormalize(make_vec_env(cfg, cfg.start_impulse_ns), norm_obs=normalise, norm_reward=normalise,
                             gamma=cfg.gamma)
         policy, policy_kwargs = "MlpPolicy", dict(net_arch=dict(pi=list(cfg.net_arch), vf=list(cfg.net_arch)),

@@ -316,27 +316,6 @@ def _loss_split_clause(val: dict) -> str:
             f"over the {g['cop_at_bound']['x']['n']} whose CoP reached their edge (`loss_split`)")
 
 
-#: What made the study-environment policy step (the policy shipped before the lab preset's), as its runs recorded.
-_STUDY_RECIPE = (
-    "What made it step: exploration noise of about 0.07 rad from the start (`--log-std-init -2`; earlier runs used "
-    "0.025 rad, because 0.07 rad fells a policy that never met it, `bench/results/exploration_noise.json`), "
-    "a still-feet term that applies only while the CoM is slow (`--feet-gate 0.3`), a reward for the capture point over "
-    "the feet (`--w-dcm 0.3`) and a curriculum promoted at 60 % survival (the training chapter and `run.json` name the "
-    "runs and their starts). ")
-
-
-def _lab_recipe(prov: dict) -> str:
-    """How a lab-preset policy was trained, from its ``provenance.json``: the preset, the ``--lab-env``
-    overrides it ran with (``env_config``) and its initial exploration."""
-    env = prov.get("env_config") or {}
-    over = ", ".join(f"`{k}={v:g}`" if isinstance(v, (int, float)) else f"`{k}={v}`" for k, v in env.items())
-    log_std = (prov.get("params") or {}).get("log_std_init")
-    return ("It was trained on the lab preset (`vpush train --preset lab`: the lab's reward, low level, 16 s episodes "
-            "and TRPO settings, chapter Protocol)" + (f" with {over}" if over else "")
-            + (f", its exploration restarted at log std {log_std:g}" if log_std is not None else "")
-            + " (`provenance.json`; the chapter Training experiments shows the ablations that led there). ")
-
-
 def differences(policy_dir="data/policy", results_dir="data/results") -> str:
     """Where and why the study differs from the paper, as Markdown bullets read from the result files."""
     policy_dir, results_dir = _dirs(policy_dir, results_dir)
@@ -358,12 +337,10 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
         ratio = {k: mi[k]["policy"] / mi[k]["pd_baseline"] for k in mi}
         prov = load(Path(policy_dir) / "provenance.json") or {}
         proto = prov.get("protocol")
-        if (prov.get("params") or {}).get("preset") == "lab":  # the lab samples its 47 channels at the PD's rate
-            from ..envs.lab import LabConfig
+        from ..learning.presets import get_preset
 
-            hz = float((prov.get("env_config") or {}).get("pd_hz", LabConfig().pd_hz))
-        else:
-            hz = float((prov.get("env_config") or {}).get("sense_hz", 100.0))
+        preset = get_preset((prov.get("params") or {}).get("preset"))
+        hz = preset.sense_hz(prov.get("env_config") or {})  # the lab samples its 47 channels at the PD's rate
         best = max(mi, key=lambda k: mi[k]["policy"])
         if proto:
             budget = (f"{proto['total_timesteps'] / 1e6:.2f} M steps in {proto['total_training_h']:.2f} h on one CPU core "
@@ -384,7 +361,7 @@ def differences(policy_dir="data/policy", results_dir="data/results") -> str:
             f"against the PD baseline that is {' / '.join(f'{ratio[k]:.1f}x' for k in ('forward', 'left', 'backward', 'right'))} "
             f"(force forward, left, backward, right): most with the force {best} ({mi[best]['policy']:.0f} N s, the paper's "
             f"trials reach 210 N s). "
-            + (_lab_recipe(prov) if (prov.get("params") or {}).get("preset") == "lab" else _STUDY_RECIPE)
+            + preset.recipe(prov)
             + "The other runs, evaluated the same way: " + "; ".join(others) + ".")
         if capb:
             b, meas = capb["bounds"], capb["measured"]

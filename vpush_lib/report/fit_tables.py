@@ -115,8 +115,9 @@ def _span(t2: dict) -> str:
 def policy_name(t2: dict) -> str:
     """A decoded policy as a table names it: its folder and the environment it was trained and
     pushed in (``table_ii.json``'s ``policy`` and ``environment``: ``lab`` preset or the ``study``'s)."""
-    env = t2.get("environment", "study")
-    return f"{t2.get('policy', 'data/policy')} ({'lab preset' if env == 'lab' else env + ' environment'})"
+    from ..learning.presets import get_preset
+
+    return f"{t2.get('policy', 'data/policy')} ({get_preset(t2.get('environment')).label})"
 
 
 def second_policy_section(t2_second: dict | None, t2: dict, k: int) -> list:

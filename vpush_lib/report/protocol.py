@@ -192,16 +192,17 @@ def study_policy(policy_dir: str | os.PathLike = "data/policy") -> Path:
     else the second policy decoded beside Table II (:attr:`vpush_lib.report.results.Settings.second_policy`)
     when that one was; ``ParameterError`` when neither was (the lab preset's own column is
     :func:`lab_preset_values`)."""
+    from ..learning.presets import get_preset
     from .results import SETTINGS
 
-    def preset(folder: Path) -> str:
-        return json.loads((folder / "provenance.json").read_text()).get("params", {}).get("preset") or "study"
+    def preset(folder: Path):
+        return get_preset(json.loads((folder / "provenance.json").read_text()).get("params", {}).get("preset"))
 
     tried = []
     for cand in (policy_dir, SETTINGS["full"].second_policy):
         folder = Path(cand) if Path(cand).is_absolute() else ROOT / cand
         tried.append(str(cand))
-        if (folder / "provenance.json").is_file() and preset(folder) == "study":
+        if (folder / "provenance.json").is_file() and preset(folder).study_environment:
             return folder
     raise ParameterError(f"policy_dir={policy_dir}: no policy trained in the study's environment among {tried} "
                          "(the 'this study' column reads one; a lab-preset policy is the 'lab preset' column)")
@@ -357,11 +358,13 @@ def _wider_push_runs(lab_std_n: float, duration_s: float, runs: Path = ROOT / "d
     (``provenance.json``: ``params.env.push_force_std_n``), as the protocol allows where stepping
     does not emerge (``lab_protocol.md``): ``"; wider, ...: run <id> |N(0, F N)|"``, or ``""``. The lab's
     mean impulse is E|N(0, s)| T = s sqrt(2/pi) T."""
+    from ..learning.presets import get_preset
+
     found = []
     for prov in sorted(runs.glob("*/provenance.json")):
         params = json.loads(prov.read_text()).get("params", {})
         std = (params.get("env") or {}).get("push_force_std_n")
-        if params.get("preset") == "lab" and std is not None and float(std) != lab_std_n:
+        if std is not None and float(std) != lab_std_n and not get_preset(params.get("preset")).study_environment:
             found.append(f"{prov.parent.name} |N(0, {float(std):g} N)|")
     if not found:
         return ""
@@ -370,60 +373,16 @@ def _wider_push_runs(lab_std_n: float, duration_s: float, runs: Path = ROOT / "d
 
 
 def lab_preset_values() -> dict[str, str]:
-    """The lab preset's value of each protocol row, read from :class:`~vpush_lib.envs.lab.LabConfig`,
-    :data:`~vpush_lib.envs.lab.LAB_REWARD` and :data:`~vpush_lib.learning.presets.LAB_TRPO`."""
-    import math
+    """The lab preset's value of each protocol row (:meth:`~vpush_lib.learning.presets.LabPreset.protocol_values`),
+    its training-push row naming the registry's runs on wider pushes (:func:`_wider_push_runs`)."""
+    from ..learning.presets import get_preset
 
-    from ..envs.lab import LAB_REWARD, LabConfig
-    from ..learning.presets import LAB_TRPO
+    values = get_preset("lab").protocol_values()
+    from ..envs.lab import LabConfig
 
-    c, t, k = LabConfig(), LAB_TRPO, LabConfig().kalman
-    r = LAB_REWARD
-    lo, hi = c.joint_lower, c.joint_upper
-    return {
-        "physics rate": f"{c.sim_hz:g} Hz",
-        "PD rate": f"{c.pd_hz:g} Hz, each torque held {c.hold} physics steps",
-        "policy rate": f"{c.policy_hz:g} Hz",
-        "target between actions": f"cubic with zero end velocities over the 40 ms, {c.ticks} PD ticks",
-        "PD gains Kp (N m/rad)": _leg(c.kp),
-        "PD gains Kd (N m s/rad)": _leg(c.kd),
-        "torque application": "velocity motor, target sign(tau) v_max, force |tau|" if c.torque_mode == "velocity_motor"
-        else "explicit torque",
-        "joint-state estimate": f"scalar Kalman filters (q: Q {k.q_process:g}, R {k.q_measure:g}; qdot: Q "
-                                f"{k.qd_process:g}, R {k.qd_measure:g})",
-        "default pose": "the study's nominal pose",
-        "settling before the first action": f"{c.settle_s:g} s under the PD hold",
-        "action": f"absolute targets, [-1, 1] rescaled to the joint bounds (knee [{lo[3]:g}, {hi[3]:g}] rad, ...)",
-        "observation entries": "47",
-        "sensing rate": f"{c.pd_hz:g} Hz",
-        "observation filter": f"first-order Butterworth, {c.filter_hz:g} Hz",
-        "observation normalisation": "none (channels scaled as the lab's)",
-        "observation noise in training": "none",
-        "reward: torso pose (w, alpha)": f"1 each (torso, pelvis pitch and roll), alpha {r['torso_pitch'][0]:g}",
-        "reward: CoM position (w, alpha)": f"xy {r['com_xy'][1]:g}, alpha {r['com_xy'][0]:g}; z {r['com_z'][1]:g}, "
-                                           f"alpha {r['com_z'][0]:g}",
-        "reward: CoM velocity (w, alpha)": f"xy {r['com_vel_xy'][1]:g}, alpha {r['com_vel_xy'][0]:g} (capture-point "
-                                           f"target); z {r['com_vel_z'][1]:g}, alpha {r['com_vel_z'][0]:g}",
-        "reward: GRF (w, alpha)": f"each foot to m g / 2: 1 each, alpha {r['force_left'][0]:g}",
-        "reward: contact (c_foot, c_body)": f"{c.reward.no_contact:g} with no foot down, {c.reward.fall:g} on a fall",
-        "reward: power (k_power)": "not added",
-        "reward: still feet (w_feet, feet_gate_mps)": "-", "reward: capture point (w_dcm)": "(the CoM-velocity target)",
-        "reward: flight (c_flight)": "-", "reward: start's stance (w_stance)": "-",
-        "algorithm": "TRPO (sb3-contrib)",
-        "network": f"{list(t['net_arch'])} ReLU",
-        "gamma, GAE lambda": f"{t['gamma']:g}, {t['gae_lambda']:g}",
-        "KL limit": f"{t['target_kl']:g}",
-        "steps per update": f"{t['n_steps']}",
-        "critic (learning rate, batch)": f"Adam {t['critic_lr']:g}, batch {t['batch_size']}, {t['n_critic_updates']} epochs",
-        "initial exploration log std": f"log {math.exp(t['log_std_init']):g}, bounded to [log "
-                                       f"{math.exp(t['log_std_bounds'][0]):g}, log {math.exp(t['log_std_bounds'][1]):g}]",
-        "training push links": "pelvis",
-        "training push curriculum": f"none: |N(0, {c.push_force_std_n:g} N)| for {1000 * c.push_duration_s:g} ms at "
-                                    + ", ".join(f"{x:g}" for x in c.push_times_s) + " s" + _wider_push_runs(c.push_force_std_n, c.push_duration_s),
-        "controller-derived starts": "none", "drop starts in training": "none",
-        "episode length": f"{c.episode_s:g} s",
-        "fall height (pelvis)": f"{c.fall_height_m:g} m (pelvis or CoM), or a link but the feet on the ground",
-    }
+    c = LabConfig()
+    values["training push curriculum"] += _wider_push_runs(c.push_force_std_n, c.push_duration_s)
+    return values
 
 
 def configuration_origins() -> pd.DataFrame:

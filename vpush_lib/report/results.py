@@ -23,7 +23,7 @@ from ..decoding.outputs import RESULT_FILES
 from ..errors import ParameterError
 from ..paths import CACHE, SECOND_DIR, load_result, relative, require, resolve, resolve_policy
 from ..sim.constants import GRAVITY
-from ..sim.world import nominal_com_height
+from ..sim.stance import nominal_com_height
 
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",

@@ -16,8 +16,8 @@ _NAMES = {
     "JointLimit": ".limits", "table1": ".limits", "joint_type": ".limits", "actuated_limits": ".limits",
     "DIRECTIONS": ".pushes", "PUSHED_FROM": ".pushes", "PUSH_LINKS": ".pushes", "TRAINING_LINKS": ".pushes",
     "Push": ".pushes", "RandomPushSchedule": ".pushes", "in_support": ".support",
-    "ValkyrieSim": ".world", "Readings": ".world", "render_rgb": ".world", "stand": ".world",
-    "nominal_com_height": ".world", "GRAVITY": ".constants", "VALKYRIE_MASS": ".constants",
+    "ValkyrieSim": ".world", "Readings": ".world", "render_rgb": ".world", "stand": ".stance",
+    "nominal_com_height": ".stance", "GRAVITY": ".constants", "VALKYRIE_MASS": ".constants",
 }
 __all__ = sorted(_NAMES)
 __getattr__, __dir__ = attach(__name__, _NAMES)

@@ -22,7 +22,6 @@ the same server requests in the same order, hence the same trajectories to the b
 from __future__ import annotations
 
 import contextlib
-import functools
 import os
 import sys
 import tempfile
@@ -33,12 +32,11 @@ import numpy as np
 import pybullet as p
 
 from ..errors import ParameterError
-from .pushes import Push
 from .constants import GRAVITY
-from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model, nominal_joint_vector
+from .pushes import Push
+from .robot import ACTUATED_JOINTS, FEET, SOLE_OFFSET, locked_model
 
-__all__ = ["Readings", "ValkyrieSim", "compiled_available", "compiled_module", "render_rgb", "stand",
-           "nominal_com_height"]
+__all__ = ["Readings", "ValkyrieSim", "compiled_available", "compiled_module", "render_rgb"]
 
 _QI = (0.0, 0.0, 0.0, 1.0)
 _qdot = itemgetter(1)  # a joint state's velocity
@@ -534,26 +532,3 @@ def render_rgb(client: int, target, width: int = 320, height: int = 320, yaw: fl
     proj = p.computeProjectionMatrixFOV(50, width / height, 0.1, 20, physicsClientId=client)
     img = p.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, physicsClientId=client)
     return np.reshape(np.asarray(img[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
-
-
-
-def stand(sim: ValkyrieSim, q, height_m: float = 0.0) -> float:
-    """Pose ``sim`` in the joint angles ``q`` (rad) with its lowest sole ``height_m`` above the
-    ground, level and at the origin; returns the base height (m) at which the soles touch it."""
-    sim.set_pose(q, [0, 0, 1.2])
-    z0 = 1.2 - float(sim.sole_positions()[:, 2].min())
-    sim.set_pose(q, [0.0, 0.0, z0 + height_m])
-    return z0
-
-
-@functools.lru_cache(maxsize=4)
-def nominal_com_height(valkyrie_dir: str | None = None) -> float:
-    """The nominal pose's CoM height (m) standing on the ground: the paper's ``z_f`` for a model
-    of Valkyrie (the environments' ``nominal_com_height``, to the bit). Measured once per
-    description folder (``None``: the one :func:`~.robot.find_valkyrie_dir` finds) and cached."""
-    sim = ValkyrieSim(valkyrie_dir)
-    try:
-        stand(sim, nominal_joint_vector())
-        return float(sim.readings(sim.grab()).com[2])
-    finally:
-        sim.close()

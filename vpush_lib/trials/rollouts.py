@@ -28,9 +28,9 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..envs.push_env import ValkyriePushEnv
 from ..errors import MissingInputError, ParameterError
 from ..learning import policies
+from ..learning.presets import get_preset
 from ..provenance import TRIAL_CODE, atomic_path, code_digest, params_hash, provenance
 from ..sim.pushes import PUSH_LINKS, Push
 
@@ -163,12 +163,7 @@ def trial_env(env_kwargs: dict[str, Any]):
     or, where ``env_kwargs["preset"]`` is ``"lab"``, the lab preset's
     (:class:`~vpush_lib.envs.lab.LabPushEnv`, its episode ``episode_s`` long, no training pushes)."""
     kw = dict(env_kwargs)
-    if kw.pop("preset", "study") == "lab":  # the rest: LabConfig fields the policy trained with
-        from ..envs.lab import LabConfig, LabPushEnv
-
-        return LabPushEnv(LabConfig(**{**kw, "pushes": [], "episode_s": float(kw.get("episode_s", 16.0)),
-                                       "ground_truth": bool(kw.get("ground_truth", True))}))
-    return ValkyriePushEnv(**kw)
+    return get_preset(kw.pop("preset", None)).trial_env(**kw)
 
 
 def run_chunk(policy_spec: str | None, env_kwargs: dict[str, Any], pushes: list[Push], first_id: int,
@@ -229,11 +224,7 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     cfg.validate()
     spec = None if policy_spec is None else str(policy_spec)
     policy = policies.load(spec)
-    env_kwargs = policies.eval_env_kwargs(policy)
-    env_kwargs["episode_s"] = cfg.duration_s + 1.0
-    if policy.preset != "study":  # the lab preset's policies act in their own environment (trial_env)
-        env_kwargs = {"preset": policy.preset, "episode_s": env_kwargs["episode_s"], "ground_truth": True,
-                      **policies.lab_overrides(policy)}
+    env_kwargs = get_preset(policy.preset).trial_env_kwargs(policy, cfg.duration_s + 1.0)  # each in its own (trial_env)
     key = cache_key(policy.digest, cfg, env_kwargs)
     out = Path(out_dir) / f"trials_{key}.parquet"
     if use_cache and out.is_file():
