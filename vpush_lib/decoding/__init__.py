@@ -1,7 +1,8 @@
 """Decoding the policy into a Minimum-Jerk MPC (paper Sec. III-A/B). Floor 5.
 
 The MJMPC of eq. (5) (:mod:`.mjmpc`; run as MPC, :mod:`.mpc_loop`) and the step optimiser (:mod:`.step_optimizer`); the study's
-decoder (:mod:`.decoder`, one import over :mod:`.params`, :mod:`.trial`, :mod:`.model`, :mod:`.fit`,
+decoder (:mod:`.decoder`, one import over :mod:`.params`, :mod:`.interface` (the one decoder
+interface; the MJMPC behind it, :mod:`.mjmpc_decoder`), :mod:`.trial`, :mod:`.model`, :mod:`.fit`,
 :mod:`.outputs`, :mod:`.diagnostics`, :mod:`.validation`) with what every decoding shares
 (:mod:`.scores`, Fig. 9's law :mod:`.tf_law`); t-SNE of Fig. 7 (:mod:`.tsne`); gait summaries
 (:mod:`.gait`); synthetic closed-loop trials (:mod:`.synthetic`); the support polygon of a double
@@ -22,6 +23,9 @@ _NAMES = {
     "GRAVITY": ".step_optimizer", "StepParams": ".step_optimizer", "StepPlan": ".step_optimizer",
     "dcm": ".step_optimizer", "inside_support": ".step_optimizer", "plan_step": ".step_optimizer",
     "AXES": ".scores", "WINDOW_S": ".scores", "MIN_DISPLACEMENT_M": ".scores", "r2": ".scores",
+    "readings": ".scores", "r2_readings": ".scores", "pooled_r2": ".scores",
+    "Decoder": ".interface", "MJMPC": ".mjmpc_decoder", "MJMPCArrivalTime": ".mjmpc_decoder",
+    "OracleXf": ".mjmpc_decoder",
     "TfModel": ".tf_law", "fit_tf_model": ".tf_law", "fit_tf_model_or_none": ".tf_law",
     "Embedding": ".tsne", "neighbour_purity": ".tsne", "activation_columns": ".tsne", "embed": ".tsne",
     "TOUCHDOWN_BINS": ".gait", "contact_events": ".gait", "r2_by_touchdowns": ".gait",

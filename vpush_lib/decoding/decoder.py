@@ -4,6 +4,10 @@ with ``t_f`` its only open parameter, cross-validated, and written out.
 The pieces, one concept each (data flows down the list):
 
 * :mod:`.params`: :class:`DecoderParams`, the fixed settings;
+* :mod:`.interface`: :class:`Decoder`, the one interface (fit a trial's open parameter, plan a
+  trial, the law's feature); :mod:`.mjmpc_decoder`: the paper's MJMPC behind it (:class:`MJMPC`,
+  :class:`MJMPCArrivalTime`, :class:`OracleXf`); :mod:`.registry`: the decoders by name, the
+  rivals of :mod:`.rivals` among them;
 * :mod:`.trial`: :class:`TrialStart` / :class:`Trial` from a trial table, the push window, the
   start displacement (the ``t_f`` law's abscissa) and the noise floor;
 * :mod:`.model`: the closed-loop MJMPC (eq. (5)) with the step optimiser's ``x_f``, run on a trial;
@@ -19,7 +23,19 @@ them all.
 from __future__ import annotations
 
 from .diagnostics import link_split, loss_split, slip_split, sole_travel, touchdown_split
-from .fit import OTHER_SET_LAW, cross_validate, decode_frame, decode_other_set, fit_t_f, per_trial_fits, table_ii
+from .fit import (
+    OTHER_SET_LAW,
+    check_held_out,
+    cross_validate,
+    decode_frame,
+    decode_other_set,
+    fit_t_f,
+    per_trial_fits,
+    sst_by_trial,
+    table_ii,
+)
+from .interface import Decoder
+from .mjmpc_decoder import MJMPC, MJMPCArrivalTime, OracleXf
 from .model import (
     QP_DT,
     plan,
@@ -43,7 +59,7 @@ from .outputs import (
     write_results,
 )
 from .params import READINGS, VALKYRIE_MASS, X_F_SOURCES, X_STARTS, DecoderParams
-from .scores import AXES, WINDOW_S, r2
+from .scores import AXES, WINDOW_S, pooled_r2, r2, r2_readings, readings
 from .tf_law import TfModel, fit_tf_model
 from .trial import (
     Trial,
@@ -57,7 +73,9 @@ from .trial import (
 )
 from .validation import dcm_reconstruction_error, law_recovery, reference_rung, t_f_recovery, write_validation
 
-__all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "VALKYRIE_MASS", "AXES", "WINDOW_S", "r2", "TfModel",
+__all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "VALKYRIE_MASS", "AXES", "WINDOW_S", "r2",
+           "readings", "r2_readings", "pooled_r2", "Decoder", "MJMPC", "MJMPCArrivalTime", "OracleXf",
+           "check_held_out", "sst_by_trial", "TfModel",
            "fit_tf_model", "TrialStart", "Trial", "trials_from_frame", "start_displacement", "sample_ratio",
            "push_window", "decision_margin", "noise_floor", "push_step", "QP_DT", "saturated_step", "remaining_steps", "plan_x_many",
            "plan_x", "plan_z", "plan", "plan_many", "recorded_rest", "fit_t_f", "per_trial_fits", "cross_validate",

@@ -34,7 +34,7 @@ from .scores import AXES
 from .step_optimizer import plan_step
 from .trial import Trial, TrialStart, push_window, sample_ratio
 
-__all__ = ["push_step", "QP_DT", "saturated_step", "remaining_steps", "plan_x_many", "plan_x", "plan_z", "plan", "plan_many",
+__all__ = ["push_step", "QP_DT", "saturated_step", "remaining_steps", "StepTargets", "plan_x_many", "plan_x", "plan_z", "plan", "plan_many",
            "recorded_rest"]
 
 
@@ -97,6 +97,75 @@ def remaining_steps(start: TrialStart, t_f, t: float, params: DecoderParams) -> 
     return np.maximum(int(params.arrival_floor_steps), left)
 
 
+class StepTargets:
+    """The step optimiser's ``x_f`` along a closed loop of ``m`` candidate plans of one trial (the
+    horizontal model's, :func:`plan_x_many`; the rivals' loop shares it, :mod:`.rivals.loop`).
+
+    From ``params.x_start``: the loop's start time ``t0`` (s), the horizontal start ``s0`` (2 x 2:
+    x/y by position, velocity; m, m/s), the push's acceleration ``f_acc`` (m/s^2, with ``"push"``)
+    and the control periods ``lead`` from ``t0`` to the start sample; the soles ``feet`` (m x 2 x 2:
+    candidate, left/right, xy) and the target ``x_f`` (m x 2), with the step the optimiser began
+    during the push (``"measured"``, :func:`push_step`). Each control period :meth:`update` lands a
+    swing sole whose touch-down time has come and, for each candidate in double support, sets
+    ``x_f`` to the support's centre plus the nominal offset while the DCM ``xi = c + cdot / omega``
+    stays inside the support shrunk by the margin, else begins the step the optimiser plans
+    (:func:`~.step_optimizer.plan_step`), whose ``x_f`` holds until its touch-down."""
+
+    def __init__(self, start: TrialStart, m: int, params: DecoderParams):
+        if params.x_start == "push":
+            self.s0 = np.column_stack([start.origin, np.zeros(2)])
+            left, right = start.feet_pre
+            self.t0 = start.t_pre
+            self.f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
+        else:
+            self.s0 = np.column_stack([start.c0, start.v0])
+            left, right = start.feet_pre if params.x_start == "measured" else (start.left, start.right)
+            self.t0 = start.t_start
+            self.f_acc = np.zeros(2)
+        self.start, self.sp = start, params.step
+        self.feet = np.repeat(np.array([left, right], dtype=float)[None], m, axis=0)  # (m, left/right, xy)
+        self.landing = np.full(m, np.inf)
+        self.swing_foot = np.zeros(m, dtype=int)
+        self.swing_loc = np.zeros((m, 2))
+        self.half = np.array([self.sp.foot_half_length - self.sp.margin, self.sp.foot_half_width - self.sp.margin])
+        self.x_f = self.feet.mean(axis=1) + start.offset
+        if params.x_start == "measured":
+            sw, xf0 = push_step(start, params)
+            self.x_f[:] = xf0
+            if sw is not None:
+                self.landing[:], self.swing_foot[:], self.swing_loc[:] = sw[1], 0 if sw[0] == "left" else 1, sw[2]
+        self.lead = int(round((start.t_start - self.t0) / params.control_dt))
+        self.rows = np.arange(m)
+
+    def update(self, t: float, c: np.ndarray, v: np.ndarray) -> None:
+        """The soles and ``x_f`` at time ``t`` (s) for the candidates' CoM ``c`` and velocity ``v``
+        (m x 2 each; m, m/s)."""
+        feet, landing, x_f, sp_ = self.feet, self.landing, self.x_f, self.sp
+        land = landing <= t + 1e-9
+        if land.any():
+            idx = np.flatnonzero(land)
+            feet[idx, self.swing_foot[idx]] = self.swing_loc[idx]
+            landing[idx] = np.inf
+        free = np.isinf(landing)
+        xi = c + v / sp_.omega
+        inside = np.all((xi >= feet.min(axis=1) - self.half) & (xi <= feet.max(axis=1) + self.half), axis=1)
+        calm = free & inside
+        x_f[calm] = feet[calm].mean(axis=1) + self.start.offset
+        for j in np.flatnonzero(free & ~inside):
+            sp = plan_step(c[j], v[j], feet[j, 0], feet[j, 1], sp_)
+            if sp.step:
+                T = float(np.clip(sp.time_s, sp_.t_min, sp_.t_max))
+                landing[j], self.swing_foot[j] = t + T, 0 if sp.swing_foot == "left" else 1
+                self.swing_loc[j] = sp.location
+                x_f[j] = sp.x_f
+            else:
+                x_f[j] = feet[j].mean(axis=0) + self.start.offset
+
+    def pivot(self) -> np.ndarray:
+        """The support's centre (m x 2, m): the stance sole's during a swing, else both soles' middle."""
+        return np.where(np.isinf(self.landing)[:, None], self.feet.mean(axis=1), self.feet[self.rows, 1 - self.swing_foot])
+
+
 def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams(),
                 support: bool = False, targets: bool = False) -> np.ndarray | tuple[np.ndarray, ...]:
     """:func:`plan_x` for several ``t_f`` at once (rows of the result, m x n): the same closed loop,
@@ -114,35 +183,17 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
     gains = [mjmpc.receding_feedback(float(t), h) for t in t_fs]
     K = np.stack([g[0] for g in gains])
     KF = np.array([g[1] for g in gains])
-    if params.x_start == "push":
-        s0 = np.column_stack([start.origin, np.zeros(2), np.zeros(2)])
-        left, right = start.feet_pre
-        t0 = start.t_pre
-        f_acc = start.impulse_ns / start.push_duration_s / params.mass_kg * start.u
-    else:
-        s0 = np.column_stack([start.c0, start.v0, start.a0])
-        left, right = start.feet_pre if params.x_start == "measured" else (start.left, start.right)
-        t0 = start.t_start
-        f_acc = np.zeros(2)
-    S = np.repeat(s0[None].astype(float), m, axis=0)  # (m, axis x/y, state)
-    feet = np.repeat(np.array([left, right], dtype=float)[None], m, axis=0)  # (m, left/right, xy)
-    landing = np.full(m, np.inf)
-    swing_foot = np.zeros(m, dtype=int)
-    swing_loc = np.zeros((m, 2))
+    tg = StepTargets(start, m, params)
+    t0, f_acc = tg.t0, tg.f_acc
+    a0 = np.zeros(2) if params.x_start == "push" else start.a0
+    S = np.repeat(np.column_stack([tg.s0, a0])[None].astype(float), m, axis=0)  # (m, axis x/y, state)
+    feet, x_f = tg.feet, tg.x_f
     sp_ = params.step
-    half = np.array([sp_.foot_half_length - sp_.margin, sp_.foot_half_width - sp_.margin])
-    x_f = feet.mean(axis=1) + start.offset
-    if params.x_start == "measured":
-        sw, xf0 = push_step(start, params)
-        x_f[:] = xf0
-        if sw is not None:
-            landing[:], swing_foot[:], swing_loc[:] = sw[1], 0 if sw[0] == "left" else 1, sw[2]
-    lead = int(round((start.t_start - t0) / h))
+    lead = tg.lead
     push_on, push_off = start.push_time_s - 1e-9, start.push_time_s + start.push_duration_s - 1e-9
     out = np.empty((m, start.n))
     piv = np.empty((m, start.n))
     tgt = np.empty((m, start.n))
-    rows = np.arange(m)
     cop_half = None if params.cop_half_m is None else np.asarray(params.cop_half_m, dtype=float)
     w2 = sp_.omega ** 2
     last = lead + (start.n - 1) * ratio
@@ -152,30 +203,11 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
             if targets:
                 tgt[:, (i - lead) // ratio] = (x_f - start.origin) @ start.u
             if support:
-                centre = np.where(np.isinf(landing)[:, None], feet.mean(axis=1), feet[rows, 1 - swing_foot])
-                piv[:, (i - lead) // ratio] = (centre - start.origin) @ start.u
+                piv[:, (i - lead) // ratio] = (tg.pivot() - start.origin) @ start.u
         if i == last:
             break
         t = t0 + i * h
-        land = landing <= t + 1e-9
-        if land.any():
-            idx = np.flatnonzero(land)
-            feet[idx, swing_foot[idx]] = swing_loc[idx]
-            landing[idx] = np.inf
-        free = np.isinf(landing)
-        xi = S[:, :, 0] + S[:, :, 1] / sp_.omega
-        inside = np.all((xi >= feet.min(axis=1) - half) & (xi <= feet.max(axis=1) + half), axis=1)
-        calm = free & inside
-        x_f[calm] = feet[calm].mean(axis=1) + start.offset
-        for j in np.flatnonzero(free & ~inside):
-            sp = plan_step(S[j, :, 0], S[j, :, 1], feet[j, 0], feet[j, 1], sp_)
-            if sp.step:
-                T = float(np.clip(sp.time_s, sp_.t_min, sp_.t_max))
-                landing[j], swing_foot[j] = t + T, 0 if sp.swing_foot == "left" else 1
-                swing_loc[j] = sp.location
-                x_f[j] = sp.x_f
-            else:
-                x_f[j] = feet[j].mean(axis=0) + start.offset
+        tg.update(t, S[:, :, 0], S[:, :, 1])
         if arrival:  # the horizon shrinks to the arrival time t_start + t_f
             if i == 0:  # the gain of every horizon length the run can meet, looked up per step
                 n_max = int(remaining_steps(start, t_fs, t0, params).max())
@@ -188,7 +220,7 @@ def plan_x_many(start: TrialStart, t_fs, params: DecoderParams = DecoderParams()
         jerk = KF[:, None] * x_f - np.einsum("mas,ms->ma", S, K)
         nxt = S @ A.T + jerk[:, :, None] * B
         if cop_half is not None:  # as plan_x: bounded by both soles' hull in double support, free in a swing
-            free = np.isinf(landing)
+            free = np.isinf(tg.landing)
             if free.any():
                 nxt[free] = saturated_step(S[free], jerk[free], h, w2, feet[free, 0], feet[free, 1], cop_half)
         S = nxt
