@@ -58,10 +58,10 @@ def test_the_option_set_is_the_documented_one():
         "push-spread preset lab-env lab-log-std-init").split()}
     assert set(_flags("collect")) == {"--help", "--out", "--scheduler", "--n-trials", "--impulse-min",
                                       "--impulse-max", "--seed", "--n-jobs"}
-    # the flags vpush decode declared by hand before its options came from DecodeConfig, and --no-png
+    # the flags vpush decode declared by hand before its options came from DecodeConfig, --no-png and --models
     assert set(_flags("decode")) == {"--help", "--out", "--scheduler", "--trials", "--n-trials", "--impulse-min",
                                      "--impulse-max", "--seed", "--n-jobs", "--k", "--env-id", "--no-max-impulse",
-                                     "--no-png"}
+                                     "--no-png", "--models"}
 
 
 def test_parsing_the_defaults_gives_the_dataclass_defaults():

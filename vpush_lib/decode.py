@@ -12,7 +12,9 @@ trial and axis) and ``cv.parquet`` (held-out rows), ``t_f_model.json`` (Fig. 9's
 start displacement), ``trials.parquet``, ``fig9.html/.png``, ``fig10.html/.png``,
 ``strategy_mix.html/.png``, ``report.md``, ``report.html``, ``provenance.json``, and for a policy's
 rollouts ``gait.json`` (:func:`vpush_lib.decoding.gait.summarize`: touchdowns, hops and fast motion
-against the cross-validated R^2).
+against the cross-validated R^2). ``--models`` adds the MJMPC's rivals (PD, LQR, first order:
+:mod:`vpush_lib.decoding.registry`), decoded on the same trials and folds, to ``table_ii.json``
+(``rivals``) and ``report.md``; by default the MJMPC alone.
 """
 
 from __future__ import annotations
@@ -58,12 +60,18 @@ class DecodeConfig:
     duration_s: float = 3.5
     png: bool = field(default=True, metadata={"help": "skip the figures' PNGs (kaleido starts a Chrome, about 9 s); "
                                                       "the HTML figures stay"})
+    models: tuple[str, ...] = field(default=("mjmpc",), metadata={
+        "help": "decoders, comma-separated, of mjmpc, pd, lqr, first_order (vpush_lib.decoding.registry): with "
+                "any rival, Table II's 'rivals' block compares them with the MJMPC on the same trials and folds"})
 
     def validate(self) -> None:
+        from .decoding.registry import check_models
+
         if self.k < 2:
             raise ParameterError(f"k={self.k} out of range: allowed >= 2 folds")
         if self.n_trials < self.k:
             raise ParameterError(f"n_trials={self.n_trials} out of range: allowed >= k={self.k}")
+        check_models(self.models)
 
 
 def _check_env(env_id: str) -> None:
@@ -123,7 +131,7 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
 
             params = human_decoder_params(df)
         results = decoder.write_results(df, tmp, source, k=cfg.k, seed=cfg.seed, n_jobs=cfg.n_jobs,
-                                        params=params, progress=progress)
+                                        params=params, progress=progress, models=cfg.models)
         res = results["paper_model"]
         if res is None:
             raise DecodingError(f"the paper model could not be decoded: "
@@ -137,7 +145,8 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
         extra: dict[str, Any] = {}
         if trials is None and cfg.max_impulse:
             extra["max_impulse_ns"] = _max_impulse(policy_spec)
-        _report(tmp, df, res, laws, source, extra, cfg)
+        _report(tmp, df, res, laws, source, extra, cfg,
+                rivals=decoder.rivals_block(results["rivals"]) if "rivals" in results else None)
         if trials is None:  # recordings carry no foot contacts (the loader marks both feet down)
             from .decoding import gait
 
@@ -191,8 +200,10 @@ def _save(figs: dict, folder: Path, png: bool = True) -> dict[str, list[str]]:
     return files
 
 
-def _report(tmp: Path, df: pd.DataFrame, res: dict, laws: dict, source: dict, extra: dict, cfg: DecodeConfig) -> None:
-    """``report.md`` / ``report.html`` and the figures of a decoding ``res`` (the paper model's) of ``df``."""
+def _report(tmp: Path, df: pd.DataFrame, res: dict, laws: dict, source: dict, extra: dict, cfg: DecodeConfig,
+            rivals: dict | None = None) -> None:
+    """``report.md`` / ``report.html`` and the figures of a decoding ``res`` (the paper model's) of ``df``;
+    with ``rivals`` (Table II's block, :func:`vpush_lib.decoding.outputs.rivals_block`), its table."""
     import plotly.express as px
 
     from .decoding import decoder
@@ -249,6 +260,20 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, laws: dict, source: dict, ex
         lines += ["", "Trials whose peak CoM displacement stays below the noise floor (m) "
                   + ", ".join(f"{a}: {v:.4f}" for a, v in floor.items()) + " are left out: "
                   + ", ".join(f"{a}: {table[a]['below_noise_floor']}" for a in decoder.AXES) + "."]
+    if rivals:
+        lines += ["", "## MJMPC against rivals (table_ii.json, rivals)", "",
+                  "Cross-validated R^2 of all held-out trials, pooled (1 - sum SSE / sum SST) / median / mean; "
+                  "each model fitted, folded and scored on the same trials and folds.", "",
+                  "| model | parameter | X | Z |", "|---|---|---|---|"]
+        for name, c in rivals["cross_validated"].items():
+            par = rivals["parameters"].get(name, {})
+
+            def reading(t):
+                return "-" if not t["n"] else " / ".join("-" if t[r] is None else f"{t[r]:.3f}"
+                                                          for r in ("pooled", "median", "mean")) + f" (n={t['n']})"
+
+            lines.append(f"| {name} | {par.get('parameter', '-')} ({par.get('unit', '')}) | "
+                         + (" | ".join(reading(c[a]["total"]) for a in decoder.AXES) if c else "failed | failed") + " |")
     if "max_impulse_ns" in extra:
         lines += ["", "## Max impulse survived (N s, pelvis)", ""]
         lines += [f"- {d}: {v:.0f}" for d, v in extra["max_impulse_ns"].items()]

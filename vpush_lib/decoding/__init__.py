@@ -2,7 +2,8 @@
 
 The MJMPC of eq. (5) (:mod:`.mjmpc`; run as MPC, :mod:`.mpc_loop`) and the step optimiser (:mod:`.step_optimizer`); the study's
 decoder (:mod:`.decoder`, one import over :mod:`.params`, :mod:`.interface` (the one decoder
-interface; the MJMPC behind it, :mod:`.mjmpc_decoder`), :mod:`.trial`, :mod:`.model`, :mod:`.fit`,
+interface; the MJMPC behind it, :mod:`.mjmpc_decoder`; its rivals, :mod:`.rivals`, by name in
+:mod:`.registry`; the discrimination rung, :mod:`.discrimination` on :mod:`.rival_trials`), :mod:`.trial`, :mod:`.model`, :mod:`.fit`,
 :mod:`.outputs`, :mod:`.diagnostics`, :mod:`.validation`) with what every decoding shares
 (:mod:`.scores`, Fig. 9's law :mod:`.tf_law`); t-SNE of Fig. 7 (:mod:`.tsne`); gait summaries
 (:mod:`.gait`); synthetic closed-loop trials (:mod:`.synthetic`); the support polygon of a double
@@ -25,7 +26,8 @@ _NAMES = {
     "AXES": ".scores", "WINDOW_S": ".scores", "MIN_DISPLACEMENT_M": ".scores", "r2": ".scores",
     "readings": ".scores", "r2_readings": ".scores", "pooled_r2": ".scores",
     "Decoder": ".interface", "MJMPC": ".mjmpc_decoder", "MJMPCArrivalTime": ".mjmpc_decoder",
-    "OracleXf": ".mjmpc_decoder",
+    "OracleXf": ".mjmpc_decoder", "MODELS": ".registry", "check_models": ".registry", "decoders": ".registry",
+    "rival_trials": ".rival_trials", "discrimination_rung": ".discrimination", "rivals_block": ".outputs",
     "TfModel": ".tf_law", "fit_tf_model": ".tf_law", "fit_tf_model_or_none": ".tf_law",
     "Embedding": ".tsne", "neighbour_purity": ".tsne", "activation_columns": ".tsne", "embed": ".tsne",
     "TOUCHDOWN_BINS": ".gait", "contact_events": ".gait", "r2_by_touchdowns": ".gait",

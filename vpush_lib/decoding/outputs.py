@@ -16,12 +16,13 @@ from .diagnostics import link_split
 from .fit import decode_frame, decode_other_set
 from .model import plan, plan_x_many, recorded_rest
 from .params import DecoderParams
+from .registry import check_models, decoder
 from .scores import AXES
 from .tf_law import fit_tf_model
 from .trial import Trial
 
 __all__ = ["write_decoding", "paths_and_wrenches", "feasibility", "fig10_curves", "tf_models", "PAPER_TABLE_II",
-           "RESULT_FILES", "write_results"]
+           "RESULT_FILES", "rivals_block", "write_results"]
 
 
 def write_decoding(res: dict, path, source: str, k: int = 5, seed: int = 0,
@@ -187,9 +188,37 @@ PAPER_TABLE_II = {"x": {"ankle": 0.97, "hip": 0.94, "toe": 0.93, "step": 0.96, "
 RESULT_FILES = ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
 
 
+def rivals_block(results: dict) -> dict:
+    """Table II's "MJMPC against rivals": ``results`` (model name -> its :func:`decode_frame` result,
+    ``None`` where it failed), each model's cross-validated R^2 per axis and strategy (and total) in
+    the three readings (mean +- std, median, pooled: :func:`~.scores.readings`) with ``n``, its
+    open parameter and unit, and per axis and strategy the model of the highest pooled R^2
+    (``best_pooled``). All models are fitted, folded and scored on the same trials and folds."""
+    out: dict = {"models": list(results), "parameters": {}, "cross_validated": {}}
+    for name, res in results.items():
+        if res is None:
+            out["cross_validated"][name] = None
+            continue
+        dec = res.get("decoder") or decoder(name, res["params"])
+        out["parameters"][name] = {"parameter": dec.parameter, "unit": dec.unit, "law_in_log10": dec.log_law}
+        out["cross_validated"][name] = {
+            a: {s: {"n": res["table"][a][s]["n"], **res["table"][a][s][dec.held_out_name()]} for s in (*STRATEGIES, "total")}
+            for a in AXES}
+    best: dict = {}
+    for a in AXES:
+        best[a] = {}
+        for s in (*STRATEGIES, "total"):
+            got = {n: c[a][s].get("pooled") for n, c in out["cross_validated"].items() if c is not None}
+            got = {n: v for n, v in got.items() if v is not None}
+            best[a][s] = max(got, key=got.get) if got else None
+    out["best_pooled"] = best
+    return out
+
+
 def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
                   z_nominal_m: float | None = None, progress: bool = False, off_com_df: pd.DataFrame | None = None,
-                  off_com_source: str = "", decode=None, params: DecoderParams | None = None) -> dict:
+                  off_com_source: str = "", decode=None, params: DecoderParams | None = None,
+                  models=("mjmpc",)) -> dict:
     """Decode ``df`` with the paper's model (cross-validated; ``paper_model``, eq. (5)'s ``t_f`` read as a
     fixed horizon, and ``paper_model_arrival_time``, read as the time of arrival at rest) and with
     the oracle ``x_f`` (named so),
@@ -203,10 +232,13 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     "paper_model_arrival_time": result, "oracle_x_f": result}`` (and ``"paper_model_off_com"``). ``decode``: a callable with
     :func:`decode_frame`'s signature that gives the decodings (e.g. from a cache). ``params``: the
     paper model's settings in place of ``DecoderParams(z_nominal_m=z_nominal_m)`` (the oracle's are
-    the same with ``x_f_source="oracle"``)."""
+    the same with ``x_f_source="oracle"``). ``models`` (:data:`~.registry.MODELS`): with any rival of
+    the MJMPC among them, Table II's ``rivals`` (:func:`rivals_block`): each rival decoded with the
+    paper model's settings, beside the paper model (``"rivals"`` in the returned dict: name -> result)."""
     from dataclasses import asdict
     from pathlib import Path
 
+    models = check_models(models)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if params is None:
@@ -235,12 +267,23 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
             "source": off_com_source, "n_trials": int(off_com_df["trial_id"].nunique()),
             "n_survived_decoded": len(res_o["trials"]), "table": res_o["table"],
             "link_split": link_split(res_o, off_com_df)}}
+    rivals = {}
+    if any(m != "mjmpc" for m in models):  # the paper model beside its rivals, on the same trials and folds
+        fitted = {"mjmpc": pm}
+        for name in (m for m in models if m != "mjmpc"):
+            try:
+                fitted[name] = decode_frame(df, k=k, seed=seed, params=params, progress=progress, n_jobs=n_jobs,
+                                            decoder=decoder(name, params))
+            except ValueError as exc:
+                fitted[name], errors[f"rival_{name}"] = None, str(exc)
+        results["rivals"] = fitted
+        rivals = {"rivals": rivals_block(fitted)}
     write_json(out / "table_ii.json", provenance(
         meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()), strategy_labels=labels,
         n_survived_decoded=0 if first is None else len(first["trials"]),
         noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
         **{name: None if res is None else res["table"] for name, res in results.items() if name in variants},
-        **off_com))
+        **off_com, **rivals))
     write_json(out / "tf_models.json", provenance(meta, seed=seed, **source, errors=errors, **{
         name: None if res is None else tf_models(res, k, seed) for name, res in results.items() if name in variants}))
     write_json(out / "feasibility.json", provenance(meta, seed=seed, **source, errors=errors,

@@ -33,12 +33,15 @@ from scipy.integrate import solve_ivp
 
 from ..errors import ParameterError
 
-__all__ = ["READINGS", "quintic_coefficients", "quintic_states", "receding_ode", "reference_trials"]
+__all__ = ["READINGS", "quintic_coefficients", "quintic_states", "receding_ode", "reference_trials", "push_phase",
+           "trial_frame", "FOOT_HALF_M"]
 
 #: The two readings of eq. (5)'s ``t_f`` the generator can make trials of.
 READINGS = ("fixed_horizon", "arrival_time")
 _G = 9.81
 _MASS = 135.8995945  # kg, Valkyrie's (the URDF's sum; the decoder's DecoderParams.mass_kg)
+#: Half length and half width of Valkyrie's sole box (m; 0.27 x 0.16 m): where a centre of pressure can be.
+FOOT_HALF_M = (0.135, 0.08)
 
 
 def quintic_coefficients(s0, s_f, T: float) -> np.ndarray:
@@ -81,7 +84,6 @@ def reference_trials(n_trials: int = 60, reading: str = "arrival_time", seed: in
     the capture offsets ``d_x``, ``d_z`` (m). The first ``n_trials // 10`` trials are pushed with at
     most 1 N s (the noise floor's quiet trials); the others draw ``impulse_range_ns`` (N s) uniformly
     over a direction in [0, 360) deg. ``law_x``, ``law_z``: ``(a, b)`` of ``t_f = a + b d``."""
-    from ..trials.rollouts import SCHEMA
 
     if reading not in READINGS:
         raise ParameterError(f"reading={reading!r}: allowed {READINGS}")
@@ -99,21 +101,8 @@ def reference_trials(n_trials: int = 60, reading: str = "arrival_time", seed: in
     origin = np.array([com_offset_m, 0.0])
     frames, truth = [], []
     for tid in range(n_trials):
-        quiet = tid < n_trials // 10
-        J = float(rng.uniform(0.0, 1.0) if quiet else rng.uniform(*impulse_range_ns))
-        ang = float(rng.uniform(0.0, 360.0))
-        u = np.array([math.cos(math.radians(ang)), math.sin(math.radians(ang))])
-        dv = J / _MASS
-        dz = -0.004 * J / 10.0 * float(rng.uniform(0.5, 1.5))  # the height dips with the push (m) ...
-        vz_c = 0.3 * dz / push_duration_s  # ... and is still going down after it (m/s)
-        # the push: constant acceleration over [t_p, t_p + T], then coasting to the start sample
-        tp, T = push_time_s, push_duration_s
-        s_in = np.clip((t - tp) / T, 0.0, 1.0)
-        vel = dv * s_in
-        pos = np.where(t < tp + T, 0.5 * dv * T * s_in ** 2, 0.5 * dv * T + dv * (t - tp - T))
-        acc = np.where((t >= tp) & (t < tp + T), dv / T, 0.0)
-        zpos = com_height_m + np.where(t < tp + T, dz * s_in, dz + vz_c * (t - tp - T))
-        zvel = np.where((t >= tp) & (t < tp + T), dz / T, np.where(t >= tp + T, vz_c, 0.0))
+        ph = push_phase(rng, tid < n_trials // 10, t, impulse_range_ns, push_time_s, push_duration_s, com_height_m)
+        pos, vel, acc, zpos, zvel = ph["pos"], ph["vel"], ph["acc"], ph["zpos"], ph["zvel"]
         c0 = (pos[k_start], vel[k_start], 0.0)  # along u, from the pre-push pose
         z0 = (zpos[k_start], zvel[k_start], 0.0)
         d_x = abs(c0[0]) + abs(c0[1]) / omega
@@ -127,18 +116,56 @@ def reference_trials(n_trials: int = 60, reading: str = "arrival_time", seed: in
         x[k_start:], v[k_start:], a[k_start:] = xs.T
         z, vzs, azs = zpos.copy(), zvel.copy(), np.zeros(n)
         z[k_start:], vzs[k_start:], azs[k_start:] = zs.T
-        xy = origin + np.outer(x, u)
-        df = pd.DataFrame({c: np.zeros(n) for c in SCHEMA})
-        df = df.assign(trial_id=tid, impulse_ns=J, direction_deg=ang, link="pelvis", push_time_s=push_time_s,
-                       survived=True, fell_at_s=np.nan, status="reference", t=t,
-                       com_x=xy[:, 0] + rng.normal(0.0, noise_m, n), com_y=xy[:, 1] + rng.normal(0.0, noise_m, n),
-                       com_z=z + rng.normal(0.0, noise_m, n), com_vx=v * u[0], com_vy=v * u[1], com_vz=vzs,
-                       com_ax=a * u[0], com_ay=a * u[1], com_az=azs, cop_x=origin[0], cop_y=0.0,
-                       left_foot_x=feet["left"][0], left_foot_y=feet["left"][1],
-                       right_foot_x=feet["right"][0], right_foot_y=feet["right"][1],
-                       contact_left=1.0, contact_right=1.0, force_left=0.5 * _MASS * _G, force_right=0.5 * _MASS * _G)
-        num = df.select_dtypes("number").columns.drop(["trial_id"])
-        df[num] = df[num].astype(np.float32).astype(float)  # the environment's float32 rows
-        frames.append(df[SCHEMA])
-        truth.append(dict(trial_id=tid, impulse_ns=J, t_f_x=t_fx, t_f_z=t_fz, d_x=d_x, d_z=d_z))
+        u = ph["u"]
+        frames.append(trial_frame(tid, ph, t, origin + np.outer(x, u), np.outer(v, u), np.outer(a, u), z, vzs, azs,
+                                  origin, feet, rng, noise_m, push_time_s))
+        truth.append(dict(trial_id=tid, impulse_ns=ph["J"], t_f_x=t_fx, t_f_z=t_fz, d_x=d_x, d_z=d_z))
     return pd.concat(frames, ignore_index=True), pd.DataFrame(truth)
+
+
+def push_phase(rng: np.random.Generator, quiet: bool, t: np.ndarray, impulse_range_ns: tuple[float, float],
+               push_time_s: float, push_duration_s: float, com_height_m: float) -> dict:
+    """One trial's push, drawn from ``rng`` (module docstring): the impulse ``J`` (N s; at most 1
+    when ``quiet``) and direction ``ang`` (deg; unit vector ``u``), and at the times ``t`` (s) the
+    CoM along ``u`` from the pre-push pose ``pos`` (m), ``vel`` (m/s), ``acc`` (m/s^2), and the
+    height ``zpos`` (m), ``zvel`` (m/s): a constant acceleration ``J / (m T)`` over the push, then
+    coasting; the height dips with the push and is still going down after it."""
+    J = float(rng.uniform(0.0, 1.0) if quiet else rng.uniform(*impulse_range_ns))
+    ang = float(rng.uniform(0.0, 360.0))
+    u = np.array([math.cos(math.radians(ang)), math.sin(math.radians(ang))])
+    dv = J / _MASS
+    dz = -0.004 * J / 10.0 * float(rng.uniform(0.5, 1.5))  # the height dips with the push (m) ...
+    vz_c = 0.3 * dz / push_duration_s  # ... and is still going down after it (m/s)
+    # the push: constant acceleration over [t_p, t_p + T], then coasting to the start sample
+    tp, T = push_time_s, push_duration_s
+    s_in = np.clip((t - tp) / T, 0.0, 1.0)
+    vel = dv * s_in
+    pos = np.where(t < tp + T, 0.5 * dv * T * s_in ** 2, 0.5 * dv * T + dv * (t - tp - T))
+    acc = np.where((t >= tp) & (t < tp + T), dv / T, 0.0)
+    zpos = com_height_m + np.where(t < tp + T, dz * s_in, dz + vz_c * (t - tp - T))
+    zvel = np.where((t >= tp) & (t < tp + T), dz / T, np.where(t >= tp + T, vz_c, 0.0))
+    return {"J": J, "ang": ang, "u": u, "pos": pos, "vel": vel, "acc": acc, "zpos": zpos, "zvel": zvel}
+
+
+def trial_frame(tid: int, ph: dict, t: np.ndarray, xy: np.ndarray, vxy: np.ndarray, axy: np.ndarray, z: np.ndarray,
+                vz: np.ndarray, az: np.ndarray, origin: np.ndarray, feet: dict, rng: np.random.Generator,
+                noise_m: float, push_time_s: float, status: str = "reference") -> pd.DataFrame:
+    """One trial's rows (:data:`vpush_lib.trials.rollouts.SCHEMA`): the horizontal CoM ``xy``
+    (n x 2, m, world), ``vxy`` (m/s), ``axy`` (m/s^2), the height ``z`` (m), ``vz``, ``az``, with
+    Gaussian noise of ``noise_m`` (m) on the positions (drawn from ``rng``: x, y, then z), two
+    still ``feet`` (m), the push of ``ph`` (:func:`push_phase`), stored as float32."""
+    from ..trials.rollouts import SCHEMA
+
+    n = len(t)
+    df = pd.DataFrame({c: np.zeros(n) for c in SCHEMA})
+    df = df.assign(trial_id=tid, impulse_ns=ph["J"], direction_deg=ph["ang"], link="pelvis", push_time_s=push_time_s,
+                   survived=True, fell_at_s=np.nan, status=status, t=t,
+                   com_x=xy[:, 0] + rng.normal(0.0, noise_m, n), com_y=xy[:, 1] + rng.normal(0.0, noise_m, n),
+                   com_z=z + rng.normal(0.0, noise_m, n), com_vx=vxy[:, 0], com_vy=vxy[:, 1], com_vz=vz,
+                   com_ax=axy[:, 0], com_ay=axy[:, 1], com_az=az, cop_x=origin[0], cop_y=0.0,
+                   left_foot_x=feet["left"][0], left_foot_y=feet["left"][1],
+                   right_foot_x=feet["right"][0], right_foot_y=feet["right"][1],
+                   contact_left=1.0, contact_right=1.0, force_left=0.5 * _MASS * _G, force_right=0.5 * _MASS * _G)
+    num = df.select_dtypes("number").columns.drop(["trial_id"])
+    df[num] = df[num].astype(np.float32).astype(float)  # the environment's float32 rows
+    return df[SCHEMA]

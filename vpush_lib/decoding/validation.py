@@ -1,6 +1,7 @@
 """The decoder's validation ladder (``controller_decoding.json``): rung (a), the paper's closed loop
 with a known ``t_f`` law (:mod:`.synthetic`); rung (b), the engineered controller's trials
-(:mod:`vpush_lib.control.controller_trials`), and how each comes back."""
+(:mod:`vpush_lib.control.controller_trials`), and how each comes back; the discrimination rung,
+the MJMPC against its rivals on trials of known controllers (:mod:`.discrimination`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pandas as pd
 
 from ..provenance import provenance, write_json
 from .diagnostics import link_split, loss_split, slip_split, touchdown_split
+from .discrimination import discrimination_rung
 from .fit import decode_frame, decode_other_set
 from .model import plan_x
 from .params import READINGS, DecoderParams
@@ -113,7 +115,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      seed: int = 0, source: str = "", n_synthetic: int = 60, controller_t_f_s: float | None = None,
                      sole_half_m: tuple[float, float] | None = None, diagnose=None,
                      off_com_df: pd.DataFrame | None = None, off_com_source: str = "",
-                     off_com_tracking: dict | None = None, decode_b=None, n_reference: int = 100) -> dict:
+                     off_com_tracking: dict | None = None, decode_b=None, n_reference: int = 100,
+                     n_discrimination: int = 60) -> dict:
     """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
@@ -142,7 +145,11 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     * ``rung_a_reference``: rung (a) from the independent generator (:func:`reference_rung`,
       ``n_reference`` trials per reading), each reading's trials decoded with both readings;
     * ``rung_b_arrival_time``: rung (b) decoded with the other reading of eq. (5) (``reading=
-      "arrival_time"``; rung (b) itself is the controller's own, the fixed horizon).
+      "arrival_time"``; rung (b) itself is the controller's own, the fixed horizon);
+    * ``rung_discrimination`` (``n_discrimination`` trials per set; 0: left out): the MJMPC against
+      its rivals on minimum-jerk, PD and LQR trials (:func:`~.discrimination.discrimination_rung`):
+      which model won per set and axis, R^2 per model in three readings, and whether the MJMPC won
+      where it must and lost where it must.
     ``decode_b``: a callable giving rung b's decoding (:func:`decode_frame` of ``controller_df`` with
     ``controller_params``, ``k``, ``seed``), e.g. from a cache. Returns the record."""
     syn, truth = closed_loop_trials(n_synthetic, seed=1)
@@ -205,5 +212,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      rung_a_reference=reference_rung(n_reference, seed=1, k=k, fold_seed=seed),
                      rung_b_arrival_time={"table": res_ba["table"], "in_sample_t_f_x_median_s":
                                           float(kept_ba[kept_ba["axis"] == "x"]["t_f"].median())}, **extra)
+    if n_discrimination > 0:
+        rec["rung_discrimination"] = discrimination_rung(n_discrimination, seed=1, k=k, fold_seed=seed)
     write_json(path, rec)
     return rec
