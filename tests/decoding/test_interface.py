@@ -47,7 +47,7 @@ def test_every_implementation_fits_plans_and_gives_its_feature(frame, make):
         rows = dec.plan_many(tr, axis, values)
         assert rows.shape == (3, tr.start.n) and np.all(np.isfinite(rows))
         np.testing.assert_allclose(rows[1], dec.plan(tr, axis, values[1]), rtol=0, atol=1e-12)
-        assert abs(rows[0, 0] - y[0]) < 0.01  # metres, from the trial's start
+        assert abs(rows[0, 0] - y[0]) < 0.01 and np.max(np.abs(rows - y)) < 0.2  # metres, from the trial's start
         d = dec.feature(tr.start, axis)
         assert d == start_displacement(tr.start, axis, dec.params) and d >= 0
         assert np.allclose(dec.from_law(dec.to_law(values)), values)
