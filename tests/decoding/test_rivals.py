@@ -154,3 +154,19 @@ def test_table_ii_gets_the_rivals_block_only_with_a_rival(tmp_path):
         assert fo["n"] == mj["n"] and all(math.isfinite(fo[k]) for k in ("mean", "std", "median", "pooled"))
         best = max(("mjmpc", "first_order"), key=lambda m: block["cross_validated"][m][axis]["total"]["pooled"])
         assert block["best_pooled"][axis]["total"] == best
+
+
+def test_the_discrimination_rung_records_who_won_and_whether_it_should():
+    """The rung of controller_decoding.json on its LQR set (the other two: the tests above): every
+    model's pooled cross-validated R^2, the winner per axis, and its outcome: the MJMPC loses the
+    LQR-LIP controller's trials on both axes."""
+    rung = discrimination.discrimination_rung(16, seed=3, k=4, sets=("lqr",))
+    assert set(rung["sets"]) == {"lqr"} and rung["sets"]["lqr"]["expected"] == "mjmpc does not win"
+    for name, s in rung["sets"].items():
+        assert set(s["models"]) == set(registry.MODELS)
+        for axis in ("x", "z"):
+            pooled = {m: v[axis]["cross_validated"]["pooled"] for m, v in s["models"].items()}
+            assert s["winner"][axis] == max(pooled, key=pooled.get)
+            assert s["mjmpc_wins"][axis] == (s["winner"][axis] == "mjmpc")
+        assert s["met"], (name, s["winner"])
+    assert rung["all_met"]

@@ -34,11 +34,14 @@ SETS = {"minimum_jerk": "mjmpc", "pd": "pd", "lqr": "lqr"}
 EXPECTED = {"minimum_jerk": "mjmpc wins", "pd": "mjmpc does not win", "lqr": "mjmpc does not win"}
 
 
-def discrimination_sets(n_trials: int = 60, seed: int = 1, noise_m: float = 1e-4) -> dict:
-    """``{set: (trials, truth)}`` of :data:`SETS`, ``n_trials`` each (module docstring)."""
-    out = {"minimum_jerk": reference_trials(n_trials, reading="fixed_horizon", seed=seed, noise_m=noise_m)}
-    for kind in ("pd", "lqr"):
-        out[kind] = rival_trials(n_trials, kind=kind, seed=seed, noise_m=noise_m)
+def discrimination_sets(n_trials: int = 60, seed: int = 1, noise_m: float = 1e-4, sets=tuple(SETS)) -> dict:
+    """``{set: (trials, truth)}`` of ``sets`` (of :data:`SETS`), ``n_trials`` each (module docstring)."""
+    out = {}
+    for name in sets:
+        if name == "minimum_jerk":
+            out[name] = reference_trials(n_trials, reading="fixed_horizon", seed=seed, noise_m=noise_m)
+        else:
+            out[name] = rival_trials(n_trials, kind=name, seed=seed, noise_m=noise_m)
     return out
 
 
@@ -66,13 +69,14 @@ def score_models(df, models=MODELS, k: int = 5, seed: int = 0, params: DecoderPa
 
 
 def discrimination_rung(n_trials: int = 60, seed: int = 1, k: int = 5, fold_seed: int = 0,
-                        params: DecoderParams = DecoderParams(), noise_m: float = 1e-4, n_jobs: int = 1) -> dict:
-    """The rung (module docstring): per set its :func:`score_models`, the truth's model
-    (``made_by``), what the MJMPC must do (``expected``), per axis whether the MJMPC won
+                        params: DecoderParams = DecoderParams(), noise_m: float = 1e-4, n_jobs: int = 1,
+                        sets=tuple(SETS)) -> dict:
+    """The rung (module docstring; ``sets``: which of :data:`SETS`): per set its :func:`score_models`,
+    the truth's model (``made_by``), what the MJMPC must do (``expected``), per axis whether the MJMPC won
     (``mjmpc_wins``) and whether the expectation is met on both axes (``met``); ``all_met``."""
     out: dict = {"source": f"reference_trials / rival_trials({n_trials}, seed={seed}), {noise_m} m noise, "
                            f"k={k}, fold seed {fold_seed}", "sets": {}}
-    for name, (df, _) in discrimination_sets(n_trials, seed, noise_m).items():
+    for name, (df, _) in discrimination_sets(n_trials, seed, noise_m, sets).items():
         got = score_models(df, k=k, seed=fold_seed, params=params, n_jobs=n_jobs)
         wins = {a: got["winner"][a] == "mjmpc" for a in AXES}
         want = EXPECTED[name] == "mjmpc wins"
