@@ -28,6 +28,7 @@ import math
 import numpy as np
 
 from .params import DecoderParams
+from .scores import r2
 from .tf_law import TfModel
 from .trial import Trial, TrialStart, decision_margin, start_displacement
 
@@ -129,10 +130,8 @@ def log_grid_fit(dec: Decoder, trial: Trial, axis: str, coarse: int = 33, fine: 
     """:meth:`Decoder.fit` by search in ``log p``: ``coarse`` values log-spaced over ``bounds`` planned
     at once, then ``fine`` values between the best one's neighbours, then the vertex of the parabola
     through the best fine value and its neighbours (in ``log p``) where it lowers the SSE. Returns
-    ``(p, R^2)``. With the defaults the last grid step is 1.6 % of ``p`` for bounds two decades
-    apart (the vertex refines below it)."""
-    from .scores import r2
-
+    ``(p, R^2)``. With the defaults the fine grid's step is a factor ``(hi / lo)^(1/256)`` (1.8 % of
+    ``p`` for bounds two decades apart, 6.5 % for seven), and the vertex refines below it."""
     y = trial.y(axis)
     lo, hi = dec.bounds
 
