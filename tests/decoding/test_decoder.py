@@ -317,12 +317,14 @@ def test_write_validation_records_both_rungs(tmp_path):
     df, _ = closed_loop_trials(12, seed=3)
     seen = []
     rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
-                                   n_reference=6, diagnose=lambda res: seen.append(len(res["trials"])) or {"n": len(res["trials"])})
+                                   n_reference=6, n_discrimination=0,
+                                   diagnose=lambda res: seen.append(len(res["trials"])) or {"n": len(res["trials"])})
     on_disk = __import__("json").loads((tmp_path / "v.json").read_text())
     assert on_disk["rung_b"]["n_survived_decoded"] == rec["rung_b"]["n_survived_decoded"] == on_disk["rung_b"]["n_trials"] == 12
     for rung in ("rung_a", "rung_b", "rung_b_x_start_end"):
         assert set(on_disk[rung]["table"]) == {"x", "z"}
     assert on_disk["rung_b_diagnosis"]["z_rest_minus_target_m_median"]["no_step"] is not None
+    assert "rung_discrimination" not in on_disk  # n_discrimination=0 (the rung: tests/decoding/test_rivals.py)
     assert seen == [12] and on_disk["rung_b_diagnosis"]["loss_sources"] == {"n": 12}  # diagnose() on rung b's decoding
     assert "rung_b_off_com" not in on_disk  # only with a set pushed off the CoM
 
@@ -334,7 +336,8 @@ def test_write_validation_decodes_the_off_com_set_beside_rung_b(tmp_path):
     off, _ = closed_loop_trials(6, seed=5)
     off = off.assign(link="torso")
     rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
-                                   n_reference=6, off_com_df=off, off_com_source="six torso pushes", off_com_tracking={"t": 1})
+                                   n_reference=6, n_discrimination=0, off_com_df=off, off_com_source="six torso pushes",
+                                   off_com_tracking={"t": 1})
     o = rec["rung_b_off_com"]
     assert o["source"] == "six torso pushes" and o["n_survived_decoded"] == 6 and o["tracking"] == {"t": 1}
     assert decoder.OTHER_SET_LAW in o["table"]["x"]["total"] and "cross_validated" not in o["table"]["x"]["total"]

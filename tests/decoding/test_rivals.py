@@ -170,3 +170,16 @@ def test_the_discrimination_rung_records_who_won_and_whether_it_should():
             assert s["mjmpc_wins"][axis] == (s["winner"][axis] == "mjmpc")
         assert s["met"], (name, s["winner"])
     assert rung["all_met"]
+
+
+def test_the_ladder_file_holds_the_discrimination_rung(tmp_path, monkeypatch):
+    """write_validation puts the rung into controller_decoding.json (here a stand-in for the rung,
+    which the test above runs), with its trial count and the ladder's folds."""
+    from vpush_lib.decoding import validation
+    from vpush_lib.decoding.synthetic import closed_loop_trials
+
+    monkeypatch.setattr(validation, "discrimination_rung", lambda n, **kw: {"n_trials": n, "k": kw["k"]})
+    df, _ = closed_loop_trials(12, seed=3)
+    decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12, n_reference=6,
+                             n_discrimination=9)
+    assert json.loads((tmp_path / "v.json").read_text())["rung_discrimination"] == {"n_trials": 9, "k": 3}
