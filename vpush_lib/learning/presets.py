@@ -21,6 +21,7 @@ A preset reads a run's :class:`~vpush_lib.learning.train_config.TrainConfig` by 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +42,7 @@ LAB_TRPO: dict[str, Any] = dict(
 LAB_FREE = ("timesteps", "seed", "n_envs", "checkpoint_every", "max_hours", "init_from", "log_std_init")
 
 
-class Preset:
+class Preset(ABC):
     """A training preset. ``name`` is its id in a run's provenance (``params.preset``); ``pd_spec`` the
     :func:`~vpush_lib.learning.policies.load` spec of its PD hold (the baseline of every evaluation);
     ``normalise``: observations and rewards normalised by ``VecNormalize``; ``curriculum``: the
@@ -68,49 +69,49 @@ class Preset:
         """Raise :class:`~vpush_lib.errors.ParameterError` where ``cfg`` (a TrainConfig) does not fit the preset."""
         self.training_env_config(cfg).validate()
 
+    @abstractmethod
     def training_env_config(self, cfg):
         """The configuration of the environment ``cfg`` trains in."""
-        raise NotImplementedError
 
+    @abstractmethod
     def training_env(self, cfg, level_ns: float):
         """One training environment of ``cfg``, its training pushes at curriculum level ``level_ns`` (N s)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def episode_env(self, **kw: Any):
         """The evaluation environment (60 s episodes, no training pushes); ``kw``: its configuration's fields."""
-        raise NotImplementedError
 
+    @abstractmethod
     def eval_env(self, policy: policies.Policy):
         """The environment ``policy`` is evaluated in: the settings it trained with, ground truth on."""
-        raise NotImplementedError
 
+    @abstractmethod
     def noise_env(self, policy: policies.Policy, sigma: float, episode_s: float):
         """The evaluation environment of ``policy`` with observation noise of std ``sigma`` per raw channel."""
-        raise NotImplementedError
 
+    @abstractmethod
     def sensing(self, policy: policies.Policy) -> dict[str, float]:
         """``{"sense_hz", "filter_hz"}``: the rate ``policy`` senses at and its observation filter's cut-off (Hz)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def sense_hz(self, env_config: dict[str, Any]) -> float:
         """The sensing rate (Hz) of a run from its recorded environment configuration (``provenance.json``)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def drop(self, policy: policies.Policy, env, height_m: float, duration_s: float, run_episode) -> dict[str, Any]:
         """The drop test: ``policy`` from ``height_m`` above its stance, ``duration_s`` long, by ``run_episode``."""
-        raise NotImplementedError
 
+    @abstractmethod
     def trial_env_kwargs(self, policy: policies.Policy, episode_s: float) -> dict[str, Any]:
         """The settings of ``policy``'s trial environment (:func:`trial_env`; part of the trials' cache key)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def trial_env(self, **kw: Any):
         """The environment of a policy's trials, from the settings of :meth:`trial_env_kwargs` (less ``preset``)."""
-        raise NotImplementedError
 
+    @abstractmethod
     def recipe(self, prov: dict[str, Any]) -> str:
         """How a policy of this preset was trained, from its ``provenance.json`` (a sentence of chapter V)."""
-        raise NotImplementedError
 
 
 class StudyPreset(Preset):
