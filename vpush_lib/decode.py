@@ -232,10 +232,10 @@ def _report(tmp: Path, df: pd.DataFrame, res: dict, laws: dict, source: dict, ex
         cv = cv.iloc[:0]  # no trial held out on both axes (one axis under the noise floor throughout): no curves
     wide = wide.dropna()
     for strategy, g in cv[cv.axis == "x"].groupby("strategy"):
-        ids = [i for i in g.sort_values("r2_cv")["trial_id"] if i in wide.index]
+        ids = [i for i in g["trial_id"] if i in wide.index]
         if not ids:
             continue
-        tid = int(ids[len(ids) // 2])  # the strategy's median held-out trial in x
+        tid = decoder.median_trial(wide.loc[ids, ("r2_cv", "x")])  # the strategy's median held-out trial in x
         tr = by_id[tid]
         t = tr.start.dt * np.arange(tr.start.n)
         for axis in decoder.AXES:

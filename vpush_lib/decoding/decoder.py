@@ -53,6 +53,7 @@ from .outputs import (
     RESULT_FILES,
     feasibility,
     fig10_curves,
+    median_trial,
     paths_and_wrenches,
     rivals_block,
     tf_models,
@@ -81,6 +82,6 @@ __all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "AXES", "WIND
            "push_window", "decision_margin", "noise_floor", "push_step", "QP_DT", "saturated_step", "remaining_steps", "plan_x_many",
            "plan_x", "plan_z", "plan", "plan_many", "recorded_rest", "fit_t_f", "per_trial_fits", "cross_validate",
            "OTHER_SET_LAW", "table_ii", "decode_frame", "decode_other_set", "write_decoding", "paths_and_wrenches",
-           "feasibility", "fig10_curves", "tf_models", "PAPER_TABLE_II", "RESULT_FILES", "write_results", "rivals_block",
+           "feasibility", "fig10_curves", "median_trial", "tf_models", "PAPER_TABLE_II", "RESULT_FILES", "write_results", "rivals_block",
            "loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split", "dcm_reconstruction_error",
            "law_recovery", "t_f_recovery", "reference_rung", "write_validation"]

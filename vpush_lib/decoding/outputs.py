@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import KFold
 
+from ..errors import ParameterError
 from ..provenance import provenance, write_json
 from ..trials.strategies import STRATEGIES, calibrate, label_trials
 from . import feasibility as ip
@@ -21,7 +22,7 @@ from .scores import AXES
 from .tf_law import fit_tf_model
 from .trial import Trial
 
-__all__ = ["write_decoding", "paths_and_wrenches", "feasibility", "fig10_curves", "tf_models", "PAPER_TABLE_II",
+__all__ = ["write_decoding", "paths_and_wrenches", "feasibility", "fig10_curves", "median_trial", "tf_models", "PAPER_TABLE_II",
            "RESULT_FILES", "rivals_block", "write_results"]
 
 
@@ -105,6 +106,16 @@ def feasibility(res: dict, params: DecoderParams = DecoderParams(), f_max: float
     return out
 
 
+def median_trial(r2_x: pd.Series) -> int:
+    """The median trial of a strategy, by its cross-validated x R^2 (``r2_x``: R^2 by trial id): the
+    lower median of the sorted values (index ``(n - 1) // 2``, ties kept in trial order), so that an
+    even count picks one trial, the same for ``fig10.json`` and ``report.md``."""
+    if not len(r2_x):
+        raise ParameterError("median_trial: no trial to pick from (allowed: at least one)")
+    ranked = r2_x.sort_values(kind="mergesort")
+    return int(ranked.index[(len(ranked) - 1) // 2])
+
+
 def fig10_curves(res: dict, params: DecoderParams = DecoderParams()) -> dict:
     """Fig. 10's curves: per strategy, the held-out trial whose cross-validated x R^2 is the
     strategy's median, as the policy recorded it and as the decoded MJMPC runs it with its
@@ -129,8 +140,7 @@ def fig10_curves(res: dict, params: DecoderParams = DecoderParams()) -> dict:
         ids = [i for i in wide.index if strat.get(i) == s]
         if not ids:
             continue
-        r2x = wide.loc[ids, ("r2_cv", "x")].sort_values()
-        tid = int(r2x.index[(len(r2x) - 1) // 2])
+        tid = median_trial(wide.loc[ids, ("r2_cv", "x")])
         tr = by_id[tid]
         dt = tr.start.dt
         t_x, t_z = float(wide.loc[tid, ("t_f_cv", "x")]), float(wide.loc[tid, ("t_f_cv", "z")])
