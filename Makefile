@@ -62,8 +62,10 @@ test: sysdeps $(STAMP)
 test-quick: $(STAMP)
 	OMP_NUM_THREADS=1 $(PY) -m pytest -q -m quick -n $(TEST_WORKERS) --dist loadfile
 
+# `make book FRESH=1` collects every trial table anew (VPUSH_FRESH=1, vpush_lib/trials/store.py);
+# otherwise a committed table in data/trials/ is used where its key matches the code and settings.
 book: sysdeps-book $(STAMP)
-	$(PY) book/build.py --settings full
+	$(if $(FRESH),VPUSH_FRESH=1 )$(PY) book/build.py --settings full
 
 book-small: sysdeps-book $(STAMP)
 	$(PY) book/build.py --settings small

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -26,6 +27,7 @@ from ..envs.push_env import ValkyriePushEnv
 from ..errors import EmptyResultError, ParameterError
 from ..provenance import CONTROLLER_CODE, atomic_path, code_digest, params_hash, provenance
 from ..sim.pushes import Push
+from ..trials import store
 from ..trials.rollouts import (
     STEP_COLUMNS,
     CollectConfig,
@@ -115,8 +117,13 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
     key = params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 8,
                        "code": code_digest(CONTROLLER_CODE)})  # and the code that made them
     out = Path(out_dir) / f"controller_trials_{key}.parquet"
-    if use_cache and out.is_file():
-        return out
+    found = store.reusable(out_dir, "controller_trials", key) if use_cache else None  # checked, never stale
+    if found is not None:
+        return found
+    parts = {"policy_digest": "engineered controller", "code_digest": code_digest(CONTROLLER_CODE),
+             "settings": params_hash({"controller": pdict, "wbc": asdict(WBCParams()), "cfg": c, "schema": 8})}
+    print(store.why_collect(out_dir, "controller_trials", parts, "the engineered controller", cfg.n_trials),
+          file=sys.stderr)
     t_start = time.time()
     pushes = trial_pushes(cfg)
     chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
@@ -129,7 +136,7 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
     data[STEP_COLUMNS] = data[STEP_COLUMNS].astype(np.float32)
     data["t"] = data["t"].astype(np.float64)
     meta = provenance(asdict(cfg), seed=cfg.seed, policy="engineered controller", controller=pdict, cache_key=key,
-                      n_rows=len(data), wall_time_s=time.time() - t_start)
+                      n_rows=len(data), wall_time_s=time.time() - t_start, **parts)
     out.parent.mkdir(parents=True, exist_ok=True)
     return write_parquet(data, out, meta)
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -33,10 +34,11 @@ from ..learning import policies
 from ..learning.presets import get_preset
 from ..provenance import TRIAL_CODE, atomic_path, code_digest, params_hash, provenance
 from ..sim.pushes import PUSH_LINKS, Push
+from . import store
 
 __all__ = ["TRIAL_COLUMNS", "STEP_COLUMNS", "SCHEMA", "CollectConfig", "trial_pushes", "run_trial", "step_row",
            "trial_env", "run_chunk", "trial_frame", "cache_key", "collect", "joblib_frames", "write_parquet", "read_trials",
-           "read_provenance"]
+           "read_provenance", "key_parts"]
 
 TRIAL_COLUMNS = ["trial_id", "impulse_ns", "direction_deg", "link", "push_time_s", "survived", "fell_at_s",
                  "status"]
@@ -210,6 +212,16 @@ def cache_key(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]
                         "code": code_digest(TRIAL_CODE)})
 
 
+def key_parts(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The parts of :func:`cache_key`, recorded in a table's provenance so that a mismatch can be
+    explained (:func:`vpush_lib.trials.store.why_collect`): ``policy_digest``, ``code_digest`` and
+    ``settings`` (the collection settings but ``n_jobs``, and the environment's)."""
+    c = asdict(cfg)
+    c.pop("n_jobs")
+    return {"policy_digest": policy_digest, "code_digest": code_digest(TRIAL_CODE),
+            "settings": params_hash({"cfg": c, "env": env_kwargs})}
+
+
 def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectConfig(),
             out_dir: str | os.PathLike = "data/trials", scheduler: str | Any | None = None,
             progress: bool = True, use_cache: bool = True) -> Path:
@@ -227,8 +239,11 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     env_kwargs = get_preset(policy.preset).trial_env_kwargs(policy, cfg.duration_s + 1.0)  # each in its own (trial_env)
     key = cache_key(policy.digest, cfg, env_kwargs)
     out = Path(out_dir) / f"trials_{key}.parquet"
-    if use_cache and out.is_file():
-        return out
+    found = store.reusable(out_dir, "trials", key) if use_cache else None  # checked: never a stale or damaged table
+    if found is not None:
+        return found
+    parts = key_parts(policy.digest, cfg, env_kwargs)
+    print(store.why_collect(out_dir, "trials", parts, str(spec or "pd"), cfg.n_trials), file=sys.stderr)
     t_start = time.time()
     pushes = trial_pushes(cfg)
     chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
@@ -250,8 +265,9 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     bar.close()
     data = pd.concat(frames, ignore_index=True)
     data["link"] = data["link"].astype("category")
-    meta = provenance(asdict(cfg), seed=cfg.seed, policy=policy.name, policy_digest=policy.digest,
+    meta = provenance(asdict(cfg), seed=cfg.seed, policy=policy.name,
                       env_kwargs=env_kwargs, cache_key=key, n_rows=len(data), wall_time_s=time.time() - t_start,
+                      **parts,
                       workers=(cfg.n_jobs if scheduler is None else "dask"))
     write_parquet(data, out, meta)
     return out
@@ -262,8 +278,13 @@ def joblib_frames(fn, args: list[tuple], sizes: list[int], n_jobs: int, bar) -> 
     ``bar`` (tqdm) advances by ``sizes[i]`` trials as chunk ``i`` lands."""
     from joblib import Parallel, delayed
 
-    par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
     frames = []
+    if len(args) == 1 or n_jobs == 1:  # one chunk (or one process): in the calling process, no worker to start
+        for size, a in zip(sizes, args):
+            frames.append(fn(*a))
+            bar.update(size)
+        return frames
+    par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
     for size, df in zip(sizes, par(delayed(fn)(*a) for a in args)):
         frames.append(df)
         bar.update(size)

@@ -1,0 +1,92 @@
+"""vpush_lib.trials.store: a committed trial table is used only when its key matches, and a stale
+or damaged one is never used."""
+
+import os
+
+import pandas as pd
+import pytest
+
+from vpush_lib.trials import rollouts, store
+from vpush_lib.trials.rollouts import CollectConfig, write_parquet
+
+
+def _table(folder, key, parts, n=50, **meta):
+    df = pd.DataFrame({"trial_id": range(n), "t": [0.01 * i for i in range(n)]})
+    path = folder / f"trials_{key}.parquet"
+    write_parquet(df, path, {"cache_key": key, "n_rows": n, "params": {"n_trials": 5}, "wall_time_s": 60.0,
+                             **parts, **meta})
+    return path
+
+
+PARTS = {"policy_digest": "p1", "code_digest": "c1", "settings": "s1"}
+
+
+def test_a_table_whose_key_matches_is_reused_and_fresh_skips_it(tmp_path, monkeypatch):
+    path = _table(tmp_path, "abc", PARTS)
+    monkeypatch.delenv(store.FRESH_ENV, raising=False)
+    assert store.reusable(tmp_path, "trials", "abc") == path
+    assert store.reusable(tmp_path, "trials", "other") is None  # another key: collected anew
+    monkeypatch.setenv(store.FRESH_ENV, "1")
+    assert store.reusable(tmp_path, "trials", "abc") is None
+
+
+def test_a_changed_code_digest_gives_another_key_so_the_committed_table_is_not_used(tmp_path, monkeypatch):
+    monkeypatch.delenv(store.FRESH_ENV, raising=False)
+    cfg = CollectConfig(n_trials=5)
+    key = rollouts.cache_key("p1", cfg, {"sense_hz": 100.0})
+    _table(tmp_path, key, rollouts.key_parts("p1", cfg, {"sense_hz": 100.0}))
+    assert store.reusable(tmp_path, "trials", key) is not None
+    monkeypatch.setattr(rollouts, "code_digest", lambda files: "changed code")  # the code that shapes a trial
+    new_key = rollouts.cache_key("p1", cfg, {"sense_hz": 100.0})
+    assert new_key != key and store.reusable(tmp_path, "trials", new_key) is None
+    line = store.why_collect(tmp_path, "trials", rollouts.key_parts("p1", cfg, {"sense_hz": 100.0}), "data/policy", 2000)
+    assert line.startswith("trials for data/policy: code digest changed, collecting 2000 trials, about ")
+    assert line.endswith(f"{round(2000 * 60.0 / 5 / 60)} min")  # at the newest table's own rate
+
+
+def test_why_collect_names_the_settings_or_the_policy(tmp_path, monkeypatch):
+    monkeypatch.delenv(store.FRESH_ENV, raising=False)
+    assert "no table for this policy" in store.why_collect(tmp_path, "trials", PARTS, "x", 10)
+    _table(tmp_path, "abc", PARTS)
+    assert "settings changed" in store.why_collect(tmp_path, "trials", {**PARTS, "settings": "s2"}, "x", 10)
+    assert "the policy changed" in store.why_collect(tmp_path, "trials", {**PARTS, "policy_digest": "p2"}, "x", 10)
+    monkeypatch.setenv(store.FRESH_ENV, "1")
+    assert "a fresh build" in store.why_collect(tmp_path, "trials", PARTS, "x", 10)
+
+
+def test_a_truncated_table_is_an_error_that_names_the_file(tmp_path, monkeypatch):
+    monkeypatch.delenv(store.FRESH_ENV, raising=False)
+    path = _table(tmp_path, "abc", PARTS, n=2000)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(store.TrialTableError, match=str(path)):
+        store.reusable(tmp_path, "trials", "abc")
+
+
+def test_a_table_that_is_not_what_its_name_says_is_an_error(tmp_path, monkeypatch):
+    monkeypatch.delenv(store.FRESH_ENV, raising=False)
+    path = _table(tmp_path, "abc", PARTS)
+    os.replace(path, tmp_path / "trials_xyz.parquet")  # renamed: its provenance still says abc
+    with pytest.raises(store.TrialTableError, match="records key 'abc'"):
+        store.reusable(tmp_path, "trials", "xyz")
+    _table(tmp_path, "short", PARTS, n=10, n_rows=20)  # fewer rows than recorded
+    with pytest.raises(store.TrialTableError, match="holds 10 rows"):
+        store.reusable(tmp_path, "trials", "short")
+
+
+def test_prune_removes_the_tables_no_result_uses(tmp_path):
+    old, new = _table(tmp_path, "old", PARTS), _table(tmp_path, "new", PARTS)
+    (tmp_path / "notes.txt").write_text("kept")
+    assert store.prune(tmp_path, [new]) == [old]
+    assert new.is_file() and not old.is_file() and (tmp_path / "notes.txt").is_file()
+
+
+def test_one_chunk_runs_in_the_calling_process():
+    seen = []
+
+    class Bar:
+        def update(self, n):
+            seen.append(n)
+
+    frames = rollouts.joblib_frames(lambda x: os.getpid() + 0 * x, [(1,)], [3], 2, Bar())
+    assert frames == [os.getpid()] and seen == [3]

@@ -1,0 +1,130 @@
+"""Keyed trial tables: a collected table is reused only when its key matches what the current code
+and settings would produce, and never when it is stale or damaged.
+
+A table is a Parquet file ``<kind>_<key>.parquet`` (``trials`` for a policy's, ``controller_trials``
+for the engineered controller's) whose key hashes everything the rows depend on: the collection
+settings, the policy's digest and the digest of the code that shapes a trial
+(:func:`vpush_lib.trials.rollouts.cache_key`). Its provenance (the schema metadata ``vpush``) repeats
+the key, the row count and the parts of the key, so that a table can be checked and a mismatch
+explained:
+
+* :func:`reusable`: the table of a key, checked (:func:`check_table`), or ``None`` when there is
+  none or ``VPUSH_FRESH=1`` (``make book FRESH=1``) asks to collect everything anew;
+* :func:`check_table`: raises :class:`TrialTableError` naming the file when it cannot be read (a
+  truncated or corrupt file) or when its recorded key or row count is not the file's;
+* :func:`why_collect`: one line saying why a table is collected (no table for this policy; the code
+  digest, the settings or the policy changed; a fresh build), with the expected time;
+* :func:`prune`: the tables of a folder that no result uses any more, removed (so that a rebuild on
+  new trials takes the old table out of the tree in the same commit).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any, Iterable
+
+import pyarrow.parquet as pq
+
+from ..errors import InputError
+
+__all__ = ["FRESH_ENV", "TrialTableError", "fresh", "table_meta", "check_table", "reusable", "why_collect", "prune"]
+
+#: The environment variable that makes every collection start anew (``make book FRESH=1``).
+FRESH_ENV = "VPUSH_FRESH"
+
+
+class TrialTableError(InputError):
+    """A trial table that cannot be used: unreadable (truncated, corrupt) or not what its name says."""
+
+
+def fresh() -> bool:
+    """Whether ``VPUSH_FRESH`` asks for every table to be collected anew."""
+    return os.environ.get(FRESH_ENV, "").strip() not in ("", "0")
+
+
+def table_meta(path: str | os.PathLike) -> dict[str, Any]:
+    """The provenance recorded in a table's schema metadata (``{}`` where it has none); raises
+    :class:`TrialTableError` naming the file where its footer cannot be read."""
+    try:
+        meta = pq.read_schema(path).metadata or {}
+    except Exception as exc:  # pyarrow raises ArrowInvalid / OSError on a truncated or foreign file
+        raise TrialTableError(f"{path}: not a readable Parquet trial table ({exc}); delete it to collect anew") from exc
+    return json.loads(meta.get(b"vpush", b"{}"))
+
+
+def check_table(path: str | os.PathLike, key: str) -> Path:
+    """``path`` when it is a complete table of ``key``: its footer reads, its provenance records
+    ``key`` and as many rows as it holds, and every row group reads. Otherwise
+    :class:`TrialTableError` naming the file and what is wrong."""
+    path = Path(path)
+    meta = table_meta(path)
+    if meta.get("cache_key") != key:
+        raise TrialTableError(f"{path}: records key {meta.get('cache_key')!r}, its name says {key!r}; delete it to "
+                              "collect anew")
+    try:
+        f = pq.ParquetFile(path)
+        rows = f.metadata.num_rows
+        for i in range(f.num_row_groups):  # every page decodes (a damaged page fails here, not in a decoder)
+            f.read_row_group(i)
+    except Exception as exc:
+        raise TrialTableError(f"{path}: a row group cannot be read ({exc}); delete it to collect anew") from exc
+    if "n_rows" in meta and int(meta["n_rows"]) != rows:
+        raise TrialTableError(f"{path}: holds {rows} rows, its provenance records {meta['n_rows']}; delete it to "
+                              "collect anew")
+    return path
+
+
+def reusable(folder: str | os.PathLike, kind: str, key: str) -> Path | None:
+    """The checked table ``folder/<kind>_<key>.parquet`` (:func:`check_table`), or ``None`` where there
+    is none or :func:`fresh` asks to collect anew."""
+    path = Path(folder) / f"{kind}_{key}.parquet"
+    if fresh() or not path.is_file():
+        return None
+    return check_table(path, key)
+
+
+def why_collect(folder: str | os.PathLike, kind: str, parts: dict[str, Any], label: str, n_trials: int,
+                s_per_trial: float | None = None) -> str:
+    """One line: why ``n_trials`` trials of ``label`` are collected, and about how long it takes.
+
+    ``parts``: what the key hashes (``policy_digest``, ``code_digest``, ``settings``), compared with the
+    tables of ``kind`` in ``folder``: the newest with the same policy says which of code and settings
+    changed; otherwise the policy did (or there was none). ``s_per_trial``: seconds per trial (default:
+    the newest table's own rate, else 1.3 s, this machine's per-core rate for a 3.5 s trial)."""
+    if fresh():
+        reason = "a fresh build (VPUSH_FRESH=1)"
+    else:
+        metas = []
+        for f in sorted(Path(folder).glob(f"{kind}_*.parquet"), key=lambda p: p.stat().st_mtime, reverse=True):
+            try:
+                metas.append(table_meta(f))
+            except TrialTableError:
+                continue
+        same = [m for m in metas if m.get("policy_digest") == parts.get("policy_digest")]
+        if same:
+            m = same[0]
+            changed = [name for name, k in (("code digest", "code_digest"), ("settings", "settings"))
+                       if m.get(k) != parts.get(k)]
+            reason = (" and ".join(changed) or "key") + " changed"
+        else:
+            reason = "no table for this policy" if not metas else "the policy changed"
+        n_old = (metas[0].get("params") or {}).get("n_trials") if metas else None
+        if s_per_trial is None and n_old and metas[0].get("wall_time_s"):
+            s_per_trial = float(metas[0]["wall_time_s"]) / float(n_old)  # the newest table's own rate
+    rate = 1.3 if s_per_trial is None else s_per_trial
+    minutes = max(1, round(n_trials * rate / 60.0))
+    return f"trials for {label}: {reason}, collecting {n_trials} trials, about {minutes} min"
+
+
+def prune(folder: str | os.PathLike, used: Iterable[str | os.PathLike], kinds=("trials", "controller_trials")) -> list[Path]:
+    """Remove the tables of ``kinds`` in ``folder`` that are not among ``used``; returns the removed paths."""
+    keep = {Path(p).resolve() for p in used}
+    gone = []
+    for kind in kinds:
+        for f in sorted(Path(folder).glob(f"{kind}_*.parquet")):
+            if f.resolve() not in keep:
+                f.unlink()
+                gone.append(f)
+    return gone
