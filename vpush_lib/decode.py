@@ -144,17 +144,16 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
                                         params=params, progress=progress, models=cfg.models)
         res = results["paper_model"]
         if res is None:
-            raise DecodingError(f"the paper model could not be decoded: "
-                                f"{json.loads((tmp / 'table_ii.json').read_text())['errors']}")
+            raise DecodingError(f"the paper model could not be decoded: {results['errors']}")
         for name, frame in (("fits", res["fits"]), ("cv", res["cv"])):
             frame = frame.copy()
             frame.attrs = {}  # the thresholds and the noise floor are in table_ii.json
             frame.to_parquet(tmp / f"{name}.parquet")
-        laws = json.loads((tmp / "tf_models.json").read_text())["paper_model"]
+        laws = results["tf_models"]["paper_model"]
         write_json(tmp / "t_f_model.json", {a: laws[a]["start_displacement"] for a in ("x", "z")})
         extra: dict[str, Any] = {}
         if trials is None and cfg.max_impulse:
-            extra["max_impulse_ns"] = _max_impulse(policy_spec)
+            extra["max_impulse_ns"] = _max_impulse(policy)
         _report(tmp, df, res, laws, source, extra, cfg,
                 rivals=decoder.rivals_block(results["rivals"]) if "rivals" in results else None)
         if trials is None:  # recordings carry no foot contacts (the loader marks both feet down)
@@ -171,14 +170,13 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
     return out
 
 
-def _max_impulse(policy_spec) -> dict[str, float]:
-    from .envs.push_env import ValkyriePushEnv
-    from .learning import policies
+def _max_impulse(pol) -> dict[str, float]:
+    """The max pelvis impulse (N s) of the loaded policy ``pol`` per direction, in its preset's evaluation environment."""
     from .learning.evaluate import max_impulse
+    from .learning.presets import get_preset
     from .sim.pushes import DIRECTIONS
 
-    pol = policies.load(None if policy_spec is None else str(policy_spec))
-    env = ValkyriePushEnv(episode_s=30.0, **policies.eval_env_kwargs(pol))
+    env = get_preset(pol.preset).eval_env(pol)
     try:
         return {d: max_impulse(pol, env, deg, seeds=1, tol_ns=10.0) for d, deg in DIRECTIONS.items()}
     finally:

@@ -244,7 +244,9 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     paper model's settings in place of ``DecoderParams(z_nominal_m=z_nominal_m)`` (the oracle's are
     the same with ``x_f_source="oracle"``). ``models`` (:data:`~.registry.MODELS`): with any rival of
     the MJMPC among them, Table II's ``rivals`` (:func:`rivals_block`): each rival decoded with the
-    paper model's settings, beside the paper model (``"rivals"`` in the returned dict: name -> result)."""
+    paper model's settings, beside the paper model (``"rivals"`` in the returned dict: name -> result).
+    The returned dict also holds ``"tf_models"`` (the laws of ``tf_models.json``, by variant) and
+    ``"errors"`` (variant or rival -> why it failed), so that no caller reads back a file written here."""
     from dataclasses import asdict
     from pathlib import Path
 
@@ -294,13 +296,14 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
         noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
         **{name: None if res is None else res["table"] for name, res in results.items() if name in variants},
         **off_com, **rivals))
-    write_json(out / "tf_models.json", provenance(meta, seed=seed, **source, errors=errors, **{
-        name: None if res is None else tf_models(res, k, seed) for name, res in results.items() if name in variants}))
+    laws = {name: None if res is None else tf_models(res, k, seed) for name, res in results.items() if name in variants}
+    write_json(out / "tf_models.json", provenance(meta, seed=seed, **source, errors=errors, **laws))
     write_json(out / "feasibility.json", provenance(meta, seed=seed, **source, errors=errors,
                                                     paper_model=None if pm is None else
                                                     feasibility(pm, variants["paper_model"])))
     write_json(out / "fig10.json", provenance(meta, seed=seed, **source, errors=errors,
                                               paper_model=None if pm is None else
                                               fig10_curves(pm, variants["paper_model"])))
+    results["tf_models"], results["errors"] = laws, errors  # what the files hold, in memory for the caller
     return results
 
