@@ -6,7 +6,7 @@ four models in <= 10 min on this machine), written to bench/results/decode_model
 Each model of :data:`vpush_lib.decoding.registry.MODELS` runs :func:`vpush_lib.decoding.fit.decode_frame`
 (in-sample fit per trial and axis, k = 5 folds, held-out scores) on the same N trials: the first N
 of the trial file ``FILE`` (a Parquet of :data:`vpush_lib.trials.rollouts.SCHEMA`), or without it
-N trials of the paper's closed loop with steps (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`).
+N trials of the paper's closed loop with steps (:func:`vpush_lib.decoding.validation.synthetic.closed_loop_trials`).
 Wall seconds per model, their sum, and the sum scaled to 2000 trials (linear in the trials decoded).
 """
 
@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> dict:
     from vpush_lib.provenance import provenance, write_json
 
     if args.trials is None:
-        from vpush_lib.decoding.synthetic import closed_loop_trials
+        from vpush_lib.decoding.validation.synthetic import closed_loop_trials
 
         df, _ = closed_loop_trials(args.n, seed=1)
         source = f"closed_loop_trials({args.n}, seed=1)"

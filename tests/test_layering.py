@@ -19,7 +19,7 @@ FLOORS = {
     "learning": 3,
     "trials": 4,
     "decoding": 5,
-    "control": 6, "human": 6,
+    "control": 6, "human": 6, "experiments": 6,
     "report": 7,
     "decode": 8, "cli": 8, "cli_options": 8, "__main__": 8,
 }

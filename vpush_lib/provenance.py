@@ -44,12 +44,17 @@ MOVED_MODULES = {
     "vpush_lib.strategies": "vpush_lib.trials.strategies",
     "vpush_lib.mjmpc": "vpush_lib.decoding.mjmpc",
     "vpush_lib.step_optimizer": "vpush_lib.decoding.step_optimizer",
-    "vpush_lib.fitting": "vpush_lib.decoding.a0_fitted",
-    "vpush_lib.decoding.fitting": "vpush_lib.decoding.a0_fitted",
+    "vpush_lib.fitting": "vpush_lib.experiments.a0_fitted",
+    "vpush_lib.decoding.fitting": "vpush_lib.experiments.a0_fitted",
+    "vpush_lib.decoding.a0_fitted": "vpush_lib.experiments.a0_fitted",
+    "vpush_lib.decoding.sensitivity": "vpush_lib.experiments.sensitivity",
+    "vpush_lib.decoding.synthetic": "vpush_lib.decoding.validation.synthetic",
+    "vpush_lib.decoding.reference_trials": "vpush_lib.decoding.validation.reference_trials",
+    "vpush_lib.decoding.validation": "vpush_lib.decoding.validation.ladder",
     "vpush_lib.tsne": "vpush_lib.decoding.tsne",
     "vpush_lib.gait": "vpush_lib.decoding.gait",
     "vpush_lib.decoder": "vpush_lib.decoding.decoder",
-    "vpush_lib.synthetic": "vpush_lib.decoding.synthetic",
+    "vpush_lib.synthetic": "vpush_lib.decoding.validation.synthetic",
     "vpush_lib.feasibility": "vpush_lib.decoding.feasibility",
     "vpush_lib.wbc": "vpush_lib.control.wbc",
     "vpush_lib.controller": "vpush_lib.control.controller",
@@ -189,11 +194,12 @@ def file_sha256(path: str | os.PathLike) -> str:
 
 #: The sources that shape a trial: the simulator (and its compiled PD), the environments, the policy
 #: wrapper and the trial loop. A cache of trials is keyed by their digest (:func:`code_digest`).
-TRIAL_CODE: tuple[str, ...] = ("sim", "envs", "learning/policies.py", "trials/rollouts.py", "data/table1.csv")
+TRIAL_CODE: tuple[str, ...] = ("sim", "envs", "learning/policies.py", "learning/presets.py", "trials/rollouts.py",
+                               "data/table1.csv")
 #: The engineered controller's trials also depend on the controller and its QP.
 CONTROLLER_CODE: tuple[str, ...] = TRIAL_CODE + ("control",)
 #: A fit also depends on the decoding code.
-FIT_CODE: tuple[str, ...] = ("decoding",)
+FIT_CODE: tuple[str, ...] = ("decoding", "experiments")
 
 
 def code_digest(parts: tuple[str, ...], root: str | os.PathLike | None = None) -> str:

@@ -5,8 +5,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from vpush_lib.decoding import a0_fitted, scores, tf_law, trial
-from vpush_lib.decoding.synthetic import synthetic_trials
+from vpush_lib.decoding import scores, tf_law, trial
+from vpush_lib.decoding.validation.synthetic import synthetic_trials
+from vpush_lib.experiments import a0_fitted
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,11 @@ import pandas as pd
 import pytest
 from scipy.integrate import solve_ivp
 
-from vpush_lib.decoding import a0_fitted, decoder
+from vpush_lib.decoding import decoder, validation
 from vpush_lib.decoding import fit as fit_module
-from vpush_lib.decoding.synthetic import closed_loop_trials
+from vpush_lib.decoding.validation.synthetic import closed_loop_trials
 from vpush_lib.errors import ParameterError
+from vpush_lib.experiments import a0_fitted
 
 OMEGA = math.sqrt(9.81 / 1.05)  # the synthetic trials' LIP eigenfrequency (com_height 1.05 m)
 
@@ -316,7 +317,7 @@ def test_write_validation_records_both_rungs(tmp_path):
     (here closed-loop trials stand in for the controller's), and the diagnosis."""
     df, _ = closed_loop_trials(12, seed=3)
     seen = []
-    rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
+    rec = validation.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
                                    n_reference=6, n_discrimination=0,
                                    diagnose=lambda res: seen.append(len(res["trials"])) or {"n": len(res["trials"])})
     on_disk = __import__("json").loads((tmp_path / "v.json").read_text())
@@ -335,7 +336,7 @@ def test_write_validation_decodes_the_off_com_set_beside_rung_b(tmp_path):
     df, _ = closed_loop_trials(12, seed=3)
     off, _ = closed_loop_trials(6, seed=5)
     off = off.assign(link="torso")
-    rec = decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
+    rec = validation.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12,
                                    n_reference=6, n_discrimination=0, off_com_df=off, off_com_source="six torso pushes",
                                    off_com_tracking={"t": 1})
     o = rec["rung_b_off_com"]
@@ -425,7 +426,7 @@ def test_rung_a_from_the_measured_start_over_decidable_trials(measured):
     # controller_decoding.json's rung_a.t_f_law_relative_error): the band just above the step threshold (d_x
     # 0.14-0.16 m), where a step starts within a control period of the push's end, fits t_f up
     # to 0.1 s long and pulls the law's lower end up. From the known push it is within 5 % (above).
-    err = decoder.law_recovery(res, truth)
+    err = validation.law_recovery(res, truth)
     assert err["z"]["max"] <= 0.05, err
     assert err["x"]["median"] <= 0.05 and err["x"]["max"] <= 0.10, err
 
@@ -446,7 +447,7 @@ def test_decision_resolution_is_above_the_reconstruction_error():
     """The DCM that push_window rebuilds between 25 Hz samples (the known push's force added, the
     rest of the acceleration constant between samples) is within decision_resolution_m of the 50 Hz
     truth of the synthetic closed loop at every control instant of every push window."""
-    err = decoder.dcm_reconstruction_error(60, seed=1)
+    err = validation.dcm_reconstruction_error(60, seed=1)
     assert err["n"] > 100
     assert err["median"] < 0.5e-3
     assert err["max"] < decoder.DecoderParams().decision_resolution_m, err
@@ -532,7 +533,7 @@ def test_law_recovery_from_the_known_push_is_within_5_percent(synthetic):
     """law_recovery() (written to controller_decoding.json) agrees with the direct check above:
     from the known push, every kept trial in the middle 80 % gets its true t_f within 5 %."""
     _, truth, res = synthetic
-    err = decoder.law_recovery(res, truth)
+    err = validation.law_recovery(res, truth)
     for axis in ("x", "z"):
         assert err[axis]["n"] > 20 and err[axis]["max"] <= 0.05 and err[axis]["share_within_5pct"] == 1.0, err
 

@@ -11,8 +11,8 @@ import pytest
 from vpush_lib.decoding import decoder, model, registry
 from vpush_lib.decoding.interface import Decoder
 from vpush_lib.decoding.mjmpc_decoder import MJMPC, MJMPCArrivalTime, OracleXf
-from vpush_lib.decoding.reference_trials import reference_trials
 from vpush_lib.decoding.trial import noise_floor, start_displacement, trials_from_frame
+from vpush_lib.decoding.validation.reference_trials import reference_trials
 from vpush_lib.errors import ParameterError
 
 #: Every implementation: the registered decoders and the MJMPC's other readings.

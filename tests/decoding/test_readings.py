@@ -6,8 +6,8 @@ import pandas as pd
 import pytest
 
 from vpush_lib.decoding import decoder, scores
-from vpush_lib.decoding.reference_trials import reference_trials
 from vpush_lib.decoding.trial import trials_from_frame
+from vpush_lib.decoding.validation.reference_trials import reference_trials
 
 
 def test_r2_readings_by_hand():

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vpush_lib.decoding import decoder
-from vpush_lib.decoding import reference_trials as ref
+from vpush_lib.decoding.validation import reference_trials as ref
 from vpush_lib.decoding.validation import t_f_recovery
 from vpush_lib.errors import ParameterError
 

@@ -10,12 +10,13 @@ import pandas as pd
 import pytest
 
 from vpush_lib import cli
-from vpush_lib.decoding import decoder, discrimination, registry
+from vpush_lib.decoding import decoder, registry
 from vpush_lib.decoding import fit as fit_module
-from vpush_lib.decoding.reference_trials import reference_trials
-from vpush_lib.decoding.rival_trials import PARAMETERS, rival_trials
 from vpush_lib.decoding.rivals import lqr
 from vpush_lib.decoding.trial import noise_floor, trials_from_frame
+from vpush_lib.decoding.validation import discrimination
+from vpush_lib.decoding.validation.reference_trials import reference_trials
+from vpush_lib.decoding.validation.rival_trials import PARAMETERS, rival_trials
 from vpush_lib.errors import DecodingError
 
 
@@ -175,11 +176,11 @@ def test_the_discrimination_rung_records_who_won_and_whether_it_should():
 def test_the_ladder_file_holds_the_discrimination_rung(tmp_path, monkeypatch):
     """write_validation puts the rung into controller_decoding.json (here a stand-in for the rung,
     which the test above runs), with its trial count and the ladder's folds."""
-    from vpush_lib.decoding import validation
-    from vpush_lib.decoding.synthetic import closed_loop_trials
+    from vpush_lib.decoding.validation import ladder as validation
+    from vpush_lib.decoding.validation.synthetic import closed_loop_trials
 
     monkeypatch.setattr(validation, "discrimination_rung", lambda n, **kw: {"n_trials": n, "k": kw["k"]})
     df, _ = closed_loop_trials(12, seed=3)
-    decoder.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12, n_reference=6,
+    validation.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12, n_reference=6,
                              n_discrimination=9)
     assert json.loads((tmp_path / "v.json").read_text())["rung_discrimination"] == {"n_trials": 9, "k": 3}

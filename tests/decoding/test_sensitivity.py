@@ -1,4 +1,4 @@
-"""Table II's sensitivity and where x is lost (vpush_lib.decoding.sensitivity), on the independent
+"""Table II's sensitivity and where x is lost (vpush_lib.experiments.sensitivity), on the independent
 generator's trials whose answers are known."""
 
 import dataclasses
@@ -6,8 +6,8 @@ import dataclasses
 import pytest
 
 from vpush_lib.decoding import decoder
-from vpush_lib.decoding import sensitivity as sens
-from vpush_lib.decoding.reference_trials import reference_trials
+from vpush_lib.decoding.validation.reference_trials import reference_trials
+from vpush_lib.experiments import sensitivity as sens
 
 
 @pytest.fixture(scope="module")

@@ -59,7 +59,7 @@ def test_the_where_lost_bullet_reads_the_pre_push_height_variant():
     """Chapter V's 'where lost' bullet quotes the z_f-before-the-push variant of sensitivity.json when
     it is there: how much of Z's median the height target accounts for, and whether the plan then beats
     the trial's mean; without the row, no such clause."""
-    from vpush_lib.decoding.sensitivity import Z_F_PRE_PUSH
+    from vpush_lib.experiments.sensitivity import Z_F_PRE_PUSH
 
     sens = json.loads((ROOT / "data/results/sensitivity.json").read_text())
     rows = [r for r in sens["sensitivity"]["rows"] if r["variant"] != Z_F_PRE_PUSH]

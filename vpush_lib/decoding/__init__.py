@@ -3,14 +3,17 @@
 The MJMPC of eq. (5) (:mod:`.mjmpc`; run as MPC, :mod:`.mpc_loop`) and the step optimiser (:mod:`.step_optimizer`); the study's
 decoder (:mod:`.decoder`, one import over :mod:`.params`, :mod:`.interface` (the one decoder
 interface; the MJMPC behind it, :mod:`.mjmpc_decoder`; its rivals, :mod:`.rivals`, by name in
-:mod:`.registry`; the discrimination rung, :mod:`.discrimination` on :mod:`.rival_trials`), :mod:`.trial`, :mod:`.model`, :mod:`.fit`,
-:mod:`.outputs`, :mod:`.diagnostics`, :mod:`.validation`) with what every decoding shares
-(:mod:`.scores`, Fig. 9's law :mod:`.tf_law`); t-SNE of Fig. 7 (:mod:`.tsne`); gait summaries
-(:mod:`.gait`); synthetic closed-loop trials (:mod:`.synthetic`); the support polygon of a double
-stance (:mod:`.support`, compiled) and the inverted-pendulum feasibility of Fig. 10
-(:mod:`.feasibility`, Sec. III-C: here, not in :mod:`vpush_lib.control`, because the decoder's
-validation checks every decoded reference with it). :mod:`.a0_fitted` is the documented negative
-behind ``table_ii_a0_fitted.json`` only, never the decoder; the package exports none of its names.
+:mod:`.registry`), :mod:`.trial`, :mod:`.model`, :mod:`.fit`, :mod:`.outputs`, :mod:`.diagnostics`)
+with what every decoding shares (:mod:`.scores`, Fig. 9's law :mod:`.tf_law`); t-SNE of Fig. 7
+(:mod:`.tsne`); gait summaries (:mod:`.gait`); the support polygon of a double stance
+(:mod:`.support`, compiled) and the inverted-pendulum feasibility of Fig. 10 (:mod:`.feasibility`,
+Sec. III-C: here, not in :mod:`vpush_lib.control`, because the decoder's validation checks every
+decoded reference with it).
+
+The validation ladder, trials whose answer is known, built by code the decoder does not share, is
+the subpackage :mod:`.validation` (synthetic closed-loop trials, reference trials, the rivals'
+trials, the discrimination rung, the ladder's file). The studies and documented negatives built on
+the decoder are in :mod:`vpush_lib.experiments`, a floor above.
 """
 
 from .._lazy import attach
@@ -27,7 +30,7 @@ _NAMES = {
     "readings": ".scores", "r2_readings": ".scores", "pooled_r2": ".scores",
     "Decoder": ".interface", "MJMPC": ".mjmpc_decoder", "MJMPCArrivalTime": ".mjmpc_decoder",
     "OracleXf": ".mjmpc_decoder", "MODELS": ".registry", "check_models": ".registry", "decoders": ".registry",
-    "rival_trials": ".rival_trials", "discrimination_rung": ".discrimination", "rivals_block": ".outputs",
+    "rivals_block": ".outputs",
     "TfModel": ".tf_law", "fit_tf_model": ".tf_law", "fit_tf_model_or_none": ".tf_law",
     "Embedding": ".tsne", "neighbour_purity": ".tsne", "activation_columns": ".tsne", "embed": ".tsne",
     "TOUCHDOWN_BINS": ".gait", "contact_events": ".gait", "r2_by_touchdowns": ".gait",
@@ -42,8 +45,6 @@ _NAMES = {
     "decode_frame": ".fit", "decode_other_set": ".fit",
     "write_decoding": ".outputs", "tf_models": ".outputs", "RESULT_FILES": ".outputs", "fig10_curves": ".outputs",
     "write_results": ".outputs", "loss_split": ".diagnostics", "touchdown_split": ".diagnostics",
-    "write_validation": ".validation",
-    "synthetic_trials": ".synthetic", "closed_loop_trials": ".synthetic",
     "in_support": ".support", "project_support": ".support", "saturated_step": ".support",
 }
 __all__ = sorted(_NAMES)

@@ -14,7 +14,7 @@ The pieces, one concept each (data flows down the list):
 * :mod:`.fit`: in-sample ``t_f``, k-fold cross-validation against the one-``t_f`` null, Table II;
 * :mod:`.outputs`: the result files (Table II, Fig. 9's laws, feasibility, Fig. 10);
 * :mod:`.diagnostics`: where a decoding loses R^2;
-* :mod:`.validation`: the validation ladder (rungs (a) and (b)).
+* the validation ladder is :mod:`vpush_lib.decoding.validation` (rungs (a), (b) and the discrimination rung).
 
 This module re-exports their public names, so ``from vpush_lib.decoding import decoder`` reaches
 them all.
@@ -73,7 +73,6 @@ from .trial import (
     start_displacement,
     trials_from_frame,
 )
-from .validation import dcm_reconstruction_error, law_recovery, reference_rung, t_f_recovery, write_validation
 
 __all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "AXES", "WINDOW_S", "r2",
            "readings", "r2_readings", "pooled_r2", "Decoder", "MJMPC", "MJMPCArrivalTime", "OracleXf",
@@ -83,5 +82,4 @@ __all__ = ["DecoderParams", "X_STARTS", "X_F_SOURCES", "READINGS", "AXES", "WIND
            "plan_x", "plan_z", "plan", "plan_many", "recorded_rest", "fit_t_f", "per_trial_fits", "cross_validate",
            "OTHER_SET_LAW", "table_ii", "decode_frame", "decode_other_set", "write_decoding", "paths_and_wrenches",
            "feasibility", "fig10_curves", "median_trial", "tf_models", "PAPER_TABLE_II", "RESULT_FILES", "write_results", "rivals_block",
-           "loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split", "dcm_reconstruction_error",
-           "law_recovery", "t_f_recovery", "reference_rung", "write_validation"]
+           "loss_split", "touchdown_split", "sole_travel", "slip_split", "link_split"]

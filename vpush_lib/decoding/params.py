@@ -15,7 +15,7 @@ __all__ = ["X_STARTS", "X_F_SOURCES", "READINGS", "DecoderParams"]
 X_STARTS = ("push", "end", "measured")
 #: Where ``x_f`` comes from: the step optimiser (the paper's model; cross-validated), or the trial's
 #: own recorded rest position (``"oracle"``: it reads the held-out trial's future, so its scores are
-#: never cross-validated, whatever the t_f law; the old fit, now :mod:`vpush_lib.decoding.a0_fitted`, did this).
+#: never cross-validated, whatever the t_f law; the old fit, now :mod:`vpush_lib.experiments.a0_fitted`, did this).
 X_F_SOURCES = ("step_optimiser", "oracle")
 #: The two readings of eq. (5)'s ``t_f`` (:class:`DecoderParams`): a horizon every re-plan looks ahead,
 #: or the time after the start sample at which the robot should come to rest.

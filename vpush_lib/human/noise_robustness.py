@@ -9,7 +9,7 @@ decoder starts from are differences of noisy positions, filtered at ``cutoff_hz`
 Two sources:
 
 * **Synthetic**: the paper's closed loop with a known ``t_f`` law
-  (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`, the decoder's rung (a): minimum-jerk
+  (:func:`vpush_lib.decoding.validation.synthetic.closed_loop_trials`, the decoder's rung (a): minimum-jerk
   plans re-solved every control period, steps from the step optimiser), sampled at ``rate_hz``
   and decoded with the body that made it (:class:`~vpush_lib.decoding.params.DecoderParams`, the
   control period the sample period where it is under 20 ms). The generator gives exact derivative
@@ -88,7 +88,7 @@ def synthetic_recordings(n_trials: int, rate_hz: float, seed: int = 1, **kwargs)
     """``(table, truth)``: :func:`closed_loop_trials` sampled at ``rate_hz`` without noise, as a tabular
     recording (:data:`TABLE_COLUMNS`; the height continuous over the push, :func:`_continuous_height`).
     ``kwargs`` go to the generator (e.g. ``v_max``)."""
-    from ..decoding.synthetic import closed_loop_trials
+    from ..decoding.validation.synthetic import closed_loop_trials
 
     dt = 1.0 / rate_hz
     df, truth = closed_loop_trials(n_trials, seed=seed, dt=dt, control_dt=min(0.02, dt), noise_m=0.0, **kwargs)

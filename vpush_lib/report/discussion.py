@@ -261,7 +261,7 @@ def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
                     f"{rows[(other, 'z')]['cross_validated_median']:.2f}, against "
                     f"{rows[('as decoded', 'x')]['cross_validated_median']:.2f} / "
                     f"{rows[('as decoded', 'z')]['cross_validated_median']:.2f}.")
-    from ..decoding.sensitivity import Z_F_PRE_PUSH
+    from ..experiments.sensitivity import Z_F_PRE_PUSH
 
     own = rows.get((Z_F_PRE_PUSH, "z"))
     if own and own["cross_validated_median"] is not None:

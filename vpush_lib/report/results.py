@@ -129,8 +129,8 @@ def _controller_k(s: Settings) -> int:
 
 
 def _a0_fitted(path: Path, s: Settings, **kw) -> dict:
-    """The documented negative (:mod:`vpush_lib.decoding.a0_fitted`), cached: only for ``table_ii_a0_fitted``."""
-    from ..decoding import a0_fitted
+    """The documented negative (:mod:`vpush_lib.experiments.a0_fitted`), cached: only for ``table_ii_a0_fitted``."""
+    from ..experiments import a0_fitted
 
     return a0_fitted.cached_fit(path, cache_dir=CACHE, k=s.k, seed=s.seed, **kw)
 
@@ -256,7 +256,8 @@ def table_ii_a0_fitted(s: Settings) -> Path:
     :func:`decoder_tables` (``table_ii.json``)."""
     import pandas as pd
 
-    from ..decoding import a0_fitted, decoder
+    from ..decoding import decoder
+    from ..experiments import a0_fitted
     from ..provenance import provenance, write_json
 
     path = policy_trials(s)
@@ -368,11 +369,11 @@ def controller_decoding(s: Settings) -> Path | None:
     """``controller_decoding.json``: the decoder's validation ladder (rung a: a known closed loop;
     rung b: the engineered controller's own trials, decoded with the model it implements, and
     ``rung_b_diagnosis.loss_split``: its R^2 at the controller's own ``t_f`` split by whether the CoP
-    reached the soles' edge), by :func:`vpush_lib.decoding.decoder.write_validation`; ``None`` when
+    reached the soles' edge), by :func:`vpush_lib.decoding.validation.write_validation`; ``None`` when
     ``s.controller_trials`` is 0."""
     from ..control.controller_trials import loss_sources, tracking_innovation
     from ..control.wbc import WBCParams
-    from ..decoding import decoder
+    from ..decoding import validation
     from ..trials.rollouts import read_trials
 
     if s.controller_trials <= 0:
@@ -394,7 +395,7 @@ def controller_decoding(s: Settings) -> Path | None:
         off = dict(off_com_df=odf, off_com_tracking=tracking,
                    off_com_source=f"engineered controller, {s.controller_off_com_trials} pushes off the CoM over "
                                   f"0-{s.controller_impulse_max:.0f} N s ({relative(opath)})")
-    decoder.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed, n_synthetic=s.rung_a_trials,
+    validation.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed, n_synthetic=s.rung_a_trials,
                              n_reference=s.rung_a_reference_trials,
                              decode_b=lambda: decoded(cpath, cparams, _controller_k(s), s.seed),
                              source=f"engineered controller, {s.controller_trials} trials over "
@@ -525,12 +526,12 @@ def _decode_cached(path: Path):
 def sensitivity(s: Settings) -> Path:
     """``sensitivity.json`` (chapter III-B): how Table II's totals move with the noise floor in x,
     the end of the ``t_f`` search and the reading of eq. (5)
-    (:func:`vpush_lib.decoding.sensitivity.sensitivity`), and where x's score is lost: the step
-    optimiser's ``x_f`` against each trial's rest per strategy (:func:`~vpush_lib.decoding.sensitivity.x_f_error`)
-    and the chain in-sample -> cross-validated with both ``x_f`` (:func:`~vpush_lib.decoding.sensitivity.where_x_is_lost`),
+    (:func:`vpush_lib.experiments.sensitivity.sensitivity`), and where x's score is lost: the step
+    optimiser's ``x_f`` against each trial's rest per strategy (:func:`~vpush_lib.experiments.sensitivity.x_f_error`)
+    and the chain in-sample -> cross-validated with both ``x_f`` (:func:`~vpush_lib.experiments.sensitivity.where_x_is_lost`),
     for both readings."""
     from ..decoding import decoder
-    from ..decoding import sensitivity as sens
+    from ..experiments import sensitivity as sens
     from ..provenance import provenance, write_json
     from ..trials.rollouts import read_trials
 

@@ -1,6 +1,6 @@
 """Push trials as data (paper Sec. III-A): recording a policy's trials into the Parquet schema
 (:mod:`.rollouts`, joblib/Dask) and labelling each trial's recovery strategy (:mod:`.strategies`).
-Floor 4. The synthetic trials are in :mod:`vpush_lib.decoding.synthetic`: they are planned by the
+Floor 4. The synthetic trials are in :mod:`vpush_lib.decoding.validation.synthetic`: they are planned by the
 MJMPC, so they sit on the decoding floor.
 """
 

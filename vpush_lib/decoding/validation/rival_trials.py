@@ -31,8 +31,8 @@ import pandas as pd
 from scipy.integrate import solve_ivp
 from scipy.linalg import solve_continuous_are
 
-from ..errors import ParameterError
-from ..sim.constants import GRAVITY
+from ...errors import ParameterError
+from ...sim.constants import GRAVITY
 from .reference_trials import FOOT_HALF_M, push_phase, trial_frame
 
 __all__ = ["KINDS", "PARAMETERS", "DEFAULT_LAWS", "rival_trials", "pd_return", "first_order_return", "lip_lqr_return",

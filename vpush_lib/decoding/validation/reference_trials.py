@@ -31,8 +31,8 @@ import numpy as np
 import pandas as pd
 from scipy.integrate import solve_ivp
 
-from ..errors import ParameterError
-from ..sim.constants import GRAVITY, VALKYRIE_MASS
+from ...errors import ParameterError
+from ...sim.constants import GRAVITY, VALKYRIE_MASS
 
 __all__ = ["READINGS", "quintic_coefficients", "quintic_states", "receding_ode", "reference_trials", "push_phase",
            "trial_frame", "FOOT_HALF_M"]
@@ -153,7 +153,7 @@ def trial_frame(tid: int, ph: dict, t: np.ndarray, xy: np.ndarray, vxy: np.ndarr
     (n x 2, m, world), ``vxy`` (m/s), ``axy`` (m/s^2), the height ``z`` (m), ``vz``, ``az``, with
     Gaussian noise of ``noise_m`` (m) on the positions (drawn from ``rng``: x, y, then z), two
     still ``feet`` (m), the push of ``ph`` (:func:`push_phase`), stored as float32."""
-    from ..trials.rollouts import SCHEMA
+    from ...trials.rollouts import SCHEMA
 
     n = len(t)
     df = pd.DataFrame({c: np.zeros(n) for c in SCHEMA})

@@ -10,16 +10,16 @@ import dataclasses
 import numpy as np
 import pandas as pd
 
-from ..provenance import provenance, write_json
-from .diagnostics import link_split, loss_split, slip_split, touchdown_split
+from ...provenance import provenance, write_json
+from ..diagnostics import link_split, loss_split, slip_split, touchdown_split
+from ..fit import decode_frame, decode_other_set
+from ..model import plan_x
+from ..params import READINGS, DecoderParams
+from ..scores import AXES, r2
+from ..trial import decision_margin, push_window, start_displacement, trials_from_frame
 from .discrimination import discrimination_rung
-from .fit import decode_frame, decode_other_set
-from .model import plan_x
-from .params import READINGS, DecoderParams
 from .reference_trials import reference_trials
-from .scores import AXES, r2
 from .synthetic import closed_loop_trials
-from .trial import decision_margin, push_window, start_displacement, trials_from_frame
 
 __all__ = ["dcm_reconstruction_error", "law_recovery", "t_f_recovery", "reference_rung", "write_validation"]
 
@@ -27,7 +27,7 @@ __all__ = ["dcm_reconstruction_error", "law_recovery", "t_f_recovery", "referenc
 def dcm_reconstruction_error(n_trials: int = 60, seed: int = 1, noise_m: float = 1e-4,
                              params: DecoderParams = DecoderParams()) -> dict:
     """How well :func:`push_window` rebuilds the DCM between 25 Hz samples: the closed loop of
-    :func:`vpush_lib.decoding.synthetic.closed_loop_trials` recorded at ``control_dt`` without
+    :func:`vpush_lib.decoding.validation.synthetic.closed_loop_trials` recorded at ``control_dt`` without
     noise is the truth; every other sample of it, with ``noise_m`` (m) on the positions, is the
     record. Returns ``{"max": , "p99": , "median": , "n": }``: the error (m, largest over x and y)
     of ``c + v / omega`` at the control instants of the push windows, the basis of
@@ -55,7 +55,7 @@ def dcm_reconstruction_error(n_trials: int = 60, seed: int = 1, noise_m: float =
 
 
 def law_recovery(res: dict, truth: pd.DataFrame, quantiles: tuple[float, float] = (0.1, 0.9)) -> dict:
-    """How well a decoding of :func:`vpush_lib.decoding.synthetic.closed_loop_trials` recovers the
+    """How well a decoding of :func:`vpush_lib.decoding.validation.synthetic.closed_loop_trials` recovers the
     known ``t_f`` law: per axis, over the kept trials whose true abscissa (``d_x``, ``d_z``) lies in
     the ``quantiles`` range, ``|law(start displacement) - true t_f| / true t_f`` (the law fitted on all
     kept trials, :func:`decode_frame`'s ``law``): ``{"median", "max", "share_within_5pct", "n"}``."""
@@ -96,7 +96,7 @@ def t_f_recovery(res: dict, truth: pd.DataFrame) -> dict:
 
 def reference_rung(n_trials: int = 100, seed: int = 1, k: int = 5, fold_seed: int = 0,
                    base: DecoderParams = DecoderParams()) -> dict:
-    """Rung (a) from the independent generator (:func:`vpush_lib.decoding.reference_trials.reference_trials`):
+    """Rung (a) from the independent generator (:func:`vpush_lib.decoding.validation.reference_trials.reference_trials`):
     per generated reading, its ``n_trials`` trials decoded with each reading of ``base``
     (:data:`READINGS`), each with its Table II, :func:`t_f_recovery` and :func:`law_recovery`:
     ``{generated: {decoded: {...}}}``, and the generator's ``truth`` ranges (s)."""
@@ -120,7 +120,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
-      (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`, seed 1, 0.1 mm noise), decoded, with
+      (:func:`vpush_lib.decoding.validation.synthetic.closed_loop_trials`, seed 1, 0.1 mm noise), decoded, with
       ``missed_at_true_t_f``: the trials whose decoded plan at their own true ``t_f`` scores below
       0.99 and their :func:`decision_margin`; ``rung_a_x_start_push``: decoded from the known push;
     * ``rung_b``: the engineered controller's trials ``controller_df``, decoded with the model it

@@ -19,12 +19,12 @@ the model with the highest pooled cross-validated R^2.
 
 from __future__ import annotations
 
-from .fit import decode_frame
-from .params import DecoderParams
+from ..fit import decode_frame
+from ..params import DecoderParams
+from ..registry import MODELS, decoder
+from ..scores import AXES
 from .reference_trials import reference_trials
-from .registry import MODELS, decoder
 from .rival_trials import rival_trials
-from .scores import AXES
 
 __all__ = ["SETS", "EXPECTED", "discrimination_sets", "score_models", "discrimination_rung"]
 

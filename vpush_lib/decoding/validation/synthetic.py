@@ -10,11 +10,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..errors import ParameterError
-from ..sim.constants import GRAVITY, VALKYRIE_MASS
-from ..trials.rollouts import SCHEMA
-from . import mjmpc
-from .step_optimizer import StepParams, plan_step
+from ...errors import ParameterError
+from ...sim.constants import GRAVITY, VALKYRIE_MASS
+from ...trials.rollouts import SCHEMA
+from .. import mjmpc
+from ..step_optimizer import StepParams, plan_step
 
 __all__ = ["synthetic_trials", "closed_loop_trials"]
 

@@ -18,11 +18,11 @@ import dataclasses
 import numpy as np
 import pandas as pd
 
+from ..decoding.fit import cross_validate, decode_frame, table_ii
+from ..decoding.model import plan_x_many
+from ..decoding.params import READINGS, DecoderParams
+from ..decoding.scores import AXES
 from ..trials.strategies import STRATEGIES
-from .fit import cross_validate, decode_frame, table_ii
-from .model import plan_x_many
-from .params import READINGS, DecoderParams
-from .scores import AXES
 
 __all__ = ["total_row", "sensitivity", "x_f_error", "where_x_is_lost", "Z_F_PRE_PUSH"]
 

@@ -48,6 +48,11 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import KFold
 
+from ..decoding import mjmpc
+from ..decoding.mpc_loop import receding_trajectory
+from ..decoding.scores import AXES, WINDOW_S, r2
+from ..decoding.tf_law import TfModel, fit_tf_model, fit_tf_model_or_none  # noqa: F401 (TfModel: old pickles)
+from ..decoding.trial import noise_floor
 from ..errors import ParameterError
 from ..provenance import (
     FIT_CODE,
@@ -61,11 +66,6 @@ from ..provenance import (
 )
 from ..trials.rollouts import read_trials
 from ..trials.strategies import STRATEGIES, calibrate, label_steps, label_trials
-from . import mjmpc
-from .mpc_loop import receding_trajectory
-from .scores import AXES, WINDOW_S, r2
-from .tf_law import TfModel, fit_tf_model, fit_tf_model_or_none  # noqa: F401 (TfModel: old pickles)
-from .trial import noise_floor
 
 __all__ = ["Segment", "initial_acceleration", "segments", "used", "ACCEL_MODES", "HORIZONS", "check_horizon",
            "start_state", "fitted_trajectory", "simulate", "fit_t_f", "per_trial_fits", "cross_validate", "table_ii",
