@@ -13,7 +13,7 @@ PKG = Path(__file__).resolve().parents[1] / "vpush_lib"
 THIRD_PARTY = {"_last_obs": "SB3's learner state: set to None so that a resume without saved environments resets them"}
 #: The floor of each top-level module and subpackage: a module imports only from its own floor or lower.
 FLOORS = {
-    "": 0, "_lazy": 0, "errors": 0, "origins": 0, "paths": 0, "provenance": 0,  # "" is vpush_lib/__init__.py (ENV_ID)
+    "": 0, "_lazy": 0, "errors": 0, "origins": 0, "paths": 0, "provenance": 0, "settings": 0,  # "" is vpush_lib/__init__.py (ENV_ID)
     "sim": 1,
     "envs": 2,
     "learning": 3,

@@ -76,7 +76,8 @@ def test_trial_chapters_read_the_trials_of_the_results_settings():
     """A chapter that pushes the policy (its parameters name ``n_trials`` and ``out_dir``) runs, in the
     small settings, on the very trials the small results were built from: each trial-shaping parameter
     it has (policy, n_trials, impulse range, seed, out_dir) is the results' setting; with the full
-    settings its own default is the paper's, the full results' setting."""
+    settings its own default is the paper's, the full results' setting. The scale is typed nowhere
+    but vpush_lib.settings: each cell reads n_trials, the impulse range, the seed and k from it."""
     import ast
 
     import nbformat
@@ -88,11 +89,18 @@ def test_trial_chapters_read_the_trials_of_the_results_settings():
     for n in NAMES:
         nb = nbformat.read(ROOT / "notebooks" / f"{n}.ipynb", as_version=4)
         cell = next(c for c in nb.cells if "parameters" in c.metadata.get("tags", []))
-        defaults = {t.id: ast.literal_eval(node.value) for node in ast.parse(cell.source).body
-                    if isinstance(node, ast.Assign) for t in node.targets if isinstance(t, ast.Name)}
+        names = {t.id for node in ast.parse(cell.source).body if isinstance(node, ast.Assign)
+                 for t in node.targets if isinstance(t, ast.Name)}
+        space: dict = {}
+        exec(cell.source, space)  # the cell reads the scale from vpush_lib.settings
+        defaults = {k: space[k] for k in names}
         if not {"n_trials", "out_dir"} <= set(defaults):
             continue
         checked += 1
+        for node in ast.parse(cell.source).body:  # the scale's numbers are read, never typed
+            if isinstance(node, ast.Assign) and any(getattr(t, "id", "") in ("n_trials", "impulse_min", "impulse_max", "k")
+                                                    for t in node.targets):
+                assert not isinstance(node.value, ast.Constant), f"{n}: {ast.unparse(node)} types the scale"
         for name in shaping:
             if name in defaults:
                 small = {**defaults, **build.SETTINGS["small"].get(n, {})}[name]

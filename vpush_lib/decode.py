@@ -37,6 +37,7 @@ from . import ENV_ID
 from .errors import DecodingError, ParameterError
 from .human.filtering import DEFAULT_CUTOFF_HZ, check_cutoff, cutoff_arg
 from .provenance import provenance, write_json
+from .settings import FULL
 
 # The stages (simulator, torch, sklearn, plotly) are imported inside the functions that use them, as in
 # cli.py: this module is on the top floor and importing it (``vpush decode --help``) stays light.
@@ -52,17 +53,17 @@ class DecodeConfig:
     others are listed, with their reason, in :data:`vpush_lib.cli.NOT_OPTIONS`.
     """
 
-    n_trials: int = field(default=2000, metadata={"help": "number of pushes"})
-    impulse_range_ns: tuple[float, float] = field(default=(0.0, 210.0), metadata={
+    n_trials: int = field(default=FULL.n_trials, metadata={"help": "number of pushes"})
+    impulse_range_ns: tuple[float, float] = field(default=FULL.impulse_range_ns, metadata={
         "help": ("smallest impulse (N s)", "largest impulse (N s)"), "flag": ("impulse-min", "impulse-max")})
-    seed: int = field(default=0, metadata={"help": "random seed of the push draws and the folds"})
-    k: int = field(default=5, metadata={"help": "folds of the cross-validation"})
+    seed: int = field(default=FULL.seed, metadata={"help": "random seed of the push draws and the folds"})
+    k: int = field(default=FULL.k, metadata={"help": "folds of the cross-validation"})
     n_jobs: int = field(default=-1, metadata={"help": "local worker processes (-1: all cores)"})
     env_id: str = field(default=ENV_ID, metadata={"help": "gymnasium environment id"})
-    sagittal_fraction: float = 0.7
-    pelvis_fraction: float = 1.0  # pushes at the pelvis, close to the CoM (Sec. IV-A; CollectConfig)
+    sagittal_fraction: float = FULL.sagittal_fraction
+    pelvis_fraction: float = FULL.pelvis_fraction  # pushes at the pelvis, close to the CoM (Sec. IV-A; CollectConfig)
     max_impulse: bool = field(default=True, metadata={"help": "skip the max-impulse bisection"})
-    duration_s: float = 3.5
+    duration_s: float = FULL.duration_s
     png: bool = field(default=True, metadata={"help": "skip the figures' PNGs (kaleido starts a Chrome, about 9 s); "
                                                       "the HTML figures stay"})
     cutoff_hz: float = field(default=DEFAULT_CUTOFF_HZ, metadata={

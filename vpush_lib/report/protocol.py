@@ -388,16 +388,18 @@ def lab_preset_values() -> dict[str, str]:
 def configuration_origins() -> pd.DataFrame:
     """The configuration by origin (:mod:`vpush_lib.origins`): one row per configuration class and
     origin (paper, lab, study, addition, run), its fields in declaration order. The study's
-    environment, reward, training pushes and training run, then the lab preset's environment."""
+    environment, reward, training pushes and training run, the lab preset's environment, then the
+    study's scale (:class:`vpush_lib.settings.RunScale`)."""
     from ..envs.config import EnvConfig
     from ..envs.lab import LabConfig
     from ..envs.rewards import RewardConfig
     from ..learning.trpo import TrainConfig
     from ..origins import by_origin
+    from ..settings import RunScale
     from ..sim.pushes import RandomPushSchedule
 
     rows = []
-    for cls in (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig):
+    for cls in (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig, RunScale):
         for origin, names in by_origin(cls).items():
             if names:
                 rows.append({"configuration": cls.__name__, "origin": origin, "fields": len(names),

@@ -22,6 +22,7 @@ from typing import Callable
 from ..decoding.outputs import RESULT_FILES
 from ..errors import ParameterError
 from ..paths import CACHE, SECOND_DIR, load_result, relative, require, resolve, resolve_policy
+from ..settings import FULL, SMALL
 from ..sim.constants import GRAVITY
 from ..sim.stance import nominal_com_height
 
@@ -37,15 +38,15 @@ class Settings:
 
     name: str = "full"
     policy: str = "data/policy"
-    n_trials: int = 2000
-    impulse_min: float = 0.0
-    impulse_max: float = 210.0
-    seed: int = 0
+    n_trials: int = FULL.n_trials  # the scale (trials, impulses, seed, folds): vpush_lib.settings
+    impulse_min: float = FULL.impulse_min
+    impulse_max: float = FULL.impulse_max
+    seed: int = FULL.seed
     out_dir: str = "data/trials"
     results_dir: str = "data/results"
     max_points: int = 6000          # t-SNE (chapter 03)
     perplexity: float = 30.0
-    k: int = 5                      # folds of Table II (chapter 05)
+    k: int = FULL.k                 # folds of Table II (chapter 05)
     off_com_trials: int = 200       # the policy pushed off the CoM (torso, thighs, shins; 0: none), beside Table II
     controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
     rung_a_trials: int = 60         # rung (a): the paper's closed loop with a known t_f law
@@ -75,8 +76,9 @@ class Settings:
 #: a sample on both axes among 24 trials.
 SETTINGS = {
     "full": Settings(),
-    "small": Settings(name="small", n_trials=24, impulse_max=100.0, out_dir="data/cache/trials_small",
-                      results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=3,
+    "small": Settings(name="small", n_trials=SMALL.n_trials, impulse_min=SMALL.impulse_min,
+                      impulse_max=SMALL.impulse_max, out_dir="data/cache/trials_small",
+                      results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=SMALL.k,
                       off_com_trials=6, controller_trials=8, rung_a_trials=12, rung_a_reference_trials=12,
                       controller_impulse_max=60.0, controller_off_com_trials=4,
                       controller_law_trials=8, side_push_probe=False,

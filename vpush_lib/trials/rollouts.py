@@ -33,6 +33,7 @@ from ..errors import MissingInputError, ParameterError
 from ..learning import policies
 from ..learning.presets import get_preset
 from ..provenance import TRIAL_CODE, atomic_path, code_digest, params_hash, provenance
+from ..settings import FULL
 from ..sim.pushes import PUSH_LINKS, Push
 from . import store
 
@@ -66,15 +67,15 @@ class CollectConfig:
         activations_every: keep actor activations on every k-th trial (0: none) to bound the file size.
     """
 
-    n_trials: int = field(default=2000, metadata={"help": "number of pushes"})
-    impulse_range_ns: tuple[float, float] = field(default=(0.0, 210.0), metadata={
+    n_trials: int = field(default=FULL.n_trials, metadata={"help": "number of pushes"})
+    impulse_range_ns: tuple[float, float] = field(default=FULL.impulse_range_ns, metadata={
         "help": ("smallest impulse (N s)", "largest impulse (N s)"), "flag": ("impulse-min", "impulse-max")})
-    seed: int = field(default=0, metadata={"help": "random seed of the push draws"})
-    sagittal_fraction: float = 0.7
-    pelvis_fraction: float = 1.0
+    seed: int = field(default=FULL.seed, metadata={"help": "random seed of the push draws"})
+    sagittal_fraction: float = FULL.sagittal_fraction
+    pelvis_fraction: float = FULL.pelvis_fraction
     push_time_s: float = 0.3
     push_duration_s: float = 0.1
-    duration_s: float = 3.5
+    duration_s: float = FULL.duration_s
     grid: int = 44
     chunk_size: int = 25
     n_jobs: int = field(default=-1, metadata={"help": "local worker processes (-1: all cores)"})
