@@ -13,10 +13,15 @@ def _classes():
     from vpush_lib.envs.lab import LabConfig
     from vpush_lib.envs.rewards import RewardConfig
     from vpush_lib.learning.trpo import TrainConfig
+    from vpush_lib.control.controller import ControllerParams
+    from vpush_lib.decode import DecodeConfig
+    from vpush_lib.decoding.params import DecoderParams
     from vpush_lib.settings import RunScale
     from vpush_lib.sim.pushes import RandomPushSchedule
+    from vpush_lib.trials.rollouts import CollectConfig
 
-    return EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig, RunScale
+    return (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig, RunScale, DecoderParams,
+            ControllerParams, CollectConfig, DecodeConfig)
 
 
 @pytest.mark.parametrize("cls", _classes(), ids=lambda c: c.__name__)
@@ -32,7 +37,7 @@ def test_the_origins_set_apart_the_papers_values_and_the_studys_additions():
     """A few rows read from the paper and the lab protocol: the PD and policy rates and the 10 Hz
     filter are the paper's, the still-feet term and the curriculum the study's additions, the seed
     the run's, the lab preset's gains the lab's."""
-    env, reward, pushes, train, lab, _ = _classes()
+    env, reward, pushes, train, lab = _classes()[:5]
     assert [origin_of(env, n) for n in ("sim_hz", "policy_hz", "filter_hz")] == ["paper"] * 3
     assert origin_of(reward, "w_feet") == origin_of(train, "start_impulse_ns") == "addition"
     assert origin_of(train, "seed") == "run" and origin_of(lab, "kp") == "lab" and origin_of(train, "gae_lambda") == "lab"
@@ -59,5 +64,5 @@ def test_the_protocol_chapter_tables_every_field_by_origin():
 
     table = configuration_origins()
     counted = table.groupby("configuration")["fields"].sum().to_dict()
-    assert counted == {c.__name__: len(fields(c)) for c in _classes()}
+    assert counted == {c.__name__: len(fields(c)) for c in _classes() if c.__name__ != "DecodeConfig"}  # the CLI's
     assert set(table["origin"]) <= set(ORIGINS)

@@ -36,6 +36,7 @@ import pandas as pd
 from . import ENV_ID
 from .errors import DecodingError, ParameterError
 from .human.filtering import DEFAULT_CUTOFF_HZ, check_cutoff, cutoff_arg
+from .origins import origins
 from .provenance import provenance, write_json
 from .settings import FULL
 
@@ -45,6 +46,12 @@ from .settings import FULL
 __all__ = ["DecodeConfig", "decode"]
 
 
+@origins(
+    paper=("n_trials", "impulse_range_ns"),  # Sec. III-A (vpush_lib.settings)
+    study=("k", "sagittal_fraction", "pelvis_fraction", "duration_s", "cutoff_hz"),
+    addition=("models",),  # the paper's footnote 1: the rival controllers, fitted the same way
+    run=("seed", "n_jobs", "env_id", "max_impulse", "png"),
+)
 @dataclass
 class DecodeConfig:
     """Settings of one decoding run (impulses in N s).

@@ -43,6 +43,7 @@ from ..decoding import mjmpc
 from ..decoding.step_optimizer import StepParams, plan_step
 from ..envs.push_env import ValkyriePushEnv
 from ..learning.evaluate import scan_max
+from ..origins import origins
 from ..provenance import provenance, write_json
 from ..sim.constants import GRAVITY
 from ..sim.pushes import DIRECTIONS, Push
@@ -51,6 +52,11 @@ from .wbc import FEET, Reference, State, WBCInfeasible, WBCParams, WholeBodyCont
 __all__ = ["ControllerParams", "EngineeredController", "swing_path", "max_impulse", "evaluate_controller"]
 
 
+@origins(
+    paper=("t_f_law",),  # Fig. 9: t_f as a function of the displacement
+    study=("t_f", "plan_dt", "plan_every", "z_bounds", "crouch_m", "crouch_s", "settle_s", "t_f_range"),
+    addition=("step_height", "land_speed", "adapt_steps", "law_sample_s"),
+)
 @dataclass
 class ControllerParams:
     """Outer-loop settings (SI units)."""

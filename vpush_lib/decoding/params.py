@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from ..errors import ParameterError
+from ..origins import origins
 from ..sim.constants import VALKYRIE_MASS
 from .step_optimizer import StepParams
 
@@ -22,6 +23,11 @@ X_F_SOURCES = ("step_optimiser", "oracle")
 READINGS = ("fixed_horizon", "arrival_time")
 
 
+@origins(
+    paper=("mass_kg", "z_nominal_m", "x_f_source"),  # a point mass of the robot's mass; "the CoM height to its nominal position"; the step optimiser
+    study=("control_dt", "z_bounds", "step", "t_f_grid", "x_start", "decision_resolution_m", "reading"),
+    addition=("cop_half_m", "arrival_floor_steps"),
+)
 @dataclass(frozen=True)
 class DecoderParams:
     """The decoded controller's fixed settings (SI units); ``t_f`` per axis is all that is fitted.

@@ -389,17 +389,22 @@ def configuration_origins() -> pd.DataFrame:
     """The configuration by origin (:mod:`vpush_lib.origins`): one row per configuration class and
     origin (paper, lab, study, addition, run), its fields in declaration order. The study's
     environment, reward, training pushes and training run, the lab preset's environment, then the
-    study's scale (:class:`vpush_lib.settings.RunScale`)."""
+    study's scale (:class:`vpush_lib.settings.RunScale`), the decoder's, the engineered controller's and
+    the trials' settings."""
     from ..envs.config import EnvConfig
     from ..envs.lab import LabConfig
     from ..envs.rewards import RewardConfig
     from ..learning.trpo import TrainConfig
     from ..origins import by_origin
+    from ..control.controller import ControllerParams
+    from ..decoding.params import DecoderParams
     from ..settings import RunScale
+    from ..trials.rollouts import CollectConfig
     from ..sim.pushes import RandomPushSchedule
 
     rows = []
-    for cls in (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig, RunScale):
+    for cls in (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig, RunScale, DecoderParams,
+                ControllerParams, CollectConfig):  # DecodeConfig (the CLI's, a floor above) reads RunScale
         for origin, names in by_origin(cls).items():
             if names:
                 rows.append({"configuration": cls.__name__, "origin": origin, "fields": len(names),

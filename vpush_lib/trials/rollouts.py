@@ -32,6 +32,7 @@ import pyarrow.parquet as pq
 from ..errors import MissingInputError, ParameterError
 from ..learning import policies
 from ..learning.presets import get_preset
+from ..origins import origins
 from ..provenance import TRIAL_CODE, atomic_path, code_digest, params_hash, provenance
 from ..settings import FULL
 from ..sim.pushes import PUSH_LINKS, Push
@@ -51,6 +52,11 @@ STEP_COLUMNS = (["t", "com_x", "com_y", "com_z", "com_vx", "com_vy", "com_vz", "
 SCHEMA = TRIAL_COLUMNS + STEP_COLUMNS
 
 
+@origins(
+    paper=("n_trials", "impulse_range_ns"),  # Sec. III-A: 2000 trials over 0-210 N s (vpush_lib.settings)
+    study=("sagittal_fraction", "pelvis_fraction", "push_time_s", "push_duration_s", "duration_s", "grid"),
+    run=("seed", "chunk_size", "n_jobs", "activations_every"),
+)
 @dataclass
 class CollectConfig:
     """What to collect.
