@@ -162,3 +162,15 @@ def test_shipping_targets_read_an_evaluation_record():
     assert t["max_impulse_lateral"]["value"] == pytest.approx(1.0)
     assert t["noise_floor_m"]["value"] == "0.046 / 0.010 / 0.002"
     assert "steps_at_100ns" not in unmet  # 2 steps at 100 N s, at rest: met
+
+
+def test_the_standing_height_and_sway_read_the_second_half_of_an_unpushed_trace():
+    tr = _rest_trace(np.zeros(100))
+    tr["com"] = np.zeros((100, 3))
+    tr["com"][:50, 2] = 0.5  # settling: not read
+    tr["com"][50:, 2] = np.where(np.arange(50) % 2, 1.02, 1.00)
+    tr["com"][50:, 0] = np.linspace(0.0, 0.004, 50)
+    assert q.standing_height(tr) == pytest.approx(1.01)
+    assert q.com_travel(tr) == pytest.approx([0.004, 0.0, 0.02])
+    tr["fell"] = True
+    assert q.standing_height(tr) is None

@@ -37,7 +37,7 @@ from ..sim.pushes import DIRECTIONS, Push
 __all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "EVALUATION_TARGETS",
            "evaluation_targets", "trace", "lift_offs", "path_length",
            "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env",
-           "FLOOR_IMPULSE_NS", "SWEEP_IMPULSES_NS", "rest_mask", "rest_time", "com_peak", "floor_block", "step_sweep",
+           "FLOOR_IMPULSE_NS", "SWEEP_IMPULSES_NS", "standing_height", "com_travel", "rest_mask", "rest_time", "com_peak", "floor_block", "step_sweep",
            "SHIPPING_TARGETS", "shipping_targets"]
 
 #: The pelvis pushes of the quality block (N s): small, medium (about the PD hold's forward limit)
@@ -144,6 +144,24 @@ def at_rest(tr: dict[str, Any], t_s: float) -> bool:
                 and tr["sole_speed"][i].max() < REST_SOLE_SPEED)
 
 
+def standing_height(tr: dict[str, Any]) -> float | None:
+    """The policy's own standing CoM height (m): the mean CoM height over the second half of an
+    unpushed trace ``tr`` (the first half settles); ``None`` where it fell. The paper's ``z_f``
+    regulates "the CoM height to its nominal position": a decoding of this policy reads it here."""
+    if tr["fell"] or not len(tr["com"]):
+        return None
+    com = np.asarray(tr["com"])
+    return float(com[len(com) // 2:, 2].mean())
+
+
+def com_travel(tr: dict[str, Any]) -> list[float]:
+    """The CoM's peak-to-peak excursion (m) per axis (x, y, z) over an unpushed trace's second half:
+    the stance's own sway, the floor under any push's displacement."""
+    com = np.asarray(tr["com"])
+    half = com[len(com) // 2:]
+    return [float(v) for v in (half.max(axis=0) - half.min(axis=0))] if len(half) else [0.0, 0.0, 0.0]
+
+
 def rest_mask(tr: dict[str, Any]) -> np.ndarray:
     """Per sample of trace ``tr``, whether the robot rests (the module docstring's criterion)."""
     return (np.asarray(tr["contact"]).all(axis=1) & (np.linalg.norm(np.asarray(tr["com_vel"])[:, :2], axis=1) < REST_COM_SPEED)
@@ -235,7 +253,8 @@ def quality(policy: Callable[[np.ndarray], np.ndarray], env, impulses: dict[str,
     out: dict[str, Any] = {
         "quiet_stance": {"duration_s": stance_s, "survived": not quiet["fell"], "lift_offs": lift_offs(quiet["contact"]),
                          "sole_travel_m": path_length(quiet["soles"]), "pelvis_travel_m": path_length(quiet["pelvis"]),
-                         "flights": flights(quiet["contact"])},
+                         "flights": flights(quiet["contact"]), "com_height_m": standing_height(quiet),
+                         "com_travel_m": com_travel(quiet)},
         "pushes": {}, "impulses_ns": dict(impulses), "push_time_s": PUSH_TIME_S, "rest_after_s": REST_AFTER_S,
     }
     duration = _push_duration(env)
