@@ -49,6 +49,7 @@ RESULT_CHAPTERS = {
     "fig10.json": "06_feasibility",
     "wbc_eval.json": "07_wbc",
     "table_iii.json": "08_human",
+    "noise_robustness.json": "08_human",
     # the second policy, decoded as Table II decodes the shipped one (a folder of the results folder)
     "second_policy/table_ii.json": "05_fit_tables",
     "second_policy/tf_models.json": "05_fit_tables",

@@ -142,5 +142,4 @@ def test_the_sweep_is_written_atomically_with_its_cells(tmp_path):
         cells = rec[source]
         assert {(c["noise_m"], c["cutoff_hz"]) for c in cells} == {(n, c) for n in (0.0, NOISE) for c in (6.0, 0.0)}
         assert all(set(c["x"]) == {"mean", "median", "n"} for c in cells)
-    with pytest.raises(NotImplementedError):
-        nr.policy_cells()
+    assert rec["policy"].startswith("not run")  # the policy's cells: the results step (tests/human/test_noise_robustness.py)

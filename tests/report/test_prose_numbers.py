@@ -3,7 +3,7 @@ result typed by hand: results enter the prose through the chapters' generated se
 their files (``vpush_lib.report.fit_tables``, ``discussion``, ``result_lines.result_line``). The README's
 numbers are its generated block (``tests/report/test_report.py``).
 
-A new number in the prose of the intro or chapters II, III-B and V fails here until it is either
+A new number in the prose of the intro or chapters II, III-B, IV and V fails here until it is either
 generated from its file or listed below with where it comes from."""
 
 import json
@@ -39,6 +39,10 @@ ALLOWED: dict[str, dict[str, tuple[str, ...]]] = {
         "the 0.99 rung (a) mark, the 0.1 s push": ("0.1", "0.99", "10", "12.5", "25", "50", "100", "500"),
         "the probe runs' settings (data/runs/*/run.json): k_rise, k_rate, flight limit, drop starts, 400 pushes": (
             "0.1", "0.55", "1", "2", "3", "5", "6", "9", "10", "11", "30", "80", "400"),
+    },
+    "notebooks/08_human.ipynb": {
+        "the paper: its 60 human trials and Fig. 13": ("13", "60"),
+        "the low-pass's citation, Winter (2009) (vpush_lib.human.filtering.DEFAULT_CUTOFF_HZ)": ("2009",),
     },
     "notebooks/09_discussion.ipynb": {
         "the paper's 129 kg and 60 recordings; the model's mass (VALKYRIE_MASS, tests/sim/test_robot.py)": (

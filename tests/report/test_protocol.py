@@ -114,3 +114,17 @@ def test_the_lab_column_names_the_runs_with_wider_pushes(tmp_path):
     assert "lab_wide |N(0, 1000 N)|" in text and "lab_same" not in text and "study" not in text
     assert "10 N s on average" in text  # 300 N sqrt(2/pi) 40 ms
     assert _wider_push_runs(300.0, 0.04, tmp_path / "lab_same") == ""
+
+
+def test_the_recordings_low_pass_has_its_row(monkeypatch):
+    """The low-pass of human recordings (vpush_lib.human.filtering): a row with this study's value read
+    from the filter's constants, its citation (Winter 2009) and its reason."""
+    from vpush_lib.human import filtering
+
+    item = "recordings' low-pass (human data)"
+    row = protocol_table().set_index("item").loc[item]
+    assert f"cut-off {filtering.DEFAULT_CUTOFF_HZ:g} Hz" in row["this study"]
+    assert f"order {filtering.ORDER}" in row["this study"]
+    assert "Winter (2009)" in row["cited"] and row["deviation"] and row["reason"].startswith("origin study")
+    monkeypatch.setattr(filtering, "DEFAULT_CUTOFF_HZ", 8.5)
+    assert "cut-off 8.5 Hz" in protocol_table().set_index("item").loc[item, "this study"]

@@ -6,7 +6,7 @@ are written as a tabular recording and read back, so that the velocity and accel
 decoder starts from are differences of noisy positions, filtered at ``cutoff_hz`` or not
 (0), while each plan is scored against the noisy positions as recorded.
 
-Two sources:
+Three sources:
 
 * **Synthetic**: the paper's closed loop with a known ``t_f`` law
   (:func:`vpush_lib.decoding.synthetic.closed_loop_trials`, the decoder's rung (a): minimum-jerk
@@ -20,11 +20,17 @@ Two sources:
   person's body (:func:`vpush_lib.human.body.human_decoder_params`), the surrogate's own marker
   noise (``HumanParams.marker_noise_m``) set to each level.
 
-Each cell reports the cross-validated R^2 (k-fold over trials, Table II's ``total``), mean and
-median, on X and Z. The shipped policy's trials with noise (the issue's third source) need a trial
-table of the policy, which the repository does not hold: :func:`policy_cells` says how to add them.
+* **The shipped policy** (:func:`policy_cells`): ``n_policy`` of its surviving trials, taken from
+  the trial table the results build decodes for Table II (``vpush_lib.report.results.policy_trials``),
+  their CoM with the same noise, written as a recording and decoded through the loaders with the
+  robot's decoder (Table II's). A robot decodes from a state estimate, not from the simulator's
+  ground truth; the cell ``recorded_derivatives`` is the same trials decoded from the simulator's
+  own velocity and acceleration, as Table II decodes them.
 
-Run as ``python -m vpush_lib.human.noise_robustness OUT.json`` (``--help`` for the sizes).
+Each cell reports the cross-validated R^2 (k-fold over trials, Table II's ``total``), mean and
+median, on X and Z. The results step ``noise_robustness`` (:mod:`vpush_lib.report.human_steps`)
+writes the study's file with all three sources; ``python -m vpush_lib.human.noise_robustness OUT.json``
+(``--help`` for the sizes) writes the first two.
 """
 
 from __future__ import annotations
@@ -40,8 +46,9 @@ from ..decoding.params import DecoderParams
 from ..decoding.scores import AXES
 from .filtering import DEFAULT_CUTOFF_HZ
 
-__all__ = ["NOISE_LEVELS_M", "RATES_HZ", "CUTOFFS_HZ", "TABLE_COLUMNS", "add_marker_noise", "synthetic_recordings",
-           "surrogate_recordings", "synthetic_params", "decode_recordings", "sweep", "policy_cells", "write_sweep"]
+__all__ = ["NOISE_LEVELS_M", "RATES_HZ", "CUTOFFS_HZ", "TABLE_COLUMNS", "add_marker_noise", "as_recording",
+           "read_recording", "synthetic_recordings", "surrogate_recordings", "synthetic_params", "decode_recordings",
+           "policy_recordings", "policy_cells", "sweep", "write_sweep"]
 
 #: White marker noise (m, standard deviation per axis): the issue's 0, 0.5, 1 and 2 mm.
 NOISE_LEVELS_M = (0.0, 0.0005, 0.001, 0.002)
@@ -62,6 +69,26 @@ def add_marker_noise(table: pd.DataFrame, noise_m: float, seed: int = 0) -> pd.D
     for col in ("com_x", "com_y", "com_z"):
         out[col] = out[col].to_numpy(dtype=float) + noise_m * rng.standard_normal(len(out))
     return out
+
+
+def as_recording(trials: pd.DataFrame) -> pd.DataFrame:
+    """The surviving trials of a trial table (:data:`vpush_lib.trials.rollouts.SCHEMA`: the policy's,
+    the surrogate's) as a tabular recording (:data:`TABLE_COLUMNS`): positions only, so that the
+    loaders make every derivative. A recording has no fall flag (the loaders read every trial as
+    survived), so the fallen trials are left out here, as the decoder leaves them out of a trial table."""
+    alive = trials.drop_duplicates("trial_id").set_index("trial_id")["survived"].astype(bool)
+    return trials[trials["trial_id"].isin(alive.index[alive])][list(TABLE_COLUMNS)].reset_index(drop=True)
+
+
+def read_recording(table: pd.DataFrame, cutoff_hz: float) -> pd.DataFrame:
+    """A tabular recording (:data:`TABLE_COLUMNS`) written to a folder and read back by
+    :func:`vpush_lib.human.loaders.load_recordings` at ``cutoff_hz`` (Hz; 0: raw differences): the
+    trial table the decoder reads (trial ids renumbered from 0 in their order)."""
+    from .loaders import load_recordings
+
+    with tempfile.TemporaryDirectory(prefix="vpush-noise-") as folder:
+        table.to_parquet(Path(folder) / "recordings.parquet")
+        return load_recordings(folder, cutoff_hz=cutoff_hz)
 
 
 def _continuous_height(df: pd.DataFrame, push_duration_s: float) -> pd.DataFrame:
@@ -107,7 +134,14 @@ def surrogate_recordings(n_trials: int, noise_m: float, seed: int = 0) -> pd.Dat
     from .surrogate import HumanParams, surrogate_trials
 
     df, _ = surrogate_trials(n_trials, seed=seed, params=HumanParams(marker_noise_m=noise_m))
-    return df[list(TABLE_COLUMNS)].reset_index(drop=True)
+    return as_recording(df)
+
+
+def _totals(table_ii: dict) -> dict:
+    """``{"x": {"mean", "median", "n"}, "z": {...}}``: the cross-validated total of a Table II dict."""
+    return {a: {"mean": table_ii[a]["total"]["cross_validated"]["mean"],
+                "median": table_ii[a]["total"]["cross_validated"]["median"],
+                "n": table_ii[a]["total"]["n"]} for a in AXES}
 
 
 def decode_recordings(table: pd.DataFrame, cutoff_hz: float, params: DecoderParams | None = None, k: int = 5,
@@ -117,33 +151,58 @@ def decode_recordings(table: pd.DataFrame, cutoff_hz: float, params: DecoderPara
     ``params``: the decoder (default a person's, :func:`human_decoder_params`)."""
     from ..decoding.fit import decode_frame
     from .body import human_decoder_params
-    from .loaders import load_recordings
 
-    with tempfile.TemporaryDirectory(prefix="vpush-noise-") as folder:
-        table.to_parquet(Path(folder) / "recordings.parquet")
-        df = load_recordings(folder, cutoff_hz=cutoff_hz)
+    df = read_recording(table, cutoff_hz)
     P = human_decoder_params(df) if params is None else params
-    table_ii = decode_frame(df, k=k, seed=seed, params=P)["table"]
-    return {a: {"mean": table_ii[a]["total"]["cross_validated"]["mean"],
-                "median": table_ii[a]["total"]["cross_validated"]["median"],
-                "n": table_ii[a]["total"]["n"]} for a in AXES}
+    return _totals(decode_frame(df, k=k, seed=seed, params=P)["table"])
 
 
-def policy_cells(*_args, **_kwargs):
-    """TODO (issue 50, third source): 200 of the shipped policy's trials with the same noise on their
-    CoM, decoded through the recordings path. No trial table of the policy is committed (``data/``
-    holds its model, not its rollouts), and collecting 200 trials takes the simulator: collect them
-    (``vpush collect data/policy``), write their CoM with :func:`add_marker_noise` as a recording
-    and decode it with :func:`decode_recordings` and ``DecoderParams(z_nominal_m=...)``."""
-    raise NotImplementedError("the policy's trials with marker noise: no committed trial table (see the docstring)")
+def policy_recordings(trials: pd.DataFrame, n_trials: int = 200, seed: int = 0) -> pd.DataFrame:
+    """``n_trials`` of the surviving trials of the policy's trial table ``trials`` (all of them where
+    fewer survived), drawn without replacement with ``seed`` and kept in their order, as a tabular
+    recording without noise (:func:`as_recording`)."""
+    rec = as_recording(trials)
+    ids = np.sort(rec["trial_id"].unique())
+    if n_trials < len(ids):
+        ids = np.sort(np.random.default_rng([seed, 200]).choice(ids, size=n_trials, replace=False))
+    return rec[rec["trial_id"].isin(ids)].reset_index(drop=True)
+
+
+def policy_cells(trials: pd.DataFrame, params: DecoderParams, n_trials: int = 200, k: int = 5, seed: int = 0,
+                 noise_levels_m=NOISE_LEVELS_M, cutoffs_hz=CUTOFFS_HZ, log=None) -> dict:
+    """The policy's part of the sweep: ``{"cells": [...], "recorded_derivatives": {...}, "n_trials",
+    "trial_ids"}``. ``trials``: the policy's trial table (the simulator's, with its own derivative
+    columns); :func:`policy_recordings` takes ``n_trials`` of its survivors, :func:`add_marker_noise`
+    puts each level on their CoM (the same draws, scaled), and each cell is :func:`decode_recordings`
+    with the robot's decoder ``params`` at each cut-off. ``recorded_derivatives``: the same trials
+    decoded from the simulator's velocity and acceleration (no loader, no noise), Table II's reading."""
+    from ..decoding.fit import decode_frame
+
+    clean = policy_recordings(trials, n_trials, seed)
+    ids = [int(i) for i in clean["trial_id"].unique()]
+    first = clean.loc[clean["trial_id"] == ids[0], "t"].to_numpy()
+    rate = round(1.0 / float(np.median(np.diff(first))), 3)
+    truth = _totals(decode_frame(trials[trials["trial_id"].isin(ids)], k=k, seed=seed, params=params)["table"])
+    if log:
+        log(f"policy, recorded derivatives {truth}")
+    cells = []
+    for noise in noise_levels_m:
+        table = add_marker_noise(clean, noise, seed)
+        for cutoff in cutoffs_hz:
+            cell = dict(rate_hz=rate, noise_m=noise, cutoff_hz=cutoff, **decode_recordings(table, cutoff, params, k, seed))
+            cells.append(cell)
+            if log:
+                log(f"policy {cell}")
+    return {"cells": cells, "recorded_derivatives": truth, "n_trials": len(ids), "trial_ids": ids}
 
 
 def sweep(n_synthetic: int = 30, n_surrogate: int = 60, k: int = 5, seed: int = 0,
           noise_levels_m=NOISE_LEVELS_M, rates_hz=RATES_HZ, cutoffs_hz=CUTOFFS_HZ, log=None) -> dict:
-    """The study's cells: ``{"synthetic": [cell...], "surrogate": [cell...]}``, each cell the source's
-    settings (``rate_hz``, ``noise_m``, ``cutoff_hz``) and :func:`decode_recordings`'s figures. The
-    synthetic trials of one rate are the same at every noise level, and so are the noise draws
-    (scaled); so are the surrogate's trials."""
+    """The study's cells of the first two sources: ``{"synthetic": [cell...], "surrogate": [cell...]}``,
+    each cell the source's settings (``rate_hz``, ``noise_m``, ``cutoff_hz``) and
+    :func:`decode_recordings`'s figures. The synthetic trials of one rate are the same at every noise
+    level, and so are the noise draws (scaled); so are the surrogate's trials. The policy's cells:
+    :func:`policy_cells`."""
     out: dict[str, list] = {"synthetic": [], "surrogate": []}
     for rate in rates_hz:
         clean, _ = synthetic_recordings(n_synthetic, rate, seed=seed + 1)
@@ -165,14 +224,18 @@ def sweep(n_synthetic: int = 30, n_surrogate: int = 60, k: int = 5, seed: int = 
     return out
 
 
-def write_sweep(path: str | os.PathLike, log=None, **kwargs) -> Path:
-    """:func:`sweep` (``kwargs``) written atomically to ``path`` (JSON) with its provenance."""
+def write_sweep(path: str | os.PathLike, log=None, policy: dict | None = None, **kwargs) -> Path:
+    """:func:`sweep` (``kwargs``) written atomically to ``path`` (JSON) with its provenance; ``policy``:
+    :func:`policy_cells`'s result with ``"source"`` (the trial file) and ``"decoder"`` (its params as
+    a dict) added, or ``None`` (the file says it was not run)."""
     import inspect
 
     from ..provenance import provenance, write_json
 
     settings = {**{k: v.default for k, v in inspect.signature(sweep).parameters.items() if k != "log"}, **kwargs}
     cells = sweep(log=log, **kwargs)
+    if policy is not None:
+        settings["n_policy"] = policy["n_trials"]
     return write_json(path, provenance(
         settings, seed=settings["seed"], code="vpush_lib.human.noise_robustness.sweep",
         synthetic_source="closed_loop_trials (decoding.synthetic), the height continuous over the push; "
@@ -181,7 +244,8 @@ def write_sweep(path: str | os.PathLike, log=None, **kwargs) -> Path:
                          "decoded with human_decoder_params",
         scored_against="the recorded (noisy, unfiltered) positions; the filter gives only the start state's "
                        "velocity and acceleration",
-        policy="not run: no committed trial table of the policy (policy_cells)", **cells))
+        policy=policy if policy is not None else "not run (policy_cells: the results step noise_robustness runs it)",
+        **cells))
 
 
 def _main(argv=None) -> int:

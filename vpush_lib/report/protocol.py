@@ -114,6 +114,13 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                          "paper: Sec. IV-A; lab: Episodes, falls and pushes",
                          "pushes on the torso, thighs and shins as well: the decoded point mass is struck at its CoM"),
     "decoded t_f search": ("least squares over t_f (no range stated)", "-", "paper: Sec. III-B1", ""),
+    "recordings' low-pass (human data)": (
+        "not stated (VICON data post-processed with OpenSim and gait analysis tools [17])", "-",
+        "paper: Sec. IV-A; Winter (2009), Biomechanics and Motor Control of Human Movement, 4th ed., Wiley",
+        "origin study (the paper leaves its post-processing open): differencing amplifies marker noise, 1 mm at "
+        "100 Hz is about 0.07 m/s and 6 m/s^2 after two central differences, and the decoder starts its plan from "
+        "that velocity and acceleration; Winter's filter and cut-off for whole-body kinematics, the plans scored "
+        "against the positions as recorded (data/results/noise_robustness.json, chapter IV)"),
     "controller-derived starts": ("none", "none", "paper: Sec. II-A (DRL from scratch); lab: Episodes",
                                   "the shipped policy's stepping was seeded by the engineered controller's states, "
                                   "a circularity when the decoder finds MJMPC in it"),
@@ -219,6 +226,7 @@ def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
     from ..envs.config import EnvConfig
     from ..envs.observation import OBS_DIM
     from ..envs.rewards import RewardConfig
+    from ..human import filtering
     from ..learning.trpo import TrainConfig
     from ..sim.pushes import TRAINING_LINKS
     from ..trials.rollouts import CollectConfig
@@ -310,6 +318,11 @@ def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
             f"{dec.t_f_grid[0]:g}-{dec.t_f_grid[1]:g} s, a {dec.t_f_grid[2]:g} s grid refined to {dec.control_dt:g} s "
             f"around its best point; a fit at {dec.t_f_grid[1]:g} s is censored (table_ii.json counts them, "
             "in_sample_at_t_f_max)", "decoding.decoder.DecoderParams.t_f_grid, control_dt", False),
+        "recordings' low-pass (human data)": (
+            f"zero-lag Butterworth, order {filtering.ORDER} run forwards and backwards, cut-off "
+            f"{filtering.DEFAULT_CUTOFF_HZ:g} Hz, on the CoM and feet positions before they are differenced; the "
+            "positions themselves stay as recorded", "human.filtering.DEFAULT_CUTOFF_HZ, ORDER; human.loaders cutoff_hz",
+            True),
         "controller-derived starts": (
             f"{float(env_run.get('reference_prob', 0.0)):.0%} of episodes from {env_run.get('reference_states')}"
             if run["summary"]["controller_derived_starts"] else "none",

@@ -77,8 +77,10 @@ def _line_07_wbc(get, policy_dir, trials) -> str:
 
 def _line_08_human(get, policy_dir, trials) -> str:
     t = get("table_iii.json")
-    return (f"**Result.** Table III on the {t['label'].split(':')[0].strip()}: mean R^2 X {t['ours']['total']['X']:.2f} / "
-            f"Z {t['ours']['total']['Z']:.2f}, the paper's {t['paper']['total']['X']:.2f} / "
+    raw = t["unfiltered"]["ours"]["total"]
+    return (f"**Result.** Table III on the {t['label'].split(':')[0].strip()}, low-passed at {t['cutoff_hz']:g} Hz: "
+            f"mean R^2 X {t['ours']['total']['X']:.2f} / Z {t['ours']['total']['Z']:.2f} (raw differences X "
+            f"{raw['X']:.2f} / Z {raw['Z']:.2f}), the paper's {t['paper']['total']['X']:.2f} / "
             f"{t['paper']['total']['Z']:.2f} (`table_iii.json`).")
 
 

@@ -24,10 +24,11 @@ from ..errors import ParameterError
 from ..paths import CACHE, SECOND_DIR, load_result, relative, require, resolve, resolve_policy
 from ..sim.constants import GRAVITY
 from ..sim.world import nominal_com_height
+from .human_steps import PAPER_TABLE_III, human_trials, table_iii, table_iii_frame, write_noise_robustness
 
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
-           "table_ii_a0_fitted", "z_gait", "table_iii", "human_trials", "gait_view", "largest_height_excursions",
+           "table_ii_a0_fitted", "z_gait", "table_iii", "noise_robustness", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
 
 
@@ -61,6 +62,10 @@ class Settings:
     second_trials: int = 400        # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip); 400 keeps a fresh make book short
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
+    noise_synthetic_trials: int = 30  # the noise-robustness sweep (chapter 08): synthetic trials per rate,
+    noise_surrogate_trials: int = 60  # surrogate trials per noise level (human_trials and human_k: Table III's),
+    noise_policy_trials: int = 200    # and the policy's, of Table II's trials
+    noise_k: int = 5
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
     tol_ns: float = 5.0
     clean_tree: bool = True         # refuse to write from a modified checkout (the committed results are the code's)
@@ -81,12 +86,10 @@ SETTINGS = {
                       controller_impulse_max=60.0, controller_off_com_trials=4,
                       controller_law_trials=8, side_push_probe=False,
                       tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, human_trials=20,
-                      human_k=3, wbc=False, clean_tree=False),
+                      human_k=3, noise_synthetic_trials=10, noise_surrogate_trials=20, noise_policy_trials=24,
+                      noise_k=3, wbc=False, clean_tree=False),
 }
 N_STEPS = (0, 1, 2, 4, 50)
-#: Table III of the paper (60 real human trials), mean R^2.
-PAPER_TABLE_III = {"X": {"ankle": 0.76, "hip": 0.84, "toe": 0.95, "step": 0.89, "total": 0.86},
-                   "Z": {"ankle": 0.95, "hip": 0.92, "toe": 0.86, "step": 0.59, "total": 0.83}}
 GAIT_COLUMNS = ["trial_id", "t", "survived", "push_time_s", "direction_deg", "impulse_ns", "contact_left",
                 "contact_right", *[f"com_{c}" for c in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")],
                 "left_foot_x", "left_foot_y", "right_foot_x", "right_foot_y", "cop_x", "cop_y"]
@@ -444,45 +447,10 @@ def z_gait(s: Settings) -> Path:
                          for n, t in by_td.items()}))
 
 
-def human_trials(human_data: str = "", n_trials: int = 60, seed: int = 0):
-    """``(trials, label)``: the recordings of the folder ``human_data``, or the surrogate's trials."""
-    from ..human import loaders as human
-    from ..human.surrogate import SURROGATE_LABEL, surrogate_trials
-
-    if human_data:
-        return human.load_recordings(resolve(human_data)), f"recordings from {resolve(human_data)}"
-    df, _ = surrogate_trials(n_trials, seed=seed)
-    return df, SURROGATE_LABEL
-
-
-def table_iii_frame(table: dict, column: str = "cross_validated"):
-    """Table III's mean R^2 (axes by strategy) from a decoder's Table II dict (``table_iii.json``'s
-    ``paper_model``, or ``res["table"]`` of :func:`vpush_lib.decoding.fit.decode_frame`), ``column``
-    one of its R^2 columns (``cross_validated``, ``null_constant_t_f``, ``in_sample``, ...)."""
-    import pandas as pd
-
-    return pd.DataFrame({ax.upper(): {st: table[ax][st][column]["mean"] if column in table[ax][st] else None
-                                      for st in STRATEGY_COLUMNS} for ax in ("x", "z")}).T
-
-
-def table_iii(s: Settings) -> Path:
-    """``table_iii.json``: Table III on the human surrogate, decoded by the study's decoder with a
-    person's body (:func:`vpush_lib.human.body.human_decoder_params`): ``paper_model`` (``x_f`` from
-    the step optimiser, cross-validated, beside the one-``t_f`` null) and ``oracle_x_f`` (``x_f`` the
-    trial's recorded rest: held out in ``t_f`` only), the paper's beside."""
-    import pandas as pd
-
-    from ..decoding import decoder
-    from ..human.body import human_decoder_params
-    from ..provenance import provenance, write_json
-
-    df, label = human_trials("", s.human_trials, s.seed)
-    variants = {"paper_model": human_decoder_params(df), "oracle_x_f": human_decoder_params(df, x_f_source="oracle")}
-    tables = {name: decoder.decode_frame(df, k=s.human_k, seed=s.seed, params=P)["table"] for name, P in variants.items()}
-    return write_json(s.results / "table_iii.json", provenance(
-        {"k": s.human_k, "n_trials": s.human_trials, "decoders": {n: dataclasses.asdict(P) for n, P in variants.items()}},
-        seed=s.seed, label=label, ours=table_iii_frame(tables["paper_model"]).to_dict(), **tables,
-        paper=pd.DataFrame(PAPER_TABLE_III).T.to_dict()))
+def noise_robustness(s: Settings) -> Path:
+    """``noise_robustness.json``: marker noise against the low-pass (:mod:`vpush_lib.human.noise_robustness`;
+    :func:`vpush_lib.report.human_steps.write_noise_robustness`), its policy cells on Table II's trials."""
+    return write_noise_robustness(s, policy_trials(s))
 
 
 def largest_height_excursions(trial_path, res: dict, view, n: int = 4) -> list[dict]:
@@ -627,6 +595,7 @@ STEPS: tuple[Step, ...] = (
     Step("table_ii_a0_fitted", table_ii_a0_fitted, ("table_ii_a0_fitted.json",)),
     Step("z_gait", z_gait, ("z_gait.json",)),
     Step("table_iii", table_iii, ("table_iii.json",)),
+    Step("noise_robustness", noise_robustness, ("noise_robustness.json",)),
 )
 #: Each result file and the function that writes it (the decoder's four files come from one call).
 RESULTS: dict[str, Callable[[Settings], Path | None]] = {f: st.run for st in STEPS for f in st.files}
