@@ -102,8 +102,12 @@ def test_the_chapter_sentences_read_the_sweep():
     assert "**At 25 Hz the filter lowers X.**" in worse and "1 mm: 0.61 against 0.83" in worse
     assert "from 0.90 (noise-free) to -1.14" in worse and "median is 0.91" in worse
     assert "policy's 7 trials" in worse and "X median 0.77, Z 0.66" in worse
-    better = human_notes.sweep_findings(_fake_sweep(0.88))
+    assert "positions alone lose 0.37 of X's median" in worse  # 0.77 against the better noise-free 0.40
+    fake = _fake_sweep(0.88)
+    fake["policy"]["recorded_derivatives"]["x"]["median"] = 0.45
+    better = human_notes.sweep_findings(fake)
     assert "lowers X." not in better and "lowers X's median at none" in better
+    assert "positions alone lose" not in better
     frame = human_notes.sweep_frame(_fake_sweep(0.61))
     assert frame.loc[("synthetic", "25 Hz", "1 mm"), ("X median", "6 Hz")] == 0.61
 

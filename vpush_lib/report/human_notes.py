@@ -161,6 +161,12 @@ def sweep_findings(sweep: dict) -> str:
                    f"low-passed, with {_mm(ref)} X {get(cells, rate, ref, 0.0):.2f} raw and "
                    f"{get(cells, rate, ref, cut):.2f} low-passed (Z {get(cells, rate, ref, 0.0, 'z'):.2f} and "
                    f"{get(cells, rate, ref, cut, 'z'):.2f}).")
+        lost = gt["x"]["median"] - max(get(cells, rate, 0.0, 0.0), get(cells, rate, 0.0, cut))
+        if lost > 0.1:
+            out.append(f"Without any noise, positions alone lose {lost:.2f} of X's median against the simulator's own "
+                       f"derivatives: at {rate:g} Hz the cost is the sample rate's, not the noise's. The central "
+                       f"differences that give the start sample its acceleration reach {2000 / rate:g} ms back, into "
+                       "the push, and the low-pass does not undo that.")
     else:
         out.append(f"The shipped policy's cells are not in this file (`policy`: {pol}).")
     return "\n\n".join(out)
