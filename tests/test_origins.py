@@ -12,6 +12,7 @@ def _classes():
     from vpush_lib.control.controller import ControllerParams
     from vpush_lib.decode import DecodeConfig
     from vpush_lib.decoding.params import DecoderParams
+    from vpush_lib.report.book_settings import Settings
     from vpush_lib.envs.config import EnvConfig
     from vpush_lib.envs.lab import LabConfig
     from vpush_lib.envs.rewards import RewardConfig
@@ -21,7 +22,7 @@ def _classes():
     from vpush_lib.trials.rollouts import CollectConfig
 
     return (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig, RunScale, DecoderParams,
-            ControllerParams, CollectConfig, DecodeConfig)
+            ControllerParams, CollectConfig, DecodeConfig, Settings)
 
 
 @pytest.mark.parametrize("cls", _classes(), ids=lambda c: c.__name__)

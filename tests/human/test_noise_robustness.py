@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vpush_lib.decoding.params import DecoderParams
-from vpush_lib.decoding.synthetic import closed_loop_trials
+from vpush_lib.decoding.validation.synthetic import closed_loop_trials
 from vpush_lib.human import noise_robustness as nr
 
 

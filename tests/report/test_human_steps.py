@@ -48,9 +48,9 @@ def test_table_iii_reads_the_surrogate_filtered_and_keeps_the_raw_reading(small_
 
 
 def test_noise_robustness_step_decodes_the_table_ii_trials(tmp_path, monkeypatch, valkyrie_dir):
-    from vpush_lib.decoding.synthetic import closed_loop_trials
+    from vpush_lib.decoding.validation.synthetic import closed_loop_trials
     from vpush_lib.human import noise_robustness as nr
-    from vpush_lib.sim.world import nominal_com_height
+    from vpush_lib.sim.stance import nominal_com_height
 
     trial_file = tmp_path / "trials_test.parquet"
     closed_loop_trials(3, seed=1, noise_m=0.0)[0].to_parquet(trial_file)

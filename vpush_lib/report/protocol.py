@@ -414,10 +414,11 @@ def configuration_origins() -> pd.DataFrame:
     from ..settings import RunScale
     from ..sim.pushes import RandomPushSchedule
     from ..trials.rollouts import CollectConfig
+    from .book_settings import Settings
 
     rows = []
     for cls in (EnvConfig, RewardConfig, RandomPushSchedule, TrainConfig, LabConfig, RunScale, DecoderParams,
-                ControllerParams, CollectConfig):  # DecodeConfig (the CLI's, a floor above) reads RunScale
+                ControllerParams, CollectConfig, Settings):  # DecodeConfig (the CLI's, a floor above) reads RunScale
         for origin, names in by_origin(cls).items():
             if names:
                 rows.append({"configuration": cls.__name__, "origin": origin, "fields": len(names),

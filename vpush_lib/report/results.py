@@ -12,8 +12,6 @@ Floor 7 (report): imports trials, decoding, control and human, never the CLI.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,11 +19,13 @@ from typing import Callable
 
 from ..decoding.outputs import RESULT_FILES
 from ..errors import ParameterError
-from ..paths import CACHE, SECOND_DIR, load_result, relative, require, resolve, resolve_policy
-from ..settings import FULL, SMALL
+from ..paths import CACHE, SECOND_DIR, load_result, relative, resolve
 from ..sim.constants import GRAVITY
 from ..sim.stance import nominal_com_height
+from .book_settings import SETTINGS, Settings, controller_trials_path, policy_trials, settings_for
+from .book_settings import controller_k as _controller_k
 from .human_steps import PAPER_TABLE_III, human_trials, table_iii, table_iii_frame, write_noise_robustness
+from .policy_steps import N_STEPS, capturability, fig1, tsne, wbc_eval
 
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
@@ -33,104 +33,10 @@ __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded
            "build_all", "load", "table_iii_frame", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
 
 
-@dataclass(frozen=True)
-class Settings:
-    """The parameters the chapters use (their parameter cells; ``book/build.py`` small settings)."""
-
-    name: str = "full"
-    policy: str = "data/policy"
-    n_trials: int = FULL.n_trials  # the scale (trials, impulses, seed, folds): vpush_lib.settings
-    impulse_min: float = FULL.impulse_min
-    impulse_max: float = FULL.impulse_max
-    seed: int = FULL.seed
-    out_dir: str = "data/trials"
-    results_dir: str = "data/results"
-    max_points: int = 6000          # t-SNE (chapter 03)
-    perplexity: float = 30.0
-    k: int = FULL.k                 # folds of Table II (chapter 05)
-    off_com_trials: int = 200       # the policy pushed off the CoM (torso, thighs, shins; 0: none), beside Table II
-    controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
-    rung_a_trials: int = 60         # rung (a): the paper's closed loop with a known t_f law
-    rung_a_reference_trials: int = 100  # rung (a) from the independent generator, per reading
-    controller_impulse_max: float = 100.0
-    controller_off_com_trials: int = 60  # the controller pushed off the CoM, beside rung (b)
-    controller_law_trials: int = 200  # rung (c): the controller with a known t_f law (0: skip)
-    side_push_probe: bool = True    # capturability: replay the policy's side pushes at the bound and its max
-    controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
-    tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
-    loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
-    second_policy: str = "data/runs/protocol_s500_516k"  # decoded beside Table II on pushes drawn alike (chapter 05)
-    second_trials: int = 400        # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip); 400 keeps a fresh make book short
-    human_trials: int = 60          # the human surrogate (chapter 08)
-    human_k: int = 5
-    noise_synthetic_trials: int = 30  # the noise-robustness sweep (chapter 08): synthetic trials per rate,
-    noise_surrogate_trials: int = 60  # surrogate trials per noise level (human_trials and human_k: Table III's),
-    noise_policy_trials: int = 200    # and the policy's, of Table II's trials
-    noise_k: int = 5
-    wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
-    tol_ns: float = 5.0
-    clean_tree: bool = True         # refuse to write from a modified checkout (the committed results are the code's)
-
-    @property
-    def results(self) -> Path:
-        return resolve(self.results_dir)
-
-
-#: The full settings are the paper's (2000 pushes over 0-210 N s); the small ones, for tests and a quick
-#: book, push over 0-100 N s so that a policy which survives up to about 85 N s (the lab preset's) leaves
-#: a sample on both axes among 24 trials.
-SETTINGS = {
-    "full": Settings(),
-    "small": Settings(name="small", n_trials=SMALL.n_trials, impulse_min=SMALL.impulse_min,
-                      impulse_max=SMALL.impulse_max, out_dir="data/cache/trials_small",
-                      results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=SMALL.k,
-                      off_com_trials=6, controller_trials=8, rung_a_trials=12, rung_a_reference_trials=12,
-                      controller_impulse_max=60.0, controller_off_com_trials=4,
-                      controller_law_trials=8, side_push_probe=False,
-                      tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, human_trials=20,
-                      human_k=3, noise_synthetic_trials=10, noise_surrogate_trials=20, noise_policy_trials=24,
-                      noise_k=3, wbc=False, clean_tree=False),
-}
-N_STEPS = (0, 1, 2, 4, 50)
 GAIT_COLUMNS = ["trial_id", "t", "survived", "push_time_s", "direction_deg", "impulse_ns", "contact_left",
                 "contact_right", *[f"com_{c}" for c in ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")],
                 "left_foot_x", "left_foot_y", "right_foot_x", "right_foot_y", "cop_x", "cop_y"]
 STRATEGY_COLUMNS = ("ankle", "hip", "toe", "step", "total")
-
-
-def settings_for(settings: str | Settings | None = None, **overrides) -> Settings:
-    """``"full"``, ``"small"`` or a :class:`Settings`, with ``overrides`` replaced."""
-    s = SETTINGS[settings or "full"] if not isinstance(settings, Settings) else settings
-    return dataclasses.replace(s, **overrides) if overrides else s
-
-
-def policy_trials(s: Settings, off_com: bool = False) -> Path:
-    """The policy's trials of chapter III-A (collected once, reused from ``s.out_dir``): pushes on
-    the pelvis (``CollectConfig``'s default), or with ``off_com`` the ``s.off_com_trials`` pushes off
-    the CoM that chapter III-B decodes beside them."""
-    from ..trials.rollouts import CollectConfig, collect
-
-    cfg = CollectConfig(n_trials=s.n_trials, impulse_range_ns=(s.impulse_min, s.impulse_max), seed=s.seed)
-    if off_com:
-        cfg = cfg.off_com(s.off_com_trials)
-    return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
-
-
-def controller_trials_path(s: Settings, off_com: bool = False) -> Path:
-    """The engineered controller's push trials of the positive control (chapter III-B), on the
-    pelvis, or with ``off_com`` the ``s.controller_off_com_trials`` pushes off the CoM beside them."""
-    from ..control.controller_trials import collect_controller, settled
-    from ..trials.rollouts import CollectConfig
-
-    cfg = settled(CollectConfig(n_trials=s.controller_trials, impulse_range_ns=(0.0, s.controller_impulse_max),
-                                seed=s.seed, grid=min(44, s.controller_trials)))
-    if off_com:
-        cfg = cfg.off_com(s.controller_off_com_trials)
-    return collect_controller(cfg, out_dir=resolve(s.out_dir), progress=False)
-
-
-def _controller_k(s: Settings) -> int:
-    return min(s.k, max(2, s.controller_trials // 4))
 
 
 def _a0_fitted(path: Path, s: Settings, **kw) -> dict:
@@ -168,88 +74,6 @@ def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1
 
 
 # --- one function per result file -----------------------------------------------------------------
-
-
-def wbc_eval(s: Settings) -> Path:
-    """``wbc_eval.json``: the engineered controller's max impulse in four directions and the 108 N s
-    shin push (:func:`vpush_lib.control.controller.evaluate_controller`)."""
-    from ..control.controller import evaluate_controller
-
-    out = s.results / "wbc_eval.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    evaluate_controller(tol_ns=s.tol_ns, out=str(out), progress=False)
-    return out
-
-
-def capturability(s: Settings) -> Path:
-    """``capturability.json``: the LIP's N-step bound on the impulse (step optimiser's limits and
-    hip-roll reach), beside the measured max impulses (policy, PD hold, and the engineered
-    controller where ``wbc_eval.json`` of the same results folder exists)."""
-    from ..control import capturability as cap
-    from ..envs.push_env import EnvConfig, ValkyriePushEnv
-    from ..provenance import provenance, write_json
-
-    ev_path = require(Path(resolve(s.policy)) / "evaluation.json")
-    ev = json.loads(ev_path.read_text())
-    env = ValkyriePushEnv(EnvConfig(sense_hz=100.0, ground_truth=False))
-    try:
-        env.reset(seed=0)
-        models = {"step optimiser's limits": cap.from_env(env),
-                  "hip-roll reach": cap.from_env(env, kinematic_reach=True)}
-    finally:
-        env.close()
-    bounds = {name: cap.bounds_table(m, N_STEPS) for name, m in models.items()}
-    measured = {"policy": {d: v["policy"] for d, v in ev["max_impulse_ns"].items()},
-                "PD hold": {d: v["pd_baseline"] for d, v in ev["max_impulse_ns"].items()}}
-    wbc_path = s.results / "wbc_eval.json"
-    if wbc_path.is_file():
-        measured["engineered controller (WBC)"] = json.loads(wbc_path.read_text())["max_impulse_ns"]
-    gait = []
-    if s.side_push_probe:  # how the policy goes past the bound sideways: its steps, hops and crossings
-        from ..learning import policies
-        from ..learning.evaluate import eval_env
-        from ..learning.quality import side_push_gait
-
-        pol = policies.load(str(resolve(s.policy)))
-        penv = eval_env(pol)
-        try:
-            side = {d: max(b[d][N_STEPS[-1]] for b in bounds.values()) for d in ("left", "right")}
-            impulses = sorted({round(side["left"] / 10) * 10, measured["policy"]["left"]})
-            gait = side_push_gait(pol, penv, impulses, direction_deg=90.0, seeds=3)
-        finally:
-            penv.close()
-    return write_json(s.results / "capturability.json", provenance(
-        {"n_steps": list(N_STEPS), "evaluation": relative(ev_path)}, seed=0,
-        models={name: vars(m) for name, m in models.items()},
-        bounds={name: {d: {str(n): v for n, v in r.items()} for d, r in b.items()} for name, b in bounds.items()},
-        measured=measured, policy_side_push_gait=gait))
-
-
-def tsne(s: Settings) -> Path:
-    """``tsne.json`` (Fig. 7): points per strategy, silhouettes, neighbourhood purity; the embedding
-    itself goes to ``data/cache/tsne_<hash>.parquet``, named in the file (``embedding``)."""
-    import pandas as pd
-
-    from ..decoding.tsne import embed
-    from ..provenance import provenance, write_json
-    from ..trials.rollouts import read_trials
-
-    path = policy_trials(s)
-    emb = embed(read_trials(path), max_points=s.max_points, perplexity=s.perplexity, seed=s.seed)
-    key = hashlib.sha256(f"{path.name}|{s.max_points}|{s.perplexity}|{s.seed}".encode()).hexdigest()[:16]
-    emb_path = CACHE / f"tsne_{key}.parquet"
-    emb_path.parent.mkdir(parents=True, exist_ok=True)
-    rows = emb.rows[["trial_id", "impulse_ns", "t"]].reset_index(drop=True)
-    table = rows.assign(x=emb.xy[:, 0], y=emb.xy[:, 1], label=emb.labels)
-    tmp = emb_path.with_suffix(".tmp.parquet")
-    table.to_parquet(tmp, index=False)
-    tmp.replace(emb_path)
-    counts = pd.Series(emb.labels).value_counts()
-    return write_json(s.results / "tsne.json", provenance(
-        {"n_trials": s.n_trials, "max_points": s.max_points, "perplexity": s.perplexity, "trials": relative(path)},
-        seed=s.seed, points=counts.to_dict(), silhouette_embedding=emb.silhouette,
-        silhouette_activations=emb.silhouette_activations, silhouette_per_label=emb.silhouette_present,
-        neighbour_purity_k10=emb.purity, embedding=relative(emb_path)))
 
 
 def table_ii_a0_fitted(s: Settings) -> Path:
@@ -295,19 +119,6 @@ def table_ii_a0_fitted(s: Settings) -> Path:
         in_sample=insample.rename(index=str.upper).to_dict(), noise_floor_m=res["noise_floor_m"],
         excluded_below_floor=res["excluded_below_floor"], accel=res["accel"], accel_modes=modes,
         paper=paper.to_dict()))
-
-
-def fig1(s: Settings) -> Path:
-    """``fig1.json``: Fig. 1's trials, one survived trial per strategy label of the policy's trial
-    set, the median impulse of its label (:func:`vpush_lib.report.snapshots.fig1_trials`); chapter
-    II replays and renders them."""
-    from ..provenance import provenance, write_json
-    from ..trials.rollouts import read_trials
-    from .snapshots import fig1_trials
-
-    path = policy_trials(s)
-    return write_json(s.results / "fig1.json", provenance({"trials": relative(path)}, seed=s.seed,
-                                                          trials=fig1_trials(read_trials(path))))
 
 
 def decoder_tables(s: Settings) -> Path:

@@ -1,0 +1,121 @@
+"""The book's settings (:class:`Settings`: the parameters the chapters and the results use) and the
+trial tables they name (:func:`policy_trials`, :func:`controller_trials_path`). The scale (trials,
+impulses, seed, folds) is :mod:`vpush_lib.settings`'s; the two builds are :data:`SETTINGS`
+``"full"`` (the paper's) and ``"small"`` (the tests' and a quick book). Every field carries its
+origin (:mod:`vpush_lib.origins`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..origins import origins
+from ..paths import resolve, resolve_policy
+from ..settings import FULL, SMALL
+
+__all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "controller_trials_path", "controller_k"]
+
+
+@origins(
+    paper=("n_trials", "impulse_min", "impulse_max", "human_trials"),  # Sec. III-A's 2000 pushes over 0-210 N s; 60 recordings
+    study=("k", "max_points", "perplexity", "off_com_trials", "human_k", "tol_ns"),
+    addition=("controller_trials", "rung_a_trials", "rung_a_reference_trials", "controller_impulse_max",
+              "controller_off_com_trials", "controller_law_trials", "side_push_probe", "controller_law",
+              "tracking_per_link", "loss_sources_per_strategy", "second_policy", "second_trials",
+              "noise_synthetic_trials", "noise_surrogate_trials", "noise_policy_trials", "noise_k", "wbc"),
+    run=("name", "policy", "seed", "out_dir", "results_dir", "clean_tree"),
+)
+@dataclass(frozen=True)
+class Settings:
+    """The parameters the chapters use (their parameter cells; ``book/build.py`` small settings)."""
+
+    name: str = "full"
+    policy: str = "data/policy"
+    n_trials: int = FULL.n_trials  # the scale (trials, impulses, seed, folds): vpush_lib.settings
+    impulse_min: float = FULL.impulse_min
+    impulse_max: float = FULL.impulse_max
+    seed: int = FULL.seed
+    out_dir: str = "data/trials"
+    results_dir: str = "data/results"
+    max_points: int = 6000          # t-SNE (chapter 03)
+    perplexity: float = 30.0
+    k: int = FULL.k                 # folds of Table II (chapter 05)
+    off_com_trials: int = 200       # the policy pushed off the CoM (torso, thighs, shins; 0: none), beside Table II
+    controller_trials: int = 300    # the positive control (chapter 05; 0: skip)
+    rung_a_trials: int = 60         # rung (a): the paper's closed loop with a known t_f law
+    rung_a_reference_trials: int = 100  # rung (a) from the independent generator, per reading
+    controller_impulse_max: float = 100.0
+    controller_off_com_trials: int = 60  # the controller pushed off the CoM, beside rung (b)
+    controller_law_trials: int = 200  # rung (c): the controller with a known t_f law (0: skip)
+    side_push_probe: bool = True    # capturability: replay the policy's side pushes at the bound and its max
+    controller_law: tuple[float, float] = (0.4, 4.0)  # its t_f = a + b d (s, d in m)
+    tracking_per_link: int = 6      # trials per pushed link run again for the controller's tracking innovation
+    loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
+    second_policy: str = "data/runs/protocol_s500_516k"  # decoded beside Table II on pushes drawn alike (chapter 05)
+    second_trials: int = 400        # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip); 400 keeps a fresh make book short
+    human_trials: int = 60          # the human surrogate (chapter 08)
+    human_k: int = 5
+    noise_synthetic_trials: int = 30  # the noise-robustness sweep (chapter 08): synthetic trials per rate,
+    noise_surrogate_trials: int = 60  # surrogate trials per noise level (human_trials and human_k: Table III's),
+    noise_policy_trials: int = 200    # and the policy's, of Table II's trials
+    noise_k: int = 5
+    wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
+    tol_ns: float = 5.0
+    clean_tree: bool = True         # refuse to write from a modified checkout (the committed results are the code's)
+
+    @property
+    def results(self) -> Path:
+        return resolve(self.results_dir)
+
+
+#: The full settings are the paper's (2000 pushes over 0-210 N s); the small ones, for tests and a quick
+#: book, push over 0-100 N s so that a policy which survives up to about 85 N s (the lab preset's) leaves
+#: a sample on both axes among 24 trials.
+SETTINGS = {
+    "full": Settings(),
+    "small": Settings(name="small", n_trials=SMALL.n_trials, impulse_min=SMALL.impulse_min,
+                      impulse_max=SMALL.impulse_max, out_dir="data/cache/trials_small",
+                      results_dir="data/cache/results_small", max_points=400, perplexity=15.0, k=SMALL.k,
+                      off_com_trials=6, controller_trials=8, rung_a_trials=12, rung_a_reference_trials=12,
+                      controller_impulse_max=60.0, controller_off_com_trials=4,
+                      controller_law_trials=8, side_push_probe=False,
+                      tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, human_trials=20,
+                      human_k=3, noise_synthetic_trials=10, noise_surrogate_trials=20, noise_policy_trials=24,
+                      noise_k=3, wbc=False, clean_tree=False),
+}
+
+
+def settings_for(settings: str | Settings | None = None, **overrides) -> Settings:
+    """``"full"``, ``"small"`` or a :class:`Settings`, with ``overrides`` replaced."""
+    s = SETTINGS[settings or "full"] if not isinstance(settings, Settings) else settings
+    return dataclasses.replace(s, **overrides) if overrides else s
+
+
+def policy_trials(s: Settings, off_com: bool = False) -> Path:
+    """The policy's trials of chapter III-A (collected once, reused from ``s.out_dir``): pushes on
+    the pelvis (``CollectConfig``'s default), or with ``off_com`` the ``s.off_com_trials`` pushes off
+    the CoM that chapter III-B decodes beside them."""
+    from ..trials.rollouts import CollectConfig, collect
+
+    cfg = CollectConfig(n_trials=s.n_trials, impulse_range_ns=(s.impulse_min, s.impulse_max), seed=s.seed)
+    if off_com:
+        cfg = cfg.off_com(s.off_com_trials)
+    return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
+
+
+def controller_trials_path(s: Settings, off_com: bool = False) -> Path:
+    """The engineered controller's push trials of the positive control (chapter III-B), on the
+    pelvis, or with ``off_com`` the ``s.controller_off_com_trials`` pushes off the CoM beside them."""
+    from ..control.controller_trials import collect_controller, settled
+    from ..trials.rollouts import CollectConfig
+
+    cfg = settled(CollectConfig(n_trials=s.controller_trials, impulse_range_ns=(0.0, s.controller_impulse_max),
+                                seed=s.seed, grid=min(44, s.controller_trials)))
+    if off_com:
+        cfg = cfg.off_com(s.controller_off_com_trials)
+    return collect_controller(cfg, out_dir=resolve(s.out_dir), progress=False)
+
+
+def controller_k(s: Settings) -> int:
+    return min(s.k, max(2, s.controller_trials // 4))
