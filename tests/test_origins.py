@@ -12,11 +12,11 @@ def _classes():
     from vpush_lib.control.controller import ControllerParams
     from vpush_lib.decode import DecodeConfig
     from vpush_lib.decoding.params import DecoderParams
-    from vpush_lib.report.book_settings import Settings
     from vpush_lib.envs.config import EnvConfig
     from vpush_lib.envs.lab import LabConfig
     from vpush_lib.envs.rewards import RewardConfig
     from vpush_lib.learning.trpo import TrainConfig
+    from vpush_lib.report.book_settings import Settings
     from vpush_lib.settings import RunScale
     from vpush_lib.sim.pushes import RandomPushSchedule
     from vpush_lib.trials.rollouts import CollectConfig
