@@ -90,3 +90,14 @@ def test_one_chunk_runs_in_the_calling_process():
 
     frames = rollouts.joblib_frames(lambda x: os.getpid() + 0 * x, [(1,)], [3], 2, Bar())
     assert frames == [os.getpid()] and seen == [3]
+
+
+def test_a_new_table_supersedes_the_same_policys_and_roles_old_one(tmp_path):
+    old = _table(tmp_path, "old", PARTS, policy="data/policy", role="pelvis")
+    off = _table(tmp_path, "off", PARTS, policy="data/policy", role="off_com")
+    other = _table(tmp_path, "other", PARTS, policy="data/runs/x", role="pelvis")
+    new = _table(tmp_path, "new", {**PARTS, "code_digest": "c2"}, policy="data/policy", role="pelvis")
+    assert store.supersede(tmp_path, "trials", new) == [old]
+    assert new.is_file() and off.is_file() and other.is_file() and not old.is_file()
+    law = _table(tmp_path, "law", PARTS, policy="data/policy", role="pelvis", controller={"t_f_law": [0.4, 4.0]})
+    assert store.supersede(tmp_path, "trials", law) == []  # another controller: another source

@@ -136,9 +136,12 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
     data[STEP_COLUMNS] = data[STEP_COLUMNS].astype(np.float32)
     data["t"] = data["t"].astype(np.float64)
     meta = provenance(asdict(cfg), seed=cfg.seed, policy="engineered controller", controller=pdict, cache_key=key,
-                      n_rows=len(data), wall_time_s=time.time() - t_start, **parts)
+                      n_rows=len(data), wall_time_s=time.time() - t_start,
+                      role="pelvis" if cfg.pelvis_fraction >= 1.0 else "off_com", **parts)
     out.parent.mkdir(parents=True, exist_ok=True)
-    return write_parquet(data, out, meta)
+    write_parquet(data, out, meta)
+    store.supersede(out_dir, "controller_trials", out)  # the table it replaces leaves the tree
+    return out
 
 
 def decoder_params(ctl: EngineeredController, **overrides):

@@ -274,9 +274,10 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     data["link"] = data["link"].astype("category")
     meta = provenance(asdict(cfg), seed=cfg.seed, policy=policy.name,
                       env_kwargs=env_kwargs, cache_key=key, n_rows=len(data), wall_time_s=time.time() - t_start,
-                      **parts,
+                      role="pelvis" if cfg.pelvis_fraction >= 1.0 else "off_com", **parts,
                       workers=(cfg.n_jobs if scheduler is None else "dask"))
     write_parquet(data, out, meta)
+    store.supersede(out_dir, "trials", out)  # the table it replaces leaves the tree
     return out
 
 

@@ -14,8 +14,9 @@ explained:
   truncated or corrupt file) or when its recorded key or row count is not the file's;
 * :func:`why_collect`: one line saying why a table is collected (no table for this policy; the code
   digest, the settings or the policy changed; a fresh build), with the expected time;
-* :func:`prune`: the tables of a folder that no result uses any more, removed (so that a rebuild on
-  new trials takes the old table out of the tree in the same commit).
+* :func:`supersede`: when a table is written, the tables it replaces (the same policy and role under
+  another key) removed, so that a rebuild on new trials takes the old table out of the tree in the
+  same commit; :func:`prune`: the tables of a folder that a given list does not name, removed.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import pyarrow.parquet as pq
 
 from ..errors import InputError
 
-__all__ = ["FRESH_ENV", "TrialTableError", "fresh", "table_meta", "check_table", "reusable", "why_collect", "prune"]
+__all__ = ["FRESH_ENV", "TrialTableError", "fresh", "table_meta", "check_table", "reusable", "why_collect", "supersede", "prune"]
 
 #: The environment variable that makes every collection start anew (``make book FRESH=1``).
 FRESH_ENV = "VPUSH_FRESH"
@@ -116,6 +117,27 @@ def why_collect(folder: str | os.PathLike, kind: str, parts: dict[str, Any], lab
     rate = 1.3 if s_per_trial is None else s_per_trial
     minutes = max(1, round(n_trials * rate / 60.0))
     return f"trials for {label}: {reason}, collecting {n_trials} trials, about {minutes} min"
+
+
+def supersede(folder: str | os.PathLike, kind: str, new: str | os.PathLike) -> list[Path]:
+    """Remove the tables of ``kind`` in ``folder`` that the table ``new`` replaces: those of the same
+    policy (provenance ``policy``, and for the engineered controller its ``controller`` settings) and
+    the same ``role`` (``pelvis`` or ``off_com``) under another key, so that a rebuild on new trials takes the old table out of the tree in the same commit.
+    Unreadable tables are left for :func:`check_table` to report. Returns the removed paths."""
+    new = Path(new)
+    meta = table_meta(new)
+    gone = []
+    for f in sorted(Path(folder).glob(f"{kind}_*.parquet")):
+        if f.resolve() == new.resolve():
+            continue
+        try:
+            old = table_meta(f)
+        except TrialTableError:
+            continue
+        if all(old.get(k) == meta.get(k) for k in ("policy", "role", "controller")):  # the same source, in the same role
+            f.unlink()
+            gone.append(f)
+    return gone
 
 
 def prune(folder: str | os.PathLike, used: Iterable[str | os.PathLike], kinds=("trials", "controller_trials")) -> list[Path]:
