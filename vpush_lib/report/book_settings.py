@@ -23,7 +23,7 @@ __all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "controller_
     addition=("controller_trials", "rung_a_trials", "rung_a_reference_trials", "controller_impulse_max",
               "controller_off_com_trials", "controller_law_trials", "side_push_probe", "controller_law",
               "tracking_per_link", "loss_sources_per_strategy", "second_policy", "second_trials",
-              "noise_synthetic_trials", "noise_surrogate_trials", "noise_policy_trials", "noise_k", "wbc"),
+              "noise_synthetic_trials", "noise_surrogate_trials", "noise_policy_trials", "noise_k", "wbc", "models"),
     run=("name", "policy", "seed", "out_dir", "results_dir", "clean_tree"),
 )
 @dataclass(frozen=True)
@@ -62,6 +62,7 @@ class Settings:
     noise_k: int = 5
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
     tol_ns: float = 5.0
+    models: tuple[str, ...] = ("mjmpc", "pd", "lqr", "first_order")  # Table II's decoders: the MJMPC and its rivals
     clean_tree: bool = True         # refuse to write from a modified checkout (the committed results are the code's)
 
     @property

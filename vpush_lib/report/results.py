@@ -136,7 +136,8 @@ def decoder_tables(s: Settings) -> Path:
     decoder.write_results(read_trials(path), s.results, source, k=s.k, seed=s.seed, n_jobs=-1, z_nominal_m=z_nominal, progress=False,
                           decode=lambda df, params, **kw: decoded(path, params, kw["k"], kw["seed"]),
                           off_com_df=None if off is None else read_trials(off),
-                          off_com_source="" if off is None else f"{s.off_com_trials} pushes off the CoM ({relative(off)})")
+                          off_com_source="" if off is None else f"{s.off_com_trials} pushes off the CoM ({relative(off)})",
+                          models=s.models)  # the MJMPC against its rivals (Table II's rivals block)
     return s.results / "table_ii.json"
 
 
