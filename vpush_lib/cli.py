@@ -72,6 +72,8 @@ NOT_OPTIONS = {
         "duration_s": "the trial design of Sec. III-A, fixed so that datasets compare",
         "grid": "the trial design of Sec. III-A, fixed so that datasets compare",
         "chunk_size": "a scheduling detail", "activations_every": "bounds the file size; fixed",
+        "impulse_max_by_direction_ns": "read from the decoded policy's evaluation.json by the results build "
+                                       "(trials matched to what it survives), not typed",
     },
     "DecodeConfig": {
         "sagittal_fraction": "the trial design of Sec. III-A, fixed so that decodings compare",

@@ -40,7 +40,7 @@ from . import store
 
 __all__ = ["TRIAL_COLUMNS", "STEP_COLUMNS", "SCHEMA", "CollectConfig", "trial_pushes", "run_trial", "step_row",
            "trial_env", "run_chunk", "trial_frame", "cache_key", "collect", "joblib_frames", "write_parquet", "read_trials",
-           "read_provenance", "key_parts"]
+           "read_provenance", "key_parts", "direction_max_ns"]
 
 TRIAL_COLUMNS = ["trial_id", "impulse_ns", "direction_deg", "link", "push_time_s", "survived", "fell_at_s",
                  "status"]
@@ -56,6 +56,7 @@ SCHEMA = TRIAL_COLUMNS + STEP_COLUMNS
     paper=("n_trials", "impulse_range_ns"),  # Sec. III-A: 2000 trials over 0-210 N s (vpush_lib.settings)
     study=("sagittal_fraction", "pelvis_fraction", "push_time_s", "push_duration_s", "duration_s", "grid"),
     run=("seed", "chunk_size", "n_jobs", "activations_every"),
+    addition=("impulse_max_by_direction_ns",),  # trials matched to what the decoded policy survives (issue 47)
 )
 @dataclass
 class CollectConfig:
@@ -86,6 +87,7 @@ class CollectConfig:
     chunk_size: int = 25
     n_jobs: int = field(default=-1, metadata={"help": "local worker processes (-1: all cores)"})
     activations_every: int = 8
+    impulse_max_by_direction_ns: tuple[float, float, float, float] | None = None
 
     def off_com(self, n_trials: int) -> "CollectConfig":
         """The set pushed off the CoM that is decoded beside these trials: ``n_trials`` pushes, each
@@ -105,30 +107,52 @@ class CollectConfig:
             ("chunk_size", self.chunk_size >= 1, ">= 1"),
             ("grid", self.grid >= 0, ">= 0"),
             ("activations_every", self.activations_every >= 0, ">= 0"),
+            ("impulse_max_by_direction_ns", self.impulse_max_by_direction_ns is None
+             or (len(self.impulse_max_by_direction_ns) == 4
+                 and all(lo < float(j) <= 1000.0 for j in self.impulse_max_by_direction_ns)),
+             "None or 4 values (force forward, left, backward, right) in (min impulse, 1000] N s"),
         ]
         for name, ok, allowed in checks:
             if not ok:
                 raise ParameterError(f"CollectConfig.{name}={getattr(self, name)!r} out of range: allowed {allowed}")
 
 
+def direction_max_ns(by_direction: tuple[float, float, float, float], direction_deg: float) -> float:
+    """The largest impulse (N s) of a push in force direction ``direction_deg``, interpolated linearly
+    in the angle between the four named directions' values ``by_direction`` (force forward 0 deg,
+    left 90, backward 180, right 270)."""
+    a = float(direction_deg) % 360.0
+    i = int(a // 90.0) % 4
+    w = (a - 90.0 * (a // 90.0)) / 90.0
+    return float(by_direction[i] + w * (by_direction[(i + 1) % 4] - by_direction[i]))
+
+
 def trial_pushes(cfg: CollectConfig) -> list[Push]:
-    """The pushes of all trials, a pure function of the configuration (seeded)."""
+    """The pushes of all trials, a pure function of the configuration (seeded). With
+    ``impulse_max_by_direction_ns`` each impulse is drawn uniform between the smallest impulse and
+    its direction's largest (:func:`direction_max_ns`) instead of over ``impulse_range_ns``, from the
+    same random numbers."""
     cfg.validate()
     rng = np.random.default_rng(cfg.seed)
     lo, hi = cfg.impulse_range_ns
+    by_dir = cfg.impulse_max_by_direction_ns
     others = [link for link in PUSH_LINKS if link != "pelvis"]
     pushes = []
     n_grid = min(cfg.grid, cfg.n_trials)
     for i in range(n_grid):
         frac = (i // 2) / max(n_grid // 2 - 1, 1)
-        pushes.append(Push(lo + (hi - lo) * frac, 0.0 if i % 2 == 0 else 180.0, "pelvis",
-                           cfg.push_time_s, cfg.push_duration_s))
+        direction = 0.0 if i % 2 == 0 else 180.0
+        top = hi if by_dir is None else direction_max_ns(by_dir, direction)
+        pushes.append(Push(lo + (top - lo) * frac, direction, "pelvis", cfg.push_time_s, cfg.push_duration_s))
     for _ in range(cfg.n_trials - n_grid):
-        impulse = float(rng.uniform(lo, hi))
+        u = float(rng.random()) if by_dir is not None else None
+        impulse = float(rng.uniform(lo, hi)) if by_dir is None else 0.0
         if rng.random() < cfg.sagittal_fraction:
             direction = 0.0 if rng.random() < 0.5 else 180.0
         else:
             direction = float(rng.uniform(0.0, 360.0))
+        if by_dir is not None:
+            impulse = lo + u * (direction_max_ns(by_dir, direction) - lo)
         link = "pelvis" if rng.random() < cfg.pelvis_fraction else others[int(rng.integers(len(others)))]
         pushes.append(Push(impulse, direction, link, cfg.push_time_s, cfg.push_duration_s))
     return pushes
@@ -210,11 +234,20 @@ def trial_frame(res: dict[str, Any], n_acts: int) -> pd.DataFrame:
     return df
 
 
+def _key_settings(cfg: CollectConfig) -> dict[str, Any]:
+    """The collection settings a key hashes: all but ``n_jobs``, and the per-direction range only
+    where it is set (so that the keys of tables collected before it existed stand)."""
+    c = asdict(cfg)
+    c.pop("n_jobs")
+    if c.get("impulse_max_by_direction_ns") is None:
+        c.pop("impulse_max_by_direction_ns", None)
+    return c
+
+
 def cache_key(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]) -> str:
     """Hash of everything the data depend on: the policy, the settings and the code that shapes a
     trial (:func:`~vpush_lib.provenance.code_digest` of :data:`~vpush_lib.provenance.TRIAL_CODE`)."""
-    c = asdict(cfg)
-    c.pop("n_jobs")
+    c = _key_settings(cfg)
     return params_hash({"policy": policy_digest, "cfg": c, "env": env_kwargs, "schema": 1,
                         "code": code_digest(TRIAL_CODE)})
 
@@ -223,8 +256,7 @@ def key_parts(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]
     """The parts of :func:`cache_key`, recorded in a table's provenance so that a mismatch can be
     explained (:func:`vpush_lib.trials.store.why_collect`): ``policy_digest``, ``code_digest`` and
     ``settings`` (the collection settings but ``n_jobs``, and the environment's)."""
-    c = asdict(cfg)
-    c.pop("n_jobs")
+    c = _key_settings(cfg)
     return {"policy_digest": policy_digest, "code_digest": code_digest(TRIAL_CODE),
             "settings": params_hash({"cfg": c, "env": env_kwargs})}
 
