@@ -326,6 +326,7 @@ class LabPreset(Preset):
             "reward: power (k_power)": "not added",
             "reward: still feet (w_feet, feet_gate_mps)": "-", "reward: capture point (w_dcm)": "(the CoM-velocity target)",
             "reward: flight (c_flight)": "-", "reward: start's stance (w_stance)": "-",
+            "reward: stepping (lift_penalty, touchdown_bonus)": "none (the lab's)",
             "algorithm": "TRPO (sb3-contrib)",
             "network": f"{list(t['net_arch'])} ReLU",
             "gamma, GAE lambda": f"{t['gamma']:g}, {t['gae_lambda']:g}",

@@ -94,6 +94,11 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                                           "the start's stance while the CoM is slow: unpushed, the 500 Hz policy "
                                           "widened and staggered its feet by about 10 cm in its first 0.5 s, all of "
                                           "its quiet-stance travel (issue 20)"),
+    "reward: stepping (lift_penalty, touchdown_bonus)": (
+        "-", "-", "not in the paper nor the lab",
+        "a foot lift costs only while the capture point (CoM + v / omega) is inside the stance polygon, and a "
+        "touch-down that captures a needed step pays once: the lab preset's calm policy never stepped fore or aft "
+        "(issue 46); off by default"),
     "algorithm": ("TRPO", "TRPO", "paper: Sec. II-A; lab: TRPO settings", ""),
     "network": ("actor and critic (Fig. 4)", "[100, 50, 25] ReLU", "paper: Sec. II-A; lab: TRPO settings", ""),
     "gamma, GAE lambda": (NOT_STATED, "0.95, 0.95", "lab: TRPO settings", ""),
@@ -284,6 +289,7 @@ def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
                                       reward.c_flight != 0.0),
         "reward: start's stance (w_stance)": (f"{reward.w_stance:g}, gated like the still feet",
                                               f"{prov} params.reward.w_stance", reward.w_stance != 0.0),
+        "reward: stepping (lift_penalty, touchdown_bonus)": ("-", "the lab preset's only (envs.stepping)", False),
         "algorithm": ("TRPO (sb3-contrib)", "learning.trpo", False),
         "network": (str(list(p.get("net_arch", t.net_arch))) + " ReLU", f"{prov} params.net_arch",
                     tuple(p.get("net_arch", t.net_arch)) != (100, 50, 25)),
@@ -394,8 +400,40 @@ def lab_preset_values() -> dict[str, str]:
     from ..envs.lab import LabConfig
 
     c = LabConfig()
-    values["training push curriculum"] += _wider_push_runs(c.push_force_std_n, c.push_duration_s)
+    values["training push curriculum"] += _wider_push_runs(c.push_force_std_n, c.push_duration_s) + _mixture_runs()
+    values["reward: stepping (lift_penalty, touchdown_bonus)"] += _stepping_runs()
     return values
+
+
+def _lab_runs(runs: Path = ROOT / "data" / "runs"):
+    """``(run id, params.env)`` of each lab-preset run of the registry (``provenance.json``)."""
+    from ..learning.presets import get_preset
+
+    for prov in sorted(runs.glob("*/provenance.json")):
+        params = json.loads(prov.read_text()).get("params", {})
+        if not get_preset(params.get("preset")).study_environment:
+            yield prov.parent.name, params.get("env") or {}
+
+
+def _mixture_runs(runs: Path = ROOT / "data" / "runs") -> str:
+    """``"; mixture pushes ...: run <id> small a-b / large c-d N s"`` for the lab-preset runs that train
+    on the mixture sampler (half small, half large pushes), or ``""``."""
+    found = [f"{rid} {'-'.join(f'{v:g}' for v in env.get('push_small_ns', ()))} / "
+             f"{'-'.join(f'{v:g}' for v in env.get('push_large_ns', ()))} N s"
+             for rid, env in _lab_runs(runs) if env.get("push_sampler") == "mixture"]
+    return ("; mixture pushes (half small, half large, 3 per episode at the lab's times, uniform directions): run "
+            + ", ".join(found)) if found else ""
+
+
+def _stepping_runs(runs: Path = ROOT / "data" / "runs") -> str:
+    """``"; on in run <id> (lift a per tick, touch-down b)"`` for the lab-preset runs with the stepping terms."""
+    found = []
+    for rid, env in _lab_runs(runs):
+        st = env.get("stepping") or {}
+        if st.get("lift_penalty") or st.get("touchdown_bonus"):
+            found.append(f"{rid} (lift {float(st.get('lift_penalty', 0.0)):g} per tick, touch-down "
+                         f"{float(st.get('touchdown_bonus', 0.0)):g})")
+    return ("; on in run " + ", ".join(found)) if found else ""
 
 
 def configuration_origins() -> pd.DataFrame:
