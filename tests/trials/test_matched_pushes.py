@@ -33,6 +33,6 @@ def test_a_bad_range_names_the_parameter_and_the_default_key_is_unchanged():
         trial_pushes(CollectConfig(impulse_max_by_direction_ns=(100.0, 60.0, 80.0)))
     with pytest.raises(ParameterError, match="impulse_max_by_direction_ns"):
         trial_pushes(CollectConfig(impulse_max_by_direction_ns=(100.0, 60.0, 80.0, 0.0)))
-    assert "impulse_max_by_direction_ns" not in rollouts._key_settings(CollectConfig())
+    assert "impulse_max_by_direction_ns" not in rollouts.key_settings(CollectConfig())
     assert rollouts.cache_key("p", CollectConfig(), {}) != rollouts.cache_key(
         "p", CollectConfig(impulse_max_by_direction_ns=(100.0, 60.0, 80.0, 40.0)), {})

@@ -40,7 +40,7 @@ from . import store
 
 __all__ = ["TRIAL_COLUMNS", "STEP_COLUMNS", "SCHEMA", "CollectConfig", "trial_pushes", "run_trial", "step_row",
            "trial_env", "run_chunk", "trial_frame", "cache_key", "collect", "joblib_frames", "write_parquet", "read_trials",
-           "read_provenance", "key_parts", "direction_max_ns"]
+           "read_provenance", "key_parts", "key_settings", "direction_max_ns"]
 
 TRIAL_COLUMNS = ["trial_id", "impulse_ns", "direction_deg", "link", "push_time_s", "survived", "fell_at_s",
                  "status"]
@@ -234,7 +234,7 @@ def trial_frame(res: dict[str, Any], n_acts: int) -> pd.DataFrame:
     return df
 
 
-def _key_settings(cfg: CollectConfig) -> dict[str, Any]:
+def key_settings(cfg: CollectConfig) -> dict[str, Any]:
     """The collection settings a key hashes: all but ``n_jobs``, and the per-direction range only
     where it is set (so that the keys of tables collected before it existed stand)."""
     c = asdict(cfg)
@@ -247,7 +247,7 @@ def _key_settings(cfg: CollectConfig) -> dict[str, Any]:
 def cache_key(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]) -> str:
     """Hash of everything the data depend on: the policy, the settings and the code that shapes a
     trial (:func:`~vpush_lib.provenance.code_digest` of :data:`~vpush_lib.provenance.TRIAL_CODE`)."""
-    c = _key_settings(cfg)
+    c = key_settings(cfg)
     return params_hash({"policy": policy_digest, "cfg": c, "env": env_kwargs, "schema": 1,
                         "code": code_digest(TRIAL_CODE)})
 
@@ -256,7 +256,7 @@ def key_parts(policy_digest: str, cfg: CollectConfig, env_kwargs: dict[str, Any]
     """The parts of :func:`cache_key`, recorded in a table's provenance so that a mismatch can be
     explained (:func:`vpush_lib.trials.store.why_collect`): ``policy_digest``, ``code_digest`` and
     ``settings`` (the collection settings but ``n_jobs``, and the environment's)."""
-    c = _key_settings(cfg)
+    c = key_settings(cfg)
     return {"policy_digest": policy_digest, "code_digest": code_digest(TRIAL_CODE),
             "settings": params_hash({"cfg": c, "env": env_kwargs})}
 
