@@ -115,6 +115,36 @@ def test_the_mixture_draws_half_small_half_large_pushes(valkyrie_dir):
         e.close()
 
 
+def test_aimed_large_pushes_point_into_their_cone_and_leave_the_default_stream_alone(valkyrie_dir):
+    """push_large_aim_share=1: every large push's force heading lies in push_large_aim_deg, the small
+    ones stay all round; with aiming off (the default) the mixture draws what it drew before the option."""
+    aimed = LabPushEnv(LabConfig(push_sampler="mixture", push_large_aim_share=1.0,
+                                 push_large_aim_deg=(-30.0, 30.0), ground_truth=False, settle_s=0.0))
+    plain = LabPushEnv(LabConfig(push_sampler="mixture", ground_truth=False, settle_s=0.0))
+    try:
+        rng = np.random.default_rng(1)
+        pushes = [pu for _ in range(200) for pu in aimed.sample_pushes(rng)]
+        heading = np.array([(pu.direction_deg + 180.0) % 360.0 - 180.0 for pu in pushes])
+        large = np.array([pu.impulse_ns >= 60.0 for pu in pushes])
+        assert large.sum() > 200 and np.all(np.abs(heading[large]) <= 30.0)
+        assert np.abs(heading[~large]).max() > 150.0  # the small ones still come from behind the robot too
+        assert all(0.0 <= pu.direction_deg < 360.0 for pu in pushes)
+        r1, r2 = np.random.default_rng(7), np.random.default_rng(7)
+        for _ in range(20):  # the plain mixture's draws, by hand: which half, the impulse, the heading
+            by_hand = []
+            for _t in (1.0, 6.0, 11.0):
+                lo, hi = (10.0, 50.0) if r2.random() < 0.5 else (60.0, 150.0)
+                by_hand.append((r2.uniform(lo, hi), r2.uniform(0.0, 360.0)))
+            assert [(pu.impulse_ns, pu.direction_deg) for pu in plain.sample_pushes(r1)] == by_hand
+    finally:
+        for e in (aimed, plain):
+            e.close()
+    with pytest.raises(ParameterError, match="push_large_aim_share"):
+        LabConfig(push_large_aim_share=1.5).validate()
+    with pytest.raises(ParameterError, match="push_large_aim_deg"):
+        LabConfig(push_large_aim_deg=(45.0, -45.0)).validate()
+
+
 def test_the_step_reward_subtracts_the_mean_lift_and_adds_the_touch_down(valkyrie_dir, monkeypatch):
     """The environment's reward: the lab's mean over 20 ticks, less the mean lift cost, plus the bonus."""
     costs = iter([(1.0, 0.0)] * 10 + [(0.0, 0.0)] * 9 + [(0.0, 5.0)])

@@ -116,6 +116,26 @@ def test_the_lab_column_names_the_runs_with_wider_pushes(tmp_path):
     assert _wider_push_runs(300.0, 0.04, tmp_path / "lab_same") == ""
 
 
+def test_the_lab_column_names_the_mixture_and_stepping_runs_with_their_aim(tmp_path):
+    """A lab run on the mixture sampler is named with its halves, and its aim when its large pushes are
+    aimed; a run with the stepping terms is named with them; a study run is named by neither."""
+    from vpush_lib.report.protocol import _mixture_runs, _stepping_runs
+
+    mix = {"push_sampler": "mixture", "push_small_ns": [10, 50], "push_large_ns": [60, 150],
+           "stepping": {"lift_penalty": 2.0, "touchdown_bonus": 10.0}}
+    for name, params in (("plain", {"preset": "lab", "env": mix}),
+                         ("aimed", {"preset": "lab", "env": {**mix, "push_large_aim_share": 0.5,
+                                                              "push_large_aim_deg": [-45, 45]}}),
+                         ("study", {"preset": "study", "env": mix})):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "provenance.json").write_text(json.dumps({"params": params}))
+    text = _mixture_runs(tmp_path)
+    assert "plain 10-50 / 60-150 N s" in text and "study" not in text
+    assert "aimed 10-50 / 60-150 N s, 50 % of the large aimed at -45 to 45 deg" in text
+    assert "aimed (lift 2 per tick, touch-down 10)" in _stepping_runs(tmp_path)
+    assert _mixture_runs(tmp_path / "none") == "" == _stepping_runs(tmp_path / "none")
+
+
 def test_the_recordings_low_pass_has_its_row(monkeypatch):
     """The low-pass of human recordings (vpush_lib.human.filtering): a row with this study's value read
     from the filter's constants, its citation (Winter 2009) and its reason."""

@@ -255,18 +255,24 @@ class LabPushEnv(ValkyriePushEnv):
     def sample_pushes(self, rng: np.random.Generator) -> list[Push]:
         """The training pushes of one episode: at each of ``push_times_s``, 40 ms on the pelvis in a
         uniform horizontal direction, the force ``|N(0, push_force_std_n)|`` N (``push_sampler='lab'``)
-        or the impulse uniform in ``push_small_ns`` or ``push_large_ns`` with equal odds (``'mixture'``)."""
+        or the impulse uniform in ``push_small_ns`` or ``push_large_ns`` with equal odds (``'mixture'``;
+        a share ``push_large_aim_share`` of the large ones aimed uniform in ``push_large_aim_deg``)."""
         lab = self.lab
         out = []
         for t in lab.push_times_s:
+            large = False
             if lab.push_sampler == "mixture":
-                lo, hi = lab.push_small_ns if rng.random() < 0.5 else lab.push_large_ns
+                large = not rng.random() < 0.5
+                lo, hi = lab.push_large_ns if large else lab.push_small_ns
                 impulse = float(rng.uniform(lo, hi))
             else:
                 impulse = abs(float(rng.normal(0.0, lab.push_force_std_n))) * lab.push_duration_s
-            out.append(Push(impulse_ns=min(impulse, 5000.0),
-                            direction_deg=float(rng.uniform(0.0, 360.0)), link="pelvis", time_s=float(t),
-                            duration_s=lab.push_duration_s))
+            direction = float(rng.uniform(0.0, 360.0))
+            if large and lab.push_large_aim_share > 0.0 and rng.random() < lab.push_large_aim_share:
+                # a draw more only when aiming is on, so the default's random stream is unchanged
+                direction = float(rng.uniform(*lab.push_large_aim_deg)) % 360.0
+            out.append(Push(impulse_ns=min(impulse, 5000.0), direction_deg=direction, link="pelvis",
+                            time_s=float(t), duration_s=lab.push_duration_s))
         return out
 
     def step(self, action):

@@ -101,7 +101,8 @@ class KalmanConfig:
          "push_duration_s", "push_force_std_n", "fall_height_m", "friction"),
     study=("solver_iterations",),  # Bullet's default; the lab states none
     addition=("action_mode", "offset_scale_rad",  # the study's action path, an ablation switch (absolute: the lab's)
-              "stepping", "push_sampler", "push_small_ns", "push_large_ns"),  # issue 46's stepping fine-tune (off: the lab's)
+              "stepping", "push_sampler", "push_small_ns", "push_large_ns",  # issue 46's stepping fine-tune (off: the lab's)
+              "push_large_aim_share", "push_large_aim_deg"),
     run=("pushes", "ground_truth", "valkyrie_dir", "obs_noise_std"),  # obs_noise_std: the evaluation's sweep
 )
 @dataclass
@@ -120,6 +121,9 @@ class LabConfig:
     (:mod:`vpush_lib.envs.stepping`; off by default, as in the lab). ``push_sampler``: ``"lab"``
     (the force ``|N(0, push_force_std_n)|``) or ``"mixture"`` (each push's impulse, with equal
     odds, uniform in ``push_small_ns`` or in ``push_large_ns``, N s, over ``push_duration_s``).
+    ``push_large_aim_share`` (0: off, every direction uniform over 360 deg): the share of the
+    mixture's large pushes whose direction is drawn uniform in ``push_large_aim_deg`` (deg, the
+    force's heading; (-45, 45) aims the force forward, a push from behind) instead.
     """
 
     sim_hz: float = 1000.0
@@ -146,6 +150,8 @@ class LabConfig:
     push_sampler: str = "lab"
     push_small_ns: tuple[float, float] = (10.0, 50.0)
     push_large_ns: tuple[float, float] = (60.0, 150.0)
+    push_large_aim_share: float = 0.0
+    push_large_aim_deg: tuple[float, float] = (-45.0, 45.0)
     stepping: SteppingConfig = field(default_factory=SteppingConfig)
     pushes: list[Push] | None = None
     fall_height_m: float = 0.3
@@ -163,7 +169,7 @@ class LabConfig:
             self.reward = LabRewardConfig(**self.reward)
         if isinstance(self.kalman, dict):
             self.kalman = KalmanConfig(**self.kalman)
-        for name in ("push_small_ns", "push_large_ns", "push_times_s"):
+        for name in ("push_small_ns", "push_large_ns", "push_large_aim_deg", "push_times_s"):
             if isinstance(getattr(self, name), list):
                 setattr(self, name, tuple(getattr(self, name)))
 
@@ -189,6 +195,10 @@ class LabConfig:
             ("push_sampler", self.push_sampler in ("lab", "mixture"), "'lab' or 'mixture'"),
             ("push_small_ns", _interval_ok(self.push_small_ns), "(lo, hi) with 0 <= lo <= hi <= 1000 N s"),
             ("push_large_ns", _interval_ok(self.push_large_ns), "(lo, hi) with 0 <= lo <= hi <= 1000 N s"),
+            ("push_large_aim_share", 0.0 <= self.push_large_aim_share <= 1.0, "[0, 1]"),
+            ("push_large_aim_deg", len(self.push_large_aim_deg) == 2
+             and -360.0 <= self.push_large_aim_deg[0] <= self.push_large_aim_deg[1] <= 360.0,
+             "(lo, hi) deg with -360 <= lo <= hi <= 360"),
             ("push_times_s", self.pushes is not None or all(0.0 <= t < self.episode_s for t in self.push_times_s),
              "each in [0, episode_s) (unless pushes are given)"),
             ("fall_height_m", 0.0 <= self.fall_height_m < 1.0, "[0, 1) m"),

@@ -419,10 +419,20 @@ def _mixture_runs(runs: Path = ROOT / "data" / "runs") -> str:
     """``"; mixture pushes ...: run <id> small a-b / large c-d N s"`` for the lab-preset runs that train
     on the mixture sampler (half small, half large pushes), or ``""``."""
     found = [f"{rid} {'-'.join(f'{v:g}' for v in env.get('push_small_ns', ()))} / "
-             f"{'-'.join(f'{v:g}' for v in env.get('push_large_ns', ()))} N s"
+             f"{'-'.join(f'{v:g}' for v in env.get('push_large_ns', ()))} N s" + _aim(env)
              for rid, env in _lab_runs(runs) if env.get("push_sampler") == "mixture"]
-    return ("; mixture pushes (half small, half large, 3 per episode at the lab's times, uniform directions): run "
-            + ", ".join(found)) if found else ""
+    return ("; mixture pushes (half small, half large, 3 per episode at the lab's times, uniform directions "
+            "unless aimed): run " + ", ".join(found)) if found else ""
+
+
+def _aim(env: dict) -> str:
+    """``", 50 % of the large aimed at -45 to 45 deg"`` for a run whose large pushes are aimed
+    (``push_large_aim_share``; the force's heading, 0 deg = forward, a push from behind), or ``""``."""
+    share = float(env.get("push_large_aim_share") or 0.0)
+    if not share:
+        return ""
+    lo, hi = env.get("push_large_aim_deg", (-45.0, 45.0))
+    return f", {share * 100:g} % of the large aimed at {float(lo):g} to {float(hi):g} deg (0 = force forward)"
 
 
 def _stepping_runs(runs: Path = ROOT / "data" / "runs") -> str:
