@@ -140,10 +140,13 @@ def decode(policy_spec: str | os.PathLike | None, out: str | os.PathLike, cfg: D
             df.to_parquet(tmp / "trials.parquet")
         from .decoding import decoder
 
-        if trials is None:  # a simulated policy: the nominal CoM height of the model is the paper's z_f
+        if trials is None:  # a simulated policy: z_f its standing CoM height (evaluation.json), else the nominal pose's
+            from .learning.policy_facts import standing_com_height
             from .sim.stance import nominal_com_height
 
-            params = decoder.DecoderParams(z_nominal_m=nominal_com_height())
+            z_f = standing_com_height(policy_spec) if policy_spec and Path(str(policy_spec)).is_dir() else None
+            source["z_f_source"] = "standing CoM height (evaluation.json)" if z_f is not None else "nominal pose"
+            params = decoder.DecoderParams(z_nominal_m=nominal_com_height() if z_f is None else z_f)
         else:  # recordings of people: the same decoder with a person's body
             from .human.body import human_decoder_params
 

@@ -87,8 +87,7 @@ def settled(cfg: CollectConfig, params: ControllerParams | None = None) -> Colle
     nominal pose first; pushed before its CoM is at rest, the pre-push pose that the decoder takes
     for the controller's rest is off by up to 4 mm (:class:`~vpush_lib.control.controller.ControllerParams`)."""
     params = params or ControllerParams()
-    shift = max(0.0, params.settle_s - cfg.push_time_s)
-    return dataclasses.replace(cfg, push_time_s=cfg.push_time_s + shift, duration_s=cfg.duration_s + shift)
+    return cfg.pushed_after(params.settle_s)
 
 
 def collect_controller(cfg: CollectConfig | None = None, params: ControllerParams | None = None,

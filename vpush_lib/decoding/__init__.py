@@ -40,7 +40,7 @@ _NAMES = {
     "Wrench": ".feasibility", "required_wrench": ".feasibility",
     "X_STARTS": ".params", "X_F_SOURCES": ".params", "DecoderParams": ".params",
     "TrialStart": ".trial", "Trial": ".trial", "trials_from_frame": ".trial", "start_displacement": ".trial",
-    "noise_floor": ".trial", "push_window": ".trial",
+    "noise_floor": ".trial", "FLOOR_MARGIN": ".trial", "FLOOR_QUANTILE": ".trial", "push_window": ".trial",
     "plan_x": ".model", "plan_x_many": ".model", "plan_z": ".model", "plan": ".model", "plan_many": ".model",
     "decode_frame": ".fit", "decode_other_set": ".fit",
     "write_decoding": ".outputs", "tf_models": ".outputs", "RESULT_FILES": ".outputs", "fig10_curves": ".outputs",

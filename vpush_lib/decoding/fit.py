@@ -248,17 +248,20 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
 
 
 def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderParams = DecoderParams(),
-                 progress: bool = False, n_jobs: int = 1, decoder: Decoder | None = None) -> dict:
+                 progress: bool = False, n_jobs: int = 1, decoder: Decoder | None = None,
+                 floor: dict[str, float] | None = None) -> dict:
     """The whole decoding of a trial table: fits, CV rows, the per-fold laws, Table II and the law
     fitted on all trials (Fig. 9). ``decoder``: the model (default the MJMPC with ``params``; a
-    rival with its own settings, :mod:`.registry`), in the result under ``"decoder"``."""
+    rival with its own settings, :mod:`.registry`), in the result under ``"decoder"``. ``floor``
+    (m per axis): the noise floor, e.g. from the policy's unpushed trials in the same window
+    (:func:`~.trial.noise_floor`); default: calibrated on ``df``'s pushes of at most 5 N s."""
     dec = _decoder(decoder, params)
     params = dec.params
     p = dec.parameter
     trials = trials_from_frame(df)
     if not trials:
         raise DecodingError("no surviving trial long enough to decode")
-    fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs, decoder=dec)
+    fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs, decoder=dec, floor=floor)
     cv_all, laws = cross_validate(trials, fits, k, seed, params, n_jobs, decoder=dec)
     cv = cv_all[cv_all["decidable"]].reset_index(drop=True) if len(cv_all) else cv_all
     kept = fits[fits["kept"]]

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import KFold
 
-from ..errors import ParameterError
+from ..errors import InputError, ParameterError
 from ..provenance import provenance, write_json
 from ..trials.strategies import STRATEGIES, calibrate, label_trials
 from . import feasibility as ip
@@ -228,7 +228,7 @@ def rivals_block(results: dict) -> dict:
 def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int = 0, n_jobs: int = 1,
                   z_nominal_m: float | None = None, progress: bool = False, off_com_df: pd.DataFrame | None = None,
                   off_com_source: str = "", decode=None, params: DecoderParams | None = None,
-                  models=("mjmpc",)) -> dict:
+                  models=("mjmpc",), noise_floor_m: dict[str, float] | None = None) -> dict:
     """Decode ``df`` with the paper's model (cross-validated; ``paper_model``, eq. (5)'s ``t_f`` read as a
     fixed horizon, and ``paper_model_arrival_time``, read as the time of arrival at rest) and with
     the oracle ``x_f`` (named so),
@@ -245,6 +245,8 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     the same with ``x_f_source="oracle"``). ``models`` (:data:`~.registry.MODELS`): with any rival of
     the MJMPC among them, Table II's ``rivals`` (:func:`rivals_block`): each rival decoded with the
     paper model's settings, beside the paper model (``"rivals"`` in the returned dict: name -> result).
+    ``noise_floor_m`` (m per axis; e.g. from the policy's unpushed trials, ``source`` saying so): the
+    floor every decoding uses, default each calibrated on ``df``'s pushes of at most 5 N s.
     The returned dict also holds ``"tf_models"`` (the laws of ``tf_models.json``, by variant) and
     ``"errors"`` (variant or rival -> why it failed), so that no caller reads back a file written here."""
     from dataclasses import asdict
@@ -255,7 +257,7 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     out.mkdir(parents=True, exist_ok=True)
     if params is None:
         params = DecoderParams(z_nominal_m=z_nominal_m)
-        oracle = DecoderParams(x_f_source="oracle")
+        oracle = DecoderParams(z_nominal_m=z_nominal_m, x_f_source="oracle")
     else:  # a body of its own (e.g. a person's, vpush_lib.human.body)
         oracle = dataclasses.replace(params, x_f_source="oracle")
     variants = {"paper_model": params, "paper_model_arrival_time": dataclasses.replace(params, reading="arrival_time"),
@@ -264,7 +266,8 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     for name, P in variants.items():
         try:
             results[name] = (decode_frame if decode is None else decode)(df, params=P, k=k, seed=seed,
-                                                                           progress=progress, n_jobs=n_jobs)
+                                                                           progress=progress, n_jobs=n_jobs,
+                                                                           floor=noise_floor_m)
         except ValueError as exc:  # too few trials to fit or fold: said in the files, not hidden
             results[name], errors[name] = None, str(exc)
     meta = {"k": k, "decoders": {n: asdict(P) for n, P in variants.items()}}
@@ -285,7 +288,7 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
         for name in (m for m in models if m != "mjmpc"):
             try:
                 fitted[name] = decode_frame(df, k=k, seed=seed, params=params, progress=progress, n_jobs=n_jobs,
-                                            decoder=decoder(name, params))
+                                            decoder=decoder(name, params), floor=noise_floor_m)
             except ValueError as exc:
                 fitted[name], errors[f"rival_{name}"] = None, str(exc)
         results["rivals"] = fitted
@@ -293,6 +296,7 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     write_json(out / "table_ii.json", provenance(
         meta, seed=seed, **source, paper=PAPER_TABLE_II, n_trials=int(df["trial_id"].nunique()), strategy_labels=labels,
         n_survived_decoded=0 if first is None else len(first["trials"]),
+        survived_share=_survived_share(df),
         noise_floor_m=None if first is None else first["noise_floor_m"], errors=errors,
         **{name: None if res is None else res["table"] for name, res in results.items() if name in variants},
         **off_com, **rivals))
@@ -307,3 +311,10 @@ def write_results(df: pd.DataFrame, out_dir, source: dict, k: int = 5, seed: int
     results["tf_models"], results["errors"] = laws, errors  # what the files hold, in memory for the caller
     return results
 
+
+def _survived_share(df: pd.DataFrame) -> float:
+    """The share of ``df``'s trials that survived (the trial table's ``survived`` column)."""
+    if "survived" not in df.columns:
+        raise InputError("the trial table has no 'survived' column: which trials survived is unknown")
+    per_trial = df.groupby("trial_id")["survived"].all()
+    return float(per_trial.mean()) if len(per_trial) else float("nan")

@@ -21,7 +21,7 @@ from .params import DecoderParams
 from .scores import AXES, MIN_DISPLACEMENT_M, WINDOW_S
 
 __all__ = ["TrialStart", "Trial", "trials_from_frame", "start_displacement", "sample_ratio", "push_window",
-           "decision_margin", "noise_floor"]
+           "decision_margin", "noise_floor", "FLOOR_MARGIN", "FLOOR_QUANTILE"]
 
 
 @dataclass
@@ -210,7 +210,11 @@ def decision_margin(start: TrialStart, params: DecoderParams = DecoderParams()) 
     return best
 
 
-def noise_floor(df: pd.DataFrame, quiet_ns: float = 5.0, quantile: float = 0.95, margin: float = 1.5,
+#: The noise floor's rule (:func:`noise_floor`): this margin times this quantile of the quiet trials' peak displacement.
+FLOOR_MARGIN, FLOOR_QUANTILE = 1.5, 0.95
+
+
+def noise_floor(df: pd.DataFrame, quiet_ns: float = 5.0, quantile: float = FLOOR_QUANTILE, margin: float = FLOOR_MARGIN,
                 base: dict[str, float] | None = None) -> dict[str, float]:
     """Per axis, the peak displacement ``max |y - y_0|`` (m) below which a trial is indistinguishable
     from standing: ``margin`` times the ``quantile`` of it over the surviving trials pushed with at

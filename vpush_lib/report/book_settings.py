@@ -14,7 +14,8 @@ from ..origins import origins
 from ..paths import resolve, resolve_policy
 from ..settings import FULL, SMALL
 
-__all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "controller_trials_path", "controller_k"]
+__all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "matched_max_ns", "policy_collect_config",
+           "quiet_trials_path", "controller_trials_path", "controller_k"]
 
 
 @origins(
@@ -23,7 +24,8 @@ __all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "controller_
     addition=("controller_trials", "rung_a_trials", "rung_a_reference_trials", "controller_impulse_max",
               "controller_off_com_trials", "controller_law_trials", "side_push_probe", "controller_law",
               "tracking_per_link", "loss_sources_per_strategy", "second_policy", "second_trials",
-              "noise_synthetic_trials", "noise_surrogate_trials", "noise_policy_trials", "noise_k", "wbc", "models"),
+              "noise_synthetic_trials", "noise_surrogate_trials", "noise_policy_trials", "noise_k", "wbc", "models",
+              "matched_margin", "quiet_trials", "policy_settle_s"),
     run=("name", "policy", "seed", "out_dir", "results_dir", "clean_tree"),
 )
 @dataclass(frozen=True)
@@ -63,6 +65,9 @@ class Settings:
     wbc: bool = True                # evaluate the engineered controller (chapter 07); else keep data/results'
     tol_ns: float = 5.0
     models: tuple[str, ...] = ("mjmpc", "pd", "lqr", "first_order")  # Table II's decoders: the MJMPC and its rivals
+    matched_margin: float = 1.1     # each direction's impulses up to this x the policy's max impulse there (0: impulse_min..max)
+    policy_settle_s: float = 1.5    # the policy's pushes no earlier (s after the reset): its hand-over from the reset's hold settles first
+    quiet_trials: int = 20          # unpushed trials in Table II's window: the noise floor (0: the pushes <= 5 N s)
     clean_tree: bool = True         # refuse to write from a modified checkout (the committed results are the code's)
 
     @property
@@ -83,7 +88,7 @@ SETTINGS = {
                       controller_law_trials=8, side_push_probe=False,
                       tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, human_trials=20,
                       human_k=3, noise_synthetic_trials=10, noise_surrogate_trials=20, noise_policy_trials=24,
-                      noise_k=3, wbc=False, clean_tree=False),
+                      noise_k=3, wbc=False, clean_tree=False, quiet_trials=4),
 }
 
 
@@ -97,11 +102,53 @@ def policy_trials(s: Settings, off_com: bool = False) -> Path:
     """The policy's trials of chapter III-A (collected once, reused from ``s.out_dir``): pushes on
     the pelvis (``CollectConfig``'s default), or with ``off_com`` the ``s.off_com_trials`` pushes off
     the CoM that chapter III-B decodes beside them."""
-    from ..trials.rollouts import CollectConfig, collect
+    from ..trials.rollouts import collect
 
-    cfg = CollectConfig(n_trials=s.n_trials, impulse_range_ns=(s.impulse_min, s.impulse_max), seed=s.seed)
+    cfg = policy_collect_config(s)
     if off_com:
         cfg = cfg.off_com(s.off_com_trials)
+    return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
+
+
+def matched_max_ns(s: Settings) -> tuple[float, float, float, float] | None:
+    """The largest impulse (N s) of the policy's trials per direction (force forward, left, backward,
+    right): ``s.matched_margin`` times the policy's max impulse there (its ``evaluation.json``), or
+    ``None`` (the fixed range ``impulse_min..impulse_max``) when the margin is 0 or the policy has
+    no evaluation."""
+    from ..learning.policy_facts import max_impulse_by_direction
+
+    if s.matched_margin <= 0.0:
+        return None
+    found = max_impulse_by_direction(resolve_policy(s.policy))
+    return None if found is None else tuple(round(s.matched_margin * v, 6) for v in found)  # type: ignore[return-value]
+
+
+def policy_collect_config(s: Settings):
+    """The :class:`~vpush_lib.trials.rollouts.CollectConfig` of the policy's trials: ``s.n_trials``
+    pelvis pushes, each impulse uniform from ``s.impulse_min`` up to its direction's
+    :func:`matched_max_ns` (issue 47: trials the policy can survive), else over ``impulse_min..impulse_max``
+    (the paper's 0-210 N s), pushed no earlier than ``s.policy_settle_s`` after the reset: the
+    lab policy's CoM drifts by centimetres in the first second after the reset's hold hands over to it,
+    which a push at 0.3 s would put inside the decoded window."""
+    from ..trials.rollouts import CollectConfig
+
+    by_dir = matched_max_ns(s)
+    hi = s.impulse_max if by_dir is None else max(by_dir)
+    return CollectConfig(n_trials=s.n_trials, impulse_range_ns=(s.impulse_min, hi), seed=s.seed,
+                         impulse_max_by_direction_ns=by_dir).pushed_after(s.policy_settle_s)
+
+
+def quiet_trials_path(s: Settings) -> Path | None:
+    """The policy's ``s.quiet_trials`` unpushed trials (a 0 N s push, Table II's window and trial
+    length, the seed after the off-CoM set's), from which the noise floor is taken; ``None`` when 0."""
+    from dataclasses import replace
+
+    from ..trials.rollouts import collect
+
+    if s.quiet_trials <= 0:
+        return None
+    cfg = replace(policy_collect_config(s), n_trials=s.quiet_trials, impulse_range_ns=(0.0, 0.0),
+                  impulse_max_by_direction_ns=None, grid=0, seed=s.seed + 2)
     return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
 
 

@@ -119,6 +119,20 @@ REFERENCE: dict[str, tuple[str, str, str, str]] = {
                          "paper: Sec. IV-A; lab: Episodes, falls and pushes",
                          "pushes on the torso, thighs and shins as well: the decoded point mass is struck at its CoM"),
     "decoded t_f search": ("least squares over t_f (no range stated)", "-", "paper: Sec. III-B1", ""),
+    "trial impulses": ("2000 pushes over 0-210 N s", "-", "paper: Sec. III-A",
+                       "matched to the decoded policy: trials it cannot survive end in a fall, which no model of "
+                       "a recovery decodes, and over 0-210 N s most trials of a policy whose max impulse lies well "
+                       "below 210 N s fall (issue 47)"),
+    "height target z_f": ("'regulates the CoM height to its nominal position' (Sec. III-B)", "-", "paper: Sec. III-B1",
+                          "read as the policy's own standing CoM height: a policy that stands lower than Valkyrie's "
+                          "nominal pose is not scored for failing to rise to that pose"),
+    "trial push time": (NOT_STATED, "-", "paper: Sec. III-A (silent)",
+                        "after the policy has settled from the reset's hold: its CoM drifts in the first second "
+                        "(the policy's unpushed trials, table_ii.json basis), and a push inside that drift puts the "
+                        "drift into the decoded window"),
+    "decoder's noise floor": (NOT_STATED, "-", "paper: Sec. III-B (silent)",
+                              "taken from the policy's unpushed trials in the same window, so that the floor is its "
+                              "stance and not its reply to the smallest pushes"),
     "recordings' low-pass (human data)": (
         "not stated (VICON data post-processed with OpenSim and gait analysis tools [17])", "-",
         "paper: Sec. IV-A; Winter (2009), Biomechanics and Motor Control of Human Movement, 4th ed., Wiley",
@@ -229,6 +243,7 @@ def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
     from ..control.controller import ControllerParams
     from ..control.wbc import WBCParams
     from ..decoding.decoder import DecoderParams
+    from ..decoding.trial import FLOOR_MARGIN, FLOOR_QUANTILE
     from ..envs.config import EnvConfig
     from ..envs.observation import OBS_DIM
     from ..envs.rewards import RewardConfig
@@ -236,6 +251,7 @@ def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
     from ..learning.trpo import TrainConfig
     from ..sim.pushes import TRAINING_LINKS
     from ..trials.rollouts import CollectConfig
+    from .book_settings import policy_collect_config
     from .results import SETTINGS
 
     trial, settings = CollectConfig(), SETTINGS["full"]
@@ -325,6 +341,28 @@ def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
             f"{dec.t_f_grid[0]:g}-{dec.t_f_grid[1]:g} s, a {dec.t_f_grid[2]:g} s grid refined to {dec.control_dt:g} s "
             f"around its best point; a fit at {dec.t_f_grid[1]:g} s is censored (table_ii.json counts them, "
             "in_sample_at_t_f_max)", "decoding.decoder.DecoderParams.t_f_grid, control_dt", False),
+        "trial impulses": (
+            (f"{settings.n_trials} pushes, each uniform from {settings.impulse_min:g} N s to {settings.matched_margin:g} x "
+             "the policy's max impulse in its direction (its evaluation.json), interpolated in the angle"
+             if settings.matched_margin > 0 else
+             f"{settings.n_trials} pushes over {settings.impulse_min:g}-{settings.impulse_max:g} N s"),
+            "report.book_settings.Settings.matched_margin, policy_collect_config; table_ii.json trial_range",
+            settings.matched_margin > 0),
+        "height target z_f": (
+            "the policy's CoM height over 10 s unpushed (evaluation.json quality.policy.quiet_stance.com_height_m); "
+            "Valkyrie's nominal pose's where the evaluation lacks it",
+            "report.policy_basis.policy_basis; table_ii.json basis.z_f_m", True),
+        "trial push time": (
+            f"{policy_collect_config(settings).push_time_s:g} s after the reset, each trial "
+            f"{policy_collect_config(settings).duration_s:g} s long (the window after the push as at "
+            f"{CollectConfig().push_time_s:g} s)", "report.book_settings.Settings.policy_settle_s; "
+            "trials.rollouts.CollectConfig.pushed_after", True),
+        "decoder's noise floor": (
+            f"per axis, {FLOOR_MARGIN:g} x the {FLOOR_QUANTILE:.0%} quantile of the peak displacement over "
+            + (f"{settings.quiet_trials} unpushed trials of the policy in Table II's window" if settings.quiet_trials > 0
+               else "the pushes of at most 5 N s"),
+            "decoding.trial.noise_floor; report.book_settings.Settings.quiet_trials; table_ii.json noise_floor_m",
+            True),
         "recordings' low-pass (human data)": (
             f"zero-lag Butterworth, order {filtering.ORDER} run forwards and backwards, cut-off "
             f"{filtering.DEFAULT_CUTOFF_HZ:g} Hz, on the CoM and feet positions before they are differenced; the "
@@ -340,7 +378,7 @@ def protocol_table(policy_dir: str | os.PathLike | None = None) -> pd.DataFrame:
         "fall height (pelvis)": (f"{env.fall_height_m:g} m", "EnvConfig.fall_height_m", env.fall_height_m != 0.3),
         "engineered controller's stance": (
             f"CoM {ctl.crouch_m:g} m below the nominal pose's; its trials pushed at {ctl.settle_s:g} s, "
-            f"the policy's at {CollectConfig().push_time_s:g} s",
+            f"the policy's at {policy_collect_config(settings).push_time_s:g} s",
             "control.controller.ControllerParams crouch_m, settle_s", True),
         "engineered controller's landing": (
             f"the swing sole lands descending at {ctl.land_speed:g} m/s; swing gains {wbc.kp_swing:g} / "

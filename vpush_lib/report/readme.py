@@ -19,12 +19,12 @@ from typing import Any
 
 from ..errors import ParameterError
 from ..paths import ROOT, SECOND_DIR, load_result
+from ..learning.policy_facts import FORCE_ORDER
 
 __all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED", "SECOND_TABLE_II",
            "CONTROLLER_DECODING", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",
            "compare_max_impulse", "main"]
 
-FORCE_ORDER = ("forward", "left", "backward", "right")
 """The order in which per-direction impulses are listed (force directions)."""
 
 BEGIN, END = "<!-- numbers -->", "<!-- /numbers -->"

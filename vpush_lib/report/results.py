@@ -20,11 +20,12 @@ from typing import Callable
 from ..decoding.outputs import RESULT_FILES
 from ..errors import ParameterError
 from ..paths import CACHE, SECOND_DIR, load_result, relative, resolve
-from ..sim.constants import GRAVITY
 from ..sim.stance import nominal_com_height
-from .book_settings import SETTINGS, Settings, controller_trials_path, policy_trials, settings_for
+from ..learning.policy_facts import FORCE_ORDER
+from .book_settings import SETTINGS, Settings, controller_trials_path, policy_collect_config, policy_trials, settings_for
 from .book_settings import controller_k as _controller_k
 from .human_steps import PAPER_TABLE_III, human_trials, table_iii, table_iii_frame, write_noise_robustness
+from .policy_basis import policy_basis
 from .policy_steps import N_STEPS, capturability, fig1, tsne, wbc_eval
 
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
@@ -46,10 +47,13 @@ def _a0_fitted(path: Path, s: Settings, **kw) -> dict:
     return a0_fitted.cached_fit(path, cache_dir=CACHE, k=s.k, seed=s.seed, **kw)
 
 
-def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1) -> dict:
+def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1,
+            floor: dict[str, float] | None = None) -> dict:
     """:func:`vpush_lib.decoding.fit.decode_frame` of the trial file ``path`` with ``params``
-    (default: the paper's model with Valkyrie's nominal CoM height as ``z_f``, as ``table_ii.json``),
-    cached in ``data/cache`` by the file's hash, the parameters and the decoding code's digest."""
+    (default: the paper's model with Valkyrie's nominal CoM height as ``z_f``; the policy's trials
+    pass their :class:`~.policy_basis.PolicyBasis`'s) and the noise floor ``floor`` (m per axis;
+    ``None``: calibrated on the file's small pushes), cached in ``data/cache`` by the file's hash, the
+    parameters, the floor and the decoding code's digest."""
     import pickle
 
     from ..decoding import decoder
@@ -58,12 +62,12 @@ def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1
 
     params = decoder.DecoderParams(z_nominal_m=nominal_com_height()) if params is None else params
     key = params_hash({"file": file_sha256(path), "params": dataclasses.asdict(params), "k": k, "seed": seed,
-                       "code": code_digest(FIT_CODE)})
+                       "code": code_digest(FIT_CODE), **({} if floor is None else {"floor": floor})})
     cache = CACHE / f"decoded_{key}.pkl"
     if cache.is_file():
         with open(cache, "rb") as fh:
             return load_pickle(fh)
-    res = decoder.decode_frame(read_trials(path), k=k, seed=seed, params=params, n_jobs=n_jobs)
+    res = decoder.decode_frame(read_trials(path), k=k, seed=seed, params=params, n_jobs=n_jobs, floor=floor)
     cache.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(cache) as tmp:
         with open(tmp, "wb") as fh:
@@ -130,11 +134,18 @@ def decoder_tables(s: Settings) -> Path:
 
     path = policy_trials(s)
     off = policy_trials(s, off_com=True) if s.off_com_trials > 0 else None
-    z_nominal = nominal_com_height()  # the paper's z_f: the nominal pose's CoM height
-    source = {"trials": relative(path), "policy": s.policy, "impulse_range_ns": [s.impulse_min, s.impulse_max],
-              "environment": trial_environment(path)}
-    decoder.write_results(read_trials(path), s.results, source, k=s.k, seed=s.seed, n_jobs=-1, z_nominal_m=z_nominal, progress=False,
-                          decode=lambda df, params, **kw: decoded(path, params, kw["k"], kw["seed"]),
+    basis = policy_basis(s)  # z_f the policy's standing height, the floor from its unpushed trials
+    cfg = policy_collect_config(s)
+    by_dir = cfg.impulse_max_by_direction_ns
+    source = {"trials": relative(path), "policy": s.policy, "impulse_range_ns": list(cfg.impulse_range_ns),
+              "trial_range": ({"rule": "paper: uniform over impulse_range_ns"} if by_dir is None else
+                              {"rule": f"matched: uniform from {cfg.impulse_range_ns[0]:g} N s to {s.matched_margin:g} x "
+                                       "the policy's max impulse in its direction (evaluation.json)",
+                               "impulse_max_by_direction_ns": dict(zip(FORCE_ORDER, by_dir))}),
+              "environment": trial_environment(path), "basis": basis.record()}
+    decoder.write_results(read_trials(path), s.results, source, k=s.k, seed=s.seed, n_jobs=-1,
+                          z_nominal_m=basis.z_f_m, progress=False, noise_floor_m=basis.floor_m,
+                          decode=lambda df, params, **kw: decoded(path, params, kw["k"], kw["seed"], floor=kw.get("floor")),
                           off_com_df=None if off is None else read_trials(off),
                           off_com_source="" if off is None else f"{s.off_com_trials} pushes off the CoM ({relative(off)})",
                           models=s.models)  # the MJMPC against its rivals (Table II's rivals block)
@@ -244,7 +255,8 @@ def z_gait(s: Settings) -> Path:
     from ..provenance import provenance, write_json
 
     path = policy_trials(s)
-    sources = {"policy": gait_view(path, decoded(path, k=s.k, seed=s.seed))}
+    basis = policy_basis(s)
+    sources = {"policy": gait_view(path, decoded(path, basis.params(), k=s.k, seed=s.seed, floor=basis.floor_m))}
     cpath = None
     if s.controller_trials > 0:
         cpath = controller_trials_path(s)
@@ -299,10 +311,10 @@ def largest_height_excursions(trial_path, res: dict, view, n: int = 4) -> list[d
     return panels
 
 
-def _decode_cached(path: Path):
+def _decode_cached(path: Path, floor: dict[str, float] | None = None):
     """A :func:`vpush_lib.decoding.fit.decode_frame`-like callable that decodes the trial file ``path``
-    through the cache of :func:`decoded` (its ``df`` argument is ``path``'s table)."""
-    return lambda df, params, k, seed, **_: decoded(path, params, k, seed)
+    through the cache of :func:`decoded` with the noise floor ``floor`` (its ``df`` argument is ``path``'s table)."""
+    return lambda df, params, k, seed, **_: decoded(path, params, k, seed, floor=floor)
 
 
 def sensitivity(s: Settings) -> Path:
@@ -319,13 +331,14 @@ def sensitivity(s: Settings) -> Path:
 
     path = policy_trials(s)
     df = read_trials(path)
-    decode = _decode_cached(path)
-    params = decoder.DecoderParams(z_nominal_m=nominal_com_height())
+    basis = policy_basis(s)  # Table II's z_f and noise floor
+    decode = _decode_cached(path, basis.floor_m)
+    params = basis.params()
     table = sens.sensitivity(df, params, k=s.k, seed=s.seed, decode=decode, n_jobs=-1)  # CV on every core, as decoded()
-    oracle = decoded(path, decoder.DecoderParams(x_f_source="oracle"), s.k, s.seed)
+    oracle = decoded(path, basis.params(x_f_source="oracle"), s.k, s.seed, floor=basis.floor_m)
     lost = {}
     for reading in decoder.READINGS:
-        res = decoded(path, dataclasses.replace(params, reading=reading), s.k, s.seed)
+        res = decoded(path, dataclasses.replace(params, reading=reading), s.k, s.seed, floor=basis.floor_m)
         lost[reading] = {"x_f_error": sens.x_f_error(res),
                          "chain": {a: sens.where_x_is_lost(res["table"], oracle["table"], a) for a in ("x", "z")}}
     return write_json(s.results / "sensitivity.json", provenance(
@@ -340,13 +353,10 @@ def controller_law(s: Settings) -> Path | None:
     capture offset of its recorded start sample. Decoded with the model the controller implements
     (both readings): Table II, the in-sample and cross-validated ``t_f`` against the truth
     (median relative error, m s), and the span of the true ``t_f``. ``None`` when the count is 0."""
-    import math
-
-    import numpy as np
-
     from ..control.controller import ControllerParams
     from ..control.controller_trials import collect_controller, settled
     from ..decoding import decoder
+    from ..experiments import known_law
     from ..provenance import provenance, write_json
     from ..trials.rollouts import CollectConfig
 
@@ -361,26 +371,7 @@ def controller_law(s: Settings) -> Path | None:
     out = {}
     for reading in decoder.READINGS:
         res = decoded(path, dataclasses.replace(base, reading=reading), k, s.seed)
-        truth = {}
-        for tr in res["trials"]:  # the law at the recorded start sample (the controller latched it there)
-            st = tr.start
-            omega = math.sqrt(GRAVITY / st.z_f)
-            d = abs(float((st.c0 - st.origin) @ st.u)) + abs(float(st.v0 @ st.u)) / omega
-            truth[st.trial_id] = float(np.clip(cp.t_f_law[0] + cp.t_f_law[1] * d, *cp.t_f_range))
-        fits = res["fits"][res["fits"]["kept"] & (res["fits"]["axis"] == "x")]
-        cv = res["cv"][res["cv"]["axis"] == "x"]
-
-        def rel(got, ids, truth=truth):
-            return [abs(g - truth[int(i)]) / truth[int(i)] for g, i in zip(got, ids)]
-
-        t_true = [truth[int(i)] for i in fits["trial_id"]]
-        out[reading] = {"table": res["table"],
-                        "true_t_f_s": {"min": float(np.min(t_true)) if t_true else None,
-                                       "max": float(np.max(t_true)) if t_true else None, "n": len(t_true)},
-                        "in_sample_t_f_relative_error_median": float(np.median(rel(fits["t_f"], fits["trial_id"])))
-                        if len(fits) else None,
-                        "cross_validated_t_f_relative_error_median": float(np.median(rel(cv["t_f_cv"], cv["trial_id"])))
-                        if len(cv) else None}
+        out[reading] = known_law.score(res, cp)
     return write_json(s.results / "controller_law.json", provenance(
         {"controller": dataclasses.asdict(cp), "n_trials": s.controller_law_trials, "k": k,
          "trials": relative(path)}, seed=s.seed, n_survived_decoded=len(res["trials"]), **out))

@@ -89,6 +89,16 @@ class CollectConfig:
     activations_every: int = 8
     impulse_max_by_direction_ns: tuple[float, float, float, float] | None = None
 
+    def pushed_after(self, settle_s: float) -> "CollectConfig":
+        """This configuration with its pushes at ``settle_s`` (s after the reset) at the earliest and
+        each trial lengthened by the same shift, so that the window after the push is unchanged: a
+        push before the robot has settled from its reset lands in that transient, which the decoder
+        would read as the response."""
+        if not 0.0 <= settle_s <= 30.0:
+            raise ParameterError(f"settle_s={settle_s!r} out of range: allowed [0, 30] s")
+        shift = max(0.0, float(settle_s) - self.push_time_s)
+        return replace(self, push_time_s=self.push_time_s + shift, duration_s=self.duration_s + shift)
+
     def off_com(self, n_trials: int) -> "CollectConfig":
         """The set pushed off the CoM that is decoded beside these trials: ``n_trials`` pushes, each
         on the torso, a thigh or a shin (``pelvis_fraction`` 0, no pelvis grid), over the same
