@@ -41,10 +41,10 @@ def chapter_parameters(r) -> dict[str, dict]:
     res = dict(results_dir=r.results_dir)
     return {
         "01_train": dict(train=True, timesteps=2048, train_out="data/cache/train_small") | res,
-        "02_collect": trials,
+        "02_collect": trials | dict(settings=r.name),
         "03_tsne": trials | dict(max_points=r.max_points, perplexity=r.perplexity) | res,
         "04_mjmpc": trials | res,
-        "05_fit_tables": trials | dict(k=r.k, controller_trials=r.controller_trials,
+        "05_fit_tables": trials | dict(settings=r.name, k=r.k, controller_trials=r.controller_trials,
                                        controller_impulse_max=r.controller_impulse_max) | res,
         "06_feasibility": trials | res,
         "07_wbc": dict(duration_s=2.0),  # the small settings evaluate no controller: data/results/wbc_eval.json

@@ -84,7 +84,8 @@ def test_trial_chapters_read_the_trials_of_the_results_settings():
 
     from vpush_lib.report.results import SETTINGS as RS
 
-    shaping = ("policy", "n_trials", "impulse_min", "impulse_max", "seed", "out_dir")
+    shaping = ("settings", "policy", "n_trials", "impulse_min", "impulse_max", "seed", "out_dir")
+    attr = {"settings": "name"}  # the chapter's ``settings`` names the results' settings
     checked = 0
     for n in NAMES:
         nb = nbformat.read(ROOT / "notebooks" / f"{n}.ipynb", as_version=4)
@@ -104,8 +105,8 @@ def test_trial_chapters_read_the_trials_of_the_results_settings():
         for name in shaping:
             if name in defaults:
                 small = {**defaults, **build.SETTINGS["small"].get(n, {})}[name]
-                assert small == getattr(RS["small"], name), f"{n}: {name} = {small!r} in the small settings"
-                assert defaults[name] == getattr(RS["full"], name), f"{n}: {name} = {defaults[name]!r} by default"
+                assert small == getattr(RS["small"], attr.get(name, name)), f"{n}: {name} = {small!r} in the small settings"
+                assert defaults[name] == getattr(RS["full"], attr.get(name, name)), f"{n}: {name} = {defaults[name]!r} by default"
     assert checked >= 5
 
 

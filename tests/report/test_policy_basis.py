@@ -9,7 +9,7 @@ import pytest
 
 from vpush_lib.errors import ParameterError
 from vpush_lib.learning import policy_facts
-from vpush_lib.report import book_settings, policy_basis
+from vpush_lib.report import policy_basis
 from vpush_lib.report.book_settings import matched_max_ns, policy_collect_config, settings_for
 
 pytestmark = pytest.mark.quick
@@ -109,3 +109,18 @@ def test_pushed_after_moves_the_push_and_keeps_the_window():
     assert c.pushed_after(0.1) == c  # already later: unchanged
     with pytest.raises(ParameterError, match="settle_s=.*allowed"):
         c.pushed_after(-1.0)
+
+
+def test_chapter_05_states_the_trials_and_the_basis_or_that_the_file_predates_them():
+    from vpush_lib.report.fit_tables import basis_text
+
+    old = {"n_trials": 10, "impulse_range_ns": [0.0, 210.0], "noise_floor_m": {"x": 0.046, "z": 0.002}}
+    assert "before the trials were matched" in basis_text(old) and "0 to 210 N s" in basis_text(old)
+    new = {**old, "survived_share": 0.9, "noise_floor_m": {"x": 0.01, "z": 0.002},
+           "basis": {"z_f_m": 1.0961, "z_f_source": "its standing height", "noise_floor_source": "its quiet trials"},
+           "trial_range": {"rule": "matched", "impulse_max_by_direction_ns":
+                           {"forward": 55.0, "left": 93.5, "backward": 115.5, "right": 88.0}}}
+    text = basis_text(new)
+    assert "up to 55 / 94 / 116 / 88 N s (force forward / left / backward / right)" in text
+    assert "90 % survived" in text and "z_f = 1.096 m, its standing height" in text
+    assert "(x 1.0 cm, z 0.2 cm) is its quiet trials" in text

@@ -101,3 +101,16 @@ def test_a_new_table_supersedes_the_same_policys_and_roles_old_one(tmp_path):
     assert new.is_file() and off.is_file() and other.is_file() and not old.is_file()
     law = _table(tmp_path, "law", PARTS, policy="data/policy", role="pelvis", controller={"t_f_law": [0.4, 4.0]})
     assert store.supersede(tmp_path, "trials", law) == []  # another controller: another source
+
+
+def test_the_unpushed_trials_have_a_role_of_their_own():
+    """The noise floor's unpushed trials beside the decoded pushes of the same policy: neither
+    supersedes the other (a shared role removed the pushed table when the unpushed one was written)."""
+    from dataclasses import replace
+
+    from vpush_lib.trials.rollouts import CollectConfig
+
+    c = CollectConfig()
+    assert c.role == "pelvis" and c.off_com(10).role == "off_com"
+    assert replace(c, impulse_range_ns=(0.0, 0.0), grid=0).role == "unpushed"
+    assert replace(c, impulse_max_by_direction_ns=(50.0, 60.0, 70.0, 80.0)).role == "pelvis"

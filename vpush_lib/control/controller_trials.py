@@ -136,7 +136,7 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
     data["t"] = data["t"].astype(np.float64)
     meta = provenance(asdict(cfg), seed=cfg.seed, policy="engineered controller", controller=pdict, cache_key=key,
                       n_rows=len(data), wall_time_s=time.time() - t_start,
-                      role="pelvis" if cfg.pelvis_fraction >= 1.0 else "off_com", **parts)
+                      role=cfg.role, **parts)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_parquet(data, out, meta)
     store.supersede(out_dir, "controller_trials", out)  # the table it replaces leaves the tree
@@ -200,7 +200,6 @@ def loss_sources(res: dict, df: pd.DataFrame, params: "DecoderParams", t_f_s: fl
     construction; what the point mass cannot foresee after the start (the swing leg, the
     touchdown's impact) is what neither variant recovers. Returns medians per strategy and axis,
     overall, and the trial ids."""
-    import dataclasses
 
     from tqdm.auto import tqdm
 

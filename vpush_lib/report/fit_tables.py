@@ -78,7 +78,24 @@ def table_ii_section(t2: dict, k: int) -> list:
             f"{pm['z'].get('in_sample_at_t_f_max', 0)} in z lie at the end of the search, t_f = "
             f"{t2['params']['decoders']['paper_model']['t_f_grid'][1]:g} s (`DecoderParams.t_f_grid`), or beyond: "
             f"those recoveries are slower than the slowest plan searched, and their in-sample t_f is censored there.")
-    return [(pd.DataFrame(rows).set_index(["axis", "strategy"]), caption), text]
+    return [(pd.DataFrame(rows).set_index(["axis", "strategy"]), caption), text, basis_text(t2)]
+
+
+def basis_text(t2: dict) -> str:
+    """Which trials Table II decodes and what it takes from the policy (``table_ii.json``'s
+    ``trial_range``, ``survived_share`` and ``basis``, :mod:`vpush_lib.report.policy_basis`); a file
+    written before they were recorded says so."""
+    if "basis" not in t2:
+        return ("*This Table II was decoded before the trials were matched to the policy: pushes over "
+                f"{_span(t2)}, z_f Valkyrie's nominal pose's CoM height, the noise floor from the pushes of at most "
+                "5 N s (`table_ii.json` has no `basis`).*")
+    rng, b = t2.get("trial_range") or {}, t2["basis"]
+    by_dir = rng.get("impulse_max_by_direction_ns")
+    trials = f"pushes from {_span(t2)}" + (f" ({rng['rule']})" if by_dir else "")
+    return (f"**The trials and what is taken from the policy.** {t2['n_trials']} {trials}; "
+            f"{100 * t2['survived_share']:.0f} % survived. z_f = {b['z_f_m']:.3f} m, {b['z_f_source']}. "
+            f"The noise floor ({', '.join(f'{a} {100 * v:.1f} cm' for a, v in t2['noise_floor_m'].items())}) is "
+            f"{b['noise_floor_source']}.")
 
 
 def off_com_section(t2: dict) -> list:
@@ -108,7 +125,10 @@ def off_com_section(t2: dict) -> list:
 
 
 def _span(t2: dict) -> str:
+    by_dir = (t2.get("trial_range") or {}).get("impulse_max_by_direction_ns")
     lo, hi = t2.get("impulse_range_ns") or (0.0, 210.0)  # files written before the range was recorded: the study's
+    if by_dir:  # matched to the policy: each direction's own top
+        return f"{lo:g} N s up to {' / '.join(f'{v:.0f}' for v in by_dir.values())} N s (force {' / '.join(by_dir)})"
     return f"{lo:g} to {hi:g} N s"
 
 
@@ -139,9 +159,10 @@ def second_policy_section(t2_second: dict | None, t2: dict, k: int) -> list:
                 "null (one t_f)": cell(tot["null_constant_t_f"]),
                 "recorded-rest x_f": cell(orc["held_out_t_f_oracle_x_f"]) if orc else "-"}
     pm, pt = t2["paper_model"], t2_second["paper_model"]
-    same = " (the very same pushes)" if t2_second["n_trials"] == t2["n_trials"] else ""
-    text = (f"Decoded the same way, on {t2_second['n_trials']} pushes drawn as Table II's {t2['n_trials']} (its seed, "
-            f"{_span(t2_second)}){same}, "
+    same = (" (the very same pushes)" if t2_second["n_trials"] == t2["n_trials"]
+            and t2_second.get("trial_range") == t2.get("trial_range") else "")
+    text = (f"Decoded the same way, on {t2_second['n_trials']} pushes drawn by the rule of Table II's {t2['n_trials']} "
+            f"(its seed, {_span(t2_second)}){same}, "
             f"the second policy, {policy_name(t2_second)}, scores {totals(pt, 'cross_validated')} (X / Z) cross-validated "
             f"against {totals(pt, 'null_constant_t_f')} with one constant t_f, in-sample {totals(pt, 'in_sample')}; the "
             f"shipped policy, {policy_name(t2)}, {totals(pm, 'cross_validated')} against {totals(pm, 'null_constant_t_f')} "

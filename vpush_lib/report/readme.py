@@ -18,8 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
-from ..paths import ROOT, SECOND_DIR, load_result
 from ..learning.policy_facts import FORCE_ORDER
+from ..paths import ROOT, SECOND_DIR, load_result
 
 __all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED", "SECOND_TABLE_II",
            "CONTROLLER_DECODING", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",

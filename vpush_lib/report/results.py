@@ -19,10 +19,17 @@ from typing import Callable
 
 from ..decoding.outputs import RESULT_FILES
 from ..errors import ParameterError
+from ..learning.policy_facts import FORCE_ORDER
 from ..paths import CACHE, SECOND_DIR, load_result, relative, resolve
 from ..sim.stance import nominal_com_height
-from ..learning.policy_facts import FORCE_ORDER
-from .book_settings import SETTINGS, Settings, controller_trials_path, policy_collect_config, policy_trials, settings_for
+from .book_settings import (
+    SETTINGS,
+    Settings,
+    controller_trials_path,
+    policy_collect_config,
+    policy_trials,
+    settings_for,
+)
 from .book_settings import controller_k as _controller_k
 from .human_steps import PAPER_TABLE_III, human_trials, table_iii, table_iii_frame, write_noise_robustness
 from .policy_basis import policy_basis
@@ -168,9 +175,9 @@ DECODER_FILES = RESULT_FILES
 def second_policy_tables(s: Settings) -> Path | None:
     """``second_policy/table_ii.json`` (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json``
     beside it): :func:`decoder_tables`'s decoding of the second policy ``s.second_policy`` (in its own
-    environment) on ``s.second_trials`` pushes drawn as Table II's (its seed and impulse range, pelvis
-    pushes, no off-CoM set: with equal counts the very same pushes), so that
-    two policies are compared on pushes drawn alike; ``None`` when ``s.second_trials`` is 0."""
+    environment) on ``s.second_trials`` pushes drawn by Table II's rule (its seed, pelvis pushes, each
+    direction's impulses matched to that policy's own max impulse, no off-CoM set), so that two
+    policies are compared on pushes each can survive; ``None`` when ``s.second_trials`` is 0."""
     if s.second_trials <= 0:
         return None
     sub = dataclasses.replace(s, policy=s.second_policy, n_trials=s.second_trials, off_com_trials=0,

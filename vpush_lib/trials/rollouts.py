@@ -89,6 +89,15 @@ class CollectConfig:
     activations_every: int = 8
     impulse_max_by_direction_ns: tuple[float, float, float, float] | None = None
 
+    @property
+    def role(self) -> str:
+        """What the table is for, beside its policy (:func:`vpush_lib.trials.store.supersede` replaces a
+        table only by one of the same role): ``"unpushed"`` (every impulse 0: the noise floor's
+        stance), ``"pelvis"`` (the decoded pushes) or ``"off_com"`` (pushes on the torso and legs)."""
+        if self.impulse_max_by_direction_ns is None and self.impulse_range_ns[1] == 0.0:
+            return "unpushed"
+        return "pelvis" if self.pelvis_fraction >= 1.0 else "off_com"
+
     def pushed_after(self, settle_s: float) -> "CollectConfig":
         """This configuration with its pushes at ``settle_s`` (s after the reset) at the earliest and
         each trial lengthened by the same shift, so that the window after the push is unchanged: a
@@ -316,7 +325,7 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     data["link"] = data["link"].astype("category")
     meta = provenance(asdict(cfg), seed=cfg.seed, policy=policy.name,
                       env_kwargs=env_kwargs, cache_key=key, n_rows=len(data), wall_time_s=time.time() - t_start,
-                      role="pelvis" if cfg.pelvis_fraction >= 1.0 else "off_com", **parts,
+                      role=cfg.role, **parts,
                       workers=(cfg.n_jobs if scheduler is None else "dask"))
     write_parquet(data, out, meta)
     store.supersede(out_dir, "trials", out)  # the table it replaces leaves the tree

@@ -122,7 +122,7 @@ def why_collect(folder: str | os.PathLike, kind: str, parts: dict[str, Any], lab
 def supersede(folder: str | os.PathLike, kind: str, new: str | os.PathLike) -> list[Path]:
     """Remove the tables of ``kind`` in ``folder`` that the table ``new`` replaces: those of the same
     policy (provenance ``policy``, and for the engineered controller its ``controller`` settings) and
-    the same ``role`` (``pelvis`` or ``off_com``) under another key, so that a rebuild on new trials takes the old table out of the tree in the same commit.
+    the same ``role`` (``pelvis``, ``off_com`` or ``unpushed``: :attr:`~vpush_lib.trials.rollouts.CollectConfig.role`) under another key, so that a rebuild on new trials takes the old table out of the tree in the same commit.
     Unreadable tables are left for :func:`check_table` to report. Returns the removed paths."""
     new = Path(new)
     meta = table_meta(new)
