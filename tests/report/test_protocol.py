@@ -103,7 +103,7 @@ def test_the_lab_preset_column_covers_every_row_the_lab_states():
 def test_the_lab_column_names_the_runs_with_wider_pushes(tmp_path):
     """A lab-preset run whose pushes differ from the lab's is named with its force std; a study run
     or a lab run on the lab's pushes is not."""
-    from vpush_lib.report.protocol import _wider_push_runs
+    from vpush_lib.report.protocol_lab import _wider_push_runs
 
     for name, params in (("lab_wide", {"preset": "lab", "env": {"push_force_std_n": 1000.0}}),
                          ("lab_same", {"preset": "lab", "env": {"push_force_std_n": 300.0}}),
@@ -119,7 +119,7 @@ def test_the_lab_column_names_the_runs_with_wider_pushes(tmp_path):
 def test_the_lab_column_names_the_mixture_and_stepping_runs_with_their_aim(tmp_path):
     """A lab run on the mixture sampler is named with its halves, and its aim when its large pushes are
     aimed; a run with the stepping terms is named with them; a study run is named by neither."""
-    from vpush_lib.report.protocol import _mixture_runs, _stepping_runs
+    from vpush_lib.report.protocol_lab import _mixture_runs, _stepping_runs
 
     mix = {"push_sampler": "mixture", "push_small_ns": [10, 50], "push_large_ns": [60, 150],
            "stepping": {"lift_penalty": 2.0, "touchdown_bonus": 10.0}}
