@@ -183,9 +183,9 @@ def test_tests_reach_no_private_name_but_the_listed_seams():
 
 
 #: A module over this many lines holds more than one concept (../shared/design/layout.md).
-MAX_MODULE_LINES = 700
+MAX_MODULE_LINES = 550  # issue 49
 
 
-def test_no_module_is_over_700_lines():
+def test_no_module_is_over_550_lines():
     long = {str(f.relative_to(PKG)): n for f in sorted(PKG.rglob("*.py")) if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES}
     assert not long, f"modules over {MAX_MODULE_LINES} lines (split them along their concepts): {long}"
