@@ -5,8 +5,8 @@ rollout may end otherwise from a float's last bit (numba and BLAS pick kernels f
 the committed numbers are one draw among those a reader may get. This module measures the draw's
 spread the other way round: the policy's trials collected again with other seeds (other pushes,
 as another machine's rounding would give other outcomes), each decoded as Table II is
-(:func:`vpush_lib.report.results.decoder_tables`), and per headline number its mean, std, min and
-max over the seeds: Table II's cross-validated, null and in-sample means per axis, the decoded and
+(:func:`vpush_lib.report.results.decoder_tables`, the build this module drives), and per headline
+number (:mod:`vpush_lib.experiments.spread`, which computes them) its mean, std, min and max over the seeds: Table II's cross-validated, null and in-sample means per axis, the decoded and
 feasible shares, and the strategy labels' shares.
 
 Each collection holds ``n_trials`` trials (400 by default, a fifth of Table II's 2000): the width of
@@ -24,34 +24,12 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from ..experiments.spread import AXES, headline, summarize
 
-__all__ = ["SEEDS", "N_TRIALS", "headline", "seed_spread", "spread_frame", "spread_sentence", "policy_digest", "is_current"]
+__all__ = ["SEEDS", "N_TRIALS", "seed_spread", "spread_frame", "spread_sentence", "policy_digest", "is_current"]
 
 SEEDS = (1, 2, 3)
 N_TRIALS = 400
-AXES = ("x", "z")
-
-
-def headline(table_ii: dict[str, Any], feasibility: dict[str, Any]) -> dict[str, float]:
-    """The headline numbers of one decoding: Table II's total means per axis (cross-validated, null,
-    in-sample), the share of survived trials decoded, the share of MJMPC plans feasible, and each
-    strategy label's share of the labelled trials."""
-    out: dict[str, float] = {}
-    for axis in AXES:
-        t = table_ii["paper_model"][axis]["total"]
-        out[f"table_ii_{axis}_cv"] = float(t["cross_validated"]["mean"])
-        out[f"table_ii_{axis}_null"] = float(t["null_constant_t_f"]["mean"])
-        out[f"table_ii_{axis}_in_sample"] = float(t["in_sample"]["mean"])
-        out[f"table_ii_{axis}_cv_median"] = float(t["cross_validated"]["median"])
-    labels = table_ii["strategy_labels"]["trials"]
-    total = sum(labels.values())
-    for name in ("ankle", "hip", "toe", "step"):
-        out[f"label_share_{name}"] = labels.get(name, 0) / total if total else float("nan")
-    out["n_decoded"] = float(table_ii["n_survived_decoded"])
-    out["feasible_share_plans"] = float(feasibility["paper_model"]["mjmpc"]["total"]["share_feasible"])
-    out["feasible_share_recordings"] = float(feasibility["paper_model"]["policy"]["total"]["share_feasible"])
-    return out
 
 
 def seed_spread(seeds: tuple[int, ...] = SEEDS, n_trials: int = N_TRIALS,
@@ -71,15 +49,10 @@ def seed_spread(seeds: tuple[int, ...] = SEEDS, n_trials: int = N_TRIALS,
             results.decoder_tables(s)
             table = json.loads((Path(tmp) / "table_ii.json").read_text())
             feas = json.loads((Path(tmp) / "feasibility.json").read_text())
-        per_seed[str(seed)] = headline(table, feas)
+        per_seed[str(seed)] = headline(table, feas)  # the numbers: vpush_lib.experiments.spread
         if log:
             log(f"seed {seed}: " + ", ".join(f"{k} {v:.3f}" for k, v in per_seed[str(seed)].items()))
-    keys = list(next(iter(per_seed.values())))
-    summary = {}
-    for k in keys:
-        v = np.array([per_seed[s][k] for s in per_seed], dtype=float)
-        summary[k] = {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
-                      "min": float(v.min()), "max": float(v.max())}
+    summary = summarize(per_seed)
     return write_json(out, provenance({"seeds": list(seeds), "n_trials": n_trials, "policy": s.policy,
                                        "policy_digest": policy_digest(s.policy)}, seed=None,
                                       per_seed=per_seed, summary=summary))
