@@ -22,3 +22,41 @@ def test_each_model_and_axis_is_a_row_with_the_three_readings_and_the_best_marke
 
 def test_a_table_decoded_with_the_mjmpc_alone_has_no_rivals_table():
     assert rivals_frame({"paper_model": {}}) is None
+
+
+def test_the_null_stands_beside_the_rivals():
+    t2 = {"rivals": {"models": ["mjmpc"], "cross_validated": {"mjmpc": {"x": _cells(0.9), "z": _cells(0.5)}}},
+          "paper_model": {a: {s: {"n": 4, "null_constant_t_f": {"pooled": 0.3, "median": 0.2, "mean": 0.1}}
+                              for s in ("ankle", "hip", "toe", "step", "total")} for a in ("x", "z")}}
+    df = rivals_frame(t2)
+    assert df.loc[("null: mjmpc, one t_f", "X"), "toe"] == "0.30 / 0.20 / 0.10 (n=4)"
+
+
+def test_the_finding_names_where_minimum_jerk_wins_loses_and_is_not_read():
+    from vpush_lib.report.rivals import rivals_finding
+
+    mj, pd_, lqr = _cells(0.9), _cells(0.7), _cells(0.2)
+    for c in (mj, pd_, lqr):
+        c["hip"]["n"] = 80
+        c["ankle"]["n"] = 60
+        c["toe"]["n"] = 12
+        c["total"]["n"] = 200
+    pd_["hip"]["pooled"] = 0.95  # PD beats the MJMPC on hip
+    t2 = {"rivals": {"models": ["mjmpc", "pd", "lqr"], "cross_validated": {
+        "mjmpc": {"x": mj, "z": mj}, "pd": {"x": pd_, "z": pd_}, "lqr": {"x": lqr, "z": lqr}}}}
+    text = rivals_finding(t2, min_n=50)
+    assert "better than every rival" in text and "X ankle (0.90 against pd 0.70)" in text
+    assert "at least as well on X hip (0.90 against pd 0.95)" in text
+    assert "fewer than 50 decoded trials are not read: X toe (n=12)" in text and "X total (n" not in text
+    assert rivals_finding({"paper_model": {}}) is None
+
+
+def test_the_discrimination_finding_says_when_a_pair_cannot_be_told_apart():
+    from vpush_lib.report.rivals import discrimination_finding
+
+    rung = {"all_met": False, "sets": {
+        "minimum_jerk": {"winner": {"x": "mjmpc", "z": "mjmpc"}, "made_by": "mjmpc", "expected": "mjmpc wins", "met": True},
+        "pd": {"winner": {"x": "mjmpc", "z": "pd"}, "made_by": "pd", "expected": "mjmpc does not win", "met": False}}}
+    text = discrimination_finding(rung)
+    assert "pd trials (made by pd, expected: mjmpc does not win): won by X mjmpc, Z pd - not as expected" in text
+    assert "cannot tell the pair apart" in text and discrimination_finding(None) is None

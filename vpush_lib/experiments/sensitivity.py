@@ -27,7 +27,7 @@ from ..trials.strategies import STRATEGIES
 __all__ = ["total_row", "sensitivity", "x_f_error", "where_x_is_lost", "Z_F_PRE_PUSH"]
 
 #: The variant of :func:`sensitivity` whose height target is the trial's mean height over the 0.2 s
-#: before the push (``DecoderParams(z_nominal_m=None)``) instead of the nominal pose's.
+#: before the push (``DecoderParams(z_nominal_m=None)``) instead of the decoding's own z_f (``z_nominal_m``).
 Z_F_PRE_PUSH = "z_f the standing height before the push"
 
 _COLUMNS = ("in_sample", "cross_validated", "null_constant_t_f")

@@ -11,6 +11,7 @@ from pathlib import Path
 from ..learning.registry import protocol_summary, run_folder
 from ..paths import SECOND_DIR, resolve
 from ..paths import load_result as load
+from .rivals import discrimination_finding, rivals_finding
 
 __all__ = ["reproduced_table", "departure", "decoder_findings", "differences", "runs_line", "table_iv", "EARLY_RUNS"]
 
@@ -182,6 +183,11 @@ def decoder_findings(results_dir="data/results") -> str:
         f"(lowest kick force of the recordings {feas['policy']['total'].get('min_force_n', float('nan')):.0f} N): the paper's "
         "'well below the limits' holds for the plans only as far as this share says.",
     ]
+    rivals = rivals_finding(t2)
+    if rivals:  # the paper's footnote 1, tested: the MJMPC against PD, LQR and first order on the same trials
+        disc = discrimination_finding(val.get("rung_discrimination"))
+        lines.append("* **Minimum jerk against its rivals** (footnote 1, `table_ii.json` rivals). " + rivals
+                     + ("" if disc is None else " " + disc))
     sens = load(results_dir / "sensitivity.json")
     if sens:
         lines.append(where_lost_bullet(sens, val))
@@ -241,7 +247,9 @@ def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
     reading = sens["sensitivity"]["reading"]
     lost = sens["where_lost"][reading]
     parts = []
-    target = {"x": ("the step optimiser's x_f", "x_f's part"), "z": ("the nominal height as z_f", "z_f's part")}
+    target = {"x": ("the step optimiser's x_f", "x_f's part"), "z": ("Table II's z_f", "z_f's part")}
+    z_f = (sens.get("params", {}).get("decoder") or {}).get("z_nominal_m")
+    z_text = "Table II's z_f" + ("" if z_f is None else f" ({z_f:.3f} m)")
     for a in ("x", "z"):
         m = lost["chain"][a]["median"]
         m = {k: "-" if v is None else format(v, "+.2f" if k.startswith("loss") else ".2f") for k, v in m.items()}
@@ -266,7 +274,7 @@ def where_lost_bullet(sens: dict, val: dict | None = None) -> str:
     own = rows.get((Z_F_PRE_PUSH, "z"))
     if own and own["cross_validated_median"] is not None:
         readings += (f" With z_f the trial's own standing height before the push (known then, nothing of the outcome "
-                     f"read) in place of the nominal pose's, Z's cross-validated median is "
+                     f"read) in place of {z_text}, Z's cross-validated median is "
                      f"{own['cross_validated_median']:.2f} (mean {own['cross_validated_mean']:.2f}) against "
                      f"{rows[('as decoded', 'z')]['cross_validated_median']:.2f}: the height target accounts for "
                      f"{own['cross_validated_median'] - rows[('as decoded', 'z')]['cross_validated_median']:+.2f} of "

@@ -451,8 +451,8 @@ def where_lost_section(sens: dict) -> list:
         chain = pd.DataFrame({(a, st): {k: v for k, v in c[st].items()} for a, c in lost["chain"].items()
                               for st in ("mean", "median")})
         items.append((chain, f"Where the score is lost ({reading.replace('_', ' ')} reading): in-sample, held-out t_f with "
-                             f"the recorded rest, and cross-validated with the step optimiser's x_f (x) or the nominal "
-                             f"height (z) as the target; loss_to_x_f is the target's part"))
+                             f"the recorded rest, and cross-validated with the step optimiser's x_f (x) or Table II's "
+                             f"z_f (z) as the target; loss_to_x_f is the target's part"))
     return items
 
 
