@@ -99,3 +99,28 @@ def test_a_lab_preset_policy_is_collected_in_the_lab_environment(tmp_path, valky
         assert type(env).__name__ == "LabPushEnv" and env.config.sim_hz == 1000.0
     finally:
         env.close()
+
+
+def test_an_interrupted_collection_resumes_from_its_kept_chunks(one_worker, tmp_path, monkeypatch):
+    """A collection stopped after its first chunk keeps that chunk; run again it reads it back, runs
+    only the other chunks, and writes the table an uninterrupted collection writes; the kept chunks go."""
+    cfg = CollectConfig(n_jobs=1, **SMALL)
+    real, calls = rollouts.run_chunk, []
+
+    def stop_after_one(*a):
+        if calls:
+            raise KeyboardInterrupt  # the machine went away
+        calls.append(a[3])
+        return real(*a)
+
+    monkeypatch.setattr(rollouts, "run_chunk", stop_after_one)
+    with pytest.raises(KeyboardInterrupt):
+        collect("pd", cfg, out_dir=tmp_path, progress=False)
+    kept = sorted((tmp_path / ".partial").rglob("chunk_*.parquet"))
+    assert [p.name for p in kept] == ["chunk_0000000.parquet"] and not list(tmp_path.glob("trials_*.parquet"))
+    ran = []
+    monkeypatch.setattr(rollouts, "run_chunk", lambda *a: ran.append(a[3]) or real(*a))
+    path = collect("pd", cfg, out_dir=tmp_path, progress=False)
+    assert ran == [2, 4]  # the chunks of trials 2-3 and 4-5 only
+    assert _content_hash(path) == _content_hash(one_worker)
+    assert not (tmp_path / ".partial").exists() or not any((tmp_path / ".partial").iterdir())

@@ -83,13 +83,8 @@ def test_prune_removes_the_tables_no_result_uses(tmp_path):
 
 def test_one_chunk_runs_in_the_calling_process():
     seen = []
-
-    class Bar:
-        def update(self, n):
-            seen.append(n)
-
-    frames = rollouts.joblib_frames(lambda x: os.getpid() + 0 * x, [(1,)], [3], 2, Bar())
-    assert frames == [os.getpid()] and seen == [3]
+    frames = rollouts.joblib_frames(lambda x: os.getpid() + 0 * x, [(1,)], 2, lambda i, r: seen.append((i, r)))
+    assert frames == [os.getpid()] and seen == [(0, os.getpid())]
 
 
 def test_a_new_table_supersedes_the_same_policys_and_roles_old_one(tmp_path):

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass
@@ -31,7 +32,8 @@ from ..trials import store
 from ..trials.rollouts import (
     STEP_COLUMNS,
     CollectConfig,
-    joblib_frames,
+    partial_dir,
+    run_chunks,
     step_row,
     trial_frame,
     trial_pushes,
@@ -127,8 +129,9 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
     pushes = trial_pushes(cfg)
     chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
     bar = tqdm(total=len(pushes), desc="controller trials", unit="trial", disable=not progress)
-    frames = joblib_frames(run_controller_chunk, [(asdict(params), ch, first, cfg.duration_s) for first, ch in chunks],
-                           [len(ch) for _, ch in chunks], cfg.n_jobs, bar)
+    partial = partial_dir(Path(out_dir), key)
+    frames = run_chunks(run_controller_chunk, [(asdict(params), ch, first, cfg.duration_s) for first, ch in chunks],
+                        [(first, len(ch)) for first, ch in chunks], partial, cfg.n_jobs, bar)
     bar.close()
     data = pd.concat(frames, ignore_index=True)
     data["link"] = data["link"].astype("category")
@@ -139,6 +142,7 @@ def collect_controller(cfg: CollectConfig | None = None, params: ControllerParam
                       role=cfg.role, **parts)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_parquet(data, out, meta)
+    shutil.rmtree(partial, ignore_errors=True)  # the table is whole: its chunks go
     store.supersede(out_dir, "controller_trials", out)  # the table it replaces leaves the tree
     return out
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass, field, replace
@@ -39,7 +40,7 @@ from ..sim.pushes import PUSH_LINKS, Push
 from . import store
 
 __all__ = ["TRIAL_COLUMNS", "STEP_COLUMNS", "SCHEMA", "CollectConfig", "trial_pushes", "run_trial", "step_row",
-           "trial_env", "run_chunk", "trial_frame", "cache_key", "collect", "joblib_frames", "write_parquet", "read_trials",
+           "trial_env", "run_chunk", "trial_frame", "cache_key", "collect", "run_chunks", "partial_dir", "joblib_frames", "write_parquet", "read_trials",
            "read_provenance", "key_parts", "key_settings", "direction_max_ns"]
 
 TRIAL_COLUMNS = ["trial_id", "impulse_ns", "direction_deg", "link", "push_time_s", "survived", "fell_at_s",
@@ -287,6 +288,10 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
 
     ``scheduler``: a Dask scheduler address (or ``distributed.Client``) to run the chunks there;
     otherwise joblib with ``cfg.n_jobs`` local processes. A cached file with the same hash is reused.
+    Each chunk of ``cfg.chunk_size`` trials is kept as it lands in ``out_dir/.partial/<hash>/``
+    (:func:`partial_dir`), so that an interrupted collection resumes where it stopped; the folder
+    goes once the table is written. Trials are deterministic per id, so a resumed table equals an
+    uninterrupted one.
     """
     from tqdm.auto import tqdm
 
@@ -307,19 +312,9 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
     chunks = [(i, pushes[i:i + cfg.chunk_size]) for i in range(0, len(pushes), cfg.chunk_size)]
     args = [(spec, env_kwargs, ch, first, cfg.duration_s, cfg.activations_every) for first, ch in chunks]
     bar = tqdm(total=len(pushes), desc="trials", unit="trial", disable=not progress)
-    frames: list[pd.DataFrame | None] = [None] * len(chunks)
-    if scheduler is not None:
-        from distributed import Client, as_completed
-
-        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
-        futures = {client.submit(run_chunk, *a, pure=False): i for i, a in enumerate(args)}
-        for fut in as_completed(futures):
-            frames[futures[fut]] = fut.result()
-            bar.update(len(chunks[futures[fut]][1]))
-        if not isinstance(scheduler, Client):
-            client.close()
-    else:
-        frames = joblib_frames(run_chunk, args, [len(ch) for _, ch in chunks], cfg.n_jobs, bar)
+    partial = partial_dir(out_dir, key)
+    frames = run_chunks(run_chunk, args, [(first, len(ch)) for first, ch in chunks], partial, cfg.n_jobs, bar,
+                        scheduler)
     bar.close()
     data = pd.concat(frames, ignore_index=True)
     data["link"] = data["link"].astype("category")
@@ -328,26 +323,76 @@ def collect(policy_spec: str | os.PathLike | None, cfg: CollectConfig = CollectC
                       role=cfg.role, **parts,
                       workers=(cfg.n_jobs if scheduler is None else "dask"))
     write_parquet(data, out, meta)
+    shutil.rmtree(partial, ignore_errors=True)  # the table is whole: its chunks go
     store.supersede(out_dir, "trials", out)  # the table it replaces leaves the tree
     return out
 
 
-def joblib_frames(fn, args: list[tuple], sizes: list[int], n_jobs: int, bar) -> list[pd.DataFrame]:
+def run_chunks(fn, args: list[tuple], chunks: list[tuple[int, int]], partial: Path, n_jobs: int, bar,
+               scheduler=None) -> list[pd.DataFrame]:
+    """``fn(*a)`` for each ``a`` of ``args``, one per chunk ``(first trial id, trials)`` of ``chunks``,
+    resumable: a chunk already kept in ``partial`` is read back, each new one is kept there as it
+    lands (atomically) before the next; ``bar`` (tqdm) advances by its trials. On ``scheduler`` (a
+    Dask address or ``distributed.Client``), else on ``n_jobs`` local processes
+    (:func:`joblib_frames`). Returns the chunks' frames in order."""
+    frames: list[pd.DataFrame | None] = [_read_chunk(partial, first) for first, _ in chunks]
+    todo = [i for i, f in enumerate(frames) if f is None]
+    if len(todo) < len(chunks):
+        print(f"resuming: {len(chunks) - len(todo)} of {len(chunks)} chunks already collected in {partial}",
+              file=sys.stderr)
+        bar.update(sum(n for (_, n), f in zip(chunks, frames) if f is not None))
+
+    def keep(i: int, df: pd.DataFrame) -> None:  # chunk i landed: kept on disk, then in memory
+        partial.mkdir(parents=True, exist_ok=True)
+        with atomic_path(partial / f"chunk_{chunks[i][0]:07d}.parquet") as tmp:
+            df.to_parquet(tmp, index=False)
+        frames[i] = df
+        bar.update(chunks[i][1])
+
+    if scheduler is not None:
+        from distributed import Client, as_completed
+
+        client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+        futures = {client.submit(fn, *args[i], pure=False): i for i in todo}
+        for fut in as_completed(futures):
+            keep(futures[fut], fut.result())
+        if not isinstance(scheduler, Client):
+            client.close()
+    else:
+        joblib_frames(fn, [args[i] for i in todo], n_jobs, lambda j, df: keep(todo[j], df))
+    return frames  # type: ignore[return-value]
+
+
+def partial_dir(out_dir: str | os.PathLike, key: str) -> Path:
+    """Where the chunks of the table ``key`` are kept while it is collected: ``out_dir/.partial/<key>``."""
+    return Path(out_dir) / ".partial" / key
+
+
+def _read_chunk(partial: Path, first: int) -> pd.DataFrame | None:
+    """The kept chunk starting at trial ``first``, or ``None`` (absent, or unreadable: collected again)."""
+    path = partial / f"chunk_{first:07d}.parquet"
+    if not path.is_file():
+        return None
+    try:
+        return pd.read_parquet(path)
+    except Exception:  # a torn file (the write is atomic, but a disk can fail): run the chunk again
+        return None
+
+
+def joblib_frames(fn, args: list[tuple], n_jobs: int, on_done) -> list:
     """``fn(*a)`` for each ``a`` of ``args`` on ``n_jobs`` local processes (joblib, loky), in order;
-    ``bar`` (tqdm) advances by ``sizes[i]`` trials as chunk ``i`` lands."""
+    ``on_done(i, result)`` as chunk ``i`` lands. Returns the results."""
     from joblib import Parallel, delayed
 
-    frames = []
-    if len(args) == 1 or n_jobs == 1:  # one chunk (or one process): in the calling process, no worker to start
-        for size, a in zip(sizes, args):
-            frames.append(fn(*a))
-            bar.update(size)
-        return frames
-    par = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")
-    for size, df in zip(sizes, par(delayed(fn)(*a) for a in args)):
-        frames.append(df)
-        bar.update(size)
-    return frames
+    out = []
+    if len(args) <= 1 or n_jobs == 1:  # one chunk (or one process): in the calling process, no worker to start
+        results = (fn(*a) for a in args)
+    else:
+        results = Parallel(n_jobs=n_jobs, return_as="generator", backend="loky")(delayed(fn)(*a) for a in args)
+    for i, res in enumerate(results):
+        on_done(i, res)
+        out.append(res)
+    return out
 
 
 def write_parquet(df: pd.DataFrame, path: Path, meta: dict[str, Any]) -> Path:
