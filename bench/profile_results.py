@@ -28,7 +28,7 @@ GROUPS = (
     ("policy trials, study environment", "ValkyriePushEnv.step"),
     ("policy trials, other (reset, frames)", "run_trial"),
     ("t-SNE", "embed"),
-    ("a0-fitted decoding (documented negative)", "fit_dataset"),
+    ("a0-fitted decoding (documented negative)", "A0FittedDecoder"),
     ("decoding: in-sample t_f fits", "_fit_rows"),
     ("decoding: held-out scores", "_score_held_out"),
     ("decoding: other (closed loops, rungs, outputs)", "decoding/"),

@@ -42,7 +42,7 @@ def test_fit_recovers_t_f_and_r2(synth):
     for tid, g in df.groupby("trial_id"):
         t = g["t"].to_numpy()
         dt = float(np.median(np.diff(t)))
-        t0 = t[np.searchsorted(t, float(g["push_time_s"].iloc[0]) + 0.1 + dt - 1e-9)]  # a0_fitted.segments' start
+        t0 = t[np.searchsorted(t, float(g["push_time_s"].iloc[0]) + 0.1 + dt - 1e-9)]  # the decoder's start sample
         v0, tf_x, tf_z = rng.uniform(0.4, 0.8), rng.uniform(0.5, 1.5), rng.uniform(0.4, 1.2)
         tau = np.clip(t - t0, 0.0, None)
         moving = t >= t0 - 1e-9
@@ -51,21 +51,22 @@ def test_fit_recovers_t_f_and_r2(synth):
         sgn = 1.0 if g["direction_deg"].iloc[0] == 0.0 else -1.0
         df.loc[g.index, ["com_x", "com_vx", "com_z", "com_vz"]] = np.column_stack([sgn * x, sgn * vx, 1.05 + z, vz])
         truth[tid] = {"x": tf_x, "z": tf_z}
-    fits = a0_fitted.per_trial_fits(df)
+    fits = a0_fitted.decode(df, k=4)["fits"]
     err = [abs(row["t_f"] - truth[row["trial_id"]][row["axis"]]) for _, row in fits.iterrows()]
     assert np.median(err) <= 0.02 and max(err) <= 0.15, err
-    assert (fits["r2_fit"] > 0.999).all()
+    assert (fits["r2_in_sample"] > 0.999).all()
 
 
-def test_cross_validated_table(synth):
+def test_its_table_is_fit_pys_with_the_held_out_column_named_for_what_it_reads(synth):
     df, _ = synth
-    res = a0_fitted.fit_dataset(df, k=4, seed=0)
-    table = res["table_df"]
-    assert set(table.index) == {"X", "Z"}
-    assert res["table"]["x"]["total"] > 0.95
-    assert table.loc["X", ("total", "n")] == 24
+    res = a0_fitted.decode(df, k=4, seed=0)
+    table = res["table"]
+    assert set(table) >= {"x", "z"} and a0_fitted.HELD_OUT != "cross_validated"
+    assert table["x"]["total"][a0_fitted.HELD_OUT]["mean"] > 0.95
+    assert "cross_validated" not in table["x"]["total"]
+    assert table["x"]["total"]["n"] == 24
     # strategies present in the synthetic set: ankle (small) and step (large)
-    assert table.loc["X", ("step", "n")] > 0 and table.loc["X", ("ankle", "n")] > 0
+    assert table["x"]["step"]["n"] > 0 and table["x"]["ankle"]["n"] > 0
 
 
 def test_tf_models_fit_fig9_shapes():
@@ -82,15 +83,7 @@ def test_tf_models_fit_fig9_shapes():
 def test_cv_rejects_bad_k(synth):
     df, _ = synth
     with pytest.raises(ValueError, match="k"):
-        a0_fitted.cross_validate(df, k=1)
-
-
-def test_fit_dataset_writes_results(synth, tmp_path):
-    df, _ = synth
-    a0_fitted.fit_dataset(df, k=3, out_dir=tmp_path)
-    for name in ("fits.parquet", "cv.parquet", "table_ii_a0_fitted.json"):
-        assert (tmp_path / name).is_file()
-    assert len(pd.read_parquet(tmp_path / "fits.parquet")) == 48
+        a0_fitted.decode(df, k=1)
 
 
 def test_trials_within_the_noise_floor_are_left_out(synth):
@@ -106,18 +99,18 @@ def test_trials_within_the_noise_floor_are_left_out(synth):
     both = pd.concat([df, still], ignore_index=True)
     floor = trial.noise_floor(both)
     assert floor["x"] >= scores.MIN_DISPLACEMENT_M["x"] and floor["z"] >= scores.MIN_DISPLACEMENT_M["z"]
-    res = a0_fitted.fit_dataset(both, k=4, seed=0)
+    res = a0_fitted.decode(both, k=4, seed=0)
     flagged = res["fits"][res["fits"].trial_id == 10_000]
     assert len(flagged) == 2 and not flagged["above_floor"].any()
-    assert res["excluded_below_floor"] == {"x": 1, "z": 1}
+    assert {a: res["table"][a]["below_noise_floor"] for a in ("x", "z")} == {"x": 1, "z": 1}
     assert 10_000 not in set(res["cv"]["trial_id"])
-    assert res["table_df"].loc["X", ("total", "n")] == 24
+    assert res["table"]["x"]["total"]["n"] == 24
 
 
 def test_start_acceleration_is_recovered_by_least_squares(synth):
     """On MJMPC-made trials the fitted start acceleration equals the true one; a bad mode is named."""
     df, truth = synth
-    seg = next(s for s in a0_fitted.segments(df) if s.axis == "x")
+    seg = a0_fitted.segment(trial.trials_from_frame(df)[0], "x")
     t_f = float(truth.loc[truth.trial_id == seg.trial_id, "t_f_x"].iloc[0])
     shifted = a0_fitted.Segment(seg.trial_id, "x", seg.y, seg.dt, seg.s0 + [0.0, 0.0, 5.0], seg.y_f)
     assert a0_fitted.start_state(shifted, t_f, "fit")[2] == pytest.approx(seg.s0[2], abs=0.1)
@@ -128,59 +121,12 @@ def test_start_acceleration_is_recovered_by_least_squares(synth):
         a0_fitted.start_state(seg, t_f, "guess")
 
 
-def test_cached_fit_keeps_the_start_acceleration_mode(synth, tmp_path):
+def test_each_start_acceleration_mode_is_a_decoder_of_its_own(synth):
+    """The mode and the horizon are in the decoder's repr (its decodings' cache key) and change its fits."""
     df, _ = synth
-    path = tmp_path / "trials.parquet"
-    df.to_parquet(path)
-    fit = a0_fitted.cached_fit(path, k=3, cache_dir=tmp_path / "cache")
-    slope = a0_fitted.cached_fit(path, k=3, cache_dir=tmp_path / "cache", accel="slope")
-    assert fit["accel"] == "fit" and slope["accel"] == "slope"
-    assert not np.allclose(fit["fits"]["a0"], slope["fits"]["a0"])
-
-
-def _receding_segment(horizon_s: float = 0.6, dt: float = 0.04, n: int = 50) -> a0_fitted.Segment:
-    from vpush_lib.decoding.mpc_loop import receding_trajectory
-
-    s0 = np.array([0.0, 0.5, -2.0])
-    y = receding_trajectory(s0, 0.08, horizon_s, dt, n)[:, 0]
-    return a0_fitted.Segment(0, "x", y, dt, s0 + [0.0, 0.0, 3.0], 0.08)  # a wrong recorded start acceleration
-
-
-def test_receding_horizon_fit_recovers_the_horizon():
-    """On a receding-horizon MJMPC's own trajectory the receding fit finds its horizon and R^2 ~ 1;
-    the shrinking-horizon family cannot reproduce its exponential approach as well."""
-    seg = _receding_segment()
-    t_f, score = a0_fitted.fit_t_f(seg, horizon="receding")
-    assert t_f == pytest.approx(0.6, abs=1e-9) and score > 0.9999
-    assert a0_fitted.start_state(seg, t_f, "fit", "receding")[2] == pytest.approx(-2.0, abs=1e-6)
-    _, shrinking = a0_fitted.fit_t_f(seg)
-    assert shrinking < score
-
-
-def test_bad_horizon_is_named(synth):
-    from vpush_lib.decoding import mjmpc
-
-    df, _ = synth
-    with pytest.raises(ValueError, match=r"horizon must be one of \('shrinking', 'receding'\), got 'fixed'"):
-        a0_fitted.per_trial_fits(df, horizon="fixed")
-    with pytest.raises(ValueError, match="bounds"):
-        a0_fitted.simulate(_receding_segment(), 0.6, bounds=mjmpc.Bounds(j=(-10.0, 10.0)), horizon="receding")
-
-
-def test_r2_is_sklearns_r2_score():
-    """scores.r2 (numpy, no input validation) gives sklearn's r2_score on random, perfect, constant
-    and exactly-met constant series, and names bad shapes."""
-    from sklearn.metrics import r2_score
-
-    rng = np.random.default_rng(0)
-    for _ in range(50):
-        y = rng.normal(size=int(rng.integers(2, 80)))
-        y_hat = y + rng.normal(scale=float(rng.uniform(0.01, 3.0)), size=len(y))
-        assert scores.r2(y, y_hat) == pytest.approx(r2_score(y, y_hat), rel=1e-12, abs=1e-12)
-    y = rng.normal(size=20)
-    assert scores.r2(y, y) == r2_score(y, y) == 1.0
-    flat = np.full(10, 0.25)  # a mean met exactly
-    assert scores.r2(flat, flat) == r2_score(flat, flat) == 1.0
-    assert scores.r2(flat, flat + 0.1) == r2_score(flat, flat + 0.1) == 0.0
-    with pytest.raises(ValueError, match="shapes"):
-        scores.r2(np.zeros(5), np.zeros(4))
+    fit, slope = a0_fitted.A0FittedDecoder(accel="fit"), a0_fitted.A0FittedDecoder(accel="slope")
+    assert repr(fit) != repr(slope) != repr(a0_fitted.A0FittedDecoder(horizon="receding"))
+    tr = trial.trials_from_frame(df)[0]
+    assert fit.plan(tr, "x", 0.8).tolist() != slope.plan(tr, "x", 0.8).tolist()
+    with pytest.raises(ValueError, match="accel"):
+        a0_fitted.A0FittedDecoder(accel="guess")

@@ -10,6 +10,8 @@ from scipy.integrate import solve_ivp
 
 from vpush_lib.decoding import decoder, validation
 from vpush_lib.decoding import fit as fit_module
+from vpush_lib.decoding.mjmpc_decoder import MJMPC
+from vpush_lib.decoding.trial import trials_from_frame
 from vpush_lib.decoding.validation.synthetic import closed_loop_trials
 from vpush_lib.errors import ParameterError
 from vpush_lib.experiments import a0_fitted
@@ -144,19 +146,20 @@ def test_each_folds_law_and_null_are_fitted_on_the_other_folds_only(synthetic, m
 
 
 def test_a0_fitted_cross_validation_leaks(synthetic):
-    """Why the old Table II was not cross-validated: its held-out prediction changes with the
-    held-out recording (the start acceleration is fitted to it, the law reads its peak displacement)."""
+    """Why the old Table II was not cross-validated: its held-out plan changes with the held-out
+    recording after the start (the start acceleration is fitted to it, the target is its recorded
+    rest), where the decoder's plan for the same t_f reads nothing after the start sample."""
     df, _, _ = synthetic
     tid = 3
-    cv = a0_fitted.cross_validate(df, k=5)
     rng = np.random.default_rng(0)
     bad = df.copy()
     rows = (bad.trial_id == tid) & (bad.t > 0.7)
     bad.loc[rows, "com_x"] = rng.permutation(bad.loc[rows, "com_x"].to_numpy()) * 1.5
-    cv2 = a0_fitted.cross_validate(bad, k=5)
-    pred = cv[(cv.trial_id == tid) & (cv.axis == "x")]["t_f_pred"].to_numpy()
-    pred2 = cv2[(cv2.trial_id == tid) & (cv2.axis == "x")]["t_f_pred"].to_numpy()
-    assert pred.size == pred2.size == 1 and pred[0] != pred2[0]
+    tr, tr_bad = (next(t for t in trials_from_frame(d) if t.start.trial_id == tid) for d in (df, bad))
+    old, new = a0_fitted.A0FittedDecoder(), MJMPC(decoder.DecoderParams())
+    assert not np.allclose(old.plan(tr, "x", 0.8), old.plan(tr_bad, "x", 0.8))
+    np.testing.assert_array_equal(new.plan(tr, "x", 0.8), new.plan(tr_bad, "x", 0.8))
+    assert a0_fitted.HELD_OUT in a0_fitted.decode(df, k=5)["table"]["x"]["total"]  # never called cross-validated
 
 
 def _g(tau_max: float = 20.0):
@@ -193,12 +196,8 @@ def test_cross_validation_beats_the_constant_t_f_baseline_by_the_derived_margin(
     assert total["cross_validated"]["mean"] - total["null_constant_t_f"]["mean"] >= margin
     assert total["null_constant_t_f"]["mean"] == pytest.approx(expected_null, abs=0.02)  # the derivation holds
     # the old fit (start acceleration fitted to each held-out trial) cannot tell its law from one constant t_f:
-    old = a0_fitted.cross_validate(df, k=5)
-    segs = {(sg.trial_id, sg.axis): sg for sg in a0_fitted.segments(df)}
-    t_old = float(np.median(a0_fitted.per_trial_fits(df).query("axis == 'x'")["t_f"]))
-    ox = old[old.axis == "x"]
-    old_null = np.mean([decoder.r2(segs[(t, "x")].y, a0_fitted.simulate(segs[(t, "x")], t_old)) for t in ox.trial_id])
-    assert ox["r2"].mean() - old_null < margin
+    old = a0_fitted.decode(df, k=5)["table"]["x"]["total"]
+    assert old[a0_fitted.HELD_OUT]["mean"] - old["null_constant_t_f"]["mean"] < margin
 
 
 def test_decoder_bounds_are_the_engineered_controllers(valkyrie_dir):

@@ -12,7 +12,7 @@ from vpush_lib.decoding.fit import decode_frame
 from vpush_lib.human.body import human_decoder_params
 from vpush_lib.human.filtering import DEFAULT_CUTOFF_HZ
 from vpush_lib.human.surrogate import surrogate_trials
-from vpush_lib.report import human_steps, results
+from vpush_lib.report import human_steps, policy_basis, results
 
 
 def _total(table):
@@ -72,12 +72,13 @@ def test_noise_robustness_step_decodes_the_table_ii_trials(tmp_path, monkeypatch
     assert results.RESULTS["noise_robustness.json"] is results.noise_robustness
     rec = json.loads(results.noise_robustness(s).read_text())
     assert asked["n"] == 3 and asked["n_trials"] == s.noise_policy_trials and asked["k"] == s.noise_k
-    assert asked["params"].z_nominal_m == pytest.approx(nominal_com_height())  # Table II's decoder
+    z_f = policy_basis.height_target(s).z_f_m  # Table II's: the policy's standing height (else the nominal pose's)
+    assert asked["params"].z_nominal_m == pytest.approx(z_f) and z_f != pytest.approx(nominal_com_height(), abs=1e-4)
     assert asked["sweep"] == dict(n_synthetic=s.noise_synthetic_trials, n_surrogate=s.noise_surrogate_trials,
                                   k=s.noise_k, seed=s.seed)
     assert rec["policy"]["source"].endswith("trials_test.parquet") and rec["params"]["n_policy"] == 3
     assert rec["params"]["n_synthetic"] == s.noise_synthetic_trials
-    assert np.isclose(rec["policy"]["decoder"]["z_nominal_m"], nominal_com_height())
+    assert np.isclose(rec["policy"]["decoder"]["z_nominal_m"], z_f)
 
 
 def _fake_sweep(low_filtered_x: float) -> dict:

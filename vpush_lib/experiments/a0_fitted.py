@@ -26,50 +26,34 @@ Per trial and axis, from the end of the push on:
   comes to rest exponentially (:func:`vpush_lib.decoding.mpc_loop.receding_trajectory`): the scheme of the
   engineered controller, so the fit of its own trials must recover its horizon.
 
-Trials whose peak displacement on an axis stays within the policy's unpushed sway
-(:func:`noise_floor`) hold no recovery to decode: R^2 of a flat signal measures noise. They are
-counted but left out of Fig. 9 and Table II on that axis.
-
-Fig. 9: ``t_f`` against the peak CoM displacement, with a piecewise-linear and a quadratic model.
-Table II: k-fold cross-validation over trials; the model fitted on the training folds predicts
-``t_f`` for each held-out trial from its displacement (its start acceleration is estimated for
-that ``t_f``, as above), and R^2 (:func:`r2`, ``sklearn.metrics.r2_score``'s)
-compares the MJMPC trajectory with the recording; mean and standard deviation per strategy and axis.
+Fitted, folded and scored by :mod:`vpush_lib.decoding.fit`, as every decoder is
+(:class:`A0FittedDecoder`, :func:`decode`): the noise floor, the strategy labels, the k-fold laws
+fitted on the training folds only, the null and the three readings of R^2 are the decoder's. The
+held-out trial's ``t_f`` comes from the law over its start displacement; its plan then fits that
+trial's start acceleration and ends at that trial's recorded rest, which is why the column is
+named :data:`HELD_OUT` and not cross-validated. Before it moved onto :mod:`~vpush_lib.decoding.fit`
+(issue 49) this module had a fit, a cross-validation and a Table II of its own, whose law read the
+peak displacement, the outcome, as well.
 """
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pandas as pd
-from sklearn.model_selection import KFold
 
 from ..decoding import mjmpc
+from ..decoding.fit import decode_frame
+from ..decoding.interface import Decoder
 from ..decoding.mpc_loop import receding_trajectory
-from ..decoding.scores import AXES, WINDOW_S, r2
-from ..decoding.tf_law import TfModel, fit_tf_model, fit_tf_model_or_none  # noqa: F401 (TfModel: old pickles)
-from ..decoding.trial import noise_floor
+from ..decoding.params import DecoderParams
+from ..decoding.scores import r2
+from ..decoding.trial import Trial
 from ..errors import ParameterError
-from ..provenance import (
-    FIT_CODE,
-    atomic_path,
-    code_digest,
-    file_sha256,
-    load_pickle,
-    params_hash,
-    provenance,
-    write_json,
-)
-from ..trials.rollouts import read_trials
-from ..trials.strategies import STRATEGIES, calibrate, label_steps, label_trials
 
-__all__ = ["Segment", "initial_acceleration", "segments", "used", "ACCEL_MODES", "HORIZONS", "check_horizon",
-           "start_state", "fitted_trajectory", "simulate", "fit_t_f", "per_trial_fits", "cross_validate", "table_ii",
-           "fit_dataset", "cached_fit"]
+__all__ = ["Segment", "initial_acceleration", "segment", "ACCEL_MODES", "HORIZONS", "check_horizon",
+           "start_state", "fitted_trajectory", "simulate", "fit_t_f", "A0FittedDecoder", "HELD_OUT", "decode"]
 
 @dataclass
 class Segment:
@@ -95,53 +79,6 @@ def initial_acceleration(v: np.ndarray, dt: float, accel_window_s: float = 0.12)
     samples ``v`` (m/s) taken every ``dt`` (s); at least two samples."""
     n = min(len(v), max(2, int(round(accel_window_s / dt)) + 1))
     return float(np.polyfit(np.arange(n) * dt, np.asarray(v[:n], dtype=float), 1)[0])
-
-
-def segments(df: pd.DataFrame, push_duration_s: float = 0.1, rest_window_s: float = 0.2,
-             window_s: float | None = WINDOW_S, accel_window_s: float = 0.12, z_target: str = "rest") -> list[Segment]:
-    """Post-push segments of every surviving trial, both axes, ``window_s`` long (None: to the end);
-    ``s0`` holds the one-sample acceleration, ``a_slope`` :func:`initial_acceleration` over ``accel_window_s``;
-    ``z_target`` is ``"rest"`` (the recorded final height) or ``"pre_push"``."""
-    if z_target not in ("rest", "pre_push"):
-        raise ParameterError(f"z_target must be 'rest' or 'pre_push', got {z_target!r}")
-    out = []
-    for tid, g in df.groupby("trial_id", sort=True):
-        g = g.sort_values("t")
-        if not bool(g["survived"].iloc[0]) or len(g) < 10:
-            continue
-        t = g["t"].to_numpy()
-        dt = float(np.median(np.diff(t)))
-        t_end = float(g["push_time_s"].iloc[0]) + push_duration_s
-        pre = g[t <= float(g["push_time_s"].iloc[0]) + 1e-9]
-        # the first sample whose acceleration (a difference over one step) no longer holds the push
-        post = g[t >= t_end + dt - 1e-9]
-        if window_s is not None:
-            post = post[post["t"].to_numpy() <= t_end + dt + window_s + 1e-9]
-        if len(post) < 8 or len(pre) < 1:
-            continue
-        a = np.radians(float(g["direction_deg"].iloc[0]))
-        u = np.array([np.cos(a), np.sin(a)])
-        origin = pre[["com_x", "com_y"]].to_numpy()[-1]
-        x = (post[["com_x", "com_y"]].to_numpy() - origin) @ u
-        vx = post[["com_vx", "com_vy"]].to_numpy() @ u
-        ax = post[["com_ax", "com_ay"]].to_numpy() @ u
-        ax0 = initial_acceleration(vx, dt, accel_window_s)
-        n_rest = max(1, int(round(rest_window_s / dt)))
-        out.append(Segment(int(tid), "x", x, dt, np.array([x[0], vx[0], ax[0]]), float(np.mean(x[-n_rest:])), ax0))
-        z = post["com_z"].to_numpy(dtype=float)
-        vz = post["com_vz"].to_numpy(dtype=float)
-        z_f = float(np.mean(z[-n_rest:])) if z_target == "rest" else float(pre["com_z"].to_numpy()[-1])
-        out.append(Segment(int(tid), "z", z, dt, np.array([z[0], vz[0], post["com_az"].iloc[0]]), z_f,
-                           initial_acceleration(vz, dt, accel_window_s)))
-    return out
-
-
-def used(fits: pd.DataFrame) -> pd.DataFrame:
-    """The per-trial fits that enter Fig. 9 and Table II: those above the noise floor (and, for the
-    decoder's fits, decidable: ``kept``)."""
-    if "kept" in fits.columns:
-        return fits[fits["kept"]]
-    return fits[fits["above_floor"]] if "above_floor" in fits.columns else fits
 
 
 ACCEL_MODES = ("fit", "slope", "measured")
@@ -218,131 +155,75 @@ def fit_t_f(seg: Segment, t_range: tuple[float, float] = (0.12, 4.0),
     return t_f, r2(seg.y, simulate(seg, t_f, bounds, accel, horizon))
 
 
-# ---------------------------------------------------------------- Table II
-def per_trial_fits(df: pd.DataFrame, progress: bool = False, accel: str = "fit",
-                   horizon: str = "shrinking") -> pd.DataFrame:
-    """One row per (trial, axis): fitted ``t_f`` and start acceleration ``a0``, in-sample R^2,
-    displacement, trial strategy and whether it is above the noise floor."""
-    from tqdm.auto import tqdm
-
-    check_horizon(horizon)
-    th = calibrate(df)
-    if "strategy" not in df.columns:
-        df = df.assign(strategy=label_steps(df, th))
-    labels = label_trials(df, th)
-    floor = noise_floor(df)
-    rows = []
-    for seg in tqdm(segments(df), desc="fit t_f", disable=not progress):
-        t_f, score = fit_t_f(seg, accel=accel, horizon=horizon)
-        rows.append(dict(trial_id=seg.trial_id, axis=seg.axis, t_f=t_f, r2_fit=score,
-                         a0=float(start_state(seg, t_f, accel, horizon)[2]),
-                         displacement=seg.displacement, strategy=labels.get(seg.trial_id, "ankle"),
-                         above_floor=seg.displacement >= floor[seg.axis]))
-    out = pd.DataFrame(rows)
-    out.attrs["noise_floor_m"] = floor
-    return out
+# ---------------------------------------------------------------- the fit as a decoder
+def segment(trial: Trial, axis: str, rest_window_s: float = 0.2, accel_window_s: float = 0.12) -> Segment:
+    """The :class:`Segment` of a decoder's :class:`~vpush_lib.decoding.trial.Trial` on ``axis``: its
+    recorded path from the start sample, the start state ``[y, ydot, yddot]`` recorded there (the
+    one-sample acceleration), ``a_slope`` the slope of the velocity (the path's central difference)
+    over ``accel_window_s``, and ``y_f`` the mean of the path's last ``rest_window_s``: the trial's
+    own recorded rest."""
+    st = trial.start
+    y = np.asarray(trial.y(axis), dtype=float)
+    if axis == "x":
+        s0 = np.array([y[0], float(st.v0 @ st.u), float(st.a0 @ st.u)])
+    else:
+        s0 = np.array(st.s0_z, dtype=float)
+    v = np.gradient(y, st.dt)
+    v[0] = s0[1]
+    n_rest = max(1, int(round(rest_window_s / st.dt)))
+    return Segment(st.trial_id, axis, y, st.dt, s0, float(np.mean(y[-n_rest:])),
+                   initial_acceleration(v, st.dt, accel_window_s))
 
 
-def cross_validate(df: pd.DataFrame, fits: pd.DataFrame | None = None, k: int = 5, seed: int = 0,
-                   kind: str = "piecewise", accel: str = "fit", horizon: str = "shrinking") -> pd.DataFrame:
-    """k-fold CV over trials: one row per held-out (trial, axis) with predicted ``t_f`` and R^2."""
-    if k < 2:
-        raise ParameterError(f"k must be >= 2 folds, got {k}")
-    fits = used(per_trial_fits(df, accel=accel, horizon=horizon) if fits is None else fits)
-    segs = {(s.trial_id, s.axis): s for s in segments(df)}
-    trials = np.array(sorted(fits["trial_id"].unique()))
-    if len(trials) < k:
-        raise ParameterError(f"k={k} folds need at least {k} surviving trials above the noise floor, got {len(trials)}")
-    rows = []
-    for fold, (tr, te) in enumerate(KFold(k, shuffle=True, random_state=seed).split(trials)):
-        train_ids, test_ids = set(trials[tr]), set(trials[te])
-        for axis in AXES:
-            f_ax = fits[fits["axis"] == axis]
-            train = f_ax[f_ax["trial_id"].isin(train_ids)]
-            if len(train) < 3:
-                continue  # too few trials above the noise floor on this axis: its row stays empty
-            model = fit_tf_model(train["displacement"].to_numpy(), train["t_f"].to_numpy(), kind)
-            for _, row in f_ax[f_ax["trial_id"].isin(test_ids)].iterrows():
-                seg = segs[(int(row["trial_id"]), axis)]
-                t_hat = float(model.predict(seg.displacement))
-                rows.append(dict(fold=fold, trial_id=int(row["trial_id"]), axis=axis, strategy=row["strategy"],
-                                 t_f_pred=t_hat, r2=r2(seg.y, simulate(seg, t_hat, accel=accel, horizon=horizon))))
-    return pd.DataFrame(rows)
+class A0FittedDecoder(Decoder):
+    """The old fit behind the :class:`~vpush_lib.decoding.interface.Decoder` interface, so that
+    :mod:`vpush_lib.decoding.fit` fits, folds and scores it as it does every decoder (module
+    docstring). Its plan for ``t_f`` reads the trial it plans: the start acceleration of ``accel``
+    (``"fit"``: least squares for that ``t_f``) and the recorded rest as the target. Its held-out
+    column is therefore named ``held_out_t_f_own_rest`` and never ``cross_validated``. The law's
+    abscissa is the decoder's start displacement (the old peak displacement read the outcome as
+    well). Every trial can train the law (no step-threshold rule)."""
+
+    name = "a0_fitted"
+    parameter = "t_f"
+    unit = "s"
+
+    def __init__(self, params: DecoderParams = DecoderParams(), accel: str = "fit", horizon: str = "shrinking",
+                 t_range: tuple[float, float] = (0.12, 4.0)):
+        if accel not in ACCEL_MODES:
+            raise ParameterError(f"accel must be one of {ACCEL_MODES}, got {accel!r}")
+        super().__init__(params)
+        self.accel, self.horizon, self.t_range = accel, check_horizon(horizon), tuple(t_range)
+
+    def __repr__(self) -> str:  # the cache key of its decodings (vpush_lib.report.results.decoded)
+        return f"A0FittedDecoder({self.params!r}, accel={self.accel!r}, horizon={self.horizon!r}, t_range={self.t_range!r})"
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return self.t_range
+
+    def fit(self, trial: Trial, axis: str) -> tuple[float, float]:
+        return fit_t_f(segment(trial, axis), self.t_range, accel=self.accel, horizon=self.horizon)
+
+    def plan_many(self, trial: Trial, axis: str, values) -> np.ndarray:
+        seg = segment(trial, axis)
+        return np.array([simulate(seg, float(t), accel=self.accel, horizon=self.horizon) for t in values])
+
+    def decidable(self, start, axis: str) -> bool:
+        return True
+
+    def held_out_name(self) -> str:
+        return HELD_OUT
 
 
-def table_ii(cv: pd.DataFrame) -> pd.DataFrame:
-    """Mean and std of R^2 per axis (rows) and strategy (columns), plus the total and trial counts."""
-    out = {}
-    for axis in AXES:
-        c = cv[cv["axis"] == axis]
-        row = {}
-        for s in STRATEGIES:
-            v = c.loc[c["strategy"] == s, "r2"]
-            row[(s, "mean")] = float(v.mean()) if len(v) else np.nan
-            row[(s, "std")] = float(v.std(ddof=0)) if len(v) else np.nan
-            row[(s, "n")] = int(len(v))
-        row[("total", "mean")] = float(c["r2"].mean())
-        row[("total", "std")] = float(c["r2"].std(ddof=0))
-        row[("total", "n")] = int(len(c))
-        out[axis.upper()] = row
-    return pd.DataFrame(out).T
+#: The held-out column of its Table II: the law's t_f held out, the plan reading the trial's own rest.
+HELD_OUT = "held_out_t_f_own_rest"
 
 
-def fit_dataset(trials: str | os.PathLike | pd.DataFrame, k: int = 5, seed: int = 0,
-                out_dir: str | os.PathLike | None = None, kind: str = "piecewise", accel: str = "fit",
-                horizon: str = "shrinking") -> dict[str, Any]:
-    """Fits, Fig. 9 models, CV and Table II for a trial file; optionally written to ``out_dir``."""
-
-    df = read_trials(trials) if not isinstance(trials, pd.DataFrame) else trials
-    fits = per_trial_fits(df, accel=accel, horizon=horizon)
-    if fits.empty:
-        raise ParameterError("no surviving trial long enough to fit")
-    cv = cross_validate(df, fits, k=k, seed=seed, kind=kind, accel=accel, horizon=horizon)
-    table = table_ii(cv)
-    kept = used(fits)
-    models = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"], kept.loc[kept.axis == axis, "t_f"],
-                                         kind) for axis in AXES}
-    floor = fits.attrs.get("noise_floor_m", {})
-    excluded = {axis: int((~fits.loc[fits.axis == axis, "above_floor"]).sum()) for axis in AXES}
-    result = {"fits": fits, "cv": cv, "table_df": table, "models": models, "noise_floor_m": floor, "accel": accel,
-              "horizon": horizon,
-              "excluded_below_floor": excluded,
-              "table": {ax: {s: table.loc[ax.upper(), (s, "mean")] for s in (*STRATEGIES, "total")} for ax in AXES}}
-    if out_dir is not None:
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-
-        for name, frame in (("fits", fits), ("cv", cv)):
-            with atomic_path(out / f"{name}.parquet") as tmp:
-                frame.to_parquet(tmp)
-        write_json(out / "table_ii_a0_fitted.json", provenance({"k": k, "kind": kind, "accel": accel, "horizon": horizon}, seed=seed, table=result["table"],
-                                                     noise_floor_m=floor, excluded_below_floor=excluded,
-                                                     models={a: None if m is None else
-                                                             {"kind": m.kind, "coef": m.coef, "knot": m.knot}
-                                                             for a, m in models.items()}))
-    return result
-
-
-def cached_fit(trial_path: str | os.PathLike, k: int = 5, seed: int = 0, kind: str = "piecewise",
-               cache_dir: str | os.PathLike = "data/cache", accel: str = "fit",
-               horizon: str = "shrinking") -> dict[str, Any]:
-    """:func:`fit_dataset` on a trial file, cached by the file's hash and the parameters."""
-    import pickle
-
-
-    key = params_hash({"file": file_sha256(trial_path), "k": k, "seed": seed, "kind": kind, "accel": accel, "v": 5,
-                       "code": code_digest(FIT_CODE),
-                       **({} if horizon == "shrinking" else {"horizon": horizon})})
-    path = Path(cache_dir) / f"fit_{key}.pkl"
-    if path.is_file():
-        with open(path, "rb") as fh:
-            return load_pickle(fh)
-    result = fit_dataset(trial_path, k=k, seed=seed, kind=kind, accel=accel, horizon=horizon)
-    kept = used(result["fits"])
-    result["models_quadratic"] = {axis: fit_tf_model_or_none(kept.loc[kept.axis == axis, "displacement"],
-                                                             kept.loc[kept.axis == axis, "t_f"], "quadratic")
-                                  for axis in AXES}
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            pickle.dump(result, fh)
-    return result
+def decode(df: pd.DataFrame, k: int = 5, seed: int = 0, accel: str = "fit", horizon: str = "shrinking",
+           floor: dict[str, float] | None = None, n_jobs: int = 1, params: DecoderParams = DecoderParams()) -> dict:
+    """:func:`vpush_lib.decoding.fit.decode_frame` of ``df`` with :class:`A0FittedDecoder` (``accel``,
+    ``horizon``): the per-trial fits, the k-fold laws fitted on the training folds, Table II with its
+    held-out column :data:`HELD_OUT`, the noise floor (``floor``, else calibrated on ``df``)."""
+    return decode_frame(df, k=k, seed=seed, params=params, n_jobs=n_jobs, floor=floor,
+                        decoder=A0FittedDecoder(params, accel=accel, horizon=horizon))

@@ -109,12 +109,13 @@ def write_noise_robustness(s, trial_path: Path) -> Path:
     """``noise_robustness.json``: the sweep of :mod:`vpush_lib.human.noise_robustness` with the settings
     ``s`` (``noise_synthetic_trials``, ``noise_surrogate_trials``, ``noise_k``, ``seed``) and the
     policy's cells on ``s.noise_policy_trials`` of the trials in ``trial_path`` (the trial table of
-    Table II), decoded with Table II's decoder (its ``z_f``: :func:`~.policy_basis.policy_basis`)."""
+    Table II), decoded with Table II's decoder (its ``z_f``: :func:`~.policy_basis.height_target`; the
+    sweep sets its own floor)."""
     from ..human import noise_robustness as nr
     from ..trials.rollouts import read_trials
-    from .policy_basis import policy_basis
+    from .policy_basis import height_target
 
-    params = policy_basis(s).params()
+    params = height_target(s).params()
     policy = nr.policy_cells(read_trials(trial_path), params, n_trials=s.noise_policy_trials, k=s.noise_k,
                              seed=s.seed)
     policy = {"source": relative(trial_path), "decoder": dataclasses.asdict(params), **policy}

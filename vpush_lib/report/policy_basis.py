@@ -21,7 +21,7 @@ from pathlib import Path
 from ..paths import relative, resolve_policy
 from .book_settings import Settings, quiet_trials_path
 
-__all__ = ["PolicyBasis", "policy_basis"]
+__all__ = ["PolicyBasis", "height_target", "policy_basis"]
 
 
 @dataclass(frozen=True)
@@ -48,19 +48,28 @@ class PolicyBasis:
                 "quiet_trials": self.quiet_trials}
 
 
-def policy_basis(s: Settings) -> PolicyBasis:
-    """The :class:`PolicyBasis` of ``s.policy`` (collects its unpushed trials once, reused)."""
-    from ..decoding.trial import FLOOR_MARGIN, FLOOR_QUANTILE, noise_floor
+def height_target(s: Settings) -> PolicyBasis:
+    """The :class:`PolicyBasis` of ``s.policy`` with its ``z_f`` alone (the floor left to each table):
+    what a decoding that sets its own floor needs (reads the evaluation, collects nothing)."""
     from ..learning.policy_facts import standing_com_height
     from ..sim.stance import nominal_com_height
-    from ..trials.rollouts import read_trials
 
     folder = Path(resolve_policy(s.policy))
     z = standing_com_height(folder)
-    basis = PolicyBasis(z_f_m=z, z_f_source=f"the policy's standing CoM height ({relative(folder / 'evaluation.json')}, "
-                        "quality.policy.quiet_stance.com_height_m)") if z is not None else PolicyBasis(
-        z_f_m=nominal_com_height(), z_f_source="Valkyrie's nominal pose's CoM height (the policy's evaluation "
-        "has no standing height)")
+    if z is not None:
+        return PolicyBasis(z_f_m=z, z_f_source=f"the policy's standing CoM height ({relative(folder / 'evaluation.json')}, "
+                           "quality.policy.quiet_stance.com_height_m)")
+    return PolicyBasis(z_f_m=nominal_com_height(), z_f_source="Valkyrie's nominal pose's CoM height (the policy's "
+                       "evaluation has no standing height)")
+
+
+def policy_basis(s: Settings) -> PolicyBasis:
+    """The :class:`PolicyBasis` of ``s.policy``: :func:`height_target`'s ``z_f`` and the noise floor
+    from its unpushed trials (collected once, reused)."""
+    from ..decoding.trial import FLOOR_MARGIN, FLOOR_QUANTILE, noise_floor
+    from ..trials.rollouts import read_trials
+
+    basis = height_target(s)
     quiet = quiet_trials_path(s)
     if quiet is None:
         return basis

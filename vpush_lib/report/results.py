@@ -48,33 +48,40 @@ STRATEGY_COLUMNS = ("ankle", "hip", "toe", "step", "total")
 
 
 def _a0_fitted(path: Path, s: Settings, **kw) -> dict:
-    """The documented negative (:mod:`vpush_lib.experiments.a0_fitted`), cached: only for ``table_ii_a0_fitted``."""
-    from ..experiments import a0_fitted
+    """The documented negative (:mod:`vpush_lib.experiments.a0_fitted`) decoded by :mod:`vpush_lib.decoding.fit`
+    with Table II's z_f and noise floor, cached as :func:`decoded` caches (``kw``: ``accel``, ``horizon``)."""
+    from ..experiments.a0_fitted import A0FittedDecoder
 
-    return a0_fitted.cached_fit(path, cache_dir=CACHE, k=s.k, seed=s.seed, **kw)
+    basis = policy_basis(s)
+    dec = A0FittedDecoder(basis.params(), **kw)
+    return decoded(path, dec.params, s.k, s.seed, floor=basis.floor_m, decoder=dec)
 
 
 def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1,
-            floor: dict[str, float] | None = None) -> dict:
+            floor: dict[str, float] | None = None, decoder=None) -> dict:
     """:func:`vpush_lib.decoding.fit.decode_frame` of the trial file ``path`` with ``params``
     (default: the paper's model with Valkyrie's nominal CoM height as ``z_f``; the policy's trials
     pass their :class:`~.policy_basis.PolicyBasis`'s) and the noise floor ``floor`` (m per axis;
     ``None``: calibrated on the file's small pushes), cached in ``data/cache`` by the file's hash, the
-    parameters, the floor and the decoding code's digest."""
+    parameters, the floor and the decoding code's digest. ``decoder``: a
+    :class:`~vpush_lib.decoding.interface.Decoder` in place of the MJMPC (its ``repr`` in the key)."""
     import pickle
 
-    from ..decoding import decoder
+    from ..decoding import fit as fit_module
+    from ..decoding.params import DecoderParams
     from ..provenance import FIT_CODE, atomic_path, code_digest, file_sha256, load_pickle, params_hash
     from ..trials.rollouts import read_trials
 
-    params = decoder.DecoderParams(z_nominal_m=nominal_com_height()) if params is None else params
+    params = DecoderParams(z_nominal_m=nominal_com_height()) if params is None else params
     key = params_hash({"file": file_sha256(path), "params": dataclasses.asdict(params), "k": k, "seed": seed,
-                       "code": code_digest(FIT_CODE), **({} if floor is None else {"floor": floor})})
+                       "code": code_digest(FIT_CODE), **({} if floor is None else {"floor": floor}),
+                       **({} if decoder is None else {"decoder": repr(decoder)})})
     cache = CACHE / f"decoded_{key}.pkl"
     if cache.is_file():
         with open(cache, "rb") as fh:
             return load_pickle(fh)
-    res = decoder.decode_frame(read_trials(path), k=k, seed=seed, params=params, n_jobs=n_jobs, floor=floor)
+    res = fit_module.decode_frame(read_trials(path), k=k, seed=seed, params=params, n_jobs=n_jobs, floor=floor,
+                                  decoder=decoder)
     cache.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(cache) as tmp:
         with open(tmp, "wb") as fh:
@@ -90,46 +97,42 @@ def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1
 def table_ii_a0_fitted(s: Settings) -> Path:
     """``table_ii_a0_fitted.json``: the old fit's Table II (mean, std, trials per cell), its in-sample
     ceiling, the noise floor, and R^2 by the start-acceleration estimate and the horizon; the paper's
-    beside. Kept as the documented negative: its "cross-validation" fits the held-out trial's start
+    beside. Kept as the documented negative: its held-out plan fits the held-out trial's start
     acceleration and plans to that trial's own recorded rest, so it reads the trial it scores
-    (``tests/decoding/test_decoder.py::test_a0_fitted_cross_validation_leaks``). Table II is
-    :func:`decoder_tables` (``table_ii.json``)."""
-    import pandas as pd
-
+    (``tests/decoding/test_decoder.py::test_a0_fitted_cross_validation_leaks``). Fitted, folded and
+    scored by :mod:`vpush_lib.decoding.fit` (:class:`~vpush_lib.experiments.a0_fitted.A0FittedDecoder`).
+    Table II is :func:`decoder_tables` (``table_ii.json``)."""
     from ..decoding import decoder
     from ..experiments import a0_fitted
     from ..provenance import provenance, write_json
 
     path = policy_trials(s)
     res = _a0_fitted(path, s)
-    table = res["table_df"]
+    held = a0_fitted.HELD_OUT
 
-    def frame(col):
-        return pd.DataFrame({ax.upper(): {st: table.loc[ax.upper(), (st, col)] for st in STRATEGY_COLUMNS}
-                             for ax in ("x", "z")}).T
+    def cells(r, col, stat):  # {strategy: {AXIS: value}}, as the file has always held them
+        return {st: {ax.upper(): (r["table"][ax][st]["n"] if stat == "n" else r["table"][ax][st][col][stat])
+                     for ax in ("x", "z")} for st in STRATEGY_COLUMNS}
 
-    ours, std, n = frame("mean"), frame("std"), frame("n")
-    paper = pd.DataFrame(decoder.PAPER_TABLE_II).T.rename(index=str.upper)
-    kept = a0_fitted.used(res["fits"])
-    insample = kept.pivot_table(index="axis", columns="strategy", values="r2_fit", aggfunc="mean")
-    insample["total"] = kept.groupby("axis")["r2_fit"].mean()
     modes = {}
 
     def add(label, r):
-        kept_r = a0_fitted.used(r["fits"])
         for ax in ("x", "z"):
-            modes[f"{label}_{ax.upper()}"] = {"CV total": r["table"][ax]["total"],
-                                              "in-sample mean": kept_r.loc[kept_r.axis == ax, "r2_fit"].mean(),
-                                              "in-sample median": kept_r.loc[kept_r.axis == ax, "r2_fit"].median()}
+            tot = r["table"][ax]["total"]
+            modes[f"{label}_{ax.upper()}"] = {"CV total": tot[held]["mean"], "in-sample mean": tot["in_sample"]["mean"],
+                                              "in-sample median": tot["in_sample"]["median"]}
 
     for accel in a0_fitted.ACCEL_MODES:
-        add(accel, res if accel == res["accel"] else _a0_fitted(path, s, accel=accel))
+        add(accel, res if accel == "fit" else _a0_fitted(path, s, accel=accel))
     add("fit, receding", _a0_fitted(path, s, horizon="receding"))
+    paper = {st: {ax.upper(): decoder.PAPER_TABLE_II[ax][st] for ax in ("x", "z")} for st in STRATEGY_COLUMNS}
     return write_json(s.results / "table_ii_a0_fitted.json", provenance(
-        {"k": s.k, "trials": relative(path)}, seed=s.seed, ours=ours.to_dict(), std=std.to_dict(), n=n.to_dict(),
-        in_sample=insample.rename(index=str.upper).to_dict(), noise_floor_m=res["noise_floor_m"],
-        excluded_below_floor=res["excluded_below_floor"], accel=res["accel"], accel_modes=modes,
-        paper=paper.to_dict()))
+        {"k": s.k, "trials": relative(path), "decoder": repr(res["decoder"])}, seed=s.seed,
+        ours=cells(res, held, "mean"), std=cells(res, held, "std"), n=cells(res, held, "n"),
+        median=cells(res, held, "median"), pooled=cells(res, held, "pooled"),
+        in_sample=cells(res, "in_sample", "mean"), noise_floor_m=res["noise_floor_m"],
+        excluded_below_floor={ax: int(res["table"][ax].get("below_noise_floor", 0)) for ax in ("x", "z")},
+        accel="fit", accel_modes=modes, held_out=held, paper=paper))
 
 
 def decoder_tables(s: Settings) -> Path:
