@@ -25,6 +25,14 @@ def test_readme_numbers_are_the_result_files():
     assert not report.update_readme(README, ROOT, write=False)
 
 
+def test_data_readme_lists_the_committed_trial_tables():
+    """data/README.md's list of trial tables is what data/trials holds now (run `python -m vpush_lib.report.readme`)."""
+    assert not report.update_data_readme(ROOT / "data" / "README.md", ROOT, write=False)
+    block = report.trials_block(ROOT)
+    for f in sorted((ROOT / "data" / "trials").glob("*.parquet")):
+        assert f"`{f.name}`" in block
+
+
 def test_readme_rows_quote_their_files():
     """Each number is checked against its file directly, not through headline_numbers."""
     rows = {r.split(" | ")[-1].strip(" |`"): r for r in _block_rows(README.read_text())}

@@ -2,8 +2,10 @@
 
 ``python -m vpush_lib.report.readme`` rewrites the block of ``README.md`` between the lines
 ``<!-- numbers -->`` and ``<!-- /numbers -->`` from the committed files (``data/policy/evaluation.json``
-and ``data/results/*.json``); ``--check`` only reports whether the block is current (exit status 1 if
-not). ``tests/report/test_report.py`` fails when a README number differs from its file.
+and ``data/results/*.json``), and the block of ``data/README.md`` between ``<!-- trials -->`` and
+``<!-- /trials -->`` from the committed trial tables (``data/trials/``, :func:`trials_block`);
+``--check`` only reports whether the blocks are current (exit status 1 if not).
+``tests/report/test_report.py`` fails when a README number differs from its file.
 
 Impulses are in N s and listed by the direction of the *force* (:data:`vpush_lib.sim.pushes.DIRECTIONS`):
 a forward force is a push from behind, a backward one a push from the front.
@@ -23,12 +25,15 @@ from ..paths import ROOT, SECOND_DIR, load_result
 
 __all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED", "SECOND_TABLE_II",
            "CONTROLLER_DECODING", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",
-           "compare_max_impulse", "main"]
+           "compare_max_impulse", "trials_block", "update_data_readme", "main"]
 
 """The order in which per-direction impulses are listed (force directions)."""
 
 BEGIN, END = "<!-- numbers -->", "<!-- /numbers -->"
 """The lines that delimit the generated block in README.md."""
+TRIALS_BEGIN, TRIALS_END = "<!-- trials -->", "<!-- /trials -->"
+"""The lines that delimit the generated list of trial tables in data/README.md."""
+DATA_README = ROOT / "data" / "README.md"
 
 EVALUATION = "data/policy/evaluation.json"
 WBC_EVAL = "data/results/wbc_eval.json"
@@ -100,26 +105,56 @@ def numbers_block(root: str | os.PathLike = ROOT) -> str:
     return "\n".join([BEGIN, *rows, END])
 
 
-def current_block(text: str, name: str = "README.md") -> str:
-    """The block of ``text`` from the :data:`BEGIN` line to the :data:`END` line, both included;
-    ``ValueError`` naming ``name`` if either marker is missing or they are out of order."""
-    i, j = text.find(BEGIN), text.find(END)
+def current_block(text: str, name: str = "README.md", begin: str = BEGIN, end: str = END) -> str:
+    """The block of ``text`` from the ``begin`` line to the ``end`` line, both included;
+    :class:`ParameterError` naming ``name`` if either marker is missing or they are out of order."""
+    i, j = text.find(begin), text.find(end)
     if i < 0 or j < i:
-        raise ParameterError(f"{name}: no block between {BEGIN!r} and {END!r}")
-    return text[i:j + len(END)]
+        raise ParameterError(f"{name}: no block between {begin!r} and {end!r}")
+    return text[i:j + len(end)]
+
+
+def _replace_block(path: Path, begin: str, end: str, new: str, write: bool) -> bool:
+    text = path.read_text()
+    old = current_block(text, str(path), begin, end)
+    if old != new and write:
+        path.write_text(text.replace(old, new))
+    return old != new
+
+
+def trials_block(root: str | os.PathLike = ROOT) -> str:
+    """The Markdown list of the trial tables under ``root/data/trials`` (:func:`vpush_lib.trials.store.catalogue`):
+    per file what produced it, its role, trials and largest impulse, rows, size and the collection's
+    time, between the :data:`TRIALS_BEGIN` and :data:`TRIALS_END` lines."""
+    from ..trials.store import catalogue
+
+    folder = Path(root) / "data" / "trials"
+    tables = catalogue(folder) if folder.is_dir() else []
+    rows = ["| file | produced by | role | trials | largest impulse (N s) | rows | MB | collected in (min) |",
+            "|---|---|---|---|---|---|---|---|"]
+    for t in tables:
+        top = t["impulse_max_ns"]
+        top = " / ".join(f"{v:.0f}" for v in top) if isinstance(top, list) else "" if top is None else f"{top:.0f}"
+        wall = "" if t["wall_time_s"] is None else f"{t['wall_time_s'] / 60:.0f}"
+        rows.append(f"| `{t['file']}` | {t['source']} | {t['role']} | {t['n_trials']} | {top} | {t['rows']} | "
+                    f"{t['bytes'] / 1e6:.1f} | {wall} |")
+    total = sum(t["bytes"] for t in tables) / 1e6
+    rows.append(f"\n{len(tables)} tables, {total:.1f} MB in all.")
+    return "\n".join([TRIALS_BEGIN, *rows, TRIALS_END])
+
+
+def update_data_readme(readme: str | os.PathLike = DATA_README, root: str | os.PathLike = ROOT,
+                       write: bool = True) -> bool:
+    """Replace the trials block of ``readme`` (``data/README.md``) by :func:`trials_block` of ``root``;
+    returns whether it changed (with ``write=False`` nothing is written: a check)."""
+    return _replace_block(Path(readme), TRIALS_BEGIN, TRIALS_END, trials_block(root), write)
 
 
 def update_readme(readme: str | os.PathLike = ROOT / "README.md", root: str | os.PathLike = ROOT,
                   write: bool = True) -> bool:
     """Replace the numbers block of ``readme`` by :func:`numbers_block` of ``root``; returns whether it
     changed (with ``write=False`` nothing is written: a check)."""
-    readme = Path(readme)
-    text = readme.read_text()
-    old = current_block(text, str(readme))
-    new = numbers_block(root)
-    if old != new and write:
-        readme.write_text(text.replace(old, new))
-    return old != new
+    return _replace_block(Path(readme), BEGIN, END, numbers_block(root), write)
 
 
 def compare_max_impulse(a: dict[str, float], b: dict[str, float], name_b: str) -> str:
@@ -143,11 +178,14 @@ def compare_max_impulse(a: dict[str, float], b: dict[str, float], name_b: str) -
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="Rewrite the numbers block of README.md from the result files.")
     ap.add_argument("--readme", default=str(ROOT / "README.md"))
-    ap.add_argument("--check", action="store_true", help="only check; exit status 1 if the block is stale")
+    ap.add_argument("--data-readme", default=str(DATA_README))
+    ap.add_argument("--check", action="store_true", help="only check; exit status 1 if a block is stale")
     args = ap.parse_args(argv)
-    changed = update_readme(args.readme, write=not args.check)
-    if args.check and changed:
-        print(f"{args.readme}: the numbers block differs from the result files; run python -m vpush_lib.report.readme")
+    stale = [name for name, changed in ((args.readme, update_readme(args.readme, write=not args.check)),
+                                        (args.data_readme, update_data_readme(args.data_readme, write=not args.check)))
+             if changed]
+    if args.check and stale:
+        print(f"{', '.join(stale)}: a generated block differs from its files; run python -m vpush_lib.report.readme")
         return 1
     return 0
 

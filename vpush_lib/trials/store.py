@@ -16,7 +16,9 @@ explained:
   digest, the settings or the policy changed; a fresh build), with the expected time;
 * :func:`supersede`: when a table is written, the tables it replaces (the same policy and role under
   another key) removed, so that a rebuild on new trials takes the old table out of the tree in the
-  same commit; :func:`prune`: the tables of a folder that a given list does not name, removed.
+  same commit; :func:`prune`: the tables of a folder that a given list does not name, removed;
+* :func:`catalogue`: what each table of a folder is (what produced it, its rows and its size), the
+  list ``data/README.md`` shows (:func:`vpush_lib.report.readme.trials_block`).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import pyarrow.parquet as pq
 
 from ..errors import InputError
 
-__all__ = ["FRESH_ENV", "TrialTableError", "fresh", "table_meta", "check_table", "reusable", "why_collect", "supersede", "prune"]
+__all__ = ["FRESH_ENV", "TrialTableError", "fresh", "table_meta", "check_table", "reusable", "why_collect", "supersede", "prune", "catalogue"]
 
 #: The environment variable that makes every collection start anew (``make book FRESH=1``).
 FRESH_ENV = "VPUSH_FRESH"
@@ -150,3 +152,30 @@ def prune(folder: str | os.PathLike, used: Iterable[str | os.PathLike], kinds=("
                 f.unlink()
                 gone.append(f)
     return gone
+
+
+def catalogue(folder: str | os.PathLike, kinds=("trials", "controller_trials")) -> list[dict[str, Any]]:
+    """One record per table of ``kinds`` in ``folder``, sorted by file name: ``file``, ``kind``, what
+    produced it (``source``: the policy's name, or the engineered controller), its ``role``
+    (:attr:`~vpush_lib.trials.rollouts.CollectConfig.role`), ``n_trials`` and ``impulse_max_ns`` (the
+    collection settings: the largest impulse drawn, per force direction where the draw was matched to
+    the policy), ``rows``, ``bytes``, ``wall_time_s`` (the collection's) and
+    ``git_revision``. Each table is checked first (:func:`check_table`): a damaged one raises
+    :class:`TrialTableError` naming it."""
+    out = []
+    for kind in kinds:
+        for f in Path(folder).glob(f"{kind}_*.parquet"):
+            key = f.stem.removeprefix(f"{kind}_")
+            check_table(f, key)
+            meta = table_meta(f)
+            params = meta.get("params") or {}
+            by_dir, rng = params.get("impulse_max_by_direction_ns"), params.get("impulse_range_ns")
+            out.append({
+                "file": f.name, "kind": kind,
+                "source": meta.get("policy") or ("engineered controller" if kind == "controller_trials" else "?"),
+                "role": meta.get("role", "pelvis"), "n_trials": params.get("n_trials"),
+                "impulse_max_ns": list(by_dir) if by_dir else (rng[1] if rng else None),
+                "rows": int(meta.get("n_rows", pq.ParquetFile(f).metadata.num_rows)), "bytes": f.stat().st_size,
+                "wall_time_s": meta.get("wall_time_s"), "git_revision": meta.get("git_revision"),
+            })
+    return sorted(out, key=lambda r: r["file"])
