@@ -124,6 +124,10 @@ def test_the_catalogue_says_what_each_table_is_and_refuses_a_damaged_one(tmp_pat
     assert b["impulse_max_ns"] == 0.0 and b["rows"] == 7 and b["wall_time_s"] == 60.0
     assert a["bytes"] == (tmp_path / "trials_abc.parquet").stat().st_size
     path = tmp_path / "trials_def.parquet"
-    path.write_bytes(path.read_bytes()[:100])
+    renamed = path.rename(tmp_path / "trials_xyz.parquet")  # whole, but not the table its name says
+    with pytest.raises(store.TrialTableError, match=str(renamed)):
+        store.catalogue(tmp_path)
+    renamed.rename(path)
+    path.write_bytes(path.read_bytes()[:100])  # truncated
     with pytest.raises(store.TrialTableError, match=str(path)):
         store.catalogue(tmp_path)
