@@ -1,0 +1,117 @@
+"""The study's wall times on this machine, as the README states them (issue 48), in
+``bench/results/timings.json``:
+
+* ``reference_20_trials``: 20 of the shipped policy's trials collected in one process, the yardstick
+  that tells a slow machine from a slow suite or book;
+* ``make_test``: ``make test`` with a warm ``.venv`` (``CI=true``, as ``.ci/run``);
+* ``make_book_fresh_clone``: ``make book`` in a fresh ``git clone`` of this checkout beside
+  ``../shared``, venv included: it decodes the committed trial tables (``data/trials``). Its
+  ``data/results`` is compared with this checkout's, provenance aside (``bench/results_diff.py``);
+* ``make_book_FRESH``: ``make book FRESH=1`` in that clone: every trial table collected anew.
+
+    python bench/timings.py [--only reference_20_trials,make_test,...] [--clone DIR]
+
+Each part rewrites its own entry and keeps the others; each entry records the load average when
+it started (a busy machine reads slow). The clone goes to ``--clone`` (default a sibling of this
+checkout, ``../vpush_clone``, so that it finds ``../shared``) and is removed first when it exists.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from vpush_lib.provenance import git_revision, provenance, write_json  # noqa: E402
+
+OUT = ROOT / "bench" / "results" / "timings.json"
+PARTS = ("reference_20_trials", "make_test", "make_book_fresh_clone", "make_book_FRESH")
+
+
+def _run(cmd: list[str], cwd: Path, log: Path, env: dict[str, str] | None = None) -> dict:
+    """Run ``cmd`` in ``cwd`` with its output in ``log``; its wall time, exit status and last lines."""
+    load = os.getloadavg()[0]
+    t = time.time()
+    with open(log, "w") as f:
+        rc = subprocess.call(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, **(env or {})})
+    wall = time.time() - t
+    tail = log.read_text(errors="replace").splitlines()[-6:]
+    return {"command": " ".join(cmd), "cwd": str(cwd), "wall_s": round(wall, 1), "wall_min": round(wall / 60, 1),
+            "rc": rc, "load_avg_1min_at_start": round(load, 2), "log": str(log), "tail": tail}
+
+
+def reference_20_trials() -> dict:
+    """20 trials of ``data/policy`` in one process, the cache off."""
+    import tempfile
+    from dataclasses import replace
+
+    from vpush_lib.report.book_settings import policy_collect_config, settings_for
+    from vpush_lib.trials.rollouts import collect
+
+    cfg = replace(policy_collect_config(settings_for("full")), n_trials=20, grid=0, n_jobs=1)
+    load = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as d:
+        t = time.time()
+        collect("data/policy", cfg, d, use_cache=False, progress=False)
+        wall = time.time() - t
+    return {"what": "20 trials of data/policy, one process (vpush_lib.trials.rollouts.collect, n_jobs=1)",
+            "wall_s": round(wall, 1), "s_per_trial": round(wall / 20, 2), "load_avg_1min_at_start": round(load, 2)}
+
+
+def fresh_clone(clone: Path) -> Path:
+    if clone.exists():
+        shutil.rmtree(clone)
+    subprocess.check_call(["git", "clone", "-q", str(ROOT), str(clone)])
+    return clone
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", default=",".join(PARTS), help=f"comma-separated parts of {PARTS}")
+    ap.add_argument("--clone", type=Path, default=ROOT.parent / "vpush_clone")
+    a = ap.parse_args(argv)
+    parts = [p for p in a.only.split(",") if p]
+    if bad := [p for p in parts if p not in PARTS]:
+        ap.error(f"--only: unknown part(s) {bad}; known: {', '.join(PARTS)}")
+    old = json.loads(OUT.read_text()) if OUT.is_file() else {}
+    entries = {k: old[k] for k in PARTS if k in old}
+    logs = ROOT / "data" / "cache" / "timings_logs"  # whole logs stay here (not committed); the file keeps tails
+    logs.mkdir(parents=True, exist_ok=True)
+    for part in parts:
+        print(f"timing {part} ...", flush=True)
+        if part == "reference_20_trials":
+            entries[part] = reference_20_trials()
+        elif part == "make_test":
+            entries[part] = _run(["make", "test"], ROOT, logs / "make_test.log", {"CI": "true"})
+        elif part == "make_book_fresh_clone":
+            clone = fresh_clone(a.clone)
+            entries[part] = {**_run(["make", "book"], clone, logs / "make_book_fresh_clone.log"),
+                             "clone_of": git_revision(), "venv_included": True}
+            if entries[part]["rc"] == 0:
+                diff = ROOT / "bench" / "results" / "results_diff_fresh_clone.json"
+                subprocess.check_call([sys.executable, str(ROOT / "bench" / "results_diff.py"), str(ROOT / "data" / "results"),
+                                       str(clone / "data" / "results"), "--out", str(diff),
+                                       "--note", "committed data/results against a fresh clone's make book"])
+                d = json.loads(diff.read_text())
+                entries[part]["results_identical"] = f"{d['n_identical']} of {d['n_files']}"
+                entries[part]["results_differ"] = d["differ"]
+        elif part == "make_book_FRESH":
+            warm = (a.clone / ".venv").is_dir()
+            clone = a.clone if warm else fresh_clone(a.clone)
+            entries[part] = {**_run(["make", "book", "FRESH=1"], clone, logs / "make_book_FRESH.log"),
+                             "clone_of": git_revision(), "venv_included": not warm}
+        print(f"  {part}: {json.dumps(entries[part])[:300]}", flush=True)
+        write_json(OUT, {**provenance({"parts": list(entries)}), **entries})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
