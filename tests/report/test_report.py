@@ -69,6 +69,19 @@ def test_readme_is_a_front_door():
         assert (ROOT / link).exists(), f"README links to {link}, which does not exist"
 
 
+def test_the_times_sentence_reads_the_timings_file_and_leaves_out_what_failed(tmp_path):
+    assert report.times_block(tmp_path) == f"{report.TIMES_BEGIN}\n{report.TIMES_END}"  # nothing measured: nothing said
+    (tmp_path / "bench" / "results").mkdir(parents=True)
+    (tmp_path / report.TIMINGS).write_text(json.dumps({
+        "machine": {"cores": 2}, "make_book_fresh_clone": {"rc": 0, "wall_min": 14.4},
+        "make_book_FRESH": {"rc": 2, "wall_min": 3.0}, "make_test": {"rc": 0, "wall_min": 4.84},
+        "reference_20_trials": {"wall_s": 26.2}}))
+    text = report.times_block(tmp_path)
+    assert "`make book` 14 min on a fresh clone" in text and "`make test` 4.8 min warm" in text
+    assert "FRESH" not in text and "beside 26 s for 20 trials" in text and text.startswith(f"{report.TIMES_BEGIN}\nOn 2 cores")
+    assert "<!-- times -->" in README.read_text()  # the README states them
+
+
 def test_update_readme_rewrites_only_the_block(tmp_path):
     readme = tmp_path / "README.md"
     readme.write_text(f"intro\n{report.BEGIN}\n| old | 1 |\n{report.END}\nend\n")

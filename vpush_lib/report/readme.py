@@ -25,7 +25,7 @@ from ..paths import ROOT, SECOND_DIR, load_result
 
 __all__ = ["FORCE_ORDER", "EVALUATION", "WBC_EVAL", "CAPTURABILITY", "TABLE_II", "TABLE_II_A0_FITTED", "SECOND_TABLE_II",
            "CONTROLLER_DECODING", "impulses", "headline_numbers", "numbers_block", "current_block", "update_readme",
-           "compare_max_impulse", "trials_block", "update_data_readme", "main"]
+           "compare_max_impulse", "trials_block", "update_data_readme", "times_block", "main"]
 
 """The order in which per-direction impulses are listed (force directions)."""
 
@@ -34,6 +34,9 @@ BEGIN, END = "<!-- numbers -->", "<!-- /numbers -->"
 TRIALS_BEGIN, TRIALS_END = "<!-- trials -->", "<!-- /trials -->"
 """The lines that delimit the generated list of trial tables in data/README.md."""
 DATA_README = ROOT / "data" / "README.md"
+TIMES_BEGIN, TIMES_END = "<!-- times -->", "<!-- /times -->"
+"""The lines that delimit the generated sentence of wall times in README.md."""
+TIMINGS = "bench/results/timings.json"
 
 EVALUATION = "data/policy/evaluation.json"
 WBC_EVAL = "data/results/wbc_eval.json"
@@ -150,11 +153,37 @@ def update_data_readme(readme: str | os.PathLike = DATA_README, root: str | os.P
     return _replace_block(Path(readme), TRIALS_BEGIN, TRIALS_END, trials_block(root), write)
 
 
+def times_block(root: str | os.PathLike = ROOT) -> str:
+    """One sentence of the wall times measured on this machine (``bench/results/timings.json``,
+    ``bench/timings.py``): ``make book`` on a fresh clone and with ``FRESH=1``, ``make test`` warm,
+    and the 20-trial yardstick; a part not measured is left out. Between the :data:`TIMES_BEGIN`
+    and :data:`TIMES_END` lines."""
+    path = Path(root) / TIMINGS
+    t = load_result(path) if path.is_file() else {}
+    said = []
+    if (e := t.get("make_book_fresh_clone")) and e.get("rc") == 0:
+        said.append(f"`make book` {e['wall_min']:.0f} min on a fresh clone (venv included)")
+    if (e := t.get("make_book_FRESH")) and e.get("rc") == 0:
+        said.append(f"{e['wall_min']:.0f} min with `FRESH=1`")
+    if (e := t.get("make_test")) and e.get("rc") == 0:
+        said.append(f"`make test` {e['wall_min']:.1f} min warm")
+    if e := t.get("reference_20_trials"):
+        said.append(f"beside {e['wall_s']:.0f} s for 20 trials")
+    cores = (t.get("machine") or {}).get("cores")
+    text = (f"On {cores} cores: " + "; ".join(said) + f" (`{TIMINGS}`).") if said else ""
+    return "\n".join([TIMES_BEGIN, text, TIMES_END]) if text else f"{TIMES_BEGIN}\n{TIMES_END}"
+
+
 def update_readme(readme: str | os.PathLike = ROOT / "README.md", root: str | os.PathLike = ROOT,
                   write: bool = True) -> bool:
-    """Replace the numbers block of ``readme`` by :func:`numbers_block` of ``root``; returns whether it
-    changed (with ``write=False`` nothing is written: a check)."""
-    return _replace_block(Path(readme), BEGIN, END, numbers_block(root), write)
+    """Replace the numbers block of ``readme`` by :func:`numbers_block` of ``root``, and its times
+    block, where it has one, by :func:`times_block`; returns whether either changed (with
+    ``write=False`` nothing is written: a check)."""
+    changed = _replace_block(Path(readme), BEGIN, END, numbers_block(root), write)
+    text = Path(readme).read_text()
+    if TIMES_BEGIN in text:
+        changed = _replace_block(Path(readme), TIMES_BEGIN, TIMES_END, times_block(root), write) or changed
+    return changed
 
 
 def compare_max_impulse(a: dict[str, float], b: dict[str, float], name_b: str) -> str:
