@@ -124,3 +124,19 @@ def test_chapter_05_states_the_trials_and_the_basis_or_that_the_file_predates_th
     assert "up to 55 / 94 / 116 / 88 N s (force forward / left / backward / right)" in text
     assert "90 % survived" in text and "z_f = 1.096 m, its standing height" in text
     assert "(x 1.0 cm, z 0.2 cm) is its quiet trials" in text
+
+
+def test_chapter_05_gives_the_three_readings_and_which_the_papers_likely_is():
+    from vpush_lib.report.fit_tables import readings_text
+
+    def tot(mean, median, pooled=None):
+        cv = {"mean": mean, "std": 1.0, "median": median, **({} if pooled is None else {"pooled": pooled})}
+        return {"total": {"cross_validated": cv}}
+
+    t2 = {"paper": {"x": {"total": 0.95}, "z": {"total": 0.91}},
+          "paper_model": {"x": tot(-2.371, 0.412, 0.655), "z": tot(-16.4, -0.03, 0.5)}}
+    text = readings_text(t2)
+    assert "0.95 / 0.91 is most likely the mean of per-trial R^2" in text
+    assert "mean -2.37 / -16.40, median 0.41 / -0.03, pooled 0.66 / 0.50." in text
+    t2["paper_model"] = {"x": tot(-2.0, 0.4), "z": tot(-1.0, 0.1)}  # decoded before the pooled reading
+    assert "pooled - / -" in readings_text(t2) and "decoded before it was recorded" in readings_text(t2)

@@ -55,6 +55,8 @@ def table_ii_section(t2: dict, k: int) -> list:
             rows.append({"axis": axis.upper(), "strategy": s, "n": pm[axis][s]["n"],
                          "in-sample": cell(pm[axis][s]["in_sample"]),
                          "cross-validated": cell(pm[axis][s]["cross_validated"]),
+                         "CV median": _stat(pm[axis][s]["cross_validated"], "median"),
+                         "CV pooled": _stat(pm[axis][s]["cross_validated"], "pooled"),
                          "null (one t_f)": cell(pm[axis][s]["null_constant_t_f"]), "paper": f"{t2['paper'][axis][s]:.2f}",
                          "oracle x_f, held-out t_f": cell(orc[axis][s]["held_out_t_f_oracle_x_f"]) if orc else "-"})
     floor = ", ".join(f"{a} {100 * v:.1f} cm" for a, v in t2["noise_floor_m"].items())
@@ -75,7 +77,32 @@ def table_ii_section(t2: dict, k: int) -> list:
             f"{pm['z'].get('in_sample_at_t_f_max', 0)} in z lie at the end of the search, t_f = "
             f"{t2['params']['decoders']['paper_model']['t_f_grid'][1]:g} s (`DecoderParams.t_f_grid`), or beyond: "
             f"those recoveries are slower than the slowest plan searched, and their in-sample t_f is censored there.")
-    return [(pd.DataFrame(rows).set_index(["axis", "strategy"]), caption), text, basis_text(t2)]
+    return [(pd.DataFrame(rows).set_index(["axis", "strategy"]), caption), text, readings_text(t2), basis_text(t2)]
+
+
+def _stat(entry, stat: str) -> str:
+    v = None if entry is None else entry.get(stat)
+    return "-" if v is None else f"{v:.2f}"
+
+
+def readings_text(t2: dict) -> str:
+    """Which of the three readings of R^2 (mean of per-trial R^2, median, pooled) the paper's Table II
+    likely is, and the three of ours side by side (``table_ii.json``'s cross-validated totals)."""
+    tot = {a: t2["paper_model"][a]["total"]["cross_validated"] for a in ("x", "z")}
+
+    def both(stat: str) -> str:
+        return " / ".join(_stat(tot[a], stat) for a in ("x", "z"))
+
+    return (f"**Three readings of R^2.** The paper's Table II is headed \"Mean R^2\" and its text shows \"the mean "
+            "and standard deviation\" over the cross-validated trials: its "
+            f"{t2['paper']['x']['total']:.2f} / {t2['paper']['z']['total']:.2f} is most likely the mean of per-trial "
+            "R^2, the first reading, in which every trial weighs the same, so that a small push whose CoM barely "
+            "moves counts as much as a step. The median is that reading without its tail (R^2 has no floor: one "
+            "trial at -40 outweighs twenty at 0.9), and the pooled R^2, 1 - sum SSE / sum SST over the cell's "
+            "trials, weighs each trial by how far its CoM moved, so that the large pushes rule it. Ours, "
+            f"cross-validated X / Z: mean {both('mean')}, median {both('median')}, pooled {both('pooled')}"
+            + (" (the pooled reading needs the recordings: this file was decoded before it was recorded)."
+               if tot["x"].get("pooled") is None else "."))
 
 
 def basis_text(t2: dict) -> str:
