@@ -154,6 +154,12 @@ def prune(folder: str | os.PathLike, used: Iterable[str | os.PathLike], kinds=("
     return gone
 
 
+def _repo_relative(name: str) -> str:
+    """A policy recorded by its absolute path (``/home/x/vpush/data/policy/model.zip``) from its
+    ``data/`` on (``data/policy/model.zip``): the checkout it was collected in is not the reader's."""
+    return "data/" + name.split("/data/", 1)[1] if os.path.isabs(name) and "/data/" in name else name
+
+
 def catalogue(folder: str | os.PathLike, kinds=("trials", "controller_trials")) -> list[dict[str, Any]]:
     """One record per table of ``kinds`` in ``folder``, sorted by file name: ``file``, ``kind``, what
     produced it (``source``: the policy's name, or the engineered controller), its ``role``
@@ -172,7 +178,7 @@ def catalogue(folder: str | os.PathLike, kinds=("trials", "controller_trials")) 
             by_dir, rng = params.get("impulse_max_by_direction_ns"), params.get("impulse_range_ns")
             out.append({
                 "file": f.name, "kind": kind,
-                "source": meta.get("policy") or ("engineered controller" if kind == "controller_trials" else "?"),
+                "source": _repo_relative(meta.get("policy") or ("engineered controller" if kind == "controller_trials" else "?")),
                 "role": meta.get("role", "pelvis"), "n_trials": params.get("n_trials"),
                 "impulse_max_ns": list(by_dir) if by_dir else (rng[1] if rng else None),
                 "rows": int(meta.get("n_rows", pq.ParquetFile(f).metadata.num_rows)), "bytes": f.stat().st_size,
