@@ -15,11 +15,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Iterator
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 from vpush_lib.provenance import provenance, write_json  # noqa: E402
 
@@ -97,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.max_leaves < 1:
         ap.error(f"--max-leaves must be >= 1, got {a.max_leaves}")
     d = diff_dirs(a.old, a.new, a.max_leaves)
-    write_json(a.out, {**provenance(params={"old": str(a.old), "new": str(a.new), "note": a.note}), **d})
+    where = {name: os.path.relpath(getattr(a, name).resolve(), ROOT) for name in ("old", "new")}  # no machine path
+    write_json(a.out, {**provenance(params={**where, "note": a.note}), **d})
     print(f"{d['n_identical']} of {d['n_files']} result files identical apart from provenance; "
           f"differ: {', '.join(d['differ']) or 'none'} -> {a.out}")
     return 0

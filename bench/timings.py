@@ -43,9 +43,16 @@ def _run(cmd: list[str], cwd: Path, log: Path, env: dict[str, str] | None = None
     with open(log, "w") as f:
         rc = subprocess.call(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, **(env or {})})
     wall = time.time() - t
-    tail = log.read_text(errors="replace").splitlines()[-6:]
-    return {"command": " ".join(cmd), "cwd": str(cwd), "wall_s": round(wall, 1), "wall_min": round(wall / 60, 1),
-            "rc": rc, "load_avg_1min_at_start": round(load, 2), "log": str(log), "tail": tail}
+    tail = [_local(line, cwd) for line in log.read_text(errors="replace").splitlines()[-6:]]
+    return {"command": " ".join(cmd), "cwd": os.path.relpath(cwd, ROOT), "wall_s": round(wall, 1),
+            "wall_min": round(wall / 60, 1), "rc": rc, "load_avg_1min_at_start": round(load, 2),
+            "log": os.path.relpath(log, ROOT), "tail": tail}
+
+
+def _local(line: str, cwd: Path) -> str:
+    """``line`` with this machine's folders named relative to the checkout (a committed file carries no
+    absolute path: tests/test_committed_paths.py)."""
+    return line.replace(str(cwd), os.path.relpath(cwd, ROOT)).replace(str(ROOT), ".")
 
 
 def reference_20_trials() -> dict:

@@ -130,3 +130,15 @@ def test_help_stays_light():
     code = "import sys; from vpush_lib import cli; cli.parser(); print('pybullet' in sys.modules, 'torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False", "False"]
+
+
+def test_fit_refuses_a_height_target_out_of_range(capsys):
+    """`vpush fit --z-nominal` takes 'valkyrie', 'pre-push' or a height in (0.3, 2.0) m; else exit 2 naming it."""
+    from vpush_lib import cli as vcli
+
+    for bad in ("5", "metres"):
+        with pytest.raises(SystemExit) as e:
+            vcli.main(["fit", "no_such_trials.parquet", "--z-nominal", bad])
+        assert e.value.code == 2
+        assert f"--z-nominal={bad!r}: allowed" in capsys.readouterr().err
+    assert vcli._z_target("1.094") == 1.094 and vcli._z_target("pre-push") == "pre-push"

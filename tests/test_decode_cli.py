@@ -22,6 +22,16 @@ def decoded_policy(tmp_path_factory, valkyrie_dir):
     return decode(POLICY, out, DecodeConfig(**SMALL), progress=False)
 
 
+def _z_f() -> float:
+    """The height target vpush decode takes for POLICY: its standing CoM height (evaluation.json), else
+    Valkyrie's nominal pose's."""
+    from vpush_lib.learning.policy_facts import standing_com_height
+    from vpush_lib.sim.stance import nominal_com_height
+
+    z = standing_com_height(POLICY)
+    return nominal_com_height() if z is None else z
+
+
 def _same(a, b):
     """Two Table II dicts (nested dicts of numbers, None for an empty cell) agree to 1e-12."""
     if isinstance(a, dict):
@@ -37,14 +47,10 @@ def _same(a, b):
 def test_decode_of_shipped_policy_matches_library(decoded_policy, valkyrie_dir):
     """vpush decode's Table II is the decoder's on the very trials it collected (one collection for
     the module), its report quotes it, and no file of the old a0-fitted fit is written."""
-    from vpush_lib.envs.push_env import ValkyriePushEnv
-
     trials = read_trials(decoded_policy / "trials.parquet")
     per = trials.groupby("trial_id")[["impulse_ns"]].first()
     assert len(per) == SMALL["n_trials"] and per["impulse_ns"].between(*SMALL["impulse_range_ns"]).all()
-    env = ValkyriePushEnv(sense_hz=100.0)
-    params = decoder.DecoderParams(z_nominal_m=float(env.nominal_com_height))
-    env.close()
+    params = decoder.DecoderParams(z_nominal_m=_z_f())  # the policy's standing height, as vpush decode takes it
     lib = decoder.decode_frame(trials, k=3, seed=0, params=params)
     new = json.loads((decoded_policy / "table_ii.json").read_text())  # Table II: the decoder
     _same(new["paper_model"], json.loads(json.dumps(lib["table"])))
@@ -74,7 +80,8 @@ def test_decode_of_shipped_policy_matches_library(decoded_policy, valkyrie_dir):
 def test_vpush_fit_gives_the_decoders_table_ii(decoded_policy, tmp_path, capsys, valkyrie_dir):
     """`vpush fit` on a trial file prints and writes the decoder's Table II (the one vpush decode wrote)."""
     out = tmp_path / "fit"
-    assert cli.main(["fit", str(decoded_policy / "trials.parquet"), "--k", "3", "--out", str(out)]) == 0
+    assert cli.main(["fit", str(decoded_policy / "trials.parquet"), "--k", "3", "--z-nominal", repr(_z_f()),
+                     "--out", str(out)]) == 0
     printed = json.loads(capsys.readouterr().out)
     written = json.loads((out / "table_ii.json").read_text())["paper_model"]
     _same(printed, written)

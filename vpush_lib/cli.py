@@ -242,16 +242,30 @@ def _collect(args: argparse.Namespace) -> int:
     return 0
 
 
+def _z_target(value: str) -> str | float:
+    """``--z-nominal``: ``valkyrie``, ``pre-push`` or a height in m within (0.3, 2.0)."""
+    if value in ("valkyrie", "pre-push"):
+        return value
+    try:
+        z = float(value)
+    except ValueError:
+        z = float("nan")
+    if not 0.3 < z < 2.0:
+        raise argparse.ArgumentTypeError(f"--z-nominal={value!r}: allowed 'valkyrie', 'pre-push' or a height in m "
+                                         "in (0.3, 2.0)")
+    return z
+
+
 def _fit(args: argparse.Namespace) -> int:
     from .decoding import decoder
     from .trials.rollouts import read_trials
 
     df = read_trials(args.trials)
-    z_nominal = None
+    z_nominal = None if args.z_nominal == "pre-push" else args.z_nominal
     if args.z_nominal == "valkyrie":
         from .sim.stance import nominal_com_height
 
-        z_nominal = nominal_com_height()  # the paper's z_f, as data/results/table_ii.json
+        z_nominal = nominal_com_height()  # Valkyrie's nominal pose's CoM height
     params = decoder.DecoderParams(z_nominal_m=z_nominal)
     if args.out is not None:
         results = decoder.write_results(df, args.out, {"trials": str(args.trials)}, k=args.k, seed=args.seed,
@@ -357,9 +371,10 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--k", type=int, default=5, help="folds of the cross-validation")
     f.add_argument("--seed", type=int, default=0, help="seed of the folds")
     f.add_argument("--n-jobs", type=int, default=1, help="local worker processes (-1: all cores)")
-    f.add_argument("--z-nominal", choices=("valkyrie", "pre-push"), default="valkyrie",
-                   help="the height target z_f: Valkyrie's nominal CoM height (the study's) or each trial's "
-                        "pre-push height (recordings)")
+    f.add_argument("--z-nominal", type=_z_target, default="valkyrie",
+                   help="the height target z_f: 'valkyrie' (its nominal pose's CoM height), 'pre-push' (each "
+                        "trial's height before the push; recordings) or a height in m, in (0.3, 2.0) (a policy's "
+                        "standing CoM height, as vpush decode and Table II take it from its evaluation.json)")
     f.add_argument("--out", type=Path, default=None,
                    help="folder for the decoder's result files (table_ii.json, tf_models.json, feasibility.json, "
                         "fig10.json)")

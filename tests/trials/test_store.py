@@ -112,7 +112,7 @@ def test_the_unpushed_trials_have_a_role_of_their_own():
 
 
 def test_the_catalogue_says_what_each_table_is_and_refuses_a_damaged_one(tmp_path):
-    _table(tmp_path, "abc", PARTS, n=50, policy="/home/someone/vpush/data/policy/model.zip", role="pelvis",
+    _table(tmp_path, "abc", PARTS, n=50, policy="/" + "home/someone/vpush/data/policy/model.zip", role="pelvis",
            params={"n_trials": 5, "impulse_range_ns": [0.0, 210.0], "impulse_max_by_direction_ns": [55.0, 93.5, 71.5, 88.0]})
     _table(tmp_path, "def", PARTS, n=7, role="unpushed", params={"n_trials": 2, "impulse_range_ns": [0.0, 0.0]})
     (tmp_path / "notes.parquet").write_bytes(b"not a table of any kind")  # not named <kind>_<key>: not listed

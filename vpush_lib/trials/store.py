@@ -155,8 +155,8 @@ def prune(folder: str | os.PathLike, used: Iterable[str | os.PathLike], kinds=("
 
 
 def _repo_relative(name: str) -> str:
-    """A policy recorded by its absolute path (``/home/x/vpush/data/policy/model.zip``) from its
-    ``data/`` on (``data/policy/model.zip``): the checkout it was collected in is not the reader's."""
+    """A policy recorded by its absolute path (``<checkout>/data/policy/model.zip``) from its ``data/``
+    on (``data/policy/model.zip``): the checkout it was collected in is not the reader's."""
     return "data/" + name.split("/data/", 1)[1] if os.path.isabs(name) and "/data/" in name else name
 
 
