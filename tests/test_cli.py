@@ -141,4 +141,6 @@ def test_fit_refuses_a_height_target_out_of_range(capsys):
             vcli.main(["fit", "no_such_trials.parquet", "--z-nominal", bad])
         assert e.value.code == 2
         assert f"--z-nominal={bad!r}: allowed" in capsys.readouterr().err
-    assert vcli._z_target("1.094") == 1.094 and vcli._z_target("pre-push") == "pre-push"
+    parse = vcli.parser().parse_args
+    assert parse(["fit", "t.parquet", "--z-nominal", "1.094"]).z_nominal == 1.094
+    assert parse(["fit", "t.parquet", "--z-nominal", "pre-push"]).z_nominal == "pre-push"
