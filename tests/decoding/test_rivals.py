@@ -17,7 +17,7 @@ from vpush_lib.decoding.trial import noise_floor, trials_from_frame
 from vpush_lib.decoding.validation import discrimination
 from vpush_lib.decoding.validation.reference_trials import reference_trials
 from vpush_lib.decoding.validation.rival_trials import PARAMETERS, rival_trials
-from vpush_lib.errors import DecodingError
+from vpush_lib.errors import DecodingError, ParameterError
 
 
 def _relative_errors(kind: str, noise_m: float, n: int = 16) -> list[float]:
@@ -171,6 +171,22 @@ def test_the_discrimination_rung_records_who_won_and_whether_it_should():
             assert s["mjmpc_wins"][axis] == (s["winner"][axis] == "mjmpc")
         assert s["met"], (name, s["winner"])
     assert rung["all_met"]
+
+
+def test_a_measured_set_is_scored_beside_the_synthetic_ones():
+    """A measured set (PD-return trials standing in for the PD hold's own): scored by every model,
+    its source and trial count kept, no decoder named as its truth, the MJMPC expected to lose it
+    (and losing it); an unknown measured set is refused, naming the known ones."""
+    df, _ = rival_trials(16, kind="pd", seed=4, noise_m=1e-4)
+    rung = discrimination.discrimination_rung(16, seed=3, k=4, sets=(), measured={"pd_hold": (df, "stand-in")})
+    s = rung["sets"]["pd_hold"]
+    assert set(rung["sets"]) == {"pd_hold"} and set(s["models"]) == set(registry.MODELS)
+    assert s["source"] == "stand-in" and s["n_trials"] == 16 and s["made_by"] == discrimination.MEASURED["pd_hold"]
+    assert s["true_model_wins"] is None and s["expected"] == "mjmpc does not win"
+    assert s["mjmpc_wins"] == {a: s["winner"][a] == "mjmpc" for a in ("x", "z")}
+    assert s["met"] and not any(s["mjmpc_wins"].values()) and rung["all_met"]
+    with pytest.raises(ParameterError, match="unknown; allowed: \\['pd_hold'\\]"):
+        discrimination.discrimination_rung(16, sets=(), measured={"pd_holds": (df, "")})
 
 
 def test_the_ladder_file_holds_the_discrimination_rung(tmp_path, monkeypatch):

@@ -36,6 +36,9 @@ def test_the_evaluation_readers(tmp_path):
         policy_facts.standing_com_height(_policy(tmp_path / "c", z=4.0))
     with pytest.raises(ParameterError, match="max_impulse_ns must be > 0"):
         policy_facts.max_impulse_by_direction(_policy(tmp_path / "d", max_ns=(50.0, 0.0, 10.0, 10.0)))
+    assert policy_facts.max_impulse_by_direction(folder, of="pd_baseline") == (40.0,) * 4  # its PD hold's
+    with pytest.raises(ParameterError, match="of='pd'.*allowed"):
+        policy_facts.max_impulse_by_direction(folder, of="pd")
 
 
 def test_the_policys_trials_are_matched_to_its_max_impulse(tmp_path):
@@ -51,6 +54,30 @@ def test_the_policys_trials_are_matched_to_its_max_impulse(tmp_path):
     fixed = policy_collect_config(settings_for("full", policy=str(folder), matched_margin=0.0))
     assert fixed.impulse_max_by_direction_ns is None and fixed.impulse_range_ns == (0.0, 210.0)
     assert policy_collect_config(settings_for("full", policy=str(tmp_path))).impulse_max_by_direction_ns is None
+
+
+def test_the_pd_holds_own_trials_are_matched_to_its_own_max_impulse(tmp_path, monkeypatch):
+    """The discrimination rung's measured set: the PD hold of the policy's preset, pushed as the
+    policy's trials are but up to 1.1 x the PD hold's own max impulse, on a seed of its own; none when
+    the settings ask for none or the evaluation has no PD hold."""
+    from types import SimpleNamespace
+
+    from vpush_lib.learning import policies
+    from vpush_lib.report import book_settings
+    from vpush_lib.trials import rollouts
+
+    folder, got = _policy(tmp_path), {}
+    monkeypatch.setattr(policies, "load", lambda spec: SimpleNamespace(preset="lab"))
+    monkeypatch.setattr(rollouts, "collect", lambda spec, cfg, **kw: got.update(spec=spec, cfg=cfg) or tmp_path / "t.parquet")
+    s = settings_for("full", policy=str(folder))
+    assert book_settings.pd_hold_trials_path(s) == tmp_path / "t.parquet"
+    cfg, policy_cfg = got["cfg"], policy_collect_config(s)
+    assert got["spec"] == "lab-pd" and cfg.n_trials == s.pd_hold_trials
+    assert cfg.impulse_max_by_direction_ns == pytest.approx((44.0,) * 4) and cfg.impulse_range_ns == pytest.approx((0.0, 44.0))
+    assert cfg.push_time_s == policy_cfg.push_time_s and cfg.duration_s == policy_cfg.duration_s
+    assert cfg.seed not in (policy_cfg.seed, policy_cfg.seed + 2)  # not the policy's pushes, nor its quiet set's
+    assert book_settings.pd_hold_trials_path(settings_for("full", policy=str(folder), pd_hold_trials=0)) is None
+    assert book_settings.pd_hold_trials_path(settings_for("full", policy=str(tmp_path))) is None  # no evaluation
 
 
 def test_z_f_is_the_standing_height_and_the_floor_comes_from_the_unpushed_trials(tmp_path, monkeypatch):

@@ -30,16 +30,19 @@ def evaluation(policy_dir: str | Path) -> dict | None:
     return json.loads(path.read_text())
 
 
-def max_impulse_by_direction(policy_dir: str | Path) -> tuple[float, float, float, float] | None:
-    """The policy's max impulse (N s) per direction in :data:`FORCE_ORDER` (``max_impulse_ns[d].policy``),
-    or ``None`` without an evaluation."""
+def max_impulse_by_direction(policy_dir: str | Path, of: str = "policy") -> tuple[float, float, float, float] | None:
+    """The max impulse (N s) per direction in :data:`FORCE_ORDER` (``max_impulse_ns[d][of]``) of the
+    policy (``of="policy"``) or of its PD hold, measured beside it (``of="pd_baseline"``), or ``None``
+    without an evaluation."""
+    if of not in ("policy", "pd_baseline"):
+        raise ParameterError(f"max_impulse_by_direction: of={of!r}; allowed 'policy' or 'pd_baseline'")
     ev = evaluation(policy_dir)
     if ev is None or "max_impulse_ns" not in ev:
         return None
     try:
-        values = tuple(float(ev["max_impulse_ns"][d]["policy"]) for d in FORCE_ORDER)
+        values = tuple(float(ev["max_impulse_ns"][d][of]) for d in FORCE_ORDER)
     except (KeyError, TypeError, ValueError) as exc:
-        raise ParameterError(f"{Path(policy_dir) / 'evaluation.json'}: max_impulse_ns needs a 'policy' value for "
+        raise ParameterError(f"{Path(policy_dir) / 'evaluation.json'}: max_impulse_ns needs a {of!r} value for "
                              f"each of {', '.join(FORCE_ORDER)} ({exc!r})") from exc
     if not all(v > 0.0 for v in values):
         raise ParameterError(f"{Path(policy_dir) / 'evaluation.json'}: max_impulse_ns must be > 0 N s in every "

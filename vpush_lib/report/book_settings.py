@@ -15,7 +15,7 @@ from ..paths import resolve, resolve_policy
 from ..settings import FULL, SMALL
 
 __all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "matched_max_ns", "policy_collect_config",
-           "quiet_trials_path", "controller_trials_path", "controller_k"]
+           "quiet_trials_path", "pd_hold_trials_path", "controller_trials_path", "controller_k"]
 
 
 @origins(
@@ -25,7 +25,7 @@ __all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "matched_max
               "controller_off_com_trials", "controller_law_trials", "side_push_probe", "controller_law",
               "tracking_per_link", "loss_sources_per_strategy", "second_policy", "second_trials",
               "noise_synthetic_trials", "noise_surrogate_trials", "noise_policy_trials", "noise_k", "wbc", "models",
-              "matched_margin", "quiet_trials", "policy_settle_s"),
+              "matched_margin", "quiet_trials", "policy_settle_s", "pd_hold_trials"),
     run=("name", "policy", "seed", "out_dir", "results_dir", "clean_tree"),
 )
 @dataclass(frozen=True)
@@ -68,6 +68,7 @@ class Settings:
     matched_margin: float = 1.1     # each direction's impulses up to this x the policy's max impulse there (0: impulse_min..max)
     policy_settle_s: float = 1.5    # the policy's pushes no earlier (s after the reset): its hand-over from the reset's hold settles first
     quiet_trials: int = 20          # unpushed trials in Table II's window: the noise floor (0: the pushes <= 5 N s)
+    pd_hold_trials: int = 200       # the PD hold's own trials: a measured set of the discrimination rung (0: skip)
     clean_tree: bool = True         # refuse to write from a modified checkout (the committed results are the code's)
 
     @property
@@ -88,7 +89,7 @@ SETTINGS = {
                       controller_law_trials=8, side_push_probe=False,
                       tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, human_trials=20,
                       human_k=3, noise_synthetic_trials=10, noise_surrogate_trials=20, noise_policy_trials=24,
-                      noise_k=3, wbc=False, clean_tree=False, quiet_trials=4),
+                      noise_k=3, wbc=False, clean_tree=False, quiet_trials=4, pd_hold_trials=6),
 }
 
 
@@ -150,6 +151,32 @@ def quiet_trials_path(s: Settings) -> Path | None:
     cfg = replace(policy_collect_config(s), n_trials=s.quiet_trials, impulse_range_ns=(0.0, 0.0),
                   impulse_max_by_direction_ns=None, grid=0, seed=s.seed + 2)
     return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
+
+
+def pd_hold_trials_path(s: Settings) -> Path | None:
+    """The PD hold's own push trials, a measured set of the discrimination rung: the PD hold of the
+    policy's preset (``lab-pd`` for the lab's), ``s.pd_hold_trials`` pelvis pushes drawn as the
+    policy's are, each direction's impulses up to ``s.matched_margin`` times the PD hold's own max
+    impulse there (measured beside the policy: its ``evaluation.json``, ``pd_baseline``), the seed
+    after the quiet set's; ``None`` when 0 or when the evaluation lacks the PD hold's max impulse."""
+    from dataclasses import replace
+
+    from ..learning import policies
+    from ..learning.policy_facts import max_impulse_by_direction
+    from ..learning.presets import get_preset
+    from ..trials.rollouts import collect
+
+    if s.pd_hold_trials <= 0:
+        return None
+    policy = resolve_policy(s.policy)
+    found = max_impulse_by_direction(policy, of="pd_baseline")
+    if found is None:
+        return None
+    by_dir = tuple(round(s.matched_margin * v, 6) for v in found)
+    cfg = replace(policy_collect_config(s), n_trials=s.pd_hold_trials, impulse_range_ns=(s.impulse_min, max(by_dir)),
+                  impulse_max_by_direction_ns=by_dir, seed=s.seed + 3)
+    spec = get_preset(policies.load(policy).preset).pd_spec
+    return collect(spec, cfg, out_dir=resolve(s.out_dir), progress=False)
 
 
 def controller_trials_path(s: Settings, off_com: bool = False) -> Path:

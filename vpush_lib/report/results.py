@@ -26,6 +26,7 @@ from .book_settings import (
     SETTINGS,
     Settings,
     controller_trials_path,
+    pd_hold_trials_path,
     policy_collect_config,
     policy_trials,
     settings_for,
@@ -233,7 +234,12 @@ def controller_decoding(s: Settings) -> Path | None:
         off = dict(off_com_df=odf, off_com_tracking=tracking,
                    off_com_source=f"engineered controller, {s.controller_off_com_trials} pushes off the CoM over "
                                   f"0-{s.controller_impulse_max:.0f} N s ({relative(opath)})")
+    hold = pd_hold_trials_path(s)  # the PD hold's own trials: a measured set of the discrimination rung
+    measured = None if hold is None else {"pd_hold": (read_trials(hold), f"{s.pd_hold_trials} trials of the policy's "
+                                                      f"PD hold, each direction up to {s.matched_margin:g} x its own "
+                                                      f"max impulse ({relative(hold)})")}
     validation.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed, n_synthetic=s.rung_a_trials,
+                             discrimination_measured=measured,
                              n_reference=s.rung_a_reference_trials,
                              decode_b=lambda: decoded(cpath, cparams, _controller_k(s), s.seed),
                              source=f"engineered controller, {s.controller_trials} trials over "

@@ -8,7 +8,14 @@ Three sets, each made without the decoders' code:
 * ``pd``: :func:`~.rival_trials.rival_trials` of ``kind="pd"`` (a critically damped return): the
   MJMPC must not win;
 * ``lqr``: ``kind="lqr"`` (the LQR of the linear inverted pendulum, CoP bounded by the feet): the
-  MJMPC must not win.
+  MJMPC must not win;
+
+and the measured sets of :data:`MEASURED`, trials a simulated controller made (passed in: this floor
+does not simulate):
+
+* ``pd_hold``: the PD hold's own push trials (every joint held at the nominal pose by its PD, no
+  plan of the CoM at all; ``vpush_lib.report.book_settings.pd_hold_trials_path``): the MJMPC must
+  not win. No decoder is its truth, so ``true_model_wins`` is ``None`` for it.
 
 Every registered decoder (:mod:`.registry`) decodes each set as Table II does
 (:func:`~.fit.decode_frame`: in-sample fit per trial, k-fold laws fitted on the training folds
@@ -19,6 +26,9 @@ the model with the highest pooled cross-validated R^2.
 
 from __future__ import annotations
 
+import pandas as pd
+
+from ...errors import ParameterError
 from ..fit import decode_frame
 from ..params import DecoderParams
 from ..registry import MODELS, decoder
@@ -26,12 +36,16 @@ from ..scores import AXES
 from .reference_trials import reference_trials
 from .rival_trials import rival_trials
 
-__all__ = ["SETS", "EXPECTED", "discrimination_sets", "score_models", "discrimination_rung"]
+__all__ = ["SETS", "MEASURED", "EXPECTED", "discrimination_sets", "score_models", "discrimination_rung"]
 
-#: The rung's sets, and for each the model that made it.
+#: The rung's synthetic sets, and for each the model that made it.
 SETS = {"minimum_jerk": "mjmpc", "pd": "pd", "lqr": "lqr"}
+#: The rung's measured sets (simulated controllers' trials, passed to :func:`discrimination_rung`), and
+#: for each the controller that made it.
+MEASURED = {"pd_hold": "the PD hold (joint PD to the nominal pose)"}
 #: What the MJMPC must do on each set.
-EXPECTED = {"minimum_jerk": "mjmpc wins", "pd": "mjmpc does not win", "lqr": "mjmpc does not win"}
+EXPECTED = {"minimum_jerk": "mjmpc wins", "pd": "mjmpc does not win", "lqr": "mjmpc does not win",
+            "pd_hold": "mjmpc does not win"}
 
 
 def discrimination_sets(n_trials: int = 60, seed: int = 1, noise_m: float = 1e-4, sets=tuple(SETS)) -> dict:
@@ -70,19 +84,28 @@ def score_models(df, models=MODELS, k: int = 5, seed: int = 0, params: DecoderPa
 
 def discrimination_rung(n_trials: int = 60, seed: int = 1, k: int = 5, fold_seed: int = 0,
                         params: DecoderParams = DecoderParams(), noise_m: float = 1e-4, n_jobs: int = 1,
-                        sets=tuple(SETS)) -> dict:
-    """The rung (module docstring; ``sets``: which of :data:`SETS`): per set its :func:`score_models`,
-    the truth's model (``made_by``), what the MJMPC must do (``expected``), per axis whether the MJMPC won
-    (``mjmpc_wins``) and whether the expectation is met on both axes (``met``); ``all_met``."""
+                        sets=tuple(SETS), measured: dict[str, tuple[pd.DataFrame, str]] | None = None) -> dict:
+    """The rung (module docstring; ``sets``: which of :data:`SETS`; ``measured``: ``{name: (trials,
+    source)}`` of :data:`MEASURED`'s sets): per set its :func:`score_models`, what made it (``made_by``),
+    what the MJMPC must do (``expected``), per axis whether the MJMPC won (``mjmpc_wins``) and whether
+    the truth's model won (``true_model_wins``; ``None`` for a measured set) and whether the expectation
+    is met on both axes (``met``); a measured set also its ``source`` and ``n_trials``; ``all_met``."""
+    unknown = sorted(set(measured or {}) - set(MEASURED))
+    if unknown:
+        raise ParameterError(f"discrimination_rung: measured sets {unknown} are unknown; allowed: {sorted(MEASURED)}")
     out: dict = {"source": f"reference_trials / rival_trials({n_trials}, seed={seed}), {noise_m} m noise, "
                            f"k={k}, fold seed {fold_seed}", "sets": {}}
-    for name, (df, _) in discrimination_sets(n_trials, seed, noise_m, sets).items():
+    frames = {name: (df, SETS[name], None) for name, (df, _) in discrimination_sets(n_trials, seed, noise_m, sets).items()}
+    frames.update({name: (df, MEASURED[name], source) for name, (df, source) in (measured or {}).items()})
+    for name, (df, made_by, source) in frames.items():
         got = score_models(df, k=k, seed=fold_seed, params=params, n_jobs=n_jobs)
         wins = {a: got["winner"][a] == "mjmpc" for a in AXES}
         want = EXPECTED[name] == "mjmpc wins"
-        got.update(made_by=SETS[name], expected=EXPECTED[name], mjmpc_wins=wins,
-                   true_model_wins={a: got["winner"][a] == SETS[name] for a in AXES},
+        got.update(made_by=made_by, expected=EXPECTED[name], mjmpc_wins=wins,
+                   true_model_wins=None if source is not None else {a: got["winner"][a] == made_by for a in AXES},
                    met=all(w == want for w in wins.values()))
+        if source is not None:
+            got.update(source=source, n_trials=int(df["trial_id"].nunique()))
         out["sets"][name] = got
     out["all_met"] = all(s["met"] for s in out["sets"].values())
     return out

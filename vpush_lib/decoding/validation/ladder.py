@@ -116,7 +116,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      sole_half_m: tuple[float, float] | None = None, diagnose=None,
                      off_com_df: pd.DataFrame | None = None, off_com_source: str = "",
                      off_com_tracking: dict | None = None, decode_b=None, n_reference: int = 100,
-                     n_discrimination: int = 60) -> dict:
+                     n_discrimination: int = 60, discrimination_measured: dict | None = None) -> dict:
     """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
@@ -149,7 +149,8 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
     * ``rung_discrimination`` (``n_discrimination`` trials per set; 0: left out): the MJMPC against
       its rivals on minimum-jerk, PD and LQR trials (:func:`~.discrimination.discrimination_rung`):
       which model won per set and axis, R^2 per model in three readings, and whether the MJMPC won
-      where it must and lost where it must.
+      where it must and lost where it must; with ``discrimination_measured`` (``{name: (trials,
+      source)}``, e.g. the PD hold's own trials) those sets beside the synthetic ones.
     ``decode_b``: a callable giving rung b's decoding (:func:`decode_frame` of ``controller_df`` with
     ``controller_params``, ``k``, ``seed``), e.g. from a cache. Returns the record."""
     syn, truth = closed_loop_trials(n_synthetic, seed=1)
@@ -213,6 +214,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      rung_b_arrival_time={"table": res_ba["table"], "in_sample_t_f_x_median_s":
                                           float(kept_ba[kept_ba["axis"] == "x"]["t_f"].median())}, **extra)
     if n_discrimination > 0:
-        rec["rung_discrimination"] = discrimination_rung(n_discrimination, seed=1, k=k, fold_seed=seed)
+        rec["rung_discrimination"] = discrimination_rung(n_discrimination, seed=1, k=k, fold_seed=seed,
+                                                         measured=discrimination_measured)
     write_json(path, rec)
     return rec
