@@ -59,3 +59,14 @@ def test_policy_cells_decode_through_the_loaders(trials):
     assert all(c["x"]["n"] >= 1 and np.isfinite(c["x"]["median"]) for c in cells.values())
     # 2 mm of noise differenced raw at 25 Hz costs x's fit; the noise-free recording does not
     assert cells[0.002, 0.0]["x"]["median"] < cells[0.0, 0.0]["x"]["median"]
+
+
+def test_the_cells_are_the_same_on_two_processes(trials):
+    """decode_cells on two local processes gives each cell's figures exactly as one process does, in
+    the order asked (the book's sweep runs on every core)."""
+    table = nr.policy_recordings(trials, n_trials=6)
+    tasks = [(nr.add_marker_noise(table, noise, 0), cutoff, DecoderParams(z_nominal_m=1.05))
+             for noise in (0.0, 0.002) for cutoff in (6.0, 0.0)]
+    one = nr.decode_cells(tasks, k=3, n_jobs=1)
+    assert nr.decode_cells(tasks, k=3, n_jobs=2) == one
+    assert one[3]["x"]["median"] != one[0]["x"]["median"]  # the cells differ: the order is checked

@@ -57,8 +57,8 @@ def test_noise_robustness_step_decodes_the_table_ii_trials(tmp_path, monkeypatch
     s = results.settings_for("small", results_dir=str(tmp_path / "results"))
     asked = {}
 
-    def cells(trials, params, n_trials, k, seed):
-        asked.update(n=trials["trial_id"].nunique(), params=params, n_trials=n_trials, k=k, seed=seed)
+    def cells(trials, params, n_trials, k, seed, n_jobs):
+        asked.update(n=trials["trial_id"].nunique(), params=params, n_trials=n_trials, k=k, seed=seed, n_jobs=n_jobs)
         return {"cells": [], "recorded_derivatives": {}, "n_trials": 3, "trial_ids": [0, 1, 2]}
 
     @functools.wraps(nr.sweep)  # its signature: write_sweep records the sweep's defaults
@@ -75,7 +75,8 @@ def test_noise_robustness_step_decodes_the_table_ii_trials(tmp_path, monkeypatch
     z_f = policy_basis.height_target(s).z_f_m  # Table II's: the policy's standing height (else the nominal pose's)
     assert asked["params"].z_nominal_m == pytest.approx(z_f) and z_f != pytest.approx(nominal_com_height(), abs=1e-4)
     assert asked["sweep"] == dict(n_synthetic=s.noise_synthetic_trials, n_surrogate=s.noise_surrogate_trials,
-                                  k=s.noise_k, seed=s.seed)
+                                  k=s.noise_k, seed=s.seed, n_jobs=-1)  # the cells on every core
+    assert asked["n_jobs"] == -1 and "n_jobs" not in rec["params"]  # how many processes ran it is not a setting
     assert rec["policy"]["source"].endswith("trials_test.parquet") and rec["params"]["n_policy"] == 3
     assert rec["params"]["n_synthetic"] == s.noise_synthetic_trials
     assert np.isclose(rec["policy"]["decoder"]["z_nominal_m"], z_f)

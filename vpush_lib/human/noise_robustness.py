@@ -49,7 +49,7 @@ from .filtering import DEFAULT_CUTOFF_HZ
 
 __all__ = ["NOISE_LEVELS_M", "RATES_HZ", "CUTOFFS_HZ", "TABLE_COLUMNS", "add_marker_noise", "as_recording",
            "read_recording", "synthetic_recordings", "surrogate_recordings", "synthetic_params", "decode_recordings",
-           "policy_recordings", "policy_cells", "sweep", "write_sweep"]
+           "policy_recordings", "policy_cells", "decode_cells", "sweep", "write_sweep"]
 
 #: White marker noise (m, standard deviation per axis): the issue's 0, 0.5, 1 and 2 mm.
 NOISE_LEVELS_M = (0.0, 0.0005, 0.001, 0.002)
@@ -170,58 +170,75 @@ def policy_recordings(trials: pd.DataFrame, n_trials: int = 200, seed: int = 0) 
 
 
 def policy_cells(trials: pd.DataFrame, params: DecoderParams, n_trials: int = 200, k: int = 5, seed: int = 0,
-                 noise_levels_m=NOISE_LEVELS_M, cutoffs_hz=CUTOFFS_HZ, log=None) -> dict:
+                 noise_levels_m=NOISE_LEVELS_M, cutoffs_hz=CUTOFFS_HZ, log=None, n_jobs: int = 1) -> dict:
     """The policy's part of the sweep: ``{"cells": [...], "recorded_derivatives": {...}, "n_trials",
     "trial_ids"}``. ``trials``: the policy's trial table (the simulator's, with its own derivative
     columns); :func:`policy_recordings` takes ``n_trials`` of its survivors, :func:`add_marker_noise`
     puts each level on their CoM (the same draws, scaled), and each cell is :func:`decode_recordings`
     with the robot's decoder ``params`` at each cut-off. ``recorded_derivatives``: the same trials
-    decoded from the simulator's velocity and acceleration (no loader, no noise), Table II's reading."""
+    decoded from the simulator's velocity and acceleration (no loader, no noise), Table II's reading.
+    ``n_jobs``: local processes for the cells (:func:`decode_cells`; -1: all cores)."""
     from ..decoding.fit import decode_frame
 
     clean = policy_recordings(trials, n_trials, seed)
     ids = [int(i) for i in clean["trial_id"].unique()]
     first = clean.loc[clean["trial_id"] == ids[0], "t"].to_numpy()
     rate = round(1.0 / float(np.median(np.diff(first))), 3)
-    truth = _totals(decode_frame(trials[trials["trial_id"].isin(ids)], k=k, seed=seed, params=params)["table"])
+    truth = _totals(decode_frame(trials[trials["trial_id"].isin(ids)], k=k, seed=seed, params=params,
+                                 n_jobs=n_jobs)["table"])
     if log:
         log(f"policy, recorded derivatives {truth}")
-    cells = []
+    cells, tasks = [], []
     for noise in noise_levels_m:
         table = add_marker_noise(clean, noise, seed)
         for cutoff in cutoffs_hz:
-            cell = dict(rate_hz=rate, noise_m=noise, cutoff_hz=cutoff, **decode_recordings(table, cutoff, params, k, seed))
-            cells.append(cell)
-            if log:
-                log(f"policy {cell}")
+            cells.append(dict(rate_hz=rate, noise_m=noise, cutoff_hz=cutoff))
+            tasks.append((table, cutoff, params))
+    for cell, got in zip(cells, decode_cells(tasks, k, seed, n_jobs)):
+        cell.update(got)
+        if log:
+            log(f"policy {cell}")
     return {"cells": cells, "recorded_derivatives": truth, "n_trials": len(ids), "trial_ids": ids}
 
 
+def decode_cells(tasks: list[tuple], k: int = 5, seed: int = 0, n_jobs: int = 1) -> list[dict]:
+    """:func:`decode_recordings` of each ``(table, cutoff_hz, params)`` task, in order: here
+    (``n_jobs == 1``) or one task per local process at a time (joblib, loky; -1: all cores). Each
+    cell is decoded alone, so the figures do not depend on ``n_jobs``."""
+    if n_jobs == 1 or len(tasks) < 2:
+        return [decode_recordings(table, cutoff, params, k, seed) for table, cutoff, params in tasks]
+    from joblib import Parallel, delayed
+
+    return list(Parallel(n_jobs=n_jobs, backend="loky")(delayed(decode_recordings)(table, cutoff, params, k, seed)
+                                                       for table, cutoff, params in tasks))
+
+
 def sweep(n_synthetic: int = 30, n_surrogate: int = 60, k: int = 5, seed: int = 0,
-          noise_levels_m=NOISE_LEVELS_M, rates_hz=RATES_HZ, cutoffs_hz=CUTOFFS_HZ, log=None) -> dict:
+          noise_levels_m=NOISE_LEVELS_M, rates_hz=RATES_HZ, cutoffs_hz=CUTOFFS_HZ, log=None, n_jobs: int = 1) -> dict:
     """The study's cells of the first two sources: ``{"synthetic": [cell...], "surrogate": [cell...]}``,
     each cell the source's settings (``rate_hz``, ``noise_m``, ``cutoff_hz``) and
     :func:`decode_recordings`'s figures. The synthetic trials of one rate are the same at every noise
     level, and so are the noise draws (scaled); so are the surrogate's trials. The policy's cells:
-    :func:`policy_cells`."""
+    :func:`policy_cells`. ``n_jobs``: local processes for the cells (:func:`decode_cells`)."""
     out: dict[str, list] = {"synthetic": [], "surrogate": []}
+    cells, tasks = [], []
     for rate in rates_hz:
         clean, _ = synthetic_recordings(n_synthetic, rate, seed=seed + 1)
         for noise in noise_levels_m:
             table = add_marker_noise(clean, noise, seed)
             for cutoff in cutoffs_hz:
-                cell = dict(rate_hz=rate, noise_m=noise, cutoff_hz=cutoff,
-                            **decode_recordings(table, cutoff, synthetic_params(rate), k, seed))
-                out["synthetic"].append(cell)
-                if log:
-                    log(f"synthetic {cell}")
+                cells.append(("synthetic", dict(rate_hz=rate, noise_m=noise, cutoff_hz=cutoff)))
+                tasks.append((table, cutoff, synthetic_params(rate)))
     for noise in noise_levels_m:
         table = surrogate_recordings(n_surrogate, noise, seed)
         for cutoff in cutoffs_hz:
-            cell = dict(rate_hz=25.0, noise_m=noise, cutoff_hz=cutoff, **decode_recordings(table, cutoff, None, k, seed))
-            out["surrogate"].append(cell)
-            if log:
-                log(f"surrogate {cell}")
+            cells.append(("surrogate", dict(rate_hz=25.0, noise_m=noise, cutoff_hz=cutoff)))
+            tasks.append((table, cutoff, None))
+    for (source, cell), got in zip(cells, decode_cells(tasks, k, seed, n_jobs)):
+        cell.update(got)
+        out[source].append(cell)
+        if log:
+            log(f"{source} {cell}")
     return out
 
 
@@ -233,8 +250,9 @@ def write_sweep(path: str | os.PathLike, log=None, policy: dict | None = None, *
 
     from ..provenance import provenance, write_json
 
-    settings = {**{k: v.default for k, v in inspect.signature(sweep).parameters.items() if k != "log"}, **kwargs}
-    cells = sweep(log=log, **kwargs)
+    settings = {**{k: v.default for k, v in inspect.signature(sweep).parameters.items() if k not in ("log", "n_jobs")},
+                **{k: v for k, v in kwargs.items() if k != "n_jobs"}}  # how many processes ran it is not a setting
+    cells = sweep(log=log, **kwargs)  # kwargs may carry n_jobs
     if policy is not None:
         settings["n_policy"] = policy["n_trials"]
     return write_json(path, provenance(

@@ -117,7 +117,7 @@ def write_noise_robustness(s, trial_path: Path) -> Path:
 
     params = height_target(s).params()
     policy = nr.policy_cells(read_trials(trial_path), params, n_trials=s.noise_policy_trials, k=s.noise_k,
-                             seed=s.seed)
+                             seed=s.seed, n_jobs=-1)  # the cells on every core
     policy = {"source": relative(trial_path), "decoder": dataclasses.asdict(params), **policy}
     return nr.write_sweep(s.results / "noise_robustness.json", policy=policy, n_synthetic=s.noise_synthetic_trials,
-                          n_surrogate=s.noise_surrogate_trials, k=s.noise_k, seed=s.seed)
+                          n_surrogate=s.noise_surrogate_trials, k=s.noise_k, seed=s.seed, n_jobs=-1)

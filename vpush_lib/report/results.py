@@ -239,7 +239,7 @@ def controller_decoding(s: Settings) -> Path | None:
                                                       f"PD hold, each direction up to {s.matched_margin:g} x its own "
                                                       f"max impulse ({relative(hold)})")}
     validation.write_validation(cdf, out, cparams, k=_controller_k(s), seed=s.seed, n_synthetic=s.rung_a_trials,
-                             discrimination_measured=measured,
+                             discrimination_measured=measured, n_jobs=-1,
                              n_reference=s.rung_a_reference_trials,
                              decode_b=lambda: decoded(cpath, cparams, _controller_k(s), s.seed),
                              source=f"engineered controller, {s.controller_trials} trials over "

@@ -95,7 +95,7 @@ def t_f_recovery(res: dict, truth: pd.DataFrame) -> dict:
 
 
 def reference_rung(n_trials: int = 100, seed: int = 1, k: int = 5, fold_seed: int = 0,
-                   base: DecoderParams = DecoderParams()) -> dict:
+                   base: DecoderParams = DecoderParams(), n_jobs: int = 1) -> dict:
     """Rung (a) from the independent generator (:func:`vpush_lib.decoding.validation.reference_trials.reference_trials`):
     per generated reading, its ``n_trials`` trials decoded with each reading of ``base``
     (:data:`READINGS`), each with its Table II, :func:`t_f_recovery` and :func:`law_recovery`:
@@ -105,7 +105,7 @@ def reference_rung(n_trials: int = 100, seed: int = 1, k: int = 5, fold_seed: in
         df, truth = reference_trials(n_trials, reading=gen, seed=seed)
         out[gen] = {"t_f_range_s": {a: [float(truth[f"t_f_{a}"].min()), float(truth[f"t_f_{a}"].max())] for a in AXES}}
         for rd in READINGS:
-            res = decode_frame(df, k=k, seed=fold_seed, params=dataclasses.replace(base, reading=rd))
+            res = decode_frame(df, k=k, seed=fold_seed, params=dataclasses.replace(base, reading=rd), n_jobs=n_jobs)
             out[gen][rd] = {"table": res["table"], "t_f_recovery": t_f_recovery(res, truth),
                             "t_f_law_relative_error": law_recovery(res, truth)}
     return out
@@ -116,7 +116,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                      sole_half_m: tuple[float, float] | None = None, diagnose=None,
                      off_com_df: pd.DataFrame | None = None, off_com_source: str = "",
                      off_com_tracking: dict | None = None, decode_b=None, n_reference: int = 100,
-                     n_discrimination: int = 60, discrimination_measured: dict | None = None) -> dict:
+                     n_discrimination: int = 60, discrimination_measured: dict | None = None, n_jobs: int = 1) -> dict:
     """The decoder's validation ladder as JSON with provenance (``controller_decoding.json``):
 
     * ``rung_a``: ``n_synthetic`` trials of the paper's closed loop with a known ``t_f`` law
@@ -152,15 +152,19 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
       where it must and lost where it must; with ``discrimination_measured`` (``{name: (trials,
       source)}``, e.g. the PD hold's own trials) those sets beside the synthetic ones.
     ``decode_b``: a callable giving rung b's decoding (:func:`decode_frame` of ``controller_df`` with
-    ``controller_params``, ``k``, ``seed``), e.g. from a cache. Returns the record."""
+    ``controller_params``, ``k``, ``seed``), e.g. from a cache. ``n_jobs``: local processes for each
+    decoding (-1: all cores; the figures do not depend on it). Returns the record."""
     syn, truth = closed_loop_trials(n_synthetic, seed=1)
-    res_a = decode_frame(syn, k=k, seed=seed)
-    res_ap = decode_frame(syn, k=k, seed=seed, params=DecoderParams(x_start="push"))
-    res_b = decode_frame(controller_df, k=k, seed=seed, params=controller_params) if decode_b is None else decode_b()
-    res_bp = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="push"))
-    res_e = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="end"))
+    res_a = decode_frame(syn, k=k, seed=seed, n_jobs=n_jobs)
+    res_ap = decode_frame(syn, k=k, seed=seed, params=DecoderParams(x_start="push"), n_jobs=n_jobs)
+    res_b = (decode_frame(controller_df, k=k, seed=seed, params=controller_params, n_jobs=n_jobs) if decode_b is None
+             else decode_b())
+    res_bp = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="push"),
+                          n_jobs=n_jobs)
+    res_e = decode_frame(controller_df, k=k, seed=seed, params=dataclasses.replace(controller_params, x_start="end"),
+                         n_jobs=n_jobs)
     res_ba = decode_frame(controller_df, k=k, seed=seed,
-                          params=dataclasses.replace(controller_params, reading="arrival_time"))
+                          params=dataclasses.replace(controller_params, reading="arrival_time"), n_jobs=n_jobs)
     kept_ba = res_ba["fits"][res_ba["fits"]["kept"]]
     t_true = truth.set_index("trial_id")["t_f_x"]
     missed = []  # rung (a) trials the default model misses at their true t_f, and how near the threshold
@@ -194,7 +198,7 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
         diagnosis["loss_sources"] = diagnose(res_b)
     extra = {}
     if off_com_df is not None:
-        res_o = decode_other_set(res_b, off_com_df)
+        res_o = decode_other_set(res_b, off_com_df, n_jobs=n_jobs)
         extra["rung_b_off_com"] = {"source": off_com_source, "n_trials": int(off_com_df["trial_id"].nunique()),
                                    "n_survived_decoded": len(res_o["trials"]),
                                    "table": res_o["table"], "link_split": link_split(res_o, off_com_df),
@@ -210,11 +214,11 @@ def write_validation(controller_df: pd.DataFrame, path, controller_params: Decod
                              "n_survived_decoded": len(res_b["trials"]), "table": res_b["table"]},
                      rung_b_x_start_push={"table": res_bp["table"]},
                      rung_b_x_start_end={"table": res_e["table"]}, rung_b_diagnosis=diagnosis,
-                     rung_a_reference=reference_rung(n_reference, seed=1, k=k, fold_seed=seed),
+                     rung_a_reference=reference_rung(n_reference, seed=1, k=k, fold_seed=seed, n_jobs=n_jobs),
                      rung_b_arrival_time={"table": res_ba["table"], "in_sample_t_f_x_median_s":
                                           float(kept_ba[kept_ba["axis"] == "x"]["t_f"].median())}, **extra)
     if n_discrimination > 0:
         rec["rung_discrimination"] = discrimination_rung(n_discrimination, seed=1, k=k, fold_seed=seed,
-                                                         measured=discrimination_measured)
+                                                         measured=discrimination_measured, n_jobs=n_jobs)
     write_json(path, rec)
     return rec
