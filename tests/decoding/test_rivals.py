@@ -169,6 +169,10 @@ def test_the_discrimination_rung_records_who_won_and_whether_it_should():
             pooled = {m: v[axis]["cross_validated"]["pooled"] for m, v in s["models"].items()}
             assert s["winner"][axis] == max(pooled, key=pooled.get)
             assert s["mjmpc_wins"][axis] == (s["winner"][axis] == "mjmpc")
+            gap, rivals = s["mjmpc_gap"][axis], {m: v for m, v in pooled.items() if m != "mjmpc"}
+            assert gap["versus"] == max(rivals, key=rivals.get)  # the MJMPC against its best rival,
+            assert gap["gap"] == pytest.approx(pooled["mjmpc"] - rivals[gap["versus"]])  # as the table pools
+            assert s["told_apart"][axis] == gap["told_apart"]
         assert s["met"], (name, s["winner"])
     assert rung["all_met"]
 
@@ -200,3 +204,26 @@ def test_the_ladder_file_holds_the_discrimination_rung(tmp_path, monkeypatch):
     validation.write_validation(df, tmp_path / "v.json", decoder.DecoderParams(), k=3, n_synthetic=12, n_reference=6,
                              n_discrimination=9)
     assert json.loads((tmp_path / "v.json").read_text())["rung_discrimination"] == {"n_trials": 9, "k": 3}
+
+
+def test_the_pooled_gap_is_a_paired_bootstrap_over_the_common_trials():
+    """pooled_gap by hand on a 3-trial frame: two decodings' held-out R^2 and the trials' SST give
+    gap = (sum SSE_b - sum SSE_a) / sum SST; identical decodings have a zero interval (not told apart),
+    and one decoding far ahead on every trial is told apart."""
+    df, _ = rival_trials(3, kind="pd", seed=4, noise_m=1e-4)
+    trials = trials_from_frame(df)
+    ids = [tr.start.trial_id for tr in trials]
+
+    def res(r2s):
+        return {"trials": trials, "cv": pd.DataFrame({"trial_id": ids, "axis": "x", "r2_cv": r2s})}
+
+    sst = fit_module.sst_by_trial(trials)
+    w = np.array([sst[(i, "x")] for i in ids])
+    a, b = np.array([0.9, 0.5, 0.8]), np.array([0.7, 0.6, 0.1])
+    got = discrimination.pooled_gap(res(a), res(b), "x")
+    assert got["n"] == 3 and got["gap"] == pytest.approx(((1 - b) * w).sum() / w.sum() - ((1 - a) * w).sum() / w.sum())
+    assert got["ci95"][0] <= got["gap"] <= got["ci95"][1]
+    same = discrimination.pooled_gap(res(a), res(a), "x")
+    assert same["gap"] == 0.0 and same["ci95"] == [0.0, 0.0] and not same["told_apart"]
+    assert discrimination.pooled_gap(res(a), res(a - 0.5), "x")["told_apart"]
+    assert discrimination.pooled_gap(res(a), res(b), "z") == {"gap": None, "ci95": None, "n": 0, "told_apart": False}

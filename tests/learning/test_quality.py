@@ -174,3 +174,29 @@ def test_the_standing_height_and_sway_read_the_second_half_of_an_unpushed_trace(
     assert q.com_travel(tr) == pytest.approx([0.004, 0.0, 0.02])
     tr["fell"] = True
     assert q.standing_height(tr) is None
+
+
+def test_the_anatomy_of_a_fall_without_a_step():
+    """A made-up forward fall 1.5 s after a push at 1 s: both feet stay loaded, the left sole's
+    reference point rises 12 cm while loaded (tipping onto its toe), the right one's 24 cm only while
+    unloaded (does not count); and a survived push with one step."""
+    n, dt = 64, 0.04
+    t = np.arange(n) * dt  # the push at sample 25 (1.0 s), the fall at the last sample (2.52 s)
+    contact = np.ones((n, 2), bool)
+    soles = np.zeros((n, 2, 3))
+    soles[:, 0, 2] = np.clip((t - 1.0) * 0.1, 0.0, 0.12)
+    soles[:, 1, 2] = 0.01  # already 1 cm up at the push: the rise is from there
+    soles[40:45, 1, 2] = 0.25  # a swing: higher than the tipping sole, but unloaded
+    contact[40:45, 1] = False
+    com = np.zeros((n, 3))
+    com[25:, 0] = np.linspace(0.0, 0.9, n - 25)
+    com[25:, 1] = np.linspace(0.0, 0.12, n - 25)
+    fall = q.fall_anatomy({"t": t, "contact": contact, "soles": soles, "com": com, "fell": True}, 1.0)
+    assert fall["fell"] and fall["fell_after_s"] == pytest.approx(t[-1] - 1.0)
+    assert fall["lift_offs"] == 1 and fall["both_loaded_at_end"]
+    assert fall["loaded_sole_rise_m"] == pytest.approx(0.12)  # not the unloaded right sole's 24 cm
+    assert fall["com_travel_m"] == pytest.approx(np.hypot(0.9, 0.12))
+    stood = q.fall_anatomy({"t": t, "contact": contact, "soles": np.zeros((n, 2, 3)), "com": com, "fell": False}, 1.0)
+    assert stood["fell_after_s"] is None and stood["loaded_sole_rise_m"] == 0.0
+    with pytest.raises(ValueError, match="push_time_s=9.0"):
+        q.fall_anatomy({"t": t, "contact": contact, "soles": soles, "com": com, "fell": True}, 9.0)

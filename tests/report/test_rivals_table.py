@@ -60,3 +60,13 @@ def test_the_discrimination_finding_says_when_a_pair_cannot_be_told_apart():
     text = discrimination_finding(rung)
     assert "pd trials (made by pd, expected: mjmpc does not win): won by X mjmpc, Z pd - not as expected" in text
     assert "cannot tell the pair apart" in text and discrimination_finding(None) is None
+    # won as expected, but on X by a margin whose bootstrap interval holds 0: said so
+    gap = {"x": {"versus": "lqr", "gap": -0.013, "ci95": [-0.05, 0.02], "n": 145, "told_apart": False},
+           "z": {"versus": "lqr", "gap": -0.44, "ci95": [-0.7, -0.2], "n": 145, "told_apart": True}}
+    held = {"all_met": True, "sets": {"pd_hold": {"winner": {"x": "lqr", "z": "lqr"}, "made_by": "the PD hold",
+                                                  "expected": "mjmpc does not win", "met": True, "mjmpc_gap": gap}}}
+    text = discrimination_finding(held)
+    assert "X -0.01 (95 % -0.05 to +0.02), Z -0.44 (95 % -0.70 to -0.20)" in text
+    assert "cannot be told apart, on pd hold X (MJMPC and lqr)" in text and "pd hold Z" not in text
+    gap["x"].update(ci95=[-0.03, -0.001], told_apart=True)
+    assert "tells these controllers apart" in discrimination_finding(held)

@@ -18,7 +18,9 @@ stamping, on the environment's 25 Hz ``info`` (world frame, SI units):
   :data:`FLOOR_IMPULSE_NS` push from each side (:func:`com_peak`, :func:`floor_block`): the
   smallest motion a decoding of this policy can read above its stance;
 * **steps against impulse**: lift-offs, flights and time to rest for pushes of :data:`SWEEP_IMPULSES_NS`
-  forward and backward (:func:`step_sweep`).
+  forward and backward (:func:`step_sweep`);
+* **how a push ends** (:func:`fall_anatomy`): lift-offs after it, when the robot fell, whether both
+  feet were still loaded then, and how far a loaded sole rose (a foot tipping onto its toe or heel).
 
 :func:`quality` runs the quiet stance (10 s) and pelvis pushes of :data:`IMPULSES_NS` in the four
 directions of :data:`~vpush_lib.sim.pushes.DIRECTIONS`; :func:`targets` scores a quality block
@@ -38,7 +40,7 @@ __all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARG
            "evaluation_targets", "trace", "lift_offs", "path_length",
            "flights", "at_rest", "high_frequency_share", "asymmetry", "quality", "targets", "make_env",
            "FLOOR_IMPULSE_NS", "SWEEP_IMPULSES_NS", "standing_height", "com_travel", "rest_mask", "rest_time", "com_peak", "floor_block", "step_sweep",
-           "SHIPPING_TARGETS", "shipping_targets"]
+           "SHIPPING_TARGETS", "shipping_targets", "fall_anatomy", "push_duration"]
 
 #: The pelvis pushes of the quality block (N s): small, medium (about the PD hold's forward limit)
 #: and large (twice it).
@@ -190,7 +192,8 @@ def com_peak(tr: dict[str, Any], push_time_s: float) -> list[float]:
     return [float(v) for v in np.abs(com[i0 + 1:] - com[i0]).max(axis=0)]
 
 
-def _push_duration(env) -> float:
+def push_duration(env) -> float:
+    """The length (s) of a push in ``env``: its lab configuration's ``push_duration_s``, else the study's 0.1 s."""
     lab = getattr(env, "lab", None)
     return lab.push_duration_s if lab is not None else 0.1  # each preset's own push length
 
@@ -201,7 +204,7 @@ def floor_block(policy: Callable[[np.ndarray], np.ndarray], env, impulse_ns: flo
     each of the four sides, per side and axis, and per axis the largest over the sides (``peak_m``)."""
     per = {}
     for name, deg in DIRECTIONS.items():
-        tr = trace(policy, env, [Push(float(impulse_ns), deg, "pelvis", PUSH_TIME_S, _push_duration(env))],
+        tr = trace(policy, env, [Push(float(impulse_ns), deg, "pelvis", PUSH_TIME_S, push_duration(env))],
                    PUSH_TIME_S + after_s)
         per[name] = {"survived": not tr["fell"], "peak_m": com_peak(tr, PUSH_TIME_S)}
     peak = np.max([v["peak_m"] for v in per.values()], axis=0)
@@ -217,12 +220,31 @@ def step_sweep(policy: Callable[[np.ndarray], np.ndarray], env, impulses_ns=SWEE
     rows = []
     for name in directions:
         for j in impulses_ns:
-            tr = trace(policy, env, [Push(float(j), DIRECTIONS[name], "pelvis", PUSH_TIME_S, _push_duration(env))],
+            tr = trace(policy, env, [Push(float(j), DIRECTIONS[name], "pelvis", PUSH_TIME_S, push_duration(env))],
                        PUSH_TIME_S + after_s)
             rows.append({"impulse_ns": float(j), "direction": name, "survived": not tr["fell"],
                          "steps": lift_offs(tr["contact"]), "flights": flights(tr["contact"]),
                          "at_rest": at_rest(tr, PUSH_TIME_S + after_s), "rest_time_s": rest_time(tr, PUSH_TIME_S)})
     return rows
+
+
+def fall_anatomy(tr: dict[str, Any], push_time_s: float) -> dict[str, Any]:
+    """How the episode of trace ``tr`` (:func:`trace`) ended after the push at ``push_time_s`` (s):
+    ``fell``; ``fell_after_s`` (s from the push to the fall; ``None``: it stood); ``lift_offs`` after
+    the push (:func:`lift_offs`); ``both_loaded_at_end`` (both feet loaded at the last sample: a fall
+    without a step ends so); ``loaded_sole_rise_m``: the largest rise (m) of a sole's reference point
+    above its height at the push while that foot stays loaded (a foot tipping onto an edge of its
+    sole); ``com_travel_m``: the CoM's horizontal displacement from the push to the last sample (m)."""
+    t = np.asarray(tr["t"], dtype=float)
+    i0 = int(np.searchsorted(t, push_time_s))
+    if i0 >= len(t):
+        raise ValueError(f"fall_anatomy: push_time_s={push_time_s} is after the trace's end ({t[-1]:.3f} s)")
+    contact, soles, com = np.asarray(tr["contact"], bool), np.asarray(tr["soles"], float), np.asarray(tr["com"], float)
+    rise = (soles[i0:, :, 2] - soles[i0, :, 2]) * contact[i0:]
+    return {"fell": bool(tr["fell"]), "fell_after_s": float(t[-1] - push_time_s) if tr["fell"] else None,
+            "lift_offs": lift_offs(contact[i0:]), "both_loaded_at_end": bool(contact[-1].all()),
+            "loaded_sole_rise_m": float(max(0.0, rise.max())),
+            "com_travel_m": float(np.linalg.norm(com[-1, :2] - com[i0, :2]))}
 
 
 def high_frequency_share(q_target: np.ndarray, rate_hz: float, cutoff_hz: float = 2.0) -> float:
@@ -257,7 +279,7 @@ def quality(policy: Callable[[np.ndarray], np.ndarray], env, impulses: dict[str,
                          "com_travel_m": com_travel(quiet)},
         "pushes": {}, "impulses_ns": dict(impulses), "push_time_s": PUSH_TIME_S, "rest_after_s": REST_AFTER_S,
     }
-    duration = _push_duration(env)
+    duration = push_duration(env)
     targets_q = [quiet["q_target"]]
     n_flight = n_trials = 0
     for size, j in impulses.items():

@@ -90,14 +90,29 @@ def rivals_finding(table_ii: dict[str, Any], min_n: int = MIN_DECODED) -> str | 
 
 def discrimination_finding(rung: dict[str, Any] | None) -> str | None:
     """The discrimination rung's outcome (``controller_decoding.json``'s ``rung_discrimination``): per
-    set, the winner of each axis against what was expected, and which pairs it cannot tell apart."""
+    set, the winner of each axis against what was expected, the MJMPC's pooled R^2 against its best
+    rival with the bootstrap interval (``mjmpc_gap``, where the file has it), and which pairs it cannot
+    tell apart: a set not won as expected, or an interval that holds 0."""
     if not rung:
         return None
-    lines = []
+    lines, ties = [], []
     for name, s in rung["sets"].items():
+        label = name.replace("_", " ")
         won = ", ".join(f"{a.upper()} {s['winner'][a]}" for a in ("x", "z"))
-        lines.append(f"{name.replace('_', ' ')} trials (made by {s['made_by']}, expected: {s['expected']}): won by "
-                     f"{won}{'' if s['met'] else ' - not as expected'}")
-    verdict = ("every set was won as expected, so the comparison tells these controllers apart" if rung.get("all_met")
+        gaps = []
+        for a, g in (s.get("mjmpc_gap") or {}).items():
+            if g.get("gap") is None:
+                continue
+            gaps.append(f"{a.upper()} {g['gap']:+.2f} (95 % {g['ci95'][0]:+.2f} to {g['ci95'][1]:+.2f})")
+            if not g["told_apart"]:
+                ties.append(f"{label} {a.upper()} (MJMPC and {g['versus']})")
+        gap_text = f"; the MJMPC's pooled R^2 less its best rival's: {', '.join(gaps)}" if gaps else ""
+        lines.append(f"{label} trials (made by {s['made_by']}, expected: {s['expected']}): won by "
+                     f"{won}{'' if s['met'] else ' - not as expected'}{gap_text}")
+    verdict = ("every set was won as expected" if rung.get("all_met")
                else "some set was not won as expected: on those trials the comparison cannot tell the pair apart")
+    if ties:
+        verdict += "; the bootstrap interval holds 0, so the pair cannot be told apart, on " + ", ".join(ties)
+    elif rung.get("all_met"):
+        verdict += ", each by a margin whose bootstrap interval excludes 0, so the comparison tells these controllers apart"
     return "Discrimination rung: " + "; ".join(lines) + f". {verdict[0].upper()}{verdict[1:]}."

@@ -21,22 +21,25 @@ Every registered decoder (:mod:`.registry`) decodes each set as Table II does
 (:func:`~.fit.decode_frame`: in-sample fit per trial, k-fold laws fitted on the training folds
 only, the same folds for all). Per set, model and axis the cross-validated R^2 of the total in
 three readings (:func:`~.scores.readings`: mean +- std, median, pooled); the winner of an axis is
-the model with the highest pooled cross-validated R^2.
+the model with the highest pooled cross-validated R^2. Whether the MJMPC and its best rival are told
+apart on an axis is a paired bootstrap over the trials (:func:`pooled_gap`): the 95 % interval of
+the difference of their pooled R^2 excludes 0.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 
 from ...errors import ParameterError
-from ..fit import decode_frame
+from ..fit import decode_frame, sst_by_trial
 from ..params import DecoderParams
 from ..registry import MODELS, decoder
 from ..scores import AXES
 from .reference_trials import reference_trials
 from .rival_trials import rival_trials
 
-__all__ = ["SETS", "MEASURED", "EXPECTED", "discrimination_sets", "score_models", "discrimination_rung"]
+__all__ = ["SETS", "MEASURED", "EXPECTED", "discrimination_sets", "pooled_gap", "score_models", "discrimination_rung"]
 
 #: The rung's synthetic sets, and for each the model that made it.
 SETS = {"minimum_jerk": "mjmpc", "pd": "pd", "lqr": "lqr"}
@@ -59,16 +62,42 @@ def discrimination_sets(n_trials: int = 60, seed: int = 1, noise_m: float = 1e-4
     return out
 
 
+def pooled_gap(res_a: dict, res_b: dict, axis: str, n_boot: int = 2000, seed: int = 0) -> dict:
+    """The pooled cross-validated R^2 of decoding ``res_a`` less that of ``res_b`` (two
+    :func:`~.fit.decode_frame` results of the same trials) on ``axis``, over the trials both scored,
+    with a paired bootstrap over those trials (``n_boot`` resamples, ``seed``): ``{"gap", "ci95":
+    [lo, hi], "n", "told_apart"}``, ``told_apart`` when the interval excludes 0 (``gap`` ``None``
+    and not told apart below 2 common trials). Per trial ``SSE_i = (1 - R^2_i) SST_i``, so that
+    ``gap = (sum SSE_b - sum SSE_a) / sum SST`` over a resample."""
+    sst = sst_by_trial(res_a["trials"])
+    a, b = ({int(r.trial_id): float(r.r2_cv) for r in res["cv"][res["cv"]["axis"] == axis].itertuples()}
+            for res in (res_a, res_b))
+    ids = sorted(set(a) & set(b))
+    if len(ids) < 2:
+        return {"gap": None, "ci95": None, "n": len(ids), "told_apart": False}
+    w = np.array([sst[(i, axis)] for i in ids])
+    sse_a, sse_b = (1.0 - np.array([a[i] for i in ids])) * w, (1.0 - np.array([b[i] for i in ids])) * w
+    idx = np.random.default_rng(seed).integers(0, len(ids), size=(n_boot, len(ids)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        boots = (sse_b[idx].sum(axis=1) - sse_a[idx].sum(axis=1)) / w[idx].sum(axis=1)
+    lo, hi = (float(v) for v in np.nanquantile(boots, [0.025, 0.975]))
+    return {"gap": float((sse_b.sum() - sse_a.sum()) / w.sum()), "ci95": [lo, hi], "n": len(ids),
+            "told_apart": bool(lo > 0.0 or hi < 0.0)}
+
+
 def score_models(df, models=MODELS, k: int = 5, seed: int = 0, params: DecoderParams = DecoderParams(),
                  n_jobs: int = 1) -> dict:
     """Each model of ``models`` decoding ``df`` (:func:`~.fit.decode_frame`): ``{"models": {name:
     {"parameter", "unit", axis: {"n", "in_sample", "cross_validated"}}}, "winner": {axis: name}}``
     with the readings of the total (``in_sample``, ``cross_validated``: mean, std, median, pooled);
-    the winner of an axis has the highest pooled cross-validated R^2 (``None``: no model scored)."""
+    the winner of an axis has the highest pooled cross-validated R^2 (``None``: no model scored);
+    ``mjmpc_gap`` (with the MJMPC among ``models``): per axis its :func:`pooled_gap` over the best of the
+    other models (``versus``): > 0 where the MJMPC is ahead."""
     out: dict = {"models": {}}
+    results = {}
     for name in models:
         dec = decoder(name, params)
-        res = decode_frame(df, k=k, seed=seed, params=params, n_jobs=n_jobs, decoder=dec)
+        res = results[name] = decode_frame(df, k=k, seed=seed, params=params, n_jobs=n_jobs, decoder=dec)
         row = {"parameter": dec.parameter, "unit": dec.unit}
         for axis in AXES:
             tot = res["table"][axis]["total"]
@@ -79,6 +108,14 @@ def score_models(df, models=MODELS, k: int = 5, seed: int = 0, params: DecoderPa
         scored = {n: m[axis]["cross_validated"]["pooled"] for n, m in out["models"].items()
                   if m[axis]["cross_validated"].get("pooled") is not None}
         out["winner"][axis] = max(scored, key=scored.get) if scored else None
+    rivals = [n for n in models if n != "mjmpc"]
+    if "mjmpc" in results and rivals:
+        out["mjmpc_gap"] = {}
+        for axis in AXES:
+            pooled = {n: out["models"][n][axis]["cross_validated"].get("pooled") for n in rivals}
+            scored = {n: v for n, v in pooled.items() if v is not None}
+            best = max(scored, key=scored.get) if scored else rivals[0]
+            out["mjmpc_gap"][axis] = {"versus": best, **pooled_gap(results["mjmpc"], results[best], axis)}
     return out
 
 
@@ -88,8 +125,10 @@ def discrimination_rung(n_trials: int = 60, seed: int = 1, k: int = 5, fold_seed
     """The rung (module docstring; ``sets``: which of :data:`SETS`; ``measured``: ``{name: (trials,
     source)}`` of :data:`MEASURED`'s sets): per set its :func:`score_models`, what made it (``made_by``),
     what the MJMPC must do (``expected``), per axis whether the MJMPC won (``mjmpc_wins``) and whether
-    the truth's model won (``true_model_wins``; ``None`` for a measured set) and whether the expectation
-    is met on both axes (``met``); a measured set also its ``source`` and ``n_trials``; ``all_met``."""
+    the truth's model won (``true_model_wins``; ``None`` for a measured set), whether the expectation
+    is met on both axes (``met``: by the winner) and whether the MJMPC and its best rival are told
+    apart (``told_apart``, per axis: :func:`pooled_gap`); a measured set also its ``source`` and
+    ``n_trials``; ``all_met``."""
     unknown = sorted(set(measured or {}) - set(MEASURED))
     if unknown:
         raise ParameterError(f"discrimination_rung: measured sets {unknown} are unknown; allowed: {sorted(MEASURED)}")
@@ -103,7 +142,8 @@ def discrimination_rung(n_trials: int = 60, seed: int = 1, k: int = 5, fold_seed
         want = EXPECTED[name] == "mjmpc wins"
         got.update(made_by=made_by, expected=EXPECTED[name], mjmpc_wins=wins,
                    true_model_wins=None if source is not None else {a: got["winner"][a] == made_by for a in AXES},
-                   met=all(w == want for w in wins.values()))
+                   met=all(w == want for w in wins.values()),
+                   told_apart={a: got["mjmpc_gap"][a]["told_apart"] for a in AXES})
         if source is not None:
             got.update(source=source, n_trials=int(df["trial_id"].nunique()))
         out["sets"][name] = got
