@@ -9,7 +9,8 @@ Each policy (a policy folder, or ``lab-pd``, the lab's PD hold) takes one pelvis
 (:func:`vpush_lib.learning.quality.trace`); each episode is summarised by
 :func:`vpush_lib.learning.quality.fall_anatomy`: lift-offs, when it fell, whether both feet were still
 loaded at the fall, how far a loaded sole rose (a foot tipping onto its toe or heel), the CoM's travel.
-Per policy and direction, ``no_step_falls``: the falls with no lift-off and both feet loaded.
+Per policy and direction (``summary``): the falls, those with no lift-off and both feet loaded
+(``no_step_falls``), the longest step along the push and when each fall's first lift-off came.
 """
 
 from __future__ import annotations
@@ -49,13 +50,16 @@ def main(argv: list[str] | None = None) -> dict:
                 for j in impulses:
                     push = Push(j, deg, "pelvis", quality.PUSH_TIME_S, quality.push_duration(env))
                     tr = quality.trace(pol, env, [push], quality.PUSH_TIME_S + 3.0)
-                    rows.append({"impulse_ns": j, "direction": direction, **quality.fall_anatomy(tr, quality.PUSH_TIME_S)})
+                    rows.append({"impulse_ns": j, "direction": direction, **quality.fall_anatomy(tr, quality.PUSH_TIME_S, deg)})
                     print(name, rows[-1], flush=True)
         finally:
             env.close()
-        out[name] = {"rows": rows, "no_step_falls": {
-            d: sum(r["fell"] and r["lift_offs"] == 0 and r["both_loaded_at_end"] for r in rows if r["direction"] == d)
-            for d in DIRECTIONS}, "falls": {d: sum(r["fell"] for r in rows if r["direction"] == d) for d in DIRECTIONS}}
+        by = {d: [r for r in rows if r["direction"] == d] for d in DIRECTIONS}
+        out[name] = {"rows": rows, "summary": {d: {
+            "falls": sum(r["fell"] for r in rs),
+            "no_step_falls": sum(r["fell"] and r["lift_offs"] == 0 and r["both_loaded_at_end"] for r in rs),
+            "longest_step_m": max((r["longest_step_m"] for r in rs), default=0.0),
+            "first_lift_after_s_in_falls": [r["first_lift_after_s"] for r in rs if r["fell"]]} for d, rs in by.items()}}
     write_json(OUT, provenance({"policies": args.policies.split(","), "impulses_ns": impulses,
                                 "push_time_s": quality.PUSH_TIME_S, "watch_s": 3.0}, seed=0, policies=out))
     print(OUT)

@@ -188,15 +188,20 @@ def test_the_anatomy_of_a_fall_without_a_step():
     soles[:, 1, 2] = 0.01  # already 1 cm up at the push: the rise is from there
     soles[40:45, 1, 2] = 0.25  # a swing: higher than the tipping sole, but unloaded
     contact[40:45, 1] = False
+    soles[45:, 1, 0] = 0.18  # it lands 18 cm ahead (along the push, direction 0) and 5 cm aside
+    soles[45:, 1, 1] = 0.05
     com = np.zeros((n, 3))
     com[25:, 0] = np.linspace(0.0, 0.9, n - 25)
     com[25:, 1] = np.linspace(0.0, 0.12, n - 25)
     fall = q.fall_anatomy({"t": t, "contact": contact, "soles": soles, "com": com, "fell": True}, 1.0)
     assert fall["fell"] and fall["fell_after_s"] == pytest.approx(t[-1] - 1.0)
     assert fall["lift_offs"] == 1 and fall["both_loaded_at_end"]
+    assert fall["first_lift_after_s"] == pytest.approx(t[40] - 1.0) and fall["longest_step_m"] == pytest.approx(0.18)
+    assert q.fall_anatomy({"t": t, "contact": contact, "soles": soles, "com": com, "fell": True}, 1.0,
+                          direction_deg=180.0)["longest_step_m"] == pytest.approx(-0.18)  # against a backward push
     assert fall["loaded_sole_rise_m"] == pytest.approx(0.12)  # not the unloaded right sole's 24 cm
     assert fall["com_travel_m"] == pytest.approx(np.hypot(0.9, 0.12))
     stood = q.fall_anatomy({"t": t, "contact": contact, "soles": np.zeros((n, 2, 3)), "com": com, "fell": False}, 1.0)
-    assert stood["fell_after_s"] is None and stood["loaded_sole_rise_m"] == 0.0
+    assert stood["fell_after_s"] is None and stood["loaded_sole_rise_m"] == 0.0 and stood["longest_step_m"] == 0.0
     with pytest.raises(ValueError, match="push_time_s=9.0"):
         q.fall_anatomy({"t": t, "contact": contact, "soles": soles, "com": com, "fell": True}, 9.0)

@@ -228,21 +228,38 @@ def step_sweep(policy: Callable[[np.ndarray], np.ndarray], env, impulses_ns=SWEE
     return rows
 
 
-def fall_anatomy(tr: dict[str, Any], push_time_s: float) -> dict[str, Any]:
-    """How the episode of trace ``tr`` (:func:`trace`) ended after the push at ``push_time_s`` (s):
-    ``fell``; ``fell_after_s`` (s from the push to the fall; ``None``: it stood); ``lift_offs`` after
-    the push (:func:`lift_offs`); ``both_loaded_at_end`` (both feet loaded at the last sample: a fall
-    without a step ends so); ``loaded_sole_rise_m``: the largest rise (m) of a sole's reference point
-    above its height at the push while that foot stays loaded (a foot tipping onto an edge of its
-    sole); ``com_travel_m``: the CoM's horizontal displacement from the push to the last sample (m)."""
+def fall_anatomy(tr: dict[str, Any], push_time_s: float, direction_deg: float = 0.0) -> dict[str, Any]:
+    """How the episode of trace ``tr`` (:func:`trace`) ended after the push at ``push_time_s`` (s)
+    towards ``direction_deg`` (the force's heading): ``fell``; ``fell_after_s`` (s from the push to the
+    fall; ``None``: it stood); ``lift_offs`` after the push (:func:`lift_offs`); ``first_lift_after_s``
+    (s from the push to the first lift-off; ``None``: none); ``longest_step_m``: the largest
+    displacement of a sole along the push from a lift-off to its next touch-down (m; 0 without a
+    completed step, < 0 a step against the push); ``both_loaded_at_end`` (both feet loaded at the last
+    sample: a fall without a step ends so); ``loaded_sole_rise_m``: the largest rise (m) of a sole's
+    reference point above its height at the push while that foot stays loaded (a foot tipping onto an
+    edge of its sole); ``com_travel_m``: the CoM's horizontal displacement from the push to the last
+    sample (m)."""
     t = np.asarray(tr["t"], dtype=float)
     i0 = int(np.searchsorted(t, push_time_s))
     if i0 >= len(t):
         raise ValueError(f"fall_anatomy: push_time_s={push_time_s} is after the trace's end ({t[-1]:.3f} s)")
     contact, soles, com = np.asarray(tr["contact"], bool), np.asarray(tr["soles"], float), np.asarray(tr["com"], float)
+    u = np.array([np.cos(np.radians(direction_deg)), np.sin(np.radians(direction_deg))])
     rise = (soles[i0:, :, 2] - soles[i0, :, 2]) * contact[i0:]
+    first, longest = None, 0.0
+    for foot in (0, 1):
+        lifted = None
+        for i in range(max(i0, 1), len(t)):
+            if contact[i - 1, foot] and not contact[i, foot]:
+                lifted = i - 1
+                first = t[i] - push_time_s if first is None else min(first, t[i] - push_time_s)
+            elif lifted is not None and not contact[i - 1, foot] and contact[i, foot]:
+                step = float((soles[i, foot, :2] - soles[lifted, foot, :2]) @ u)
+                longest = step if abs(step) > abs(longest) else longest
+                lifted = None
     return {"fell": bool(tr["fell"]), "fell_after_s": float(t[-1] - push_time_s) if tr["fell"] else None,
-            "lift_offs": lift_offs(contact[i0:]), "both_loaded_at_end": bool(contact[-1].all()),
+            "lift_offs": lift_offs(contact[i0:]), "first_lift_after_s": None if first is None else float(first),
+            "longest_step_m": longest, "both_loaded_at_end": bool(contact[-1].all()),
             "loaded_sole_rise_m": float(max(0.0, rise.max())),
             "com_travel_m": float(np.linalg.norm(com[-1, :2] - com[i0, :2]))}
 
