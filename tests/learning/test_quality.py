@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from vpush_lib.errors import ParameterError
 from vpush_lib.learning import quality as q
 
 
@@ -203,5 +204,5 @@ def test_the_anatomy_of_a_fall_without_a_step():
     assert fall["com_travel_m"] == pytest.approx(np.hypot(0.9, 0.12))
     stood = q.fall_anatomy({"t": t, "contact": contact, "soles": np.zeros((n, 2, 3)), "com": com, "fell": False}, 1.0)
     assert stood["fell_after_s"] is None and stood["loaded_sole_rise_m"] == 0.0 and stood["longest_step_m"] == 0.0
-    with pytest.raises(ValueError, match="push_time_s=9.0"):
+    with pytest.raises(ParameterError, match="push_time_s=9.0"):
         q.fall_anatomy({"t": t, "contact": contact, "soles": soles, "com": com, "fell": True}, 9.0)

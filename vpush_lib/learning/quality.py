@@ -34,6 +34,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..sim.pushes import DIRECTIONS, Push
 
 __all__ = ["side_push_gait", "IMPULSES_NS", "PUSH_TIME_S", "REST_AFTER_S", "TARGETS", "EVALUATION_TARGETS",
@@ -242,7 +243,7 @@ def fall_anatomy(tr: dict[str, Any], push_time_s: float, direction_deg: float = 
     t = np.asarray(tr["t"], dtype=float)
     i0 = int(np.searchsorted(t, push_time_s))
     if i0 >= len(t):
-        raise ValueError(f"fall_anatomy: push_time_s={push_time_s} is after the trace's end ({t[-1]:.3f} s)")
+        raise ParameterError(f"fall_anatomy: push_time_s={push_time_s} is out of range: allowed up to the trace's end, {t[-1]:.3f} s")
     contact, soles, com = np.asarray(tr["contact"], bool), np.asarray(tr["soles"], float), np.asarray(tr["com"], float)
     u = np.array([np.cos(np.radians(direction_deg)), np.sin(np.radians(direction_deg))])
     rise = (soles[i0:, :, 2] - soles[i0, :, 2]) * contact[i0:]
