@@ -111,16 +111,16 @@ def policy_trials(s: Settings, off_com: bool = False) -> Path:
     return collect(resolve_policy(s.policy), cfg, out_dir=resolve(s.out_dir), progress=False)
 
 
-def matched_max_ns(s: Settings) -> tuple[float, float, float, float] | None:
+def matched_max_ns(s: Settings, of: str = "policy") -> tuple[float, float, float, float] | None:
     """The largest impulse (N s) of the policy's trials per direction (force forward, left, backward,
     right): ``s.matched_margin`` times the policy's max impulse there (its ``evaluation.json``), or
     ``None`` (the fixed range ``impulse_min..impulse_max``) when the margin is 0 or the policy has
-    no evaluation."""
+    no evaluation. ``of="pd_baseline"``: the same for the policy's PD hold, measured beside it."""
     from ..learning.policy_facts import max_impulse_by_direction
 
     if s.matched_margin <= 0.0:
         return None
-    found = max_impulse_by_direction(resolve_policy(s.policy))
+    found = max_impulse_by_direction(resolve_policy(s.policy), of=of)
     return None if found is None else tuple(round(s.matched_margin * v, 6) for v in found)  # type: ignore[return-value]
 
 
@@ -158,24 +158,20 @@ def pd_hold_trials_path(s: Settings) -> Path | None:
     policy's preset (``lab-pd`` for the lab's), ``s.pd_hold_trials`` pelvis pushes drawn as the
     policy's are, each direction's impulses up to ``s.matched_margin`` times the PD hold's own max
     impulse there (measured beside the policy: its ``evaluation.json``, ``pd_baseline``), the seed
-    after the quiet set's; ``None`` when 0 or when the evaluation lacks the PD hold's max impulse."""
+    after the quiet set's; ``None`` when 0, when ``s.matched_margin`` is 0 or when the evaluation lacks the PD
+    hold's max impulse."""
     from dataclasses import replace
 
     from ..learning import policies
-    from ..learning.policy_facts import max_impulse_by_direction
     from ..learning.presets import get_preset
     from ..trials.rollouts import collect
 
-    if s.pd_hold_trials <= 0:
+    by_dir = matched_max_ns(s, of="pd_baseline") if s.pd_hold_trials > 0 else None
+    if by_dir is None:
         return None
-    policy = resolve_policy(s.policy)
-    found = max_impulse_by_direction(policy, of="pd_baseline")
-    if found is None:
-        return None
-    by_dir = tuple(round(s.matched_margin * v, 6) for v in found)
     cfg = replace(policy_collect_config(s), n_trials=s.pd_hold_trials, impulse_range_ns=(s.impulse_min, max(by_dir)),
                   impulse_max_by_direction_ns=by_dir, seed=s.seed + 3)
-    spec = get_preset(policies.load(policy).preset).pd_spec
+    spec = get_preset(policies.load(resolve_policy(s.policy)).preset).pd_spec
     return collect(spec, cfg, out_dir=resolve(s.out_dir), progress=False)
 
 
