@@ -19,7 +19,12 @@ from .errors import MissingInputError
 #: The folder, under a results folder, of the second policy decoded as Table II decodes the shipped one
 #: (vpush_lib.report.results.second_policy_tables).
 SECOND_DIR = "second_policy"
-__all__ = ["ROOT", "LOCK", "CACHE", "RESULT_CHAPTERS", "SECOND_DIR", "RESULT_STEPS", "TRAIN_FILES", "MissingInputError", "resolve",
+#: The folder, under a results folder, of the previously shipped policy decoded alike
+#: (vpush_lib.report.results.previous_policy_tables).
+PREVIOUS_DIR = "previous_policy"
+#: Each policy decoded beside Table II: its results folder and the step of build_all that writes it.
+BESIDE_STEPS = {SECOND_DIR: "second_policy_tables", PREVIOUS_DIR: "previous_policy_tables"}
+__all__ = ["ROOT", "LOCK", "CACHE", "RESULT_CHAPTERS", "SECOND_DIR", "PREVIOUS_DIR", "BESIDE_STEPS", "RESULT_STEPS", "TRAIN_FILES", "MissingInputError", "resolve",
            "resolve_policy", "relative", "command_for", "require", "load_result", "read_lock", "lock_mismatches",
            "installed_from_lock"]
 
@@ -50,15 +55,14 @@ RESULT_CHAPTERS = {
     "wbc_eval.json": "07_wbc",
     "table_iii.json": "08_human",
     "noise_robustness.json": "08_human",
-    # the second policy, decoded as Table II decodes the shipped one (a folder of the results folder)
-    "second_policy/table_ii.json": "05_fit_tables",
-    "second_policy/tf_models.json": "05_fit_tables",
-    "second_policy/feasibility.json": "05_fit_tables",
-    "second_policy/fig10.json": "05_fit_tables",
+    # the second and the previous policy, each decoded as Table II decodes the shipped one (a folder of the
+    # results folder)
+    **{f"{d}/{f}": "05_fit_tables" for d in BESIDE_STEPS
+       for f in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")},
 }
 # The step of `vpush results --only STEP` that writes each result file (vpush_lib.report.results.RESULTS):
 # the decoder's four files come from one step.
-RESULT_STEPS = {name: "second_policy_tables" if name.startswith("second_policy/") else "decoder_tables"
+RESULT_STEPS = {name: BESIDE_STEPS[name.split("/")[0]] if "/" in name else "decoder_tables"
                 if name in ("table_ii.json", "tf_models.json", "feasibility.json", "fig10.json")
                 else name[:-5] for name in RESULT_CHAPTERS}
 TRAIN_FILES = ("model.zip", "vecnormalize.pkl", "provenance.json", "train_state.json", "training_log.csv")

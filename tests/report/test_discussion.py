@@ -55,6 +55,30 @@ def test_the_second_policy_bullet_reads_both_tables_and_says_which_way_they_poin
     assert "beats the constant on neither axis" in worse  # the calm policy's -3.0 < -1.0, not the stamper's
 
 
+def test_the_previous_policy_bullet_gives_each_policys_totals_and_the_change_between_them():
+    """The policy shipped before: each one's span, survivors and totals, and the change of the
+    cross-validated mean from the previous policy to the shipped one, per axis, from the files."""
+    from vpush_lib.report.discussion import previous_policy_bullet
+
+    def table(cv_x, cv_z, policy, top):
+        return {"paper_model": {a: {"total": {"cross_validated": {"mean": cv}, "null_constant_t_f": {"mean": -0.1}}}
+                                for a, cv in (("x", cv_x), ("z", cv_z))}, "n_trials": 40, "n_survived_decoded": 30,
+                "policy": policy, "environment": "lab", "impulse_range_ns": [0.0, top],
+                "trial_range": {"impulse_max_by_direction_ns": {"forward": top, "left": 90.0, "backward": 70.0,
+                                                                "right": 90.0}}}
+
+    def r2s(t, col):
+        return " / ".join("-" if t[a]["total"][col]["mean"] is None else f"{t[a]['total'][col]['mean']:.2f}"
+                          for a in ("x", "z"))
+
+    text = previous_policy_bullet(table(0.30, -0.20, "stepper", 150.0), table(0.10, 0.05, "stander", 55.0), r2s)
+    assert "`stepper (lab preset)`" in text and "`stander (lab preset)`" in text
+    assert text.index("stepper") < text.index("stander")  # the shipped one first
+    assert "0.30 / -0.20" in text and "0.10 / 0.05" in text and "150 / 90 / 70 / 90 N s" in text
+    assert "+0.20 on X and -0.25 on Z" in text
+    assert "changes by - on X" in previous_policy_bullet(table(None, 0.0, "a", 1.0), table(0.1, 0.0, "b", 1.0), r2s)
+
+
 def test_the_where_lost_bullet_reads_the_pre_push_height_variant():
     """Chapter V's 'where lost' bullet quotes the z_f-before-the-push variant of sensitivity.json when
     it is there: how much of Z's median the height target accounts for, and whether the plan then beats

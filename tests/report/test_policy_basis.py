@@ -167,3 +167,24 @@ def test_chapter_05_gives_the_three_readings_and_which_the_papers_likely_is():
     assert "mean -2.37 / -16.40, median 0.41 / -0.03, pooled 0.66 / 0.50." in text
     t2["paper_model"] = {"x": tot(-2.0, 0.4), "z": tot(-1.0, 0.1)}  # decoded before the pooled reading
     assert "pooled - / -" in readings_text(t2) and "decoded before it was recorded" in readings_text(t2)
+
+
+def test_chapter_05_sets_each_policy_decoded_beside_table_ii_beside_the_shipped_one():
+    """beside_section: a row per policy and axis (the shipped one first), a sentence per policy and each
+    one's own Table II; a policy not built (None) is left out, and with none built the section is empty."""
+    import copy
+
+    from vpush_lib.paths import ROOT, load_result
+    from vpush_lib.report.fit_tables import BESIDE, beside_section
+
+    t2 = load_result(ROOT / "data/results/table_ii.json")
+    second = load_result(ROOT / "data/results" / BESIDE["second"] / "table_ii.json")
+    assert beside_section(t2, {"second": None, "previous": None}, 5) == []
+    one = beside_section(t2, {"second": second, "previous": None}, 5)
+    assert len(one) == 3 and [k[0].split(":")[0] for k in one[0][0].index][::2] == ["shipped", "second"]
+    previous = copy.deepcopy(second)
+    previous["policy"] = "data/runs/earlier"
+    two = beside_section(t2, {"second": second, "previous": previous}, 5)
+    assert len(two) == 4 and [k[0].split(":")[0] for k in two[0][0].index][::2] == ["shipped", "second", "previous"]
+    assert "the previous policy, data/runs/earlier" in two[1] and two[3][1].startswith("The previous policy: ")
+    assert f"{previous['n_survived_decoded']} pushes it survives" in two[1]

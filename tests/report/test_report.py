@@ -138,18 +138,23 @@ def test_table_ii_records_its_strategy_labels():
     assert labels["thresholds"]["step_displacement"] >= 0.08
 
 
-def test_the_second_policy_is_pushed_as_table_ii_in_its_own_folder(monkeypatch, tmp_path):
-    """second_policy_tables decodes the second policy with Table II's seed and impulse range, its own
-    count of trials and no off-CoM set, into second_policy/ of the results folder; 0 trials skip it."""
+@pytest.mark.parametrize("step, policy, n, folder", [
+    ("second_policy_tables", "second_policy", "second_trials", "SECOND_DIR"),
+    ("previous_policy_tables", "previous_policy", "previous_trials", "PREVIOUS_DIR")])
+def test_each_policy_beside_table_ii_is_pushed_as_table_ii_in_its_own_folder(monkeypatch, tmp_path, step, policy, n, folder):
+    """second_policy_tables and previous_policy_tables decode their policy with Table II's seed and impulse
+    range, its own count of trials and no off-CoM set, into its own folder of the results folder; 0 trials
+    skip it."""
     from vpush_lib.report import results
 
     seen = {}
     monkeypatch.setattr(results, "decoder_tables", lambda sub: seen.setdefault("s", sub) and None)
-    s = results.settings_for("small", results_dir=str(tmp_path))
-    results.second_policy_tables(s)
+    s = results.settings_for("small", results_dir=str(tmp_path), **{n: 5})
+    getattr(results, step)(s)
     sub = seen["s"]
-    assert sub.policy == s.second_policy != s.policy and sub.n_trials == s.second_trials and sub.off_com_trials == 0
+    assert sub.policy == getattr(s, policy) != s.policy and sub.n_trials == 5 and sub.off_com_trials == 0
     assert (sub.seed, sub.impulse_min, sub.impulse_max) == (s.seed, s.impulse_min, s.impulse_max)
-    assert sub.results == s.results / results.SECOND_DIR and sub.results.is_dir()
-    assert results.second_policy_tables(results.settings_for("small", second_trials=0)) is None
-    assert 0 < results.SETTINGS["full"].second_trials <= results.SETTINGS["full"].n_trials
+    assert sub.results == s.results / getattr(results, folder) and sub.results.is_dir()
+    assert getattr(results, step)(results.settings_for("small", **{n: 0})) is None
+    assert 0 < getattr(results.SETTINGS["full"], n) <= results.SETTINGS["full"].n_trials
+    assert step in results.ORDER and f"{getattr(results, folder)}/table_ii.json" in results.RESULTS

@@ -24,6 +24,7 @@ __all__ = ["Settings", "SETTINGS", "settings_for", "policy_trials", "matched_max
     addition=("controller_trials", "rung_a_trials", "rung_a_reference_trials", "controller_impulse_max",
               "controller_off_com_trials", "controller_law_trials", "side_push_probe", "controller_law",
               "tracking_per_link", "loss_sources_per_strategy", "second_policy", "second_trials",
+              "previous_policy", "previous_trials",
               "noise_synthetic_trials", "noise_surrogate_trials", "noise_policy_trials", "noise_k", "wbc", "models",
               "matched_margin", "quiet_trials", "policy_settle_s", "pd_hold_trials"),
     run=("name", "policy", "seed", "out_dir", "results_dir", "clean_tree"),
@@ -56,6 +57,8 @@ class Settings:
     loss_sources_per_strategy: int = 10  # rung (b) trials per strategy run again beside the controller's plan
     second_policy: str = "data/runs/protocol_s500_516k"  # decoded beside Table II on pushes drawn alike (chapter 05)
     second_trials: int = 400        # its trials, drawn as Table II's (equal counts: the same pushes; 0: skip); 400 keeps a fresh make book short
+    previous_policy: str = "data/runs/lab_offset_push1000_s0"  # the policy shipped before data/policy, decoded alike
+    previous_trials: int = 400      # its trials, drawn as Table II's (0: skip; the small settings skip it)
     human_trials: int = 60          # the human surrogate (chapter 08)
     human_k: int = 5
     noise_synthetic_trials: int = 30  # the noise-robustness sweep (chapter 08): synthetic trials per rate,
@@ -87,7 +90,7 @@ SETTINGS = {
                       off_com_trials=6, controller_trials=8, rung_a_trials=12, rung_a_reference_trials=12,
                       controller_impulse_max=60.0, controller_off_com_trials=4,
                       controller_law_trials=8, side_push_probe=False,
-                      tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, human_trials=20,
+                      tracking_per_link=1, loss_sources_per_strategy=1, second_trials=12, previous_trials=0, human_trials=20,
                       human_k=3, noise_synthetic_trials=10, noise_surrogate_trials=20, noise_policy_trials=24,
                       noise_k=3, wbc=False, clean_tree=False, quiet_trials=4, pd_hold_trials=6),
 }

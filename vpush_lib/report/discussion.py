@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..learning.registry import protocol_summary, run_folder
-from ..paths import SECOND_DIR, resolve
+from ..paths import PREVIOUS_DIR, SECOND_DIR, resolve
 from ..paths import load_result as load
 from .rivals import discrimination_finding, rivals_finding
 
@@ -194,7 +194,31 @@ def decoder_findings(results_dir="data/results") -> str:
     second = load(results_dir / SECOND_DIR / "table_ii.json")
     if second:
         lines.append(second_policy_bullet(t2, second, r2s, stance=_quiet_stance(t2), second_stance=_quiet_stance(second)))
+    previous = load(results_dir / PREVIOUS_DIR / "table_ii.json")
+    if previous:
+        lines.append(previous_policy_bullet(t2, previous, r2s))
     return "\n".join(lines)
+
+
+def previous_policy_bullet(t2: dict, previous: dict, r2s) -> str:
+    """The shipped policy (``table_ii.json``) beside the one shipped before it (``previous_policy/table_ii.json``),
+    decoded alike on pushes drawn alike (each direction's impulses matched to each one's own max impulse):
+    their trials' spans, their cross-validated and null totals, and the change of the cross-validated
+    mean per axis from the previous policy to the shipped one."""
+    from .fit_tables import policy_name, push_span
+
+    def one(t, role):
+        pm = t["paper_model"]
+        return (f"the {role} policy, `{policy_name(t)}` (pushes of {push_span(t)}, {t['n_survived_decoded']} of "
+                f"{t['n_trials']} survived), cross-validated R^2 {r2s(pm, 'cross_validated')} (X / Z) against "
+                f"{r2s(pm, 'null_constant_t_f')} with one constant t_f")
+
+    def change(a):
+        new, old = (t["paper_model"][a]["total"]["cross_validated"]["mean"] for t in (t2, previous))
+        return "-" if new is None or old is None else f"{new - old:+.2f}"
+    return (f"* **The policy shipped before it.** Decoded alike: {one(t2, 'shipped')}; {one(previous, 'previous')}. "
+            f"From the previous policy to the shipped one the cross-validated mean changes by {change('x')} on X and "
+            f"{change('z')} on Z.")
 
 
 def _quiet_stance(t2: dict) -> dict | None:

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-__all__ = ["STRATS", "cell", "totals", "medians", "show", "table_ii_section", "off_com_section", "second_policy_section", "policy_name", "laws_section",
+from ..paths import PREVIOUS_DIR, SECOND_DIR
+
+__all__ = ["STRATS", "cell", "totals", "medians", "show", "table_ii_section", "off_com_section", "BESIDE", "beside_section", "push_span", "policy_name", "laws_section",
            "ladder_section", "loss_sources_section", "readings_section", "reference_rung_section",
            "rung_c_section", "sensitivity_section", "where_lost_section", "old_fit_section"]
 
@@ -111,11 +113,11 @@ def basis_text(t2: dict) -> str:
     written before they were recorded says so."""
     if "basis" not in t2:
         return ("*This Table II was decoded before the trials were matched to the policy: pushes over "
-                f"{_span(t2)}, z_f Valkyrie's nominal pose's CoM height, the noise floor from the pushes of at most "
+                f"{push_span(t2)}, z_f Valkyrie's nominal pose's CoM height, the noise floor from the pushes of at most "
                 "5 N s (`table_ii.json` has no `basis`).*")
     rng, b = t2.get("trial_range") or {}, t2["basis"]
     by_dir = rng.get("impulse_max_by_direction_ns")
-    trials = f"pushes from {_span(t2)}" + (f" ({rng['rule']})" if by_dir else "")
+    trials = f"pushes from {push_span(t2)}" + (f" ({rng['rule']})" if by_dir else "")
     return (f"**The trials and what is taken from the policy.** {t2['n_trials']} {trials}; "
             f"{100 * t2['survived_share']:.0f} % survived. z_f = {b['z_f_m']:.3f} m, {b['z_f_source']}. "
             f"The noise floor ({', '.join(f'{a} {100 * v:.1f} cm' for a, v in t2['noise_floor_m'].items())}) is "
@@ -148,7 +150,9 @@ def off_com_section(t2: dict) -> list:
             f"t_f, against {totals(pm, 'cross_validated')} cross-validated on the pelvis pushes."]
 
 
-def _span(t2: dict) -> str:
+def push_span(t2: dict) -> str:
+    """The impulses a ``table_ii.json`` pushed, N s: from its lowest to each direction's own top (force
+    forward / left / backward / right) where they were matched to the policy, else its fixed range."""
     by_dir = (t2.get("trial_range") or {}).get("impulse_max_by_direction_ns")
     lo, hi = t2.get("impulse_range_ns") or (0.0, 210.0)  # files written before the range was recorded: the study's
     if by_dir:  # matched to the policy: each direction's own top
@@ -164,15 +168,22 @@ def policy_name(t2: dict) -> str:
     return f"{t2.get('policy', 'data/policy')} ({get_preset(t2.get('environment')).label})"
 
 
-def second_policy_section(t2_second: dict | None, t2: dict, k: int) -> list:
-    """The second policy (``second_policy/table_ii.json``, :func:`vpush_lib.report.results.second_policy_tables`)
-    beside the shipped one (``table_ii.json``), decoded alike on pushes drawn alike: per policy and axis the
-    surviving trials, their strategy labels, and the totals in-sample, cross-validated, with one constant
-    t_f and with the recorded rest as x_f; then the second policy's own Table II."""
-    if not t2_second:
+#: What each policy decoded beside Table II is (``beside_section``'s names): its folder under the results.
+BESIDE = {"second": SECOND_DIR, "previous": PREVIOUS_DIR}
+
+
+def beside_section(t2: dict, beside: dict[str, dict | None], k: int) -> list:
+    """The policies decoded beside the shipped one (``table_ii.json``), alike on pushes drawn alike:
+    ``beside`` maps a name of :data:`BESIDE` (``"second"``: the study environment's policy,
+    ``second_policy/table_ii.json``; ``"previous"``: the policy shipped before, ``previous_policy/``) to
+    its table (``None``: not built, left out). Per policy and axis: the surviving trials, their strategy
+    labels, and the totals in-sample, cross-validated, with one constant t_f and with the recorded rest
+    as x_f; a sentence per policy; then each one's own Table II."""
+    beside = {name: tb for name, tb in beside.items() if tb}
+    if not beside:
         return []
     rows = {}
-    for name, t in (("shipped", t2), ("second", t2_second)):
+    for name, t in (("shipped", t2), *beside.items()):
         labels = t["strategy_labels"]["trials"]
         for axis in ("x", "z"):
             tot, orc = t["paper_model"][axis]["total"], (t.get("oracle_x_f") or {}).get(axis, {}).get("total")
@@ -182,21 +193,26 @@ def second_policy_section(t2_second: dict | None, t2: dict, k: int) -> list:
                 "n": tot["n"], "in-sample": cell(tot["in_sample"]), "cross-validated": cell(tot["cross_validated"]),
                 "null (one t_f)": cell(tot["null_constant_t_f"]),
                 "recorded-rest x_f": cell(orc["held_out_t_f_oracle_x_f"]) if orc else "-"}
-    pm, pt = t2["paper_model"], t2_second["paper_model"]
-    same = (" (the very same pushes)" if t2_second["n_trials"] == t2["n_trials"]
-            and t2_second.get("trial_range") == t2.get("trial_range") else "")
-    text = (f"Decoded the same way, on {t2_second['n_trials']} pushes drawn by the rule of Table II's {t2['n_trials']} "
-            f"(its seed, {_span(t2_second)}){same}, "
-            f"the second policy, {policy_name(t2_second)}, scores {totals(pt, 'cross_validated')} (X / Z) cross-validated "
-            f"against {totals(pt, 'null_constant_t_f')} with one constant t_f, in-sample {totals(pt, 'in_sample')}; the "
-            f"shipped policy, {policy_name(t2)}, {totals(pm, 'cross_validated')} against {totals(pm, 'null_constant_t_f')} "
-            f"({_span(t2)}). The medians are {medians(pt, 'cross_validated')} and {medians(pm, 'cross_validated')} "
-            f"cross-validated. Each is decoded on the pushes it survives: {t2_second['n_survived_decoded']} of "
-            f"{t2_second['n_trials']} and {t2['n_survived_decoded']} of {t2['n_trials']}.")
-    table, caption = table_ii_section(t2_second, k)[0]
-    return [(pd.DataFrame(rows).T, "The shipped policy and the second, decoded alike on pushes drawn alike: Table II's "
-                                    "totals (table_ii.json, second_policy/table_ii.json)"), text,
-            (table, "The second policy: " + caption)]
+    pm = t2["paper_model"]
+    text = [f"The shipped policy, {policy_name(t2)}, scores {totals(pm, 'cross_validated')} (X / Z) cross-validated "
+            f"against {totals(pm, 'null_constant_t_f')} with one constant t_f (median {medians(pm, 'cross_validated')}), "
+            f"on the {t2['n_survived_decoded']} of its {t2['n_trials']} pushes it survives ({push_span(t2)})."]
+    for name, t in beside.items():
+        pt = t["paper_model"]
+        same = (" (the very same pushes)" if t["n_trials"] == t2["n_trials"]
+                and t.get("trial_range") == t2.get("trial_range") else "")
+        text.append(f"Decoded the same way, on {t['n_trials']} pushes drawn by the rule of Table II's {t2['n_trials']} "
+                    f"(its seed, {push_span(t)}){same}, the {name} policy, {policy_name(t)}, scores "
+                    f"{totals(pt, 'cross_validated')} cross-validated against {totals(pt, 'null_constant_t_f')} with one "
+                    f"constant t_f, in-sample {totals(pt, 'in_sample')}, median {medians(pt, 'cross_validated')}, on the "
+                    f"{t['n_survived_decoded']} pushes it survives.")
+    files = ", ".join(["table_ii.json", *(f"{BESIDE[n]}/table_ii.json" for n in beside)])
+    out = [(pd.DataFrame(rows).T, f"The shipped policy beside the {' and the '.join(beside)}, decoded alike on pushes "
+                                  f"drawn alike: Table II's totals ({files})"), " ".join(text)]
+    for name, t in beside.items():
+        table, caption = table_ii_section(t, k)[0]
+        out.append((table, f"The {name} policy: " + caption))
+    return out
 
 
 def laws_section(laws: dict) -> list:

@@ -21,12 +21,12 @@ __all__ = ["inputs_digest", "stamp_path", "reusable", "record"]
 def inputs_digest(s) -> str:
     """Digest of everything the result files of the settings ``s`` are computed from: the settings,
     every source of the library (:func:`~vpush_lib.provenance.code_digest` of the package: ``.py``,
-    ``.c``, ``.csv``), every file of the policies pushed (``s.policy``, ``s.second_policy``), the lock
+    ``.c``, ``.csv``), every file of the policies pushed (``s.policy``, ``s.second_policy``, ``s.previous_policy``), the lock
     file, the installed versions and the ``VPUSH_*`` environment (the robot's folder)."""
     from ..provenance import code_digest, file_sha256, params_hash, versions
 
     policies = {}
-    for spec in (s.policy, s.second_policy):
+    for spec in (s.policy, s.second_policy, s.previous_policy):
         folder = resolve(spec)
         files = sorted(f for f in folder.rglob("*") if f.is_file()) if folder.is_dir() else []
         policies[spec] = {f.relative_to(folder).as_posix(): file_sha256(f) for f in files}

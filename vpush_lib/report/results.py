@@ -20,7 +20,7 @@ from typing import Callable
 from ..decoding.outputs import RESULT_FILES
 from ..errors import ParameterError
 from ..learning.policy_facts import FORCE_ORDER
-from ..paths import CACHE, SECOND_DIR, load_result, relative, resolve
+from ..paths import CACHE, PREVIOUS_DIR, SECOND_DIR, load_result, relative, resolve
 from ..sim.stance import nominal_com_height
 from .book_settings import (
     SETTINGS,
@@ -36,7 +36,7 @@ from .human_steps import PAPER_TABLE_III, human_trials, table_iii, table_iii_fra
 from .policy_basis import policy_basis
 from .policy_steps import N_STEPS, capturability, fig1, tsne, wbc_eval
 
-__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "SECOND_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
+__all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "previous_policy_tables", "SECOND_DIR", "PREVIOUS_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
            "table_ii_a0_fitted", "z_gait", "table_iii", "noise_robustness", "human_trials", "gait_view", "largest_height_excursions",
            "build_all", "load", "table_iii_frame", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
@@ -176,18 +176,30 @@ def trial_environment(path: Path) -> str:
 DECODER_FILES = RESULT_FILES
 
 
-def second_policy_tables(s: Settings) -> Path | None:
-    """``second_policy/table_ii.json`` (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json``
-    beside it): :func:`decoder_tables`'s decoding of the second policy ``s.second_policy`` (in its own
-    environment) on ``s.second_trials`` pushes drawn by Table II's rule (its seed, pelvis pushes, each
-    direction's impulses matched to that policy's own max impulse, no off-CoM set), so that two
-    policies are compared on pushes each can survive; ``None`` when ``s.second_trials`` is 0."""
-    if s.second_trials <= 0:
+def _beside_tables(s: Settings, policy: str, n_trials: int, sub_dir: str) -> Path | None:
+    """:func:`decoder_tables`'s decoding of ``policy`` (in its own environment) into ``sub_dir`` of the
+    results folder, on ``n_trials`` pushes drawn by Table II's rule (its seed, pelvis pushes, each
+    direction's impulses matched to that policy's own max impulse, no off-CoM set), so that policies
+    are compared on pushes each can survive; ``None`` when ``n_trials`` is 0."""
+    if n_trials <= 0:
         return None
-    sub = dataclasses.replace(s, policy=s.second_policy, n_trials=s.second_trials, off_com_trials=0,
-                              results_dir=str(Path(s.results_dir) / SECOND_DIR))
+    sub = dataclasses.replace(s, policy=policy, n_trials=n_trials, off_com_trials=0,
+                              results_dir=str(Path(s.results_dir) / sub_dir))
     sub.results.mkdir(parents=True, exist_ok=True)
     return decoder_tables(sub)
+
+
+def second_policy_tables(s: Settings) -> Path | None:
+    """``second_policy/table_ii.json`` (with ``tf_models.json``, ``feasibility.json`` and ``fig10.json``
+    beside it): the second policy ``s.second_policy`` on ``s.second_trials`` pushes (:func:`_beside_tables`)."""
+    return _beside_tables(s, s.second_policy, s.second_trials, SECOND_DIR)
+
+
+def previous_policy_tables(s: Settings) -> Path | None:
+    """``previous_policy/table_ii.json`` and its three companions: the policy shipped before ``data/policy``,
+    ``s.previous_policy``, on ``s.previous_trials`` pushes (:func:`_beside_tables`), so that its Table II
+    row stands beside the shipped policy's."""
+    return _beside_tables(s, s.previous_policy, s.previous_trials, PREVIOUS_DIR)
 
 
 def _controller_model():
@@ -411,6 +423,7 @@ STEPS: tuple[Step, ...] = (
     Step("fig1", fig1, ("fig1.json",)),
     Step("decoder_tables", decoder_tables, DECODER_FILES),
     Step("second_policy_tables", second_policy_tables, tuple(f"{SECOND_DIR}/{f}" for f in DECODER_FILES)),
+    Step("previous_policy_tables", previous_policy_tables, tuple(f"{PREVIOUS_DIR}/{f}" for f in DECODER_FILES)),
     Step("sensitivity", sensitivity, ("sensitivity.json",)),
     Step("controller_decoding", controller_decoding, ("controller_decoding.json",)),
     Step("controller_law", controller_law, ("controller_law.json",)),
