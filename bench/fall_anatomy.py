@@ -22,7 +22,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 OUT = ROOT / "bench" / "results" / "fall_anatomy.json"
-POLICIES = ("data/policy", "data/runs/lab_step_aimfwd_s0", "lab-pd")
+POLICIES = ("data/runs/lab_offset_push1000_s0", "data/runs/lab_step_aimfwd_s0", "data/runs/lab_step_fwdedge_s0",
+            "data/runs/lab_step_edge120_s0", "data/runs/lab_step_calm150_s0", "lab-pd")
 DIRECTIONS = {"forward": 0.0, "backward": 180.0}
 
 

@@ -136,6 +136,23 @@ def test_the_lab_column_names_the_mixture_and_stepping_runs_with_their_aim(tmp_p
     assert _mixture_runs(tmp_path / "none") == "" == _stepping_runs(tmp_path / "none")
 
 
+def test_the_lab_column_names_the_runs_with_another_no_contact_cost(tmp_path):
+    """A lab run whose no-contact cost per tick differs from the lab's is named with it; a lab run at the
+    lab's cost, one without a reward block and a study run are not."""
+    from vpush_lib.envs.lab import LabConfig
+    from vpush_lib.report.protocol_lab import _contact_runs
+
+    lab = LabConfig().reward.no_contact
+    for name, params in (("calm", {"preset": "lab", "env": {"reward": {"no_contact": -5.0}}}),
+                         ("same", {"preset": "lab", "env": {"reward": {"no_contact": lab}}}),
+                         ("bare", {"preset": "lab", "env": {}}),
+                         ("study", {"preset": "study", "env": {"reward": {"no_contact": -5.0}}})):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "provenance.json").write_text(json.dumps({"params": params}))
+    assert _contact_runs(lab, tmp_path) == "; with no foot down -5 in run calm"
+    assert _contact_runs(lab, tmp_path / "none") == ""
+
+
 def test_the_recordings_low_pass_has_its_row(monkeypatch):
     """The low-pass of human recordings (vpush_lib.human.filtering): a row with this study's value read
     from the filter's constants, its citation (Winter 2009) and its reason."""

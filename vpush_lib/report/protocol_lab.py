@@ -46,6 +46,7 @@ def lab_preset_values() -> dict[str, str]:
     c = LabConfig()
     values["training push curriculum"] += _wider_push_runs(c.push_force_std_n, c.push_duration_s) + _mixture_runs()
     values["reward: stepping (lift_penalty, touchdown_bonus)"] += _stepping_runs()
+    values["reward: contact (c_foot, c_body)"] += _contact_runs(c.reward.no_contact)
     return values
 
 
@@ -88,3 +89,11 @@ def _stepping_runs(runs: Path = ROOT / "data" / "runs") -> str:
             found.append(f"{rid} (lift {float(st.get('lift_penalty', 0.0)):g} per tick, touch-down "
                          f"{float(st.get('touchdown_bonus', 0.0)):g})")
     return ("; on in run " + ", ".join(found)) if found else ""
+
+
+def _contact_runs(lab_no_contact: float, runs: Path = ROOT / "data" / "runs") -> str:
+    """``"; with no foot down c in run <id>"`` for the lab-preset runs whose no-contact cost per PD
+    tick (``reward.no_contact``) differs from the lab's ``lab_no_contact``, or ``""``."""
+    found = [f"{float(v):g} in run {rid}" for rid, env in _lab_runs(runs)
+             if (v := (env.get("reward") or {}).get("no_contact")) is not None and float(v) != lab_no_contact]
+    return ("; with no foot down " + ", ".join(found)) if found else ""
