@@ -73,3 +73,22 @@ def test_a_parent_copied_under_another_name_is_found_through_the_run_record(tmp_
     (tmp_path / "child" / "run.json").write_text(json.dumps({"parent": "data/runs/parent"}))
     s = protocol_summary(tmp_path / "child")
     assert s["total_timesteps"] == 4_000_000 and s["chain"][1]["folder"].endswith("parent")
+
+
+def test_a_child_of_a_policy_shipped_then_replaced_is_followed_to_its_own_parent(tmp_path, monkeypatch):
+    """A child recorded with init_from ``data/policy`` started from the run shipped then; once another
+    run is shipped there, the chain follows the parent its run.json names, not the folder's new run."""
+    from vpush_lib.learning import registry
+
+    monkeypatch.setattr(registry, "ROOT", tmp_path)
+    runs = tmp_path / "data" / "runs"
+    for rid, steps in (("before", 3_000_000), ("now", 7)):
+        _prov(runs / rid, PROTOCOL_LINKS_REVISION, steps, 3600.0)
+        (runs / rid / "run.json").write_text(json.dumps({"id": rid}))
+    _prov(tmp_path / "data" / "policy", PROTOCOL_LINKS_REVISION, 7, 3600.0)  # "now" shipped whole
+    (tmp_path / "data" / "policy" / "run.json").write_text(json.dumps({"id": "now"}))
+    _prov(tmp_path / "child", PROTOCOL_LINKS_REVISION, 1_000_000, 3600.0, init_from="data/policy")
+    (tmp_path / "child" / "run.json").write_text(json.dumps({"id": "child", "parent": "before"}))
+    s = protocol_summary(tmp_path / "child")
+    assert [c["folder"].rsplit("/", 1)[-1] for c in s["chain"]] == ["child", "before"]
+    assert s["total_timesteps"] == 4_000_000

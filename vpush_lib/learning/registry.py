@@ -217,7 +217,9 @@ def run_folder(spec: str | None, near: str | os.PathLike) -> Path | None:
     """A run's parent folder as recorded (``init_from``), else the registry's copy of it:
     ``data/runs/<id>`` for a parent recorded by run id (``run:<id>``, or ``run:<id>@<steps>`` for a
     checkpoint of it, a run trained outside the repository), else the ``parent`` of the run's own
-    ``run.json`` (a copy of the parent taken under another name)."""
+    ``run.json`` (a copy of the parent taken under another name). A recorded folder whose ``run.json``
+    names another run than that ``parent`` is passed over: ``data/policy`` holds whichever run is
+    shipped now, not the one the child started from."""
     if not spec:
         return None
     near = Path(near)
@@ -225,11 +227,12 @@ def run_folder(spec: str | None, near: str | os.PathLike) -> Path | None:
         cands = [ROOT / "data" / "runs" / spec[len(RUN_PREFIX):].split("@")[0].split("/")[0]]
     else:
         cands = [Path(spec), near / spec, ROOT / spec, ROOT / "data" / "runs" / Path(spec).name]
-    if (near / "run.json").is_file():
-        parent = json.loads((near / "run.json").read_text()).get("parent")
-        if parent:
-            by_id = folder_of(parent)
-            cands += [by_id] if by_id is not None else [ROOT / parent]
+    parent = json.loads((near / "run.json").read_text()).get("parent") if (near / "run.json").is_file() else None
+    if parent:
+        cands = [c for c in cands if not (c / "run.json").is_file()
+                 or json.loads((c / "run.json").read_text()).get("id") == parent]
+        by_id = folder_of(parent, ROOT)
+        cands += [by_id] if by_id is not None else [ROOT / parent]
     for cand in cands:
         if (cand / "provenance.json").is_file():
             return cand
