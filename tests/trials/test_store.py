@@ -96,6 +96,11 @@ def test_a_new_table_supersedes_the_same_policys_and_roles_old_one(tmp_path):
     assert new.is_file() and off.is_file() and other.is_file() and not old.is_file()
     law = _table(tmp_path, "law", PARTS, policy="data/policy", role="pelvis", controller={"t_f_law": [0.4, 4.0]})
     assert store.supersede(tmp_path, "trials", law) == []  # another controller: another source
+    here = _table(tmp_path, "here", {**PARTS, "code_digest": "c3"}, policy="/" + "home/a/vpush/data/policy/model.zip",
+                  role="pelvis")
+    there = _table(tmp_path, "there", {**PARTS, "code_digest": "c4"}, policy="/" + "srv/b/vpush/data/policy/model.zip",
+                   role="pelvis")
+    assert store.supersede(tmp_path, "trials", there) == [here]  # the same data/policy/model.zip, another checkout
 
 
 def test_the_unpushed_trials_have_a_role_of_their_own():

@@ -124,7 +124,8 @@ def why_collect(folder: str | os.PathLike, kind: str, parts: dict[str, Any], lab
 def supersede(folder: str | os.PathLike, kind: str, new: str | os.PathLike) -> list[Path]:
     """Remove the tables of ``kind`` in ``folder`` that the table ``new`` replaces: those of the same
     policy (provenance ``policy``, and for the engineered controller its ``controller`` settings) and
-    the same ``role`` (``pelvis``, ``off_com`` or ``unpushed``: :attr:`~vpush_lib.trials.rollouts.CollectConfig.role`) under another key, so that a rebuild on new trials takes the old table out of the tree in the same commit.
+    the same ``role`` (the policy's path compared from its ``data/`` on, so a table collected in another
+    checkout is the same source; ``pelvis``, ``off_com`` or ``unpushed``: :attr:`~vpush_lib.trials.rollouts.CollectConfig.role`) under another key, so that a rebuild on new trials takes the old table out of the tree in the same commit.
     Unreadable tables are left for :func:`check_table` to report. Returns the removed paths."""
     new = Path(new)
     meta = table_meta(new)
@@ -136,7 +137,8 @@ def supersede(folder: str | os.PathLike, kind: str, new: str | os.PathLike) -> l
             old = table_meta(f)
         except TrialTableError:
             continue
-        if all(old.get(k) == meta.get(k) for k in ("policy", "role", "controller")):  # the same source, in the same role
+        same_policy = _repo_relative(str(old.get("policy"))) == _repo_relative(str(meta.get("policy")))  # any checkout
+        if same_policy and all(old.get(k) == meta.get(k) for k in ("role", "controller")):  # the same source and role
             f.unlink()
             gone.append(f)
     return gone
