@@ -75,8 +75,13 @@ def test_the_previous_policy_bullet_gives_each_policys_totals_and_the_change_bet
     assert "`stepper (lab preset)`" in text and "`stander (lab preset)`" in text
     assert text.index("stepper") < text.index("stander")  # the shipped one first
     assert "0.30 / -0.20" in text and "0.10 / 0.05" in text and "150 / 90 / 70 / 90 N s" in text
-    assert "+0.20 on X and -0.25 on Z" in text
+    assert "+0.20 on X and -0.25 on Z, the median by - and -" in text  # the tables here carry no median
     assert "changes by - on X" in previous_policy_bullet(table(None, 0.0, "a", 1.0), table(0.1, 0.0, "b", 1.0), r2s)
+    new, old = table(0.30, -0.20, "stepper", 150.0), table(0.10, 0.05, "stander", 55.0)
+    for t, (mx, mz) in ((new, (0.5, 0.4)), (old, (0.2, 0.6))):
+        t["paper_model"]["x"]["total"]["cross_validated"]["median"] = mx
+        t["paper_model"]["z"]["total"]["cross_validated"]["median"] = mz
+    assert "the median by +0.30 and -0.20" in previous_policy_bullet(new, old, r2s)
 
 
 def test_the_where_lost_bullet_reads_the_pre_push_height_variant():

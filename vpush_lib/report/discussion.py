@@ -213,12 +213,13 @@ def previous_policy_bullet(t2: dict, previous: dict, r2s) -> str:
                 f"{t['n_trials']} survived), cross-validated R^2 {r2s(pm, 'cross_validated')} (X / Z) against "
                 f"{r2s(pm, 'null_constant_t_f')} with one constant t_f")
 
-    def change(a):
-        new, old = (t["paper_model"][a]["total"]["cross_validated"]["mean"] for t in (t2, previous))
+    def change(a, stat="mean"):
+        new, old = (t["paper_model"][a]["total"]["cross_validated"].get(stat) for t in (t2, previous))
         return "-" if new is None or old is None else f"{new - old:+.2f}"
     return (f"* **The policy shipped before it.** Decoded alike: {one(t2, 'shipped')}; {one(previous, 'previous')}. "
             f"From the previous policy to the shipped one the cross-validated mean changes by {change('x')} on X and "
-            f"{change('z')} on Z.")
+            f"{change('z')} on Z, the median by {change('x', 'median')} and {change('z', 'median')} (a mean of per-trial "
+            "R^2 follows its worst trials, the median its typical one).")
 
 
 def _quiet_stance(t2: dict) -> dict | None:
