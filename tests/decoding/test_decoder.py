@@ -1,6 +1,7 @@
 """The decoder (closed-loop MJMPC, ``x_f`` from the step optimiser, ``t_f`` its only open parameter):
 rung (a) of its validation, and cross-validation that cannot leak."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -630,3 +631,69 @@ def test_the_t_f_search_keeps_its_range_and_counts_the_fits_at_its_end(synthetic
     tab = decoder.table_ii(res["cv"], censored, short)
     assert tab["x"]["in_sample_at_t_f_max"] == int((censored["kept"] & (censored["axis"] == "x")
                                                     & (censored["t_f"] >= 0.48 - 0.01)).sum()) > 0
+
+
+def _exhaustive_fit(tr, axis: str, params) -> tuple[float, float]:
+    """MJMPC.fit's search without giving up on any plan: every grid point and every control period
+    within one grid step of the best planned whole (plan), the least squares taken over all."""
+    y = tr.y(axis)
+    lo, hi, st = params.t_f_grid
+    h = params.control_dt
+    rows = {}
+
+    def sse(t_fs):
+        for t in t_fs:
+            rows.setdefault(float(t), decoder.plan(tr.start, axis, float(t), params))
+        return np.array([np.sum((rows[float(t)] - y) ** 2) for t in t_fs])
+
+    grid = np.round(np.arange(lo, hi + 1e-9, st) / h) * h
+    best = float(grid[int(np.argmin(sse(grid)))])
+    fine = np.round(np.arange(max(lo, best - st + h), min(hi, best + st - h) + h / 2, h) / h) * h
+    best = float(fine[int(np.argmin(sse(fine)))])
+    return best, decoder.r2(y, rows[best])
+
+
+def test_the_height_search_that_gives_up_on_a_plan_finds_the_exhaustive_least_squares(synthetic, monkeypatch):
+    """MJMPC.fit drops a bounded height plan once its squared error passes the best so far
+    (SquaredErrorBudget): from the heights of the shipped policy after a push (rising fast, as in
+    the bounded loop's test), with plans to 6 s, many of which overshoot the height bounds and run the
+    bounded loop, it gives up on many and still returns the t_f and R^2 of the exhaustive search; on
+    recordings that are a bounded plan off the grid with noise (its least squares a bounded plan too) as well."""
+    from vpush_lib.decoding import model
+    from vpush_lib.decoding.mpc_loop import SquaredErrorBudget
+
+    gave_up = {"n": 0}
+
+    class Counting(SquaredErrorBudget):
+        def __call__(self, states, k):
+            out = super().__call__(states, k)
+            gave_up["n"] += out
+            return out
+
+    monkeypatch.setattr(model, "SquaredErrorBudget", Counting)
+    _, _, res = synthetic
+    params = dataclasses.replace(decoder.DecoderParams(), t_f_grid=(0.12, 6.0, 0.08))
+    rng = np.random.default_rng(0)
+    for tr, s0_z in zip(res["trials"][:6], ([1.0918, 0.3107, 4.6539], [1.092, 0.2823, 3.5157], [1.08, 0.2, 1.0]) * 2):
+        tr = dataclasses.replace(tr, start=dataclasses.replace(tr.start, s0_z=np.array(s0_z)))
+        assert MJMPC(params).fit(tr, "z") == _exhaustive_fit(tr, "z", params)
+        bounded = decoder.plan_z(tr.start, 3.02, params)  # overshoots 1.2 m: the bounded loop's
+        assert bounded.max() > params.z_bounds[1] - 1e-3
+        # off the grid and with noise that dominates the error: the refinement's plans are all bounded
+        # and improve on the grid's best by a small factor, which a budget below the best would drop
+        tr = dataclasses.replace(tr, z=bounded + 3e-3 * rng.standard_normal(len(bounded)))
+        assert MJMPC(params).fit(tr, "z") == _exhaustive_fit(tr, "z", params)
+    assert gave_up["n"] > 20
+
+
+def test_decoding_one_axis_gives_that_axis_of_the_whole_decoding(synthetic):
+    """decode_frame(axes=("z",)) fits, folds and scores z as the decoding of both axes does, and
+    leaves x unscored; an axis outside x, z is named."""
+    df, _, whole = synthetic
+    z = decoder.decode_frame(df, k=5, params=PUSH, axes=("z",))
+    on_z = z["fits"]["axis"] == "z"
+    pd.testing.assert_frame_equal(z["fits"][on_z], whole["fits"][on_z])
+    assert z["fits"].loc[~on_z, "t_f"].isna().all() and not z["fits"].loc[~on_z, "kept"].any()
+    assert z["table"]["z"] == whole["table"]["z"] and z["table"]["x"]["total"]["n"] == 0 < whole["table"]["x"]["total"]["n"]
+    with pytest.raises(ParameterError, match="axes=.*allowed a non-empty subset"):
+        decoder.decode_frame(df, k=5, params=PUSH, axes=("y",))

@@ -10,6 +10,10 @@ from vpush_lib.decoding.validation.reference_trials import reference_trials
 from vpush_lib.experiments import sensitivity as sens
 
 
+#: A search that ends early, so that some kept fits lie at its end (the later ends refit those axes).
+SHORT = decoder.DecoderParams(t_f_grid=(0.12, 0.8, 0.08))
+
+
 @pytest.fixture(scope="module")
 def trials():
     return reference_trials(40, reading="fixed_horizon", seed=2)
@@ -18,27 +22,33 @@ def trials():
 @pytest.fixture(scope="module")
 def table(trials):
     df, _ = trials
-    return sens.sensitivity(df, decoder.DecoderParams(), k=4, floors_x_m=(0.0, 0.03), t_f_ends_s=(3.0,))
+    return sens.sensitivity(df, SHORT, k=4, floors_x_m=(0.0, 0.03), t_f_ends_s=(3.0,))
 
 
 def test_each_variant_changes_one_choice(trials, table):
     df, _ = trials
     rows = {(r["variant"], r["axis"]): r for r in table["rows"]}
-    base = decoder.decode_frame(df, k=4)
+    base = decoder.decode_frame(df, k=4, params=SHORT)
     assert rows["as decoded", "x"]["n"] == base["table"]["x"]["total"]["n"]
     assert rows["as decoded", "x"]["cross_validated_mean"] == pytest.approx(
         base["table"]["x"]["total"]["cross_validated"]["mean"], abs=1e-12)
     # a lower floor scores more trials in x (the unpushed ones too), a higher one fewer
     assert rows["noise floor in x 0.00 m", "x"]["n"] > rows["as decoded", "x"]["n"] > rows["noise floor in x 0.03 m", "x"]["n"]
     # the other reading is the decoder run with it
-    other = decoder.decode_frame(df, k=4, params=decoder.DecoderParams(reading="arrival_time"))
+    other = decoder.decode_frame(df, k=4, params=dataclasses.replace(SHORT, reading="arrival_time"))
     for axis in ("x", "z"):
         assert rows["reading arrival_time", axis]["cross_validated_median"] == pytest.approx(
             other["table"][axis]["total"]["cross_validated"]["median"], abs=1e-12)
-    longer = decoder.decode_frame(df, k=4, params=dataclasses.replace(decoder.DecoderParams(), t_f_grid=(0.12, 3.0, 0.08)))
-    assert rows["t_f search to 3.0 s", "z"]["in_sample_mean"] == pytest.approx(
-        longer["table"]["z"]["total"]["in_sample"]["mean"], abs=1e-12)
-    assert table["reading"] == "fixed_horizon" and table["t_f_end_s"] == 2.4
+    # a later end of the t_f search refits the axes with kept fits at the end, each as the whole decoding with it
+    censored = [a for a in ("x", "z") if base["table"][a]["in_sample_at_t_f_max"] > 0]
+    assert table["t_f_end_axes"] == censored and censored
+    assert {a for (v, a) in rows if v == "t_f search to 3.0 s"} == set(censored)
+    longer = decoder.decode_frame(df, k=4, params=dataclasses.replace(SHORT, t_f_grid=(0.12, 3.0, 0.08)))
+    for axis in censored:
+        for col in ("in_sample_mean", "cross_validated_mean", "null_constant_t_f_median"):
+            assert rows["t_f search to 3.0 s", axis][col] == longer["table"][axis]["total"][
+                col.rsplit("_", 1)[0]][col.rsplit("_", 1)[1]]
+    assert table["reading"] == "fixed_horizon" and table["t_f_end_s"] == 0.8
 
 
 def test_x_f_error_is_small_where_no_step_is_due(trials):
@@ -74,3 +84,12 @@ def test_the_pre_push_height_variant_is_the_decoder_without_a_nominal_height(tri
     assert row["n"] == own["n"] and row["cross_validated_mean"] == pytest.approx(own["cross_validated"]["mean"], abs=1e-12)
     assert (sens.Z_F_PRE_PUSH, "x") not in rows
     assert row["cross_validated_median"] > rows["as decoded", "z"]["cross_validated_median"]  # the stance, not 5 mm off
+
+
+def test_a_later_search_end_refits_no_axis_without_fits_at_the_end(trials):
+    """With the search to 2.4 s no kept fit of these trials lies at its end: a later end refits
+    neither axis, and the table has no row of it."""
+    df, _ = trials
+    got = sens.sensitivity(df, decoder.DecoderParams(), k=4, floors_x_m=(), t_f_ends_s=(3.0,))
+    assert got["t_f_end_axes"] == [] and not [r for r in got["rows"] if r["variant"].startswith("t_f search")]
+    assert {r["variant"] for r in got["rows"]} == {"as decoded", "reading arrival_time"}

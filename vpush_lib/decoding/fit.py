@@ -49,14 +49,15 @@ def _decoder(decoder: Decoder | None, params: DecoderParams) -> Decoder:
     return MJMPC(params) if decoder is None else decoder
 
 
-def _fit_rows(trials: list[Trial], dec: Decoder) -> list[dict]:
+def _fit_rows(trials: list[Trial], dec: Decoder, axes: tuple[str, ...] = AXES) -> list[dict]:
     """``(trial_id, axis, <parameter>, r2_in_sample, start_displacement, peak_displacement, decidable)``
-    rows of a chunk (``start_displacement``: the decoder's feature, the law's abscissa)."""
+    rows of a chunk (``start_displacement``: the decoder's feature, the law's abscissa); an axis not
+    in ``axes`` is not fitted (parameter and R^2 NaN)."""
     rows = []
     for tr in trials:
         for axis in AXES:
             y = tr.y(axis)
-            value, score = dec.fit(tr, axis)
+            value, score = dec.fit(tr, axis) if axis in axes else (math.nan, math.nan)
             rows.append(dict(trial_id=tr.start.trial_id, axis=axis, **{dec.parameter: value}, r2_in_sample=score,
                              start_displacement=dec.feature(tr.start, axis),
                              peak_displacement=float(np.max(np.abs(y - y[0]))),
@@ -66,8 +67,9 @@ def _fit_rows(trials: list[Trial], dec: Decoder) -> list[dict]:
 
 def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams = DecoderParams(),
                    progress: bool = False, n_jobs: int = 1, chunk: int = 50, thresholds=None,
-                   floor: dict[str, float] | None = None, decoder: Decoder | None = None) -> pd.DataFrame:
-    """One row per (trial, axis): in-sample ``t_f`` (``decoder``'s parameter) and R^2, the start displacement (the law's
+                   floor: dict[str, float] | None = None, decoder: Decoder | None = None,
+                   axes: tuple[str, ...] = AXES) -> pd.DataFrame:
+    """One row per (trial, axis of ``axes``): in-sample ``t_f`` (``decoder``'s parameter) and R^2, the start displacement (the law's
     abscissa), the peak recorded displacement (Fig. 9's, descriptive), strategy, the noise floor
     flag ``above_floor``, ``decidable`` (:attr:`DecoderParams.decision_resolution_m`) and ``kept``
     (both: the rows that are fitted, cross-validated and enter the t_f law).
@@ -75,9 +77,15 @@ def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams 
     given (``thresholds``: :class:`vpush_lib.trials.strategies.Thresholds`; ``floor``: m per axis);
     both are in the result's ``attrs``.
     ``n_jobs > 1`` fits chunks of ``chunk`` trials on local processes (joblib); -1: all cores.
-    ``decoder``: the model fitted (default the MJMPC with ``params``; else its own settings)."""
+    ``decoder``: the model fitted (default the MJMPC with ``params``; else its own settings).
+    ``axes``: the axes fitted, a non-empty subset of :data:`~.scores.AXES` (a variant that changes
+    one axis refits that one); another axis keeps its rows unfitted (parameter and R^2 NaN, never
+    ``kept``), so that its trials above the floor are folded as in a decoding of both axes."""
+    from functools import partial
+
     from tqdm.auto import tqdm
 
+    axes = _check_axes(axes)
     dec = _decoder(decoder, params)
     th = calibrate(df) if thresholds is None else thresholds
     labels = label_trials(df, th)
@@ -85,17 +93,26 @@ def per_trial_fits(trials: list[Trial], df: pd.DataFrame, params: DecoderParams 
     chunks = [trials[i:i + chunk] for i in range(0, len(trials), chunk)]
     bar = tqdm(total=len(trials), desc=f"decode {dec.parameter}", unit="trial", disable=not progress)
     rows = []
-    for ch, part in zip(chunks, _map_chunks(_fit_rows, chunks, dec, n_jobs)):
+    for ch, part in zip(chunks, _map_chunks(partial(_fit_rows, axes=axes), chunks, dec, n_jobs)):
         rows += part
         bar.update(len(ch))
     bar.close()
     out = pd.DataFrame(rows)
     out["strategy"] = [labels.get(int(t), "ankle") for t in out["trial_id"]]
     out["above_floor"] = out["peak_displacement"] >= out["axis"].map(floor)
-    out["kept"] = out["above_floor"] & out["decidable"]
+    out["kept"] = out["above_floor"] & out["decidable"] & out["axis"].isin(axes)
     out.attrs["noise_floor_m"] = floor
     out.attrs["thresholds"] = th
     return out
+
+
+def _check_axes(axes) -> tuple[str, ...]:
+    """``axes`` as a tuple in :data:`~.scores.AXES`' order; a :class:`~vpush_lib.errors.ParameterError`
+    names the allowed ones where it is empty or holds another."""
+    axes = tuple(axes)
+    if not axes or any(a not in AXES for a in axes):
+        raise ParameterError(f"axes={axes!r}: allowed a non-empty subset of {AXES}")
+    return tuple(a for a in AXES if a in axes)
 
 
 def cross_validate(trials: list[Trial], fits: pd.DataFrame, k: int = 5, seed: int = 0,
@@ -249,19 +266,21 @@ def table_ii(cv: pd.DataFrame, fits: pd.DataFrame, params: DecoderParams = Decod
 
 def decode_frame(df: pd.DataFrame, k: int = 5, seed: int = 0, params: DecoderParams = DecoderParams(),
                  progress: bool = False, n_jobs: int = 1, decoder: Decoder | None = None,
-                 floor: dict[str, float] | None = None) -> dict:
+                 floor: dict[str, float] | None = None, axes: tuple[str, ...] = AXES) -> dict:
     """The whole decoding of a trial table: fits, CV rows, the per-fold laws, Table II and the law
     fitted on all trials (Fig. 9). ``decoder``: the model (default the MJMPC with ``params``; a
     rival with its own settings, :mod:`.registry`), in the result under ``"decoder"``. ``floor``
     (m per axis): the noise floor, e.g. from the policy's unpushed trials in the same window
-    (:func:`~.trial.noise_floor`); default: calibrated on ``df``'s pushes of at most 5 N s."""
+    (:func:`~.trial.noise_floor`); default: calibrated on ``df``'s pushes of at most 5 N s. ``axes``:
+    the axes decoded (:func:`per_trial_fits`'s): each as in a decoding of both, the same folds
+    included; the table's other axis holds no scored trial."""
     dec = _decoder(decoder, params)
     params = dec.params
     p = dec.parameter
     trials = trials_from_frame(df)
     if not trials:
         raise DecodingError("no surviving trial long enough to decode")
-    fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs, decoder=dec, floor=floor)
+    fits = per_trial_fits(trials, df, params, progress, n_jobs=n_jobs, decoder=dec, floor=floor, axes=axes)
     cv_all, laws = cross_validate(trials, fits, k, seed, params, n_jobs, decoder=dec)
     cv = cv_all[cv_all["decidable"]].reset_index(drop=True) if len(cv_all) else cv_all
     kept = fits[fits["kept"]]

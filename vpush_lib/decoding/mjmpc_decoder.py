@@ -20,7 +20,7 @@ import numpy as np
 
 from . import mjmpc
 from .interface import Decoder
-from .model import plan, plan_many, plan_x_many, recorded_rest
+from .model import plan, plan_many, plan_x_many, plan_z, recorded_rest
 from .params import DecoderParams
 from .scores import r2
 from .tf_law import TfModel
@@ -58,10 +58,15 @@ class MJMPC(Decoder):
                 rows = plan_x_many(trial.start, todo, params) if todo else ()
                 plans.update((t_f, (float(np.sum((row - y) ** 2)), row)) for t_f, row in zip(todo, rows))
             else:
+                bounded = axis == "z" and params.x_f_source == "step_optimiser"
                 for t_f in todo:
                     try:
-                        row = plan(trial.start, axis, t_f, params, rest)
-                        plans[t_f] = (float(np.sum((row - y) ** 2)), row)
+                        if bounded:  # a plan whose error passes the best so far is dropped early, as if infeasible
+                            row = plan_z(trial.start, t_f, params, within=(y, min(v[0] for v in plans.values())
+                                                                               if plans else math.inf))
+                        else:
+                            row = plan(trial.start, axis, t_f, params, rest)
+                        plans[t_f] = (math.inf, None) if row is None else (float(np.sum((row - y) ** 2)), row)
                     except mjmpc.MJMPCInfeasible:
                         plans[t_f] = (math.inf, None)
             return np.array([plans[float(t)][0] for t in t_fs])

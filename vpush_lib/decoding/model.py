@@ -28,7 +28,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import mjmpc, support
-from .mpc_loop import closed_loop, receding_trajectory
+from .mpc_loop import SquaredErrorBudget, closed_loop, receding_trajectory
 from .params import DecoderParams
 from .scores import AXES
 from .step_optimizer import plan_step
@@ -237,9 +237,13 @@ def plan_x(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     return plan_x_many(start, [t_f], params)[0]
 
 
-def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams()) -> np.ndarray:
+def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(),
+           within: tuple[np.ndarray, float] | None = None) -> np.ndarray | None:
     """The decoded CoM height at the trial's samples (m): the MJMPC to ``z_f`` in the bounds, ``t_f``
-    read as ``params.reading`` says (unperturbed, the arrival-time loop is its open-loop plan)."""
+    read as ``params.reading`` says (unperturbed, the arrival-time loop is its open-loop plan).
+    ``within=(y, budget)``: ``None`` instead where the bounded loop's squared error to the recording
+    ``y`` (m, at the trial's samples) passes ``budget`` (m^2) before its end
+    (:class:`~.mpc_loop.SquaredErrorBudget`: a least-squares search skips a plan that cannot be its best)."""
     h = params.control_dt
     ratio = sample_ratio(start, params)
     m = (start.n - 1) * ratio + 1
@@ -249,8 +253,11 @@ def plan_z(start: TrialStart, t_f: float, params: DecoderParams = DecoderParams(
     traj = _free_plan(s0, z_f, t_f, h, m, params)
     lo, hi = params.z_bounds
     if traj[:, 0].min() < lo - 1e-9 or traj[:, 0].max() > hi + 1e-9:
+        give_up = None if within is None else SquaredErrorBudget(within[0], ratio, within[1])
         traj = closed_loop(s0, z_f, t_f, h, (m - 1) * h, mjmpc.Bounds(x=params.z_bounds),
-                                 horizon="receding" if params.reading == "fixed_horizon" else "shrinking")
+                           horizon="receding" if params.reading == "fixed_horizon" else "shrinking", give_up=give_up)
+        if traj is None:
+            return None
     return traj[::ratio, 0][:start.n]
 
 

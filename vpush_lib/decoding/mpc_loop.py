@@ -12,6 +12,7 @@ evaluate thousands of such loops. States ``s = [x, xdot, xddot]`` (m, m/s, m/s^2
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
@@ -20,16 +21,22 @@ from ..errors import ParameterError
 from . import mjmpc
 from .mjmpc import INF, UNBOUNDED, Bounds, check_state, condensed, dynamics, gram_inverse, horizon_steps, min_norm_gain
 
-__all__ = ["closed_loop", "receding_trajectory"]
+__all__ = ["closed_loop", "receding_trajectory", "SquaredErrorBudget"]
 
 
 def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: Bounds = UNBOUNDED,
-                horizon: str = "shrinking", control_dt: float | None = None) -> np.ndarray:
+                horizon: str = "shrinking", control_dt: float | None = None,
+                give_up: Callable[[np.ndarray, int], bool] | None = None) -> np.ndarray | None:
     """Closed-loop MJMPC on the point mass: re-solve every ``control_dt`` from the current state and
     apply the first jerk. Returns the states (M+1 x 3) at ``t = 0, dt, ..., duration``.
 
     ``horizon="shrinking"``: the plan ends at ``t_f`` after the start, and the state is held at
     ``x_f`` afterwards. ``horizon="receding"``: each plan ends ``t_f`` ahead of now.
+
+    ``give_up(states, k)``: consulted by the receding loop with position bounds (the decoded height)
+    once rows ``0..k`` of ``states`` are final; where it returns ``True`` the loop stops and returns
+    ``None`` (a least-squares search that already knows this plan cannot be its best,
+    :class:`SquaredErrorBudget`). The other loops run to the end.
     """
     if horizon not in ("shrinking", "receding"):
         raise ParameterError(f"horizon must be 'shrinking' or 'receding', got {horizon!r}")
@@ -45,7 +52,7 @@ def closed_loop(s0, x_f: float, t_f: float, dt: float, duration: float, bounds: 
     every = max(1, int(round(control_dt / dt)))
     if (horizon == "receding" and every == 1 and n_tf >= 3 and bounds.active
             and bounds.v == bounds.a == bounds.j == (-INF, INF)):
-        return _receding_position_bounded(s, x_f, n_tf, dt, m, bounds)
+        return _receding_position_bounded(s, x_f, n_tf, dt, m, bounds, give_up)
     if horizon == "shrinking" and every == 1:
         return _shrinking_rollout(s, x_f, n_tf, dt, m, bounds)
     u_plan: np.ndarray | None = None
@@ -89,7 +96,8 @@ def _shrinking_rollout(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bou
     return out
 
 
-def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bounds: Bounds) -> np.ndarray:
+def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: int, bounds: Bounds,
+                               give_up: Callable[[np.ndarray, int], bool] | None = None) -> np.ndarray | None:
     """:func:`closed_loop` re-solved every step with its plan ``n`` steps ahead and bounds on the
     position only. Where the unbounded plan from the current state keeps them (its positions are
     linear in the state, :func:`_receding_position_maps`) its first jerk is the optimum, and the closed
@@ -98,7 +106,8 @@ def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: 
     bounded optimum, from the last step's binding rows shifted by one step (the plan moved on by one),
     and :func:`solve`, cold, where its steps fail. The optimum is unique, so the states are those of
     re-solving eq. (5) exactly at every step (``tests/decoding/test_mjmpc.py``), and none depends on an
-    earlier call."""
+    earlier call. ``give_up``: as :func:`closed_loop`'s, asked after each run of the unbounded map and
+    each bounded step."""
     A, B = dynamics(dt)
     K, Phi_N, L_s, L_f = _receding_position_maps(n, dt)
     qp = _position_bounded(n, dt)
@@ -118,6 +127,8 @@ def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: 
             j = int(np.argmax(breaks)) if breaks.any() else j_max
             out[k + 1:k + j + 1] = ahead[1:j + 1]
             k, s = k + j, ahead[j]
+            if give_up is not None and give_up(out, k):
+                return None
             if j == j_max:
                 continue
             pos = plans[j]
@@ -136,7 +147,33 @@ def _receding_position_bounded(s: np.ndarray, x_f: float, n: int, dt: float, m: 
         s = A @ s + B * u
         k += 1
         out[k] = s
+        if give_up is not None and give_up(out, k):
+            return None
     return out
+
+
+class SquaredErrorBudget:
+    """A ``give_up`` for :func:`closed_loop` in a least-squares search (branch and bound): the running sum
+    of ``(position - y_i)^2`` (m^2) over the recording's samples ``y`` (every ``ratio``-th state) that
+    are final; it gives up once the sum exceeds ``budget`` (m^2), the best plan's so far. A plan's sum
+    over a prefix of the samples is at most its whole sum, so a plan given up on is worse than that
+    best, and the search's least-squares point is the one it would find without giving up. The
+    comparison leaves a relative margin of 1e-9 for the order of the summation."""
+
+    def __init__(self, y: np.ndarray, ratio: int, budget: float):
+        self.y = np.asarray(y, dtype=float)
+        self.ratio = int(ratio)
+        self.limit = float(budget) * (1.0 + 1e-9) + 1e-300
+        self.sum = 0.0
+        self.done = 0  # samples summed
+
+    def __call__(self, states: np.ndarray, k: int) -> bool:
+        upto = min(len(self.y), k // self.ratio + 1)
+        if upto > self.done:
+            d = states[self.done * self.ratio:(upto - 1) * self.ratio + 1:self.ratio, 0] - self.y[self.done:upto]
+            self.sum += float(d @ d)
+            self.done = upto
+        return self.sum > self.limit
 
 
 #: Steps of the unbounded closed loop that :func:`_receding_position_bounded` runs at once.
@@ -146,15 +183,17 @@ _AHEAD = 32
 def _violated_peaks(p: np.ndarray, lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
     """The most violating row of each run of consecutive rows of ``p`` above ``hi`` or below ``lo``
     (sorted rows, and whether each is above)."""
-    rows, upper = [], []
+    peaks = []  # (row, above); a row is above or below, never both
     for above, excess in ((True, p - hi), (False, lo - p)):
         r = np.flatnonzero(excess > 0)
         if len(r):
-            for run in np.split(r, np.flatnonzero(np.diff(r) > 1) + 1):
-                rows.append(int(run[np.argmax(excess[run])]))
-                upper.append(above)
-    order = np.argsort(rows, kind="stable")
-    return np.asarray(rows, dtype=np.intp)[order], np.asarray(upper, dtype=bool)[order]
+            a = 0
+            for b in (*(np.flatnonzero(r[1:] - r[:-1] > 1) + 1).tolist(), len(r)):  # runs r[a:b]
+                run = r[a:b]
+                peaks.append((int(run[excess[run].argmax()]), above))
+                a = b
+    peaks.sort()
+    return np.array([q[0] for q in peaks], dtype=np.intp), np.array([q[1] for q in peaks], dtype=bool)
 
 
 class _PositionBoundedQP:

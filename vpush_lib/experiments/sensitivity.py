@@ -3,7 +3,8 @@
 * :func:`sensitivity`: Table II's totals (mean and median, in-sample, cross-validated and the
   one-``t_f`` null) with the noise floor in x at other heights (its in-sample fits reused: a floor
   only decides which trials are scored and train the laws), with the ``t_f`` search ending later
-  (refitted), and with each reading of eq. (5).
+  (refitted on each axis some of whose kept fits lie at the search's end), and with each reading of
+  eq. (5).
 * :func:`x_f_error`: the step optimiser's final ``x_f`` at each held-out trial's cross-validated
   ``t_f`` against where the trial comes to rest (the mean of its last 0.2 s), per strategy.
 * :func:`where_x_is_lost`: x's Table II total along the chain in-sample -> cross-validated, with
@@ -48,11 +49,15 @@ def sensitivity(df: pd.DataFrame, params: DecoderParams, k: int = 5, seed: int =
                 decode=None, n_jobs: int = 1) -> dict:
     """Table II's totals of ``df`` decoded with ``params`` (``"as decoded"``) and with one choice changed
     at a time: the noise floor in x at each of ``floors_x_m`` (m), the ``t_f`` search ending at each of
-    ``t_f_ends_s`` (s; the fits refitted), each reading of eq. (5) (:data:`READINGS`), and, where
-    ``params`` plans the height to the nominal pose's, z_f the trial's standing height before the push
-    (:data:`Z_F_PRE_PUSH`: known before the push, so nothing of the outcome is read). ``decode``:
-    a callable with :func:`~.fit.decode_frame`'s signature (e.g. a cache). Returns ``{"rows": [...],
-    "noise_floor_m": the decoding's own floor, "t_f_end_s": its own search end}``."""
+    ``t_f_ends_s`` (s; refitted on the axes some of whose kept fits lie at the search's end,
+    ``in_sample_at_t_f_max``; an axis none of whose kept fits lies there keeps Table II's fits and has
+    no row: its least squares lie inside the search, and its refit, the costliest, is skipped), each reading of eq. (5)
+    (:data:`READINGS`), and, where ``params`` plans the height to the nominal pose's, z_f the
+    trial's standing height before the push (:data:`Z_F_PRE_PUSH`: known before the push, so nothing
+    of the outcome is read; z alone is refitted, the only axis it changes). ``decode``: a callable
+    with :func:`~.fit.decode_frame`'s signature (e.g. a cache). Returns ``{"rows": [...],
+    "noise_floor_m": the decoding's own floor, "t_f_end_s": its own search end, "t_f_end_axes": the
+    axes refitted with the later ends}``."""
     decode = decode_frame if decode is None else decode
     base = decode(df, params=params, k=k, seed=seed, progress=False, n_jobs=n_jobs)
     rows = [total_row(base["table"], "as decoded", a) for a in AXES]
@@ -64,11 +69,12 @@ def sensitivity(df: pd.DataFrame, params: DecoderParams, k: int = 5, seed: int =
         fits["kept"] = fits["above_floor"] & fits["decidable"]
         cv, _ = cross_validate(base["trials"], fits, k, seed, params, n_jobs)
         rows.append(total_row(table_ii(cv, fits, params), f"noise floor in x {floor:.2f} m", "x"))
-    for end in t_f_ends_s:
+    censored = tuple(a for a in AXES if base["table"][a]["in_sample_at_t_f_max"] > 0)
+    for end in t_f_ends_s if censored else ():
         lo, _, step = params.t_f_grid
         res = decode(df, params=dataclasses.replace(params, t_f_grid=(lo, float(end), step)), k=k, seed=seed,
-                     progress=False, n_jobs=n_jobs)
-        rows += [total_row(res["table"], f"t_f search to {end:.1f} s", a) for a in AXES]
+                     progress=False, n_jobs=n_jobs, axes=censored)
+        rows += [total_row(res["table"], f"t_f search to {end:.1f} s", a) for a in censored]
     for reading in READINGS:
         if reading == params.reading:
             continue
@@ -77,10 +83,10 @@ def sensitivity(df: pd.DataFrame, params: DecoderParams, k: int = 5, seed: int =
         rows += [total_row(res["table"], f"reading {reading}", a) for a in AXES]
     if params.z_nominal_m is not None:  # z_f the trial's own standing height before the push (known then: no leak)
         res = decode(df, params=dataclasses.replace(params, z_nominal_m=None), k=k, seed=seed, progress=False,
-                     n_jobs=n_jobs)
+                     n_jobs=n_jobs, axes=("z",))
         rows.append(total_row(res["table"], Z_F_PRE_PUSH, "z"))
     return {"rows": rows, "noise_floor_m": base["noise_floor_m"], "t_f_end_s": params.t_f_grid[1],
-            "reading": params.reading}
+            "t_f_end_axes": list(censored), "reading": params.reading}
 
 
 def x_f_error(res: dict, tol_m: float = 0.02) -> dict:

@@ -479,8 +479,12 @@ def sensitivity_section(sens: dict) -> list:
     s = sens["sensitivity"]
     df = pd.DataFrame(s["rows"]).set_index(["variant", "axis"])
     floor = ", ".join(f"{a} {100 * v:.1f} cm" for a, v in s["noise_floor_m"].items())
+    ends = s.get("t_f_end_axes", ["x", "z"])
+    refit = (f"; a later end of the t_f search refits {' and '.join(a.upper() for a in ends)}, the axes with kept fits at "
+             "its end" if ends else "; no kept fit lies at the t_f search's end, so no later end is refitted")
     return [(df, f"Sensitivity of Table II's totals (sensitivity.json): as decoded (noise floor {floor}, t_f searched "
-                 f"to {s['t_f_end_s']:g} s, the {s['reading'].replace('_', ' ')} reading), then one choice changed at a time")]
+                 f"to {s['t_f_end_s']:g} s, the {s['reading'].replace('_', ' ')} reading), then one choice changed at a "
+                 f"time{refit}")]
 
 
 def where_lost_section(sens: dict) -> list:

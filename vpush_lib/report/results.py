@@ -59,13 +59,14 @@ def _a0_fitted(path: Path, s: Settings, **kw) -> dict:
 
 
 def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1,
-            floor: dict[str, float] | None = None, decoder=None) -> dict:
+            floor: dict[str, float] | None = None, decoder=None, axes: tuple[str, ...] | None = None) -> dict:
     """:func:`vpush_lib.decoding.fit.decode_frame` of the trial file ``path`` with ``params``
     (default: the paper's model with Valkyrie's nominal CoM height as ``z_f``; the policy's trials
     pass their :class:`~.policy_basis.PolicyBasis`'s) and the noise floor ``floor`` (m per axis;
     ``None``: calibrated on the file's small pushes), cached in ``data/cache`` by the file's hash, the
     parameters, the floor and the decoding code's digest. ``decoder``: a
-    :class:`~vpush_lib.decoding.interface.Decoder` in place of the MJMPC (its ``repr`` in the key)."""
+    :class:`~vpush_lib.decoding.interface.Decoder` in place of the MJMPC (its ``repr`` in the key).
+    ``axes``: only these axes decoded (in the key; ``None``: both)."""
     import pickle
 
     from ..decoding import fit as fit_module
@@ -76,13 +77,14 @@ def decoded(path: Path, params=None, k: int = 5, seed: int = 0, n_jobs: int = -1
     params = DecoderParams(z_nominal_m=nominal_com_height()) if params is None else params
     key = params_hash({"file": file_sha256(path), "params": dataclasses.asdict(params), "k": k, "seed": seed,
                        "code": code_digest(FIT_CODE), **({} if floor is None else {"floor": floor}),
-                       **({} if decoder is None else {"decoder": repr(decoder)})})
+                       **({} if decoder is None else {"decoder": repr(decoder)}),
+                       **({} if axes is None else {"axes": list(axes)})})
     cache = CACHE / f"decoded_{key}.pkl"
     if cache.is_file():
         with open(cache, "rb") as fh:
             return load_pickle(fh)
     res = fit_module.decode_frame(read_trials(path), k=k, seed=seed, params=params, n_jobs=n_jobs, floor=floor,
-                                  decoder=decoder)
+                                  decoder=decoder, **({} if axes is None else {"axes": tuple(axes)}))
     cache.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(cache) as tmp:
         with open(tmp, "wb") as fh:
@@ -342,7 +344,7 @@ def largest_height_excursions(trial_path, res: dict, view, n: int = 4) -> list[d
 def _decode_cached(path: Path, floor: dict[str, float] | None = None):
     """A :func:`vpush_lib.decoding.fit.decode_frame`-like callable that decodes the trial file ``path``
     through the cache of :func:`decoded` with the noise floor ``floor`` (its ``df`` argument is ``path``'s table)."""
-    return lambda df, params, k, seed, **_: decoded(path, params, k, seed, floor=floor)
+    return lambda df, params, k, seed, axes=None, **_: decoded(path, params, k, seed, floor=floor, axes=axes)
 
 
 def sensitivity(s: Settings) -> Path:
