@@ -7,7 +7,9 @@
 * ``make_book_fresh_clone``: ``make book`` in a fresh ``git clone`` of this checkout beside
   ``../shared``, venv included: it decodes the committed trial tables (``data/trials``). Its
   ``data/results`` is compared with this checkout's, provenance aside (``bench/results_diff.py``);
-* ``make_book_FRESH``: ``make book FRESH=1`` in that clone: every trial table collected anew.
+* ``make_book_FRESH``: ``make book FRESH=1`` in that clone: every trial table collected anew, its
+  ``data/cache`` emptied first (the venv kept where it is there); its
+  ``data/results`` compared with this checkout's as well (``bench/results/results_diff_FRESH.json``).
 
     python bench/timings.py [--only reference_20_trials,make_test,...] [--clone DIR]
 
@@ -53,6 +55,16 @@ def _local(line: str, cwd: Path) -> str:
     """``line`` with this machine's folders named relative to the checkout (a committed file carries no
     absolute path: tests/test_committed_paths.py)."""
     return line.replace(str(cwd), os.path.relpath(cwd, ROOT)).replace(str(ROOT), ".")
+
+
+def _compare(clone: Path, name: str, note: str) -> dict:
+    """``clone``'s ``data/results`` against this checkout's, provenance aside (``bench/results_diff.py``,
+    written to ``bench/results/<name>``): how many files are identical, and which differ."""
+    diff = ROOT / "bench" / "results" / name
+    subprocess.check_call([sys.executable, str(ROOT / "bench" / "results_diff.py"), str(ROOT / "data" / "results"),
+                           str(clone / "data" / "results"), "--out", str(diff), "--note", note])
+    d = json.loads(diff.read_text())
+    return {"results_identical": f"{d['n_identical']} of {d['n_files']}", "results_differ": d["differ"]}
 
 
 def reference_20_trials() -> dict:
@@ -103,18 +115,17 @@ def main(argv: list[str] | None = None) -> int:
             entries[part] = {**_run(["make", "book"], clone, logs / "make_book_fresh_clone.log"),
                              "clone_of": git_revision(), "venv_included": True}
             if entries[part]["rc"] == 0:
-                diff = ROOT / "bench" / "results" / "results_diff_fresh_clone.json"
-                subprocess.check_call([sys.executable, str(ROOT / "bench" / "results_diff.py"), str(ROOT / "data" / "results"),
-                                       str(clone / "data" / "results"), "--out", str(diff),
-                                       "--note", "committed data/results against a fresh clone's make book"])
-                d = json.loads(diff.read_text())
-                entries[part]["results_identical"] = f"{d['n_identical']} of {d['n_files']}"
-                entries[part]["results_differ"] = d["differ"]
+                entries[part].update(_compare(clone, "results_diff_fresh_clone.json",
+                                              "committed data/results against a fresh clone's make book"))
         elif part == "make_book_FRESH":
             warm = (a.clone / ".venv").is_dir()
             clone = a.clone if warm else fresh_clone(a.clone)
+            shutil.rmtree(clone / "data" / "cache", ignore_errors=True)  # no decode of the last build reused
             entries[part] = {**_run(["make", "book", "FRESH=1"], clone, logs / "make_book_FRESH.log"),
                              "clone_of": git_revision(), "venv_included": not warm}
+            if entries[part]["rc"] == 0:  # every trial recollected: the same numbers where collection is deterministic
+                entries[part].update(_compare(clone, "results_diff_FRESH.json",
+                                              "committed data/results against make book FRESH=1 (every trial recollected)"))
         print(f"  {part}: {json.dumps(entries[part])[:300]}", flush=True)
         write_json(OUT, {**provenance({"parts": list(entries)}), **entries})
     return 0
