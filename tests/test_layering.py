@@ -189,3 +189,37 @@ MAX_MODULE_LINES = 550  # issue 49
 def test_no_module_is_over_550_lines():
     long = {str(f.relative_to(PKG)): n for f in sorted(PKG.rglob("*.py")) if (n := len(f.read_text().splitlines())) > MAX_MODULE_LINES}
     assert not long, f"modules over {MAX_MODULE_LINES} lines (split them along their concepts): {long}"
+
+
+#: Modules a trial's code imports that cannot change a trial: the package's plumbing, the reading
+#: and writing of trial tables, and the max-impulse scan (its results enter a collection only as
+#: settings, which the key holds).
+NOT_SHAPING = {"": "ENV_ID", "_lazy": "lazy imports", "errors": "exception classes", "origins": "where files come from",
+               "paths": "folders", "provenance": "the key itself", "settings": "settings enter the key as values",
+               "trials.store": "reads and writes tables", "learning.evaluate": "the max-impulse scan",
+               "learning.quality": "the max-impulse scan's summary"}
+
+
+def _closure(root: str, modules: dict) -> set[str]:
+    """The package modules ``root`` imports, directly or through others (imports inside functions too)."""
+    seen, todo = set(), [root]
+    while todo:
+        name = todo.pop()
+        if name not in seen and name in modules:
+            seen.add(name)
+            todo += [m for _, m in _imports(name, modules[name])]
+    return seen
+
+
+@pytest.mark.parametrize("code, root", [("TRIAL_CODE", "trials.rollouts"), ("CONTROLLER_CODE", "control.controller")])
+def test_a_trial_key_names_every_module_that_shapes_the_trial(code, root):
+    """A committed trial table is reused while its key matches (issue 48): the sources in the key,
+    ``provenance.TRIAL_CODE`` for the policies' trials and ``CONTROLLER_CODE`` for the engineered
+    controller's, cover every package module the trial loop imports (the policy's rollout, the
+    controller that plans and balances in the loop), but for the plumbing of :data:`NOT_SHAPING`."""
+    from vpush_lib import provenance
+
+    parts = [p.removesuffix(".py").replace("/", ".") for p in getattr(provenance, code) if not p.endswith(".csv")]
+    covered = lambda m: any(m == p or m.startswith(p + ".") for p in parts)  # noqa: E731
+    missing = sorted(m for m in _closure(root, _modules()) if not covered(m) and m not in NOT_SHAPING)
+    assert not missing, f"{code} leaves out modules that {root} imports: {missing} (a change there would reuse stale trials)"

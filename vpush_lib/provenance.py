@@ -196,8 +196,10 @@ def file_sha256(path: str | os.PathLike) -> str:
 #: wrapper and the trial loop. A cache of trials is keyed by their digest (:func:`code_digest`).
 TRIAL_CODE: tuple[str, ...] = ("sim", "envs", "learning/policies.py", "learning/presets.py", "trials/rollouts.py",
                                "data/table1.csv")
-#: The engineered controller's trials also depend on the controller and its QP.
-CONTROLLER_CODE: tuple[str, ...] = TRIAL_CODE + ("control",)
+#: The engineered controller's trials also depend on the controller and its QP, and on the MJMPC and
+#: the step optimiser it plans with (tests/test_layering.py checks that the key names every module
+#: the trial loop imports).
+CONTROLLER_CODE: tuple[str, ...] = TRIAL_CODE + ("control", "decoding/mjmpc.py", "decoding/step_optimizer.py")
 #: A fit also depends on the decoding code.
 FIT_CODE: tuple[str, ...] = ("decoding", "experiments")
 
