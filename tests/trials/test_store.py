@@ -54,6 +54,18 @@ def test_why_collect_names_the_settings_or_the_policy(tmp_path, monkeypatch):
     assert "a fresh build" in store.why_collect(tmp_path, "trials", PARTS, "x", 10)
 
 
+def test_why_collect_compares_the_table_of_the_same_settings(tmp_path, monkeypatch):
+    """Of a policy's tables of several settings (a pelvis set and an off-CoM set), the one with the
+    same settings says what changed, and its rate gives the time, even when another is newer."""
+    monkeypatch.delenv(store.FRESH_ENV, raising=False)
+    _table(tmp_path, "pelvis", PARTS, wall_time_s=600.0)  # 120 s per trial
+    newer = _table(tmp_path, "off_com", {**PARTS, "settings": "s2"})
+    os.utime(newer, (newer.stat().st_mtime + 10, newer.stat().st_mtime + 10))
+    line = store.why_collect(tmp_path, "trials", {**PARTS, "code_digest": "c2"}, "x", 10)
+    assert line == "trials for x: code digest changed, collecting 10 trials, about 20 min"
+    assert "settings changed" in store.why_collect(tmp_path, "trials", {**PARTS, "settings": "s3"}, "x", 10)
+
+
 def test_a_truncated_table_is_an_error_that_names_the_file(tmp_path, monkeypatch):
     monkeypatch.delenv(store.FRESH_ENV, raising=False)
     path = _table(tmp_path, "abc", PARTS, n=2000)
