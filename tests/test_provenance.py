@@ -118,8 +118,9 @@ def test_full_results_refuse_a_modified_tree(monkeypatch):
 
 
 def test_rewriting_a_result_file_leaves_the_revision_clean(tmp_path):
-    """A build writes data/results file by file: the files it rewrote do not make the code dirty;
-    any other tracked change does."""
+    """A build writes data/results file by file, and may collect a trial table anew and remove the
+    one it supersedes: the files it rewrote or removed do not make the code dirty; any other tracked
+    change does."""
     import subprocess
 
     from vpush_lib.provenance import git_revision
@@ -130,11 +131,15 @@ def test_rewriting_a_result_file_leaves_the_revision_clean(tmp_path):
     git("init", "-q")
     (tmp_path / "data" / "results").mkdir(parents=True)
     (tmp_path / "data" / "results" / "r.json").write_text("{}\n")
+    (tmp_path / "data" / "trials").mkdir()
+    (tmp_path / "data" / "trials" / "trials_old.parquet").write_bytes(b"PAR1")
     (tmp_path / "code.py").write_text("x = 1\n")
     git("add", ".")
     git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "init")
     assert not git_revision(tmp_path).endswith("-dirty")
     (tmp_path / "data" / "results" / "r.json").write_text('{"a": 1}\n')
+    (tmp_path / "data" / "trials" / "trials_old.parquet").unlink()  # superseded by a new table
+    (tmp_path / "data" / "trials" / "trials_new.parquet").write_bytes(b"PAR1")
     assert not git_revision(tmp_path).endswith("-dirty")
     (tmp_path / "code.py").write_text("x = 2\n")
     assert git_revision(tmp_path).endswith("-dirty")

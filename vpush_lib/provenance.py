@@ -80,14 +80,16 @@ def load_pickle(fh) -> Any:
     return _MovedModulesUnpickler(fh).load()
 
 
-#: Folders of outputs: a result file being rewritten does not make the code that writes it "modified".
-OUTPUT_DIRS = ("data/results", "bench/results")
+#: Folders of outputs: a result file being rewritten does not make the code that writes it "modified";
+#: nor does a trial table a build collects anew and the old one it supersedes (``data/trials``, each
+#: table keyed by the code that shaped it).
+OUTPUT_DIRS = ("data/results", "data/trials", "bench/results")
 
 
 def git_revision(root: str | os.PathLike | None = None) -> str:
     """``git describe``-style revision of the checkout (``-dirty`` when a tracked file outside
     :data:`OUTPUT_DIRS` is modified), or ``'unknown'``. A build that rewrites ``data/results`` file
-    by file stays at its clean revision to the last file."""
+    by file, or recollects a trial table, stays at its clean revision to the last file."""
     root = Path(root) if root else Path(__file__).resolve().parent.parent
     try:
         rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
