@@ -9,7 +9,6 @@ from vpush_lib.decoding import decoder
 from vpush_lib.decoding.validation.reference_trials import reference_trials
 from vpush_lib.experiments import sensitivity as sens
 
-
 #: A search that ends early, so that some kept fits lie at its end (the later ends refit those axes).
 SHORT = decoder.DecoderParams(t_f_grid=(0.12, 0.8, 0.08))
 
