@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         elif part == "make_book_fresh_clone":
             clone = fresh_clone(a.clone)
             entries[part] = {**_run(["make", "book"], clone, logs / "make_book_fresh_clone.log"),
-                             "clone_of": git_revision(), "venv_included": True}
+                             "clone_of": git_revision(clone), "venv_included": True}
             if entries[part]["rc"] == 0:
                 entries[part].update(_compare(clone, "results_diff_fresh_clone.json",
                                               "committed data/results against a fresh clone's make book"))
@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
             clone = a.clone if warm else fresh_clone(a.clone)
             shutil.rmtree(clone / "data" / "cache", ignore_errors=True)  # no decode of the last build reused
             entries[part] = {**_run(["make", "book", "FRESH=1"], clone, logs / "make_book_FRESH.log"),
-                             "clone_of": git_revision(), "venv_included": not warm}
+                             "clone_of": git_revision(clone), "venv_included": not warm}
             if entries[part]["rc"] == 0:  # every trial recollected: the same numbers where collection is deterministic
                 entries[part].update(_compare(clone, "results_diff_FRESH.json",
                                               "committed data/results against make book FRESH=1 (every trial recollected)"))
