@@ -11,10 +11,11 @@
   ``data/cache`` emptied first (the venv kept where it is there); its
   ``data/results`` compared with this checkout's as well (``bench/results/results_diff_FRESH.json``).
 
-    python bench/timings.py [--only reference_20_trials,make_test,...] [--clone DIR]
+    python bench/timings.py [--only reference_20_trials,make_test,...] [--clone DIR] [--steps-from-logs]
 
-Each part rewrites its own entry and keeps the others; each entry records the load average when
-it started (a busy machine reads slow). The clone goes to ``--clone`` (default a sibling of this
+A ``make book`` entry keeps its step times (``steps_s``, from its log), from which the next build
+estimates its time left (``vpush_lib.report.progress``). Each part rewrites its own entry and keeps
+the others; each entry records the load average when it started (a busy machine reads slow). The clone goes to ``--clone`` (default a sibling of this
 checkout, ``../vpush_clone``, so that it finds ``../shared``) and is removed first when it exists.
 """
 
@@ -33,6 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from vpush_lib.provenance import git_revision, provenance, write_json  # noqa: E402
+from vpush_lib.report.progress import step_times  # noqa: E402
 
 OUT = ROOT / "bench" / "results" / "timings.json"
 PARTS = ("reference_20_trials", "make_test", "make_book_fresh_clone", "make_book_FRESH")
@@ -45,10 +47,12 @@ def _run(cmd: list[str], cwd: Path, log: Path, env: dict[str, str] | None = None
     with open(log, "w") as f:
         rc = subprocess.call(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, **(env or {})})
     wall = time.time() - t
-    tail = [_local(line, cwd) for line in log.read_text(errors="replace").splitlines()[-6:]]
+    lines = log.read_text(errors="replace").splitlines()
+    tail = [_local(line, cwd) for line in lines[-6:]]
+    steps = step_times(lines)  # a build's step times: the next build's estimate of the time left
     return {"command": " ".join(cmd), "cwd": os.path.relpath(cwd, ROOT), "wall_s": round(wall, 1),
             "wall_min": round(wall / 60, 1), "rc": rc, "load_avg_1min_at_start": round(load, 2),
-            "log": os.path.relpath(log, ROOT), "tail": tail}
+            "log": os.path.relpath(log, ROOT), "tail": tail, **({"steps_s": steps} if steps else {})}
 
 
 def _local(line: str, cwd: Path) -> str:
@@ -96,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default=",".join(PARTS), help=f"comma-separated parts of {PARTS}")
     ap.add_argument("--clone", type=Path, default=ROOT.parent / "vpush_clone")
+    ap.add_argument("--steps-from-logs", action="store_true",
+                    help="run nothing: refresh the make book entries' step times (steps_s) from their logs")
     a = ap.parse_args(argv)
     parts = [p for p in a.only.split(",") if p]
     if bad := [p for p in parts if p not in PARTS]:
@@ -104,6 +110,11 @@ def main(argv: list[str] | None = None) -> int:
     entries = {k: old[k] for k in PARTS if k in old}
     logs = ROOT / "data" / "cache" / "timings_logs"  # whole logs stay here (not committed); the file keeps tails
     logs.mkdir(parents=True, exist_ok=True)
+    if a.steps_from_logs:
+        for part in ("make_book_fresh_clone", "make_book_FRESH"):
+            if part in entries and (log := ROOT / entries[part]["log"]).is_file():
+                entries[part]["steps_s"] = step_times(log.read_text(errors="replace").splitlines())
+        parts = []
     for part in parts:
         print(f"timing {part} ...", flush=True)
         if part == "reference_20_trials":
@@ -127,6 +138,8 @@ def main(argv: list[str] | None = None) -> int:
                 entries[part].update(_compare(clone, "results_diff_FRESH.json",
                                               "committed data/results against make book FRESH=1 (every trial recollected)"))
         print(f"  {part}: {json.dumps(entries[part])[:300]}", flush=True)
+        write_json(OUT, {**provenance({"parts": list(entries)}), **entries})
+    if a.steps_from_logs:
         write_json(OUT, {**provenance({"parts": list(entries)}), **entries})
     return 0
 

@@ -9,7 +9,9 @@ First ``vpush_lib.report.results.build_all`` (``vpush results``) (re)computes ev
 inputs are those of their last complete build on this checkout (``vpush_lib.report.inputs``: a stamp
 in ``data/cache/``, so a fresh clone always computes them). An executed chapter is reused when the
 notebook, its parameters and the library are unchanged (hash in ``book/chapters/.cache.json``), so
-a rebuild after a text change takes seconds.
+a rebuild after a text change takes seconds. Each step's line gives the time so far and the time
+left, estimated from the last measured build of its kind (``vpush_lib.report.progress``:
+``bench/results/timings.json``, the fresh clone's or ``FRESH=1``'s step times).
 """
 
 from __future__ import annotations
@@ -31,7 +33,10 @@ CHAPTERS = BOOK / "chapters"
 NOTEBOOKS = ROOT / "notebooks"
 
 sys.path.insert(0, str(ROOT))
-from vpush_lib.report.results import SETTINGS as RESULT_SETTINGS  # noqa: E402 (the repository's own package)
+from vpush_lib.report.progress import TimeLeft  # noqa: E402 (the repository's own package)
+from vpush_lib.report.results import SETTINGS as RESULT_SETTINGS  # noqa: E402
+from vpush_lib.report.results import steps_to_run  # noqa: E402
+from vpush_lib.trials.store import fresh  # noqa: E402
 
 
 def chapter_parameters(r) -> dict[str, dict]:
@@ -75,11 +80,12 @@ def _library_hash() -> str:
 
 
 def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = False,
-            chapters: Path = CHAPTERS, progress: bool = False) -> Path:
+            chapters: Path = CHAPTERS, progress: bool = False, clock=None) -> Path:
     """Execute ``notebooks/<name>.ipynb`` into ``<chapters>/<name>.ipynb`` (default ``book/chapters``,
     unless cached); a failing notebook raises and leaves no executed copy behind. A line per chapter
     with its time; with ``progress`` also papermill's bar over the cells and the notebook's output
-    (its tqdm bars included) streamed to the terminal."""
+    (its tqdm bars included) streamed to the terminal. ``clock``
+    (:class:`vpush_lib.report.progress.TimeLeft`): told the chapter's time, or that it was reused."""
     import papermill as pm
 
     src = NOTEBOOKS / f"{name}.ipynb"
@@ -87,6 +93,8 @@ def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = F
     key = hashlib.sha256(src.read_bytes() + json.dumps(params, sort_keys=True).encode() + lib_hash.encode()).hexdigest()
     if not force and out.is_file() and cache.get(name) == key:
         print(f"  {name}: unchanged, reused", flush=True)
+        if clock is not None:
+            clock.skip([name])
         return out
     t0 = time.time()
     tmp = out.with_suffix(".tmp.ipynb")
@@ -101,6 +109,8 @@ def execute(name: str, params: dict, cache: dict, lib_hash: str, force: bool = F
     hide_injected_parameters(tmp)
     os.replace(tmp, out)
     cache[name] = key
+    if clock is not None:
+        clock.finished(name, time.time() - t0)
     print(f"  {name}: executed in {time.time() - t0:.0f} s", flush=True)
     return out
 
@@ -136,16 +146,16 @@ def hide_injected_parameters(path: Path) -> None:
         Path(path).write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n")
 
 
-def results(settings: str, force: bool = False, only: list[str] | None = None) -> None:
+def results(settings: str, force: bool = False, only: list[str] | None = None, clock=None) -> None:
     """Compute the result files with the library (``vpush_lib.report.results.build_all``), a line per
-    result; reused (unless ``force``) when their inputs (:func:`vpush_lib.report.inputs.inputs_digest`:
+    result with the time left (``clock``, the whole book's); reused (unless ``force``) when their inputs (:func:`vpush_lib.report.inputs.inputs_digest`:
     the library, the policies, the lock and the settings) are those of their last complete build on
     this checkout and every file is there."""
     from vpush_lib.report import results as res
 
     t0 = time.time()
     print(f"the result files ({settings} settings) in {res.settings_for(settings).results}", flush=True)
-    res.build_all(settings, only=only, log=lambda line: print(f"  {line}", flush=True), reuse=not force)
+    res.build_all(settings, only=only, log=lambda line: print(f"  {line}", flush=True), reuse=not force, clock=clock)
     print(f"results: {time.time() - t0:.0f} s", flush=True)
 
 
@@ -200,16 +210,22 @@ def main(argv: list[str] | None = None) -> int:
     lib_hash = _library_hash() + args.settings
     names = [p.stem for p in sorted(NOTEBOOKS.glob("*.ipynb"))]
     t0 = time.time()
-    if not args.no_results:
-        results(args.settings, args.force)
     todo = [n for n in names if args.only is None or n in args.only]
+    clock = TimeLeft.measured(([] if args.no_results else steps_to_run(args.settings)) + todo
+                              + ([] if args.no_render else ["render"]), fresh=fresh())
+    if not args.no_results:
+        results(args.settings, args.force, clock=clock)
     print(f"executing {len(todo)} notebooks ({args.settings} settings)", flush=True)
     for i, name in enumerate(todo, 1):
-        print(f"[{i}/{len(todo)}] {name} ({time.time() - t0:.0f} s so far)", flush=True)
-        execute(name, SETTINGS[args.settings].get(name, {}), cache, lib_hash, args.force, progress=not args.quiet)
+        print(f"[{i}/{len(todo)}] {name} ({time.time() - t0:.0f} s so far{clock.text()})", flush=True)
+        execute(name, SETTINGS[args.settings].get(name, {}), cache, lib_hash, args.force, progress=not args.quiet,
+                clock=clock)
         cache_file.write_text(json.dumps(cache, indent=1))
     if not args.no_render:
+        t1 = time.time()
+        print(f"rendering the book ({t1 - t0:.0f} s so far{clock.text()})", flush=True)
         index = render()
+        print(f"  render: the html in {time.time() - t1:.0f} s", flush=True)
         print(f"book: {index} ({time.time() - t0:.0f} s)")
     return 0
 

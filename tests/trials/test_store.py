@@ -64,6 +64,9 @@ def test_why_collect_compares_the_table_of_the_same_settings(tmp_path, monkeypat
     line = store.why_collect(tmp_path, "trials", {**PARTS, "code_digest": "c2"}, "x", 10)
     assert line == "trials for x: code digest changed, collecting 10 trials, about 20 min"
     assert "settings changed" in store.why_collect(tmp_path, "trials", {**PARTS, "settings": "s3"}, "x", 10)
+    monkeypatch.setenv(store.FRESH_ENV, "1")  # a fresh build times itself by the table it recollects
+    assert store.why_collect(tmp_path, "trials", PARTS, "x", 10) == ("trials for x: a fresh build (VPUSH_FRESH=1), "
+                                                                     "collecting 10 trials, about 20 min")
 
 
 def test_a_truncated_table_is_an_error_that_names_the_file(tmp_path, monkeypatch):

@@ -39,7 +39,7 @@ from .policy_steps import N_STEPS, capturability, fig1, tsne, wbc_eval
 __all__ = ["Settings", "SETTINGS", "Step", "STEPS", "RESULTS", "ORDER", "decoded", "sensitivity", "second_policy_tables", "previous_policy_tables", "SECOND_DIR", "PREVIOUS_DIR", "trial_environment", "controller_law", "settings_for", "policy_trials", "controller_trials_path",
            "wbc_eval", "capturability", "tsne", "fig1", "decoder_tables", "controller_decoding",
            "table_ii_a0_fitted", "z_gait", "table_iii", "noise_robustness", "human_trials", "gait_view", "largest_height_excursions",
-           "build_all", "load", "table_iii_frame", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
+           "build_all", "steps_to_run", "load", "table_iii_frame", "GAIT_COLUMNS", "N_STEPS", "PAPER_TABLE_III"]
 
 
 GAIT_COLUMNS = ["trial_id", "t", "survived", "push_time_s", "direction_deg", "impulse_ns", "contact_left",
@@ -440,20 +440,26 @@ ORDER = tuple(st.name for st in STEPS)
 
 
 def build_all(settings: str | Settings = "full", only: list[str] | None = None, log: Callable[[str], None] | None = print,
-              reuse: bool = False) -> dict[str, Path | None]:
+              reuse: bool = False, clock=None) -> dict[str, Path | None]:
     """Run the steps of :data:`ORDER` (or those named in ``only``: step names, or result file names
-    with or without ``.json``) with ``settings``; a line per step through ``log``. ``wbc_eval`` runs
-    only where ``settings.wbc`` (the small settings keep ``data/results/wbc_eval.json``). Returns
-    ``{step: written path or None}``.
+    with or without ``.json``) with ``settings``; a line per step through ``log``, with the time so
+    far and the time left (``clock``: a :class:`~.progress.TimeLeft` whose plan holds these steps,
+    e.g. the whole book's; default one over these steps from the last measured build,
+    ``bench/results/timings.json``). ``wbc_eval`` runs only where ``settings.wbc`` (the small
+    settings keep ``data/results/wbc_eval.json``). Returns ``{step: written path or None}``.
 
     With ``reuse`` (and no ``only``) nothing runs when the last complete build of these settings on
     this checkout had the same :func:`vpush_lib.report.inputs.inputs_digest` and its files are all there (a stamp in
     ``data/cache``, never committed: a fresh clone always computes)."""
-    from . import inputs
+    from ..trials import store
+    from . import inputs, progress
 
     s = settings_for(settings)
+    steps = steps_to_run(s, only)
+    clock = progress.TimeLeft.measured(steps, fresh=store.fresh()) if clock is None else clock
     digest = inputs.inputs_digest(s) if only is None else None
     if reuse and digest is not None and (paths := inputs.reusable(s, digest)) is not None:
+        clock.skip(steps)
         if log:
             log(f"results ({s.name} settings): inputs unchanged since their last build (digest {digest}), reused")
         return paths
@@ -464,34 +470,40 @@ def build_all(settings: str | Settings = "full", only: list[str] | None = None, 
         if rev.endswith("-dirty"):
             raise ParameterError(f"results with settings {s.name!r} are built from a clean tree only (clean_tree=True), "
                                  f"and the checkout is {rev}: commit or stash the changes first (git status)")
-    order = [st.name for st in STEPS]
     by_name = {st.name: st for st in STEPS}
-    steps = list(order)
-    if only:
-        names = set()
-        for o in only:
-            o = o[:-5] if o.endswith(".json") else o
-            name = next((st.name for st in STEPS if f"{o}.json" in st.files), o)
-            if name not in order:
-                raise ParameterError(f"unknown result {o!r}: one of {', '.join(order)} or a file of "
-                                 f"{', '.join(sorted(RESULTS))}")
-            names.add(name)
-        steps = [n for n in steps if n in names]
-    elif not s.wbc:
-        steps.remove("wbc_eval")
     s.results.mkdir(parents=True, exist_ok=True)
     done, t0 = {}, time.time()
     for i, name in enumerate(steps, 1):
         t1 = time.time()
         if log:
-            log(f"[{i}/{len(steps)}] {name} ({s.name} settings, {time.time() - t0:.0f} s so far)")
+            log(f"[{i}/{len(steps)}] {name} ({s.name} settings, {time.time() - t0:.0f} s so far{clock.text()})")
         done[name] = by_name[name].run(s)
+        clock.finished(name, time.time() - t1)
         if log:
             where = relative(done[name]) if done[name] is not None else "skipped (no controller trials)"
             log(f"  {name}: {where} in {time.time() - t1:.0f} s")
     if digest is not None:  # a complete build: what the next reuse compares against
         inputs.record(s, digest, done)
     return done
+
+
+def steps_to_run(settings: str | Settings, only: list[str] | None = None) -> list[str]:
+    """The names of the steps :func:`build_all` runs, in :data:`STEPS`' order: those named in ``only``
+    (step names, or result file names with or without ``.json``), else all (``wbc_eval`` only where
+    ``settings.wbc``); an unknown name is a :class:`~vpush_lib.errors.ParameterError` naming the known."""
+    s = settings_for(settings)
+    order = [st.name for st in STEPS]
+    if not only:
+        return [n for n in order if n != "wbc_eval" or s.wbc]
+    names = set()
+    for o in only:
+        o = o[:-5] if o.endswith(".json") else o
+        name = next((st.name for st in STEPS if f"{o}.json" in st.files), o)
+        if name not in order:
+            raise ParameterError(f"unknown result {o!r}: one of {', '.join(order)} or a file of "
+                                 f"{', '.join(sorted(RESULTS))}")
+        names.add(name)
+    return [n for n in order if n in names]
 
 
 def load(settings: str | Settings, name: str):

@@ -95,29 +95,29 @@ def why_collect(folder: str | os.PathLike, kind: str, parts: dict[str, Any], lab
     ``parts``: what the key hashes (``policy_digest``, ``code_digest``, ``settings``), compared with the
     tables of ``kind`` in ``folder``: the one with the same policy and settings (the table a new code
     replaces), else the newest with the same policy, says which of code and settings changed;
-    otherwise the policy did (or there was none). ``s_per_trial``: seconds per trial (default: that
-    table's own rate, else 1.3 s, this machine's per-core rate for a 3.5 s trial)."""
+    otherwise the policy did (or there was none); with ``VPUSH_FRESH=1``, a fresh build. ``s_per_trial``:
+    seconds per trial (default: that table's own rate, else 1.3 s, this machine's per-core rate for a
+    3.5 s trial)."""
+    metas = []
+    for f in sorted(Path(folder).glob(f"{kind}_*.parquet"), key=lambda p: p.stat().st_mtime, reverse=True):
+        try:
+            metas.append(table_meta(f))
+        except TrialTableError:
+            continue
+    same = [m for m in metas if m.get("policy_digest") == parts.get("policy_digest")]
+    # the table this one replaces: the policy's with the same settings, else its newest
+    ref = next((m for m in same if m.get("settings") == parts.get("settings")), same[0]) if same else (metas[0] if metas else {})
     if fresh():
         reason = "a fresh build (VPUSH_FRESH=1)"
+    elif same:
+        changed = [name for name, k in (("code digest", "code_digest"), ("settings", "settings"))
+                   if ref.get(k) != parts.get(k)]
+        reason = (" and ".join(changed) or "key") + " changed"
     else:
-        metas = []
-        for f in sorted(Path(folder).glob(f"{kind}_*.parquet"), key=lambda p: p.stat().st_mtime, reverse=True):
-            try:
-                metas.append(table_meta(f))
-            except TrialTableError:
-                continue
-        same = [m for m in metas if m.get("policy_digest") == parts.get("policy_digest")]
-        if same:  # the table this one replaces: the policy's with the same settings, else its newest
-            m = next((m for m in same if m.get("settings") == parts.get("settings")), same[0])
-            changed = [name for name, k in (("code digest", "code_digest"), ("settings", "settings"))
-                       if m.get(k) != parts.get(k)]
-            reason = (" and ".join(changed) or "key") + " changed"
-        else:
-            reason = "no table for this policy" if not metas else "the policy changed"
-        ref = m if same else (metas[0] if metas else {})
-        n_old = (ref.get("params") or {}).get("n_trials")
-        if s_per_trial is None and n_old and ref.get("wall_time_s"):
-            s_per_trial = float(ref["wall_time_s"]) / float(n_old)  # that table's own rate
+        reason = "no table for this policy" if not metas else "the policy changed"
+    n_old = (ref.get("params") or {}).get("n_trials")
+    if s_per_trial is None and n_old and ref.get("wall_time_s"):
+        s_per_trial = float(ref["wall_time_s"]) / float(n_old)  # that table's own rate
     rate = 1.3 if s_per_trial is None else s_per_trial
     minutes = max(1, round(n_trials * rate / 60.0))
     return f"trials for {label}: {reason}, collecting {n_trials} trials, about {minutes} min"
