@@ -44,6 +44,30 @@ def test_a_changed_code_digest_gives_another_key_so_the_committed_table_is_not_u
     assert line.endswith(f"{round(2000 * 60.0 / 5 / 60)} min")  # at the newest table's own rate
 
 
+def test_a_fresh_build_collects_each_table_once(tmp_path, monkeypatch):
+    """With VPUSH_FRESH=1 a table from before the build is collected anew, and one the build has
+    collected (created since it began) is reused, also by the processes it starts (the chapters'
+    kernels), which inherit the build's beginning through the variable."""
+    import subprocess
+    import sys
+    from datetime import datetime, timedelta, timezone
+
+    monkeypatch.setenv(store.FRESH_ENV, "1")
+    since = store.fresh_since()
+    assert abs(float(os.environ[store.FRESH_ENV]) - since) < 1e-6 and store.fresh_since() == since
+    stamp = lambda dt: {"created_utc": (datetime.fromtimestamp(since, timezone.utc) + dt).isoformat(timespec="seconds")}  # noqa: E731
+    old = _table(tmp_path, "old", PARTS, **stamp(timedelta(seconds=-5)))
+    new = _table(tmp_path, "new", PARTS, **stamp(timedelta(seconds=30)))
+    _table(tmp_path, "undated", PARTS)
+    assert store.reusable(tmp_path, "trials", "old") is None and store.reusable(tmp_path, "trials", "undated") is None
+    assert store.reusable(tmp_path, "trials", "new") == new
+    child = subprocess.run([sys.executable, "-c", "from vpush_lib.trials import store; import sys; "
+                            "print(store.reusable(sys.argv[1], 'trials', 'new'), store.reusable(sys.argv[1], 'trials', 'old'), "
+                            "repr(store.fresh_since()))", str(tmp_path)], capture_output=True, text=True, check=True)
+    assert child.stdout.split() == [str(new), "None", repr(since)]  # the build's beginning, not the child's
+    assert old.is_file()  # reusable reads, it never removes
+
+
 def test_why_collect_names_the_settings_or_the_policy(tmp_path, monkeypatch):
     monkeypatch.delenv(store.FRESH_ENV, raising=False)
     assert "no table for this policy" in store.why_collect(tmp_path, "trials", PARTS, "x", 10)

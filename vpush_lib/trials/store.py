@@ -9,7 +9,8 @@ the key, the row count and the parts of the key, so that a table can be checked 
 explained:
 
 * :func:`reusable`: the table of a key, checked (:func:`check_table`), or ``None`` when there is
-  none or ``VPUSH_FRESH=1`` (``make book FRESH=1``) asks to collect everything anew;
+  none or ``VPUSH_FRESH=1`` (``make book FRESH=1``) asks to collect everything anew (once per
+  build: a table the build has collected is reused, :func:`fresh_since`);
 * :func:`check_table`: raises :class:`TrialTableError` naming the file when it cannot be read (a
   truncated or corrupt file) or when its recorded key or row count is not the file's;
 * :func:`why_collect`: one line saying why a table is collected (no table for this policy; the code
@@ -25,6 +26,8 @@ from __future__ import annotations
 
 import json
 import os
+import time
+from datetime import datetime
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -32,9 +35,10 @@ import pyarrow.parquet as pq
 
 from ..errors import InputError
 
-__all__ = ["FRESH_ENV", "TrialTableError", "fresh", "table_meta", "check_table", "reusable", "why_collect", "supersede", "prune", "catalogue"]
+__all__ = ["FRESH_ENV", "TrialTableError", "fresh", "fresh_since", "table_meta", "check_table", "reusable", "why_collect", "supersede", "prune", "catalogue"]
 
-#: The environment variable that makes every collection start anew (``make book FRESH=1``).
+#: The environment variable that makes every collection start anew (``make book FRESH=1``): each
+#: table is collected once in the build, then reused like any table whose key matches.
 FRESH_ENV = "VPUSH_FRESH"
 
 
@@ -44,7 +48,25 @@ class TrialTableError(InputError):
 
 def fresh() -> bool:
     """Whether ``VPUSH_FRESH`` asks for every table to be collected anew."""
-    return os.environ.get(FRESH_ENV, "").strip() not in ("", "0")
+    return fresh_since() is not None
+
+
+def fresh_since() -> float | None:
+    """With ``VPUSH_FRESH`` set, the time (s since the epoch) the fresh build began: a table created
+    since then was collected by this build and is reused; ``None`` without it. A flag (``1``) is
+    replaced by the time of the first call in this process's environment, so that the processes the
+    build starts (the chapters' kernels) share its beginning and collect nothing twice."""
+    value = os.environ.get(FRESH_ENV, "").strip()
+    if value in ("", "0"):
+        return None
+    try:
+        since = float(value)
+    except ValueError:
+        since = 0.0
+    if since < 1e9:  # a flag, not yet a time
+        since = time.time()
+        os.environ[FRESH_ENV] = repr(since)
+    return since
 
 
 def table_meta(path: str | os.PathLike) -> dict[str, Any]:
@@ -81,11 +103,22 @@ def check_table(path: str | os.PathLike, key: str) -> Path:
 
 def reusable(folder: str | os.PathLike, kind: str, key: str) -> Path | None:
     """The checked table ``folder/<kind>_<key>.parquet`` (:func:`check_table`), or ``None`` where there
-    is none or :func:`fresh` asks to collect anew."""
+    is none or, in a fresh build (:func:`fresh_since`), where it was created before the build began."""
     path = Path(folder) / f"{kind}_{key}.parquet"
-    if fresh() or not path.is_file():
+    if not path.is_file():
+        return None
+    since = fresh_since()
+    if since is not None and _created_s(table_meta(path)) < int(since):  # created_utc is whole seconds
         return None
     return check_table(path, key)
+
+
+def _created_s(meta: dict[str, Any]) -> float:
+    """A table's ``created_utc`` (s since the epoch); ``-inf`` where it records none."""
+    try:
+        return datetime.fromisoformat(meta["created_utc"]).timestamp()
+    except (KeyError, TypeError, ValueError):
+        return float("-inf")
 
 
 def why_collect(folder: str | os.PathLike, kind: str, parts: dict[str, Any], label: str, n_trials: int,
