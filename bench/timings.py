@@ -3,7 +3,8 @@
 
 * ``reference_20_trials``: 20 of the shipped policy's trials collected in one process, the yardstick
   that tells a slow machine from a slow suite or book;
-* ``make_test``: ``make test`` with a warm ``.venv`` (``CI=true``, as ``.ci/run``);
+* ``make_test``: ``make test`` with a warm ``.venv`` (``CI=true``, as ``.ci/run``), and whether the
+  small settings' results (which the chapters' tests read) were cached in ``data/cache`` at its start;
 * ``make_book_fresh_clone``: ``make book`` in a fresh ``git clone`` of this checkout beside
   ``../shared``, venv included: it decodes the committed trial tables (``data/trials``). Its
   ``data/results`` is compared with this checkout's, provenance aside (``bench/results_diff.py``);
@@ -71,6 +72,17 @@ def _compare(clone: Path, name: str, note: str) -> dict:
     return {"results_identical": f"{d['n_identical']} of {d['n_files']}", "results_differ": d["differ"]}
 
 
+def _small_results_cached() -> bool:
+    """Whether the small settings' result files, which the chapters' tests read, are reused from the
+    last build (``build_all(reuse=True)``: unchanged inputs, ``data/cache``); without them the suite
+    first computes them, as on a fresh clone."""
+    from vpush_lib.report import inputs
+    from vpush_lib.report.results import settings_for
+
+    s = settings_for("small")
+    return inputs.reusable(s, inputs.inputs_digest(s)) is not None
+
+
 def reference_20_trials() -> dict:
     """20 trials of ``data/policy`` in one process, the cache off."""
     import tempfile
@@ -120,7 +132,9 @@ def main(argv: list[str] | None = None) -> int:
         if part == "reference_20_trials":
             entries[part] = reference_20_trials()
         elif part == "make_test":
-            entries[part] = _run(["make", "test"], ROOT, logs / "make_test.log", {"CI": "true"})
+            cached = _small_results_cached()
+            entries[part] = {**_run(["make", "test"], ROOT, logs / "make_test.log", {"CI": "true"}),
+                             "small_results_cached_at_start": cached}
         elif part == "make_book_fresh_clone":
             clone = fresh_clone(a.clone)
             entries[part] = {**_run(["make", "book"], clone, logs / "make_book_fresh_clone.log"),
