@@ -2,11 +2,10 @@
 build scaled by the steps done; and build_all's step lines that carry it."""
 
 import json
-import time
 
 import pytest
 
-from vpush_lib.report import inputs, progress, results
+from vpush_lib.report import progress, results
 
 LOG = """\
 the result files (full settings) in data/results
@@ -55,17 +54,7 @@ def test_the_measurement_is_the_last_build_of_its_kind(tmp_path):
     assert progress.TimeLeft.measured(["a"], fresh=False, root=tmp_path).left_s() is None
 
 
-def test_each_step_line_of_build_all_gives_the_time_left(monkeypatch, tmp_path):
-    def make(name):
-        def run(s):
-            time.sleep(0.01)
-            out = s.results / f"{name}.json"
-            out.write_text("{}")
-            return out
-        return results.Step(name, run, (f"{name}.json",))
-
-    monkeypatch.setattr(results, "STEPS", (make("first"), make("second")))
-    monkeypatch.setattr(inputs, "CACHE", tmp_path / "cache")
+def test_each_step_line_of_build_all_gives_the_time_left(fake_steps, tmp_path):
     s = results.settings_for("small", results_dir=str(tmp_path / "results"), wbc=True)
     lines = []
     clock = progress.TimeLeft(["first", "second", "00_protocol"], {"first": 600.0, "second": 120.0, "00_protocol": 60.0})

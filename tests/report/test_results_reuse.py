@@ -7,25 +7,8 @@ import shutil
 from vpush_lib.report import inputs, results
 
 
-def _fake_steps(monkeypatch, tmp_path):
-    """Two steps that each write one file and count their runs; the stamps go to ``tmp_path``."""
-    calls = []
-
-    def make(name):
-        def run(s):
-            calls.append(name)
-            out = s.results / f"{name}.json"
-            out.write_text("{}")
-            return out
-        return results.Step(name, run, (f"{name}.json",))
-
-    monkeypatch.setattr(results, "STEPS", (make("first"), make("second")))
-    monkeypatch.setattr(inputs, "CACHE", tmp_path / "cache")
-    return calls
-
-
-def test_reuse_skips_an_unchanged_build_and_reruns_a_changed_one(monkeypatch, tmp_path):
-    calls = _fake_steps(monkeypatch, tmp_path)
+def test_reuse_skips_an_unchanged_build_and_reruns_a_changed_one(fake_steps, monkeypatch, tmp_path):
+    calls = fake_steps
     s = results.settings_for("small", results_dir=str(tmp_path / "results"), wbc=True)
     digest = {"value": "a"}
     monkeypatch.setattr(inputs, "inputs_digest", lambda _s: digest["value"])
